@@ -1,0 +1,312 @@
+"""Best-fit 3D circle: algebraic start, then orthogonal-distance Levenberg–Marquardt.
+
+Model: a circle is (centre c (3,), unit normal n (3,), radius r). For a point p,
+with ``y = p − c``, ``z = y·n`` and ``w = y − z n``, the two residuals are
+``(|w| − r, z)``: the in-plane radial distance from the circle and the
+out-of-plane distance. Their squares sum to the squared distance of p from the
+circle, so the fit is the orthogonal-distance (geometric) fit.
+
+The normal has two free parameters: tilts (a, b) in a chart about the current
+estimate n₀ with tangent basis (e₁, e₂), ``n(a, b) = unit(n₀ + a e₁ + b e₂)``;
+a and b are tangents of tilt angles (toward e₁, e₂), equal to the angles to first
+order, which is all the covariance sees. Six parameters: (c, a, b, r).
+
+Sign of the normal: right-handed with the order of the points, i.e. the net
+signed angle swept from point to point about n is positive. A path traced out and
+back (net sweep ~0) has an ill-defined sign.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .errors import FitError, as_points, centred_svd, check_spread, frozen, lsq_covariance
+
+__all__ = ["CircleFit", "fit_circle"]
+
+_LM_TOL = 1e-12
+_POLISH_STEPS = 50
+_POLISH_RTOL = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class CircleFit:
+    """Result of `fit_circle`.
+
+    Attributes
+    ----------
+    centre : (3,)
+        Centre, mm.
+    normal : (3,)
+        Unit normal, right-handed with the order of the points.
+    radius : float
+        mm.
+    residuals : (n, 2)
+        Per point (in-plane radial distance − radius, out-of-plane distance along
+        `normal`), mm.
+    rms : float
+        ``sqrt(mean(radial² + axial²))``: RMS point-to-circle distance, mm.
+    cov : (7, 7)
+        Covariance over (centre xyz [mm], normal xyz [1], radius [mm]):
+        ``M C₆ Mᵀ`` with ``C₆ = s0² (JᵀJ)⁻¹`` over (centre, tilt a, tilt b, radius),
+        ``s0² = Σ res² / (2n − 6)`` and ``M = diag(I₃, [e₁ e₂], 1)`` the tangent-space
+        Jacobian of the normal, so the normal block is rank 2. NaN for n == 3.
+    arc_deg : float
+        Angular span covered by the points about the centre, degrees
+        (360 − the largest gap between the sorted point angles).
+    n_points : int
+    """
+
+    centre: np.ndarray
+    normal: np.ndarray
+    radius: float
+    residuals: np.ndarray
+    rms: float
+    cov: np.ndarray
+    arc_deg: float
+    n_points: int
+
+
+def tangent_basis(normal: np.ndarray, hint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal (e₁, e₂) with ``e₁ × e₂ = normal``.
+
+    Parameters
+    ----------
+    normal : (3,)
+        Unit vector.
+    hint : (3,), optional
+        Preferred direction of e₁ (projected onto the tangent plane); keeps the
+        chart continuous across re-centring.
+    """
+    if hint is None or np.linalg.norm(hint - (hint @ normal) * normal) < 0.5:
+        hint = np.eye(3)[np.argmin(np.abs(normal))]
+    e1 = hint - (hint @ normal) * normal
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(normal, e1)
+
+
+def taubin_circle_2d(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic circle fit in 2D (Taubin, SVD form after Chernov).
+
+    Taubin's normalisation makes it nearly unbiased on short arcs, where Kåsa's
+    fit shrinks the radius.
+
+    Parameters
+    ----------
+    xy : (n, 2)
+        n >= 3 non-collinear points.
+
+    Returns
+    -------
+    centre : (2,)
+    radius : float
+    """
+    mean = xy.mean(axis=0)
+    x = xy - mean
+    z = np.sum(x**2, axis=1)
+    z_mean = z.mean()
+    z0 = (z - z_mean) / (2.0 * np.sqrt(z_mean))
+    _, _, vt = np.linalg.svd(np.column_stack([z0, x]), full_matrices=False)
+    a = vt[-1]
+    a0 = a[0] / (2.0 * np.sqrt(z_mean))
+    if abs(a0) <= 1e-300:
+        raise FitError("points are collinear; a circle needs at least 3 non-collinear points")
+    a3 = -z_mean * a0
+    centre = mean - a[1:] / (2.0 * a0)
+    radius = np.sqrt(a[1] ** 2 + a[2] ** 2 - 4.0 * a0 * a3) / (2.0 * abs(a0))
+    return centre, float(radius)
+
+
+def _chart_normal(n0, e1, e2, a, b):
+    """Normal and its derivatives (3,), (3, 2) in the chart about n0."""
+    m = n0 + a * e1 + b * e2
+    s = np.linalg.norm(m)
+    n = m / s
+    dn = np.column_stack([e1 - n * (n @ e1), e2 - n * (n @ e2)]) / s
+    return n, dn
+
+
+def circle_residuals(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
+                     radius: float) -> np.ndarray:
+    """Residuals of points from a circle.
+
+    Parameters
+    ----------
+    centred : (n, 3)
+    centre, normal : (3,)
+    radius : float
+
+    Returns
+    -------
+    (n, 2)
+        (radial distance − radius, out-of-plane distance).
+    """
+    y = centred - centre
+    z = y @ normal
+    rho = np.linalg.norm(y - z[:, None] * normal, axis=1)
+    return np.column_stack([rho - radius, z])
+
+
+def circle_jacobian(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
+                    dnormal: np.ndarray) -> np.ndarray:
+    """Jacobian of `circle_residuals` (flattened per point) over (c, a, b, r).
+
+    ``∂ρ/∂c = −e_ρ``, ``∂ρ/∂n = −z e_ρ``, ``∂z/∂c = −n``, ``∂z/∂n = y``, each
+    normal derivative taken through `dnormal` (tangent vectors, so the parts along
+    n drop out).
+
+    Parameters
+    ----------
+    centred : (n, 3)
+    centre, normal : (3,)
+    dnormal : (3, 2)
+        Derivative of the normal with respect to the two tilts.
+
+    Returns
+    -------
+    (2n, 6)
+        Rows ``[radial_0, axial_0, radial_1, …]``.
+    """
+    y = centred - centre
+    z = y @ normal
+    w = y - z[:, None] * normal
+    rho = np.linalg.norm(w, axis=1)
+    # A point on the axis has no radial direction; its radial residual is flat in c.
+    e_rho = np.divide(w, rho[:, None], out=np.zeros_like(w), where=rho[:, None] > 0)
+    n = len(y)
+    jac = np.empty((n, 2, 6))
+    jac[:, 0, :3] = -e_rho
+    jac[:, 0, 3:5] = -(z[:, None] * e_rho) @ dnormal
+    jac[:, 0, 5] = -1.0
+    jac[:, 1, :3] = -normal
+    jac[:, 1, 3:5] = y @ dnormal
+    jac[:, 1, 5] = 0.0
+    return jac.reshape(2 * n, 6)
+
+
+def point_angles(centred: np.ndarray, centre: np.ndarray, e1: np.ndarray,
+                 e2: np.ndarray) -> np.ndarray:
+    """Angle of each point about the centre in the (e₁, e₂) plane, radians, (n,)."""
+    y = centred - centre
+    return np.arctan2(y @ e2, y @ e1)
+
+
+def arc_span_deg(angles: np.ndarray) -> float:
+    """Angular span covered by angles (radians, any order): 360° − the largest gap, degrees."""
+    a = np.sort(np.mod(angles, 2.0 * np.pi))
+    gaps = np.append(np.diff(a), a[0] + 2.0 * np.pi - a[-1])
+    return float(np.degrees(2.0 * np.pi - gaps.max()))
+
+
+def net_sweep(angles: np.ndarray) -> float:
+    """Net signed angle swept from point to point (steps wrapped to (−π, π]), radians."""
+    steps = np.diff(angles)
+    return float(np.sum(np.angle(np.exp(1j * steps))))
+
+
+def _levenberg_marquardt(centred, centre, normal, radius, e1, e2):
+    """LM on (c, a, b, r) in the chart about `normal`; returns (centre, normal, radius)."""
+
+    def fun(x):
+        n, _ = _chart_normal(normal, e1, e2, x[3], x[4])
+        return circle_residuals(centred, x[:3], n, x[5]).ravel()
+
+    def jac(x):
+        n, dn = _chart_normal(normal, e1, e2, x[3], x[4])
+        return circle_jacobian(centred, x[:3], n, dn)
+
+    x0 = np.concatenate([centre, [0.0, 0.0, radius]])
+    sol = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac",
+                        ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_TOL)
+    if sol.status <= 0 or not np.all(np.isfinite(sol.x)):
+        raise FitError(f"circle refinement did not converge: {sol.message}")
+    n, _ = _chart_normal(normal, e1, e2, sol.x[3], sol.x[4])
+    return sol.x[:3], n, float(sol.x[5])
+
+
+def _gauss_newton_polish(centred, centre, normal, radius, e1):
+    """Gauss–Newton steps, each in a chart re-centred on the current normal.
+
+    LM stops on cost-based criteria, which cannot see parameter errors below
+    ~sqrt(eps) (the cost is flat at the minimum); the steps can. Near the minimum
+    GN contracts the error by ~(residual / radius) per step, so two or three steps
+    reach rounding level.
+    """
+    for _ in range(_POLISH_STEPS):
+        e1, e2 = tangent_basis(normal, e1)
+        dn = np.column_stack([e1, e2])
+        res = circle_residuals(centred, centre, normal, radius).ravel()
+        step = np.linalg.lstsq(circle_jacobian(centred, centre, normal, dn), -res,
+                               rcond=None)[0]
+        centre = centre + step[:3]
+        normal, _ = _chart_normal(normal, e1, e2, step[3], step[4])
+        radius = radius + float(step[5])
+        if (max(np.abs(step[:3]).max(), abs(step[5])) <= _POLISH_RTOL * radius
+                and np.abs(step[3:5]).max() <= _POLISH_RTOL):
+            break
+    return centre, normal, radius, *tangent_basis(normal, e1)
+
+
+def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
+    """Fit a circle in 3D, minimising the orthogonal distances of the points to it.
+
+    Algebraic start (plane by SVD, then Taubin's circle in that plane), then
+    Levenberg–Marquardt on the full 3D circle (6 parameters, 2 residuals per point,
+    analytic Jacobian). All work is done on points centred at their centroid, so a
+    large offset from the origin costs no accuracy.
+
+    Parameters
+    ----------
+    points : (n, 3)
+        n >= 3 finite, non-collinear points, mm, in traced order (the order fixes
+        the sign of the normal).
+    min_arc_deg : float
+        Smallest acceptable angular span of the points about the fitted centre,
+        degrees. Below ~20° the centre and radius are barely determined.
+
+    Returns
+    -------
+    CircleFit
+
+    Raises
+    ------
+    FitError
+        Fewer than 3 points, non-finite values, coincident or collinear points, an
+        arc shorter than `min_arc_deg`, or a refinement that does not converge.
+    """
+    if not (np.isfinite(min_arc_deg) and 0.0 <= min_arc_deg < 360.0):
+        raise FitError(f"min_arc_deg must be in [0, 360), got {min_arc_deg}")
+    pts = as_points(points, min_points=3, feature="a circle")
+    centroid, centred, s, vt = centred_svd(pts)
+    check_spread(pts, s, feature="a circle")
+
+    u, v, normal = vt[0], vt[1], vt[2]
+    centre_2d, radius = taubin_circle_2d(np.column_stack([centred @ u, centred @ v]))
+    centre = centre_2d[0] * u + centre_2d[1] * v
+    centre, normal, radius = _levenberg_marquardt(centred, centre, normal, radius, u, v)
+    centre, normal, radius, e1, e2 = _gauss_newton_polish(centred, centre, normal, radius, u)
+    if not radius > 0.0:
+        raise FitError(f"circle refinement gave a non-positive radius ({radius})")
+
+    angles = point_angles(centred, centre, e1, e2)
+    if net_sweep(angles) < 0.0:
+        normal, e2, angles = -normal, -e2, -angles
+    arc = arc_span_deg(angles)
+    if arc < min_arc_deg:
+        raise FitError(f"arc of {arc:.1f}° covered by the points is shorter than "
+                       f"min_arc_deg = {min_arc_deg:.1f}°")
+
+    res = circle_residuals(centred, centre, normal, radius)
+    jac = circle_jacobian(centred, centre, normal, np.column_stack([e1, e2]))
+    cov6 = lsq_covariance(jac, res.ravel())
+    tangent = np.zeros((7, 6))
+    tangent[:3, :3] = np.eye(3)
+    tangent[3:6, 3:5] = np.column_stack([e1, e2])
+    tangent[6, 5] = 1.0
+    cov7 = tangent @ cov6 @ tangent.T
+    return CircleFit(centre=frozen(centre + centroid), normal=frozen(normal), radius=radius,
+                     residuals=frozen(res), rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
+                     cov=frozen(cov7), arc_deg=arc, n_points=len(pts))

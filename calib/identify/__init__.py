@@ -1,0 +1,73 @@
+"""The paper's identification by direct measurement (MODEL.md), stage by stage.
+
+Stages: :func:`identify_world` (group 1), :func:`session_axes` per sweep or link session,
+:func:`joint_points` per mechanism, then joint offsets, assembly and link lengths.
+:func:`identify` runs them all on ingested session tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import pandas as pd
+
+from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
+from calib.identify.joints import JointError, JointPoints, joint_points
+from calib.identify.parameters import (
+    assembly,
+    calibrated_model,
+    joint_offsets,
+    link_lengths,
+    parameter_table,
+    world_parameters,
+)
+from calib.identify.world import WorldError, WorldFrame, identify_world, world_shots
+from calib.model import Model
+
+__all__ = [
+    "AxisError", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
+    "assembly", "calibrated_model", "identify", "identify_world", "joint_offsets", "joint_points",
+    "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
+]
+
+
+def session_axes(df: pd.DataFrame, key: str, nests: Mapping[str, Mapping[str, list[str]]], nominal: Model,
+                 min_arc_deg: float = 20.0) -> SessionAxes:
+    """Axis estimates of one ``joints/…`` or ``links/…`` session, by its key."""
+    kind, name = key.split("/", 1)
+    mech = name.split("_")[0]
+    if mech not in nests:
+        raise AxisError(f"{key}: mechanism {mech} has no nests in campaign.yaml")
+    if kind == "joints":
+        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], min_arc_deg)
+    if kind == "links":
+        return link_axes(df, key, mech, nests[mech], nominal.home_vector(), min_arc_deg)
+    raise ValueError(f"{key} is not a sweep or link session")
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Everything the identification found, stage by stage."""
+
+    world: WorldFrame
+    axes: Mapping[str, SessionAxes]
+    joints: Mapping[str, JointPoints]
+    parameters: pd.DataFrame
+    calibrated: Model
+
+
+def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], nominal: Model,
+             smr_radius: float, min_arc_deg: float = 20.0) -> Identification:
+    """Run groups 1–4 on ingested session tables (``calib.campaign`` layout)."""
+    world = identify_world(world_shots(sessions, config["targets"]), smr_radius)
+    axes = {k: session_axes(df, k, config["nests"], nominal, min_arc_deg)
+            for k, df in sessions.items() if k.startswith(("joints/", "links/"))}
+    joints, tables = {}, [world_parameters(world, nominal)]
+    for mech in sorted(config["nests"]):
+        ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
+        jp = joint_points(world, ests, nominal, mech)
+        joints[mech] = jp
+        tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
+    table = parameter_table(nominal, tables)
+    return Identification(world, axes, joints, table, calibrated_model(nominal, table))

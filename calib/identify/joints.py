@@ -1,0 +1,151 @@
+"""Joint points A…E of one mechanism in Φ_0, combined over sessions by covariance."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from calib.identify.axes import AxisEstimate
+from calib.identify.propagate import propagate
+from calib.identify.world import WorldFrame
+from calib.model import Model
+from calib.rotations import apply
+
+Array = NDArray[np.float64]
+POINTS = ("A", "B", "C", "D", "E")
+
+
+class JointError(ValueError):
+    """A mechanism whose sessions do not determine every joint point."""
+
+
+@dataclass(frozen=True)
+class JointPoints:
+    """A_i … E_i at the home pose as (y, z) in the mechanism's plane x_0 = ``x_plane``.
+
+    Attributes
+    ----------
+    mechanism : ``"m1"`` or ``"m2"``.
+    x_plane : x_0 of the mechanism's mid-plane at home (nominal d_ei + q1_home + dq1), mm.
+    yz : (5, 2) A … E.
+    cov : (10, 10) over (A_y, A_z, B_y, …, E_z), including the world frame's uncertainty.
+    normals : (5, 3) mean fitted axis direction per joint, in Φ_0.
+    estimates : one row per nest estimate: joint, session, nest, frame, y, z, std_y, std_z,
+        weight (its share of the combined point's information), chi2 (its squared
+        Mahalanobis distance from the combined point).
+    """
+
+    mechanism: str
+    x_plane: float
+    yz: Array
+    cov: Array
+    normals: Array
+    estimates: pd.DataFrame
+
+    def point(self, name: str) -> Array:
+        """(y, z) of ``"A"`` … ``"E"``."""
+        return self.yz[POINTS.index(name)]
+
+    def to_table(self) -> pd.DataFrame:
+        """One row per joint point with its covariance row (``cov_A_y`` …)."""
+        labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
+        df = pd.DataFrame({"mechanism": self.mechanism, "quantity": labels, "value": self.yz.ravel(),
+                           "std": np.sqrt(np.diag(self.cov)), "x_plane": self.x_plane})
+        for j, name in enumerate(labels):
+            df[f"cov_{name}"] = self.cov[:, j]
+        for k, c in enumerate("xyz"):
+            df[f"normal_{c}"] = np.repeat(self.normals[:, k], 2)
+        return df
+
+    @classmethod
+    def from_tables(cls, table: pd.DataFrame, estimates: pd.DataFrame) -> "JointPoints":
+        """Inverse of :meth:`to_table` (with the estimates table)."""
+        labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
+        t = table.set_index("quantity").loc[labels]
+        normals = t[["normal_x", "normal_y", "normal_z"]].to_numpy(dtype=float)[::2]
+        return cls(str(table["mechanism"].iloc[0]), float(t["x_plane"].iloc[0]),
+                   t["value"].to_numpy(dtype=float).reshape(5, 2),
+                   t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float), normals, estimates)
+
+
+def _on_plane(T_0_L: Array, centre: Array, normal: Array, x_plane: float) -> Array:
+    """(y, z) where the axis (centre, normal) in Φ_L crosses the plane x_0 = x_plane."""
+    c = apply(T_0_L, centre)
+    n = T_0_L[:3, :3] @ normal
+    if abs(n[0]) < 0.5:
+        raise JointError(f"a fitted joint axis is far from parallel to x_0 (direction {np.round(n, 3)} in Φ_0)")
+    return (c + (x_plane - c[0]) / n[0] * n)[1:]
+
+
+def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str) -> JointPoints:
+    """Combine every axis estimate of mechanism ``mech`` into A … E in Φ_0.
+
+    Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit;
+    estimates of the same point are averaged with those as weights (so a short arc, such
+    as D from a q_a sweep, counts for little beside the link session). The combined
+    points' covariance is propagated, with those weights held fixed, from the independent
+    inputs: the world vector and every estimate's (centre, normal).
+    """
+    i = mech[1]
+    x_plane = nominal[f"d_e{i}"] + nominal.home["q1"] + nominal["dq1"]
+    ests = [e for e in estimates if e.joint[-1] == i]
+    missing = [p for p in POINTS if not any(e.joint == f"{p}{i}" for e in ests)]
+    if missing:
+        raise JointError(f"mechanism {mech}: no estimate of {[p + i for p in missing]} "
+                         "(A, C need sweeps of both proximal joints; E a links/ session)")
+    T0 = world.T_0_L()
+    homes = {e.home_key: e for e in ests if e.home_key is not None}
+    home_keys = list(homes)
+
+    def one(e: AxisEstimate) -> tuple[list[Array], list[Array]]:
+        blocks, covs = [np.concatenate([e.centre, e.normal])], [e.cov]
+        if e.home is not None:
+            blocks.append(e.home.ravel())
+            covs.append(e.home_sigma**2 * np.eye(9))
+        return blocks, covs
+
+    single = []
+    for e in ests:
+        blocks, covs = one(e)
+        _, C = propagate(lambda b, e=e: _on_plane(T0, *np.split(e.axis_in_tracker(b[0], b[1] if len(b) > 1 else None),
+                                                                2), x_plane),
+                         blocks, covs, [1e-4] * len(blocks))
+        single.append(C)
+    W = [np.linalg.inv(C) for C in single]
+    groups = {p: [k for k, e in enumerate(ests) if e.joint == f"{p}{i}"] for p in POINTS}
+    info = {p: sum(W[k] for k in ks) for p, ks in groups.items()}
+    gain = [np.linalg.solve(info[e.joint[0]], W[k]) for k, e in enumerate(ests)]
+    n_h = len(home_keys)
+
+    def f(b: Sequence[Array]) -> Array:
+        T = world.T_0_L(b[0])
+        home = dict(zip(home_keys, b[1: 1 + n_h]))
+        out = np.zeros((5, 2))
+        for k, e in enumerate(ests):
+            axis = e.axis_in_tracker(b[1 + n_h + k], home.get(e.home_key))
+            out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
+        return out.ravel()
+
+    blocks = ([world.vector] + [homes[h].home.ravel() for h in home_keys]  # type: ignore[union-attr]
+              + [np.concatenate([e.centre, e.normal]) for e in ests])
+    covs = ([world.cov] + [homes[h].home_sigma**2 * np.eye(9) for h in home_keys] + [e.cov for e in ests])
+    steps = [1e-5] + [1e-4] * (n_h + len(ests))
+    value, cov = propagate(f, blocks, covs, steps)
+    yz = value.reshape(5, 2)
+    rows = []
+    for k, e in enumerate(ests):
+        axis = e.axis_in_tracker()
+        p = _on_plane(T0, axis[:3], axis[3:], x_plane)
+        d = p - yz[POINTS.index(e.joint[0])]
+        rows.append({"mechanism": mech, "joint": e.joint, "session": e.session, "nest": e.nest, "frame": e.frame,
+                     "y": p[0], "z": p[1], "std_y": np.sqrt(single[k][0, 0]), "std_z": np.sqrt(single[k][1, 1]),
+                     "weight": float(np.trace(W[k]) / np.trace(info[e.joint[0]])),
+                     "chi2": float(d @ W[k] @ d), "arc_deg": e.arc_deg, "rms": e.rms, "n_points": e.n_points})
+    n0 = [T0[:3, :3] @ e.axis_in_tracker()[3:] for e in ests]
+    normals = np.array([np.mean([n0[k] * np.sign(n0[k][0]) for k in groups[p]], axis=0) for p in POINTS])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return JointPoints(mech, x_plane, yz, cov, normals, pd.DataFrame(rows))

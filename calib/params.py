@@ -1,0 +1,78 @@
+"""The flat parameter table of MODEL.md: names, groups, units and model-file paths."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One kinematic parameter.
+
+    Attributes
+    ----------
+    name : flat name used in every table (``parameters.parquet``).
+    group : 1 world, 2 joint offsets, 3 assembly, 4 link lengths, 5 tool and carriage.
+    unit : ``"mm"`` or ``"deg"``.
+    path : keys into the nested model file layout (``nominal.yaml``); an int indexes a list.
+    """
+
+    name: str
+    group: int
+    unit: str
+    path: tuple[str | int, ...]
+
+
+GROUP_NAMES = {1: "world", 2: "joint offsets", 3: "assembly", 4: "link lengths", 5: "tool and carriage"}
+
+_MECH_KEYS = {  # flat suffix pattern -> (nested key, group, unit)
+    "y_O{i}": ("y_O", 3, "mm"),
+    "z_O{i}": ("z_O", 3, "mm"),
+    "theta_{i}": ("theta", 3, "deg"),
+    "l_{i}0": ("l0", 4, "mm"),
+    "l_{i}1": ("l1", 4, "mm"),
+    "l_{i}2": ("l2", 4, "mm"),
+    "l_{i}3": ("l3", 4, "mm"),
+    "l_{i}4": ("l4", 4, "mm"),
+    "d_e{i}": ("d_e", 5, "mm"),
+    "d_f{i}": ("d_f", 5, "mm"),
+}
+
+
+def _build() -> tuple[ParamSpec, ...]:
+    specs = [
+        ParamSpec("x_W", 1, "mm", ("world", "x")),
+        ParamSpec("y_W", 1, "mm", ("world", "y")),
+        ParamSpec("z_W", 1, "mm", ("world", "z")),
+        ParamSpec("gamma_W", 1, "deg", ("world", "gamma")),
+        ParamSpec("beta_W", 1, "deg", ("world", "beta")),
+        ParamSpec("alpha_W", 1, "deg", ("world", "alpha")),
+        ParamSpec("dq2", 2, "deg", ("mechanisms", "m1", "qa_offset")),
+        ParamSpec("dq3", 2, "deg", ("mechanisms", "m1", "qc_offset")),
+        ParamSpec("dq4", 2, "deg", ("mechanisms", "m2", "qa_offset")),
+        ParamSpec("dq5", 2, "deg", ("mechanisms", "m2", "qc_offset")),
+    ]
+    for group in (3, 4, 5):
+        for i in (1, 2):
+            for pattern, (key, g, unit) in _MECH_KEYS.items():
+                if g == group:
+                    specs.append(ParamSpec(pattern.format(i=i), g, unit, ("mechanisms", f"m{i}", key)))
+    specs += [
+        ParamSpec("d_fw", 5, "mm", ("tool", "d_fw")),
+        ParamSpec("dq1", 5, "mm", ("tool", "q1_offset")),
+        ParamSpec("dq6", 5, "deg", ("tool", "q6_offset")),
+        ParamSpec("smr_x", 5, "mm", ("tool", "smr", 0)),
+        ParamSpec("smr_y", 5, "mm", ("tool", "smr", 1)),
+        ParamSpec("smr_z", 5, "mm", ("tool", "smr", 2)),
+    ]
+    return tuple(specs)
+
+
+PARAMETERS: tuple[ParamSpec, ...] = _build()
+BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
+NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
+
+
+def names_in_group(group: int) -> list[str]:
+    """Flat names of one group, in table order."""
+    return [p.name for p in PARAMETERS if p.group == group]

@@ -1,0 +1,123 @@
+# campaign.yaml of a measurement campaign folder (shared/spec/CAMPAIGN.md).
+# Defaults are given with `default:` so that snakemake's validate(..., set_default=True)
+# fills them the same way as calib.campaign.load_config does.
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: MedRUE measurement campaign
+type: object
+additionalProperties: false
+required: [robot, model, smr_diameter, targets, nests]
+properties:
+  name:
+    description: Campaign name; defaults to the folder's name (filled by load_config).
+    type: string
+    minLength: 1
+  robot:
+    description: Robot name; must match the model file's `robot`.
+    type: string
+    minLength: 1
+  model:
+    description: Nominal model file of this robot, path relative to campaign.yaml.
+    type: string
+    minLength: 1
+  units:
+    description: Units of the raw files (tracker exports and controller logs).
+    type: object
+    additionalProperties: false
+    default: {length: mm, angle: deg}
+    properties:
+      length: {enum: [mm, m, in], default: mm}
+      angle: {enum: [deg, rad], default: deg}
+  smr_diameter:
+    description: SMR ball diameter, in units.length.
+    type: number
+    exclusiveMinimum: 0
+  tracker:
+    description: Free text about the instrument, shown in the report.
+    type: object
+    additionalProperties: false
+    properties:
+      make: {type: string}
+      model: {type: string}
+      serial: {type: string}
+  tracker_export:
+    description: Field delimiter and decimal mark of the *.tracker.csv files.
+    type: object
+    additionalProperties: false
+    default: {delimiter: ",", decimal: "."}
+    properties:
+      delimiter: {type: string, minLength: 1, maxLength: 1, default: ","}
+      decimal: {enum: [".", ","], default: "."}
+  targets:
+    description: Target names used in the tracker exports.
+    type: object
+    additionalProperties: false
+    required: [world, plate, origin, base, tool]
+    properties:
+      world:
+        description: The three world nests, in the order PW1, PW2, PW3 of MODEL.md.
+        type: array
+        items: {$ref: "#/$defs/target"}
+        minItems: 3
+        maxItems: 3
+        uniqueItems: true
+      plate:
+        description: Glob matching the bottom-plate spot names (e.g. "PLATE*").
+        $ref: "#/$defs/target"
+      origin: {$ref: "#/$defs/target"}
+      base: {$ref: "#/$defs/target"}
+      tool: {$ref: "#/$defs/target"}
+  nests:
+    description: Which link each nest is fixed to, per mechanism, nests in frame order.
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    properties:
+      m1:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          L11: {$ref: "#/$defs/nest_list"}
+          L12: {$ref: "#/$defs/nest_list"}
+          L13: {$ref: "#/$defs/nest_list"}
+          L14: {$ref: "#/$defs/nest_list"}
+      m2:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          L21: {$ref: "#/$defs/nest_list"}
+          L22: {$ref: "#/$defs/nest_list"}
+          L23: {$ref: "#/$defs/nest_list"}
+          L24: {$ref: "#/$defs/nest_list"}
+  iso:
+    description: The ISO 9283 test box in the world frame (units.length).
+    type: object
+    additionalProperties: false
+    required: [centre, half_size]
+    properties:
+      centre:
+        type: array
+        items: {type: number}
+        minItems: 3
+        maxItems: 3
+      half_size:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 3
+        maxItems: 3
+      cycles: {type: integer, minimum: 1, default: 30}
+      gamma:
+        description: Tool roll of the ISO path, degrees (whatever units.angle says).
+        type: number
+        default: 180.0
+$defs:
+  target:
+    type: string
+    minLength: 1
+    pattern: "^\\S+$"
+  nest_list:
+    type: array
+    items: {$ref: "#/$defs/target"}
+    minItems: 1
+    uniqueItems: true

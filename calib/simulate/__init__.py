@@ -1,0 +1,20 @@
+"""Campaign simulator: a true robot, a laser tracker and the reference campaign design.
+
+The truth never goes into a campaign folder; it lives with the caller (``tests/``).
+"""
+
+from calib.simulate.scenario import NestSpec, Scenario, TrackerNoise, make_scenario, random_truth
+from calib.simulate.robot import execute
+from calib.simulate.sessions import SessionData, simulate_campaign, simulate_program
+
+__all__ = [
+    "NestSpec",
+    "Scenario",
+    "SessionData",
+    "TrackerNoise",
+    "execute",
+    "make_scenario",
+    "random_truth",
+    "simulate_campaign",
+    "simulate_program",
+]

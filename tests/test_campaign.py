@@ -1,0 +1,582 @@
+"""Tests of calib.campaign: reading a campaign folder (CAMPAIGN.md) into tables."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from hypothesis import given
+from hypothesis import strategies as st
+
+from calib import campaign as cp
+from calib.campaign import CampaignError
+
+# Same content as shared/spec/nominal.yaml, so the tests do not depend on the spec folder.
+NOMINAL_YAML = """\
+robot: MedRUE
+units: {length: mm, angle: deg}
+world: {x: -110.0, y: -136.0, z: 30.0, gamma: 0.0, beta: 0.0, alpha: 0.0}
+mechanisms:
+  m1: {y_O: -158.0, z_O: 308.0, theta: 150.0, l0: 150.0, l1: 400.0, l2: 520.0, l3: 400.0, l4: 520.0,
+       qa_offset: 0.0, qc_offset: 0.0, d_e: 0.0, d_f: 60.0}
+  m2: {y_O: -158.0, z_O: 308.0, theta: 150.0, l0: 150.0, l1: 400.0, l2: 520.0, l3: 400.0, l4: 520.0,
+       qa_offset: 0.0, qc_offset: 0.0, d_e: 250.0, d_f: 190.0}
+tool: {q1_offset: 0.0, q6_offset: 0.0, d_fw: 65.0, smr: [0.0, 0.0, 60.0]}
+home: {q1: 0.0, q2: -20.0, q3: -45.0, q4: -20.0, q5: -45.0, q6: 0.0}
+"""
+HOME = {"q1": 0.0, "q2": -20.0, "q3": -45.0, "q4": -20.0, "q5": -45.0, "q6": 0.0}
+
+CONFIG = {
+    "robot": "MedRUE",
+    "model": "nominal.yaml",
+    "units": {"length": "mm", "angle": "deg"},
+    "smr_diameter": 38.1,
+    "tracker": {"make": "FARO", "model": "ION", "serial": "IO-1234"},
+    "tracker_export": {"delimiter": ",", "decimal": "."},
+    "targets": {"world": ["PW1", "PW2", "PW3"], "plate": "PLATE*", "origin": "ORIGIN",
+                "base": "SMR_BASE", "tool": "SMR_TOOL"},
+    "nests": {
+        "m1": {"L11": ["M1N1", "M1N2", "M1N3"], "L12": ["M1N4"], "L13": ["M1N5", "M1N6", "M1N7"],
+               "L14": ["M1N8", "M1N9", "M1N10"]},
+        "m2": {"L21": ["N1", "N2", "N3"], "L22": ["N4"], "L23": ["N5", "N6", "N7"], "L24": ["N8", "N9", "N10"]},
+    },
+    "iso": {"centre": [15.0, -3.7, 106.6], "half_size": [150.0, 60.0, 40.0]},
+}
+
+LENGTH_COLUMNS = {"x", "y", "z", "sigma", "q1", "cmd_x", "cmd_y", "cmd_z"}
+ANGLE_COLUMNS = {"q2", "q3", "q4", "q5", "q6"}
+TRACKER_HEADER = ["pose", "target", "x", "y", "z", "sigma", "time"]
+# The sweep's export lists its columns in another order: columns are found by name.
+SWEEP_HEADER = ["target", "time", "z", "pose", "sigma", "x", "y"]
+
+
+def _shots(targets_per_pose: list[list[str]], seed: int) -> list[dict]:
+    """Tracker rows (mm) for poses 1, 2, …, each shooting the given targets."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for pose, targets in enumerate(targets_per_pose, start=1):
+        for target in targets:
+            x, y, z = np.round(rng.uniform(-900.0, 900.0, 3), 6)
+            rows.append({"pose": pose, "target": target, "x": x, "y": y, "z": z,
+                         "sigma": round(float(rng.uniform(0.005, 0.02)), 6),
+                         "time": f"2025-03-01T10:{len(rows) // 60:02d}:{len(rows) % 60:02d}"})
+    return rows
+
+
+def _log(n_poses: int, **moving) -> list[dict]:
+    """Controller rows (mm, deg): home, with the given joints set per pose by a function."""
+    return [{"pose": p, **HOME, **{q: f(p) for q, f in moving.items()}} for p in range(1, n_poses + 1)]
+
+
+def _iso_log() -> list[dict]:
+    rows = _log(4, q1=lambda p: 10.0 * p, q2=lambda p: -25.0 + p, q6=lambda p: 180.0 - p)
+    for row, point in zip(rows, ["P9", "P1", "P8", "P1"]):
+        row.update(cycle=1, point=point, cmd_x=15.0 + row["pose"], cmd_y=-3.7, cmd_z=106.6 - row["pose"])
+    return rows
+
+
+# Canonical campaign content in mm and degrees: session key -> (tracker rows, log rows or None).
+SESSIONS = {
+    # 3 world nests × 5 shots, numbered by a plain counter (static session)
+    "world/nests": ([{**r, "pose": i} for i, r in enumerate(_shots([["PW1", "PW2", "PW3"]] * 5, 1), start=1)], None),
+    "world/plate": ([{**r, "pose": i} for i, r in
+                     enumerate(_shots([[f"PLATE{k:02d}"] for k in range(1, 9)], 2), start=1)], None),
+    "world/origin": (_shots([["ORIGIN"]] * 5, 3), None),
+    "world/guide": (_shots([["SMR_BASE"]] * 5, 4), _log(5, q1=lambda p: -300.0 + 150.0 * (p - 1))),
+    # 5 poses × 3 nests: the data rows are lines 4 … 18; line 17 is pose 5, target N2
+    "joints/m2_q4": (_shots([["N1", "N2", "N8"]] * 5, 5), _log(5, q4=lambda p: -20.0 + 2.0 * (p - 1))),
+    "links/m1": (_shots([["M1N1", "M1N4", "M1N8"]] * 3, 6),
+                 _log(3, q2=lambda p: -20.0 + 10.0 * (p - 1), q3=lambda p: -45.0 - 10.0 * (p - 1))),
+    "iso/nominal/s01": (_shots([["SMR_TOOL"]] * 4, 7), _iso_log()),
+}
+
+
+def _format(value, column: str, length: str, angle: str, decimal: str) -> str:
+    if isinstance(value, str) or column in ("pose", "cycle"):
+        return str(value)
+    if column in LENGTH_COLUMNS:
+        value = value / cp.LENGTH_TO_MM[length]
+    elif column in ANGLE_COLUMNS and angle == "rad":
+        value = math.radians(value)
+    return repr(float(value)).replace(".", decimal)
+
+
+def _write_csv(path: Path, header: list[str], rows: list[dict], *, comments: list[str], delimiter: str = ",",
+               units: tuple[str, str] = ("mm", "deg"), decimal: str = ".", mid_comment_after: int | None = None) -> None:
+    lines = [f"# {c}" for c in comments] + [delimiter.join(header)]
+    for k, row in enumerate(rows):
+        if k == mid_comment_after:
+            lines.append("# tracker re-levelled")
+        lines.append(delimiter.join(_format(row[c], c, *units, decimal) for c in header))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def make_campaign(root: Path, *, length: str = "mm", angle: str = "deg", delimiter: str = ",",
+                  decimal: str = ".") -> Path:
+    """Write a minimal valid campaign folder holding :data:`SESSIONS` in the given units."""
+    root.mkdir(parents=True, exist_ok=True)
+    config = {**CONFIG, "units": {"length": length, "angle": angle},
+              "tracker_export": {"delimiter": delimiter, "decimal": decimal},
+              "smr_diameter": 38.1 / cp.LENGTH_TO_MM[length]}
+    (root / "campaign.yaml").write_text(yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
+    (root / "nominal.yaml").write_text(NOMINAL_YAML, encoding="utf-8")
+    for key, (shots, log) in SESSIONS.items():
+        header = SWEEP_HEADER if key.startswith("joints/") else TRACKER_HEADER
+        _write_csv(root / f"{key}.tracker.csv", header, shots, comments=["FARO ION IO-1234", "T = 20.1 °C"],
+                   delimiter=delimiter, units=(length, angle), decimal=decimal,
+                   mid_comment_after=2 if key.startswith("iso/") else None)
+        if log is not None:
+            _write_csv(root / f"{key}.robot.csv", list(log[0]), log, comments=[], units=(length, angle))
+    return root
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    return make_campaign(tmp_path / "fixture")
+
+
+# --------------------------------------------------------------------------------------
+# Round trip
+# --------------------------------------------------------------------------------------
+
+
+def test_reads_every_session_with_the_contract_columns(folder: Path) -> None:
+    campaign = cp.read_campaign(folder)
+    assert campaign.name == "fixture"
+    assert campaign.root == folder
+    assert campaign.smr_radius == pytest.approx(19.05)
+    assert campaign.nominal.home["q4"] == -20.0
+    assert list(campaign.sessions) == sorted(SESSIONS)
+    assert list(campaign.refs) == sorted(SESSIONS)
+    for key, table in campaign.sessions.items():
+        expected = cp.ISO_COLUMNS if key.startswith("iso/") else cp.COLUMNS
+        assert tuple(table.columns) == expected, key
+        assert set(table.columns) <= set(cp.UNITS)
+        assert (table["session"] == key).all()
+        assert table["pose"].dtype == np.int64 and table["line"].dtype == np.int64
+        for column in ("x", "y", "z", "sigma", *cp.JOINTS):
+            assert table[column].dtype == np.float64, (key, column)
+        assert table[["pose", "line"]].equals(table.sort_values(["pose", "line"])[["pose", "line"]].reset_index(drop=True))
+    kinds = {key: ref.kind for key, ref in campaign.refs.items()}
+    assert kinds == {"world/nests": "nests", "world/plate": "plate", "world/origin": "origin",
+                     "world/guide": "guide", "joints/m2_q4": "sweep", "links/m1": "link", "iso/nominal/s01": "iso"}
+    sweep = campaign.refs["joints/m2_q4"]
+    assert (sweep.mechanism, sweep.joint, sweep.model) == ("m2", "q4", None)
+    assert campaign.refs["links/m1"].mechanism == "m1"
+    assert campaign.refs["iso/nominal/s01"].model == "nominal"
+    assert campaign.refs["world/nests"].robot_path is None
+    assert cp.UNITS["q1"] == "mm" and cp.UNITS["q4"] == "deg" and cp.UNITS["cmd_z"] == "mm"
+
+
+def test_values_match_the_files(folder: Path) -> None:
+    campaign = cp.read_campaign(folder)
+    for key, (shots, log) in SESSIONS.items():
+        table = campaign.sessions[key]
+        want = pd.DataFrame(shots)
+        assert table["target"].tolist() == want["target"].tolist()
+        assert table["pose"].tolist() == want["pose"].tolist()
+        assert table["time"].tolist() == want["time"].tolist()
+        np.testing.assert_array_equal(table[["x", "y", "z", "sigma"]].to_numpy(), want[["x", "y", "z", "sigma"]])
+        if log is None:
+            assert table[list(cp.JOINTS)].isna().all().all()
+        else:
+            joined = want[["pose"]].merge(pd.DataFrame(log), on="pose")
+            columns = [c for c in joined.columns if c != "pose"]
+            for column in columns:
+                assert table[column].tolist() == joined[column].tolist(), (key, column)
+    # 2 comment lines, then the header on line 3; the iso file has a comment after its 2nd shot
+    assert campaign.sessions["joints/m2_q4"]["line"].tolist() == list(range(4, 19))
+    assert campaign.sessions["iso/nominal/s01"]["line"].tolist() == [4, 5, 7, 8]
+    row = campaign.sessions["joints/m2_q4"].set_index("line").loc[17]
+    assert (row["pose"], row["target"], row["q4"]) == (5, "N2", -12.0)
+
+
+@pytest.mark.parametrize(
+    ("length", "angle", "delimiter", "decimal"),
+    [("m", "rad", ",", "."), ("in", "deg", ",", "."), ("mm", "deg", ";", ","), ("m", "rad", ";", ","),
+     ("mm", "deg", "\t", ",")],
+)
+def test_units_and_export_format_give_the_same_tables(tmp_path: Path, length, angle, delimiter, decimal) -> None:
+    reference = cp.read_campaign(make_campaign(tmp_path / "fixture"))
+    other = cp.read_campaign(make_campaign(tmp_path / "other" / "fixture", length=length, angle=angle,
+                                           delimiter=delimiter, decimal=decimal))
+    assert other.smr_radius == pytest.approx(reference.smr_radius, rel=1e-12)
+    assert list(other.sessions) == list(reference.sessions)
+    for key, table in reference.sessions.items():
+        pd.testing.assert_frame_equal(other.sessions[key], table, check_exact=False, rtol=1e-12, atol=1e-12)
+
+
+def test_semicolon_export_is_really_parsed_with_decimal_comma(tmp_path: Path) -> None:
+    folder = make_campaign(tmp_path / "eu", delimiter=";", decimal=",")
+    text = (folder / "world/nests.tracker.csv").read_text(encoding="utf-8").splitlines()
+    assert ";" in text[3] and "," in text[3] and "." not in text[3].split(";")[2]  # the file really is European
+    first = SESSIONS["world/nests"][0][0]
+    row = cp.read_campaign(folder).sessions["world/nests"].iloc[0]
+    assert (row["x"], row["y"], row["z"]) == (first["x"], first["y"], first["z"])
+
+
+def test_config_defaults_are_filled(folder: Path) -> None:
+    text = yaml.safe_load((folder / "campaign.yaml").read_text())
+    for key in ("units", "tracker_export", "tracker"):
+        del text[key]
+    text["iso"] = {"centre": [0, 0, 100], "half_size": [10, 10, 10]}
+    text["name"] = "march-campaign"
+    (folder / "campaign.yaml").write_text(yaml.safe_dump(text))
+    config = cp.load_config(folder)
+    assert config["units"] == {"length": "mm", "angle": "deg"}
+    assert config["tracker_export"] == {"delimiter": ",", "decimal": "."}
+    assert config["iso"]["cycles"] == 30 and config["iso"]["gamma"] == 180.0
+    assert config["name"] == "march-campaign"
+    assert cp.read_campaign(folder).name == "march-campaign"
+
+
+def test_partial_export_block_gets_the_missing_default(folder: Path) -> None:
+    text = yaml.safe_load((folder / "campaign.yaml").read_text())
+    text["tracker_export"] = {"delimiter": ";"}
+    (folder / "campaign.yaml").write_text(yaml.safe_dump(text))
+    assert cp.load_config(folder)["tracker_export"] == {"delimiter": ";", "decimal": "."}
+
+
+def test_iso_box_is_in_mm(tmp_path: Path) -> None:
+    folder = make_campaign(tmp_path / "m", length="m")
+    centre, half = cp.iso_box(cp.load_config(folder))
+    np.testing.assert_allclose(centre, [15000.0, -3700.0, 106600.0])  # the file says metres
+    np.testing.assert_allclose(half, [150000.0, 60000.0, 40000.0])
+
+
+def test_optional_columns_may_be_absent(folder: Path) -> None:
+    _rewrite_columns(folder / "world/origin.tracker.csv", drop=("sigma", "time"))
+    table = cp.read_campaign(folder).sessions["world/origin"]
+    assert table["sigma"].isna().all()
+    assert (table["time"] == "").all()
+
+
+def test_readme_and_hidden_files_are_ignored(folder: Path) -> None:
+    (folder / "joints/README.md").write_text("sweeps of 2025-03-01\n")
+    (folder / "iso/.DS_Store").write_bytes(b"\0")
+    (folder / "links/.m1.tracker.csv.swp").write_bytes(b"\0")
+    assert [ref.key for ref in cp.discover_sessions(folder)] == sorted(SESSIONS)
+
+
+def test_repeated_sessions_are_found(folder: Path) -> None:
+    for suffix in ("tracker", "robot"):
+        (folder / f"joints/m2_q4_b.{suffix}.csv").write_bytes((folder / f"joints/m2_q4.{suffix}.csv").read_bytes())
+        (folder / f"iso/calibrated/s02.{suffix}.csv").parent.mkdir(exist_ok=True)
+        (folder / f"iso/calibrated/s02.{suffix}.csv").write_bytes(
+            (folder / f"iso/nominal/s01.{suffix}.csv").read_bytes())
+    refs = {ref.key: ref for ref in cp.discover_sessions(folder)}
+    assert refs["joints/m2_q4_b"].joint == "q4" and refs["joints/m2_q4_b"].kind == "sweep"
+    assert refs["iso/calibrated/s02"].model == "calibrated"
+    tables = cp.read_campaign(folder).sessions
+    assert (tables["joints/m2_q4_b"]["session"] == "joints/m2_q4_b").all()
+
+
+def test_read_campaign_does_not_touch_the_folder(folder: Path) -> None:
+    def snapshot() -> dict[str, str]:
+        return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+                for p in sorted(folder.rglob("*")) if p.is_file()}
+
+    before = snapshot()
+    dirs_before = sorted(p for p in folder.rglob("*") if p.is_dir())
+    cp.read_campaign(folder)
+    assert snapshot() == before
+    assert sorted(p for p in folder.rglob("*") if p.is_dir()) == dirs_before
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False, width=64))
+def test_decimal_comma_numbers_round_trip(value: float) -> None:
+    text = repr(value).replace(".", ",")
+    assert cp._parse_float(text, ",") == value
+    assert cp._parse_float(repr(value), ".") == value
+
+
+@pytest.mark.parametrize("text", ["nan", "inf", "-Infinity", "1_000", "1.2.3", "", "12,5", "0x10", "1e"])
+def test_not_numbers(text: str) -> None:
+    assert cp._parse_float(text, ".") is None
+
+
+# --------------------------------------------------------------------------------------
+# Bad input: every error names the file, the line and the problem
+# --------------------------------------------------------------------------------------
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text(encoding="utf-8").split("\n")
+
+
+def _set_field(path: Path, line: int, column: str, value: str, delimiter: str = ",") -> None:
+    """Set one cell of a CSV file (``line`` is the 1-based physical line)."""
+    lines = _lines(path)
+    header_line = next(i for i, text in enumerate(lines) if not text.startswith("#"))
+    index = lines[header_line].split(delimiter).index(column)
+    fields = lines[line - 1].split(delimiter)
+    fields[index] = value
+    lines[line - 1] = delimiter.join(fields)
+    path.write_text("\n".join(lines), encoding="utf-8")
+
+
+def _rewrite_columns(path: Path, *, drop: tuple[str, ...] = (), add: dict[str, str] | None = None) -> None:
+    """Drop columns from a ``,`` CSV file and/or add columns (name -> value of every row)."""
+    add = add or {}
+    lines = _lines(path)
+    header_line = next(i for i, text in enumerate(lines) if not text.startswith("#"))
+    header = lines[header_line].split(",")
+    keep = [i for i, c in enumerate(header) if c not in drop]
+    out = []
+    for i, text in enumerate(lines):
+        if text.startswith("#") or not text:
+            out.append(text)
+            continue
+        fields = [text.split(",")[k] for k in keep]
+        fields += list(add) if i == header_line else list(add.values())
+        out.append(",".join(fields))
+    path.write_text("\n".join(out), encoding="utf-8")
+
+
+def _append(path: Path, text: str) -> None:
+    path.write_text(path.read_text(encoding="utf-8") + text + "\n", encoding="utf-8")
+
+
+def _copy_line(path: Path, line: int) -> None:
+    _append(path, _lines(path)[line - 1])
+
+
+def _edit_config(folder: Path, edit) -> None:
+    config = yaml.safe_load((folder / "campaign.yaml").read_text())
+    edit(config)
+    (folder / "campaign.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+
+
+def _rename(folder: Path, old: str, new: str) -> None:
+    for suffix in (".tracker.csv", ".robot.csv"):
+        (folder / f"{old}{suffix}").rename(folder / f"{new}{suffix}")
+
+
+SWEEP = "joints/m2_q4.tracker.csv"
+SWEEP_LOG = "joints/m2_q4.robot.csv"
+
+BAD_INPUTS = {
+    "missing column": (
+        lambda f: _rewrite_columns(f / SWEEP, drop=("z",)),
+        r"joints/m2_q4\.tracker\.csv line 3: missing column 'z'"),
+    "unknown column": (
+        lambda f: _rewrite_columns(f / SWEEP, add={"temp": "20.1"}),
+        r"joints/m2_q4\.tracker\.csv line 3: unknown column 'temp'"),
+    "missing log column": (
+        lambda f: _rewrite_columns(f / "links/m1.robot.csv", drop=("q6",)),
+        r"links/m1\.robot\.csv line 1: missing column 'q6'"),
+    "non-number": (
+        lambda f: _set_field(f / SWEEP, 17, "x", "12.5abc"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a number: '12\.5abc'"),
+    "non-number in log": (
+        lambda f: _set_field(f / SWEEP_LOG, 4, "q4", '"-16,0"'),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a number: '-16,0'"),
+    "decimal comma in log": (
+        lambda f: _set_field(f / SWEEP_LOG, 4, "q4", "-16,0"),
+        r"joints/m2_q4\.robot\.csv line 4: 8 fields, the header on line 1 has 7 \(controller logs use ',' "
+        r"between fields and '\.' as decimal mark\)"),
+    "empty coordinate": (
+        lambda f: _set_field(f / SWEEP, 17, "y", ""),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'y' is empty"),
+    "non-integer pose": (
+        lambda f: _set_field(f / SWEEP, 17, "pose", "5.0"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': not an integer: '5\.0'"),
+    "bad time": (
+        lambda f: _set_field(f / SWEEP, 17, "time", "yesterday"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'time': not an ISO 8601 time: 'yesterday'"),
+    "negative sigma": (
+        lambda f: _set_field(f / SWEEP, 17, "sigma", "-0.01"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'sigma': must be ≥ 0, got '-0\.01'"),
+    "field count": (
+        lambda f: _set_field(f / SWEEP, 17, "x", "1.0,2.0"),
+        r"joints/m2_q4\.tracker\.csv line 17: 8 fields, the header on line 3 has 7"),
+    "pose in tracker not in log": (
+        lambda f: _set_field(f / SWEEP, 17, "pose", "99"),
+        r"joints/m2_q4\.tracker\.csv line 17: pose 99 is not in joints/m2_q4\.robot\.csv"),
+    "log pose never shot": (
+        lambda f: _append(f / SWEEP_LOG, "6,0.0,-20.0,-45.0,-10.0,-45.0,0.0"),
+        r"joints/m2_q4\.robot\.csv line 7: pose 6 was never shot \(not in joints/m2_q4\.tracker\.csv\)"),
+    "duplicate shot": (
+        lambda f: _copy_line(f / SWEEP, 17),
+        r"joints/m2_q4\.tracker\.csv line 19: duplicate shot of target 'N2' at pose 5 \(lines 17 and 19\)"),
+    "duplicate log pose": (
+        lambda f: _copy_line(f / SWEEP_LOG, 3),
+        r"joints/m2_q4\.robot\.csv line 7: duplicate pose 2 \(also on line 3\)"),
+    "unknown target": (
+        lambda f: _set_field(f / SWEEP, 17, "target", "N11"),
+        r"joints/m2_q4\.tracker\.csv line 17: unknown target 'N11' \(nests of m2: N1, N2, N3, N4,"),
+    "nest of the other mechanism": (
+        lambda f: _set_field(f / "links/m1.tracker.csv", 5, "target", "N1"),
+        r"links/m1\.tracker\.csv line 5: unknown target 'N1' \(nests of m1: M1N1,"),
+    "unknown world nest": (
+        lambda f: _set_field(f / "world/nests.tracker.csv", 5, "target", "PW4"),
+        r"world/nests\.tracker\.csv line 5: unknown target 'PW4' \(world nests are PW1, PW2, PW3\)"),
+    "plate spot not matching the glob": (
+        lambda f: _set_field(f / "world/plate.tracker.csv", 6, "target", "PLAT03"),
+        r"world/plate\.tracker\.csv line 6: unknown target 'PLAT03' \(plate spots match 'PLATE\*'\)"),
+    "iso shot of the wrong SMR": (
+        lambda f: _set_field(f / "iso/nominal/s01.tracker.csv", 7, "target", "SMR_BASE"),
+        r"iso/nominal/s01\.tracker\.csv line 7: unknown target 'SMR_BASE' \(.*targets\.tool = 'SMR_TOOL'\)"),
+    "world nest never shot": (
+        lambda f: [_set_field(f / "world/nests.tracker.csv", n, "target", "PW1") for n in (5, 8, 11, 14, 17)],
+        r"world/nests\.tracker\.csv: no shot of world nest 'PW2'"),
+    "bad iso point": (
+        lambda f: _set_field(f / "iso/nominal/s01.robot.csv", 2, "point", "P10"),
+        r"iso/nominal/s01\.robot\.csv line 2: column 'point': 'P10' is not an ISO point"),
+    "empty file": (
+        lambda f: (f / "world/origin.tracker.csv").write_text("# FARO ION\n# nothing measured\n"),
+        r"world/origin\.tracker\.csv: empty file \(no header row\)"),
+    "header only": (
+        lambda f: (f / "world/origin.tracker.csv").write_text("# FARO ION\npose,target,x,y,z\n"),
+        r"world/origin\.tracker\.csv line 2: empty file \(header but no data rows\)"),
+    "unknown campaign.yaml key": (
+        lambda f: _edit_config(f, lambda c: c.update(trackr={"make": "Leica"})),
+        r"campaign\.yaml: unknown key 'trackr' at top level \(did you mean 'tracker'\?\)"),
+    "unknown nested key": (
+        lambda f: _edit_config(f, lambda c: c["tracker_export"].update(delim=";")),
+        r"campaign\.yaml: unknown key 'delim' in tracker_export \(did you mean 'delimiter'\?\)"),
+    "unknown link": (
+        lambda f: _edit_config(f, lambda c: c["nests"]["m2"].update(L15=["N11"])),
+        r"campaign\.yaml: unknown key 'L15' in nests\.m2"),
+    "missing campaign.yaml key": (
+        lambda f: _edit_config(f, lambda c: c.pop("smr_diameter")),
+        r"campaign\.yaml: missing key 'smr_diameter' at top level"),
+    "missing nested key": (
+        lambda f: _edit_config(f, lambda c: c["targets"].pop("tool")),
+        r"campaign\.yaml: missing key 'tool' in targets"),
+    "wrong type": (
+        lambda f: _edit_config(f, lambda c: c.update(smr_diameter="1.5 inch")),
+        r"campaign\.yaml: smr_diameter: expected a number, got '1\.5 inch'"),
+    "numeric serial": (
+        lambda f: _edit_config(f, lambda c: c["tracker"].update(serial=1234)),
+        r"campaign\.yaml: tracker\.serial: expected text, got 1234 \(quote it to keep it as text\)"),
+    "bad unit": (
+        lambda f: _edit_config(f, lambda c: c["units"].update(length="cm")),
+        r"campaign\.yaml: units\.length: 'cm' is not one of mm, m, in"),
+    "two world nests": (
+        lambda f: _edit_config(f, lambda c: c["targets"].update(world=["PW1", "PW2"])),
+        r"campaign\.yaml: targets\.world: expected exactly 3 items, got 2"),
+    "nest on two links": (
+        lambda f: _edit_config(f, lambda c: c["nests"]["m2"]["L24"].append("N1")),
+        r"campaign\.yaml: nests\.m2\.L24: nest 'N1' is already listed under nests\.m2\.L21"),
+    "same delimiter and decimal": (
+        lambda f: _edit_config(f, lambda c: c.update(tracker_export={"delimiter": ",", "decimal": ","})),
+        r"campaign\.yaml: tracker_export: delimiter and decimal mark are both ','"),
+    "duplicate campaign.yaml key": (
+        lambda f: _append(f / "campaign.yaml", "robot: MedRUE"),
+        r"campaign\.yaml line \d+: duplicate key 'robot' \(first on line 1\)"),
+    "missing model file": (
+        lambda f: (f / "nominal.yaml").unlink(),
+        r"campaign\.yaml: model: file 'nominal\.yaml' not found"),
+    "invalid model file": (
+        lambda f: (f / "nominal.yaml").write_text(NOMINAL_YAML.replace("robot: MedRUE\n", "")),
+        r"campaign\.yaml: model 'nominal\.yaml': .*missing key 'robot'"),
+    "bad joint name in a sweep file name": (
+        lambda f: _rename(f, "joints/m2_q4", "joints/m2_q2"),
+        r"joints/m2_q2\.tracker\.csv and joints/m2_q2\.robot\.csv: 'q2' is not a proximal joint of m2 "
+        r"\(expected joints/m2_<q>\[_<tag>\], q = q4 or q5\)"),
+    "unknown mechanism in a sweep file name": (
+        lambda f: _rename(f, "joints/m2_q4", "joints/m3_q4"),
+        r"joints/m3_q4\.tracker\.csv and joints/m3_q4\.robot\.csv: unknown mechanism 'm3'"),
+    "unknown mechanism in a link file name": (
+        lambda f: _rename(f, "links/m1", "links/mech1"),
+        r"links/mech1\.tracker\.csv and links/mech1\.robot\.csv: unknown mechanism 'mech1'"),
+    "missing world file": (
+        lambda f: (f / "world/plate.tracker.csv").unlink(),
+        r"world/plate\.tracker\.csv: missing"),
+    "missing guide log": (
+        lambda f: (f / "world/guide.robot.csv").unlink(),
+        r"world/guide\.tracker\.csv: no matching world/guide\.robot\.csv"),
+    "tracker file without its log": (
+        lambda f: (f / "links/m1.robot.csv").unlink(),
+        r"links/m1\.tracker\.csv: no matching links/m1\.robot\.csv"),
+    "log without its tracker file": (
+        lambda f: (f / "iso/nominal/s01.tracker.csv").unlink(),
+        r"iso/nominal/s01\.robot\.csv: no matching iso/nominal/s01\.tracker\.csv"),
+    "robot log for a tracker-only session": (
+        lambda f: (f / "world/origin.robot.csv").write_text("pose,q1\n"),
+        r"world/origin\.robot\.csv: unexpected file: world/origin is tracker only"),
+    "stray file": (
+        lambda f: (f / "joints/notes.txt").write_text("q4 sweep redone\n"),
+        r"joints/notes\.txt: unknown file in joints/"),
+    "stray csv in world": (
+        lambda f: (f / "world/extra.tracker.csv").write_text("pose,target,x,y,z\n"),
+        r"world/extra\.tracker\.csv: unknown file in world/"),
+    "unknown iso model folder": (
+        lambda f: (f / "iso/nominal").rename(f / "iso/before"),
+        r"iso/before: unknown folder in iso/ \(expected folders nominal and calibrated\)"),
+    "file directly in iso": (
+        lambda f: (f / "iso/s02.tracker.csv").write_text("pose,target,x,y,z\n"),
+        r"iso/s02\.tracker\.csv: unknown file in iso/"),
+}
+
+
+@pytest.mark.parametrize("mutate, message", BAD_INPUTS.values(), ids=BAD_INPUTS.keys())
+def test_bad_input_is_an_error_naming_file_line_and_problem(folder: Path, mutate, message: str) -> None:
+    mutate(folder)
+    with pytest.raises(CampaignError, match=message):
+        cp.read_campaign(folder)
+
+
+def test_error_carries_file_and_line(folder: Path) -> None:
+    _set_field(folder / SWEEP, 17, "x", "abc")
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert (info.value.file, info.value.line) == (SWEEP, 17)
+    assert isinstance(info.value, ValueError)
+
+
+def test_all_problems_are_reported_at_once(folder: Path) -> None:
+    _set_field(folder / SWEEP, 5, "x", "abc")
+    _set_field(folder / SWEEP, 17, "pose", "x")
+    _set_field(folder / "links/m1.tracker.csv", 5, "target", "NOPE")
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert len(info.value.problems) == 3
+    assert re.search(r"joints/m2_q4\.tracker\.csv line 5: .*'abc'", str(info.value))
+    assert re.search(r"joints/m2_q4\.tracker\.csv line 17: .*'pose'", str(info.value))
+    assert re.search(r"links/m1\.tracker\.csv line 5: unknown target 'NOPE'", str(info.value))
+
+
+def test_decimal_point_in_a_decimal_comma_export_is_refused(tmp_path: Path) -> None:
+    folder = make_campaign(tmp_path / "eu", delimiter=";", decimal=",")
+    _set_field(folder / SWEEP, 17, "x", "12.5", delimiter=";")
+    with pytest.raises(CampaignError, match=r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a number: '12\.5'"):
+        cp.read_campaign(folder)
+
+
+def test_read_session_on_a_vanished_file(folder: Path) -> None:
+    config = cp.load_config(folder)
+    ref = next(r for r in cp.discover_sessions(folder) if r.key == "links/m1")
+    (folder / "links/m1.tracker.csv").unlink()
+    with pytest.raises(CampaignError, match=r"links/m1\.tracker\.csv: missing file"):
+        cp.read_session(ref, config)
+
+
+def test_not_a_campaign_folder(tmp_path: Path) -> None:
+    with pytest.raises(CampaignError, match=r"campaign\.yaml: not found in"):
+        cp.load_config(tmp_path)
+
+
+def test_schema_file_is_valid_draft_2020_12() -> None:
+    import jsonschema
+
+    schema = yaml.safe_load(cp.SCHEMA_PATH.read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    assert schema["$schema"].endswith("2020-12/schema")
+
+    def walk(node, where="$"):
+        if isinstance(node, dict):
+            if node.get("type") == "object":
+                assert node.get("additionalProperties") is False, where
+            for key, value in node.items():
+                walk(value, f"{where}.{key}")
+
+    walk(schema)
