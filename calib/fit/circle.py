@@ -235,6 +235,8 @@ def _gauss_newton_polish(centred, centre, normal, radius, e1):
     GN contracts the error by ~(residual / radius) per step, so two or three steps
     reach rounding level.
     """
+    start = (centre, normal, radius, e1)
+    cost0 = _cost(centred, centre, normal, radius)
     for _ in range(_POLISH_STEPS):
         e1, e2 = tangent_basis(normal, e1)
         dn = np.column_stack([e1, e2])
@@ -247,7 +249,15 @@ def _gauss_newton_polish(centred, centre, normal, radius, e1):
         if (max(np.abs(step[:3]).max(), abs(step[5])) <= _POLISH_RTOL * radius
                 and np.abs(step[3:5]).max() <= _POLISH_RTOL):
             break
+    # GN has no step control: on a large-residual problem it could wander off, and
+    # then LM's answer (a true local minimum to ~sqrt(eps)) is the better one.
+    if not _cost(centred, centre, normal, radius) <= cost0 * (1.0 + 1e-9) + 1e-300:
+        centre, normal, radius, e1 = start
     return centre, normal, radius, *tangent_basis(normal, e1)
+
+
+def _cost(centred, centre, normal, radius) -> float:
+    return float(np.sum(circle_residuals(centred, centre, normal, radius) ** 2))
 
 
 def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
@@ -255,7 +265,8 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
 
     Algebraic start (plane by SVD, then Taubin's circle in that plane), then
     Levenberg–Marquardt on the full 3D circle (6 parameters, 2 residuals per point,
-    analytic Jacobian). All work is done on points centred at their centroid, so a
+    analytic Jacobian), then Gauss–Newton steps to converge the parameters to
+    rounding level (LM's cost-based stopping leaves ~1e-9 mm). All work is done on points centred at their centroid, so a
     large offset from the origin costs no accuracy.
 
     Parameters

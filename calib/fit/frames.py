@@ -17,9 +17,9 @@ __all__ = ["frame_from_points"]
 
 
 def _items(mask: np.ndarray) -> str:
-    idx = np.argwhere(mask)
     if mask.ndim == 0:
         return ""
+    idx = np.argwhere(mask)
     shown = [tuple(int(i) for i in row) if len(row) > 1 else int(row[0]) for row in idx[:10]]
     return f" (items {shown}{' …' if len(idx) > 10 else ''})"
 

@@ -67,12 +67,16 @@ class AxisEstimate:
         """Identifies the shared home-frame input (None for tracker-frame fits)."""
         return None if self.home is None else f"{self.session}:{self.frame}"
 
-    def axis_in_tracker(self, vector: Array | None = None, home: Array | None = None) -> Array:
-        """(centre, normal) ``(6,)`` in Φ_L, optionally for perturbed inputs."""
-        v = np.concatenate([self.centre, self.normal]) if vector is None else vector
+    def home_frame(self, home: Array | None = None) -> Array:
+        """(4, 4) frame → Φ_L at the home pose, from the (optionally perturbed) home shots."""
         if self.home is None:
-            return v
-        T = frame_from_points(*(self.home if home is None else home).reshape(3, 3))
+            return np.eye(4)
+        return frame_from_points(*(self.home if home is None else home).reshape(3, 3))
+
+    def axis_in_tracker(self, vector: Array | None = None, T_L_F: Array | None = None) -> Array:
+        """(centre, normal) ``(6,)`` in Φ_L, optionally for a perturbed axis or home frame."""
+        v = np.concatenate([self.centre, self.normal]) if vector is None else vector
+        T = self.home_frame() if T_L_F is None else T_L_F
         return np.concatenate([apply(T, v[:3]), T[:3, :3] @ v[3:]])
 
 
@@ -127,6 +131,8 @@ def home_pose(df: pd.DataFrame, home: Sequence[float], session: str) -> int:
 def _shots(df: pd.DataFrame, names: Sequence[str]) -> tuple[Array, Array]:
     """Poses shot for every one of ``names``, and the shots ``(n_poses, k, 3)`` in pose order."""
     sub = df[df["target"].isin(list(names))]
+    if set(names) - set(sub["target"]):
+        return np.zeros(0, dtype=np.int64), np.zeros((0, len(names), 3))
     wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z"]).dropna()
     poses = wide.index.to_numpy()
     pts = np.stack([wide[[("x", n), ("y", n), ("z", n)]].to_numpy(dtype=float) for n in names], axis=1)

@@ -111,9 +111,11 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     single = []
     for e in ests:
         blocks, covs = one(e)
-        _, C = propagate(lambda b, e=e: _on_plane(T0, *np.split(e.axis_in_tracker(b[0], b[1] if len(b) > 1 else None),
-                                                                2), x_plane),
-                         blocks, covs, [1e-4] * len(blocks))
+        def g(b: Sequence[Array], e: AxisEstimate = e) -> Array:
+            axis = e.axis_in_tracker(b[0], e.home_frame(b[1]) if len(b) > 1 else None)
+            return _on_plane(T0, axis[:3], axis[3:], x_plane)
+
+        _, C = propagate(g, blocks, covs, [1e-4] * len(blocks))
         single.append(C)
     W = [np.linalg.inv(C) for C in single]
     groups = {p: [k for k, e in enumerate(ests) if e.joint == f"{p}{i}"] for p in POINTS}
@@ -123,10 +125,10 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
 
     def f(b: Sequence[Array]) -> Array:
         T = world.T_0_L(b[0])
-        home = dict(zip(home_keys, b[1: 1 + n_h]))
+        frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1: 1 + n_h])}
         out = np.zeros((5, 2))
         for k, e in enumerate(ests):
-            axis = e.axis_in_tracker(b[1 + n_h + k], home.get(e.home_key))
+            axis = e.axis_in_tracker(b[1 + n_h + k], frames.get(e.home_key, np.eye(4)))
             out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
 

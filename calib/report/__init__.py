@@ -1,0 +1,201 @@
+"""The campaign's report (``report.html``) and its Rerun recording (``campaign.rrd``).
+
+Both read the pipeline's results artifacts, never the raw campaign files (only
+``campaign.yaml`` and the nominal model it names). Entry points:
+
+- :func:`calib.report.html.write_report`
+- :func:`calib.report.recording.write_recording`
+
+each ``(out_path, campaign_dir, inputs)`` with ``inputs`` a mapping of input kinds to lists
+of paths (CAMPAIGN.md, "What the pipeline writes"):
+
+========== ==================================================================
+key        paths
+========== ==================================================================
+ingest     ``results/<c>/ingest/<key>.parquet``, one session table each
+world      ``[results/<c>/world.parquet]`` (:meth:`WorldFrame.to_table`)
+axes       ``results/<c>/axes/<key>.parquet`` (:meth:`SessionAxes.to_table`)
+residuals  ``results/<c>/axes/<key>.residuals.parquet``
+joints     ``results/<c>/joints/<m>.parquet`` (:meth:`JointPoints.to_table`)
+estimates  ``results/<c>/joints/<m>.estimates.parquet``
+parameters ``[results/<c>/model/parameters.parquet]``
+iso        ``results/<c>/iso/<model>.parquet``
+model      ``[results/<c>/model/calibrated.yaml]``
+========== ==================================================================
+
+Every kind is optional: what is missing is left out of the report (and said so).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping, Sequence
+
+import pandas as pd
+
+from calib.campaign import load_config, load_nominal
+from calib.identify.axes import SessionAxes
+from calib.identify.joints import JointPoints
+from calib.identify.world import WorldFrame
+from calib.model import Model, load_model
+
+__all__ = ["CampaignResults", "atomic_output", "load_results", "session_order"]
+
+KIND_ORDER = {"world": 0, "joints": 1, "links": 2, "iso": 3}
+
+
+@dataclass
+class CampaignResults:
+    """Everything the report and the recording show, read back from the artifacts.
+
+    Attributes
+    ----------
+    root : the campaign folder; config : campaign.yaml (defaults filled); name : its name.
+    sessions : ingest key (``world/nests``, ``joints/m2_q4``, ``iso/nominal/s01`` …) -> table.
+    world : the world frame, or None.
+    axes : session key -> :class:`SessionAxes` (with its residuals).
+    axes_tables : session key -> the raw axis table (one row per nest estimate).
+    joints : mechanism -> :class:`JointPoints` (with its estimates table).
+    parameters : ``parameters.parquet`` or None.
+    iso : model name -> ISO metrics table (P1 … P9).
+    calibrated : the calibrated model, or None.
+    """
+
+    root: Path
+    config: dict[str, Any]
+    name: str
+    sessions: dict[str, pd.DataFrame] = field(default_factory=dict)
+    world: WorldFrame | None = None
+    axes: dict[str, SessionAxes] = field(default_factory=dict)
+    axes_tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    joints: dict[str, JointPoints] = field(default_factory=dict)
+    parameters: pd.DataFrame | None = None
+    iso: dict[str, pd.DataFrame] = field(default_factory=dict)
+    calibrated: Model | None = None
+
+    def nominal(self) -> Model:
+        """The nominal model named by campaign.yaml."""
+        return load_nominal(self.root, self.config)
+
+    def iso_sessions(self, model: str) -> dict[str, pd.DataFrame]:
+        """Ingested ISO session tables of one model folder (``iso/<model>/…``)."""
+        prefix = f"iso/{model}/"
+        return {k: df for k, df in self.sessions.items() if k.startswith(prefix)}
+
+    def iso_models(self) -> list[str]:
+        """Model names with metrics or ISO sessions: nominal, calibrated, then any other, sorted."""
+        names = set(self.iso) | {k.split("/")[1] for k in self.sessions if k.startswith("iso/") and k.count("/") >= 2}
+        return sorted(names, key=lambda m: ({"nominal": 0, "calibrated": 1}.get(m, 2), m))
+
+
+def session_order(key: str) -> tuple[int, str]:
+    """Sort key: world, joints, links, iso sessions, then by key."""
+    return KIND_ORDER.get(key.split("/")[0], 9), key
+
+
+def _paths(inputs: Mapping[str, Sequence[Path]], kind: str) -> list[Path]:
+    return [Path(p) for p in inputs.get(kind, ()) or ()]
+
+
+def _key_below(path: Path, folder: str, suffix: str = ".parquet") -> str | None:
+    """The path below the last ``folder`` component, without ``suffix`` (None if absent)."""
+    parts = path.parts
+    if folder not in parts[:-1]:
+        return None
+    i = len(parts) - 1 - parts[::-1].index(folder, 1)
+    rel = "/".join(parts[i + 1:])
+    return rel[: -len(suffix)] if rel.endswith(suffix) else rel
+
+
+def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
+    """``x.parquet`` -> ``x.<tag>.parquet``, preferring one listed in ``candidates``."""
+    name = path.name[: -len(".parquet")] if path.name.endswith(".parquet") else path.stem
+    want = path.with_name(f"{name}.{tag}.parquet")
+    for c in candidates:
+        if c == want or (c.name == want.name and c.resolve() == want.resolve()):
+            return c
+    return want if want.is_file() else None
+
+
+def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> CampaignResults:
+    """Read campaign.yaml and every artifact listed in ``inputs``."""
+    root = Path(campaign_dir)
+    config = load_config(root)
+    res = CampaignResults(root, config, str(config["name"]))
+
+    for p in _paths(inputs, "ingest"):
+        df = pd.read_parquet(p)
+        key = _key_below(p, "ingest")
+        if key is None:
+            key = str(df["session"].iloc[0]) if "session" in df.columns and len(df) else p.stem
+        res.sessions[key] = df
+    res.sessions = dict(sorted(res.sessions.items(), key=lambda kv: session_order(kv[0])))
+
+    world = _paths(inputs, "world")
+    if world:
+        res.world = WorldFrame.from_table(pd.read_parquet(world[0]))
+
+    residuals = _paths(inputs, "residuals")
+    for p in _paths(inputs, "axes"):
+        if p.name.endswith(".residuals.parquet"):
+            continue
+        table = pd.read_parquet(p)
+        r = _companion(p, "residuals", residuals)
+        resid = pd.read_parquet(r) if r is not None else pd.DataFrame(
+            columns=["session", "joint", "nest", "frame", "pose", "radial", "axial"])
+        key = _key_below(p, "axes")
+        if key is None or "/" not in key:
+            key = str(table["session"].iloc[0]) if len(table) else p.stem
+        res.axes[key] = SessionAxes.from_tables(table, resid)
+        res.axes_tables[key] = table
+    res.axes = dict(sorted(res.axes.items(), key=lambda kv: session_order(kv[0])))
+    res.axes_tables = {k: res.axes_tables[k] for k in res.axes}
+
+    estimates = _paths(inputs, "estimates")
+    for p in _paths(inputs, "joints"):
+        if p.name.endswith(".estimates.parquet"):
+            continue
+        table = pd.read_parquet(p)
+        e = _companion(p, "estimates", estimates)
+        est = pd.read_parquet(e) if e is not None else pd.DataFrame()
+        jp = JointPoints.from_tables(table, est)
+        res.joints[jp.mechanism] = jp
+    res.joints = dict(sorted(res.joints.items()))
+
+    params = _paths(inputs, "parameters")
+    if params:
+        res.parameters = pd.read_parquet(params[0])
+
+    for p in _paths(inputs, "iso"):
+        df = pd.read_parquet(p)
+        model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
+        res.iso[model] = df
+
+    model = _paths(inputs, "model")
+    if model:
+        res.calibrated = load_model(model[0])
+    return res
+
+
+@contextlib.contextmanager
+def atomic_output(out_path: Path, suffix: str = "") -> Iterator[Path]:
+    """A temporary path beside ``out_path``, renamed onto it if the block succeeds.
+
+    The temporary file is removed if the block raises, so a failed run leaves no partial
+    output behind (and any earlier output untouched).
+    """
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=f".tmp{suffix}", dir=out_path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, out_path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()

@@ -1,0 +1,98 @@
+"""Identification groups 1–4 against the truth of simulated campaigns (issue #2 acceptance)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calib.identify import identify
+from calib.params import names_in_group
+from conftest import SEEDS, Simulated, simulated_seed
+
+DISTAL = {"l_12", "l_14", "l_22", "l_24"}
+
+
+def tolerance(parameter: str, unit: str) -> float:
+    """Issue #2: 0.04 mm (distal lengths 0.10 mm) or 0.01°."""
+    if unit == "deg":
+        return 0.01
+    return 0.10 if parameter in DISTAL else 0.04
+
+
+def assert_within_tolerance(result: Simulated) -> None:
+    t = result.errors()
+    t["tol"] = [tolerance(p, u) for p, u in zip(t["parameter"], t["unit"])]
+    print(t[["parameter", "truth", "identified", "std", "error", "tol"]].to_string())
+    bad = t[t["error"].abs() > t["tol"]]
+    assert bad.empty, f"outside tolerance:\n{bad.to_string()}"
+
+
+def test_fixture_groups_1_to_4_within_tolerance(fixture_result: Simulated) -> None:
+    assert_within_tolerance(fixture_result)
+
+
+@pytest.mark.parametrize("seed", SEEDS[:5])
+def test_random_robot_within_tolerance(seed: int, campaigns_dir: str) -> None:
+    assert_within_tolerance(simulated_seed(seed, campaigns_dir))
+
+
+def test_every_group_1_to_4_parameter_is_identified(fixture_result: Simulated) -> None:
+    t = fixture_result.ident.parameters
+    ident = t[t["group"] < 5]
+    assert len(ident) == 26
+    assert (ident["std"] > 0).all() and np.isfinite(ident["std"]).all()
+    group5 = t[t["group"] == 5]
+    assert (group5["identified"] == group5["nominal"]).all()
+    assert group5["std"].isna().all()
+    assert list(t["parameter"][:6]) == names_in_group(1)
+
+
+def test_uncertainties_are_honest(campaigns_dir: str) -> None:
+    """Over 20 campaigns the share of |error| > 2σ lies in [1 %, 12 %] (4.6 % if Gaussian)."""
+    errors = pd.concat([simulated_seed(s, campaigns_dir).errors() for s in SEEDS])
+    share = float((errors["z"].abs() > 2).mean())
+    rms_z = errors.groupby("parameter")["z"].apply(lambda z: float(np.sqrt(np.mean(z**2))))
+    print(f"share beyond 2σ: {share:.3f} of {len(errors)}\n{rms_z.round(2).to_string()}")
+    assert 0.01 <= share <= 0.12
+    # no parameter's uncertainty is off by more than a factor of two
+    assert rms_z.between(0.5, 2.0).all(), rms_z[~rms_z.between(0.5, 2.0)]
+
+
+def test_short_arc_estimate_counts_little(fixture_result: Simulated) -> None:
+    """D from a q_a sweep (≈22° arc) is weighted far below D from the link session."""
+    est = fixture_result.ident.joints["m2"].estimates
+    d = est[est["joint"] == "D2"]
+    sweep = d[d["session"].str.startswith("joints/")]
+    link = d[d["session"].str.startswith("links/")]
+    assert sweep["arc_deg"].max() < 30 and link["arc_deg"].min() > 60
+    assert sweep["weight"].sum() < link["weight"].sum()
+    assert (sweep["std_z"] > 2 * link["std_z"].max()).all()
+
+
+def test_smr_radius_matters(fixture_result: Simulated) -> None:
+    """Trap 1: forgetting the SMR radius puts the plate surface 19.05 mm too high."""
+    c = fixture_result.campaign
+    wrong = identify(c.sessions, c.config, c.nominal, smr_radius=0.0)
+    right = fixture_result.ident.parameters.set_index("parameter")["identified"]
+    wrong_p = wrong.parameters.set_index("parameter")["identified"]
+    # Φ_0's origin moves along z_0 ≈ z_W by one radius
+    assert wrong_p["z_W"] - right["z_W"] == pytest.approx(c.smr_radius, abs=0.01)
+    assert abs(fixture_result.truth["z_W"] - right["z_W"]) < 0.04
+
+
+def test_lengths_are_between_axes_not_circle_centres(fixture_result: Simulated) -> None:
+    """Trap 2: nests sit 15–60 mm off the mid-plane, so 3D centre distances differ by mm."""
+    axes = fixture_result.ident.axes
+    a_est = [e for e in axes["joints/m2_q4"].estimates if e.joint == "A2"]
+    b_est = [e for e in axes["joints/m2_q5"].estimates if e.joint == "B2"]
+    T = fixture_result.ident.world.T_0_L()
+    pairs = [(T[:3, :3] @ (b.centre - a.centre)) for a in a_est for b in b_est]
+    delta = max(pairs, key=lambda d: abs(d[0]))  # the nests farthest apart along x_0
+    naive = float(np.linalg.norm(delta))
+    truth = fixture_result.truth["l_21"]
+    l21 = fixture_result.ident.parameters.set_index("parameter").loc["l_21", "identified"]
+    assert abs(delta[0]) > 10.0
+    # eq. 36–37 would be off by about Δx² / 2l
+    assert naive - truth == pytest.approx(delta[0] ** 2 / (2 * truth), rel=0.05, abs=0.02)
+    assert abs(l21 - truth) < 0.04 < naive - truth

@@ -1,0 +1,81 @@
+"""On noise-free data the identification is exact: the geometry chain has no bias."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calib.identify import AxisError, JointError, WorldError, identify
+from calib.identify.axes import link_axes, sweep_axes
+from calib.model import load_model
+from calib.simulate import make_scenario, random_truth, simulate_campaign
+from calib.simulate.scenario import DEFAULT_NESTS, DEFAULT_TARGETS, TrackerNoise
+
+CONFIG = {"targets": DEFAULT_TARGETS, "nests": DEFAULT_NESTS}
+QUIET = TrackerNoise(1e-7, 0.0, 1e-7, 0.0)
+
+
+def _sessions(truth, nominal, **overrides) -> dict[str, pd.DataFrame]:
+    sc = make_scenario(truth, 11, **overrides)
+    out = {}
+    for s in simulate_campaign(sc, nominal, iso_sessions=0):
+        df = s.tracker.merge(s.robot, on="pose") if s.robot is not None else s.tracker.assign(
+            **{f"q{k}": np.nan for k in range(1, 7)})
+        out[s.key] = df
+    return out
+
+
+@pytest.fixture(scope="module")
+def quiet(nominal):
+    truth = random_truth(nominal, np.random.default_rng(5))
+    sessions = _sessions(truth, nominal, noise=QUIET, encoder_std=0.0, q1_std=0.0)
+    return truth, sessions
+
+
+def test_noise_free_campaign_recovers_the_truth(quiet, nominal) -> None:
+    truth, sessions = quiet
+    ident = identify(sessions, CONFIG, nominal, 38.1 / 2)
+    t = ident.parameters[ident.parameters["group"] < 5]
+    err = (t["identified"] - [truth[n] for n in t["parameter"]]).abs()
+    print(pd.DataFrame({"parameter": t["parameter"], "error": err}).to_string())
+    assert err.max() < 2e-5
+    assert (t["std"] < 1e-4).all()
+
+
+def test_short_arc_is_refused_with_names(quiet) -> None:
+    _, sessions = quiet
+    df = sessions["joints/m2_q4"]
+    short = df[df["pose"] <= 5]  # 4 steps of 2°: an 8° arc
+    with pytest.raises(AxisError, match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): .*arc.*20"):
+        sweep_axes(short, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"])
+
+
+def test_link_session_without_home_pose(quiet, nominal) -> None:
+    _, sessions = quiet
+    df = sessions["links/m1"]
+    with pytest.raises(AxisError, match=r"links/m1: no home pose"):
+        link_axes(df[df["pose"] != 1], "links/m1", "m1", DEFAULT_NESTS["m1"], nominal.home_vector())
+
+
+def test_missing_nests_are_named(quiet) -> None:
+    _, sessions = quiet
+    df = sessions["joints/m2_q5"]
+    with pytest.raises(AxisError, match=r"joints/m2_q5: no nest traces \['B2'\]"):
+        sweep_axes(df[df["target"] != "N4"], "joints/m2_q5", "m2", "q5", DEFAULT_NESTS["m2"])
+
+
+def test_mechanism_without_link_session(quiet, nominal) -> None:
+    _, sessions = quiet
+    partial = {k: v for k, v in sessions.items() if k != "links/m2"}
+    with pytest.raises(JointError, match=r"mechanism m2: no estimate of \['E2'\]"):
+        identify(partial, CONFIG, nominal, 38.1 / 2)
+
+
+def test_missing_world_session(quiet, nominal) -> None:
+    _, sessions = quiet
+    partial = {k: v for k, v in sessions.items() if k != "world/guide"}
+    with pytest.raises(WorldError, match="campaign has no world/guide session"):
+        identify(partial, CONFIG, nominal, 38.1 / 2)

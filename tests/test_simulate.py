@@ -1,0 +1,108 @@
+"""The campaign simulator: determinism, the fixture, the noise model, backlash, no truth leak."""
+
+from __future__ import annotations
+
+import filecmp
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from calib.campaign import read_campaign
+from calib.kinematics import forward
+from calib.model import load_model
+from calib.simulate import make_scenario, simulate_campaign
+from calib.simulate.__main__ import main as simulate_main
+from calib.simulate.robot import carriage_lag
+from calib.simulate.scenario import TrackerNoise
+from calib.simulate.sessions import link_program, shoot, sweep_program
+from calib.simulate.writer import write_campaign
+from conftest import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_fixture_regenerates_byte_for_byte(tmp_path: Path) -> None:
+    out, truth = tmp_path / "fixture", tmp_path / "truth.yaml"
+    assert simulate_main(["fixture", "--out", str(out), "--truth-out", str(truth)]) == 0
+    assert _digest(out) == _digest(FIXTURE), "raw/fixture is stale: run python -m calib.simulate fixture"
+    assert filecmp.cmp(truth, FIXTURE_TRUTH, shallow=False)
+
+
+def test_same_seed_same_campaign_other_seed_other_noise(tmp_path: Path, nominal) -> None:
+    truth = load_model(FIXTURE_TRUTH)
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+        sc = make_scenario(truth, seed)
+        write_campaign(tmp_path / name, sc, simulate_campaign(sc, nominal, iso_sessions=0), NOMINAL_PATH, "x")
+    assert _digest(tmp_path / "a") == _digest(tmp_path / "b")
+    assert _digest(tmp_path / "a")["world/nests.tracker.csv"] != _digest(tmp_path / "c")["world/nests.tracker.csv"]
+
+
+def test_truth_never_enters_the_campaign_folder() -> None:
+    truth_text = FIXTURE_TRUTH.read_text()
+    for path in FIXTURE.rglob("*"):
+        if path.is_file():
+            text = path.read_text()
+            assert "l_12" not in text and "518.605" not in text and truth_text not in text
+    assert load_model(FIXTURE / "nominal.yaml") == load_model(NOMINAL_PATH)
+
+
+def test_tracker_noise_is_anisotropic_in_spherical_coordinates(nominal) -> None:
+    sc = make_scenario(nominal, 9, noise=TrackerNoise())
+    p_W = np.tile([[100.0, 50.0, 200.0]], (20000, 1))
+    p_L, sigma = shoot(sc, p_W, np.random.default_rng(1))
+    true_L = sc.T_L_W[:3, :3] @ p_W[0] + sc.T_L_W[:3, 3]
+    d = np.linalg.norm(true_L)
+    r = true_L / d
+    dev = p_L - true_L
+    radial = dev @ r
+    transverse = dev - np.outer(radial, r)
+    assert 2000 < d < 4500
+    assert radial.std() == pytest.approx(0.004 + 0.2e-6 * d, rel=0.03)
+    assert np.sqrt((transverse**2).sum(1).mean() / 2) == pytest.approx(0.005 + 1.25e-6 * d, rel=0.03)
+    assert np.allclose(sigma, sigma[0])
+
+
+@pytest.mark.parametrize(
+    "q1, expected",
+    [
+        ([0, 10, 20, 20, 20], [-1, -1, -1, -1, -1]),  # moving +x: lags behind by half the backlash
+        ([0, -10, -10, 5, 5], [-1, 1, 1, -1, -1]),  # the lag follows the last motion
+        ([5, 5, 5], [-1, -1, -1]),  # a static program keeps the homing direction (+x)
+    ],
+)
+def test_carriage_lag(q1: list[float], expected: list[float]) -> None:
+    assert carriage_lag(q1, 0.076).tolist() == pytest.approx([0.038 * e for e in expected])
+
+
+def test_reference_design(nominal) -> None:
+    campaign = read_campaign(FIXTURE)
+    s = campaign.sessions
+    assert s["world/nests"].groupby("target").size().to_dict() == {"PW1": 5, "PW2": 5, "PW3": 5}
+    assert 12 <= len(s["world/plate"]) <= 20 and len(s["world/origin"]) == 5
+    guide = s["world/guide"].sort_values("pose")
+    assert len(guide) == 25 and np.all(np.diff(guide["q1"]) > 0) and np.ptp(guide["q1"]) == 600
+    sweep = s["joints/m2_q4"].drop_duplicates("pose").sort_values("pose")
+    assert np.allclose(np.diff(sweep["q4"]), 2.0) and np.ptp(sweep["q4"]) == pytest.approx(130)
+    assert (sweep[["q1", "q2", "q3", "q5", "q6"]].to_numpy() == np.array(nominal.home_vector())[[0, 1, 2, 4, 5]]).all()
+    assert set(s["joints/m2_q4"]["target"]) == {"N1", "N2", "N3", "N8", "N9", "N10"}
+    assert set(s["joints/m2_q5"]["target"]) == {"N4", "N5", "N6", "N7"}
+    link = s["links/m1"].drop_duplicates("pose")
+    assert len(link) == 51 and s["links/m1"].groupby("pose").size().eq(10).all()
+    # q_a and q_c move mostly in opposite directions, about ±55°
+    da, dc = link["q2"] - nominal.home["q2"], link["q3"] - nominal.home["q3"]
+    assert np.corrcoef(da, dc)[0, 1] < -0.8 and 50 < da.abs().max() < 60
+    assert len(s["iso/nominal/s01"]) == 480 and len(s["iso/calibrated/s01"]) == 480
+
+
+def test_sweeps_stay_assemblable_and_above_the_plate(nominal) -> None:
+    truth = load_model(FIXTURE_TRUTH)
+    for mech, joint in (("m1", "q2"), ("m1", "q3"), ("m2", "q4"), ("m2", "q5")):
+        kin = forward(truth, sweep_program(truth, mech, joint))
+        assert min(p[:, 2].min() for p in kin.points.values()) > 0
+    kin = forward(truth, link_program(np.array(truth.home_vector()), "m1"))
+    assert np.isfinite(kin.points["E1"]).all()
