@@ -7,6 +7,7 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from calib.campaign import read_campaign
@@ -106,3 +107,29 @@ def test_sweeps_stay_assemblable_and_above_the_plate(nominal) -> None:
         assert min(p[:, 2].min() for p in kin.points.values()) > 0
     kin = forward(truth, link_program(np.array(truth.home_vector()), "m1"))
     assert np.isfinite(kin.points["E1"]).all()
+
+
+def test_cli_runs_any_controller_program(tmp_path: Path) -> None:
+    """`run` executes a program on the true robot: the same shots as simulate_program."""
+    from calib.simulate import simulate_program
+    from calib.simulate.writer import format_table
+
+    program = FIXTURE / "iso" / "nominal" / "s01.robot.csv"
+    args = ["run", "--truth", str(FIXTURE_TRUTH), "--seed", "2026", "--program", str(program),
+            "--campaign", str(tmp_path), "--session", "iso/nominal/s01"]
+    assert simulate_main(args) == 0
+    # the fixture's session was run from the same log: the same shots (its clock started later)
+    ran = pd.read_csv(tmp_path / "iso/nominal/s01.tracker.csv", comment="#")
+    fixture = pd.read_csv(FIXTURE / "iso/nominal/s01.tracker.csv", comment="#")
+    pd.testing.assert_frame_equal(ran.drop(columns="time"), fixture.drop(columns="time"))
+
+    sc = make_scenario(load_model(FIXTURE_TRUTH), 2026)
+    direct = simulate_program(sc, pd.read_csv(program), "iso/nominal/s01")
+    assert format_table(direct.tracker) in (tmp_path / "iso/nominal/s01.tracker.csv").read_text()
+
+
+def test_cli_campaign_is_readable(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    assert simulate_main(["campaign", "--truth", str(FIXTURE_TRUTH), "--seed", "5", "--out", str(out)]) == 0
+    campaign = read_campaign(out)
+    assert campaign.name == "c" and len(campaign.sessions) == 11

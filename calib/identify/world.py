@@ -142,8 +142,12 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
     names = ("PW1", "PW2", "PW3")
     missing = [n for n in names if n not in shots.nests]
     if missing:
-        raise WorldError(f"world/nests: no shots of {missing}")
+        raise WorldError(f"world/nests: no shots of {missing} (targets.world in campaign.yaml, in the order PW1, PW2, PW3)")
     nests = [np.asarray(shots.nests[n], dtype=float) for n in names]
+    if len(shots.plate) < 6:
+        raise WorldError(f"world/plate: need at least 6 spots on the plate (CAMPAIGN.md), got {len(shots.plate)}")
+    if len(shots.origin) == 0:
+        raise WorldError("world/origin: no shot of the origin SMR")
     try:
         ref = invert(frame_from_points(nests[2].mean(0), nests[0].mean(0), nests[1].mean(0)))
         plane = fit_plane(shots.plate)
@@ -166,11 +170,10 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
             np.kron(np.eye(len(shots.origin)), S_rep), s2_guide * np.eye(shots.guide.size)]
     vec, cov = propagate(f, blocks, covs, steps=[1e-4] * 4)
     params = dict(zip(WORLD_PARAMS, vec[:6]))
-    cov_deg = cov.copy()
     stats = {"plate_rms": plane.rms, "plate_points": plane.n_points, "guide_rms": line.rms,
              "guide_points": line.n_points, "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)), "noise_dof": dof}
     T_W_L = invert(frame_from_points(nests[2].mean(0), nests[0].mean(0), nests[1].mean(0)))
-    return WorldFrame(T_W_L, params, cov_deg, stats)
+    return WorldFrame(T_W_L, params, cov, stats)
 
 
 def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, object]) -> WorldShots:
@@ -182,7 +185,10 @@ def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, obje
         if key not in sessions:
             raise WorldError(f"campaign has no {key} session")
     nests_df = sessions["world/nests"]
-    nests = {str(n): xyz(g) for n, g in nests_df.groupby("target")}
+    # campaign.yaml's targets.world names PW1, PW2, PW3 in that order
+    names = list(targets["world"])  # type: ignore[call-overload]
+    nests = {role: xyz(nests_df[nests_df["target"] == name]) for role, name in zip(("PW1", "PW2", "PW3"), names)}
+    nests = {role: shots for role, shots in nests.items() if len(shots)}
     guide = sessions["world/guide"].sort_values("pose")
     return WorldShots(nests, xyz(sessions["world/plate"]), xyz(sessions["world/origin"]), xyz(guide),
                       guide["q1"].to_numpy(dtype=float))

@@ -195,6 +195,7 @@ def atomic_output(out_path: Path, suffix: str = "") -> Iterator[Path]:
     tmp_path = Path(tmp)
     try:
         yield tmp_path
+        os.chmod(tmp_path, 0o644)  # mkstemp makes it private; a report is for reading
         os.replace(tmp_path, out_path)
     finally:
         with contextlib.suppress(FileNotFoundError):

@@ -12,6 +12,8 @@ from calib.simulate.scenario import NestSpec, Scenario
 
 Array = NDArray[np.float64]
 
+#: decimals of the controller log; the controller executes what it logs
+LOG_DECIMALS = 6
 #: link -> (proximal joint point, distal joint point) in FK point names, i = mechanism digit
 LINK_ENDS = {"1": ("A", "B"), "2": ("B", "E"), "3": ("C", "D"), "4": ("D", "E")}
 
@@ -46,7 +48,7 @@ def carriage_lag(q1: ArrayLike, backlash: float, start_direction: float = 1.0) -
 
 def execute(scenario: Scenario, q_cmd: ArrayLike, rng: np.random.Generator) -> Execution:
     """Run commanded poses ``q_cmd : (n, 6)`` on the true robot."""
-    q_cmd = np.atleast_2d(np.asarray(q_cmd, dtype=float))
+    q_cmd = np.round(np.atleast_2d(np.asarray(q_cmd, dtype=float)), LOG_DECIMALS)
     q = q_cmd.copy()
     q[:, 0] += carriage_lag(q_cmd[:, 0], scenario.backlash) + rng.normal(0.0, scenario.q1_std, len(q))
     q[:, 1:] += rng.normal(0.0, scenario.encoder_std, (len(q), 5))

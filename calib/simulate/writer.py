@@ -8,12 +8,13 @@ from typing import Iterable, Mapping
 
 import pandas as pd
 
+from calib.simulate.robot import LOG_DECIMALS
 from calib.simulate.scenario import Scenario
 from calib.simulate.sessions import SessionData
 
 #: decimals per column in the exports (0.1 μm for positions, 1e-6 deg/mm for joints)
 DECIMALS = {"x": 4, "y": 4, "z": 4, "sigma": 4, "cmd_x": 4, "cmd_y": 4, "cmd_z": 4,
-            **{f"q{k}": 6 for k in range(1, 7)}}
+            **{f"q{k}": LOG_DECIMALS for k in range(1, 7)}}
 TRACKER_HEADER = ("# Laser tracker export (simulated campaign)\n"
                   "# instrument: FARO ION\n# units: mm\n# air temperature 20.0 C, pressure 1013 hPa\n")
 

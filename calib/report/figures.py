@@ -1,0 +1,171 @@
+"""Plotly figures of the report: fit residuals, the P1 clusters, ISO bars, the ISO box in 3D.
+
+Every text that comes from the campaign (session, nest, model names) is HTML-escaped
+here, because plotly renders its strings as (a subset of) HTML. Lengths are mm in Φ_W,
+except residuals and the P1 cluster spreads, shown in µm to keep the numbers readable.
+"""
+
+from __future__ import annotations
+
+from html import escape
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+import plotly.graph_objects as go
+from numpy.typing import NDArray
+from plotly.subplots import make_subplots
+
+from calib.iso9283 import CORNER_FRACTION, CORNER_SIGNS, POINTS
+
+Array = NDArray[np.float64]
+
+MODEL_COLOURS = {"nominal": "#d62728", "calibrated": "#1f77b4"}
+OTHER_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+           "#bcbd22", "#17becf")
+FONT = dict(family="system-ui, -apple-system, 'Segoe UI', Roboto, Helvetica, Arial, sans-serif", size=12)
+#: plotly.js config of every figure: no logo, no cloud link
+CONFIG = {"displaylogo": False, "responsive": True}
+
+
+def model_label(model: str) -> str:
+    """``nominal`` -> "before (nominal model)", ``calibrated`` -> "after (calibrated model)"."""
+    return {"nominal": "before (nominal model)", "calibrated": "after (calibrated model)"}.get(model, model)
+
+
+def model_colour(model: str, k: int = 0) -> str:
+    return MODEL_COLOURS.get(model, OTHER_COLOURS[k % len(OTHER_COLOURS)])
+
+
+def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
+    fig.update_layout(title=dict(text=title, x=0.0, xanchor="left", font=dict(size=15)), font=FONT,
+                      height=height, margin=dict(l=60, r=20, t=60, b=50), template="plotly_white",
+                      legend=dict(font=dict(size=11)))
+    return fig
+
+
+def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
+    """Circle-fit residuals of one session: radial and axial (µm) against pose, one trace per nest.
+
+    ``residuals``: ``joint, nest, frame, pose, radial, axial`` (mm), as written by the axes stage.
+    """
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.08,
+                        subplot_titles=("radial (in the circle's plane)", "axial (along the axis)"))
+    groups = residuals.groupby(["joint", "nest", "frame"], sort=False)
+    for k, ((joint, nest, frame), g) in enumerate(groups):
+        g = g.sort_values("pose")
+        where = "Φ_L" if str(frame) == "L" else f"frame of {frame}"
+        name = escape(f"{joint} · {nest}")
+        colour = PALETTE[k % len(PALETTE)]
+        hover = escape(f"{joint} · {nest} ({where})") + "<br>pose %{x}<br>%{y:.1f} µm<extra></extra>"
+        for row, col in ((1, "radial"), (2, "axial")):
+            fig.add_trace(go.Scatter(x=g["pose"].to_numpy(), y=1000.0 * g[col].to_numpy(dtype=float),
+                                     mode="lines+markers", marker=dict(size=4, color=colour),
+                                     line=dict(width=1, color=colour), name=name, legendgroup=name,
+                                     showlegend=row == 1, hovertemplate=hover), row=row, col=1)
+    fig.update_yaxes(title_text="radial (µm)", row=1, col=1, zeroline=True)
+    fig.update_yaxes(title_text="axial (µm)", row=2, col=1, zeroline=True)
+    fig.update_xaxes(title_text="pose", row=2, col=1)
+    return _layout(fig, f"Circle-fit residuals: {escape(session)}", height=460)
+
+
+def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
+    """The P1 shots minus their barycentre, coloured by the point they were approached from.
+
+    ``clusters``: :func:`calib.iso9283.p1_approach_clusters` of the model's sessions in Φ_W
+    (``x, y, z`` mm, ``approach``). Shown as x–y and x–z views in µm (the paper's Figure 5).
+    """
+    xyz = clusters[["x", "y", "z"]].to_numpy(dtype=float)
+    d = 1000.0 * (xyz - xyz.mean(axis=0))
+    approach = clusters["approach"].astype(object).where(clusters["approach"].notna(), None)
+    fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.1, subplot_titles=("x–y (top view)", "x–z (side view)"))
+    labels = [p for p in POINTS[1:] if (approach == p).any()]
+    others = sorted({str(a) for a in approach.dropna()} - set(POINTS))
+    for k, label in enumerate([*labels, *others, None]):
+        mask = (approach.isna() if label is None else approach == label).to_numpy()
+        if not mask.any():
+            continue
+        name = "first shot (no predecessor)" if label is None else f"from {escape(label)}"
+        colour = "#7f7f7f" if label is None else PALETTE[k % len(PALETTE)]
+        for col, (a, b) in ((1, (0, 1)), (2, (0, 2))):
+            fig.add_trace(go.Scatter(x=d[mask, a], y=d[mask, b], mode="markers", name=name, legendgroup=name,
+                                     showlegend=col == 1, marker=dict(size=6, color=colour, opacity=0.8),
+                                     hovertemplate=name + "<br>Δ %{x:.1f}, %{y:.1f} µm<extra></extra>"),
+                          row=1, col=col)
+    fig.update_xaxes(title_text="Δx (µm)", row=1, col=1)
+    fig.update_yaxes(title_text="Δy (µm)", row=1, col=1, scaleanchor="x", scaleratio=1)
+    fig.update_xaxes(title_text="Δx (µm)", row=1, col=2)
+    fig.update_yaxes(title_text="Δz (µm)", row=1, col=2, scaleanchor="x2", scaleratio=1)
+    title = f"P1 by approach direction, {escape(model_label(model))}: shots minus the P1 barycentre (n = {len(d)})"
+    return _layout(fig, title, height=440)
+
+
+def iso_bars_figure(iso: Mapping[str, pd.DataFrame]) -> go.Figure:
+    """APA (P1 … P9) and RPA (P2 … P9) per point, one bar per model, log scale (mm)."""
+    fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.08,
+                        subplot_titles=("APA: pose accuracy (mm)", "RPA: relative pose accuracy (mm)"))
+    for k, (model, df) in enumerate(iso.items()):
+        t = df.set_index("point").reindex(list(POINTS))
+        colour = model_colour(model, k)
+        name = escape(model_label(model))
+        for col, metric, points in ((1, "APA", POINTS), (2, "RPA", POINTS[1:])):
+            y = t.loc[list(points), metric].to_numpy(dtype=float)
+            fig.add_trace(go.Bar(x=list(points), y=y, name=name, legendgroup=name, showlegend=col == 1,
+                                 marker_color=colour, text=[f"{v:.3f}" if np.isfinite(v) else "" for v in y],
+                                 textposition="outside", textfont=dict(size=9),
+                                 hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} mm<extra></extra>"),
+                          row=1, col=col)
+    fig.update_layout(barmode="group", bargap=0.25)
+    fig.update_yaxes(type="log", title_text="mm (log scale)", row=1, col=1)
+    fig.update_yaxes(type="log", row=1, col=2)
+    return _layout(fig, "ISO 9283 accuracy per point, before vs after calibration", height=440)
+
+
+def box_corners(commanded: Array) -> Array:
+    """The 8 corners C1 … C8 of the ISO box from the commanded P1 … P9 ``(9, 3)``."""
+    p1 = commanded[0]
+    return p1 + (commanded[1:] - p1) / CORNER_FRACTION
+
+
+def box_edges(corners: Array) -> list[Array]:
+    """The 12 edges of the box with corners C1 … C8 (CORNER_SIGNS order), each ``(2, 3)``."""
+    edges = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if np.sum(CORNER_SIGNS[i] != CORNER_SIGNS[j]) == 1:
+                edges.append(np.stack([corners[i], corners[j]]))
+    return edges
+
+
+def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Figure:
+    """The commanded ISO box and points with each model's measured barycentres, in Φ_W (mm)."""
+    fig = go.Figure()
+    edges = box_edges(box_corners(commanded))
+    ex, ey, ez = ([], [], [])
+    for e in edges:
+        for axis, out in enumerate((ex, ey, ez)):
+            out.extend([e[0, axis], e[1, axis], None])
+    fig.add_trace(go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", line=dict(color="#999", width=2),
+                               name="ISO box (corners C1…C8)", hoverinfo="skip"))
+    fig.add_trace(go.Scatter3d(x=commanded[:, 0], y=commanded[:, 1], z=commanded[:, 2], mode="markers+text",
+                               text=list(POINTS), textposition="top center", name="commanded P1…P9",
+                               marker=dict(size=5, color="#222", symbol="diamond"),
+                               hovertemplate="commanded %{text}<br>%{x:.3f}, %{y:.3f}, %{z:.3f} mm<extra></extra>"))
+    for k, (model, bary) in enumerate(barycentres.items()):
+        name = escape(f"barycentres, {model_label(model)}")
+        err = np.linalg.norm(bary - commanded, axis=1)
+        fig.add_trace(go.Scatter3d(x=bary[:, 0], y=bary[:, 1], z=bary[:, 2], mode="markers", name=name,
+                                   marker=dict(size=5, color=model_colour(model, k)), text=list(POINTS),
+                                   customdata=err,
+                                   hovertemplate=name + "<br>%{text}: %{x:.3f}, %{y:.3f}, %{z:.3f} mm"
+                                   "<br>APA %{customdata:.3f} mm<extra></extra>"))
+        lx, ly, lz = ([], [], [])
+        for a, b in zip(commanded, bary):
+            for axis, out in enumerate((lx, ly, lz)):
+                out.extend([a[axis], b[axis], None])
+        fig.add_trace(go.Scatter3d(x=lx, y=ly, z=lz, mode="lines", showlegend=False, hoverinfo="skip",
+                                   line=dict(color=model_colour(model, k), width=2, dash="dot")))
+    fig.update_layout(scene=dict(xaxis_title="x_W (mm)", yaxis_title="y_W (mm)", zaxis_title="z_W (mm)",
+                                 aspectmode="data"))
+    return _layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)

@@ -1,0 +1,461 @@
+"""``reports/<campaign>/report.html``: one self-contained page that opens offline.
+
+plotly.js is inlined once in the head; every figure is a ``<div>`` plus an inline script
+that draws it. Nothing is fetched: no ``<script src>``, no ``<link>``, no web font, no
+MathJax. Every name taken from the campaign is HTML-escaped.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime, timezone
+from html import escape
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+import plotly.graph_objects as go
+from plotly.offline import get_plotlyjs
+
+from calib.assess import iso_shots_world
+from calib.campaign import LENGTH_TO_MM
+from calib.identify.joints import POINTS as JOINT_POINTS
+from calib.iso9283 import POINTS, p1_approach_clusters
+from calib.params import GROUP_NAMES
+from calib.report import CampaignResults, atomic_output, load_results
+from calib.report import figures as F
+
+#: fit-quality thresholds (issue #3): a short arc, an RMS far above its kind's, an outlier
+MIN_ARC_DEG = 30.0
+RMS_FACTOR = 3.0
+MAX_CHI2 = 9.0
+#: decimals shown per unit
+DECIMALS = {"mm": 3, "deg": 4}
+#: ISO table rows, in the paper's order
+ISO_ROWS = ("APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA", "RPAx", "RPAy", "RPAz")
+#: the paper's figures (MODEL.md), for comparison
+PAPER = {"APA": (5.770, 0.764), "RPA": (3.018, 0.489)}
+
+CSS = """
+:root{--fg:#1d2330;--muted:#6b7280;--line:#e3e6eb;--head:#f4f6f9;--accent:#1f5f99;--warn:#b00020}
+*{box-sizing:border-box}
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Helvetica,Arial,sans-serif;color:var(--fg);
+  margin:0 auto;max-width:1240px;padding:1.5rem 1.5rem 4rem;line-height:1.45;font-size:15px}
+h1{font-size:1.65rem;margin:.2rem 0}
+h2{font-size:1.25rem;border-bottom:2px solid var(--line);padding-bottom:.25rem;margin-top:2.4rem}
+h3{font-size:1.05rem;margin:1.6rem 0 .4rem}
+.sub{color:var(--muted);margin:0 0 1rem}
+nav{background:var(--head);padding:.5rem .9rem;border-radius:6px;font-size:.9rem}
+nav a{margin-right:1.1rem;color:var(--accent);text-decoration:none}
+table{border-collapse:collapse;margin:.4rem 0 1.1rem;font-size:.86rem}
+th,td{padding:.22rem .6rem;border-bottom:1px solid var(--line);text-align:left;vertical-align:top}
+thead th{background:var(--head);font-weight:600;border-bottom:2px solid #cfd5dd}
+th.num,td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+tr.group th{background:#e9f0f8;color:var(--accent);font-weight:600}
+tr.nominal td{color:var(--muted)}
+td.code,span.code{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.85rem}
+.warn{color:var(--warn);font-weight:600}
+.ok{color:#2e7d32}
+.muted{color:var(--muted)}
+.note{color:var(--muted);font-size:.85rem;max-width:60rem}
+.summary{background:#f1f6fb;border-left:4px solid var(--accent);padding:.55rem 1rem;margin:.6rem 0 1rem;
+  font-size:1rem}
+.figure{margin:.4rem 0 1.2rem;border:1px solid var(--line);border-radius:6px;padding:.3rem}
+.scroll{overflow-x:auto}
+"""
+
+
+# --------------------------------------------------------------------------- formatting
+
+
+def _finite(v: object) -> bool:
+    try:
+        return math.isfinite(float(v))  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+
+
+def fmt(v: object, decimals: int = 3, signed: bool = False) -> str:
+    """A number with fixed decimals, "—" for NaN/None."""
+    if not _finite(v):
+        return "—"
+    return f"{float(v):+.{decimals}f}" if signed else f"{float(v):.{decimals}f}"  # type: ignore[arg-type]
+
+
+def fmt_std(v: object, decimals: int) -> str:
+    """A standard uncertainty: ``decimals`` places, or one significant digit if that shows 0."""
+    if not _finite(v):
+        return "—"
+    x = float(v)  # type: ignore[arg-type]
+    if x > 0 and round(x, decimals) == 0:
+        return f"{x:.1g}"
+    return f"{x:.{decimals}f}"
+
+
+def _td(text: str, cls: str = "") -> str:
+    return f'<td class="{cls}">{text}</td>' if cls else f"<td>{text}</td>"
+
+
+def _num(v: object, decimals: int = 3) -> str:
+    return _td(fmt(v, decimals), "num")
+
+
+def _table(head: Sequence[tuple[str, bool]], rows: Iterable[str], cls: str = "") -> str:
+    """``head``: (escaped label, numeric?) per column; ``rows``: ready ``<tr>…</tr>`` strings."""
+    th = "".join(f'<th class="num">{h}</th>' if num else f"<th>{h}</th>" for h, num in head)
+    attr = f' class="{cls}"' if cls else ""
+    return f'<div class="scroll"><table{attr}><thead><tr>{th}</tr></thead><tbody>{"".join(rows)}</tbody></table></div>'
+
+
+def _figure(fig: go.Figure, div_id: str) -> str:
+    body = fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id,
+                       config=F.CONFIG)
+    return f'<div class="figure">{body}</div>'
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _times(df: pd.DataFrame) -> pd.Series:
+    if "time" not in df.columns:
+        return pd.Series([], dtype="datetime64[ns]")
+    t = df["time"].astype(object)
+    t = t[t.notna() & (t.astype(str).str.strip() != "")]
+    parsed = pd.to_datetime(t.astype(str), errors="coerce", format="ISO8601")
+    return parsed.dropna()
+
+
+def _when(t: pd.Series) -> tuple[str, str]:
+    if t.empty:
+        return "—", "—"
+    return escape(t.min().strftime("%Y-%m-%d %H:%M:%S")), escape(t.max().strftime("%Y-%m-%d %H:%M:%S"))
+
+
+def facts_section(res: CampaignResults) -> str:
+    """The campaign's facts and its sessions (shots, poses, dates)."""
+    cfg = res.config
+    tracker = cfg.get("tracker", {}) or {}
+    units = cfg.get("units", {}) or {}
+    length = str(units.get("length", "mm"))
+    times = [t for t in (_times(df) for df in res.sessions.values()) if not t.empty]
+    allt = pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]")
+    first, last = _when(allt)
+    smr = cfg.get("smr_diameter")
+    smr_text = f"{escape(str(smr))} {escape(length)}" if smr is not None else "—"
+    if _finite(smr) and length != "mm" and length in LENGTH_TO_MM:
+        smr_text += f" ({fmt(float(smr) * LENGTH_TO_MM[length], 3)} mm)"
+    n_shots = sum(len(df) for df in res.sessions.values())
+    facts = [
+        ("Campaign", escape(res.name)),
+        ("Robot", escape(str(cfg.get("robot", "")))),
+        ("Laser tracker", " ".join(escape(str(tracker.get(k, ""))) for k in ("make", "model")).strip() or "—"),
+        ("Tracker serial", escape(str(tracker.get("serial", ""))) or "—"),
+        ("SMR diameter", smr_text),
+        ("Units of the raw files", f"length {escape(length)}, angle {escape(str(units.get('angle', 'deg')))}"
+         " (all tables below: mm and degrees)"),
+        ("Nominal model", f'<span class="code">{escape(str(cfg.get("model", "")))}</span>'),
+        ("Measured", f"{first} → {last}"),
+        ("Sessions / shots", f"{len(res.sessions)} sessions, {n_shots} shots"),
+        ("Campaign folder", f'<span class="code">{escape(str(res.root))}</span>'),
+    ]
+    rows = [f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in facts]
+    out = [f'<h2 id="campaign">Campaign</h2><div class="scroll"><table class="facts"><tbody>{"".join(rows)}'
+           "</tbody></table></div>"]
+    srows = []
+    for key, df in res.sessions.items():
+        kind = str(df["kind"].iloc[0]) if "kind" in df.columns and len(df) else key.split("/")[0]
+        t0, t1 = _when(_times(df))
+        poses = df["pose"].nunique() if "pose" in df.columns else 0
+        targets = df["target"].nunique() if "target" in df.columns else 0
+        srows.append(f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
+                     f'<td class="num">{len(df)}</td><td class="num">{poses}</td><td class="num">{targets}</td>'
+                     f"{_td(t0)}{_td(t1)}</tr>")
+    out.append("<h3>Sessions</h3>")
+    if srows:
+        out.append(_table([("Session", False), ("Kind", False), ("Shots", True), ("Poses", True),
+                           ("Targets", True), ("First shot", False), ("Last shot", False)], srows, "sessions"))
+    else:
+        out.append('<p class="muted">No ingested sessions were given.</p>')
+    return "\n".join(out)
+
+
+def parameters_section(res: CampaignResults) -> str:
+    """The paper's Table 4: nominal, identified ± standard uncertainty, difference; by group."""
+    out = ['<h2 id="parameters">Identified parameters</h2>']
+    p = res.parameters
+    if p is None or p.empty:
+        out.append('<p class="muted">No parameter table (model/parameters.parquet) was given.</p>')
+        return "\n".join(out)
+    head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Identified ± u", True),
+            ("Identified − nominal", True), ("Method", False)]
+    rows = []
+    for group, g in p.groupby("group", sort=True):
+        gi = int(group)
+        label = GROUP_NAMES.get(gi, f"group {gi}")
+        suffix = " — nominal, not identified by direct measurement" if gi == 5 else ""
+        rows.append(f'<tr class="group"><th colspan="6">Group {gi}: {escape(label)}{escape(suffix)}</th></tr>')
+        for r in g.itertuples(index=False):
+            unit = str(r.unit)
+            dec = DECIMALS.get(unit, 4)
+            identified = _finite(r.std) and gi != 5
+            name = escape(str(r.parameter))
+            if identified:
+                ident = f"{fmt(r.identified, dec)} ± {fmt_std(r.std, dec)}"
+                diff = fmt(float(r.identified) - float(r.nominal), dec, signed=True)
+                cls = "param-row"
+            else:
+                ident = '<span class="muted">nominal</span>'
+                diff = "—"
+                cls = "param-row nominal"
+            rows.append(f'<tr class="{cls}" id="param-{name}">{_td(name, "code")}{_td(escape(unit))}'
+                        f'{_num(r.nominal, dec)}<td class="num">{ident}</td><td class="num">{diff}</td>'
+                        f'{_td(escape(str(r.method)), "muted")}</tr>')
+    out.append(_table(head, rows, "parameters"))
+    out.append('<p class="note">u is the standard uncertainty (1σ), propagated from the tracker shots through '
+               "every fit and the world frame. Lengths in mm, angles in degrees.</p>")
+    return "\n".join(out)
+
+
+def fit_quality(res: CampaignResults) -> pd.DataFrame:
+    """One row per axis estimate with its weight and χ² in the combination and its warnings.
+
+    Columns: session, joint, nest, frame, n_points, rms, arc_deg, radius, weight, chi2,
+    warnings (list of str; empty when the fit looks fine).
+    """
+    rows = []
+    for key, t in res.axes_tables.items():
+        for r in t.itertuples(index=False):
+            rows.append({"kind": key.split("/")[0], "session": str(r.session), "joint": str(r.joint),
+                         "nest": str(r.nest), "frame": str(r.frame), "n_points": int(r.n_points),
+                         "rms": float(r.rms), "arc_deg": float(r.arc_deg), "radius": float(r.radius)})
+    df = pd.DataFrame(rows, columns=["kind", "session", "joint", "nest", "frame", "n_points", "rms", "arc_deg",
+                                     "radius"])
+    est = [jp.estimates for jp in res.joints.values() if jp.estimates is not None and not jp.estimates.empty]
+    if est and not df.empty:
+        e = pd.concat(est, ignore_index=True)[["session", "joint", "nest", "frame", "weight", "chi2"]]
+        e = e.astype({"session": str, "joint": str, "nest": str, "frame": str})
+        df = df.merge(e, on=["session", "joint", "nest", "frame"], how="left")
+    else:
+        df["weight"] = np.nan
+        df["chi2"] = np.nan
+    median = df.groupby("kind")["rms"].transform("median") if not df.empty else pd.Series(dtype=float)
+    warnings = []
+    for k, r in enumerate(df.itertuples(index=False)):
+        w = []
+        if r.arc_deg < MIN_ARC_DEG:
+            w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°)")
+        m = float(median.iloc[k])
+        if m > 0 and r.rms > RMS_FACTOR * m:
+            w.append(f"RMS {1000 * r.rms:.1f} µm > {RMS_FACTOR:.0f}× the median of its kind ({1000 * m:.1f} µm)")
+        if _finite(r.chi2) and r.chi2 > MAX_CHI2:
+            w.append(f"χ² {r.chi2:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point")
+        warnings.append(w)
+    df["warnings"] = warnings
+    return df.drop(columns="kind")
+
+
+def fits_section(res: CampaignResults) -> str:
+    """World-frame fits, every axis estimate with its quality, the combined joint points, residual plots."""
+    out = ['<h2 id="fits">Fit quality</h2>']
+    if res.world is not None:
+        s = res.world.stats
+        rows = [
+            f'<tr class="world-row"><td>bottom plate: plane</td><td class="num">{int(s.get("plate_points", 0))}</td>'
+            f'{_num(1000 * s.get("plate_rms", np.nan), 1)}<td>normal signed towards the guide SMR</td></tr>',
+            f'<tr class="world-row"><td>linear guide: line</td><td class="num">{int(s.get("guide_points", 0))}</td>'
+            f'{_num(1000 * s.get("guide_rms", np.nan), 1)}<td>direction signed by increasing q1</td></tr>',
+            f'<tr class="world-row"><td>repeated shots (PW1–3, origin)</td>'
+            f'<td class="num">{int(s.get("noise_dof", 0))} dof</td>{_num(1000 * s.get("shot_sigma", np.nan), 1)}'
+            "<td>σ per coordinate, pooled</td></tr>",
+        ]
+        out.append("<h3>World frame (group 1)</h3>")
+        out.append(_table([("Fit", False), ("Points", True), ("RMS (µm)", True), ("Note", False)], rows, "world"))
+    q = fit_quality(res)
+    if q.empty:
+        out.append('<p class="muted">No circle fits (axes/*.parquet) were given.</p>')
+    else:
+        n_warn = int(sum(bool(w) for w in q["warnings"]))
+        sessions = q["session"].nunique()
+        flag = (f'<span class="warn">{n_warn} WARNING{"S" if n_warn != 1 else ""}</span>' if n_warn
+                else '<span class="ok">no warnings</span>')
+        out.append("<h3>Circle fits: one joint-axis estimate per nest</h3>")
+        out.append(f'<p class="summary">{len(q)} axis estimates from {sessions} sessions: {flag}. '
+                   f"A fit is flagged when its arc is under {MIN_ARC_DEG:.0f}°, its RMS over {RMS_FACTOR:.0f}× the "
+                   f"median RMS of its kind (sweeps, link sessions), or its χ² against the combined joint point "
+                   f"over {MAX_CHI2:.0f}.</p>")
+        head = [("Session", False), ("Joint", False), ("Nest", False), ("Frame", False), ("Points", True),
+                ("RMS (µm)", True), ("Arc (°)", True), ("Radius (mm)", True), ("Weight (%)", True), ("χ²", True),
+                ("Quality", False)]
+        rows = []
+        for r in q.itertuples(index=False):
+            frame = "Φ_L" if r.frame == "L" else escape(r.frame)
+            status = ('<span class="warn">WARNING: ' + escape("; ".join(r.warnings)) + "</span>" if r.warnings
+                      else '<span class="ok">ok</span>')
+            cls = "fit-row warn-row" if r.warnings else "fit-row"
+            rows.append(f'<tr class="{cls}">{_td(escape(r.session), "code")}{_td(escape(r.joint))}'
+                        f'{_td(escape(r.nest), "code")}{_td(frame)}<td class="num">{r.n_points}</td>'
+                        f"{_num(1000 * r.rms, 1)}{_num(r.arc_deg, 1)}{_num(r.radius, 3)}"
+                        f"{_num(100 * r.weight if _finite(r.weight) else np.nan, 1)}{_num(r.chi2, 2)}"
+                        f"{_td(status)}</tr>")
+        out.append(_table(head, rows, "fits"))
+        out.append('<p class="note">Weight: the estimate\'s share of the information on its joint point when the '
+                   "estimates of one point are combined by their covariances; a short arc counts for little. "
+                   "Frame Φ_L: fitted in the tracker frame (sweeps); otherwise in the frame of the named "
+                   "link's three nests (link sessions).</p>")
+    if res.joints:
+        out.append("<h3>Combined joint points at home (Φ_0, mechanism plane)</h3>")
+        head = [("Mechanism", False), ("Point", False), ("x_0 plane (mm)", True), ("y_0 (mm)", True),
+                ("z_0 (mm)", True), ("u(y) (mm)", True), ("u(z) (mm)", True), ("Estimates", True)]
+        rows = []
+        for m, jp in res.joints.items():
+            sd = np.sqrt(np.diag(jp.cov)).reshape(5, 2)
+            for k, p in enumerate(JOINT_POINTS):
+                label = f"{p}{m[1:]}"
+                n = int((jp.estimates["joint"] == label).sum()) if "joint" in jp.estimates else 0
+                rows.append(f'<tr class="joint-row">{_td(escape(m))}{_td(escape(label))}{_num(jp.x_plane, 3)}'
+                            f"{_num(jp.yz[k, 0], 3)}{_num(jp.yz[k, 1], 3)}<td class=\"num\">{fmt_std(sd[k, 0], 3)}"
+                            f'</td><td class="num">{fmt_std(sd[k, 1], 3)}</td><td class="num">{n}</td></tr>')
+        out.append(_table(head, rows, "joints"))
+    figs = []
+    for k, (key, axes) in enumerate(res.axes.items()):
+        r = axes.residuals
+        if r is not None and not r.empty:
+            figs.append(_figure(F.residual_figure(key, r), f"fig-residuals-{k}"))
+    if figs:
+        out.append("<h3>Circle-fit residuals per nest</h3>")
+        out.append('<p class="note">Radial: distance from the fitted circle in its plane; axial: distance from '
+                   "that plane. Click a legend entry to hide a nest, double-click to isolate it.</p>")
+        out.extend(figs)
+    return "\n".join(out)
+
+
+def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
+    def mx(df: pd.DataFrame, col: str) -> float:
+        v = df[col].to_numpy(dtype=float)
+        return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
+
+    if "nominal" in iso and "calibrated" in iso:
+        parts = []
+        for metric in ("APA", "RPA", "RP"):
+            b, a = mx(iso["nominal"], metric), mx(iso["calibrated"], metric)
+            factor = f"{b / a:.1f}× better" if _finite(b) and _finite(a) and a > 0 else "—"
+            parts.append(f'<span class="iso-{metric.lower()}">max {metric} {fmt(b)} mm → {fmt(a)} mm '
+                         f"({factor})</span>")
+        paper = ", ".join(f"max {m} {b:.3f} → {a:.3f} mm" for m, (b, a) in PAPER.items())
+        return (f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.</p>'
+                f'<p class="note">The paper reports {paper}. Its "before" figures depend on geometry it does not '
+                "give (MODEL.md): compare the after-calibration figures.</p>")
+    parts = []
+    for model, df in iso.items():
+        parts.append(f"{escape(F.model_label(model))}: max APA {fmt(mx(df, 'APA'))} mm, "
+                     f"max RPA {fmt(mx(df, 'RPA'))} mm, max RP {fmt(mx(df, 'RP'))} mm")
+    missing = [m for m in ("nominal", "calibrated") if m not in iso]
+    note = f" (no {' and no '.join(missing)} ISO assessment, so no improvement factor)" if missing else ""
+    return f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.</p>'
+
+
+def _iso_table(model: str, df: pd.DataFrame) -> str:
+    t = df.set_index("point").reindex(list(POINTS))
+    head = [("mm", False), *[(p, True) for p in POINTS]]
+    rows = ['<tr class="iso-n"><th>n (shots)</th>' + "".join(
+        f'<td class="num">{int(v) if _finite(v) else "—"}</td>' for v in t["n"]) + "</tr>"]
+    for metric in ISO_ROWS:
+        cls = "iso-row" + (" main" if metric in ("APA", "RP", "RPA") else "")
+        label = f"<b>{metric}</b>" if metric in ("APA", "RP", "RPA") else metric
+        rows.append(f'<tr class="{cls}" data-metric="{metric}"><th>{label}</th>'
+                    + "".join(_num(v, 3) for v in t[metric]) + "</tr>")
+    return _table(head, rows, f"iso iso-{escape(model)}")
+
+
+def iso_section(res: CampaignResults) -> str:
+    """The ISO 9283 tables (paper Tables 1, 2, 5), the summary, and the ISO plots."""
+    out = ['<h2 id="iso">ISO 9283 pose accuracy and repeatability</h2>']
+    iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
+    if not iso:
+        out.append('<p class="muted">No ISO assessment (iso/*.parquet) was given.</p>')
+    else:
+        out.append(_summary_line(iso))
+        for model, df in iso.items():
+            sessions = sorted(res.iso_sessions(model))
+            src = f" — sessions {', '.join(escape(s) for s in sessions)}" if sessions else ""
+            out.append(f"<h3>{escape(F.model_label(model).capitalize())}{src}</h3>")
+            out.append(_iso_table(model, df))
+        out.append('<p class="note">APA: distance of the barycentre from the commanded point; RP: repeatability '
+                   "(mean + 3 std of the distances to the barycentre); RPA: relative accuracy of the step from "
+                   "P1 (none for P1 itself). Per-axis columns use the absolute coordinate differences.</p>")
+        out.append(_figure(F.iso_bars_figure(iso), "fig-iso-bars"))
+
+    shots = {}
+    if res.world is not None:
+        for model in res.iso_models():
+            sessions = res.iso_sessions(model)
+            if sessions:
+                shots[model] = iso_shots_world(res.world, sessions)
+    for k, (model, df) in enumerate(shots.items()):
+        try:
+            clusters = p1_approach_clusters(df)
+        except ValueError:
+            continue
+        if len(clusters):
+            if k == 0:
+                out.append("<h3>P1 by approach direction</h3>")
+            out.append(_figure(F.p1_cluster_figure(model, clusters), f"fig-p1-{k}"))
+    if shots:
+        commanded = None
+        bary = {}
+        for model, df in shots.items():
+            g = df.groupby("point")
+            if commanded is None and {"cmd_x", "cmd_y", "cmd_z"} <= set(df.columns):
+                commanded = g[["cmd_x", "cmd_y", "cmd_z"]].first().reindex(list(POINTS)).to_numpy(dtype=float)
+            bary[model] = g[["x", "y", "z"]].mean().reindex(list(POINTS)).to_numpy(dtype=float)
+        if commanded is not None and np.isfinite(commanded).all():
+            out.append("<h3>Commanded box and measured barycentres</h3>")
+            out.append(_figure(F.iso_box_figure(commanded, bary), "fig-iso-box"))
+    return "\n".join(out)
+
+
+def render_report(res: CampaignResults) -> str:
+    """The whole page."""
+    created = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    sections = [facts_section(res), parameters_section(res), fits_section(res), iso_section(res)]
+    nav = "".join(f'<a href="#{a}">{t}</a>' for a, t in (("campaign", "Campaign"), ("parameters", "Parameters"),
+                                                         ("fits", "Fit quality"), ("iso", "ISO 9283")))
+    model = ""
+    if res.calibrated is not None:
+        model = f' Calibrated model: <span class="code">{escape(Path(res.calibrated.source).name)}</span>.'
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>{escape(res.name)}: MedRUE calibration report</title>
+<style>{CSS}</style>
+<script>window.PlotlyConfig = {{MathJaxConfig: 'local'}};</script>
+<script>{get_plotlyjs()}</script>
+</head>
+<body>
+<h1>Calibration report: {escape(res.name)}</h1>
+<p class="sub">{escape(str(res.config.get("robot", "")))} kinematic calibration by direct measurement with a laser
+tracker. Generated {created}.{model}</p>
+<nav>{nav}</nav>
+{chr(10).join(sections)}
+<p class="note">Units: lengths in mm and angles in degrees throughout (fit residuals and cluster spreads
+in µm); coordinates in the world frame Φ_W unless a table says otherwise.</p>
+</body>
+</html>
+"""
+
+
+def write_report(out_path: Path, campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> None:
+    """Write ``report.html`` for a campaign from its results artifacts (atomically).
+
+    Parameters
+    ----------
+    out_path : the HTML file to write (``reports/<campaign>/report.html``).
+    campaign_dir : the campaign folder (for campaign.yaml).
+    inputs : artifact kind -> paths (see :mod:`calib.report`).
+    """
+    text = render_report(load_results(Path(campaign_dir), inputs))
+    with atomic_output(Path(out_path)) as tmp:
+        tmp.write_text(text, encoding="utf-8")
