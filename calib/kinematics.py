@@ -172,7 +172,7 @@ def forward(model: Model, q: ArrayLike, labels: Sequence[object] | None = None) 
     return Kinematics(pts, R, p_w, p_S, q_de1)
 
 
-def _intersect(P: Array, r1: float, Q: Array, r2: float) -> tuple[Array, Array]:
+def _intersect(P: Array, r1: float, Q: Array, r2: float) -> tuple[Array, NDArray[np.bool_]]:
     """Circle intersection in the y_0 z_0 plane, on the positive side of P→Q.
 
     Returns the point X with |X − P| = r1, |X − Q| = r2 and cross(Q − P, X − P) > 0, and a
@@ -220,7 +220,7 @@ def inverse(
     F1 = p_w - np.array([v["d_fw"], 0.0, 0.0])
     q = np.empty((len(p_W), 6))
     q[:, 0] = F1[:, 0] - v["d_f1"] - v["dq1"]
-    q_de1 = None
+    q_de1 = np.zeros(len(p_W))
     for mech in MECHANISMS:
         i = mech[1]
         ja, jc = PROXIMAL[mech]

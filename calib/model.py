@@ -75,7 +75,7 @@ class Model:
             "tool": {"q1_offset": 0.0, "q6_offset": 0.0, "d_fw": 0.0, "smr": [0.0, 0.0, 0.0]},
         }
         for spec in PARAMETERS:
-            node = out
+            node: Any = out
             for key in spec.path[:-1]:
                 node = node[key]
             node[spec.path[-1]] = self.values[spec.name]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -128,7 +128,7 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
         frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1: 1 + n_h])}
         out = np.zeros((5, 2))
         for k, e in enumerate(ests):
-            axis = e.axis_in_tracker(b[1 + n_h + k], frames.get(e.home_key, np.eye(4)))
+            axis = e.axis_in_tracker(b[1 + n_h + k], frames[e.home_key] if e.home_key else np.eye(4))
             out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
 

@@ -32,7 +32,7 @@ def jacobian(f: Callable[[Sequence[Array]], Array], blocks: Sequence[Array], k: 
 def propagate(
     f: Callable[[Sequence[Array]], Array],
     blocks: Sequence[Array],
-    covs: Sequence[Array],
+    covs: Sequence[NDArray[np.floating]],
     steps: Sequence[float],
 ) -> tuple[Array, Array]:
     """Value and covariance of ``f(blocks)`` for mutually independent input blocks.

@@ -165,8 +165,8 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
         return _frame_vector(ref, ns, b[1].reshape(-1, 3), b[2].reshape(-1, 3), b[3].reshape(-1, 3),
                              shots.guide_q1, smr_radius)
 
-    blocks = [np.concatenate(nests).ravel(), shots.plate.ravel(), shots.origin.ravel(), shots.guide.ravel()]
-    covs = [np.kron(np.eye(sum(len(n) for n in nests)), S_rep), s2_plate * np.eye(shots.plate.size),
+    blocks: list[Array] = [np.concatenate(nests).ravel(), shots.plate.ravel(), shots.origin.ravel(), shots.guide.ravel()]
+    covs: list[NDArray[np.floating]] = [np.kron(np.eye(sum(len(n) for n in nests)), S_rep), s2_plate * np.eye(shots.plate.size),
             np.kron(np.eye(len(shots.origin)), S_rep), s2_guide * np.eye(shots.guide.size)]
     vec, cov = propagate(f, blocks, covs, steps=[1e-4] * 4)
     params = dict(zip(WORLD_PARAMS, vec[:6]))

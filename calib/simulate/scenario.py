@@ -130,7 +130,7 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
     rng = np.random.default_rng([seed, 0])
     iso = overrides.get("iso", DEFAULT_ISO)
     layout = overrides.get("layout", DEFAULT_NESTS)
-    T_L_W = _tracker_pose(rng, np.asarray(iso["centre"], dtype=float))  # type: ignore[index]
+    T_L_W = _tracker_pose(rng, np.asarray(iso["centre"], dtype=np.float64))  # type: ignore[index]
     smr_r = float(overrides.get("smr_diameter", 38.1)) / 2  # type: ignore[arg-type]
     world_nests = {
         "PW3": np.zeros(3),

@@ -53,7 +53,7 @@ def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator) -> tuple[Arr
     return noisy, sigma
 
 
-def _tracker_table(scenario: Scenario, pose: Array, target: list[str], p_W: Array,
+def _tracker_table(scenario: Scenario, pose: NDArray[np.integer], target: list[str], p_W: Array,
                    rng: np.random.Generator, start: datetime) -> pd.DataFrame:
     p_L, sigma = shoot(scenario, p_W, rng)
     times = [(start + timedelta(seconds=4 * k)).isoformat() for k in range(len(pose))]
