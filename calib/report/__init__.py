@@ -20,7 +20,7 @@ joints     ``results/<c>/joints/<m>.parquet`` (:meth:`JointPoints.to_table`)
 estimates  ``results/<c>/joints/<m>.estimates.parquet``
 parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
-model      ``[results/<c>/model/calibrated.yaml]``
+model      ``[results/<c>/model/calibrated.yaml]`` (other, non-YAML files are ignored)
 ========== ==================================================================
 
 Every kind is optional: what is missing is left out of the report (and said so).
@@ -31,9 +31,10 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any
 
 import pandas as pd
 
@@ -108,7 +109,7 @@ def _key_below(path: Path, folder: str, suffix: str = ".parquet") -> str | None:
         return None
     i = len(parts) - 1 - parts[::-1].index(folder, 1)
     rel = "/".join(parts[i + 1:])
-    return rel[: -len(suffix)] if rel.endswith(suffix) else rel
+    return rel.removesuffix(suffix)
 
 
 def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
@@ -124,6 +125,8 @@ def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
 def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> CampaignResults:
     """Read campaign.yaml and every artifact listed in ``inputs``."""
     root = Path(campaign_dir)
+    if root.is_file():  # campaign.yaml itself
+        root = root.parent
     config = load_config(root)
     res = CampaignResults(root, config, str(config["name"]))
 
@@ -175,9 +178,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
         res.iso[model] = df
 
-    model = _paths(inputs, "model")
-    if model:
-        res.calibrated = load_model(model[0])
+    # the workflow may list the calibrated ISO program beside the model file: take the YAML
+    model_files = [p for p in _paths(inputs, "model") if p.suffix.lower() in (".yaml", ".yml")]
+    if model_files:
+        res.calibrated = load_model(model_files[0])
     return res
 
 

@@ -7,8 +7,8 @@ except residuals and the P1 cluster spreads, shown in µm to keep the numbers re
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from html import escape
-from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -24,9 +24,9 @@ MODEL_COLOURS = {"nominal": "#d62728", "calibrated": "#1f77b4"}
 OTHER_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
            "#bcbd22", "#17becf")
-FONT = dict(family="system-ui, -apple-system, 'Segoe UI', Roboto, Helvetica, Arial, sans-serif", size=12)
-#: plotly.js config of every figure: no logo, no cloud link
-CONFIG = {"displaylogo": False, "responsive": True}
+FONT = {"family": "system-ui, -apple-system, 'Segoe UI', Roboto, Helvetica, Arial, sans-serif", "size": 12}
+#: plotly.js config of every figure: no logo, no "Share chart" upload to Plotly Cloud
+CONFIG = {"displaylogo": False, "showSendToCloud": False, "responsive": True}
 
 
 def model_label(model: str) -> str:
@@ -39,9 +39,9 @@ def model_colour(model: str, k: int = 0) -> str:
 
 
 def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
-    fig.update_layout(title=dict(text=title, x=0.0, xanchor="left", font=dict(size=15)), font=FONT,
-                      height=height, margin=dict(l=60, r=20, t=60, b=50), template="plotly_white",
-                      legend=dict(font=dict(size=11)))
+    fig.update_layout(title={"text": title, "x": 0.0, "xanchor": "left", "font": {"size": 15}}, font=FONT,
+                      height=height, margin={"l": 60, "r": 20, "t": 60, "b": 50}, template="plotly_white",
+                      legend={"font": {"size": 11}})
     return fig
 
 
@@ -61,8 +61,8 @@ def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
         hover = escape(f"{joint} · {nest} ({where})") + "<br>pose %{x}<br>%{y:.1f} µm<extra></extra>"
         for row, col in ((1, "radial"), (2, "axial")):
             fig.add_trace(go.Scatter(x=g["pose"].to_numpy(), y=1000.0 * g[col].to_numpy(dtype=float),
-                                     mode="lines+markers", marker=dict(size=4, color=colour),
-                                     line=dict(width=1, color=colour), name=name, legendgroup=name,
+                                     mode="lines+markers", marker={"size": 4, "color": colour},
+                                     line={"width": 1, "color": colour}, name=name, legendgroup=name,
                                      showlegend=row == 1, hovertemplate=hover), row=row, col=1)
     fig.update_yaxes(title_text="radial (µm)", row=1, col=1, zeroline=True)
     fig.update_yaxes(title_text="axial (µm)", row=2, col=1, zeroline=True)
@@ -90,7 +90,7 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
         colour = "#7f7f7f" if label is None else PALETTE[k % len(PALETTE)]
         for col, (a, b) in ((1, (0, 1)), (2, (0, 2))):
             fig.add_trace(go.Scatter(x=d[mask, a], y=d[mask, b], mode="markers", name=name, legendgroup=name,
-                                     showlegend=col == 1, marker=dict(size=6, color=colour, opacity=0.8),
+                                     showlegend=col == 1, marker={"size": 6, "color": colour, "opacity": 0.8},
                                      hovertemplate=name + "<br>Δ %{x:.1f}, %{y:.1f} µm<extra></extra>"),
                           row=1, col=col)
     fig.update_xaxes(title_text="Δx (µm)", row=1, col=1)
@@ -113,7 +113,7 @@ def iso_bars_figure(iso: Mapping[str, pd.DataFrame]) -> go.Figure:
             y = t.loc[list(points), metric].to_numpy(dtype=float)
             fig.add_trace(go.Bar(x=list(points), y=y, name=name, legendgroup=name, showlegend=col == 1,
                                  marker_color=colour, text=[f"{v:.3f}" if np.isfinite(v) else "" for v in y],
-                                 textposition="outside", textfont=dict(size=9),
+                                 textposition="outside", textfont={"size": 9},
                                  hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} mm<extra></extra>"),
                           row=1, col=col)
     fig.update_layout(barmode="group", bargap=0.25)
@@ -142,30 +142,34 @@ def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Fig
     """The commanded ISO box and points with each model's measured barycentres, in Φ_W (mm)."""
     fig = go.Figure()
     edges = box_edges(box_corners(commanded))
-    ex, ey, ez = ([], [], [])
+    ex: list[float | None] = []
+    ey: list[float | None] = []
+    ez: list[float | None] = []
     for e in edges:
         for axis, out in enumerate((ex, ey, ez)):
             out.extend([e[0, axis], e[1, axis], None])
-    fig.add_trace(go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", line=dict(color="#999", width=2),
+    fig.add_trace(go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", line={"color": "#999", "width": 2},
                                name="ISO box (corners C1…C8)", hoverinfo="skip"))
     fig.add_trace(go.Scatter3d(x=commanded[:, 0], y=commanded[:, 1], z=commanded[:, 2], mode="markers+text",
                                text=list(POINTS), textposition="top center", name="commanded P1…P9",
-                               marker=dict(size=5, color="#222", symbol="diamond"),
+                               marker={"size": 6, "color": "#222", "symbol": "diamond-open"},
                                hovertemplate="commanded %{text}<br>%{x:.3f}, %{y:.3f}, %{z:.3f} mm<extra></extra>"))
     for k, (model, bary) in enumerate(barycentres.items()):
         name = escape(f"barycentres, {model_label(model)}")
         err = np.linalg.norm(bary - commanded, axis=1)
         fig.add_trace(go.Scatter3d(x=bary[:, 0], y=bary[:, 1], z=bary[:, 2], mode="markers", name=name,
-                                   marker=dict(size=5, color=model_colour(model, k)), text=list(POINTS),
+                                   marker={"size": 5, "color": model_colour(model, k)}, text=list(POINTS),
                                    customdata=err,
                                    hovertemplate=name + "<br>%{text}: %{x:.3f}, %{y:.3f}, %{z:.3f} mm"
                                    "<br>APA %{customdata:.3f} mm<extra></extra>"))
-        lx, ly, lz = ([], [], [])
+        lx: list[float | None] = []
+        ly: list[float | None] = []
+        lz: list[float | None] = []
         for a, b in zip(commanded, bary):
             for axis, out in enumerate((lx, ly, lz)):
                 out.extend([a[axis], b[axis], None])
         fig.add_trace(go.Scatter3d(x=lx, y=ly, z=lz, mode="lines", showlegend=False, hoverinfo="skip",
-                                   line=dict(color=model_colour(model, k), width=2, dash="dot")))
-    fig.update_layout(scene=dict(xaxis_title="x_W (mm)", yaxis_title="y_W (mm)", zaxis_title="z_W (mm)",
-                                 aspectmode="data"))
+                                   line={"color": model_colour(model, k), "width": 2, "dash": "dot"}))
+    fig.update_layout(scene={"xaxis_title": "x_W (mm)", "yaxis_title": "y_W (mm)", "zaxis_title": "z_W (mm)",
+                             "aspectmode": "data", "camera": {"eye": {"x": 1.3, "y": -1.9, "z": 1.2}}})
     return _layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)

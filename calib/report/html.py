@@ -8,10 +8,10 @@ MathJax. Every name taken from the campaign is HTML-escaped.
 from __future__ import annotations
 
 import math
-from datetime import datetime, timezone
+from collections.abc import Iterable, Mapping, Sequence
+from datetime import UTC, datetime
 from html import escape
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -117,19 +117,34 @@ def _figure(fig: go.Figure, div_id: str) -> str:
 # --------------------------------------------------------------------------- sections
 
 
-def _times(df: pd.DataFrame) -> pd.Series:
+def _times(df: pd.DataFrame, utc: bool = False) -> pd.Series:
+    """The session's shot times (``time`` column, ISO 8601), unparsable and empty ones left out."""
     if "time" not in df.columns:
         return pd.Series([], dtype="datetime64[ns]")
     t = df["time"].astype(object)
-    t = t[t.notna() & (t.astype(str).str.strip() != "")]
-    parsed = pd.to_datetime(t.astype(str), errors="coerce", format="ISO8601")
+    t = t[t.notna()].astype(str).str.strip()
+    t = t[t != ""]
+    try:
+        parsed = pd.to_datetime(t, errors="coerce", format="ISO8601", utc=utc)
+    except (ValueError, TypeError):  # mixed UTC offsets
+        parsed = pd.to_datetime(t, errors="coerce", format="ISO8601", utc=True)
     return parsed.dropna()
+
+
+def _session_times(res: CampaignResults) -> dict[str, pd.Series]:
+    """Shot times per session; all in UTC as soon as one session's times carry an offset."""
+    times = {k: _times(df) for k, df in res.sessions.items()}
+    if any(getattr(t.dt, "tz", None) is not None for t in times.values() if len(t)):
+        times = {k: _times(df, utc=True) for k, df in res.sessions.items()}
+    return times
 
 
 def _when(t: pd.Series) -> tuple[str, str]:
     if t.empty:
         return "—", "—"
-    return escape(t.min().strftime("%Y-%m-%d %H:%M:%S")), escape(t.max().strftime("%Y-%m-%d %H:%M:%S"))
+    zone = " UTC" if getattr(t.dt, "tz", None) is not None else ""
+    return (escape(t.min().strftime("%Y-%m-%d %H:%M:%S") + zone),
+            escape(t.max().strftime("%Y-%m-%d %H:%M:%S") + zone))
 
 
 def facts_section(res: CampaignResults) -> str:
@@ -138,34 +153,36 @@ def facts_section(res: CampaignResults) -> str:
     tracker = cfg.get("tracker", {}) or {}
     units = cfg.get("units", {}) or {}
     length = str(units.get("length", "mm"))
-    times = [t for t in (_times(df) for df in res.sessions.values()) if not t.empty]
+    session_times = _session_times(res)
+    times = [t for t in session_times.values() if not t.empty]
     allt = pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]")
     first, last = _when(allt)
     smr = cfg.get("smr_diameter")
     smr_text = f"{escape(str(smr))} {escape(length)}" if smr is not None else "—"
     if _finite(smr) and length != "mm" and length in LENGTH_TO_MM:
-        smr_text += f" ({fmt(float(smr) * LENGTH_TO_MM[length], 3)} mm)"
+        smr_text += f" ({fmt(float(smr) * LENGTH_TO_MM[length], 3)} mm)"  # type: ignore[arg-type]
     n_shots = sum(len(df) for df in res.sessions.values())
+    angle = escape(str(units.get("angle", "deg")))
+    units_text = f"length {escape(length)}, angle {angle} (all tables below: mm and degrees)"
     facts = [
         ("Campaign", escape(res.name)),
         ("Robot", escape(str(cfg.get("robot", "")))),
         ("Laser tracker", " ".join(escape(str(tracker.get(k, ""))) for k in ("make", "model")).strip() or "—"),
         ("Tracker serial", escape(str(tracker.get("serial", ""))) or "—"),
         ("SMR diameter", smr_text),
-        ("Units of the raw files", f"length {escape(length)}, angle {escape(str(units.get('angle', 'deg')))}"
-         " (all tables below: mm and degrees)"),
+        ("Units of the raw files", units_text),
         ("Nominal model", f'<span class="code">{escape(str(cfg.get("model", "")))}</span>'),
         ("Measured", f"{first} → {last}"),
         ("Sessions / shots", f"{len(res.sessions)} sessions, {n_shots} shots"),
         ("Campaign folder", f'<span class="code">{escape(str(res.root))}</span>'),
     ]
     rows = [f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in facts]
-    out = [f'<h2 id="campaign">Campaign</h2><div class="scroll"><table class="facts"><tbody>{"".join(rows)}'
-           "</tbody></table></div>"]
+    out = [(f'<h2 id="campaign">Campaign</h2><div class="scroll"><table class="facts"><tbody>{"".join(rows)}'
+           "</tbody></table></div>")]
     srows = []
     for key, df in res.sessions.items():
         kind = str(df["kind"].iloc[0]) if "kind" in df.columns and len(df) else key.split("/")[0]
-        t0, t1 = _when(_times(df))
+        t0, t1 = _when(session_times[key])
         poses = df["pose"].nunique() if "pose" in df.columns else 0
         targets = df["target"].nunique() if "target" in df.columns else 0
         srows.append(f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
@@ -261,13 +278,13 @@ def fits_section(res: CampaignResults) -> str:
     if res.world is not None:
         s = res.world.stats
         rows = [
-            f'<tr class="world-row"><td>bottom plate: plane</td><td class="num">{int(s.get("plate_points", 0))}</td>'
-            f'{_num(1000 * s.get("plate_rms", np.nan), 1)}<td>normal signed towards the guide SMR</td></tr>',
-            f'<tr class="world-row"><td>linear guide: line</td><td class="num">{int(s.get("guide_points", 0))}</td>'
-            f'{_num(1000 * s.get("guide_rms", np.nan), 1)}<td>direction signed by increasing q1</td></tr>',
-            f'<tr class="world-row"><td>repeated shots (PW1–3, origin)</td>'
+            (f'<tr class="world-row"><td>bottom plate: plane</td><td class="num">{int(s.get("plate_points", 0))}</td>'
+            f'{_num(1000 * s.get("plate_rms", np.nan), 1)}<td>normal signed towards the guide SMR</td></tr>'),
+            (f'<tr class="world-row"><td>linear guide: line</td><td class="num">{int(s.get("guide_points", 0))}</td>'
+            f'{_num(1000 * s.get("guide_rms", np.nan), 1)}<td>direction signed by increasing q1</td></tr>'),
+            (f'<tr class="world-row"><td>repeated shots (PW1–3, origin)</td>'
             f'<td class="num">{int(s.get("noise_dof", 0))} dof</td>{_num(1000 * s.get("shot_sigma", np.nan), 1)}'
-            "<td>σ per coordinate, pooled</td></tr>",
+            "<td>σ per coordinate, pooled</td></tr>"),
         ]
         out.append("<h3>World frame (group 1)</h3>")
         out.append(_table([("Fit", False), ("Points", True), ("RMS (µm)", True), ("Note", False)], rows, "world"))
@@ -330,6 +347,18 @@ def fits_section(res: CampaignResults) -> str:
     return "\n".join(out)
 
 
+def _factor(before: float, after: float) -> str:
+    """"12.3× better", "2.0× worse" or "unchanged" (within 5 %)."""
+    if not (_finite(before) and _finite(after)) or before <= 0 or after <= 0:
+        return "—"
+    f = before / after
+    if f >= 1.05:
+        return f"{f:.1f}× better"
+    if f <= 1 / 1.05:
+        return f"{1 / f:.1f}× worse"
+    return "unchanged"
+
+
 def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
     def mx(df: pd.DataFrame, col: str) -> float:
         v = df[col].to_numpy(dtype=float)
@@ -339,7 +368,7 @@ def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
         parts = []
         for metric in ("APA", "RPA", "RP"):
             b, a = mx(iso["nominal"], metric), mx(iso["calibrated"], metric)
-            factor = f"{b / a:.1f}× better" if _finite(b) and _finite(a) and a > 0 else "—"
+            factor = _factor(b, a)
             parts.append(f'<span class="iso-{metric.lower()}">max {metric} {fmt(b)} mm → {fmt(a)} mm '
                          f"({factor})</span>")
         paper = ", ".join(f"max {m} {b:.3f} → {a:.3f} mm" for m, (b, a) in PAPER.items())
@@ -386,12 +415,12 @@ def iso_section(res: CampaignResults) -> str:
                    "P1 (none for P1 itself). Per-axis columns use the absolute coordinate differences.</p>")
         out.append(_figure(F.iso_bars_figure(iso), "fig-iso-bars"))
 
-    shots = {}
+    shots: dict[str, pd.DataFrame] = {}
     if res.world is not None:
         for model in res.iso_models():
-            sessions = res.iso_sessions(model)
-            if sessions:
-                shots[model] = iso_shots_world(res.world, sessions)
+            iso_sessions = res.iso_sessions(model)
+            if iso_sessions:
+                shots[model] = iso_shots_world(res.world, iso_sessions)
     for k, (model, df) in enumerate(shots.items()):
         try:
             clusters = p1_approach_clusters(df)
@@ -417,7 +446,7 @@ def iso_section(res: CampaignResults) -> str:
 
 def render_report(res: CampaignResults) -> str:
     """The whole page."""
-    created = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    created = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     sections = [facts_section(res), parameters_section(res), fits_section(res), iso_section(res)]
     nav = "".join(f'<a href="#{a}">{t}</a>' for a, t in (("campaign", "Campaign"), ("parameters", "Parameters"),
                                                          ("fits", "Fit quality"), ("iso", "ISO 9283")))

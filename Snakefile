@@ -1,0 +1,32 @@
+# MedRUE calibration workflow: raw laser-tracker campaign -> cached Parquet stages -> report.
+# Rules live in workflow/rules/ (one file per stage); see docs/PIPELINE.md.
+from snakemake.utils import validate
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/ingest.smk"
+include: "workflow/rules/world.smk"
+include: "workflow/rules/axes.smk"
+include: "workflow/rules/joints.smk"
+include: "workflow/rules/offsets.smk"
+include: "workflow/rules/assembly.smk"
+include: "workflow/rules/lengths.smk"
+include: "workflow/rules/model.smk"
+include: "workflow/rules/iso.smk"
+include: "workflow/rules/report.smk"
+
+
+# The default target: every campaign's report, recording and results/ artifacts.
+# (Here, not in an included file: snakemake takes the default target from the main file.)
+rule all:
+    default_target: True
+    localrule: True
+    input:
+        [f for c in CAMPAIGNS for f in report_paths(c).values()],
+        [f for c in CAMPAIGNS for f in all_results(c)],

@@ -1,0 +1,441 @@
+"""The workflow's stages: one function per stage, from artifact paths to artifact paths.
+
+Each function reads its inputs (raw campaign files or earlier artifacts), calls the calib
+functions that do the work, and writes its outputs with :mod:`calib.artifact` (Parquet with
+provenance, atomic). They know nothing about Snakemake: ``workflow/scripts/*.py`` only
+unpack ``snakemake.input/output/params/log`` and call one of them, and they can be called
+from Python just as well.
+
+Every stage takes ``log=``: when given (as the workflow does), the stage's progress goes to
+that file, and a failure is written there with its traceback; a problem with the input
+(any ``ValueError``: a :class:`calib.campaign.CampaignError` naming file and line, a fit
+that cannot be made, …) is then printed to stderr as one clean message and the process
+exits with status 1 instead of raising. Without ``log``, exceptions propagate as usual.
+
+==================  ==========================================================  =========================
+stage               writes                                                      from
+==================  ==========================================================  =========================
+:func:`ingest`      ``results/<c>/ingest/<key>.parquet``                        the session's raw files
+:func:`world`       ``results/<c>/world.parquet``                               world/* ingested
+:func:`axes`        ``results/<c>/axes/<key>.parquet`` + ``.residuals.parquet``  one sweep or link session
+:func:`joints`      ``results/<c>/joints/<m>.parquet`` + ``.estimates.parquet``  world + that m's axes
+:func:`offsets`     ``results/<c>/offsets/<m>.parquet``                         joints of m
+:func:`assembly`    ``results/<c>/assembly/<m>.parquet``                        joints of m
+:func:`lengths`     ``results/<c>/lengths/<m>.parquet``                         joints of m
+:func:`model`       ``results/<c>/model/{calibrated.yaml,parameters.parquet}``  world + groups 2–4
+:func:`iso_program` ``results/<c>/model/iso_program_calibrated.csv``            calibrated.yaml
+:func:`iso`         ``results/<c>/iso/<model>.parquet``                         world + iso/<model>/*
+:func:`report`      ``reports/<c>/report.html``                                 everything
+:func:`recording`   ``reports/<c>/campaign.rrd``                                everything
+==================  ==========================================================  =========================
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import pandas as pd
+
+from calib import artifact
+
+__all__ = ["assembly", "axes", "ingest", "iso", "iso_program", "joints", "lengths", "model", "offsets",
+           "recording", "report", "world"]
+
+PathLike = str | os.PathLike
+log = logging.getLogger("calib.stages")
+
+
+# --------------------------------------------------------------------------------------
+# Running as a workflow job
+# --------------------------------------------------------------------------------------
+
+
+def _stage(name: str) -> Callable:
+    """Decorator: the ``log=`` behaviour described in the module docstring."""
+
+    def decorate(func: Callable) -> Callable:
+        @functools.wraps(func)
+        def run(*args: Any, log: PathLike | None = None, **kwargs: Any) -> Any:
+            if log is None:
+                return func(*args, **kwargs)
+            Path(log).parent.mkdir(parents=True, exist_ok=True)
+            handler = logging.FileHandler(log, mode="w", encoding="utf-8")
+            handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
+            root = logging.getLogger()
+            root.addHandler(handler)
+            root.setLevel(logging.INFO)
+            logging.captureWarnings(True)
+            start = time.perf_counter()
+            try:
+                logging.getLogger("calib.stages").info("stage %s, calib %s", name, artifact.code_version())
+                result = func(*args, **kwargs)
+                logging.getLogger("calib.stages").info("stage %s done in %.2f s", name,
+                                                       time.perf_counter() - start)
+                return result
+            except ValueError as exc:  # a problem with the input: say what, where
+                message = str(exc) or type(exc).__name__
+                logging.getLogger("calib.stages").error("stage %s failed:\n%s\n\n%s", name, message,
+                                                        traceback.format_exc())
+                print(f"Error in stage {name}:\n{message}", file=sys.stderr)
+                raise SystemExit(1) from None
+            except BaseException:
+                logging.getLogger("calib.stages").error("stage %s failed:\n%s", name, traceback.format_exc())
+                raise
+            finally:
+                root.removeHandler(handler)
+                handler.close()
+
+        return run
+
+    return decorate
+
+
+# --------------------------------------------------------------------------------------
+# Units of every column of every artifact
+# --------------------------------------------------------------------------------------
+
+ROW = "[unit]"  # the row's unit, in the table's `unit` column
+
+
+def _units(df: pd.DataFrame, rule: Callable[[str], str | None]) -> dict[str, str]:
+    """``{column: unit}`` for every column; a column the rule does not know is a bug here."""
+    out = {}
+    for column in df.columns:
+        unit = rule(str(column))
+        if unit is None:
+            raise RuntimeError(f"calib.stages: no unit known for column {column!r}")
+        out[str(column)] = unit
+    return out
+
+
+def _axes_units(column: str) -> str | None:
+    fixed = {"session": "", "joint": "", "nest": "", "frame": "", "n_points": "", "rms": "mm", "arc_deg": "deg",
+             "radius": "mm", "cx": "mm", "cy": "mm", "cz": "mm", "nx": "", "ny": "", "nz": "", "home_sigma": "mm",
+             "pose": "", "radial": "mm", "axial": "mm"}
+    if column in fixed:
+        return fixed[column]
+    if column.startswith("cov_") and len(column) == 6:  # over (centre mm, normal 1)
+        i, j = int(column[4]), int(column[5])
+        return {0: "", 1: "mm", 2: "mm2"}[(i < 3) + (j < 3)]
+    if column.startswith("home_"):
+        return "mm"
+    return None
+
+
+def _joints_units(column: str) -> str | None:
+    fixed = {"mechanism": "", "quantity": "", "value": "mm", "std": "mm", "x_plane": "mm", "joint": "",
+             "session": "", "nest": "", "frame": "", "y": "mm", "z": "mm", "std_y": "mm", "std_z": "mm",
+             "weight": "", "chi2": "", "arc_deg": "deg", "rms": "mm", "n_points": ""}
+    if column in fixed:
+        return fixed[column]
+    if column.startswith("cov_"):
+        return "mm2"
+    if column.startswith("normal_"):
+        return ""
+    return None
+
+
+def _parameter_units(column: str) -> str | None:
+    return {"parameter": "", "group": "", "unit": "", "method": "", "nominal": ROW, "identified": ROW,
+            "std": ROW}.get(column)
+
+
+def _iso_units(column: str) -> str | None:
+    if column in ("model", "point", "n"):
+        return ""
+    return "mm" if column.startswith(("APA", "RP")) else None
+
+
+def _world_row_unit(quantity: str) -> str:
+    from calib.params import BY_NAME
+
+    if quantity in BY_NAME:  # x_W … alpha_W
+        return BY_NAME[quantity].unit
+    if quantity.startswith("dt_"):  # the perturbation of T_W_L: translation, rotation vector
+        return "mm"
+    if quantity.startswith("dr_"):
+        return "rad"
+    if quantity.startswith("T_W_L_"):
+        r, c = int(quantity[-2]), int(quantity[-1])
+        return "mm" if (c == 3 and r < 3) else ""
+    if quantity.startswith("stat_"):
+        return "mm" if quantity.endswith(("_rms", "_sigma")) else ""
+    raise RuntimeError(f"calib.stages: no unit known for world quantity {quantity!r}")
+
+
+def _world_units(table: pd.DataFrame) -> dict[str, str]:
+    from calib.identify.world import VECTOR
+
+    cov = {f"cov_{name}": f"{ROW}*{_world_row_unit(name)}".rstrip("*") for name in VECTOR}
+    return _units(table, lambda c: {"quantity": "", "unit": "", "value": ROW, "std": ROW, **cov}.get(c))
+
+
+# --------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------
+
+
+def _read_keyed(paths: Iterable[PathLike]) -> dict[str, pd.DataFrame]:
+    """Ingested session tables by their session key (the ``session`` column)."""
+    out = {}
+    for path in paths:
+        df = artifact.read_table(path)
+        if df.empty:
+            raise ValueError(f"{path}: empty session table")
+        out[str(df["session"].iloc[0])] = df
+    return dict(sorted(out.items()))
+
+
+def _load_model(path: PathLike):
+    from calib.model import load_model
+
+    return load_model(path)
+
+
+def _read_world(path: PathLike):
+    from calib.identify import WorldFrame
+
+    return WorldFrame.from_table(artifact.read_table(path))
+
+
+def _read_joints(table: PathLike, estimates: PathLike):
+    from calib.identify import JointPoints
+
+    return JointPoints.from_tables(artifact.read_table(table), artifact.read_table(estimates))
+
+
+def _tmp_for(path: Path) -> Path:
+    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+
+
+def _atomic_file(path: PathLike, write: Callable[[Path], Any]) -> Path:
+    """Let ``write`` produce ``path`` through a temporary file, then rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _tmp_for(path)
+    try:
+        write(tmp)
+        if not tmp.exists():
+            raise RuntimeError(f"{path}: the writer produced no file")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+# --------------------------------------------------------------------------------------
+# Stages
+# --------------------------------------------------------------------------------------
+
+
+@_stage("ingest")
+def ingest(campaign_yaml: PathLike, key: str, out: PathLike) -> Path:
+    """One session of the campaign whose ``campaign.yaml`` is given, validated, in mm and deg.
+
+    Reads the session's tracker export and controller log, campaign.yaml and the nominal
+    model it names (the robot must match), and writes the session table of
+    ``calib.campaign.read_session``; the four files are the artifact's inputs.
+    """
+    from calib.campaign import UNITS, CampaignError, discover_sessions, load_config, load_nominal, read_session
+
+    folder = Path(campaign_yaml).parent
+    try:
+        config = load_config(folder)
+        load_nominal(folder, config)
+        refs = {ref.key: ref for ref in discover_sessions(folder)}
+        if key not in refs:
+            raise CampaignError(f"{key}.tracker.csv: no such session (sessions: {', '.join(refs)})",
+                                file=f"{key}.tracker.csv")
+        ref = refs[key]
+        df = read_session(ref, config)
+    except CampaignError as exc:
+        # calib names files relative to the campaign folder; name them as the user sees them
+        prefix = artifact.input_name(folder)
+        raise CampaignError([f"{prefix}/{p}" for p in exc.problems],
+                            file=exc.file and f"{prefix}/{exc.file}", line=exc.line) from None
+    inputs = [ref.tracker_path, *([ref.robot_path] if ref.robot_path else []), Path(campaign_yaml),
+              folder / config["model"]]
+    params = {"campaign": config["name"], "session": key, "kind": ref.kind, "units": config["units"],
+              "tracker_export": config["tracker_export"]}
+    log.info("%s: %d shots, %d poses, kind %s", key, len(df), df["pose"].nunique(), ref.kind)
+    return artifact.write_table(df, out, stage="ingest", inputs=inputs, params=params,
+                                units=_units(df, UNITS.get))
+
+
+@_stage("world")
+def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, Any], smr_radius: float) -> Path:
+    """Group 1 (world frame and Φ_0) from the ingested world/* sessions."""
+    from calib.identify import identify_world, world_shots
+
+    tables = _read_keyed(sessions)
+    frame = identify_world(world_shots(tables, targets), float(smr_radius))
+    table = frame.to_table()
+    table.insert(1, "unit", [_world_row_unit(q) for q in table["quantity"]])
+    for name, value in frame.params.items():
+        log.info("%s = %.6g", name, value)
+    return artifact.write_table(table, out, stage="world", inputs=sessions,
+                                params={"targets": targets, "smr_radius": float(smr_radius)},
+                                units=_world_units(table))
+
+
+@_stage("axes")
+def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
+         nests: Mapping[str, Mapping[str, list[str]]], nominal: PathLike, min_arc_deg: float) -> tuple[Path, Path]:
+    """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate)."""
+    from calib.identify import session_axes
+
+    df = artifact.read_table(session)
+    result = session_axes(df, key, nests, _load_model(nominal), float(min_arc_deg))
+    table, residuals = result.to_table(), result.residuals.reset_index(drop=True)
+    for e in result.estimates:
+        log.info("%s nest %s (frame %s): %d points, rms %.4f mm, arc %.1f deg", e.joint, e.nest, e.frame,
+                 e.n_points, e.rms, e.arc_deg)
+    params = {"session": key, "nests": nests, "min_arc_deg": float(min_arc_deg)}
+    inputs = [session, nominal]
+    artifact.write_table(table, out, stage="axes", inputs=inputs, params=params, units=_units(table, _axes_units))
+    artifact.write_table(residuals, out_residuals, stage="axes", inputs=inputs, params=params,
+                         units=_units(residuals, _axes_units))
+    return Path(out), Path(out_residuals)
+
+
+@_stage("joints")
+def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLike], out: PathLike,
+           out_estimates: PathLike, *, mechanism: str, nominal: PathLike) -> tuple[Path, Path]:
+    """Joint points A…E of ``mechanism`` from the world frame and all its sessions' axes."""
+    from calib.identify import SessionAxes, joint_points
+
+    if len(axes) != len(residuals):
+        raise ValueError(f"joints {mechanism}: {len(axes)} axes tables but {len(residuals)} residual tables")
+    sessions = []
+    for table_path, res_path in zip(axes, residuals):
+        sessions.append(SessionAxes.from_tables(artifact.read_table(table_path), artifact.read_table(res_path)))
+    sessions.sort(key=lambda s: s.session)  # the order calib.identify.identify uses
+    estimates = [e for s in sessions for e in s.estimates]
+    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism)
+    table, est = jp.to_table(), jp.estimates.reset_index(drop=True)
+    for name, value, std in zip(table["quantity"], table["value"], table["std"]):
+        log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
+    inputs = [world, *axes, nominal]
+    params = {"mechanism": mechanism, "sessions": [s.session for s in sessions]}
+    artifact.write_table(table, out, stage="joints", inputs=inputs, params=params, units=_units(table, _joints_units))
+    artifact.write_table(est, out_estimates, stage="joints", inputs=inputs, params=params,
+                         units=_units(est, _joints_units))
+    return Path(out), Path(out_estimates)
+
+
+def _group(stage: str, function: Callable, joints_table: PathLike, estimates: PathLike, out: PathLike,
+           nominal: PathLike) -> Path:
+    jp = _read_joints(joints_table, estimates)
+    table = function(jp, _load_model(nominal)).reset_index(drop=True)
+    for r in table.itertuples(index=False):
+        log.info("%s = %.6g ± %.2g %s (nominal %.6g)", r.parameter, r.identified, r.std, r.unit, r.nominal)
+    return artifact.write_table(table, out, stage=stage, inputs=[joints_table, estimates, nominal],
+                                params={"mechanism": jp.mechanism}, units=_units(table, _parameter_units))
+
+
+@_stage("offsets")
+def offsets(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
+    """Group 2: joint offsets of the mechanism's proximal joints."""
+    from calib.identify import joint_offsets
+
+    return _group("offsets", joint_offsets, joints, estimates, out, nominal)
+
+
+@_stage("assembly")
+def assembly(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
+    """Group 3: y_Oi, z_Oi, θ_i."""
+    from calib.identify import assembly as assembly_group
+
+    return _group("assembly", assembly_group, joints, estimates, out, nominal)
+
+
+@_stage("lengths")
+def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
+    """Group 4: link lengths l_i0 … l_i4."""
+    from calib.identify import link_lengths
+
+    return _group("lengths", link_lengths, joints, estimates, out, nominal)
+
+
+@_stage("model")
+def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, out_parameters: PathLike, *,
+          nominal: PathLike) -> tuple[Path, Path]:
+    """The parameter table (all 36, CAMPAIGN.md) and the calibrated model file."""
+    from calib.identify import calibrated_model, parameter_table, world_parameters
+    from calib.model import dump_model
+
+    nominal_model = _load_model(nominal)
+    tables = [world_parameters(_read_world(world), nominal_model)]
+    tables += [artifact.read_table(p) for p in parameters]
+    table = parameter_table(nominal_model, tables)
+    calibrated = calibrated_model(nominal_model, table)
+    inputs = [world, *parameters, nominal]
+    record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
+    header = "\n".join([
+        "Calibrated MedRUE model, written by the calibration workflow (stage model).",
+        f"code version: {record['code_version']}, created {record['created']}",
+        "from:", *(f"  {name}  sha256 {digest}" for name, digest in record["inputs"].items()),
+    ])
+    artifact.write_text(dump_model(calibrated, header), out_model)
+    identified = table[table["std"].notna()]
+    log.info("%d of %d parameters identified", len(identified), len(table))
+    artifact.write_table(table, out_parameters, stage="model", inputs=inputs, params={},
+                         units=_units(table, _parameter_units))
+    return Path(out_model), Path(out_parameters)
+
+
+@_stage("iso_program")
+def iso_program(model: PathLike, out: PathLike, *, iso: Mapping[str, Any]) -> Path:
+    """The ISO 9283 path as a controller log computed with the calibrated model.
+
+    ``iso`` is campaign.yaml's ``iso:`` block in mm (centre, half_size, cycles, gamma).
+    """
+    from calib.program import iso_program as program
+
+    table = program(_load_model(model), dict(iso))
+    log.info("%d poses, %d cycles", len(table), int(table["cycle"].max()))
+    return artifact.write_text(table.to_csv(index=False, lineterminator="\n"), out)
+
+
+@_stage("iso")
+def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: str) -> Path:
+    """ISO 9283 metrics per point of the ISO sessions of one model folder."""
+    from calib.assess import assess, summary
+
+    tables = _read_keyed(sessions)
+    table = assess(_read_world(world), tables, model).reset_index(drop=True)
+    log.info("%s: %s", model, ", ".join(f"{k} {v:.4f} mm" for k, v in summary(table).items()))
+    return artifact.write_table(table, out, stage="iso", inputs=[world, *sessions],
+                                params={"model": model, "sessions": list(tables)}, units=_units(table, _iso_units))
+
+
+def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:
+    keys = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+    return {k: [Path(p) for p in inputs.get(k, ())] for k in keys}
+
+
+@_stage("report")
+def report(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[PathLike]]) -> Path:
+    """``reports/<c>/report.html`` by ``calib.report.html.write_report`` (written atomically)."""
+    from calib.report.html import write_report
+
+    folder = Path(campaign)
+    folder = folder.parent if folder.is_file() else folder
+    return _atomic_file(out, lambda tmp: write_report(tmp, folder, _inputs(inputs)))
+
+
+@_stage("rerun")
+def recording(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[PathLike]]) -> Path:
+    """``reports/<c>/campaign.rrd`` by ``calib.report.recording.write_recording`` (atomically)."""
+    from calib.report.recording import write_recording
+
+    folder = Path(campaign)
+    folder = folder.parent if folder.is_file() else folder
+    return _atomic_file(out, lambda tmp: write_recording(tmp, folder, _inputs(inputs)))

@@ -1,0 +1,45 @@
+# Sourced by setup_and_run.sh and test.sh: make .venv (Python >= 3.11) with the pinned
+# requirements, unless it is already there with exactly those requirements.
+# Afterwards: $VENV_PY is the environment's python, and .venv/bin is first on PATH.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+PYTHON="${PYTHON:-python3}"
+VENV="$ROOT/.venv"
+VENV_PY="$VENV/bin/python"
+STAMP="$VENV/.requirements.sha256"
+
+if ! command -v "$PYTHON" >/dev/null 2>&1; then
+    echo "error: $PYTHON not found; install Python 3.11 or newer (or set PYTHON=/path/to/python3)" >&2
+    exit 1
+fi
+if ! "$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
+    echo "error: $("$PYTHON" -V 2>&1) is too old; the pinned packages need Python 3.11 or newer" >&2
+    exit 1
+fi
+
+want="$("$PYTHON" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' requirements.txt)"
+if [ -x "$VENV_PY" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+    :  # up to date
+else
+    if [ ! -x "$VENV_PY" ]; then
+        echo "creating $VENV" >&2
+        if ! "$PYTHON" -m venv "$VENV" 2>/dev/null; then
+            # Debian's python3 without python3-venv has no ensurepip: make the venv without
+            # pip and install into it with the system's pip, if there is one.
+            rm -rf "$VENV"
+            "$PYTHON" -m venv --without-pip "$VENV"
+            if ! "$PYTHON" -m pip --version >/dev/null 2>&1; then
+                echo "error: cannot create a virtual environment with pip; install python3-venv" \
+                     "(apt-get install python3-venv) or python3-pip" >&2
+                exit 1
+            fi
+            "$PYTHON" -m pip --python "$VENV_PY" install --quiet pip
+        fi
+    fi
+    echo "installing requirements.txt into $VENV (first time: a few minutes)" >&2
+    "$VENV_PY" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+    echo "$want" > "$STAMP"
+fi
+export PATH="$VENV/bin:$PATH"

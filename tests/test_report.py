@@ -1,0 +1,297 @@
+"""The HTML report (issue #3 point 4), on the fixture campaign's real results artifacts."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from calib.assess import assess
+from calib.model import save_model
+from calib.report import CampaignResults, load_results
+from calib.report.html import MAX_CHI2, facts_section, fit_quality, write_report
+
+KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+EVIL = "<script>alert(1)</script>"
+EVIL_NEST = "<script>alert(2)</script>"
+
+
+def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest: dict | None = None) -> dict:
+    """The pipeline's results tree for an identified campaign, as the workflow lays it out."""
+    c, ident = sim.campaign, sim.ident
+    inputs: dict[str, list[Path]] = {k: [] for k in KINDS}
+    rename = rename_nest or {}
+
+    def put(df: pd.DataFrame, rel: str, kind: str) -> None:
+        path = root / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if rename and "nest" in df.columns:
+            df = df.assign(nest=df["nest"].replace(rename))
+        df.to_parquet(path)
+        inputs[kind].append(path)
+
+    for key, df in c.sessions.items():
+        put(df, f"ingest/{key}.parquet", "ingest")
+    put(ident.world.to_table(), "world.parquet", "world")
+    for key, axes in ident.axes.items():
+        put(axes.to_table(), f"axes/{key}.parquet", "axes")
+        put(axes.residuals, f"axes/{key}.residuals.parquet", "residuals")
+    for m, jp in ident.joints.items():
+        put(jp.to_table(), f"joints/{m}.parquet", "joints")
+        put(jp.estimates, f"joints/{m}.estimates.parquet", "estimates")
+    put(ident.parameters, "model/parameters.parquet", "parameters")
+    for model in models:
+        sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
+        put(assess(ident.world, sessions, model), f"iso/{model}.parquet", "iso")
+    save_model(ident.calibrated, root / "model" / "calibrated.yaml")
+    inputs["model"].append(root / "model" / "calibrated.yaml")
+    return inputs
+
+
+def evil_campaign(src: Path, dst: Path) -> Path:
+    """A copy of the fixture's campaign.yaml (and model) with hostile free-text fields."""
+    dst.mkdir(parents=True, exist_ok=True)
+    cfg = yaml.safe_load((src / "campaign.yaml").read_text())
+    cfg["name"] = EVIL
+    cfg["tracker"]["serial"] = EVIL
+    cfg["tracker"]["make"] = 'FARO "&" <b>'
+    (dst / "campaign.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    shutil.copy(src / cfg["model"], dst / cfg["model"])
+    return dst
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory, fixture_result):
+    root = tmp_path_factory.mktemp("results") / "fixture"
+    return write_results(fixture_result, root)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, fixture_result, results) -> tuple[Path, str]:
+    out = tmp_path_factory.mktemp("reports") / "fixture" / "report.html"
+    write_report(out, fixture_result.campaign.root, results)
+    return out, out.read_text(encoding="utf-8")
+
+
+def _without_scripts(text: str) -> str:
+    return re.sub(r"<script\b[^>]*>.*?</script>", "<script></script>", text, flags=re.DOTALL | re.IGNORECASE)
+
+
+def _rows(text: str, cls: str) -> list[str]:
+    return re.findall(rf'<tr class="{cls}[^"]*"[^>]*>.*?</tr>', text, flags=re.DOTALL)
+
+
+def _plot(text: str, div_id: str) -> tuple[list, dict]:
+    """The data and layout that the page passes to Plotly.newPlot for one figure."""
+    start = re.search(rf'Plotly.newPlot\(\s*"{div_id}",\s*', text).end()
+    dec = json.JSONDecoder()
+    data, end = dec.raw_decode(text, start)
+    layout, _ = dec.raw_decode(text, re.compile(r",\s*").match(text, end).end())
+    return data, layout
+
+
+def _values(v) -> np.ndarray:
+    """A plotly data array: a list, or the typed-array form ``{"dtype", "bdata"}``."""
+    if isinstance(v, dict):
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=np.dtype(v["dtype"]))
+    return np.asarray(v, dtype=float)
+
+
+def _cells(row: str) -> list[str]:
+    return [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row, flags=re.DOTALL)]
+
+
+# --------------------------------------------------------------------------- self-contained
+
+
+def test_one_self_contained_file_that_loads_nothing(report):
+    path, text = report
+    assert text.startswith("<!DOCTYPE html>") and text.rstrip().endswith("</html>")
+    assert [p.name for p in path.parent.iterdir()] == ["report.html"]  # no temporary file left
+    # plotly.js inlined exactly once; one drawing script per figure; no MathJax
+    assert text.count("* plotly.js v") == 1
+    assert text.count("Plotly.newPlot(") == 10  # 6 residual plots, 2 P1 plots, the bars, the box
+    assert text.count('"showSendToCloud": false') == 10  # no "Share chart" upload button
+    assert not re.search(r"<script\b[^>]*\bsrc\s*=", text, flags=re.IGNORECASE)
+    assert not re.search(r"<link\b", text, flags=re.IGNORECASE)
+    outside = _without_scripts(text)
+    assert "mathjax" not in outside.lower()
+    assert not re.search(r"\b(?:src|href)\s*=\s*[\"']?\s*(?:https?:)?//", outside, flags=re.IGNORECASE)
+    assert not re.search(r"@import|url\s*\(|<iframe|<img|<object|<embed", outside, flags=re.IGNORECASE)
+    assert all(h.startswith("#") for h in re.findall(r'href="([^"]*)"', outside))
+
+
+# --------------------------------------------------------------------------- content
+
+
+def test_campaign_facts_and_sessions(report, fixture_result):
+    _, text = report
+    c = fixture_result.campaign
+    table = re.search(r'<table class="facts">.*?</table>', text, flags=re.DOTALL).group(0)
+    facts = {cells[0]: cells[1] for cells in map(_cells, re.findall(r"<tr>.*?</tr>", table, flags=re.DOTALL))}
+    assert facts["Campaign"] == "fixture"
+    assert facts["Robot"] == "MedRUE"
+    assert facts["Laser tracker"] == "FARO ION" and facts["Tracker serial"] == "SIM-0001"
+    assert facts["SMR diameter"] == "38.1 mm"
+    times = pd.concat([pd.to_datetime(df["time"]) for df in c.sessions.values()])
+    assert facts["Measured"] == (f"{times.min():%Y-%m-%d %H:%M:%S} → {times.max():%Y-%m-%d %H:%M:%S}")
+    rows = {cells[0]: cells for cells in map(_cells, _rows(text, "session-row"))}
+    assert set(rows) == set(c.sessions)
+    for key, df in c.sessions.items():
+        assert rows[key][2:5] == [str(len(df)), str(df["pose"].nunique()), str(df["target"].nunique())]
+    assert rows["joints/m2_q4"][1:4] == ["sweep", "396", "66"]
+
+
+def test_dates_with_utc_offsets_and_missing_times():
+    sessions = {"world/nests": pd.DataFrame({"pose": [1, 2], "time": ["2026-11-02T08:00:00+01:00", ""]}),
+                "world/plate": pd.DataFrame({"pose": [1], "time": ["2026-11-02T09:30:00Z"]}),
+                "world/origin": pd.DataFrame({"pose": [1]})}
+    text = facts_section(CampaignResults(Path("."), {}, "x", sessions=sessions))
+    assert "2026-11-02 07:00:00 UTC → 2026-11-02 09:30:00 UTC" in text
+    origin = next(_cells(r) for r in _rows(text, "session-row") if "world/origin" in r)
+    assert origin[-2:] == ["—", "—"]
+
+
+def test_parameter_table_like_table_4(report, fixture_result):
+    _, text = report
+    p = fixture_result.ident.parameters.set_index("parameter")
+    rows = {cells[0]: cells for cells in map(_cells, _rows(text, "param-row"))}
+    assert len(rows) == 36
+    l21 = p.loc["l_21"]
+    assert rows["l_21"] == ["l_21", "mm", f"{l21.nominal:.3f}", f"{l21.identified:.3f} ± {l21['std']:.3f}",
+                            f"{l21.identified - l21.nominal:+.3f}", "|A2B2| ⟂ joint axes"]
+    assert rows["l_21"][3] == "400.402 ± 0.002"  # the fixture's value, as shown
+    dq4 = p.loc["dq4"]
+    assert rows["dq4"][3] == f"{dq4.identified:.4f} ± {dq4['std']:.4f}"
+    group5 = [n for n in p.index if p.loc[n, "group"] == 5]
+    assert len(group5) == 10 and len(_rows(text, "param-row nominal")) == 10
+    assert all(rows[n][3] == "nominal" and rows[n][4] == "—" for n in group5)
+    heads = re.findall(r'<tr class="group"><th colspan="6">(.*?)</th>', text)
+    assert [h.split(":")[0] for h in heads] == [f"Group {g}" for g in range(1, 6)]
+    assert "world" in heads[0] and "link lengths" in heads[3] and "not identified" in heads[4]
+
+
+def test_fit_quality_table(report, fixture_result):
+    _, text = report
+    axes = pd.concat([a.to_table() for a in fixture_result.ident.axes.values()], ignore_index=True)
+    rows = _rows(text, "fit-row")
+    assert len(rows) == len(axes) == 30  # one per nest estimate
+    short = axes[axes["arc_deg"] < 30.0]
+    warned = [_cells(r) for r in _rows(text, "fit-row warn-row")]
+    assert len(short) == 6 and len(warned) == len(short)
+    assert {(w[0], w[2]) for w in warned} == set(zip(short["session"], short["nest"]))
+    assert all(w[-1].startswith("WARNING: short arc") for w in warned)
+    assert "6 WARNINGS" in text
+    first = _cells(rows[0])
+    a = axes.iloc[0]
+    assert first[:8] == [a.session, a.joint, a.nest, "Φ_L", str(a.n_points), f"{1000 * a.rms:.1f}",
+                         f"{a.arc_deg:.1f}", f"{a.radius:.3f}"]
+    est = fixture_result.ident.joints["m1"].estimates
+    w = est[(est["session"] == a.session) & (est["nest"] == a.nest)]["weight"].iloc[0]
+    assert first[8] == f"{100 * w:.1f}"
+    world = [_cells(r) for r in _rows(text, "world-row")]
+    stats = fixture_result.ident.world.stats
+    assert world[0][1:3] == [str(int(stats["plate_points"])), f"{1000 * stats['plate_rms']:.1f}"]
+    assert world[1][1:3] == [str(int(stats["guide_points"])), f"{1000 * stats['guide_rms']:.1f}"]
+
+
+def test_fit_quality_flags_rms_and_chi2(results, fixture_result):
+    res = load_results(fixture_result.campaign.root, results)
+    key = "links/m2"
+    t = res.axes_tables[key].copy()
+    t.loc[0, "rms"] = 10 * t["rms"].median()
+    res.axes_tables[key] = t
+    jp = res.joints["m2"]
+    e = jp.estimates.copy()
+    e.loc[(e["session"] == "joints/m2_q4") & (e["nest"] == "N1"), "chi2"] = MAX_CHI2 + 1
+    object.__setattr__(jp, "estimates", e)
+    q = fit_quality(res)
+    bad = q[(q["session"] == key) & (q["nest"] == t.loc[0, "nest"]) & (q["joint"] == t.loc[0, "joint"])]
+    assert any(w.startswith("RMS") for w in bad["warnings"].iloc[0])
+    chi = q[(q["session"] == "joints/m2_q4") & (q["nest"] == "N1")]["warnings"].iloc[0]
+    assert chi == [f"χ² {MAX_CHI2 + 1:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point"]
+    ok = q[(q["session"] == "joints/m2_q4") & (q["nest"] == "N2")]["warnings"].iloc[0]
+    assert ok == []
+
+
+def test_iso_tables_and_summary(report, results):
+    _, text = report
+    iso = {m: pd.read_parquet(p) for m, p in zip(("nominal", "calibrated"), results["iso"])}
+    before, after = iso["nominal"], iso["calibrated"]
+    apa_b, apa_a = before["APA"].max(), after["APA"].max()
+    rpa_b, rpa_a = np.nanmax(before["RPA"]), np.nanmax(after["RPA"])
+    assert f"max APA {apa_b:.3f} mm → {apa_a:.3f} mm ({apa_b / apa_a:.1f}× better)" in text
+    assert f"max RPA {rpa_b:.3f} mm → {rpa_a:.3f} mm ({rpa_b / rpa_a:.1f}× better)" in text
+    assert f"{apa_a:.3f}" == "0.811"
+    for model, df in iso.items():
+        table = re.search(rf'<table class="iso iso-{model}">.*?</table>', text, flags=re.DOTALL).group(0)
+        head = _cells(re.search(r"<thead>.*?</thead>", table, flags=re.DOTALL).group(0))
+        assert head == ["mm", *[f"P{i}" for i in range(1, 10)]]
+        rows = {r[0]: r[1:] for r in map(_cells, re.findall(r"<tr.*?</tr>", table, flags=re.DOTALL)[1:])}
+        assert rows["APA"] == [f"{v:.3f}" for v in df["APA"]]
+        assert rows["RPAy"][0] == "—" and rows["RPAy"][1:] == [f"{v:.3f}" for v in df["RPAy"][1:]]
+        assert rows["n (shots)"] == ["240"] + ["30"] * 8
+        assert list(rows) == ["n (shots)", "APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA",
+                              "RPAx", "RPAy", "RPAz"]
+
+
+def test_figures_are_embedded(report):
+    _, text = report
+    ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
+    assert ids == [f"fig-residuals-{k}" for k in range(6)] + ["fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
+    bars, layout = _plot(text, "fig-iso-bars")
+    assert [t["type"] for t in bars] == ["bar"] * 4  # APA and RPA, before and after
+    assert layout["yaxis"]["type"] == layout["yaxis2"]["type"] == "log"
+    apa = [t for t in bars if t["xaxis"] == "x"]
+    assert [t["name"] for t in apa] == ["before (nominal model)", "after (calibrated model)"]
+    assert apa[1]["x"] == [f"P{i}" for i in range(1, 10)] and max(_values(apa[1]["y"])) == pytest.approx(0.811, abs=5e-4)
+    box, _ = _plot(text, "fig-iso-box")
+    assert [t["type"] for t in box] == ["scatter3d"] * 6  # box, commanded, 2 × (barycentres, APA lines)
+    assert box[1]["text"] == [f"P{i}" for i in range(1, 10)]
+    residuals, _ = _plot(text, "fig-residuals-0")
+    assert len(residuals) == 2 * 6  # joints/m1_q2: six nests, radial and axial
+
+
+# --------------------------------------------------------------------------- escaping, partial inputs
+
+
+def test_campaign_names_are_escaped(tmp_path, fixture_result):
+    campaign = evil_campaign(fixture_result.campaign.root, tmp_path / "evil")
+    inputs = write_results(fixture_result, tmp_path / "results", rename_nest={"N1": EVIL_NEST})
+    out = tmp_path / "report.html"
+    write_report(out, campaign, inputs)
+    text = out.read_text(encoding="utf-8")
+    assert "<script>alert" not in text and '"&" <b>' not in text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text  # name and serial, shown as text
+    assert "&lt;script&gt;alert(2)&lt;/script&gt;" in text  # the nest, in the fit table and the plot
+    assert "FARO &quot;&amp;&quot; &lt;b&gt;" in text
+    assert text.count("<script") == text.count("</script>") == 2 + 10
+
+
+def test_partial_inputs(tmp_path, fixture_result):
+    """Without the calibrated ISO assessment nor the circle fits, the report still renders."""
+    inputs = write_results(fixture_result, tmp_path / "results", models=("nominal",))
+    inputs = {k: v for k, v in inputs.items() if k not in ("axes", "residuals", "joints", "estimates")}
+    inputs["ingest"] = [p for p in inputs["ingest"] if "calibrated" not in p.parts]
+    out = tmp_path / "report.html"
+    write_report(out, fixture_result.campaign.root, inputs)
+    text = out.read_text(encoding="utf-8")
+    assert "no calibrated ISO assessment, so no improvement factor" in text
+    assert "No circle fits" in text and len(_rows(text, "param-row")) == 36
+    assert text.count("Plotly.newPlot(") == 3  # bars, one P1 plot, the box
+
+
+def test_failed_write_keeps_the_old_report(tmp_path, fixture_result, results):
+    out = tmp_path / "report.html"
+    out.write_text("old")
+    broken = dict(results, world=[tmp_path / "missing.parquet"])
+    with pytest.raises(FileNotFoundError):
+        write_report(out, fixture_result.campaign.root, broken)
+    assert out.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["report.html"]

@@ -1,0 +1,440 @@
+"""The Snakemake workflow on copies of the fixture campaign, run as a user runs it.
+
+One complete run (the fixture without ``iso/calibrated``) is made once per module in a
+throw-away copy of the project; each test that changes something works on a copy of that
+finished project (files copied with their modification times, ``.snakemake`` included), so
+the tests are independent and only the first pays for a full run.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+import calib
+from calib import artifact
+from calib.assess import assess
+from calib.campaign import UNITS, read_campaign
+from calib.identify import WorldFrame, identify
+from calib.model import load_model
+from calib.program import iso_program
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURE = ROOT / "raw" / "fixture"
+PROJECT_FILES = ("Snakefile", "workflow", "config", "calib")
+CAMPAIGN = Path("raw") / "fixture"  # inside each test project
+NAME = "fixture"
+TIMEOUT = 900
+
+
+# --------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------
+
+
+def make_project(dest: Path, *, with_calibrated: bool = False) -> Path:
+    """A fresh project: the workflow, config and calib package, and a copy of the fixture."""
+    dest.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for name in PROJECT_FILES:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+    skip = shutil.ignore_patterns("__pycache__") if with_calibrated else shutil.ignore_patterns("calibrated")
+    shutil.copytree(FIXTURE, dest / CAMPAIGN, ignore=skip)
+    return dest
+
+
+def clone(project: Path, dest: Path) -> Path:
+    """A copy of a finished project, modification times and snakemake's records included."""
+    shutil.copytree(project, dest, symlinks=True)
+    return dest
+
+
+def snakemake(project: Path, *args: str, campaign: bool = True) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
+    if campaign:  # the one-folder form, with an absolute path, as a user outside the project would
+        cmd += ["--config", f"campaign={(project / CAMPAIGN).resolve()}"]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.run(cmd, cwd=project, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+
+
+def output_of(done: subprocess.CompletedProcess) -> str:
+    return done.stdout + done.stderr
+
+
+def ok(done: subprocess.CompletedProcess) -> str:
+    text = output_of(done)
+    assert done.returncode == 0, f"snakemake failed ({done.returncode}):\n{text[-6000:]}"
+    return text
+
+
+_JOB = re.compile(r"^(?:local)?rule (\w+):$")
+_STATS = re.compile(r"^Job stats:\njob +count\n[- ]+\n((?:\S+ +\d+\n)+)total +(\d+)", re.M)
+
+
+def planned(done: subprocess.CompletedProcess) -> Counter:
+    """The jobs of a dry run as a Counter of (rule, ((wildcard, value), …)).
+
+    Parsed from the per-job blocks and cross-checked against the "Job stats" table.
+    """
+    text = ok(done)
+    jobs: list[tuple[str, dict[str, str]]] = []
+    for line in text.splitlines():
+        m = _JOB.match(line.strip())
+        if m:
+            jobs.append((m.group(1), {}))
+        elif jobs and line.strip().startswith("wildcards:"):
+            for item in line.split(":", 1)[1].split(","):
+                name, _, value = item.strip().partition("=")
+                jobs[-1][1][name] = value
+    counted = Counter((rule, tuple(sorted(wc.items()))) for rule, wc in jobs)
+    stats = _STATS.search(text.replace("\r", ""))
+    if not jobs:
+        assert stats is None and "Nothing to be done" in text, text[-3000:]
+        return counted
+    assert stats, f"no job stats table in:\n{text[-3000:]}"
+    table = {row.split()[0]: int(row.split()[1]) for row in stats.group(1).splitlines()}
+    assert table == dict(Counter(rule for rule, _ in jobs)), (table, jobs)
+    assert int(stats.group(2)) == len(jobs)
+    return counted
+
+
+def job(rule: str, **wildcards: str) -> tuple[str, tuple[tuple[str, str], ...]]:
+    return rule, tuple(sorted(wildcards.items()))
+
+
+def results(project: Path) -> Path:
+    return project / "results" / NAME
+
+
+def identify_copy(project: Path):
+    campaign = read_campaign(project / CAMPAIGN)
+    return campaign, identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
+
+
+def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
+    """A second sweep of q4: the same poses, the tracker coordinates re-noised."""
+    rng = np.random.default_rng(seed)
+    lines, header = [], None
+    for line in (src.with_suffix("").with_suffix(".tracker.csv")).read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            lines.append(line)
+        elif header is None:
+            header = line.split(",")
+            lines.append(line)
+        else:
+            fields = line.split(",")
+            for axis in ("x", "y", "z"):
+                k = header.index(axis)
+                fields[k] = f"{float(fields[k]) + rng.normal(0.0, sigma):.4f}"
+            lines.append(",".join(fields))
+    (dest / "m2_q4_b.tracker.csv").write_text("\n".join(lines) + "\n")
+    shutil.copy(src.parent / "m2_q4.robot.csv", dest / "m2_q4_b.robot.csv")
+
+
+# --------------------------------------------------------------------------------------
+# The shared run
+# --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The fixture without iso/calibrated, run to the end (report and recording included)."""
+    project = make_project(tmp_path_factory.mktemp("workflow") / "base")
+    ok(snakemake(project))
+    return project
+
+
+@pytest.fixture
+def work(base: Path, tmp_path: Path) -> Path:
+    """A private copy of the finished base project."""
+    return clone(base, tmp_path / "project")
+
+
+# --------------------------------------------------------------------------------------
+# (1) a full run gives what calib computes directly
+# --------------------------------------------------------------------------------------
+
+
+def test_parameters_match_direct_identification(base):
+    campaign, ident = identify_copy(base)
+    table = artifact.read_table(results(base) / "model" / "parameters.parquet")
+    assert list(table.columns) == ["parameter", "group", "unit", "nominal", "identified", "std", "method"]
+    expected = ident.parameters
+    assert table["parameter"].tolist() == expected["parameter"].tolist()
+    assert len(table) == 36
+    assert table["group"].tolist() == expected["group"].tolist()
+    assert table["unit"].tolist() == expected["unit"].tolist()
+    assert table["method"].tolist() == expected["method"].tolist()
+    for column in ("nominal", "identified", "std"):
+        np.testing.assert_allclose(table[column].to_numpy(float), expected[column].to_numpy(float),
+                                   rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=column)
+    # the run identified something: groups 1-4 have uncertainties and moved off nominal
+    identified = table[table["group"] <= 4]
+    assert identified["std"].notna().all() and (identified["std"] > 0).all()
+    assert (identified["identified"] - identified["nominal"]).abs().max() > 0.1
+
+    calibrated = load_model(results(base) / "model" / "calibrated.yaml")
+    for name in table["parameter"]:
+        assert calibrated[name] == pytest.approx(ident.calibrated[name], rel=1e-12, abs=1e-12), name
+
+    program = pd.read_csv(results(base) / "model" / "iso_program_calibrated.csv")
+    direct = iso_program(ident.calibrated, campaign.config["iso"])
+    assert list(program.columns) == ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z",
+                                     "q1", "q2", "q3", "q4", "q5", "q6"]
+    assert program[["pose", "cycle", "point"]].equals(direct[["pose", "cycle", "point"]].astype(program.dtypes[:3]))
+    np.testing.assert_allclose(program.iloc[:, 3:].to_numpy(float), direct.iloc[:, 3:].to_numpy(float),
+                               rtol=0, atol=1e-9)
+
+
+def test_stage_artifacts_match_direct_identification(base):
+    _, ident = identify_copy(base)
+    world = WorldFrame.from_table(artifact.read_table(results(base) / "world.parquet"))
+    np.testing.assert_allclose(world.T_W_L, ident.world.T_W_L, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(world.cov, ident.world.cov, rtol=1e-12, atol=0)
+    assert world.params == pytest.approx(dict(ident.world.params), rel=1e-12)
+    for mech, jp in ident.joints.items():
+        table = artifact.read_table(results(base) / "joints" / f"{mech}.parquet")
+        np.testing.assert_allclose(table["value"].to_numpy(), jp.yz.ravel(), rtol=0, atol=1e-10)
+        est = artifact.read_table(results(base) / "joints" / f"{mech}.estimates.parquet")
+        assert sorted(zip(est["session"], est["nest"])) == sorted(zip(jp.estimates["session"], jp.estimates["nest"]))
+    for key, axes in ident.axes.items():
+        table = artifact.read_table(results(base) / "axes" / f"{key}.parquet")
+        np.testing.assert_allclose(table[["cx", "cy", "cz"]].to_numpy(),
+                                   np.array([e.centre for e in axes.estimates]), rtol=0, atol=1e-10)
+        res = artifact.read_table(results(base) / "axes" / f"{key}.residuals.parquet")
+        np.testing.assert_allclose(res["radial"].to_numpy(), axes.residuals["radial"].to_numpy(), atol=1e-12)
+
+
+def test_iso_tables_match_direct_assessment(base):
+    campaign, ident = identify_copy(base)
+    assert sorted(p.name for p in (results(base) / "iso").iterdir()) == ["nominal.parquet"]
+    table = artifact.read_table(results(base) / "iso" / "nominal.parquet")
+    sessions = {k: df for k, df in campaign.sessions.items() if k.startswith("iso/nominal/")}
+    direct = assess(ident.world, sessions, "nominal")
+    assert list(table.columns) == ["model", "point", "n", "APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz",
+                                   "RPA", "RPAx", "RPAy", "RPAz"]
+    assert table["point"].tolist() == [f"P{i}" for i in range(1, 10)]
+    assert (table["model"] == "nominal").all()
+    pd.testing.assert_frame_equal(table, direct.reset_index(drop=True), check_dtype=False, rtol=1e-12)
+    assert np.isnan(table.loc[0, "RPA"]) and table["RPA"].iloc[1:].notna().all()
+
+
+def test_every_artifact_reads_back_with_its_provenance(base):
+    files = sorted(results(base).rglob("*.parquet"))
+    assert len(files) == 11 + 1 + 12 + 4 + 6 + 1 + 1  # ingest, world, axes (+res), joints (+est), groups, params, iso
+    for path in files:
+        via_pandas = pd.read_parquet(path)
+        via_arrow = pq.read_table(path)
+        assert via_arrow.num_rows == len(via_pandas) > 0, path
+        record = artifact.read_provenance(path)
+        assert record["schema"] == 1
+        assert record["code_version"].startswith(f"{calib.__version__}+")
+        assert set(record["units"]) == set(via_pandas.columns), path
+        assert record["inputs"], path
+        for name, digest in record["inputs"].items():
+            assert not Path(name).is_absolute(), name  # everything is inside the project here
+            assert artifact.file_sha256(base / name) == digest, (path, name)
+    ingest = artifact.read_provenance(results(base) / "ingest" / "joints" / "m2_q4.parquet")
+    assert set(ingest["inputs"]) == {f"{CAMPAIGN.as_posix()}/{n}" for n in
+                                     ("joints/m2_q4.tracker.csv", "joints/m2_q4.robot.csv", "campaign.yaml",
+                                      "nominal.yaml")}
+    assert ingest["stage"] == "ingest" and ingest["params"]["session"] == "joints/m2_q4"
+    assert ingest["units"] == {c: UNITS[c] for c in ingest["units"]}
+    assert ingest["units"]["x"] == "mm" and ingest["units"]["q4"] == "deg"
+    axes = artifact.read_provenance(results(base) / "axes" / "links" / "m2.parquet")
+    assert axes["params"]["min_arc_deg"] == 20.0 and axes["units"]["arc_deg"] == "deg"
+    params = artifact.read_provenance(results(base) / "model" / "parameters.parquet")
+    assert params["units"]["identified"] == "[unit]"
+    assert len(params["inputs"]) == 1 + 6 + 1  # world, 3 groups x 2 mechanisms, nominal model
+
+
+def test_campaign_folder_is_only_read(base):
+    folder = base / CAMPAIGN
+    written = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
+    original = sorted(p.relative_to(FIXTURE).as_posix() for p in FIXTURE.rglob("*")
+                      if "calibrated" not in p.relative_to(FIXTURE).parts)
+    assert written == original
+    for name in original:
+        if (FIXTURE / name).is_file():
+            assert (folder / name).read_bytes() == (FIXTURE / name).read_bytes(), name
+
+
+def test_recording_verifies(base):
+    rerun = Path(sys.executable).with_name("rerun")
+    if not rerun.exists():
+        pytest.skip("no rerun CLI next to this Python")
+    done = subprocess.run([str(rerun), "rrd", "verify", str(base / "reports" / NAME / "campaign.rrd")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+
+
+# --------------------------------------------------------------------------------------
+# (4) nothing to do, (5) lint
+# --------------------------------------------------------------------------------------
+
+
+def test_unchanged_rerun_plans_nothing(base):
+    assert planned(snakemake(base, "-n")) == Counter()
+    # every campaign under raw/ (the same folder, found by discovery) is the same DAG
+    assert planned(snakemake(base, "-n", campaign=False)) == Counter()
+
+
+def test_lint_is_clean(base):
+    text = ok(snakemake(base, "--lint"))
+    assert "Lints for" not in text
+    assert "Congratulations, your workflow is in a good condition!" in text
+
+
+# --------------------------------------------------------------------------------------
+# (2) adding iso/calibrated, (3) adding a second sweep of q4
+# --------------------------------------------------------------------------------------
+
+
+def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
+    shutil.copytree(FIXTURE / "iso" / "calibrated", work / CAMPAIGN / "iso" / "calibrated")
+    jobs = planned(snakemake(work, "-n"))
+    assert jobs == Counter({
+        job("ingest", c=NAME, key="iso/calibrated/s01"): 1,
+        job("iso", c=NAME, model="calibrated"): 1,
+        job("report", c=NAME): 1,
+        job("rerun", c=NAME): 1,
+        job("all"): 1,
+    })
+
+    nominal_before = (results(work) / "iso" / "nominal.parquet").read_bytes()
+    ok(snakemake(work))
+    assert (results(work) / "iso" / "nominal.parquet").read_bytes() == nominal_before
+    campaign, ident = identify_copy(work)
+    sessions = {k: df for k, df in campaign.sessions.items() if k.startswith("iso/calibrated/")}
+    table = artifact.read_table(results(work) / "iso" / "calibrated.parquet")
+    pd.testing.assert_frame_equal(table, assess(ident.world, sessions, "calibrated").reset_index(drop=True),
+                                  check_dtype=False, rtol=1e-12)
+    # the calibrated robot is far more accurate than the nominal one
+    nominal = artifact.read_table(results(work) / "iso" / "nominal.parquet")
+    assert table["APA"].max() < nominal["APA"].max() / 5
+    assert planned(snakemake(work, "-n")) == Counter()
+
+
+def test_second_sweep_reruns_that_mechanism_only(work, base):
+    perturbed_sweep(work / CAMPAIGN / "joints" / "m2_q4.tracker.csv", work / CAMPAIGN / "joints")
+    jobs = planned(snakemake(work, "-n"))
+    assert jobs == Counter({
+        job("ingest", c=NAME, key="joints/m2_q4_b"): 1,
+        job("axes", c=NAME, key="joints/m2_q4_b"): 1,
+        job("joints", c=NAME, m="m2"): 1,
+        job("offsets", c=NAME, m="m2"): 1,
+        job("assembly", c=NAME, m="m2"): 1,
+        job("lengths", c=NAME, m="m2"): 1,
+        job("model", c=NAME): 1,
+        job("iso_program", c=NAME): 1,
+        job("report", c=NAME): 1,
+        job("rerun", c=NAME): 1,
+        job("all"): 1,
+    })
+
+    ok(snakemake(work, "all_results"))
+    untouched = ["world.parquet", "iso/nominal.parquet", "joints/m1.parquet", "offsets/m1.parquet",
+                 "axes/joints/m2_q4.parquet", "ingest/joints/m2_q4.parquet"]
+    for name in untouched:
+        assert (results(work) / name).read_bytes() == (results(base) / name).read_bytes(), name
+    _, ident = identify_copy(work)
+    assert "joints/m2_q4_b" in ident.axes
+    table = artifact.read_table(results(work) / "model" / "parameters.parquet")
+    np.testing.assert_allclose(table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float),
+                               rtol=1e-12, atol=1e-12)
+    before = artifact.read_table(results(base) / "model" / "parameters.parquet").set_index("parameter")
+    after = table.set_index("parameter")
+    m1_or_world = ["x_W", "y_W", "z_W", "gamma_W", "beta_W", "alpha_W", "dq2", "dq3", "y_O1", "z_O1", "theta_1",
+                   "l_10", "l_11", "l_12", "l_13", "l_14"]
+    pd.testing.assert_series_equal(after.loc[m1_or_world, "identified"], before.loc[m1_or_world, "identified"])
+    m2 = ["dq4", "dq5", "y_O2", "z_O2", "theta_2", "l_20", "l_21", "l_22", "l_23", "l_24"]
+    assert (after.loc[m2, "identified"] != before.loc[m2, "identified"]).any()
+    # the extra sweep is one more estimate of A2 and B2 in the joints stage
+    est = artifact.read_table(results(work) / "joints" / "m2.estimates.parquet")
+    assert "joints/m2_q4_b" in set(est["session"])
+
+
+# --------------------------------------------------------------------------------------
+# (6) bad input fails with the calib message and leaves no artifact
+# --------------------------------------------------------------------------------------
+
+
+def test_non_number_in_tracker_file_fails_naming_file_and_line(work):
+    path = work / CAMPAIGN / "joints" / "m2_q4.tracker.csv"
+    lines = path.read_text().splitlines()
+    number = next(i for i, line in enumerate(lines, start=1) if line.startswith("7,N2,"))
+    fields = lines[number - 1].split(",")
+    fields[2] = "12.5O"  # a letter O typed for a zero
+    lines[number - 1] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+
+    done = snakemake(work, "all_results")
+    assert done.returncode != 0
+    message = f"raw/fixture/joints/m2_q4.tracker.csv line {number}: column 'x': not a number: '12.5O'"
+    assert message in output_of(done)
+    assert message in (work / "logs" / NAME / "ingest" / "joints" / "m2_q4.log").read_text()
+    target = results(work) / "ingest" / "joints" / "m2_q4.parquet"
+    assert not target.exists()
+    assert not (results(work) / "axes" / "joints" / "m2_q4.parquet").exists() or \
+        (results(work) / "axes" / "joints" / "m2_q4.parquet").stat().st_mtime < path.stat().st_mtime
+    assert [p.name for p in results(work).rglob(".*")] == []  # no temporary files anywhere
+    # fixing the file makes the run whole again
+    lines[number - 1] = lines[number - 1].replace("12.5O", "12.50")
+    path.write_text("\n".join(lines) + "\n")
+    assert job("ingest", c=NAME, key="joints/m2_q4") in planned(snakemake(work, "-n"))
+
+
+def test_typo_in_campaign_yaml_names_key_and_file(base, tmp_path):
+    folder = tmp_path / "typo"
+    shutil.copytree(FIXTURE, folder)
+    text = (folder / "campaign.yaml").read_text().replace("smr_diameter:", "smr_diametre:")
+    (folder / "campaign.yaml").write_text(text)
+    cmd = [sys.executable, "-m", "snakemake", "-n", "--cores", "1", "--config", f"campaign={folder}"]
+    done = subprocess.run(cmd, cwd=base, capture_output=True, text=True, timeout=TIMEOUT)
+    assert done.returncode != 0
+    out = output_of(done)
+    assert f"{folder.as_posix()}/campaign.yaml: unknown key 'smr_diametre' at top level " \
+           "(did you mean 'smr_diameter'?)" in out
+    assert f"{folder.as_posix()}/campaign.yaml: missing key 'smr_diameter' at top level" in out
+
+
+def test_typo_in_workflow_config_is_an_error(base):
+    done = snakemake(base, "-n", "--config", "min_arc=10", campaign=False)
+    assert done.returncode != 0
+    out = output_of(done)
+    assert "Error validating config file" in out
+    assert "Additional properties are not allowed ('min_arc' was unexpected)" in out
+
+
+# --------------------------------------------------------------------------------------
+# Campaigns are a wildcard
+# --------------------------------------------------------------------------------------
+
+
+def test_every_campaign_under_raw_is_processed(work):
+    other = work / "raw" / "other"
+    shutil.copytree(work / CAMPAIGN, other)
+    (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: fixture", "name: other"))
+    jobs = planned(snakemake(work, "-n", campaign=False))
+    campaigns = Counter(dict(wc).get("c") for rule, wc in jobs.elements())
+    assert campaigns == Counter({"other": 31, None: 1})  # every stage of the new campaign, then `all`
+    assert planned(snakemake(work, "-n")) == Counter()  # the one-folder form still sees only the fixture
+
+    (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: other", "name: fixture"))
+    done = snakemake(work, "-n", campaign=False)
+    assert done.returncode != 0
+    assert "raw/fixture and raw/other are both named 'fixture'" in output_of(done)

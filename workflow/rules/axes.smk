@@ -1,0 +1,22 @@
+# Circle fits: the joint axes traced in one sweep (joints/…) or link session (links/…).
+# Independent of the world frame, so a new sweep re-fits only itself.
+
+
+rule axes:
+    input:
+        session=lambda w: ingest_path(w.c, w.key),
+        nominal=lambda w: campaign(w).model,
+    output:
+        table="results/{c}/axes/{key}.parquet",
+        residuals="results/{c}/axes/{key}.residuals.parquet",
+    params:
+        nests=lambda w: campaign(w).config["nests"],
+        min_arc_deg=config["min_arc_deg"],
+    wildcard_constraints:
+        key=AXES_KEY,
+    log:
+        "logs/{c}/axes/{key}.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/axes.py"

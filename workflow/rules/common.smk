@@ -1,0 +1,322 @@
+# Helpers shared by the rules: which campaigns there are, their sessions, and the paths of
+# every artifact. Functions only (no rules); evaluated once, when the DAG is built.
+#
+# A campaign is a folder with a campaign.yaml (../shared/spec/CAMPAIGN.md). Which
+# campaigns: config["campaign"] if given (one folder anywhere), else every folder under
+# config["raw_dir"] that has a campaign.yaml. Its sessions are found from its file names
+# (calib.campaign.discover_sessions) now, so adding files to a campaign adds jobs and
+# re-runs only the jobs whose inputs they are.
+
+import copy
+import os
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+PROJECT = Path(workflow.basedir)  # the folder of the top-level Snakefile
+if str(PROJECT) not in sys.path:
+    sys.path.insert(0, str(PROJECT))
+# The scripts run in their own Python process: let them import the same calib package.
+# (This sets a variable for the jobs; it does not read one from the user.)
+os.environ.update(
+    PYTHONPATH=os.pathsep.join(p for p in (str(PROJECT), os.environ.get("PYTHONPATH", "")) if p)
+)
+
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+from calib.campaign import (
+    CONFIG_FILE,
+    LENGTH_TO_MM,
+    SCHEMA_PATH,
+    CampaignError,
+    discover_sessions,
+    load_config,
+)
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+@dataclass(frozen=True)
+class CampaignInfo:
+    """What the rules need to know about one campaign folder."""
+
+    name: str
+    folder: str  # relative to the working directory when below it, else absolute
+    config: dict  # campaign.yaml after validation, defaults filled
+    model: str  # the nominal model file named by campaign.yaml
+    sessions: dict  # session key -> calib.campaign.SessionRef, sorted by key
+
+    @property
+    def campaign_yaml(self):
+        return f"{self.folder}/{CONFIG_FILE}"
+
+    @property
+    def mechanisms(self):
+        return sorted(self.config["nests"])
+
+    @property
+    def iso_models(self):
+        return sorted({ref.model for ref in self.sessions.values() if ref.kind == "iso"})
+
+    def keys(self, prefix=""):
+        return [key for key in self.sessions if key.startswith(prefix)]
+
+    def mechanism_keys(self, mechanism):
+        """The sweep and link sessions of one mechanism, by key."""
+        return [key for key, ref in self.sessions.items()
+                if ref.kind in ("sweep", "link") and ref.mechanism == mechanism]
+
+
+def _short(path):
+    """``path`` relative to the working directory if it is below it, else absolute."""
+    absolute = Path(os.path.abspath(path))
+    cwd = Path.cwd()
+    return absolute.relative_to(cwd).as_posix() if absolute.is_relative_to(cwd) else absolute.as_posix()
+
+
+def _campaign_error(folder, exc):
+    # calib names files relative to the campaign folder: name them from here instead.
+    lines = [line if line.startswith("…") else f"{folder}/{line}" for line in str(exc).splitlines()]
+    problems = "\n".join(lines)
+    return WorkflowError(f"campaign {folder} is not valid:\n{problems}")
+
+
+def load_campaign(folder):
+    """Validate one campaign folder and discover its sessions (raises naming file and key)."""
+    folder = _short(folder)
+    if not Path(folder, CONFIG_FILE).is_file():
+        raise WorkflowError(f"{folder}: not a campaign folder (no {CONFIG_FILE}; see CAMPAIGN.md)")
+    try:
+        # load_config validates against calib/schemas/campaign.schema.yaml and words every
+        # problem as "campaign.yaml: unknown key 'nams' at top level (did you mean 'name'?)".
+        settings = load_config(folder)
+        sessions = {ref.key: ref for ref in discover_sessions(folder)}
+    except CampaignError as exc:
+        raise _campaign_error(folder, exc) from None
+    # The same schema through snakemake's validator (after load_config, so that its clearer
+    # messages come first; this one guards against the two ever disagreeing).
+    validate(copy.deepcopy(settings), str(SCHEMA_PATH), set_default=False)
+    name = settings["name"]
+    if not _NAME.fullmatch(name):
+        raise WorkflowError(f"{folder}/{CONFIG_FILE}: name {name!r} must be a single folder name "
+                            "(letters, digits, '.', '_', '-'); it names results/<name>/ and reports/<name>/")
+    model = _short(Path(folder) / settings["model"])
+    return CampaignInfo(name, folder, settings, model, sessions)
+
+
+def find_campaigns():
+    """name -> CampaignInfo of the campaigns this run processes."""
+    if config.get("campaign"):
+        folders = [config["campaign"]]
+    else:
+        raw = Path(config["raw_dir"])
+        folders = sorted(str(p.parent) for p in raw.glob(f"*/{CONFIG_FILE}"))
+        if not folders:
+            raise WorkflowError(f"no campaign under {raw}/ (a folder with a {CONFIG_FILE}); "
+                                "add one, or run with --config campaign=<folder>")
+    found = {}
+    for folder in folders:
+        info = load_campaign(folder)
+        if info.name in found:
+            raise WorkflowError(f"campaigns {found[info.name].folder} and {info.folder} are both named "
+                                f"{info.name!r}; set a different `name:` in one campaign.yaml")
+        found[info.name] = info
+    return found
+
+
+CAMPAIGNS = find_campaigns()
+
+
+def _alternatives(values):
+    """A regex matching exactly one of ``values``."""
+    values = sorted(set(values), key=lambda v: (-len(v), v))
+    return "|".join(re.escape(v) for v in values) if values else "(?!)"
+
+
+ALL_KEYS = [key for info in CAMPAIGNS.values() for key in info.sessions]
+AXES_KEYS = [key for info in CAMPAIGNS.values() for key in info.sessions
+             if info.sessions[key].kind in ("sweep", "link")]
+WILDCARDS = {
+    "c": _alternatives(CAMPAIGNS),
+    "key": _alternatives(ALL_KEYS),
+    "m": _alternatives(m for info in CAMPAIGNS.values() for m in info.mechanisms),
+    "model": _alternatives(m for info in CAMPAIGNS.values() for m in info.iso_models),
+}
+#: only sweep and link sessions have circle fits
+AXES_KEY = _alternatives(AXES_KEYS)
+
+
+def campaign(wildcards):
+    return CAMPAIGNS[wildcards.c]
+
+
+def session(wildcards):
+    info = campaign(wildcards)
+    if wildcards.key not in info.sessions:
+        raise WorkflowError(f"campaign {info.name} ({info.folder}) has no session {wildcards.key}")
+    return info.sessions[wildcards.key]
+
+
+# ---------------------------------------------------------------------------------------
+# Paths of the artifacts (CAMPAIGN.md, "What the pipeline writes")
+# ---------------------------------------------------------------------------------------
+
+WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
+
+
+def ingest_path(c, key):
+    return f"results/{c}/ingest/{key}.parquet"
+
+
+def axes_path(c, key):
+    return f"results/{c}/axes/{key}.parquet"
+
+
+def residuals_path(c, key):
+    return f"results/{c}/axes/{key}.residuals.parquet"
+
+
+def world_path(c):
+    return f"results/{c}/world.parquet"
+
+
+def joints_path(c, m):
+    return f"results/{c}/joints/{m}.parquet"
+
+
+def estimates_path(c, m):
+    return f"results/{c}/joints/{m}.estimates.parquet"
+
+
+def stage_path(c, stage, m):
+    """offsets, assembly or lengths of mechanism ``m``."""
+    return f"results/{c}/{stage}/{m}.parquet"
+
+
+def iso_path(c, model):
+    return f"results/{c}/iso/{model}.parquet"
+
+
+def model_paths(c):
+    return {"model": f"results/{c}/model/calibrated.yaml",
+            "parameters": f"results/{c}/model/parameters.parquet"}
+
+
+def program_path(c):
+    return f"results/{c}/model/iso_program_calibrated.csv"
+
+
+def report_paths(c):
+    return {"html": f"reports/{c}/report.html", "rrd": f"reports/{c}/campaign.rrd"}
+
+
+# ---------------------------------------------------------------------------------------
+# Input functions
+# ---------------------------------------------------------------------------------------
+
+
+def ingest_inputs(wildcards):
+    """The raw files of one session, the campaign.yaml and the nominal model."""
+    info, ref = campaign(wildcards), session(wildcards)
+    files = {"tracker": _short(ref.tracker_path), "campaign": info.campaign_yaml, "model": info.model}
+    if ref.robot_path is not None:
+        files["robot"] = _short(ref.robot_path)
+    return files
+
+
+def world_inputs(wildcards):
+    return [ingest_path(wildcards.c, key) for key in WORLD_KEYS]
+
+
+def mechanism_axes(wildcards):
+    """Axes tables and residuals of every sweep and link session of mechanism ``m``."""
+    info = campaign(wildcards)
+    if wildcards.m not in info.mechanisms:
+        raise WorkflowError(f"campaign {info.name}: no nests.{wildcards.m} in {info.campaign_yaml}")
+    keys = info.mechanism_keys(wildcards.m)
+    return {"world": world_path(wildcards.c),
+            "axes": [axes_path(wildcards.c, k) for k in keys],
+            "residuals": [residuals_path(wildcards.c, k) for k in keys],
+            "nominal": info.model}
+
+
+def parameter_inputs(wildcards):
+    """World frame and groups 2–4 of every mechanism, for the parameter table."""
+    info = campaign(wildcards)
+    return {"world": world_path(wildcards.c),
+            "parameters": [stage_path(wildcards.c, stage, m) for m in info.mechanisms
+                           for stage in ("offsets", "assembly", "lengths")],
+            "nominal": info.model}
+
+
+def iso_inputs(wildcards):
+    info = campaign(wildcards)
+    keys = info.keys(f"iso/{wildcards.model}/")
+    if not keys:
+        raise WorkflowError(f"campaign {info.name}: no sessions under {info.folder}/iso/{wildcards.model}/")
+    return {"world": world_path(wildcards.c), "sessions": [ingest_path(wildcards.c, k) for k in keys]}
+
+
+def iso_settings(wildcards):
+    """campaign.yaml ``iso:`` in mm (its lengths are in units.length; gamma is in degrees)."""
+    info = campaign(wildcards)
+    iso = info.config.get("iso")
+    if iso is None:
+        raise WorkflowError(f"campaign {info.name}: {info.campaign_yaml} has no iso: block")
+    mm = LENGTH_TO_MM[info.config["units"]["length"]]
+    return {"centre": [v * mm for v in iso["centre"]], "half_size": [v * mm for v in iso["half_size"]],
+            "cycles": iso["cycles"], "gamma": iso["gamma"]}
+
+
+def smr_radius(wildcards):
+    cfg = campaign(wildcards).config
+    return cfg["smr_diameter"] / 2.0 * LENGTH_TO_MM[cfg["units"]["length"]]
+
+
+def report_inputs(wildcards):
+    """Everything the report and the recording show, by kind (calib.report's ``inputs``)."""
+    c, info = wildcards.c, campaign(wildcards)
+    axes_keys = [k for m in info.mechanisms for k in info.mechanism_keys(m)]
+    model = [model_paths(c)["model"]]
+    if "iso" in info.config:
+        model.append(program_path(c))
+    return {
+        "campaign": info.campaign_yaml,
+        "ingest": [ingest_path(c, k) for k in info.sessions],
+        "world": [world_path(c)],
+        "axes": [axes_path(c, k) for k in axes_keys],
+        "residuals": [residuals_path(c, k) for k in axes_keys],
+        "joints": [joints_path(c, m) for m in info.mechanisms],
+        "estimates": [estimates_path(c, m) for m in info.mechanisms],
+        "parameters": [model_paths(c)["parameters"]],
+        "iso": [iso_path(c, model) for model in info.iso_models],
+        "model": model,
+    }
+
+
+REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+
+
+def all_results(c):
+    """Every results/ artifact of campaign ``c``."""
+    info = CAMPAIGNS[c]
+    files = [ingest_path(c, k) for k in info.sessions] + [world_path(c)]
+    for m in info.mechanisms:
+        for k in info.mechanism_keys(m):
+            files += [axes_path(c, k), residuals_path(c, k)]
+        files += [joints_path(c, m), estimates_path(c, m)]
+        files += [stage_path(c, stage, m) for stage in ("offsets", "assembly", "lengths")]
+    files += list(model_paths(c).values())
+    if "iso" in info.config:
+        files.append(program_path(c))
+    files += [iso_path(c, model) for model in info.iso_models]
+    return files
+
+
+wildcard_constraints:
+    c=WILDCARDS["c"],
+    key=WILDCARDS["key"],
+    m=WILDCARDS["m"],
+    model=WILDCARDS["model"],

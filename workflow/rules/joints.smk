@@ -1,0 +1,15 @@
+# Joint points A…E of one mechanism in Φ_0, combined over all its sweeps and link sessions.
+
+
+rule joints:
+    input:
+        unpack(mechanism_axes),
+    output:
+        table="results/{c}/joints/{m}.parquet",
+        estimates="results/{c}/joints/{m}.estimates.parquet",
+    log:
+        "logs/{c}/joints/{m}.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/joints.py"

@@ -1,0 +1,16 @@
+# Group 4: the link lengths of one mechanism, between joint axes.
+
+
+rule lengths:
+    input:
+        joints=lambda w: joints_path(w.c, w.m),
+        estimates=lambda w: estimates_path(w.c, w.m),
+        nominal=lambda w: campaign(w).model,
+    output:
+        "results/{c}/lengths/{m}.parquet",
+    log:
+        "logs/{c}/lengths/{m}.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/lengths.py"

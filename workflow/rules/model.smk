@@ -1,0 +1,31 @@
+# Model update: the parameter table (all 36 parameters, CAMPAIGN.md) and the calibrated
+# model; then the ISO validation program the robot runs with the calibrated model.
+
+
+rule model:
+    input:
+        unpack(parameter_inputs),
+    output:
+        model="results/{c}/model/calibrated.yaml",
+        parameters="results/{c}/model/parameters.parquet",
+    log:
+        "logs/{c}/model.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/model.py"
+
+
+rule iso_program:
+    input:
+        model="results/{c}/model/calibrated.yaml",
+    output:
+        "results/{c}/model/iso_program_calibrated.csv",
+    params:
+        iso=iso_settings,
+    log:
+        "logs/{c}/iso_program.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/iso_program.py"

@@ -1,0 +1,16 @@
+# Group 2: the joint offsets of the proximal joints of one mechanism (eq. 31–32).
+
+
+rule offsets:
+    input:
+        joints=lambda w: joints_path(w.c, w.m),
+        estimates=lambda w: estimates_path(w.c, w.m),
+        nominal=lambda w: campaign(w).model,
+    output:
+        "results/{c}/offsets/{m}.parquet",
+    log:
+        "logs/{c}/offsets/{m}.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/offsets.py"

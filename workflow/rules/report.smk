@@ -1,0 +1,38 @@
+# The HTML report and the Rerun recording of a campaign, and a target for the results only.
+
+
+# Every results/ artifact, without the report and the recording: snakemake all_results
+rule all_results:
+    localrule: True
+    input:
+        [f for c in CAMPAIGNS for f in all_results(c)],
+
+
+rule report:
+    input:
+        unpack(report_inputs),
+    output:
+        "reports/{c}/report.html",
+    params:
+        kinds=REPORT_KEYS,
+    log:
+        "logs/{c}/report.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/report.py"
+
+
+rule rerun:
+    input:
+        unpack(report_inputs),
+    output:
+        "reports/{c}/campaign.rrd",
+    params:
+        kinds=REPORT_KEYS,
+    log:
+        "logs/{c}/rerun.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/rerun.py"

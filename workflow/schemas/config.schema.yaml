@@ -1,0 +1,25 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: MedRUE workflow configuration (config/config.yaml)
+description: >
+  Settings of the workflow itself. Everything about a measurement campaign is in its
+  campaign.yaml (calib/schemas/campaign.schema.yaml).
+type: object
+additionalProperties: false
+properties:
+  raw_dir:
+    description: Folder whose sub-folders with a campaign.yaml are the campaigns to process.
+    type: string
+    minLength: 1
+    default: raw
+  campaign:
+    description: >
+      One campaign folder to process instead of everything under raw_dir (empty: all).
+      Relative paths are relative to the working directory.
+    type: string
+    default: ""
+  min_arc_deg:
+    description: Shortest arc (degrees) a nest must trace for its circle fit to be accepted.
+    type: number
+    exclusiveMinimum: 0
+    maximum: 360
+    default: 20.0

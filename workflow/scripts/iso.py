@@ -1,0 +1,10 @@
+"""Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>.parquet."""
+from calib import stages
+
+stages.iso(
+    snakemake.input.world,
+    list(snakemake.input.sessions),
+    snakemake.output[0],
+    model=snakemake.wildcards.model,
+    log=snakemake.log[0],
+)

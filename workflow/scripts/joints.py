@@ -1,0 +1,13 @@
+"""Stage joints: joint points of one mechanism -> results/<c>/joints/<m>{,.estimates}.parquet."""
+from calib import stages
+
+stages.joints(
+    snakemake.input.world,
+    list(snakemake.input.axes),
+    list(snakemake.input.residuals),
+    snakemake.output.table,
+    snakemake.output.estimates,
+    mechanism=snakemake.wildcards.m,
+    nominal=snakemake.input.nominal,
+    log=snakemake.log[0],
+)

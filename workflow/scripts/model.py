@@ -1,0 +1,11 @@
+"""Stage model: results/<c>/model/calibrated.yaml and parameters.parquet."""
+from calib import stages
+
+stages.model(
+    snakemake.input.world,
+    list(snakemake.input.parameters),
+    snakemake.output.model,
+    snakemake.output.parameters,
+    nominal=snakemake.input.nominal,
+    log=snakemake.log[0],
+)

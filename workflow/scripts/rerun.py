@@ -1,0 +1,9 @@
+"""Stage rerun: the Rerun recording reports/<c>/campaign.rrd."""
+from calib import stages
+
+stages.recording(
+    snakemake.output[0],
+    snakemake.input.campaign,
+    {key: list(snakemake.input[key]) for key in snakemake.params.kinds},
+    log=snakemake.log[0],
+)
