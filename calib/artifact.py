@@ -37,6 +37,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+#: anything open() takes as a file name
+StrPath = str | os.PathLike[str]
+
 __all__ = [
     "KEY",
     "SCHEMA_VERSION",
@@ -74,7 +77,7 @@ def code_version() -> str:
     return f"{__version__}+{describe or 'unknown'}"
 
 
-def file_sha256(path: str | Path) -> str:
+def file_sha256(path: StrPath) -> str:
     """Hex SHA-256 of a file's bytes."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -83,7 +86,7 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def input_name(path: str | Path) -> str:
+def input_name(path: StrPath) -> str:
     """How a file is named in ``inputs``: relative to the working directory (the project
     root when the workflow runs) if it is below it, else its absolute path; always ``/``."""
     absolute = Path(os.path.abspath(path))
@@ -121,7 +124,7 @@ def _replace(tmp: Path, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def provenance(*, stage: str, inputs: Iterable[str | Path], params: Mapping[str, Any],
+def provenance(*, stage: str, inputs: Iterable[StrPath], params: Mapping[str, Any],
                units: Mapping[str, str]) -> dict[str, Any]:
     """The provenance record of an artifact (the inputs are hashed now)."""
     return {
@@ -135,7 +138,7 @@ def provenance(*, stage: str, inputs: Iterable[str | Path], params: Mapping[str,
     }
 
 
-def write_table(df: pd.DataFrame, path: str | Path, *, stage: str, inputs: Iterable[str | Path],
+def write_table(df: pd.DataFrame, path: StrPath, *, stage: str, inputs: Iterable[StrPath],
                 params: Mapping[str, Any], units: Mapping[str, str]) -> Path:
     """Write ``df`` as a Parquet artifact with its provenance, atomically.
 
@@ -188,7 +191,7 @@ def write_table(df: pd.DataFrame, path: str | Path, *, stage: str, inputs: Itera
     return path
 
 
-def write_text(text: str, path: str | Path) -> Path:
+def write_text(text: str, path: StrPath) -> Path:
     """Write a text file (model YAML, controller program CSV) atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -201,12 +204,12 @@ def write_text(text: str, path: str | Path) -> Path:
     return path
 
 
-def read_table(path: str | Path) -> pd.DataFrame:
+def read_table(path: StrPath) -> pd.DataFrame:
     """An artifact as a DataFrame (pyarrow reader, default index)."""
     return pq.read_table(path).to_pandas()
 
 
-def read_provenance(path: str | Path) -> dict[str, Any]:
+def read_provenance(path: StrPath) -> dict[str, Any]:
     """The ``medrue.provenance`` record of an artifact.
 
     Raises

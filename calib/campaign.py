@@ -268,8 +268,8 @@ def _describe_schema_error(error: jsonschema.ValidationError) -> list[str]:
     if kind == "minimum":
         return [f"{label}: must be ≥ {error.validator_value}, got {value!r}"]
     if kind == "minProperties":
-        known = ", ".join(error.schema.get("properties", {}))
-        return [f"{label}: must not be empty (keys: {known})"]
+        keys = ", ".join(error.schema.get("properties", {}))
+        return [f"{label}: must not be empty (keys: {keys})"]
     return [f"{label}: {error.message}"]
 
 
@@ -665,7 +665,7 @@ class _Columns:
         self.index = {c: i for i, c in enumerate(table.header)}
         self.lines = [line for line, _ in table.rows]
         self.good = [True] * len(table.rows)
-        for k, (line, fields) in enumerate(table.rows):
+        for k, (_, fields) in enumerate(table.rows):
             if len(fields) != len(table.header):
                 count = f"{len(fields)} fields, the header on line {table.header_line} has {len(table.header)}"
                 self._bad(k, f"{count} ({hint})" if hint else count)
@@ -761,10 +761,12 @@ def _read_robot(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     iso = ref.kind == "iso"
     problems = _Problems()
     # The controller writes the log, not the tracker software: always "," and ".".
+    if ref.robot_path is None:
+        raise CampaignError([f"{ref.robot_name}: missing (a {ref.kind} session needs its controller log)"])
     table = _read_rows(ref.robot_path, ref.robot_name, ",")
     _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems)
     cols = _Columns(table, problems, hint="controller logs use ',' between fields and '.' as decimal mark")
-    log = {"pose": cols.ints("pose"), "q1": cols.floats("q1") * mm}
+    log: dict[str, Any] = {"pose": cols.ints("pose"), "q1": cols.floats("q1") * mm}
     log.update({q: cols.floats(q) * deg for q in JOINTS[1:]})
     if iso:
         log["cycle"] = cols.ints("cycle", minimum=1)

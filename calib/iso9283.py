@@ -153,7 +153,7 @@ def iso_targets(iso_cfg: Mapping[str, object]) -> pd.DataFrame:
     missing = [k for k in ("centre", "half_size", "cycles") if k not in iso_cfg]
     if missing:
         raise ValueError(f"iso block is missing key(s): {', '.join(missing)}")
-    points = iso_points(iso_cfg["centre"], iso_cfg["half_size"])
+    points = iso_points(iso_cfg["centre"], iso_cfg["half_size"])  # type: ignore[arg-type]
     path = iso_path(iso_cfg["cycles"])  # type: ignore[arg-type]
     cmd = points[_point_index(path["point"])]
     return path.assign(cmd_x=cmd[:, 0], cmd_y=cmd[:, 1], cmd_z=cmd[:, 2])
@@ -203,7 +203,7 @@ def _prepare(df: pd.DataFrame, coords: Sequence[str]) -> pd.DataFrame:
         raise ValueError("pose must be an integer on every row")
 
     values = _float_block(out, coords)
-    bad = ~np.isfinite(values).all(axis=1)
+    bad = np.asarray(~np.isfinite(values).all(axis=1))
     if bad.any():
         row = _first_bad(out, bad)
         raise ValueError(

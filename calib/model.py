@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -125,7 +126,7 @@ def _check_layout(data: Any, layout: dict[str, Any], source: str, prefix: str) -
             _check_layout(data[key], sub, source, f"{prefix}{key}.")
 
 
-def load_model(path: str | Path) -> Model:
+def load_model(path: str | os.PathLike[str]) -> Model:
     """Read and validate a model file.
 
     Raises
@@ -171,7 +172,7 @@ def _fmt(value: Any) -> str:
     return text
 
 
-def save_model(model: Model, path: str | Path, header: str = "") -> None:
+def save_model(model: Model, path: str | os.PathLike[str], header: str = "") -> None:
     """Write a model file atomically (temporary file, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -48,7 +48,7 @@ from calib import artifact
 __all__ = ["assembly", "axes", "ingest", "iso", "iso_program", "joints", "lengths", "model", "offsets",
            "recording", "report", "world"]
 
-PathLike = str | os.PathLike
+PathLike = str | os.PathLike[str]
 log = logging.getLogger("calib.stages")
 
 

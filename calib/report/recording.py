@@ -38,6 +38,7 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from calib.assess import iso_shots_world
+from calib.campaign import LENGTH_TO_MM
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS
@@ -178,8 +179,9 @@ def robot_strips(model: Model) -> tuple[list[Array], list[str], Array, list[str]
 
 def log_robot(rec: rr.RecordingStream, res: CampaignResults, models: Mapping[str, Model]) -> None:
     """The robot at home under each model."""
-    smr_radius = 0.5 * float(res.config.get("smr_diameter", 38.1))
-    for k, (name, model) in enumerate(models.items()):
+    length_unit = res.config.get("units", {}).get("length", "mm")
+    smr_radius = 0.5 * float(res.config.get("smr_diameter", 38.1)) * LENGTH_TO_MM[length_unit]
+    for name, model in models.items():
         colour = MODEL_COLOURS.get(name, OTHER)
         strips, labels, pts, names, p_S = robot_strips(model)
         base = entity("world", "robot", name)
