@@ -46,6 +46,16 @@ class Kinematics:
     p_S: Array
     q_DE1: Array
 
+    def in_world(self, model: Model) -> "Kinematics":
+        """The same poses with every point and the wrist orientation in Φ_W.
+
+        (``R_0w`` then holds R_Ww = R_W0 R_0w.)
+        """
+        R_W0, o_W0 = world_transform(model)
+        move = lambda p: p @ R_W0.T + o_W0  # noqa: E731
+        return Kinematics({k: move(p) for k, p in self.points.items()}, R_W0 @ self.R_0w, move(self.p_w),
+                          move(self.p_S), self.q_DE1)
+
 
 def world_transform(model: Model) -> tuple[Array, Array]:
     """``(R_W0 (3, 3), o_W0 (3,))`` with ``p_W = R_W0 @ p_0 + o_W0``."""

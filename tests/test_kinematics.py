@@ -24,7 +24,8 @@ from calib.kinematics import (
 from calib.model import Model, load_model
 from calib.rotations import euler_xyz_to_matrix, rot_x, rot_y, rot_z
 
-NOMINAL: Model = load_model(Path("/work/shared/spec/nominal.yaml"))
+NOMINAL_PATH = Path(__file__).resolve().parents[1] / "raw" / "nominal.yaml"  # the spec's nominal.yaml
+NOMINAL: Model = load_model(NOMINAL_PATH)
 # the paper's Table 4 "identified" column, plus nonzero tool offsets
 PERTURBED: Model = NOMINAL.replace(
     l_10=151.580, l_11=400.510, l_12=518.605, l_13=400.656, l_14=523.003,
@@ -310,3 +311,16 @@ def test_inverse_unreachable_names_label(name: str) -> None:
     for target in ([15.0, -2000.0, 0.0], [15.0, 2000.0, 100.0], [15.0, -3.7, -2000.0]):
         with pytest.raises(UnreachableError, match="pose far"):
             inverse(m, target, 180.0, labels=["far"])
+
+
+def test_in_world_moves_every_point_and_the_wrist() -> None:
+    model = load_model(NOMINAL_PATH).replace(x_W=-115.587, y_W=-140.868, z_W=27.452, gamma_W=0.292,
+                                             beta_W=-0.057, alpha_W=0.286)
+    q = np.array(model.home_vector())[None] + np.array([[10.0, 3.0, -2.0, 3.0, -2.0, 1.0]])
+    kin = forward(model, q)
+    world = kin.in_world(model)
+    for name, p in kin.points.items():
+        np.testing.assert_allclose(world.points[name], to_world(model, p), atol=1e-12)
+    np.testing.assert_allclose(world.p_S, to_world(model, kin.p_S), atol=1e-12)
+    R_W0, _ = world_transform(model)
+    np.testing.assert_allclose(world.R_0w, R_W0 @ kin.R_0w, atol=1e-15)

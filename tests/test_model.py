@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from calib.model import JOINTS, Model, ModelError, dump_model, load_model, save_model
 from calib.params import BY_NAME, GROUP_NAMES, NAMES, PARAMETERS, names_in_group
 
-NOMINAL = Path("/work/shared/spec/nominal.yaml")
+NOMINAL = Path(__file__).resolve().parents[1] / "raw" / "nominal.yaml"  # a copy of the spec's nominal.yaml
 
 
 @pytest.fixture(scope="module")
@@ -254,3 +254,11 @@ def test_flat_table_matches_model_md() -> None:
         assert spec.unit == ("deg" if spec.name in DEG else "mm"), spec.name
         assert spec.path == PATHS[spec.name], spec.name
     assert set(PATHS) == set(NAMES)
+
+
+def test_the_repository_copy_is_the_spec_nominal() -> None:
+    """raw/nominal.yaml is the spec's nominal.yaml; CI may run beside a copy of shared/."""
+    spec = Path(__file__).resolve().parents[2] / "shared" / "spec" / "nominal.yaml"
+    if not spec.exists():
+        pytest.skip("no shared/ next to the checkout")
+    assert load_model(NOMINAL) == load_model(spec)
