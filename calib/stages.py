@@ -287,17 +287,19 @@ def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, 
 
 @_stage("axes")
 def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
-         nests: Mapping[str, Mapping[str, list[str]]], nominal: PathLike, min_arc_deg: float) -> tuple[Path, Path]:
+         nests: Mapping[str, Mapping[str, list[str]]], nominal: PathLike, min_arc_deg: float,
+         max_fit_rms: float) -> tuple[Path, Path]:
     """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate)."""
-    from calib.identify import session_axes
+    from calib.identify import FitLimits, session_axes
 
     df = artifact.read_table(session)
-    result = session_axes(df, key, nests, _load_model(nominal), float(min_arc_deg))
+    limits = FitLimits(float(min_arc_deg), float(max_fit_rms))
+    result = session_axes(df, key, nests, _load_model(nominal), limits)
     table, residuals = result.to_table(), result.residuals.reset_index(drop=True)
     for e in result.estimates:
         log.info("%s nest %s (frame %s): %d points, rms %.4f mm, arc %.1f deg", e.joint, e.nest, e.frame,
                  e.n_points, e.rms, e.arc_deg)
-    params = {"session": key, "nests": nests, "min_arc_deg": float(min_arc_deg)}
+    params = {"session": key, "nests": nests, "min_arc_deg": limits.min_arc_deg, "max_fit_rms": limits.max_rms}
     inputs = [session, nominal]
     artifact.write_table(table, out, stage="axes", inputs=inputs, params=params, units=_units(table, _axes_units))
     artifact.write_table(residuals, out_residuals, stage="axes", inputs=inputs, params=params,
@@ -307,7 +309,7 @@ def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
 
 @_stage("joints")
 def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLike], out: PathLike,
-           out_estimates: PathLike, *, mechanism: str, nominal: PathLike) -> tuple[Path, Path]:
+           out_estimates: PathLike, *, mechanism: str, nominal: PathLike, max_chi2: float) -> tuple[Path, Path]:
     """Joint points A…E of ``mechanism`` from the world frame and all its sessions' axes."""
     from calib.identify import SessionAxes, joint_points
 
@@ -318,12 +320,12 @@ def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLi
         sessions.append(SessionAxes.from_tables(artifact.read_table(table_path), artifact.read_table(res_path)))
     sessions.sort(key=lambda s: s.session)  # the order calib.identify.identify uses
     estimates = [e for s in sessions for e in s.estimates]
-    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism)
+    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2))
     table, est = jp.to_table(), jp.estimates.reset_index(drop=True)
     for name, value, std in zip(table["quantity"], table["value"], table["std"]):
         log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
     inputs = [world, *axes, nominal]
-    params = {"mechanism": mechanism, "sessions": [s.session for s in sessions]}
+    params = {"mechanism": mechanism, "sessions": [s.session for s in sessions], "max_chi2": float(max_chi2)}
     artifact.write_table(table, out, stage="joints", inputs=inputs, params=params, units=_units(table, _joints_units))
     artifact.write_table(est, out_estimates, stage="joints", inputs=inputs, params=params,
                          units=_units(est, _joints_units))

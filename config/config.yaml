@@ -10,3 +10,11 @@ campaign: ""
 
 # Shortest arc (degrees) a nest must trace for its circle fit to be accepted.
 min_arc_deg: 20.0
+
+# Largest RMS (mm) of a circle fit: above it the nest does not trace a circle about its joint
+# (listed under the wrong link? a link that slipped?) and the run stops.
+max_fit_rms: 0.25
+
+# Largest squared Mahalanobis distance (2 dof) of one estimate of a joint point from the
+# combined point: above it the estimates disagree far beyond their uncertainties.
+max_chi2: 40.0

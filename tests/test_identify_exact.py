@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from calib.identify import AxisError, JointError, WorldError, identify
+from calib.identify import AxisError, JointError, WorldError, identify, joint_points
 from calib.identify.axes import link_axes, sweep_axes
 from calib.model import load_model
 from calib.simulate import make_scenario, random_truth, simulate_campaign
@@ -79,3 +79,32 @@ def test_missing_world_session(quiet, nominal) -> None:
     partial = {k: v for k, v in sessions.items() if k != "world/guide"}
     with pytest.raises(WorldError, match="campaign has no world/guide session"):
         identify(partial, CONFIG, nominal, 38.1 / 2)
+
+
+def test_a_nest_that_traces_no_circle_stops_the_fit(quiet) -> None:
+    """A nest that wobbles 0.5 mm off its circle (a loose nest, a slipping link) stops the run."""
+    _, sessions = quiet
+    df = sessions["joints/m2_q4"].copy()
+    wobble = df["target"] == "N1"
+    df.loc[wobble, ["x", "y", "z"]] += np.random.default_rng(0).normal(0, 0.5, (int(wobble.sum()), 3))
+    with pytest.raises(AxisError, match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): RMS .* mm "
+                                        r"exceeds 0.25 mm \(max_fit_rms\): is N1 fixed to L21"):
+        sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"])
+    assert len(sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"]).estimates) == 6
+
+
+def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
+    """N3 (on L21) listed under L24 traces a fine circle in the q4 sweep, but about A2, not D2."""
+    _, sessions = quiet
+    ident = identify(sessions, CONFIG, nominal, 38.1 / 2)
+    wrong = {**DEFAULT_NESTS["m2"], "L21": ["N1", "N2"], "L24": ["N8", "N9", "N10", "N3"]}
+    sweep = sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", wrong)
+    assert any(e.joint == "D2" and e.nest == "N3" for e in sweep.estimates)
+    others = [e for k, a in ident.axes.items() if k.startswith(("joints/m2_q5", "links/m2")) for e in a.estimates]
+    with pytest.raises(JointError, match=r"(?s)disagree.*D2 from joints/m2_q4 nest N3 \(frame L\) is .* mm from "
+                                         r"the combined point"):
+        joint_points(ident.world, [*sweep.estimates, *others], nominal, "m2")
+    # in a link session the same mistake gives no circle at all
+    layout = {**DEFAULT_NESTS, "m2": wrong}
+    with pytest.raises(AxisError, match=r"links/m2: circle of nest N3 about D2 \(frame of L23\): RMS"):
+        identify(sessions, {**CONFIG, "nests": layout}, nominal, 38.1 / 2)

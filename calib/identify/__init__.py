@@ -12,8 +12,8 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
-from calib.identify.joints import JointError, JointPoints, joint_points
+from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
+from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
 from calib.identify.parameters import (
     assembly,
     calibrated_model,
@@ -26,23 +26,23 @@ from calib.identify.world import WorldError, WorldFrame, identify_world, world_s
 from calib.model import Model
 
 __all__ = [
-    "AxisError", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
+    "AxisError", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
     "assembly", "calibrated_model", "identify", "identify_world", "joint_offsets", "joint_points",
     "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
 ]
 
 
 def session_axes(df: pd.DataFrame, key: str, nests: Mapping[str, Mapping[str, list[str]]], nominal: Model,
-                 min_arc_deg: float = 20.0) -> SessionAxes:
+                 limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axis estimates of one ``joints/…`` or ``links/…`` session, by its key."""
     kind, name = key.split("/", 1)
     mech = name.split("_")[0]
     if mech not in nests:
         raise AxisError(f"{key}: mechanism {mech} has no nests in campaign.yaml")
     if kind == "joints":
-        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], min_arc_deg)
+        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], limits)
     if kind == "links":
-        return link_axes(df, key, mech, nests[mech], nominal.home_vector(), min_arc_deg)
+        return link_axes(df, key, mech, nests[mech], nominal.home_vector(), limits)
     raise ValueError(f"{key} is not a sweep or link session")
 
 
@@ -58,15 +58,15 @@ class Identification:
 
 
 def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], nominal: Model,
-             smr_radius: float, min_arc_deg: float = 20.0) -> Identification:
+             smr_radius: float, limits: FitLimits = FitLimits(), max_chi2: float = MAX_CHI2) -> Identification:
     """Run groups 1–4 on ingested session tables (``calib.campaign`` layout)."""
     world = identify_world(world_shots(sessions, config["targets"]), smr_radius)
-    axes = {k: session_axes(df, k, config["nests"], nominal, min_arc_deg)
+    axes = {k: session_axes(df, k, config["nests"], nominal, limits)
             for k, df in sessions.items() if k.startswith(("joints/", "links/"))}
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
         ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
-        jp = joint_points(world, ests, nominal, mech)
+        jp = joint_points(world, ests, nominal, mech, max_chi2)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
     table = parameter_table(nominal, tables)

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from calib.fit import fit_circle, fit_rigid, frame_from_points
+from calib.fit import CircleFit, fit_circle, fit_rigid, frame_from_points
 from calib.fit.errors import FitError
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
@@ -25,6 +25,22 @@ Array = NDArray[np.float64]
 
 class AxisError(ValueError):
     """A session whose shots cannot give the joint axes it should."""
+
+
+@dataclass(frozen=True)
+class FitLimits:
+    """What a circle fit must achieve to be used.
+
+    Attributes
+    ----------
+    min_arc_deg : shortest arc a nest must trace (deg).
+    max_rms : largest RMS point-to-circle distance (mm). A nest listed under the wrong link,
+        or a link that slipped, does not trace a circle; its fit must stop the run rather
+        than yield numbers. Tracker noise gives about 0.01 mm, link-frame views 0.02–0.05 mm.
+    """
+
+    min_arc_deg: float = 20.0
+    max_rms: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -139,12 +155,17 @@ def _shots(df: pd.DataFrame, names: Sequence[str]) -> tuple[Array, Array]:
     return poses, pts
 
 
-def _fit(points: Array, view: View, session: str, nest: str, min_arc_deg: float):
+def _fit(points: Array, view: View, session: str, nest: str, limits: FitLimits) -> CircleFit:
+    where = "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
     try:
-        return fit_circle(points, min_arc_deg=min_arc_deg)
+        fit = fit_circle(points, min_arc_deg=limits.min_arc_deg)
     except FitError as exc:
-        where = "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
         raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): {exc}") from None
+    if fit.rms > limits.max_rms:
+        raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): RMS {fit.rms:.3f} mm "
+                        f"exceeds {limits.max_rms} mm (max_fit_rms): is {nest} fixed to {view.traced} as "
+                        "campaign.yaml says, and did the link not slip?")
+    return fit
 
 
 def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array) -> pd.DataFrame:
@@ -153,7 +174,7 @@ def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array
 
 
 def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Mapping[str, Sequence[str]],
-               min_arc_deg: float = 20.0) -> SessionAxes:
+               limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
     estimates, residuals = [], []
     for view in sweep_views(mech, joint):
@@ -161,7 +182,7 @@ def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Ma
             poses, pts = _shots(df, [nest])
             if len(poses) == 0:
                 continue
-            c = _fit(pts[:, 0], view, session, nest, min_arc_deg)
+            c = _fit(pts[:, 0], view, session, nest, limits)
             estimates.append(AxisEstimate(view.joint, session, nest, "L", c.centre, c.normal, c.cov[:6, :6],
                                           None, float("nan"), c.radius, c.rms, c.arc_deg, c.n_points))
             residuals.append(_residual_rows(session, view, nest, poses, c.residuals))
@@ -192,7 +213,7 @@ def rigid_sigma(pts: Array) -> tuple[float, int]:
 
 
 def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Sequence[str]],
-              home: Sequence[float], min_arc_deg: float = 20.0) -> SessionAxes:
+              home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axes between moving links, each seen in the three-nest frame of its neighbour."""
     h = home_pose(df, home, session)
     views = link_views(mech, layout)
@@ -215,7 +236,7 @@ def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Se
                 raise AxisError(f"{session}: the home pose {h} lacks a shot of {[*frame_nests, nest]}")
             T_L_F = frame_from_points(pts[:, 0], pts[:, 1], pts[:, 2])
             p_F = apply(invert(T_L_F), pts[:, 3])
-            c = _fit(p_F, view, session, nest, min_arc_deg)
+            c = _fit(p_F, view, session, nest, limits)
             home_shots = pts[int(np.flatnonzero(poses == h)[0]), :3]
             estimates.append(AxisEstimate(view.joint, session, nest, view.frame, c.centre, c.normal, c.cov[:6, :6],
                                           home_shots, sigma, c.radius, c.rms, c.arc_deg, c.n_points))

@@ -17,6 +17,9 @@ from calib.rotations import apply
 
 Array = NDArray[np.float64]
 POINTS = ("A", "B", "C", "D", "E")
+#: an estimate this far (squared Mahalanobis distance, 2 dof) from its joint's combined point
+#: is not noise (p ≈ 2e-9): a nest listed under the wrong link, or a session from another set-up
+MAX_CHI2 = 40.0
 
 
 class JointError(ValueError):
@@ -81,7 +84,8 @@ def _on_plane(T_0_L: Array, centre: Array, normal: Array, x_plane: float) -> Arr
     return (c + (x_plane - c[0]) / n[0] * n)[1:]
 
 
-def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str) -> JointPoints:
+def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str,
+                 max_chi2: float = MAX_CHI2) -> JointPoints:
     """Combine every axis estimate of mechanism ``mech`` into A … E in Φ_0.
 
     Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit;
@@ -147,7 +151,23 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
                      "y": p[0], "z": p[1], "std_y": np.sqrt(single[k][0, 0]), "std_z": np.sqrt(single[k][1, 1]),
                      "weight": float(np.trace(W[k]) / np.trace(info[e.joint[0]])),
                      "chi2": float(d @ W[k] @ d), "arc_deg": e.arc_deg, "rms": e.rms, "n_points": e.n_points})
+    _check_consistency(pd.DataFrame(rows), yz, max_chi2)
     n0 = [T0[:3, :3] @ e.axis_in_tracker()[3:] for e in ests]
     normals = np.array([np.mean([n0[k] * np.sign(n0[k][0]) for k in groups[p]], axis=0) for p in POINTS])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     return JointPoints(mech, x_plane, yz, cov, normals, pd.DataFrame(rows))
+
+
+def _check_consistency(rows: pd.DataFrame, yz: Array, max_chi2: float) -> None:
+    """Refuse estimates of one joint point that disagree far beyond their uncertainties."""
+    bad = rows[rows["chi2"] > max_chi2]
+    if bad.empty:
+        return
+    lines = []
+    for r in bad.itertuples(index=False):
+        p = yz[POINTS.index(r.joint[0])]
+        lines.append(f"{r.joint} from {r.session} nest {r.nest} (frame {r.frame}) is "
+                     f"{np.hypot(r.y - p[0], r.z - p[1]):.3f} mm from the combined point (chi2 {r.chi2:.0f} "
+                     f"> {max_chi2:g})")
+    raise JointError("estimates of the same joint point disagree; is every nest listed under the link it is "
+                     "fixed to in campaign.yaml?\n" + "\n".join(lines))

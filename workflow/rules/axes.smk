@@ -12,6 +12,7 @@ rule axes:
     params:
         nests=lambda w: campaign(w).config["nests"],
         min_arc_deg=config["min_arc_deg"],
+        max_fit_rms=config["max_fit_rms"],
     wildcard_constraints:
         key=AXES_KEY,
     log:

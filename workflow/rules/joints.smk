@@ -7,6 +7,8 @@ rule joints:
     output:
         table="results/{c}/joints/{m}.parquet",
         estimates="results/{c}/joints/{m}.estimates.parquet",
+    params:
+        max_chi2=config["max_chi2"],
     log:
         "logs/{c}/joints/{m}.log",
     conda:

@@ -23,3 +23,13 @@ properties:
     exclusiveMinimum: 0
     maximum: 360
     default: 20.0
+  max_fit_rms:
+    description: Largest RMS (mm) of a circle fit; a larger one stops the run naming session and nest.
+    type: number
+    exclusiveMinimum: 0
+    default: 0.25
+  max_chi2:
+    description: Largest chi-square (2 dof) of one joint-point estimate against the combined point.
+    type: number
+    exclusiveMinimum: 0
+    default: 40.0

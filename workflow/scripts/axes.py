@@ -9,5 +9,6 @@ stages.axes(
     nests=snakemake.params.nests,
     nominal=snakemake.input.nominal,
     min_arc_deg=snakemake.params.min_arc_deg,
+    max_fit_rms=snakemake.params.max_fit_rms,
     log=snakemake.log[0],
 )

@@ -9,5 +9,6 @@ stages.joints(
     snakemake.output.estimates,
     mechanism=snakemake.wildcards.m,
     nominal=snakemake.input.nominal,
+    max_chi2=snakemake.params.max_chi2,
     log=snakemake.log[0],
 )
