@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from calib.kinematics import PROXIMAL
 from calib.model import JOINTS, Model, ModelError, load_model
 
 __all__ = [
@@ -65,8 +66,11 @@ SCHEMA_PATH = Path(__file__).with_name("schemas") / "campaign.schema.yaml"
 LENGTH_TO_MM = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 ANGLE_TO_DEG = {"deg": 1.0, "rad": 180.0 / math.pi}
 
-#: The proximal joints of each mechanism (MODEL.md: a = 2i, c = 2i + 1): the ones a sweep drives.
-PROXIMAL_JOINTS = {"m1": ("q2", "q3"), "m2": ("q4", "q5")}
+#: The proximal joints ``(q_a, q_c)`` of each mechanism, by name: the ones a sweep drives.
+#: Derived from :data:`calib.kinematics.PROXIMAL` (column indices into q1 … q6), never restated.
+PROXIMAL_JOINTS: dict[str, tuple[str, str]] = {
+    mechanism: (JOINTS[qa], JOINTS[qc]) for mechanism, (qa, qc) in PROXIMAL.items()
+}
 ISO_MODELS = ("nominal", "calibrated")
 #: Session kinds, as in the ``kind`` column.
 KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "iso")
@@ -93,6 +97,8 @@ UNITS: dict[str, str] = {
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
 _ISO_POINT = re.compile(r"P[1-9]")
+#: Field delimiters that exports commonly use; a header split on the wrong one gets a hint.
+_USUAL_DELIMITERS = (";", ",", "\t")
 _MAX_PROBLEMS = 20  # enough to fix a file in one go, short enough to read
 
 
@@ -425,6 +431,7 @@ class SessionRef:
 
 
 _SUFFIXES = {".tracker.csv": "tracker", ".robot.csv": "robot"}
+_MECHANISMS = " or ".join(PROXIMAL_JOINTS)
 _WORLD_TRACKER_ONLY = ("nests", "plate", "origin")
 
 
@@ -502,7 +509,7 @@ def _discover_joints(root: Path, problems: _Problems) -> list[SessionRef]:
         mechanism, _, rest = stem.partition("_")
         joint, _, tag = rest.partition("_")
         if mechanism not in PROXIMAL_JOINTS:
-            problems.add(names, None, f"unknown mechanism {mechanism!r} (expected joints/<m>_<q>[_<tag>], m = m1 or m2)")
+            problems.add(names, None, f"unknown mechanism {mechanism!r} (expected joints/<m>_<q>[_<tag>], m = {_MECHANISMS})")
         elif joint not in PROXIMAL_JOINTS[mechanism]:
             proximal = " or ".join(PROXIMAL_JOINTS[mechanism])
             what = f"{joint!r} is not a proximal joint of {mechanism}" if joint else "no joint in the name"
@@ -522,7 +529,7 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
         if mechanism not in PROXIMAL_JOINTS:
             problems.add(
                 _names(folder, stem, files), None,
-                f"unknown mechanism {mechanism!r} (expected links/<m>[_<tag>], m = m1 or m2)",
+                f"unknown mechanism {mechanism!r} (expected links/<m>[_<tag>], m = {_MECHANISMS})",
             )
         elif sep and not tag:
             problems.add(_names(folder, stem, files), None, "empty repeat tag (expected links/<m>[_<tag>])")
@@ -588,12 +595,18 @@ def discover_sessions(folder: str | Path) -> list[SessionRef]:
 
 @dataclass
 class _Rows:
-    """The data rows of one CSV file: header names and ``(physical line, fields)``."""
+    """The data rows of one CSV file: header names and ``(physical line, fields)``.
+
+    ``header_text`` and ``first_row_text`` are the raw header and first data line, kept to
+    recognise a file written with another delimiter than the one it was read with.
+    """
 
     name: str
     header: list[str]
     header_line: int
+    header_text: str = ""
     rows: list[tuple[int, list[str]]] = field(default_factory=list)
+    first_row_text: str = ""
 
 
 def _read_text(path: Path, name: str) -> str:
@@ -617,10 +630,12 @@ def _read_rows(path: Path, name: str, delimiter: str) -> _Rows:
     for number, line in enumerate(lines, start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        fields = [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
+        fields = _split(line, delimiter)
         if table is None:
-            table = _Rows(name, [f.lower() for f in fields], number)
+            table = _Rows(name, [f.lower() for f in fields], number, line)
         else:
+            if not table.rows:
+                table.first_row_text = line
             table.rows.append((number, fields))
     if table is None:
         raise CampaignError(f"{name}: empty file (no header row)", file=name)
@@ -630,13 +645,54 @@ def _read_rows(path: Path, name: str, delimiter: str) -> _Rows:
     return table
 
 
-def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str], problems: _Problems) -> None:
+def _split(line: str, delimiter: str) -> list[str]:
+    return [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
+
+
+def _yaml_char(char: str) -> str:
+    """``char`` as a YAML flow scalar that reads back as itself (a tab needs double quotes)."""
+    return '"\\t"' if char == "\t" else f"'{char}'"
+
+
+def _other_delimiter(table: _Rows, required: tuple[str, ...], delimiter: str) -> str | None:
+    """The usual delimiter other than ``delimiter`` that splits the header into ``required``."""
+    for other in _USUAL_DELIMITERS:
+        if other != delimiter and other in table.header_text:
+            header = [f.lower() for f in _split(table.header_text, other)]
+            if all(c in header for c in required):
+                return other
+    return None
+
+
+def _delimiter_hint(table: _Rows, found: str, tracker: bool) -> str:
+    """What to change when the file is ``found``-delimited (tracker export or controller log)."""
+    what = "tab" if found == "\t" else repr(found)
+    if not tracker:
+        return f"looks like {what}-delimited: controller logs use ',' between fields and '.' as decimal mark"
+    # The decimal mark cannot be the delimiter; otherwise a decimal comma in the data says ','.
+    sample = _split(table.first_row_text, found) if table.first_row_text else []
+    comma = found != "," and any(re.fullmatch(r"[+-]?\d*,\d+(?:[eE][+-]?\d+)?", f) for f in sample)
+    decimal = "," if comma else "."
+    return (f"looks like {what}-delimited: set tracker_export: "
+            f"{{delimiter: {_yaml_char(found)}, decimal: {_yaml_char(decimal)}}} in {CONFIG_FILE}")
+
+
+def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str], problems: _Problems,
+                  *, delimiter: str = ",", tracker: bool = True) -> None:
     required, optional = tuple(required), tuple(optional)
     header, line = table.header, table.header_line
+    missing = [c for c in required if c not in header]
+    if missing:
+        found = _other_delimiter(table, required, delimiter)
+        if found is not None:
+            # The whole header is one or a few unknown "columns": only the hint helps.
+            word = "column" if len(missing) == 1 else "columns"
+            problems.add(table.name, line, f"missing {word} {', '.join(map(repr, missing))} "
+                                           f"(header: {', '.join(header)}): {_delimiter_hint(table, found, tracker)}")
+            problems.raise_if_any()
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
         problems.add(table.name, line, f"column {', '.join(map(repr, repeated))} appears more than once")
-    missing = [c for c in required if c not in header]
     if missing:
         word = "column" if len(missing) == 1 else "columns"
         problems.add(table.name, line, f"missing {word} {', '.join(map(repr, missing))} (header: {', '.join(header)})")
@@ -648,13 +704,25 @@ def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str]
     problems.raise_if_any()
 
 
-def _parse_float(text: str, decimal: str) -> float | None:
-    """The number in ``text`` with decimal mark ``decimal``, None if it is not one."""
+def _number_text(text: str, decimal: str) -> str | None:
+    """``text`` with ``.`` as decimal mark if it is written as a plain number, else None."""
     other = "," if decimal == "." else "."
     if other in text:  # a thousands separator or the wrong export setting: refuse, don't guess
         return None
     text = text.replace(decimal, ".")
-    return float(text) if _NUMBER.fullmatch(text) else None
+    return text if _NUMBER.fullmatch(text) else None
+
+
+def _parse_float(text: str, decimal: str) -> float | None:
+    """The finite number in ``text`` with decimal mark ``decimal``, None if it is not one.
+
+    Text that is written as a number but overflows a float (``1e999``) is not one either.
+    """
+    number = _number_text(text, decimal)
+    if number is None:
+        return None
+    value = float(number)
+    return value if math.isfinite(value) else None
 
 
 class _Columns:
@@ -688,9 +756,12 @@ class _Columns:
         for k, text in self._cells(column):
             if text == "" and optional:
                 continue
-            value = _parse_float(text, self.decimal)
+            number = _number_text(text, self.decimal)
+            value = None if number is None else float(number)
             if value is None:
                 self._bad(k, f"column {column!r}: not a number: {text!r}" if text else f"column {column!r} is empty")
+            elif not math.isfinite(value):  # 1e999 overflows to inf
+                self._bad(k, f"column {column!r}: not a finite number: {text!r}")
             elif minimum is not None and value < minimum:
                 self._bad(k, f"column {column!r}: must be ≥ {minimum:g}, got {text!r}")
             else:
@@ -740,7 +811,7 @@ def _read_tracker(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     mm = LENGTH_TO_MM[config["units"]["length"]]
     problems = _Problems()
     table = _read_rows(ref.tracker_path, ref.tracker_name, export["delimiter"])
-    _check_header(table, _TRACKER_REQUIRED, _TRACKER_OPTIONAL, problems)
+    _check_header(table, _TRACKER_REQUIRED, _TRACKER_OPTIONAL, problems, delimiter=export["delimiter"])
     cols = _Columns(table, problems, export["decimal"])
     shots = pd.DataFrame({
         "pose": cols.ints("pose"),
@@ -764,7 +835,8 @@ def _read_robot(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     if ref.robot_path is None:
         raise CampaignError([f"{ref.robot_name}: missing (a {ref.kind} session needs its controller log)"])
     table = _read_rows(ref.robot_path, ref.robot_name, ",")
-    _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems)
+    _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems,
+                  delimiter=",", tracker=False)
     cols = _Columns(table, problems, hint="controller logs use ',' between fields and '.' as decimal mark")
     log: dict[str, Any] = {"pose": cols.ints("pose"), "q1": cols.floats("q1") * mm}
     log.update({q: cols.floats(q) * deg for q in JOINTS[1:]})
@@ -819,6 +891,18 @@ def _check_shots(ref: SessionRef, shots: pd.DataFrame, config: Mapping[str, Any]
     problems.raise_if_any()
 
 
+def _shot_lines(lines: np.ndarray, rows: list[int]) -> str:
+    """`` (6 shots, lines 17–22)`` for the shots of one pose; empty for a single shot."""
+    if len(rows) == 1:
+        return ""
+    if rows[-1] - rows[0] == len(rows) - 1:  # consecutive data rows (comment lines may lie between)
+        where = f"lines {lines[0]}–{lines[-1]}"
+    else:
+        shown = ", ".join(str(n) for n in lines[:5])
+        where = f"lines {shown}" + (", …" if len(rows) > 5 else "")
+    return f" ({len(rows)} shots, {where})"
+
+
 def _join(ref: SessionRef, shots: pd.DataFrame, log: pd.DataFrame) -> pd.DataFrame:
     """Shots joined to their controller poses; poses on one side only are problems."""
     problems = _Problems()
@@ -830,9 +914,15 @@ def _join(ref: SessionRef, shots: pd.DataFrame, log: pd.DataFrame) -> pd.DataFra
             first[int(pose)] = int(line)
     problems.raise_if_any()
     shot_poses = set(shots["pose"].tolist())
-    for pose, line in zip(shots["pose"], shots["line"]):
-        if int(pose) not in first:
-            problems.add(ref.tracker_name, int(line), f"pose {pose} is not in {ref.robot_name}")
+    # One problem per missing pose, not per shot: a pose has one shot per nest.
+    missing: dict[int, list[int]] = {}
+    for k, pose in enumerate(shots["pose"].tolist()):
+        if pose not in first:
+            missing.setdefault(pose, []).append(k)
+    lines = shots["line"].to_numpy()
+    for pose, rows in missing.items():
+        problems.add(ref.tracker_name, int(lines[rows[0]]),
+                     f"pose {pose}{_shot_lines(lines[rows], rows)} is not in {ref.robot_name}")
     for pose, line in first.items():
         if pose not in shot_poses:
             problems.add(ref.robot_name, line, f"pose {pose} was never shot (not in {ref.tracker_name})")

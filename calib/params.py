@@ -25,21 +25,12 @@ class ParamSpec:
 
 GROUP_NAMES = {1: "world", 2: "joint offsets", 3: "assembly", 4: "link lengths", 5: "tool and carriage"}
 
-_MECH_KEYS = {  # flat suffix pattern -> (nested key, group, unit)
-    "y_O{i}": ("y_O", 3, "mm"),
-    "z_O{i}": ("z_O", 3, "mm"),
-    "theta_{i}": ("theta", 3, "deg"),
-    "l_{i}0": ("l0", 4, "mm"),
-    "l_{i}1": ("l1", 4, "mm"),
-    "l_{i}2": ("l2", 4, "mm"),
-    "l_{i}3": ("l3", 4, "mm"),
-    "l_{i}4": ("l4", 4, "mm"),
-    "d_e{i}": ("d_e", 5, "mm"),
-    "d_f{i}": ("d_f", 5, "mm"),
-}
+def _mech(name: str, i: int, key: str, group: int, unit: str) -> ParamSpec:
+    return ParamSpec(name.format(i=i), group, unit, ("mechanisms", f"m{i}", key))
 
 
 def _build() -> tuple[ParamSpec, ...]:
+    """The parameters in the order of MODEL.md's table."""
     specs = [
         ParamSpec("x_W", 1, "mm", ("world", "x")),
         ParamSpec("y_W", 1, "mm", ("world", "y")),
@@ -52,11 +43,12 @@ def _build() -> tuple[ParamSpec, ...]:
         ParamSpec("dq4", 2, "deg", ("mechanisms", "m2", "qa_offset")),
         ParamSpec("dq5", 2, "deg", ("mechanisms", "m2", "qc_offset")),
     ]
-    for group in (3, 4, 5):
-        for i in (1, 2):
-            for pattern, (key, g, unit) in _MECH_KEYS.items():
-                if g == group:
-                    specs.append(ParamSpec(pattern.format(i=i), g, unit, ("mechanisms", f"m{i}", key)))
+    for i in (1, 2):
+        specs += [_mech("y_O{i}", i, "y_O", 3, "mm"), _mech("z_O{i}", i, "z_O", 3, "mm")]
+    specs += [_mech("theta_{i}", i, "theta", 3, "deg") for i in (1, 2)]
+    specs += [_mech(f"l_{{i}}{j}", i, f"l{j}", 4, "mm") for i in (1, 2) for j in range(5)]
+    specs += [_mech("d_e{i}", i, "d_e", 5, "mm") for i in (1, 2)]
+    specs += [_mech("d_f{i}", i, "d_f", 5, "mm") for i in (1, 2)]
     specs += [
         ParamSpec("d_fw", 5, "mm", ("tool", "d_fw")),
         ParamSpec("dq1", 5, "mm", ("tool", "q1_offset")),

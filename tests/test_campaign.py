@@ -97,30 +97,36 @@ SESSIONS = {
 }
 
 
-def _format(value, column: str, length: str, angle: str, decimal: str) -> str:
+def _format(value, column: str, length: str, angle: str, decimal: str, digits: int | None = None) -> str:
+    """One cell in the file's units: full precision, or ``digits`` decimals as a controller writes."""
     if isinstance(value, str) or column in ("pose", "cycle"):
         return str(value)
     if column in LENGTH_COLUMNS:
         value = value / cp.LENGTH_TO_MM[length]
     elif column in ANGLE_COLUMNS and angle == "rad":
         value = math.radians(value)
-    return repr(float(value)).replace(".", decimal)
+    text = repr(float(value)) if digits is None else f"{value:.{digits}f}"
+    return text.replace(".", decimal)
 
 
 def _write_csv(path: Path, header: list[str], rows: list[dict], *, comments: list[str], delimiter: str = ",",
-               units: tuple[str, str] = ("mm", "deg"), decimal: str = ".", mid_comment_after: int | None = None) -> None:
+               units: tuple[str, str] = ("mm", "deg"), decimal: str = ".", mid_comment_after: int | None = None,
+               digits: int | None = None) -> None:
     lines = [f"# {c}" for c in comments] + [delimiter.join(header)]
     for k, row in enumerate(rows):
         if k == mid_comment_after:
             lines.append("# tracker re-levelled")
-        lines.append(delimiter.join(_format(row[c], c, *units, decimal) for c in header))
+        lines.append(delimiter.join(_format(row[c], c, *units, decimal, digits) for c in header))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 def make_campaign(root: Path, *, length: str = "mm", angle: str = "deg", delimiter: str = ",",
-                  decimal: str = ".") -> Path:
-    """Write a minimal valid campaign folder holding :data:`SESSIONS` in the given units."""
+                  decimal: str = ".", digits: int | None = None) -> Path:
+    """Write a minimal valid campaign folder holding :data:`SESSIONS` in the given units.
+
+    ``digits``: decimals of every number in the files (default: full ``repr`` precision).
+    """
     root.mkdir(parents=True, exist_ok=True)
     config = {**CONFIG, "units": {"length": length, "angle": angle},
               "tracker_export": {"delimiter": delimiter, "decimal": decimal},
@@ -131,9 +137,10 @@ def make_campaign(root: Path, *, length: str = "mm", angle: str = "deg", delimit
         header = SWEEP_HEADER if key.startswith("joints/") else TRACKER_HEADER
         _write_csv(root / f"{key}.tracker.csv", header, shots, comments=["FARO ION IO-1234", "T = 20.1 °C"],
                    delimiter=delimiter, units=(length, angle), decimal=decimal,
-                   mid_comment_after=2 if key.startswith("iso/") else None)
+                   mid_comment_after=2 if key.startswith("iso/") else None, digits=digits)
         if log is not None:
-            _write_csv(root / f"{key}.robot.csv", list(log[0]), log, comments=[], units=(length, angle))
+            _write_csv(root / f"{key}.robot.csv", list(log[0]), log, comments=[], units=(length, angle),
+                       digits=digits)
     return root
 
 
@@ -213,6 +220,38 @@ def test_units_and_export_format_give_the_same_tables(tmp_path: Path, length, an
         pd.testing.assert_frame_equal(other.sessions[key], table, check_exact=False, rtol=1e-12, atol=1e-12)
 
 
+def test_rad_and_m_at_controller_precision_agree_to_the_logged_precision(tmp_path: Path) -> None:
+    # A controller writes 6 decimals: 1e-6 rad ≈ 5.7e-5 deg, 1e-6 m = 1e-3 mm. Rounding to
+    # that leaves at most half a unit of the last decimal; the reader must add nothing to it.
+    reference = cp.read_campaign(make_campaign(tmp_path / "fixture"))
+    folder = make_campaign(tmp_path / "controller" / "fixture", length="m", angle="rad", digits=6)
+    log = _lines(folder / "joints/m2_q4.robot.csv")
+    assert log[0] == "pose,q1,q2,q3,q4,q5,q6"
+    assert log[1] == "1,0.000000,-0.349066,-0.785398,-0.349066,-0.785398,0.000000"  # home, in rad
+    other = cp.read_campaign(folder)
+    step = {"mm": 1e-6 * cp.LENGTH_TO_MM["m"], "deg": math.degrees(1e-6)}
+    assert step["mm"] == pytest.approx(1e-3) and step["deg"] == pytest.approx(5.7e-5, rel=1e-2)
+    rounded = False
+    assert list(other.sessions) == list(reference.sessions)
+    for key, table in reference.sessions.items():
+        got = other.sessions[key]
+        pd.testing.assert_frame_equal(got.drop(columns=[*LENGTH_COLUMNS & set(got), *ANGLE_COLUMNS]),
+                                      table.drop(columns=[*LENGTH_COLUMNS & set(table), *ANGLE_COLUMNS]))
+        for column in sorted((LENGTH_COLUMNS | ANGLE_COLUMNS) & set(table)):
+            want, have = table[column].to_numpy(), got[column].to_numpy()
+            if np.isnan(want).all():  # joints of tracker-only sessions
+                assert np.isnan(have).all(), (key, column)
+                continue
+            error = np.abs(have - want)
+            bound = 0.5 * step[cp.UNITS[column]] * (1 + 1e-9) + 1e-12
+            assert error.max() <= bound, (key, column, error.max())
+            rounded |= bool(error.max() > 1e-9)
+    assert rounded  # the files really were written at 6 decimals
+    # the home pose is still recognisable (the identification allows 2e-3 per joint)
+    home = other.sessions["joints/m2_q4"].query("pose == 1")[list(HOME)].iloc[0]
+    np.testing.assert_allclose(home.to_numpy(float), list(HOME.values()), atol=0.5 * step["deg"] * (1 + 1e-9))
+
+
 def test_semicolon_export_is_really_parsed_with_decimal_comma(tmp_path: Path) -> None:
     folder = make_campaign(tmp_path / "eu", delimiter=";", decimal=",")
     text = (folder / "world/nests.tracker.csv").read_text(encoding="utf-8").splitlines()
@@ -290,6 +329,14 @@ def test_read_campaign_does_not_touch_the_folder(folder: Path) -> None:
     assert sorted(p for p in folder.rglob("*") if p.is_dir()) == dirs_before
 
 
+def test_proximal_joints_come_from_the_kinematics() -> None:
+    from calib.kinematics import PROXIMAL
+
+    assert cp.PROXIMAL_JOINTS == {"m1": ("q2", "q3"), "m2": ("q4", "q5")}
+    assert cp.PROXIMAL_JOINTS == {m: tuple(cp.JOINTS[i] for i in cols) for m, cols in PROXIMAL.items()}
+    assert list(cp.PROXIMAL_JOINTS) == list(PROXIMAL)
+
+
 @given(st.floats(allow_nan=False, allow_infinity=False, width=64))
 def test_decimal_comma_numbers_round_trip(value: float) -> None:
     text = repr(value).replace(".", ",")
@@ -297,9 +344,21 @@ def test_decimal_comma_numbers_round_trip(value: float) -> None:
     assert cp._parse_float(repr(value), ".") == value
 
 
-@pytest.mark.parametrize("text", ["nan", "inf", "-Infinity", "1_000", "1.2.3", "", "12,5", "0x10", "1e"])
+@pytest.mark.parametrize("text", ["nan", "inf", "-Infinity", "1_000", "1.2.3", "", "12,5", "0x10", "1e",
+                                  "1e999", "-1e400", "1e309"])
 def test_not_numbers(text: str) -> None:
     assert cp._parse_float(text, ".") is None
+
+
+@pytest.mark.parametrize("text", ["1e999", "-1e400", "1,5e999", "-2,0E+400"])
+def test_overflowing_numbers_are_not_numbers_with_a_decimal_comma(text: str) -> None:
+    assert cp._parse_float(text, ",") is None
+
+
+def test_largest_finite_numbers_are_numbers() -> None:
+    assert cp._parse_float("1.7976931348623157e308", ".") == 1.7976931348623157e308
+    assert cp._parse_float("-1e308", ".") == -1e308
+    assert cp._parse_float("1e-400", ".") == 0.0  # underflow is harmless: a tiny number is ~0
 
 
 # --------------------------------------------------------------------------------------
@@ -382,6 +441,18 @@ BAD_INPUTS = {
         lambda f: _set_field(f / SWEEP_LOG, 4, "q4", "-16,0"),
         r"joints/m2_q4\.robot\.csv line 4: 8 fields, the header on line 1 has 7 \(controller logs use ',' "
         r"between fields and '\.' as decimal mark\)"),
+    "overflowing number": (
+        lambda f: _set_field(f / SWEEP, 17, "x", "1e999"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a finite number: '1e999'"),
+    "overflowing negative number": (
+        lambda f: _set_field(f / SWEEP, 17, "z", "-1e400"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'z': not a finite number: '-1e400'"),
+    "overflowing number in log": (
+        lambda f: _set_field(f / SWEEP_LOG, 4, "q4", "1e999"),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a finite number: '1e999'"),
+    "overflowing negative number in log": (
+        lambda f: _set_field(f / SWEEP_LOG, 4, "q1", "-1e400"),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q1': not a finite number: '-1e400'"),
     "empty coordinate": (
         lambda f: _set_field(f / SWEEP, 17, "y", ""),
         r"joints/m2_q4\.tracker\.csv line 17: column 'y' is empty"),
@@ -523,6 +594,24 @@ def test_bad_input_is_an_error_naming_file_line_and_problem(folder: Path, mutate
     mutate(folder)
     with pytest.raises(CampaignError, match=message):
         cp.read_campaign(folder)
+
+
+@pytest.mark.parametrize("text", ["1e999", "-1e400"])
+@pytest.mark.parametrize(("delimiter", "decimal"), [(",", "."), (";", ",")])
+def test_overflowing_numbers_are_refused_with_the_exact_message(tmp_path: Path, text, delimiter, decimal) -> None:
+    folder = make_campaign(tmp_path / "fixture", delimiter=delimiter, decimal=decimal)
+    # (a session with a bad tracker file stops before its log, so the logs are other sessions')
+    _set_field(folder / SWEEP_LOG, 4, "q4", text)
+    _set_field(folder / "links/m1.tracker.csv", 5, "x", text, delimiter=delimiter)
+    _set_field(folder / "world/guide.robot.csv", 3, "q1", text)
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems == [
+        f"joints/m2_q4.robot.csv line 4: column 'q4': not a finite number: '{text}'",
+        f"links/m1.tracker.csv line 5: column 'x': not a finite number: '{text}'",
+        f"world/guide.robot.csv line 3: column 'q1': not a finite number: '{text}'",
+    ]
+    assert (info.value.file, info.value.line) == (SWEEP_LOG, 4)
 
 
 def test_error_carries_file_and_line(folder: Path) -> None:

@@ -16,6 +16,7 @@ from calib.simulate.scenario import DEFAULT_NESTS, DEFAULT_TARGETS, TrackerNoise
 
 CONFIG = {"targets": DEFAULT_TARGETS, "nests": DEFAULT_NESTS}
 QUIET = TrackerNoise(1e-7, 0.0, 1e-7, 0.0)
+HOME = (0.0, -20.0, -45.0, -20.0, -45.0, 0.0)
 
 
 def _sessions(truth, nominal, **overrides) -> dict[str, pd.DataFrame]:
@@ -48,15 +49,42 @@ def test_noise_free_campaign_recovers_the_truth(quiet, nominal) -> None:
 def test_short_arc_is_refused_with_names(quiet) -> None:
     _, sessions = quiet
     df = sessions["joints/m2_q4"]
-    short = df[df["pose"] <= 5]  # 4 steps of 2°: an 8° arc
+    short = df[(df["target"] != "N1") | (df["pose"] <= 5)]  # N1 shot over 4 steps of 2° only
     with pytest.raises(AxisError, match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): .*arc.*20"):
-        sweep_axes(short, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"])
+        sweep_axes(short, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
+
+
+def test_short_sweep_log_is_refused(quiet) -> None:
+    _, sessions = quiet
+    df = sessions["joints/m2_q4"]
+    with pytest.raises(AxisError, match=r"joints/m2_q4.robot.csv: q4 moves over 8° only; a sweep needs at least 20°"):
+        sweep_axes(df[df["pose"] <= 5], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
+
+
+def test_sweep_log_keeps_the_other_joints_at_home(quiet) -> None:
+    """A log that moves another joint (a mislabelled file, say) must not be fitted as this sweep."""
+    _, sessions = quiet
+    df = sessions["joints/m2_q4"].copy()
+    df.loc[df["pose"] >= 10, "q5"] += 5.0
+    with pytest.raises(AxisError, match=r"joints/m2_q4.robot.csv pose 10: q5 = -40, but a sweep of q4 keeps every "
+                                        r"other joint at home \(q5 = -45\); 57 pose\(s\) affected"):
+        sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
+
+
+def test_home_pose_within_the_log_precision(quiet, nominal) -> None:
+    """A log in rad with 6 decimals is off the model's home by up to 3e-5°: still home."""
+    _, sessions = quiet
+    df = sessions["links/m1"].copy()
+    q = df[["q2", "q3", "q4", "q5", "q6"]].to_numpy()
+    df[["q2", "q3", "q4", "q5", "q6"]] = np.degrees(np.round(np.radians(q), 6))
+    assert np.abs(df[df["pose"] == 1][["q2", "q3"]].to_numpy() - [-20, -45]).max() > 1e-6
+    assert len(link_axes(df, "links/m1", "m1", DEFAULT_NESTS["m1"], nominal.home_vector()).estimates) == 5
 
 
 def test_link_session_without_home_pose(quiet, nominal) -> None:
     _, sessions = quiet
     df = sessions["links/m1"]
-    with pytest.raises(AxisError, match=r"links/m1: no home pose"):
+    with pytest.raises(AxisError, match=r"links/m1.robot.csv: no home pose"):
         link_axes(df[df["pose"] != 1], "links/m1", "m1", DEFAULT_NESTS["m1"], nominal.home_vector())
 
 
@@ -64,7 +92,7 @@ def test_missing_nests_are_named(quiet) -> None:
     _, sessions = quiet
     df = sessions["joints/m2_q5"]
     with pytest.raises(AxisError, match=r"joints/m2_q5: no nest traces \['B2'\]"):
-        sweep_axes(df[df["target"] != "N4"], "joints/m2_q5", "m2", "q5", DEFAULT_NESTS["m2"])
+        sweep_axes(df[df["target"] != "N4"], "joints/m2_q5", "m2", "q5", DEFAULT_NESTS["m2"], HOME)
 
 
 def test_mechanism_without_link_session(quiet, nominal) -> None:
@@ -89,8 +117,8 @@ def test_a_nest_that_traces_no_circle_stops_the_fit(quiet) -> None:
     df.loc[wobble, ["x", "y", "z"]] += np.random.default_rng(0).normal(0, 0.5, (int(wobble.sum()), 3))
     with pytest.raises(AxisError, match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): RMS .* mm "
                                         r"exceeds 0.25 mm \(max_fit_rms\): is N1 fixed to L21"):
-        sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"])
-    assert len(sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"]).estimates) == 6
+        sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
+    assert len(sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME).estimates) == 6
 
 
 def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
@@ -98,7 +126,7 @@ def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
     _, sessions = quiet
     ident = identify(sessions, CONFIG, nominal, 38.1 / 2)
     wrong = {**DEFAULT_NESTS["m2"], "L21": ["N1", "N2"], "L24": ["N8", "N9", "N10", "N3"]}
-    sweep = sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", wrong)
+    sweep = sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", wrong, HOME)
     assert any(e.joint == "D2" and e.nest == "N3" for e in sweep.estimates)
     others = [e for k, a in ident.axes.items() if k.startswith(("joints/m2_q5", "links/m2")) for e in a.estimates]
     with pytest.raises(JointError, match=r"(?s)disagree.*D2 from joints/m2_q4 nest N3 \(frame L\) is .* mm from "

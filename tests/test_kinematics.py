@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from calib.kinematics import (
@@ -263,6 +263,19 @@ _coord = st.floats(-1.0, 1.0, allow_nan=False)
 @given(s=st.tuples(_coord, _coord, _coord), gamma=st.floats(170.0, 190.0, allow_nan=False))
 def test_inverse_round_trip_property(name: str, s: tuple[float, float, float], gamma: float) -> None:
     p = ISO_CENTRE + np.array(s) * BOX_HALF
+    _check_round_trip(MODELS[name], p[None, :], gamma)
+
+
+@pytest.mark.parametrize("name", MODELS)
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(s=st.tuples(_coord, _coord, _coord), gamma=st.floats(90.0, 270.0, allow_nan=False))
+def test_inverse_round_trip_anywhere_reachable(name: str, s: tuple[float, float, float], gamma: float) -> None:
+    """Beyond the ISO box: any target the IK accepts (±600 mm, γ over half a turn) round-trips."""
+    p = ISO_CENTRE + np.array(s) * np.array([600.0, 600.0, 600.0])
+    try:
+        inverse(MODELS[name], p, gamma)
+    except UnreachableError:
+        assume(False)
     _check_round_trip(MODELS[name], p[None, :], gamma)
 
 

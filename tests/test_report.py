@@ -13,10 +13,19 @@ import pandas as pd
 import pytest
 import yaml
 
-from calib.assess import assess
+from calib.assess import assess, iso_shots_world
+from calib.iso9283 import vap_p1
 from calib.model import save_model
 from calib.report import CampaignResults, load_results
-from calib.report.html import MAX_CHI2, facts_section, fit_quality, write_report
+from calib.report.html import (
+    MAX_CHI2,
+    MIN_ARC_DEG,
+    SHORT_ARC_WEIGHT,
+    facts_section,
+    fit_quality,
+    fits_section,
+    write_report,
+)
 
 KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
 EVIL = "<script>alert(1)</script>"
@@ -108,6 +117,12 @@ def _cells(row: str) -> list[str]:
     return [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row, flags=re.DOTALL)]
 
 
+def _fit_summary(text: str) -> str:
+    """The circle-fit summary line, as text."""
+    p = re.search(r'<p class="summary fit-summary">(.*?)</p>', text, flags=re.DOTALL).group(1)
+    return re.sub(r"<[^>]+>", "", p)
+
+
 # --------------------------------------------------------------------------- self-contained
 
 
@@ -184,11 +199,18 @@ def test_fit_quality_table(report, fixture_result):
     rows = _rows(text, "fit-row")
     assert len(rows) == len(axes) == 30  # one per nest estimate
     short = axes[axes["arc_deg"] < 30.0]
-    warned = [_cells(r) for r in _rows(text, "fit-row warn-row")]
-    assert len(short) == 6 and len(warned) == len(short)
-    assert {(w[0], w[2]) for w in warned} == set(zip(short["session"], short["nest"]))
-    assert all(w[-1].startswith("WARNING: short arc") for w in warned)
-    assert "6 WARNINGS" in text
+    # the ~22° arcs of D_i in the q_a sweeps: down-weighted, so notes, not warnings
+    assert len(short) == 6 and set(short["joint"]) == {"D1", "D2"}
+    assert not _rows(text, "fit-row warn-row") and "WARNING:" not in _without_scripts(text)
+    noted = [_cells(r) for r in _rows(text, "fit-row note-row")]
+    assert {(n[0], n[2]) for n in noted} == set(zip(short["session"], short["nest"]))
+    est = pd.concat([jp.estimates for jp in fixture_result.ident.joints.values()], ignore_index=True)
+    for n in noted:
+        w = est[(est["session"] == n[0]) & (est["nest"] == n[2])]["weight"].iloc[0]
+        assert w < SHORT_ARC_WEIGHT and n[8] == f"{100 * w:.1f}"
+        assert n[-1] == f"note: short arc, down-weighted (weight {100 * w:.1f} %)"
+    assert all('<span class="fit-note">note: short arc' in r for r in _rows(text, "fit-row note-row"))
+    assert _fit_summary(text).startswith("30 axis estimates from 6 sessions: no warnings, 6 notes.")
     first = _cells(rows[0])
     a = axes.iloc[0]
     assert first[:8] == [a.session, a.joint, a.nest, "Φ_L", str(a.n_points), f"{1000 * a.rms:.1f}",
@@ -221,15 +243,71 @@ def test_fit_quality_flags_rms_and_chi2(results, fixture_result):
     assert ok == []
 
 
-def test_iso_tables_and_summary(report, results):
+def test_rms_and_chi2_outliers_warn_on_down_weighted_short_arcs(results, fixture_result):
+    """A short arc that is only noted still gets a WARNING for its RMS or χ²."""
+    res = load_results(fixture_result.campaign.root, results)
+    key = "joints/m2_q4"
+    t = res.axes_tables[key].copy()
+    t.loc[t["nest"] == "N8", "rms"] = 10 * t["rms"].median()
+    res.axes_tables[key] = t
+    jp = res.joints["m2"]
+    e = jp.estimates.copy()
+    e.loc[(e["session"] == key) & (e["nest"] == "N9"), "chi2"] = MAX_CHI2 + 1
+    object.__setattr__(jp, "estimates", e)
+    q = fit_quality(res).set_index(["session", "nest"])
+    n8, n9, n10 = (q.loc[(key, n)] for n in ("N8", "N9", "N10"))
+    assert len(n8.warnings) == 1 and n8.warnings[0].startswith("RMS")
+    assert n9.warnings == [f"χ² {MAX_CHI2 + 1:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point"]
+    assert n10.warnings == []
+    assert all(len(r.notes) == 1 and r.notes[0].startswith("short arc, down-weighted") for r in (n8, n9, n10))
+    text = fits_section(res)
+    warned = {_cells(r)[2]: _cells(r)[-1] for r in _rows(text, "fit-row warn-row")}
+    assert set(warned) == {"N8", "N9"}
+    assert all(v.startswith("WARNING: ") and "; note: short arc, down-weighted" in v for v in warned.values())
+    assert _fit_summary(text).startswith("30 axis estimates from 6 sessions: 2 WARNINGS, 6 notes.")
+
+
+def test_short_arc_with_a_large_weight_is_a_warning(results, fixture_result):
+    res = load_results(fixture_result.campaign.root, results)
+    # a D arc of a sweep that carries much of its joint point's information
+    jp = res.joints["m1"]
+    e = jp.estimates.copy()
+    e.loc[(e["session"] == "joints/m1_q2") & (e["nest"] == "M1N9"), "weight"] = SHORT_ARC_WEIGHT + 0.15
+    object.__setattr__(jp, "estimates", e)
+    # and B1 (weight ~97 %) fitted on a short arc
+    key = "joints/m1_q3"
+    t = res.axes_tables[key].copy()
+    t.loc[t["nest"] == "M1N4", "arc_deg"] = 20.0
+    res.axes_tables[key] = t
+    q = fit_quality(res).set_index(["session", "nest"])
+    d = q.loc[("joints/m1_q2", "M1N9")]
+    assert d.notes == [] and d.warnings == [
+        f"short arc (22.2° < {MIN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"]
+    b = q.loc[(key, "M1N4")]
+    assert b.notes == [] and len(b.warnings) == 1 and b.warnings[0].startswith("short arc (20.0° < 30°) with weight 97")
+    text = fits_section(res)
+    warned = {_cells(r)[2] for r in _rows(text, "fit-row warn-row")}
+    assert warned == {"M1N9", "M1N4"} and len(_rows(text, "fit-row note-row")) == 5
+    assert _fit_summary(text).startswith("30 axis estimates from 6 sessions: 2 WARNINGS, 5 notes.")
+
+
+def test_iso_tables_and_summary(report, results, fixture_result):
     _, text = report
     iso = {m: pd.read_parquet(p) for m, p in zip(("nominal", "calibrated"), results["iso"])}
+    c = fixture_result.campaign
+    vap = {m: vap_p1(iso_shots_world(fixture_result.ident.world,
+                                     {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{m}/")}))
+           for m in iso}
+    assert all(0 < v < 1 for v in vap.values())
     before, after = iso["nominal"], iso["calibrated"]
     apa_b, apa_a = before["APA"].max(), after["APA"].max()
     rpa_b, rpa_a = np.nanmax(before["RPA"]), np.nanmax(after["RPA"])
     assert f"max APA {apa_b:.3f} mm → {apa_a:.3f} mm ({apa_b / apa_a:.1f}× better)" in text
     assert f"max RPA {rpa_b:.3f} mm → {rpa_a:.3f} mm ({rpa_b / rpa_a:.1f}× better)" in text
     assert f"{apa_a:.3f}" == "0.811"
+    vb, va = vap["nominal"], vap["calibrated"]
+    factor = "unchanged" if 1 / 1.05 < vb / va < 1.05 else f"{vb / va:.1f}× better"
+    assert f"vAP at P1 {vb:.3f} mm → {va:.3f} mm ({factor})" in text
     for model, df in iso.items():
         table = re.search(rf'<table class="iso iso-{model}">.*?</table>', text, flags=re.DOTALL).group(0)
         head = _cells(re.search(r"<thead>.*?</thead>", table, flags=re.DOTALL).group(0))
@@ -238,8 +316,9 @@ def test_iso_tables_and_summary(report, results):
         assert rows["APA"] == [f"{v:.3f}" for v in df["APA"]]
         assert rows["RPAy"][0] == "—" and rows["RPAy"][1:] == [f"{v:.3f}" for v in df["RPAy"][1:]]
         assert rows["n (shots)"] == ["240"] + ["30"] * 8
+        assert rows["vAP at P1"] == [f"{vap[model]:.3f}"] + ["—"] * 8
         assert list(rows) == ["n (shots)", "APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA",
-                              "RPAx", "RPAy", "RPAz"]
+                              "RPAx", "RPAy", "RPAz", "vAP at P1"]
 
 
 def test_figures_are_embedded(report):
@@ -284,6 +363,9 @@ def test_partial_inputs(tmp_path, fixture_result):
     write_report(out, fixture_result.campaign.root, inputs)
     text = out.read_text(encoding="utf-8")
     assert "no calibrated ISO assessment, so no improvement factor" in text
+    sessions = {k: v for k, v in fixture_result.campaign.sessions.items() if k.startswith("iso/nominal/")}
+    vap = vap_p1(iso_shots_world(fixture_result.ident.world, sessions))
+    assert f"vAP at P1 {vap:.3f} mm (no calibrated" in text
     assert "No circle fits" in text and len(_rows(text, "param-row")) == 36
     assert text.count("Plotly.newPlot(") == 3  # bars, one P1 plot, the box
 

@@ -40,7 +40,7 @@ def session_axes(df: pd.DataFrame, key: str, nests: Mapping[str, Mapping[str, li
     if mech not in nests:
         raise AxisError(f"{key}: mechanism {mech} has no nests in campaign.yaml")
     if kind == "joints":
-        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], limits)
+        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], nominal.home_vector(), limits)
     if kind == "links":
         return link_axes(df, key, mech, nests[mech], nominal.home_vector(), limits)
     raise ValueError(f"{key} is not a sweep or link session")

@@ -134,14 +134,42 @@ class SessionAxes:
         return cls(session, tuple(est), residuals)
 
 
+#: how far (mm, deg) a logged joint may be from the model's home and still be "at home":
+#: a log in rad or m with 6 decimals carries 6e-5° and 1e-3 mm of rounding
+HOME_TOLERANCE = 2e-3
+
+
+def _poses(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per pose: its joint values, index ``pose``."""
+    return df.drop_duplicates("pose").set_index("pose")[list(JOINTS)]
+
+
 def home_pose(df: pd.DataFrame, home: Sequence[float], session: str) -> int:
-    """The pose whose joints equal the model's home (CAMPAIGN.md)."""
-    poses = df.drop_duplicates("pose").set_index("pose")[list(JOINTS)]
-    match = np.all(np.abs(poses.to_numpy(dtype=float) - np.asarray(home)) < 1e-6, axis=1)
+    """The pose whose joints equal the model's home (CAMPAIGN.md), within :data:`HOME_TOLERANCE`."""
+    poses = _poses(df)
+    match = np.all(np.abs(poses.to_numpy(dtype=float) - np.asarray(home)) <= HOME_TOLERANCE, axis=1)
     if not match.any():
-        raise AxisError(f"{session}: no home pose (a pose with joints equal to the model's home "
+        raise AxisError(f"{session}.robot.csv: no home pose (a pose with joints equal to the model's home "
                         f"{dict(zip(JOINTS, home))})")
     return int(poses.index[np.flatnonzero(match)[0]])
+
+
+def check_sweep_log(df: pd.DataFrame, session: str, joint: str, home: Sequence[float], min_arc_deg: float) -> None:
+    """A sweep moves its own joint over at least ``min_arc_deg`` and keeps every other one at home."""
+    poses = _poses(df)
+    q = poses.to_numpy(dtype=float)
+    col = JOINTS.index(joint)
+    off = np.abs(q - np.asarray(home)) > HOME_TOLERANCE
+    off[:, col] = False
+    if off.any():
+        k, j = np.argwhere(off)[0]
+        raise AxisError(f"{session}.robot.csv pose {poses.index[k]}: {JOINTS[j]} = {q[k, j]:g}, but a sweep of "
+                        f"{joint} keeps every other joint at home ({JOINTS[j]} = {home[j]:g}); "
+                        f"{int(off.any(axis=1).sum())} pose(s) affected")
+    span = float(np.ptp(q[:, col])) if len(q) else 0.0
+    if span < min_arc_deg:
+        raise AxisError(f"{session}.robot.csv: {joint} moves over {span:g}° only; a sweep needs at least "
+                        f"{min_arc_deg:g}° (min_arc_deg)")
 
 
 def _shots(df: pd.DataFrame, names: Sequence[str]) -> tuple[Array, Array]:
@@ -174,8 +202,9 @@ def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array
 
 
 def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Mapping[str, Sequence[str]],
-               limits: FitLimits = FitLimits()) -> SessionAxes:
+               home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
+    check_sweep_log(df, session, joint, home, limits.min_arc_deg)
     estimates, residuals = [], []
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from calib.identify.joints import POINTS, JointPoints
 from calib.identify.propagate import propagate
 from calib.identify.world import WORLD_PARAMS, WorldFrame
-from calib.kinematics import PROXIMAL, wrap_deg
+from calib.kinematics import PROXIMAL, angle_of, wrap_deg
 from calib.model import Model
 from calib.params import BY_NAME, NAMES, GROUP_NAMES
 
@@ -20,8 +20,8 @@ COLUMNS = ["parameter", "group", "unit", "nominal", "identified", "std", "method
 
 
 def _angle(v: Array) -> float:
-    """φ (deg) with Ψ(φ) ∥ v, for v = (y, z)."""
-    return float(np.degrees(np.arctan2(-v[0], v[1])))
+    """φ (deg) with Ψ(φ) ∥ v, for v = (y, z) of the mechanism plane."""
+    return float(angle_of(np.array([0.0, v[0], v[1]])))
 
 
 def _table(jp: JointPoints, nominal: Model, names: Sequence[str], methods: Sequence[str],

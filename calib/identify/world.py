@@ -172,8 +172,7 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
     params = dict(zip(WORLD_PARAMS, vec[:6]))
     stats = {"plate_rms": plane.rms, "plate_points": plane.n_points, "guide_rms": line.rms,
              "guide_points": line.n_points, "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)), "noise_dof": dof}
-    T_W_L = invert(frame_from_points(nests[2].mean(0), nests[0].mean(0), nests[1].mean(0)))
-    return WorldFrame(T_W_L, params, cov, stats)
+    return WorldFrame(ref, params, cov, stats)
 
 
 def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, object]) -> WorldShots:

@@ -21,13 +21,17 @@ from plotly.offline import get_plotlyjs
 from calib.assess import iso_shots_world
 from calib.campaign import LENGTH_TO_MM
 from calib.identify.joints import POINTS as JOINT_POINTS
-from calib.iso9283 import POINTS, p1_approach_clusters
+from calib.iso9283 import POINTS, p1_approach_clusters, vap_p1
 from calib.params import GROUP_NAMES
 from calib.report import CampaignResults, atomic_output, load_results
 from calib.report import figures as F
 
 #: fit-quality thresholds (issue #3): a short arc, an RMS far above its kind's, an outlier
 MIN_ARC_DEG = 30.0
+#: a short arc is a WARNING only if it carries at least this share of its joint point's
+#: information; below, the covariance weighting already discounts it and it is only noted
+#: (the ~22° arcs of D_i in the q_a sweeps, MODEL.md)
+SHORT_ARC_WEIGHT = 0.25
 RMS_FACTOR = 3.0
 MAX_CHI2 = 9.0
 #: decimals shown per unit
@@ -56,6 +60,7 @@ tr.group th{background:#e9f0f8;color:var(--accent);font-weight:600}
 tr.nominal td{color:var(--muted)}
 td.code,span.code{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.85rem}
 .warn{color:var(--warn);font-weight:600}
+.fit-note{color:#8a6100}
 .ok{color:#2e7d32}
 .muted{color:var(--muted)}
 .note{color:var(--muted);font-size:.85rem;max-width:60rem}
@@ -238,7 +243,13 @@ def fit_quality(res: CampaignResults) -> pd.DataFrame:
     """One row per axis estimate with its weight and χ² in the combination and its warnings.
 
     Columns: session, joint, nest, frame, n_points, rms, arc_deg, radius, weight, chi2,
-    warnings (list of str; empty when the fit looks fine).
+    warnings (list of str; empty when the fit looks fine), notes (list of str: a short arc
+    that the combination down-weights, weight < :data:`SHORT_ARC_WEIGHT`).
+
+    A short arc (< :data:`MIN_ARC_DEG`) is a warning when its weight is at least
+    :data:`SHORT_ARC_WEIGHT` of its joint point's information, or unknown; otherwise a note.
+    An RMS over :data:`RMS_FACTOR` × the median of its kind, or a χ² over :data:`MAX_CHI2`,
+    is always a warning.
     """
     rows = []
     for key, t in res.axes_tables.items():
@@ -257,18 +268,26 @@ def fit_quality(res: CampaignResults) -> pd.DataFrame:
         df["weight"] = np.nan
         df["chi2"] = np.nan
     median = df.groupby("kind")["rms"].transform("median") if not df.empty else pd.Series(dtype=float)
-    warnings = []
+    warnings, notes = [], []
     for k, r in enumerate(df.itertuples(index=False)):
-        w = []
+        w, n = [], []
         if r.arc_deg < MIN_ARC_DEG:
-            w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°)")
+            if not _finite(r.weight):
+                w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°)")
+            elif r.weight >= SHORT_ARC_WEIGHT:
+                w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°) with weight {100 * r.weight:.1f} % "
+                         f"≥ {100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information")
+            else:
+                n.append(f"short arc, down-weighted (weight {100 * r.weight:.1f} %)")
         m = float(median.iloc[k])
         if m > 0 and r.rms > RMS_FACTOR * m:
             w.append(f"RMS {1000 * r.rms:.1f} µm > {RMS_FACTOR:.0f}× the median of its kind ({1000 * m:.1f} µm)")
         if _finite(r.chi2) and r.chi2 > MAX_CHI2:
             w.append(f"χ² {r.chi2:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point")
         warnings.append(w)
+        notes.append(n)
     df["warnings"] = warnings
+    df["notes"] = notes
     return df.drop(columns="kind")
 
 
@@ -293,23 +312,33 @@ def fits_section(res: CampaignResults) -> str:
         out.append('<p class="muted">No circle fits (axes/*.parquet) were given.</p>')
     else:
         n_warn = int(sum(bool(w) for w in q["warnings"]))
+        n_note = int(sum(bool(n) for n in q["notes"]))
         sessions = q["session"].nunique()
         flag = (f'<span class="warn">{n_warn} WARNING{"S" if n_warn != 1 else ""}</span>' if n_warn
                 else '<span class="ok">no warnings</span>')
+        flag += (f', <span class="fit-note">{n_note} note{"s" if n_note != 1 else ""}</span>' if n_note
+                 else ", no notes")
         out.append("<h3>Circle fits: one joint-axis estimate per nest</h3>")
-        out.append(f'<p class="summary">{len(q)} axis estimates from {sessions} sessions: {flag}. '
-                   f"A fit is flagged when its arc is under {MIN_ARC_DEG:.0f}°, its RMS over {RMS_FACTOR:.0f}× the "
-                   f"median RMS of its kind (sweeps, link sessions), or its χ² against the combined joint point "
-                   f"over {MAX_CHI2:.0f}.</p>")
+        out.append(f'<p class="summary fit-summary">{len(q)} axis estimates from {sessions} sessions: {flag}. '
+                   f"A fit gets a WARNING when its arc is under {MIN_ARC_DEG:.0f}° and it carries at least "
+                   f"{100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information, its RMS is over "
+                   f"{RMS_FACTOR:.0f}× the median RMS of its kind (sweeps, link sessions), or its χ² against the "
+                   f"combined joint point is over {MAX_CHI2:.0f}. A short arc with a smaller weight only gets a "
+                   "note: the covariance weighting already discounts it (as the ~22° arcs of D_i in the q_a "
+                   "sweeps, where L_i4 turns little about D_i).</p>")
         head = [("Session", False), ("Joint", False), ("Nest", False), ("Frame", False), ("Points", True),
                 ("RMS (µm)", True), ("Arc (°)", True), ("Radius (mm)", True), ("Weight (%)", True), ("χ²", True),
                 ("Quality", False)]
         rows = []
         for r in q.itertuples(index=False):
             frame = "Φ_L" if r.frame == "L" else escape(r.frame)
-            status = ('<span class="warn">WARNING: ' + escape("; ".join(r.warnings)) + "</span>" if r.warnings
-                      else '<span class="ok">ok</span>')
-            cls = "fit-row warn-row" if r.warnings else "fit-row"
+            parts = []
+            if r.warnings:
+                parts.append('<span class="warn">WARNING: ' + escape("; ".join(r.warnings)) + "</span>")
+            if r.notes:
+                parts.append('<span class="fit-note">note: ' + escape("; ".join(r.notes)) + "</span>")
+            status = "; ".join(parts) if parts else '<span class="ok">ok</span>'
+            cls = "fit-row warn-row" if r.warnings else "fit-row note-row" if r.notes else "fit-row"
             rows.append(f'<tr class="{cls}">{_td(escape(r.session), "code")}{_td(escape(r.joint))}'
                         f'{_td(escape(r.nest), "code")}{_td(frame)}<td class="num">{r.n_points}</td>'
                         f"{_num(1000 * r.rms, 1)}{_num(r.arc_deg, 1)}{_num(r.radius, 3)}"
@@ -359,7 +388,35 @@ def _factor(before: float, after: float) -> str:
     return "unchanged"
 
 
-def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
+def iso_shots(res: CampaignResults) -> dict[str, pd.DataFrame]:
+    """Model -> its ISO sessions' shots in Φ_W (models with ingested ISO sessions, given a world frame)."""
+    shots: dict[str, pd.DataFrame] = {}
+    if res.world is not None:
+        for model in res.iso_models():
+            sessions = res.iso_sessions(model)
+            if sessions:
+                shots[model] = iso_shots_world(res.world, sessions)
+    return shots
+
+
+def iso_vap(shots: Mapping[str, pd.DataFrame]) -> dict[str, float]:
+    """Model -> vAP at P1 (mm, :func:`calib.iso9283.vap_p1`); NaN when it cannot be computed.
+
+    The ``iso/<model>.parquet`` columns are fixed, so vAP is computed here from the ingested
+    ISO sessions carried into the world frame.
+    """
+    out = {}
+    for model, df in shots.items():
+        try:
+            out[model] = vap_p1(df)
+        except (ValueError, KeyError):
+            out[model] = float("nan")
+    return out
+
+
+def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | None = None) -> str:
+    vap = vap or {}
+
     def mx(df: pd.DataFrame, col: str) -> float:
         v = df[col].to_numpy(dtype=float)
         return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
@@ -371,6 +428,8 @@ def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
             factor = _factor(b, a)
             parts.append(f'<span class="iso-{metric.lower()}">max {metric} {fmt(b)} mm → {fmt(a)} mm '
                          f"({factor})</span>")
+        b, a = vap.get("nominal", float("nan")), vap.get("calibrated", float("nan"))
+        parts.append(f'<span class="iso-vap">vAP at P1 {fmt(b)} mm → {fmt(a)} mm ({_factor(b, a)})</span>')
         paper = ", ".join(f"max {m} {b:.3f} → {a:.3f} mm" for m, (b, a) in PAPER.items())
         return (f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.</p>'
                 f'<p class="note">The paper reports {paper}. Its "before" figures depend on geometry it does not '
@@ -378,13 +437,14 @@ def _summary_line(iso: Mapping[str, pd.DataFrame]) -> str:
     parts = []
     for model, df in iso.items():
         parts.append(f"{escape(F.model_label(model))}: max APA {fmt(mx(df, 'APA'))} mm, "
-                     f"max RPA {fmt(mx(df, 'RPA'))} mm, max RP {fmt(mx(df, 'RP'))} mm")
+                     f"max RPA {fmt(mx(df, 'RPA'))} mm, max RP {fmt(mx(df, 'RP'))} mm, "
+                     f"vAP at P1 {fmt(vap.get(model, float('nan')))} mm")
     missing = [m for m in ("nominal", "calibrated") if m not in iso]
     note = f" (no {' and no '.join(missing)} ISO assessment, so no improvement factor)" if missing else ""
     return f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.</p>'
 
 
-def _iso_table(model: str, df: pd.DataFrame) -> str:
+def _iso_table(model: str, df: pd.DataFrame, vap: float = float("nan")) -> str:
     t = df.set_index("point").reindex(list(POINTS))
     head = [("mm", False), *[(p, True) for p in POINTS]]
     rows = ['<tr class="iso-n"><th>n (shots)</th>' + "".join(
@@ -394,6 +454,8 @@ def _iso_table(model: str, df: pd.DataFrame) -> str:
         label = f"<b>{metric}</b>" if metric in ("APA", "RP", "RPA") else metric
         rows.append(f'<tr class="{cls}" data-metric="{metric}"><th>{label}</th>'
                     + "".join(_num(v, 3) for v in t[metric]) + "</tr>")
+    rows.append('<tr class="iso-row iso-vap" data-metric="vAP"><th>vAP at P1</th>' + _num(vap, 3)
+                + "".join(_num(np.nan) for _ in POINTS[1:]) + "</tr>")
     return _table(head, rows, f"iso iso-{escape(model)}")
 
 
@@ -403,24 +465,22 @@ def iso_section(res: CampaignResults) -> str:
     iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
     if not iso:
         out.append('<p class="muted">No ISO assessment (iso/*.parquet) was given.</p>')
-    else:
-        out.append(_summary_line(iso))
+    shots = iso_shots(res)
+    vap = iso_vap(shots)
+    if iso:
+        out.append(_summary_line(iso, vap))
         for model, df in iso.items():
             sessions = sorted(res.iso_sessions(model))
             src = f" — sessions {', '.join(escape(s) for s in sessions)}" if sessions else ""
             out.append(f"<h3>{escape(F.model_label(model).capitalize())}{src}</h3>")
-            out.append(_iso_table(model, df))
+            out.append(_iso_table(model, df, vap.get(model, float("nan"))))
         out.append('<p class="note">APA: distance of the barycentre from the commanded point; RP: repeatability '
                    "(mean + 3 std of the distances to the barycentre); RPA: relative accuracy of the step from "
-                   "P1 (none for P1 itself). Per-axis columns use the absolute coordinate differences.</p>")
+                   "P1 (none for P1 itself); vAP at P1: multidirectional pose accuracy variation, the largest "
+                   "distance between the barycentres of P1's shots grouped by the point they were approached "
+                   "from. Per-axis columns use the absolute coordinate differences.</p>")
         out.append(_figure(F.iso_bars_figure(iso), "fig-iso-bars"))
 
-    shots: dict[str, pd.DataFrame] = {}
-    if res.world is not None:
-        for model in res.iso_models():
-            iso_sessions = res.iso_sessions(model)
-            if iso_sessions:
-                shots[model] = iso_shots_world(res.world, iso_sessions)
     for k, (model, df) in enumerate(shots.items()):
         try:
             clusters = p1_approach_clusters(df)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from datetime import timedelta
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ import pandas as pd
 from calib.model import Model, load_model, save_model
 from calib.program import iso_program
 from calib.simulate.scenario import PAPER_IDENTIFIED, make_scenario, random_truth
-from calib.simulate.sessions import simulate_campaign, simulate_program
+from calib.simulate.sessions import START, simulate_campaign, simulate_program
 from calib.simulate.writer import write_campaign, write_session
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,7 +45,8 @@ def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/ca
     ident = identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
     program = iso_program(ident.calibrated, campaign.config["iso"])
     scenario = make_scenario(truth, seed)
-    write_session(folder, simulate_program(scenario, program, session))
+    # measured the day after the campaign, once the calibration was done
+    write_session(folder, simulate_program(scenario, program, session, start=START + timedelta(days=1)))
     return folder / session
 
 

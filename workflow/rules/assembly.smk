@@ -8,6 +8,8 @@ rule assembly:
         nominal=lambda w: campaign(w).model,
     output:
         "results/{c}/assembly/{m}.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/assembly/{m}.log",
     conda:

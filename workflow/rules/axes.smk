@@ -10,6 +10,7 @@ rule axes:
         table="results/{c}/axes/{key}.parquet",
         residuals="results/{c}/axes/{key}.residuals.parquet",
     params:
+        code=CODE,
         nests=lambda w: campaign(w).config["nests"],
         min_arc_deg=config["min_arc_deg"],
         max_fit_rms=config["max_fit_rms"],

@@ -8,6 +8,7 @@
 # re-runs only the jobs whose inputs they are.
 
 import copy
+import hashlib
 import os
 import re
 import sys
@@ -34,6 +35,19 @@ from calib.campaign import (
     discover_sessions,
     load_config,
 )
+
+def _code_version():
+    """SHA-256 of the calib package's sources. Every rule has it as a param, so a change to
+    the code re-runs the stages (snakemake's params trigger) instead of leaving stale results."""
+    digest = hashlib.sha256()
+    for path in sorted((PROJECT / "calib").rglob("*")):
+        if path.suffix in (".py", ".yaml") and "__pycache__" not in path.parts:
+            digest.update(path.relative_to(PROJECT).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+CODE = _code_version()
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 

@@ -7,6 +7,8 @@ rule ingest:
         unpack(ingest_inputs),
     output:
         "results/{c}/ingest/{key}.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/ingest/{key}.log",
     conda:

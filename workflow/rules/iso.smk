@@ -8,6 +8,8 @@ rule iso:
         unpack(iso_inputs),
     output:
         "results/{c}/iso/{model}.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/iso/{model}.log",
     conda:

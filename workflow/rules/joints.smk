@@ -8,6 +8,7 @@ rule joints:
         table="results/{c}/joints/{m}.parquet",
         estimates="results/{c}/joints/{m}.estimates.parquet",
     params:
+        code=CODE,
         max_chi2=config["max_chi2"],
     log:
         "logs/{c}/joints/{m}.log",

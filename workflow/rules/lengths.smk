@@ -8,6 +8,8 @@ rule lengths:
         nominal=lambda w: campaign(w).model,
     output:
         "results/{c}/lengths/{m}.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/lengths/{m}.log",
     conda:

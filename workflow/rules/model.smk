@@ -8,6 +8,8 @@ rule model:
     output:
         model="results/{c}/model/calibrated.yaml",
         parameters="results/{c}/model/parameters.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/model.log",
     conda:
@@ -22,6 +24,7 @@ rule iso_program:
     output:
         "results/{c}/model/iso_program_calibrated.csv",
     params:
+        code=CODE,
         iso=iso_settings,
     log:
         "logs/{c}/iso_program.log",

@@ -8,6 +8,8 @@ rule offsets:
         nominal=lambda w: campaign(w).model,
     output:
         "results/{c}/offsets/{m}.parquet",
+    params:
+        code=CODE,
     log:
         "logs/{c}/offsets/{m}.log",
     conda:

@@ -14,6 +14,7 @@ rule report:
     output:
         "reports/{c}/report.html",
     params:
+        code=CODE,
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/report.log",
@@ -29,6 +30,7 @@ rule rerun:
     output:
         "reports/{c}/campaign.rrd",
     params:
+        code=CODE,
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/rerun.log",

@@ -7,6 +7,7 @@ rule world:
     output:
         "results/{c}/world.parquet",
     params:
+        code=CODE,
         targets=lambda w: campaign(w).config["targets"],
         smr_radius=smr_radius,
     log:
