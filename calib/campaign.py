@@ -96,6 +96,7 @@ UNITS: dict[str, str] = {
 # so numbers are matched strictly first.
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
+_INT64_MIN, _INT64_MAX = int(np.iinfo(np.int64).min), int(np.iinfo(np.int64).max)
 _ISO_POINT = re.compile(r"P[1-9]")
 #: Field delimiters that exports commonly use; a header split on the wrong one gets a hint.
 _USUAL_DELIMITERS = (";", ",", "\t")
@@ -773,6 +774,8 @@ class _Columns:
         for k, text in self._cells(column):
             if not _INTEGER.fullmatch(text):
                 self._bad(k, f"column {column!r}: not an integer: {text!r}" if text else f"column {column!r} is empty")
+            elif not _INT64_MIN <= int(text) <= _INT64_MAX:  # would not fit the int64 column
+                self._bad(k, f"column {column!r}: integer too large: {text!r}")
             elif minimum is not None and int(text) < minimum:
                 self._bad(k, f"column {column!r}: must be ≥ {minimum}, got {text!r}")
             else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -459,6 +460,12 @@ BAD_INPUTS = {
     "non-integer pose": (
         lambda f: _set_field(f / SWEEP, 17, "pose", "5.0"),
         r"joints/m2_q4\.tracker\.csv line 17: column 'pose': not an integer: '5\.0'"),
+    "huge pose": (
+        lambda f: _set_field(f / SWEEP, 17, "pose", "99999999999999999999"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': integer too large: '99999999999999999999'"),
+    "huge iso cycle": (
+        lambda f: _set_field(f / "iso/nominal/s01.robot.csv", 2, "cycle", "-99999999999999999999"),
+        r"iso/nominal/s01\.robot\.csv line 2: column 'cycle': integer too large: '-99999999999999999999'"),
     "bad time": (
         lambda f: _set_field(f / SWEEP, 17, "time", "yesterday"),
         r"joints/m2_q4\.tracker\.csv line 17: column 'time': not an ISO 8601 time: 'yesterday'"),
@@ -612,6 +619,120 @@ def test_overflowing_numbers_are_refused_with_the_exact_message(tmp_path: Path, 
         f"world/guide.robot.csv line 3: column 'q1': not a finite number: '{text}'",
     ]
     assert (info.value.file, info.value.line) == (SWEEP_LOG, 4)
+
+
+SWEEP_MISSING = "missing columns 'pose', 'target', 'x', 'y', 'z'"
+
+
+@pytest.mark.parametrize(
+    ("written", "read", "snippet"),
+    [((";", ","), (",", "."), "{delimiter: ';', decimal: ','}"),
+     ((";", "."), (",", "."), "{delimiter: ';', decimal: '.'}"),
+     (("\t", ","), (",", "."), '{delimiter: "\\t", decimal: \',\'}'),
+     ((",", "."), (";", ","), "{delimiter: ',', decimal: '.'}")],
+    ids=["semicolon-comma", "semicolon-point", "tab-comma", "comma-point"],
+)
+def test_wrong_delimiter_says_which_one_the_file_uses(tmp_path: Path, written, read, snippet: str) -> None:
+    folder = make_campaign(tmp_path / "fixture", delimiter=written[0], decimal=written[1])
+    _edit_config(folder, lambda c: c.update(tracker_export={"delimiter": read[0], "decimal": read[1]}))
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    name = "tab" if written[0] == "\t" else repr(written[0])
+    header = written[0].join(SWEEP_HEADER)
+    # one line per tracker file, and no "unknown column 'target;time;…'" besides
+    assert len(info.value.problems) == 7
+    assert [p for p in info.value.problems if p.startswith(SWEEP)] == [
+        (f"joints/m2_q4.tracker.csv line 3: {SWEEP_MISSING} (header: {header}): "
+         f"looks like {name}-delimited: set tracker_export: {snippet} in campaign.yaml")]
+    assert all("looks like" in p and "unknown column" not in p for p in info.value.problems)
+    # the advice is valid YAML, and following it reads the campaign
+    advice = yaml.safe_load(snippet)
+    assert advice == {"delimiter": written[0], "decimal": written[1]}
+    _edit_config(folder, lambda c: c.update(tracker_export=advice))
+    assert list(cp.read_campaign(folder).sessions) == sorted(SESSIONS)
+
+
+def test_wrong_delimiter_in_a_controller_log_says_so(folder: Path) -> None:
+    path = folder / SWEEP_LOG
+    path.write_text(path.read_text(encoding="utf-8").replace(",", ";"), encoding="utf-8")
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems == [
+        ("joints/m2_q4.robot.csv line 1: missing columns 'pose', 'q1', 'q2', 'q3', 'q4', 'q5', 'q6' "
+         "(header: pose;q1;q2;q3;q4;q5;q6): looks like ';'-delimited: controller logs use ',' between fields "
+         "and '.' as decimal mark")]
+
+
+def test_no_delimiter_hint_when_the_other_split_lacks_columns_too(folder: Path) -> None:
+    path = folder / "world/origin.tracker.csv"
+    lines = _lines(path)
+    lines[2] = "pose;target;x;y;sigma;time"  # no z either way
+    path.write_text("\n".join(lines), encoding="utf-8")
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems == [
+        ("world/origin.tracker.csv line 3: missing columns 'pose', 'target', 'x', 'y', 'z' "
+         "(header: pose;target;x;y;sigma;time)"),
+        ("world/origin.tracker.csv line 3: unknown column 'pose;target;x;y;sigma;time' "
+         "(expected pose, target, x, y, z, time, sigma)")]
+
+
+def _set_pose(path: Path, lines: Iterable[int], pose: int) -> None:
+    for line in lines:
+        _set_field(path, line, "pose", str(pose))
+
+
+def test_pose_missing_from_the_log_is_reported_once_per_pose(folder: Path) -> None:
+    _set_pose(folder / SWEEP, range(16, 19), 12)  # all 3 shots of pose 5 (lines 16–18)
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems == [
+        "joints/m2_q4.tracker.csv line 16: pose 12 (3 shots, lines 16–18) is not in joints/m2_q4.robot.csv",
+        "joints/m2_q4.robot.csv line 6: pose 5 was never shot (not in joints/m2_q4.tracker.csv)"]
+    assert (info.value.file, info.value.line) == (SWEEP, 16)
+
+
+def test_pose_missing_from_the_log_with_shots_across_the_file(folder: Path) -> None:
+    _set_pose(folder / SWEEP, (4, 11, 15), 99)  # N1 of pose 1, N2 of pose 3, N8 of pose 4
+    _set_pose(folder / SWEEP, (5,), 98)
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems == [
+        "joints/m2_q4.tracker.csv line 4: pose 99 (3 shots, lines 4, 11, 15) is not in joints/m2_q4.robot.csv",
+        "joints/m2_q4.tracker.csv line 5: pose 98 is not in joints/m2_q4.robot.csv"]
+
+
+def test_shot_lines_across_a_comment_are_still_a_range(folder: Path) -> None:
+    _set_pose(folder / SWEEP, range(16, 19), 12)
+    lines = _lines(folder / SWEEP)
+    lines.insert(16, "# tracker re-levelled")  # after line 16: the shots are now on lines 16, 18, 19
+    (folder / SWEEP).write_text("\n".join(lines), encoding="utf-8")
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    assert info.value.problems[0] == (
+        "joints/m2_q4.tracker.csv line 16: pose 12 (3 shots, lines 16–19) is not in joints/m2_q4.robot.csv")
+
+
+def test_many_poses_missing_from_the_log_keep_the_problem_cap(folder: Path) -> None:
+    template = _lines(folder / SWEEP)[3].split(",")
+    pose_index = SWEEP_HEADER.index("pose")
+    target_index = SWEEP_HEADER.index("target")
+    rows = []
+    for pose in range(101, 131):  # 30 poses × 3 nests, none in the log
+        for target in ("N1", "N2", "N8"):
+            fields = list(template)
+            fields[pose_index], fields[target_index] = str(pose), target
+            rows.append(",".join(fields))
+    _append(folder / SWEEP, "\n".join(rows))
+    with pytest.raises(CampaignError) as info:
+        cp.read_campaign(folder)
+    problems = info.value.problems
+    assert len(problems) == 30  # one per pose, not 90
+    assert problems[0] == "joints/m2_q4.tracker.csv line 19: pose 101 (3 shots, lines 19–21) is not in joints/m2_q4.robot.csv"
+    assert problems[-1] == "joints/m2_q4.tracker.csv line 106: pose 130 (3 shots, lines 106–108) is not in joints/m2_q4.robot.csv"
+    shown = str(info.value).split("\n")
+    assert len(shown) == 21 and shown[:20] == problems[:20]
+    assert shown[-1] == "… and 10 more problems"
 
 
 def test_error_carries_file_and_line(folder: Path) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -10,7 +9,6 @@ import pytest
 
 from calib.identify import AxisError, JointError, WorldError, identify, joint_points
 from calib.identify.axes import link_axes, sweep_axes
-from calib.model import load_model
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.scenario import DEFAULT_NESTS, DEFAULT_TARGETS, TrackerNoise
 
