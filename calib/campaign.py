@@ -53,7 +53,8 @@ __all__ = [
     "CampaignError",
     "SessionRef",
     "discover_sessions",
-    "iso_box",
+    "iso_settings",
+    "smr_radius_mm",
     "load_config",
     "load_nominal",
     "read_campaign",
@@ -376,13 +377,23 @@ def load_nominal(folder: str | Path, config: Mapping[str, Any]) -> Model:
     return model
 
 
-def iso_box(config: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    """The ISO 9283 test box ``(centre, half_size)`` in mm (Φ_W), or None without ``iso:``."""
+def iso_settings(config: Mapping[str, Any]) -> dict[str, Any] | None:
+    """campaign.yaml's ``iso:`` block with its lengths in mm (Φ_W), or None without one.
+
+    Keys: ``centre``, ``half_size`` (lists of 3, mm), ``cycles``, ``gamma`` (deg).
+    """
     if "iso" not in config:
         return None
     factor = LENGTH_TO_MM[config["units"]["length"]]
     iso = config["iso"]
-    return np.asarray(iso["centre"], float) * factor, np.asarray(iso["half_size"], float) * factor
+    return {"centre": [float(v) * factor for v in iso["centre"]],
+            "half_size": [float(v) * factor for v in iso["half_size"]],
+            "cycles": int(iso["cycles"]), "gamma": float(iso["gamma"])}
+
+
+def smr_radius_mm(config: Mapping[str, Any]) -> float:
+    """Radius of the SMR (``smr_diameter`` / 2) in mm."""
+    return float(config["smr_diameter"]) / 2.0 * LENGTH_TO_MM[config["units"]["length"]]
 
 
 # --------------------------------------------------------------------------------------
@@ -1004,6 +1015,11 @@ class Campaign:
     sessions: dict[str, pd.DataFrame]
     refs: dict[str, SessionRef]
 
+    @property
+    def iso(self) -> dict[str, Any] | None:
+        """The ISO 9283 box in mm (:func:`iso_settings`)."""
+        return iso_settings(self.config)
+
 
 def read_campaign(folder: str | Path) -> Campaign:
     """Read a whole campaign folder; the folder is only read, never written.
@@ -1026,5 +1042,5 @@ def read_campaign(folder: str | Path) -> Campaign:
         except CampaignError as exc:
             problems.extend(exc)
     problems.raise_if_any()
-    smr_radius = config["smr_diameter"] / 2.0 * LENGTH_TO_MM[config["units"]["length"]]
+    smr_radius = smr_radius_mm(config)
     return Campaign(root, config["name"], config, nominal, smr_radius, sessions, {r.key: r for r in refs})

@@ -14,7 +14,7 @@ PROGRAM_COLUMNS = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
 
 
 def iso_program(model: Model, iso_cfg: Mapping[str, Any]) -> pd.DataFrame:
-    """The ISO path of ``iso_cfg`` (campaign.yaml ``iso:``) as a controller log for ``model``.
+    """The ISO path of ``iso_cfg`` (``calib.campaign.iso_settings``: lengths in mm) as a controller log.
 
     Returns
     -------

@@ -286,9 +286,11 @@ def test_partial_export_block_gets_the_missing_default(folder: Path) -> None:
 
 def test_iso_box_is_in_mm(tmp_path: Path) -> None:
     folder = make_campaign(tmp_path / "m", length="m")
-    centre, half = cp.iso_box(cp.load_config(folder))
-    np.testing.assert_allclose(centre, [15000.0, -3700.0, 106600.0])  # the file says metres
-    np.testing.assert_allclose(half, [150000.0, 60000.0, 40000.0])
+    iso = cp.iso_settings(cp.load_config(folder))
+    np.testing.assert_allclose(iso["centre"], [15000.0, -3700.0, 106600.0])  # the file says metres
+    np.testing.assert_allclose(iso["half_size"], [150000.0, 60000.0, 40000.0])
+    assert (iso["cycles"], iso["gamma"]) == (30, 180.0)
+    assert cp.smr_radius_mm(cp.load_config(folder)) == pytest.approx(19.05)  # written as 0.0381 m
 
 
 def test_optional_columns_may_be_absent(folder: Path) -> None:

@@ -43,7 +43,7 @@ def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/ca
 
     campaign = read_campaign(folder)
     ident = identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
-    program = iso_program(ident.calibrated, campaign.config["iso"])
+    program = iso_program(ident.calibrated, campaign.iso or {})
     scenario = make_scenario(truth, seed)
     # measured the day after the campaign, once the calibration was done
     write_session(folder, simulate_program(scenario, program, session, start=START + timedelta(days=1)))

@@ -29,12 +29,13 @@ from snakemake.utils import validate
 
 from calib.campaign import (
     CONFIG_FILE,
-    LENGTH_TO_MM,
     SCHEMA_PATH,
     CampaignError,
     discover_sessions,
     load_config,
+    smr_radius_mm,
 )
+from calib.campaign import iso_settings as calib_iso_settings
 
 def _code_version():
     """SHA-256 of the calib package's sources. Every rule has it as a param, so a change to
@@ -276,17 +277,14 @@ def iso_inputs(wildcards):
 def iso_settings(wildcards):
     """campaign.yaml ``iso:`` in mm (its lengths are in units.length; gamma is in degrees)."""
     info = campaign(wildcards)
-    iso = info.config.get("iso")
+    iso = calib_iso_settings(info.config)
     if iso is None:
         raise WorkflowError(f"campaign {info.name}: {info.campaign_yaml} has no iso: block")
-    mm = LENGTH_TO_MM[info.config["units"]["length"]]
-    return {"centre": [v * mm for v in iso["centre"]], "half_size": [v * mm for v in iso["half_size"]],
-            "cycles": iso["cycles"], "gamma": iso["gamma"]}
+    return iso
 
 
 def smr_radius(wildcards):
-    cfg = campaign(wildcards).config
-    return cfg["smr_diameter"] / 2.0 * LENGTH_TO_MM[cfg["units"]["length"]]
+    return smr_radius_mm(campaign(wildcards).config)
 
 
 def report_inputs(wildcards):
