@@ -96,3 +96,33 @@ def test_lengths_are_between_axes_not_circle_centres(fixture_result: Simulated) 
     # eq. 36–37 would be off by about Δx² / 2l
     assert naive - truth == pytest.approx(delta[0] ** 2 / (2 * truth), rel=0.05, abs=0.02)
     assert abs(l21 - truth) < 0.04 < naive - truth
+
+
+def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
+    """A second link session and a second q4 sweep add estimates; the points get no worse."""
+    from calib.simulate import make_scenario
+    from calib.simulate.sessions import START, _nest_session, link_program, sweep_nests, sweep_program
+
+    truth = fixture_result.truth
+    scenario = make_scenario(truth, 2026)
+    c = fixture_result.campaign
+    extra = {
+        "links/m1_b": _nest_session(scenario, "links/m1_b", link_program(np.array(truth.home_vector()), "m1"),
+                                    [n for link in scenario.layout["m1"].values() for n in link], START),
+        "joints/m2_q4_b": _nest_session(scenario, "joints/m2_q4_b", sweep_program(truth, "m2", "q4"),
+                                        sweep_nests(scenario, "m2", "q4"), START),
+    }
+    sessions = dict(c.sessions)
+    for key, s in extra.items():
+        sessions[key] = s.tracker.merge(s.robot, on="pose")
+    more = identify(sessions, c.config, c.nominal, c.smr_radius)
+    est = more.joints["m1"].estimates
+    assert set(est[est["joint"] == "E1"]["session"]) == {"links/m1", "links/m1_b"}
+    assert (more.joints["m2"].estimates["session"] == "joints/m2_q4_b").sum() == 6
+    before = fixture_result.ident.parameters.set_index("parameter")
+    after = more.parameters.set_index("parameter")
+    for name in ("l_12", "l_14", "l_24", "dq4"):
+        assert after.loc[name, "std"] < before.loc[name, "std"]
+        assert abs(after.loc[name, "identified"] - truth[name]) < tolerance(name, after.loc[name, "unit"])
+    # m1's world and m2's link-only points are untouched by m1's new session
+    assert after.loc["x_W", "identified"] == before.loc["x_W", "identified"]
