@@ -8,7 +8,7 @@ the person who measured can fix the file without reading this code.
 Public API
 ----------
 load_config(folder) -> dict
-    ``campaign.yaml``, validated against ``schemas/campaign.schema.yaml``, defaults filled.
+    ``campaign.yaml``, validated against ``workflow/schemas/campaign.schema.yaml``, defaults filled.
 discover_sessions(folder) -> list[SessionRef]
     The sessions, found from the file names.
 read_session(ref, config) -> pandas.DataFrame
@@ -62,7 +62,8 @@ __all__ = [
 ]
 
 CONFIG_FILE = "campaign.yaml"
-SCHEMA_PATH = Path(__file__).with_name("schemas") / "campaign.schema.yaml"
+#: the one schema of campaign.yaml, shared with the workflow's validate() (project layout)
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "campaign.schema.yaml"
 
 LENGTH_TO_MM = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 ANGLE_TO_DEG = {"deg": 1.0, "rad": 180.0 / math.pi}

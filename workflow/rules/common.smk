@@ -104,7 +104,7 @@ def load_campaign(folder):
     if not Path(folder, CONFIG_FILE).is_file():
         raise WorkflowError(f"{folder}: not a campaign folder (no {CONFIG_FILE}; see CAMPAIGN.md)")
     try:
-        # load_config validates against calib/schemas/campaign.schema.yaml and words every
+        # load_config validates against workflow/schemas/campaign.schema.yaml and words every
         # problem as "campaign.yaml: unknown key 'nams' at top level (did you mean 'name'?)".
         settings = load_config(folder)
         sessions = {ref.key: ref for ref in discover_sessions(folder)}

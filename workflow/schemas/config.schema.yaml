@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: MedRUE workflow configuration (config/config.yaml)
 description: >
   Settings of the workflow itself. Everything about a measurement campaign is in its
-  campaign.yaml (calib/schemas/campaign.schema.yaml).
+  campaign.yaml (workflow/schemas/campaign.schema.yaml).
 type: object
 additionalProperties: false
 properties:
