@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -84,15 +84,30 @@ def _on_plane(T_0_L: Array, centre: Array, normal: Array, x_plane: float) -> Arr
     return (c + (x_plane - c[0]) / n[0] * n)[1:]
 
 
+def _own_covariance(e: AxisEstimate, T_0_L: Array, x_plane: float) -> Array:
+    """(2, 2) covariance of one estimate's (y, z) from its fit and its home frame (world fixed)."""
+    blocks, covs = [np.concatenate([e.centre, e.normal])], [e.cov]
+    if e.home is not None:
+        blocks.append(e.home.ravel())
+        covs.append(e.home_sigma**2 * np.eye(9))
+
+    def g(b: Sequence[Array]) -> Array:
+        axis = e.axis_in_tracker(b[0], e.home_frame(b[1]) if len(b) > 1 else None)
+        return _on_plane(T_0_L, axis[:3], axis[3:], x_plane)
+
+    return propagate(g, blocks, covs, [1e-4] * len(blocks))[1]
+
+
 def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str,
                  max_chi2: float = MAX_CHI2) -> JointPoints:
     """Combine every axis estimate of mechanism ``mech`` into A … E in Φ_0.
 
-    Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit;
-    estimates of the same point are averaged with those as weights (so a short arc, such
-    as D from a q_a sweep, counts for little beside the link session). The combined
-    points' covariance is propagated, with those weights held fixed, from the independent
-    inputs: the world vector and every estimate's (centre, normal).
+    Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit
+    and home frame; estimates of the same point are averaged with their inverses as weights
+    (so a short arc, such as D from a q_a sweep, counts for little beside the link session).
+    The combined points' covariance is propagated, with those weights held fixed, from the
+    independent inputs: the world vector, each link session's home-frame shots (shared by
+    the estimates made in that frame) and every estimate's (centre, normal).
     """
     i = mech[1]
     x_plane = nominal[f"d_e{i}"] + nominal.home["q1"] + nominal["dq1"]
@@ -104,26 +119,10 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     T0 = world.T_0_L()
     homes = {e.home_key: e for e in ests if e.home_key is not None}
     home_keys = list(homes)
-
-    def one(e: AxisEstimate) -> tuple[list[Array], list[Array]]:
-        blocks, covs = [np.concatenate([e.centre, e.normal])], [e.cov]
-        if e.home is not None:
-            blocks.append(e.home.ravel())
-            covs.append(e.home_sigma**2 * np.eye(9))
-        return blocks, covs
-
-    single = []
-    for e in ests:
-        blocks, covs = one(e)
-        def g(b: Sequence[Array], e: AxisEstimate = e) -> Array:
-            axis = e.axis_in_tracker(b[0], e.home_frame(b[1]) if len(b) > 1 else None)
-            return _on_plane(T0, axis[:3], axis[3:], x_plane)
-
-        _, C = propagate(g, blocks, covs, [1e-4] * len(blocks))
-        single.append(C)
-    W = [np.linalg.inv(C) for C in single]
+    single = [_own_covariance(e, T0, x_plane) for e in ests]
+    W: list[NDArray[np.floating]] = [np.linalg.inv(C) for C in single]
     groups = {p: [k for k, e in enumerate(ests) if e.joint == f"{p}{i}"] for p in POINTS}
-    info = {p: sum(W[k] for k in ks) for p, ks in groups.items()}
+    info = {p: np.sum([W[k] for k in ks], axis=0) for p, ks in groups.items()}
     gain = [np.linalg.solve(info[e.joint[0]], W[k]) for k, e in enumerate(ests)]
     n_h = len(home_keys)
 
@@ -142,6 +141,15 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     steps = [1e-5] + [1e-4] * (n_h + len(ests))
     value, cov = propagate(f, blocks, covs, steps)
     yz = value.reshape(5, 2)
+    table = _estimate_table(mech, ests, T0, x_plane, yz, single, W, info)
+    _check_consistency(table, yz, max_chi2)
+    return JointPoints(mech, x_plane, yz, cov, _mean_normals(ests, groups, T0), table)
+
+
+def _estimate_table(mech: str, ests: Sequence[AxisEstimate], T0: Array, x_plane: float, yz: Array,
+                    single: Sequence[Array], W: Sequence[NDArray[np.floating]],
+                    info: Mapping[str, NDArray[np.floating]]) -> pd.DataFrame:
+    """One row per estimate: where it puts its joint, its σ, weight share and χ² to the combination."""
     rows = []
     for k, e in enumerate(ests):
         axis = e.axis_in_tracker()
@@ -151,11 +159,14 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
                      "y": p[0], "z": p[1], "std_y": np.sqrt(single[k][0, 0]), "std_z": np.sqrt(single[k][1, 1]),
                      "weight": float(np.trace(W[k]) / np.trace(info[e.joint[0]])),
                      "chi2": float(d @ W[k] @ d), "arc_deg": e.arc_deg, "rms": e.rms, "n_points": e.n_points})
-    _check_consistency(pd.DataFrame(rows), yz, max_chi2)
+    return pd.DataFrame(rows)
+
+
+def _mean_normals(ests: Sequence[AxisEstimate], groups: dict[str, list[int]], T0: Array) -> Array:
+    """(5, 3) mean axis direction of A … E in Φ_0, each pointing along +x_0."""
     n0 = [T0[:3, :3] @ e.axis_in_tracker()[3:] for e in ests]
     normals = np.array([np.mean([n0[k] * np.sign(n0[k][0]) for k in groups[p]], axis=0) for p in POINTS])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return JointPoints(mech, x_plane, yz, cov, normals, pd.DataFrame(rows))
+    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
 
 
 def _check_consistency(rows: pd.DataFrame, yz: Array, max_chi2: float) -> None:
