@@ -122,6 +122,19 @@ def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
     return want if want.is_file() else None
 
 
+def _with_companions(inputs: Mapping[str, Sequence[Path]], kind: str, tag: str,
+                     empty: pd.DataFrame) -> list[tuple[Path, pd.DataFrame, pd.DataFrame]]:
+    """``(path, table, companion)`` for every ``kind`` artifact and its ``x.<tag>.parquet``."""
+    companions = _paths(inputs, tag)
+    out = []
+    for p in _paths(inputs, kind):
+        if p.name.endswith(f".{tag}.parquet"):
+            continue
+        c = _companion(p, tag, companions)
+        out.append((p, pd.read_parquet(p), pd.read_parquet(c) if c is not None else empty))
+    return out
+
+
 def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> CampaignResults:
     """Read campaign.yaml and every artifact listed in ``inputs``."""
     root = Path(campaign_dir)
@@ -142,14 +155,8 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     if world:
         res.world = WorldFrame.from_table(pd.read_parquet(world[0]))
 
-    residuals = _paths(inputs, "residuals")
-    for p in _paths(inputs, "axes"):
-        if p.name.endswith(".residuals.parquet"):
-            continue
-        table = pd.read_parquet(p)
-        r = _companion(p, "residuals", residuals)
-        resid = pd.read_parquet(r) if r is not None else pd.DataFrame(
-            columns=["session", "joint", "nest", "frame", "pose", "radial", "axial"])
+    no_residuals = pd.DataFrame(columns=["session", "joint", "nest", "frame", "pose", "radial", "axial"])
+    for p, table, resid in _with_companions(inputs, "axes", "residuals", no_residuals):
         key = _key_below(p, "axes")
         if key is None or "/" not in key:
             key = str(table["session"].iloc[0]) if len(table) else p.stem
@@ -158,13 +165,7 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res.axes = dict(sorted(res.axes.items(), key=lambda kv: session_order(kv[0])))
     res.axes_tables = {k: res.axes_tables[k] for k in res.axes}
 
-    estimates = _paths(inputs, "estimates")
-    for p in _paths(inputs, "joints"):
-        if p.name.endswith(".estimates.parquet"):
-            continue
-        table = pd.read_parquet(p)
-        e = _companion(p, "estimates", estimates)
-        est = pd.read_parquet(e) if e is not None else pd.DataFrame()
+    for _, table, est in _with_companions(inputs, "joints", "estimates", pd.DataFrame()):
         jp = JointPoints.from_tables(table, est)
         res.joints[jp.mechanism] = jp
     res.joints = dict(sorted(res.joints.items()))
