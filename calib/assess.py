@@ -7,6 +7,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from calib.campaign import pose_rows
 from calib.identify.world import WorldFrame
 from calib.iso9283 import iso_metrics
 from calib.rotations import apply
@@ -16,7 +17,7 @@ def iso_shots_world(world: WorldFrame, sessions: Mapping[str, pd.DataFrame]) -> 
     """ISO sessions' shots with x, y, z carried from Φ_L to Φ_W (one table, all sessions)."""
     if not sessions:
         raise ValueError("no ISO sessions to assess")
-    df = pd.concat([s.assign(session=k) for k, s in sessions.items()], ignore_index=True)
+    df = pd.concat([pose_rows(s).assign(session=k) for k, s in sessions.items()], ignore_index=True)
     xyz = apply(world.T_W_L, df[["x", "y", "z"]].to_numpy(dtype=float))
     return df.assign(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2])
 

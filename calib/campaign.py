@@ -1,9 +1,19 @@
-"""Reading a measurement campaign folder (``shared/spec/CAMPAIGN.md``) into tables.
+"""Reading a measurement campaign folder (the campaign format, CAMPAIGN.md) into tables.
 
 The campaign folder is written by the people who measure and only ever read here. Every
 problem found in it is reported as a :class:`CampaignError` whose message names the file
 (relative to the campaign folder), the line where there is one, and what is wrong, so that
-the person who measured can fix the file without reading this code.
+the person who measured can fix the file without reading this code. No data file is ever
+silently ignored: a file or folder the reader does not know is an error.
+
+Sessions live in the folders ``world/`` (nests, plate, origin, guide), ``joints/``
+(sweeps), ``links/`` (link sessions), ``tool/`` (end-effector sessions: the tool SMR at
+poses over the working volume) and ``iso/<model>/`` (ISO 9283 runs).
+
+Every session but ``world/nests`` may hold *reference shots*: rows of a world nest
+(``targets.world``) whose ``pose`` is empty. They are not robot poses; a session table keeps
+them with ``reference`` True (see :func:`read_session`), and :func:`pose_rows` /
+:func:`reference_rows` are the one way to tell the two apart.
 
 Public API
 ----------
@@ -13,6 +23,8 @@ discover_sessions(folder) -> list[SessionRef]
     The sessions, found from the file names.
 read_session(ref, config) -> pandas.DataFrame
     One session table (columns of ARCHITECTURE.md "Campaign tables"), in mm and degrees.
+pose_rows(table), reference_rows(table) -> pandas.DataFrame
+    The shots at robot poses (ordinary shots) and the reference shots of a session table.
 read_campaign(folder) -> Campaign
     All of the above, plus the nominal model.
 """
@@ -57,8 +69,10 @@ __all__ = [
     "smr_radius_mm",
     "load_config",
     "load_nominal",
+    "pose_rows",
     "read_campaign",
     "read_session",
+    "reference_rows",
 ]
 
 CONFIG_FILE = "campaign.yaml"
@@ -75,7 +89,12 @@ PROXIMAL_JOINTS: dict[str, tuple[str, str]] = {
 }
 ISO_MODELS = ("nominal", "calibrated")
 #: Session kinds, as in the ``kind`` column.
-KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "iso")
+KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
+# The top-level folders of a campaign, in the order CAMPAIGN.md lists them.
+_SESSION_FOLDERS = ("world", "joints", "links", "tool", "iso")
+# `pose` of a reference shot: a placeholder only, so that the column stays int64; reference
+# shots are selected by the `reference` column (reference_rows), never by this value.
+_REFERENCE_POSE = -1
 
 _TRACKER_REQUIRED = ("pose", "target", "x", "y", "z")
 _TRACKER_OPTIONAL = ("time", "sigma")
@@ -83,7 +102,8 @@ _ROBOT_COLUMNS = ("pose", *JOINTS)
 _ISO_LOG_COLUMNS = ("cycle", "point", "cmd_x", "cmd_y", "cmd_z")
 
 #: Columns of every session table, in order.
-COLUMNS = ("session", "kind", "pose", "target", "x", "y", "z", "sigma", "time", "line", *JOINTS)
+COLUMNS = ("session", "kind", "pose", "target", "x", "y", "z", "sigma", "time", "line", "reference", "log_line",
+           *JOINTS)
 #: Columns of an ``iso`` session table, in order.
 ISO_COLUMNS = (*COLUMNS, *_ISO_LOG_COLUMNS)
 
@@ -132,6 +152,11 @@ class CampaignError(ValueError):
 
 def _where(file: str, line: int | None = None) -> str:
     return file if line is None else f"{file} line {line}"
+
+
+def _a(word: str) -> str:
+    """``word`` with its indefinite article ("an iso", "a tool"), for the session kinds."""
+    return f"{'an' if word[:1] in tuple('aeiou') else 'a'} {word}"
 
 
 class _Problems:
@@ -327,7 +352,8 @@ def load_config(folder: str | Path) -> dict[str, Any]:
     dict
         The configuration after schema validation, defaults filled (``units``,
         ``tracker_export``, ``iso.cycles``, ``iso.gamma``) and ``name`` set to the folder's
-        name when absent. ``model`` is left as written (relative to campaign.yaml).
+        name when absent. ``model`` is left as written (relative to campaign.yaml);
+        ``robot_serial`` has no default and is absent unless campaign.yaml gives it.
 
     Raises
     ------
@@ -409,7 +435,7 @@ class SessionRef:
     Attributes
     ----------
     key : str
-        Session key, the file path without ``.tracker.csv`` (``joints/m2_q4_b``).
+        Session key, the file path without ``.tracker.csv`` (``joints/m2_q4_b``, ``tool/ee1``).
     kind : str
         One of :data:`KINDS`.
     tracker_path : Path
@@ -551,6 +577,14 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
     return refs
 
 
+def _discover_tool(root: Path, problems: _Problems) -> list[SessionRef]:
+    # Like ISO sessions, end-effector sessions may have any name: nothing is read from it.
+    folder = "tool"
+    return [SessionRef(f"{folder}/{stem}", "tool", files["tracker"], files["robot"])
+            for stem, files in _session_files(root, folder, problems).items()
+            if _paired(folder, stem, files, problems)]
+
+
 def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     refs = []
     for entry in sorted((root / "iso").iterdir()):
@@ -567,11 +601,33 @@ def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     return refs
 
 
+def _check_top_level(root: Path, problems: _Problems) -> None:
+    """Folders other than the session folders, and CSV files outside them, are problems.
+
+    A data file left where the reader does not look would otherwise be silently ignored.
+    ``campaign.yaml``, the model file and notes (any file that is not ``*.csv``) may sit at
+    the top level.
+    """
+    if not root.is_dir():
+        return  # reported as missing world files (and campaign.yaml by load_config)
+    folders = ", ".join(_SESSION_FOLDERS)
+    places = ", ".join(f"{name}/" for name in _SESSION_FOLDERS[:-1]) + f" or {_SESSION_FOLDERS[-1]}/"
+    for entry in sorted(root.iterdir()):
+        if _ignored(entry):
+            continue
+        if entry.is_dir() and entry.name not in _SESSION_FOLDERS:
+            problems.add(entry.name, None, f"unknown folder in the campaign folder (known folders: {folders})")
+        elif entry.is_file() and entry.name.lower().endswith(".csv"):
+            problems.add(entry.name, None, f"data file outside the session folders (session files belong in {places})")
+
+
 def discover_sessions(folder: str | Path) -> list[SessionRef]:
     """Find the sessions of a campaign folder from its file names (CAMPAIGN.md).
 
     Hidden files and ``README*`` are ignored; every other file under ``world/``,
-    ``joints/``, ``links/`` and ``iso/`` must be a session file.
+    ``joints/``, ``links/``, ``tool/`` and ``iso/`` must be a session file. At the top level,
+    any other folder and any ``*.csv`` file is an error too; other files (``campaign.yaml``,
+    the model file, notes) are left alone.
 
     Parameters
     ----------
@@ -586,13 +642,16 @@ def discover_sessions(folder: str | Path) -> list[SessionRef]:
     Raises
     ------
     CampaignError
-        Naming every missing world file, unknown file, file without its pair, and sweep
-        file whose joint is not a proximal joint of its mechanism.
+        Naming every missing world file, unknown file or folder, file without its pair, and
+        sweep file whose joint is not a proximal joint of its mechanism.
     """
     root = Path(folder)
     problems = _Problems()
+    _check_top_level(root, problems)
     refs = _discover_world(root, problems)
-    for sub, discover in (("joints", _discover_joints), ("links", _discover_links), ("iso", _discover_iso)):
+    optional = (("joints", _discover_joints), ("links", _discover_links), ("tool", _discover_tool),
+                ("iso", _discover_iso))
+    for sub, discover in optional:
         if (root / sub).is_dir():
             refs += discover(root, problems)
         elif (root / sub).exists():
@@ -781,11 +840,20 @@ class _Columns:
                 out[k] = value
         return out
 
-    def ints(self, column: str, *, minimum: int | None = None) -> np.ndarray:
+    def ints(self, column: str, *, minimum: int | None = None, blank: np.ndarray | None = None,
+             blank_value: int = 0, empty_hint: str = "") -> np.ndarray:
+        """Integer cells; rows where ``blank`` is True are empty by design and get ``blank_value``.
+
+        ``empty_hint`` says, in the problem of any other empty cell, why it may not be empty.
+        """
         out = np.zeros(len(self.table.rows), dtype=np.int64)
         for k, text in self._cells(column):
-            if not _INTEGER.fullmatch(text):
-                self._bad(k, f"column {column!r}: not an integer: {text!r}" if text else f"column {column!r} is empty")
+            if blank is not None and blank[k]:
+                out[k] = blank_value
+            elif not text:
+                self._bad(k, f"column {column!r} is empty" + (f" ({empty_hint})" if empty_hint else ""))
+            elif not _INTEGER.fullmatch(text):
+                self._bad(k, f"column {column!r}: not an integer: {text!r}")
             elif not _INT64_MIN <= int(text) <= _INT64_MAX:  # would not fit the int64 column
                 self._bad(k, f"column {column!r}: integer too large: {text!r}")
             elif minimum is not None and int(text) < minimum:
@@ -820,21 +888,45 @@ class _Columns:
         return np.flatnonzero(self.good)
 
 
+def _reference_mask(ref: SessionRef, cols: _Columns, config: Mapping[str, Any]) -> np.ndarray:
+    """Which rows are reference shots: a world nest with an empty ``pose`` (not in world/nests).
+
+    Read from the raw cells, before the columns are validated, so that the problems of a
+    file keep their order (column by column) whether or not it has reference shots.
+    """
+    if ref.kind == "nests":  # the session that defines the world frame has none
+        return np.zeros(len(cols.lines), dtype=bool)
+    world = set(config["targets"]["world"])
+    return np.array([pose == "" and target in world
+                     for pose, target in zip(cols.strings("pose"), cols.strings("target"))], dtype=bool)
+
+
+def _empty_pose_hint(ref: SessionRef, config: Mapping[str, Any]) -> str:
+    """Why ``pose`` may not be empty on a row that is not a reference shot."""
+    if ref.kind == "nests":
+        return ("world/nests shots need a pose counter: this session defines the world frame; "
+                "reference shots belong to the other sessions")
+    return f"only reference shots of the world nests {', '.join(config['targets']['world'])} may leave it empty"
+
+
 def _read_tracker(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
-    """Tracker shots: pose, target, x, y, z, sigma (mm), time, line."""
+    """Tracker shots: pose, target, x, y, z, sigma (mm), time, line, reference."""
     export = config["tracker_export"]
     mm = LENGTH_TO_MM[config["units"]["length"]]
     problems = _Problems()
     table = _read_rows(ref.tracker_path, ref.tracker_name, export["delimiter"])
     _check_header(table, _TRACKER_REQUIRED, _TRACKER_OPTIONAL, problems, delimiter=export["delimiter"])
     cols = _Columns(table, problems, export["decimal"])
+    reference = _reference_mask(ref, cols, config)
     shots = pd.DataFrame({
-        "pose": cols.ints("pose"),
+        "pose": cols.ints("pose", blank=reference, blank_value=_REFERENCE_POSE,
+                          empty_hint=_empty_pose_hint(ref, config)),
         "target": cols.strings("target", pattern=re.compile(r"\S+"), what="a target name"),
         **{axis: cols.floats(axis) * mm for axis in ("x", "y", "z")},
         "sigma": cols.floats("sigma", optional=True, minimum=0.0) * mm,
         "time": cols.times("time"),
         "line": np.asarray(cols.lines, dtype=np.int64),
+        "reference": reference,
     })
     problems.raise_if_any()
     return shots
@@ -848,7 +940,7 @@ def _read_robot(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     problems = _Problems()
     # The controller writes the log, not the tracker software: always "," and ".".
     if ref.robot_path is None:
-        raise CampaignError([f"{ref.robot_name}: missing (a {ref.kind} session needs its controller log)"])
+        raise CampaignError([f"{ref.robot_name}: missing ({_a(ref.kind)} session needs its controller log)"])
     table = _read_rows(ref.robot_path, ref.robot_name, ",")
     _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems,
                   delimiter=",", tracker=False)
@@ -873,10 +965,10 @@ def _allowed_targets(ref: SessionRef, config: Mapping[str, Any]) -> tuple[Any, s
     if ref.kind == "plate":
         glob = targets["plate"]
         return (lambda name: fnmatch.fnmatchcase(name, glob)), f"plate spots match {glob!r}"
-    single = {"origin": "origin", "guide": "base", "iso": "tool"}
+    single = {"origin": "origin", "guide": "base", "tool": "tool", "iso": "tool"}
     if ref.kind in single:
         key = single[ref.kind]
-        return targets[key].__eq__, f"a {ref.kind} session shoots targets.{key} = {targets[key]!r}"
+        return targets[key].__eq__, f"{_a(ref.kind)} session shoots targets.{key} = {targets[key]!r}"
     links = config["nests"].get(ref.mechanism)
     if not links:
         return (lambda name: False), f"campaign.yaml has no nests.{ref.mechanism}"
@@ -885,13 +977,23 @@ def _allowed_targets(ref: SessionRef, config: Mapping[str, Any]) -> tuple[Any, s
 
 
 def _check_shots(ref: SessionRef, shots: pd.DataFrame, config: Mapping[str, Any]) -> None:
-    """Known targets only, no shot twice, and every world nest shot."""
+    """Known targets only, no shot twice, every world nest shot, not only reference shots.
+
+    Reference shots are world nests by definition and each nest is shot several times, so
+    neither the target nor the duplicate check applies to them.
+    """
     problems = _Problems()
     known, description = _allowed_targets(ref, config)
+    world = set(config["targets"]["world"])
+    poses = shots[~shots["reference"]]
+    if poses.empty:
+        problems.add(ref.tracker_name, None, f"no shots besides reference shots ({description})")
     first: dict[tuple[int, str], int] = {}
-    for pose, target, line in zip(shots["pose"], shots["target"], shots["line"]):
+    for pose, target, line in zip(poses["pose"], poses["target"], poses["line"]):
         if not known(target):
-            problems.add(ref.tracker_name, int(line), f"unknown target {target!r} ({description})")
+            # A world nest with a pose is the likeliest slip: a reference shot given a pose.
+            hint = "; a reference shot of a world nest leaves 'pose' empty" if target in world else ""
+            problems.add(ref.tracker_name, int(line), f"unknown target {target!r} ({description}{hint})")
         key = (int(pose), target)
         if key in first:
             problems.add(ref.tracker_name, int(line),
@@ -942,7 +1044,15 @@ def _join(ref: SessionRef, shots: pd.DataFrame, log: pd.DataFrame) -> pd.DataFra
         if pose not in shot_poses:
             problems.add(ref.robot_name, line, f"pose {pose} was never shot (not in {ref.tracker_name})")
     problems.raise_if_any()
-    return shots.merge(log.drop(columns="log_line"), on="pose", how="left", validate="many_to_one")
+    return shots.merge(log, on="pose", how="left", validate="many_to_one")
+
+
+def _reference_log_values(kind: str) -> dict[str, Any]:
+    """The controller-log columns of a reference shot: it was shot at no robot pose."""
+    values: dict[str, Any] = {"log_line": 0, **dict.fromkeys(JOINTS, np.nan)}
+    if kind == "iso":
+        values.update(cycle=0, point="", **dict.fromkeys(("cmd_x", "cmd_y", "cmd_z"), np.nan))
+    return values
 
 
 def read_session(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
@@ -958,27 +1068,85 @@ def read_session(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        One row per tracker shot, sorted by pose then line, columns :data:`COLUMNS`
-        (:data:`ISO_COLUMNS` for ``iso``), lengths in mm and angles in degrees
-        (:data:`UNITS`); q1 … q6 are NaN for tracker-only sessions.
+        One row per tracker shot, columns :data:`COLUMNS` (:data:`ISO_COLUMNS` for
+        ``iso``), lengths in mm and angles in degrees (:data:`UNITS`); q1 … q6 are NaN for
+        tracker-only sessions. ``log_line`` is the pose's line in the controller log, so
+        its order is the order the robot visited the poses in (0 where there is no log row).
+        ``reference`` (bool) marks the reference shots: rows of a
+        world nest whose ``pose`` is empty in the file. They have no controller-log row:
+        ``pose`` is -1 (a placeholder, not a pose), q1 … q6 and ``cmd_*`` are NaN, ``cycle``
+        is 0 and ``point`` is "". Rows are the shots at robot poses sorted by pose then line,
+        followed by the reference shots sorted by line; select either with :func:`pose_rows`
+        and :func:`reference_rows`, never by position or by the ``pose`` value. A session
+        without reference shots has ``reference`` False throughout.
 
     Raises
     ------
     CampaignError
         Naming the file, the line and the problem: missing file or column, unknown column,
-        non-number, non-integer pose, unknown target, duplicate shot, duplicate log pose,
-        a shot pose not in the log, a log pose never shot, an empty file.
+        non-number, non-integer or empty pose (other than a reference shot's), unknown
+        target, duplicate shot, duplicate log pose, a shot pose not in the log, a log pose
+        never shot, an empty file, a file of reference shots only.
     """
     shots = _read_tracker(ref, config)
     _check_shots(ref, shots, config)
     if ref.robot_path is None:
-        table = shots.assign(**{q: np.nan for q in JOINTS})
+        table = shots.assign(log_line=0, **{q: np.nan for q in JOINTS})
     else:
-        table = _join(ref, shots, _read_robot(ref, config))
+        log = _read_robot(ref, config)
+        table = _join(ref, shots[~shots["reference"]], log)
+        references = shots[shots["reference"]]
+        if not references.empty:  # (concatenating an empty frame would upset the dtypes)
+            table = pd.concat([table, references.assign(**_reference_log_values(ref.kind))], ignore_index=True)
     table = table.assign(session=ref.key, kind=ref.kind)
     columns = list(ISO_COLUMNS if ref.kind == "iso" else COLUMNS)
-    table = table.sort_values(["pose", "line"], kind="stable", ignore_index=True)[columns]
-    return table.astype({c: "int64" for c in ("pose", "line", "cycle") if c in columns})
+    # False sorts first: the pose rows keep the order (and index) they had before reference shots.
+    table = table.sort_values(["reference", "pose", "line"], kind="stable", ignore_index=True)[columns]
+    return table.astype({**{c: "int64" for c in ("pose", "line", "log_line", "cycle") if c in columns},
+                         "reference": bool})
+
+
+def _reference_flags(table: pd.DataFrame) -> pd.Series:
+    # A table from an artifact written before reference shots existed has no such column:
+    # all of its rows are shots at robot poses.
+    if "reference" not in table.columns:
+        return pd.Series(False, index=table.index)
+    return table["reference"].astype(bool)
+
+
+def pose_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """The ordinary shots of a session table: those at robot poses (``reference`` False).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A session table (:func:`read_session`), also one read from an older artifact
+        without the ``reference`` column (all of its rows are then pose rows).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Those rows, all columns, in the table's order, index 0 … n-1.
+    """
+    return table[~_reference_flags(table)].reset_index(drop=True)
+
+
+def reference_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """The reference shots of a session table: world nests shot with an empty ``pose``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A session table (:func:`read_session`); one without the ``reference`` column (an
+        older artifact) has no reference shots.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Those rows, all columns, in the table's order, index 0 … n-1; their ``pose`` is a
+        placeholder and their joints are NaN.
+    """
+    return table[_reference_flags(table)].reset_index(drop=True)
 
 
 # --------------------------------------------------------------------------------------

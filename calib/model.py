@@ -13,13 +13,16 @@ import yaml
 from calib.params import BY_NAME, NAMES, PARAMETERS
 
 JOINTS = ("q1", "q2", "q3", "q4", "q5", "q6")
+#: keys a model file may leave out, with the value they then take: files written before the
+#: backlash was modelled have no tool.q1_backlash, which means "not compensated"
+OPTIONAL = {("tool", "q1_backlash"): 0.0}
 _MECH_KEYS = ("y_O", "z_O", "theta", "l0", "l1", "l2", "l3", "l4", "qa_offset", "qc_offset", "d_e", "d_f")
 _LAYOUT: dict[str, Any] = {
     "robot": None,
     "units": {"length": None, "angle": None},
     "world": {k: None for k in ("x", "y", "z", "gamma", "beta", "alpha")},
     "mechanisms": {m: {k: None for k in _MECH_KEYS} for m in ("m1", "m2")},
-    "tool": {"q1_offset": None, "q6_offset": None, "d_fw": None, "smr": None},
+    "tool": {"q1_offset": None, "q6_offset": None, "d_fw": None, "smr": None, "q1_backlash": None},
     "home": {q: None for q in JOINTS},
 }
 
@@ -73,7 +76,7 @@ class Model:
             "units": {"length": "mm", "angle": "deg"},
             "world": dict.fromkeys(_LAYOUT["world"], 0.0),
             "mechanisms": {m: dict.fromkeys(_MECH_KEYS, 0.0) for m in ("m1", "m2")},
-            "tool": {"q1_offset": 0.0, "q6_offset": 0.0, "d_fw": 0.0, "smr": [0.0, 0.0, 0.0]},
+            "tool": {"q1_offset": 0.0, "q6_offset": 0.0, "d_fw": 0.0, "smr": [0.0, 0.0, 0.0], "q1_backlash": 0.0},
         }
         for spec in PARAMETERS:
             node: Any = out
@@ -86,6 +89,7 @@ class Model:
     @classmethod
     def from_dict(cls, data: Any, source: str = "model") -> "Model":
         """Build from the nested layout, refusing missing and unknown keys by name."""
+        data = _with_optional(data)
         _check_layout(data, _LAYOUT, source, "")
         units = data["units"]
         if units != {"length": "mm", "angle": "deg"}:
@@ -103,11 +107,25 @@ class Model:
         return cls(values, home, str(data["robot"]), source)
 
 
+def _with_optional(data: Any) -> Any:
+    """``data`` with the :data:`OPTIONAL` keys filled where their parent mapping exists."""
+    if not isinstance(data, dict):
+        return data
+    out = dict(data)
+    for path, default in OPTIONAL.items():
+        parent = out.get(path[0])
+        if isinstance(parent, dict) and path[1] not in parent:
+            out[path[0]] = {**parent, path[1]: default}
+    return out
+
+
 def _number(value: Any, source: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f"{source}: {key} must be a number, got {value!r}")
     if value != value or value in (float("inf"), float("-inf")):
         raise ModelError(f"{source}: {key} must be finite, got {value!r}")
+    if key == "tool.q1_backlash" and value < 0:
+        raise ModelError(f"{source}: {key} is a lost motion and cannot be negative, got {value!r}")
     return float(value)
 
 

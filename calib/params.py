@@ -12,7 +12,7 @@ class ParamSpec:
     Attributes
     ----------
     name : flat name used in every table (``parameters.parquet``).
-    group : 1 world, 2 joint offsets, 3 assembly, 4 link lengths, 5 tool and carriage.
+    group : 1 world, 2 joint offsets, 3 assembly, 4 link lengths, 5 tool and carriage, 6 joint backlash.
     unit : ``"mm"`` or ``"deg"``.
     path : keys into the nested model file layout (``nominal.yaml``); an int indexes a list.
     """
@@ -23,7 +23,12 @@ class ParamSpec:
     path: tuple[str | int, ...]
 
 
-GROUP_NAMES = {1: "world", 2: "joint offsets", 3: "assembly", 4: "link lengths", 5: "tool and carriage"}
+GROUP_NAMES = {1: "world", 2: "joint offsets", 3: "assembly", 4: "link lengths", 5: "tool and carriage",
+               6: "joint backlash"}
+#: groups the direct method measures; 5 and 6 come from the end-effector sessions
+DIRECT_GROUPS = (1, 2, 3, 4)
+END_EFFECTOR_GROUPS = (5, 6)
+
 
 def _mech(name: str, i: int, key: str, group: int, unit: str) -> ParamSpec:
     return ParamSpec(name.format(i=i), group, unit, ("mechanisms", f"m{i}", key))
@@ -56,6 +61,7 @@ def _build() -> tuple[ParamSpec, ...]:
         ParamSpec("smr_x", 5, "mm", ("tool", "smr", 0)),
         ParamSpec("smr_y", 5, "mm", ("tool", "smr", 1)),
         ParamSpec("smr_z", 5, "mm", ("tool", "smr", 2)),
+        ParamSpec("b_q1", 6, "mm", ("tool", "q1_backlash")),
     ]
     return tuple(specs)
 

@@ -22,7 +22,8 @@ stage               writes                                                      
 :func:`offsets`     ``results/<c>/offsets/<m>.parquet``                         joints of m
 :func:`assembly`    ``results/<c>/assembly/<m>.parquet``                        joints of m
 :func:`lengths`     ``results/<c>/lengths/<m>.parquet``                         joints of m
-:func:`model`       ``results/<c>/model/{calibrated.yaml,parameters.parquet}``  world + groups 2–4
+:func:`endeffector` ``results/<c>/endeffector/*.parquet``                       world + joints + tool/*
+:func:`model`       ``results/<c>/model/{calibrated.yaml,parameters.parquet}``  world + groups 2–6
 :func:`iso_program` ``results/<c>/model/iso_program_calibrated.csv``            calibrated.yaml
 :func:`iso`         ``results/<c>/iso/<model>.parquet``                         world + iso/<model>/*
 :func:`report`      ``reports/<c>/report.html``                                 everything
@@ -45,8 +46,8 @@ import pandas as pd
 
 from calib import artifact
 
-__all__ = ["assembly", "axes", "ingest", "iso", "iso_program", "joints", "lengths", "model", "offsets",
-           "recording", "report", "world"]
+__all__ = ["assembly", "axes", "endeffector", "ingest", "iso", "iso_program", "joints", "lengths", "model",
+           "offsets", "recording", "report", "world"]
 
 PathLike = str | os.PathLike[str]
 log = logging.getLogger("calib.stages")
@@ -139,12 +140,30 @@ def _joints_units(column: str) -> str | None:
         return "mm2"
     if column.startswith("normal_"):
         return ""
+    if column.startswith("dworld_"):  # ∂(point, mm)/∂(world-vector component, its own unit)
+        return "mm/[world unit]"
     return None
 
 
 def _parameter_units(column: str) -> str | None:
     return {"parameter": "", "group": "", "unit": "", "method": "", "nominal": ROW, "identified": ROW,
             "std": ROW}.get(column)
+
+
+def _endeffector_units(column: str) -> str | None:
+    from calib.params import BY_NAME
+
+    fixed = {"session": "", "pose": "", "line": "", "s": "", "outlier": "", "gamma": "deg", "q1": "mm",
+             "problem": "", "index": "", "singular_value": "", "relative": "", "status": "", "direction": "",
+             "note": "", "condition": "", "combination": "", "unit": "", "value": ROW, "std": ROW,
+             "direct": ROW, "direct_std": ROW}
+    if column in fixed:
+        return fixed[column]
+    if column in ("x", "y", "z", "px", "py", "pz", "rx", "ry", "rz", "r"):
+        return "mm"
+    if column.startswith("cov_") and column[4:] in BY_NAME:
+        return f"{ROW}*{BY_NAME[column[4:]].unit}"
+    return _parameter_units(column)
 
 
 def _iso_units(column: str) -> str | None:
@@ -366,17 +385,72 @@ def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
     return _group("lengths", link_lengths, joints, estimates, out, nominal)
 
 
+@_stage("endeffector")
+def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence[PathLike],
+                sessions: Sequence[PathLike], out: Mapping[str, PathLike], *, nominal: PathLike,
+                tool_target: str) -> dict[str, Path]:
+    """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 held at their direct values.
+
+    ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
+    their paths (``results/<c>/endeffector/<kind>.parquet``).
+    """
+    from calib.identify import JointPoints
+    from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector, tool_shots
+
+    nominal_model = _load_model(nominal)
+    jps = {}
+    for table_path, est_path in zip(joints, estimates):
+        jp = JointPoints.from_tables(artifact.read_table(table_path), artifact.read_table(est_path))
+        jps[jp.mechanism] = jp
+    tables = _read_keyed(sessions)
+    shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
+    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model), shots)
+    params_table = fit.parameter_rows(nominal_model)
+    outliers = fit.residuals[fit.residuals["outlier"]]
+    for r in outliers.itertuples(index=False):
+        log.warning("outlier left out: %s.tracker.csv line %d (pose %d), residual %.3f mm", r.session, r.line,
+                    r.pose, r.r)
+    for r in fit.combinations().itertuples(index=False):
+        log.info("%s = %.6g ± %.2g %s", r.combination, r.value, r.std, r.unit)
+    log.info("tool fit: %d shots, rms %.4f mm, %d outlier(s), condition %.3g", len(fit.residuals), fit.rms,
+             len(outliers), fit.reduced.condition)
+    inputs = [world, *joints, *estimates, *sessions, nominal]
+    params = {"sessions": list(fit.sessions), "tool_target": tool_target, "free": list(FREE),
+              "refined": sorted(fit.refined),
+              "rms": fit.rms, "sigma": fit.sigma, "robust_scale": fit.scale, "condition": fit.reduced.condition}
+    written = {}
+    for kind, table in (("parameters", params_table), ("residuals", fit.residuals),
+                        ("identifiability", fit.identifiability_table()), ("combinations", fit.combinations())):
+        table = table.reset_index(drop=True)
+        written[kind] = artifact.write_table(table, out[kind], stage="endeffector", inputs=inputs, params=params,
+                                             units=_units(table, _endeffector_units))
+    return written
+
+
+#: why groups 5 and 6 stay nominal in a campaign without end-effector sessions
+NO_TOOL_SESSION = ("nominal: the campaign has no tool/ session, which the end-effector identification of groups "
+                   "5 and 6 needs")
+
+
 @_stage("model")
 def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, out_parameters: PathLike, *,
           nominal: PathLike) -> tuple[Path, Path]:
-    """The parameter table (all 36, CAMPAIGN.md) and the calibrated model file."""
+    """The parameter table (every parameter, CAMPAIGN.md) and the calibrated model file.
+
+    ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
+    end-effector stage's parameter table; without it groups 5 and 6 stay nominal.
+    """
     from calib.identify import calibrated_model, parameter_table, world_parameters
     from calib.model import dump_model
+    from calib.params import END_EFFECTOR_GROUPS
 
     nominal_model = _load_model(nominal)
     tables = [world_parameters(_read_world(world), nominal_model)]
-    tables += [artifact.read_table(p) for p in parameters]
-    table = parameter_table(nominal_model, tables)
+    direct = [p for p in parameters if Path(p).parent.name != "endeffector"]
+    tables += [artifact.read_table(p) for p in direct]
+    refined = [artifact.read_table(p) for p in parameters if Path(p).parent.name == "endeffector"]
+    why = {} if refined else {g: NO_TOOL_SESSION for g in END_EFFECTOR_GROUPS}
+    table = parameter_table(nominal_model, tables, why, refined[0] if refined else None)
     calibrated = calibrated_model(nominal_model, table)
     inputs = [world, *parameters, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
@@ -419,7 +493,7 @@ def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: 
 
 
 def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:
-    keys = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+    keys = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector")
     return {k: [Path(p) for p in inputs.get(k, ())] for k in keys}
 
 

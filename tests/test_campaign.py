@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from calib import campaign as cp
 from calib.campaign import CampaignError
 
-# Same content as shared/spec/nominal.yaml, so the tests do not depend on the spec folder.
+# A nominal model written out here, so that the tests depend on no file outside them.
 NOMINAL_YAML = """\
 robot: MedRUE
 units: {length: mm, angle: deg}
@@ -169,6 +169,7 @@ def test_reads_every_session_with_the_contract_columns(folder: Path) -> None:
         assert set(table.columns) <= set(cp.UNITS)
         assert (table["session"] == key).all()
         assert table["pose"].dtype == np.int64 and table["line"].dtype == np.int64
+        assert table["reference"].dtype == bool and not table["reference"].any()  # no reference shots here
         for column in ("x", "y", "z", "sigma", *cp.JOINTS):
             assert table[column].dtype == np.float64, (key, column)
         assert table[["pose", "line"]].equals(table.sort_values(["pose", "line"])[["pose", "line"]].reset_index(drop=True))
@@ -181,6 +182,15 @@ def test_reads_every_session_with_the_contract_columns(folder: Path) -> None:
     assert campaign.refs["iso/nominal/s01"].model == "nominal"
     assert campaign.refs["world/nests"].robot_path is None
     assert cp.UNITS["q1"] == "mm" and cp.UNITS["q4"] == "deg" and cp.UNITS["cmd_z"] == "mm"
+
+
+def test_column_layout() -> None:
+    assert cp.COLUMNS == ("session", "kind", "pose", "target", "x", "y", "z", "sigma", "time", "line", "reference",
+                          "log_line",
+                          "q1", "q2", "q3", "q4", "q5", "q6")
+    assert cp.ISO_COLUMNS == (*cp.COLUMNS, "cycle", "point", "cmd_x", "cmd_y", "cmd_z")
+    assert set(cp.UNITS) == set(cp.ISO_COLUMNS)
+    assert cp.KINDS == ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
 
 
 def test_values_match_the_files(folder: Path) -> None:

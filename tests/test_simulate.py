@@ -1,4 +1,4 @@
-"""The campaign simulator: determinism, the fixture, the noise model, backlash, no truth leak."""
+"""The campaign simulator: determinism, the fixture, the noise model, backlash, no truth leak, the CLI."""
 
 from __future__ import annotations
 
@@ -10,15 +10,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from calib.campaign import read_campaign
 from calib.kinematics import forward
 from calib.model import load_model
-from calib.simulate import make_scenario, simulate_campaign
+from calib.program import iso_program
+from calib.simulate import make_scenario, noise_free, random_truth, simulate_campaign
+from calib.simulate.__main__ import FIXTURE_SEED
 from calib.simulate.__main__ import main as simulate_main
-from calib.simulate.robot import carriage_lag
+from calib.simulate.robot import execute
 from calib.simulate.scenario import TrackerNoise
-from calib.simulate.sessions import link_program, shoot, sweep_program
-from calib.simulate.writer import write_campaign
+from calib.simulate.sessions import SessionData, link_program, shoot, sweep_program
+from calib.simulate.writer import format_table, write_campaign
 from conftest import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 
 
@@ -69,20 +70,35 @@ def test_tracker_noise_is_anisotropic_in_spherical_coordinates(nominal) -> None:
 
 
 @pytest.mark.parametrize(
-    "q1, expected",
+    "q1, start, expected",
     [
-        ([0, 10, 20, 20, 20], [-1, -1, -1, -1, -1]),  # moving +x: lags behind by half the backlash
-        ([0, -10, -10, 5, 5], [-1, 1, 1, -1, -1]),  # the lag follows the last motion
-        ([5, 5, 5], [-1, -1, -1]),  # a static program keeps the homing direction (+x)
+        ([0, 10, 20, 20, 20], 0.0, [-1, -1, -1, -1, -1]),  # moving +x: lags behind by half the backlash
+        ([0, -10, -10, 5, 5], 0.0, [-1, 1, 1, -1, -1]),  # the lag follows the last motion
+        ([5, 5, 5], 5.0, [-1, -1, -1]),  # q1 never moves: the homing direction (+x)
+        ([5, 5, 5], 10.0, [1, 1, 1]),  # the first move is from the start, here downwards
     ],
 )
-def test_carriage_lag(q1: list[float], expected: list[float]) -> None:
-    assert carriage_lag(q1, 0.076).tolist() == pytest.approx([0.038 * e for e in expected])
+def test_execute_applies_the_truths_backlash(nominal, q1: list[float], start: float, expected: list[float]) -> None:
+    """q_true − q_cmd = −s·b_q1/2 on q1 and nothing else, noise-free."""
+    truth = nominal.replace(b_q1=0.076)
+    q = np.tile(nominal.home_vector(), (len(q1), 1))
+    q[:, 0] = q1
+    run = execute(noise_free(truth, 1), q, np.random.default_rng(0), start)
+    assert (run.q_true - q)[:, 0].tolist() == pytest.approx([0.038 * e for e in expected], abs=1e-12)
+    assert (run.q_true[:, 1:] == q[:, 1:]).all()
+
+
+def _joined(session: SessionData) -> pd.DataFrame:
+    """The shots at robot poses joined to the controller log (reference shots left out)."""
+    shots = session.tracker[session.tracker["pose"].notna()].astype({"pose": "int64"})
+    return shots if session.robot is None else shots.merge(session.robot, on="pose")
 
 
 def test_reference_design(nominal) -> None:
-    campaign = read_campaign(FIXTURE)
-    s = campaign.sessions
+    sc = make_scenario(load_model(FIXTURE_TRUTH), FIXTURE_SEED)
+    s = {x.key: _joined(x) for x in simulate_campaign(sc, nominal)}
+    assert list(s) == ["world/nests", "world/plate", "world/origin", "world/guide", "joints/m1_q2", "joints/m1_q3",
+                       "links/m1", "joints/m2_q4", "joints/m2_q5", "links/m2", "tool/ee1", "iso/nominal/s01"]
     assert s["world/nests"].groupby("target").size().to_dict() == {"PW1": 5, "PW2": 5, "PW3": 5}
     assert 12 <= len(s["world/plate"]) <= 20 and len(s["world/origin"]) == 5
     guide = s["world/guide"].sort_values("pose")
@@ -97,7 +113,8 @@ def test_reference_design(nominal) -> None:
     # q_a and q_c move mostly in opposite directions, about ±55°
     da, dc = link["q2"] - nominal.home["q2"], link["q3"] - nominal.home["q3"]
     assert np.corrcoef(da, dc)[0, 1] < -0.8 and 50 < da.abs().max() < 60
-    assert len(s["iso/nominal/s01"]) == 480 and len(s["iso/calibrated/s01"]) == 480
+    assert len(s["tool/ee1"]) == 80 and set(s["tool/ee1"]["target"]) == {"SMR_TOOL"}
+    assert len(s["iso/nominal/s01"]) == 480
 
 
 def test_sweeps_stay_assemblable_and_above_the_plate(nominal) -> None:
@@ -109,27 +126,57 @@ def test_sweeps_stay_assemblable_and_above_the_plate(nominal) -> None:
     assert np.isfinite(kin.points["E1"]).all()
 
 
-def test_cli_runs_any_controller_program(tmp_path: Path) -> None:
+def test_cli_runs_any_controller_program(tmp_path: Path, nominal) -> None:
     """`run` executes a program on the true robot: the same shots as simulate_program."""
     from calib.simulate import simulate_program
-    from calib.simulate.writer import format_table
 
-    program = FIXTURE / "iso" / "nominal" / "s01.robot.csv"
+    program = tmp_path / "program.csv"
+    program.write_text(format_table(iso_program(nominal, make_scenario(nominal, 0).iso)))
     args = ["run", "--truth", str(FIXTURE_TRUTH), "--seed", "2026", "--program", str(program),
-            "--campaign", str(tmp_path), "--session", "iso/nominal/s01"]
+            "--campaign", str(tmp_path / "c"), "--session", "iso/nominal/s01"]
     assert simulate_main(args) == 0
-    # the fixture's session was run from the same log: the same shots (its clock started later)
-    ran = pd.read_csv(tmp_path / "iso/nominal/s01.tracker.csv", comment="#")
-    fixture = pd.read_csv(FIXTURE / "iso/nominal/s01.tracker.csv", comment="#")
-    pd.testing.assert_frame_equal(ran.drop(columns="time"), fixture.drop(columns="time"))
-
+    written = (tmp_path / "c/iso/nominal/s01.tracker.csv").read_text()
     sc = make_scenario(load_model(FIXTURE_TRUTH), 2026)
     direct = simulate_program(sc, pd.read_csv(program), "iso/nominal/s01")
-    assert format_table(direct.tracker) in (tmp_path / "iso/nominal/s01.tracker.csv").read_text()
+    assert format_table(direct.tracker) in written
+    assert (tmp_path / "c/iso/nominal/s01.robot.csv").read_text() == program.read_text()
+    # the campaign's ISO session runs the same log on the same stream: the same shots (another clock)
+    in_campaign = simulate_campaign(sc, nominal)[-1]
+    assert in_campaign.key == "iso/nominal/s01"
+    pd.testing.assert_frame_equal(in_campaign.tracker.drop(columns="time"), direct.tracker.drop(columns="time"),
+                                  atol=1e-9, rtol=0)
 
 
-def test_cli_campaign_is_readable(tmp_path: Path) -> None:
+def _sessions_in(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)).removesuffix(".tracker.csv") for p in folder.rglob("*.tracker.csv"))
+
+
+def test_cli_campaign_writes_every_session(tmp_path: Path) -> None:
     out = tmp_path / "c"
     assert simulate_main(["campaign", "--truth", str(FIXTURE_TRUTH), "--seed", "5", "--out", str(out)]) == 0
-    campaign = read_campaign(out)
-    assert campaign.name == "c" and len(campaign.sessions) == 11
+    keys = _sessions_in(out)
+    assert len(keys) == 12 and "tool/ee1" in keys and "iso/nominal/s01" in keys
+    assert (out / "tool/ee1.robot.csv").read_text().count("\n") == 81
+    assert (out / "links/m1.tracker.csv").read_text().count("\n,PW") == 12
+    assert sorted(p.name for p in out.iterdir()) == ["campaign.yaml", "iso", "joints", "links", "nominal.yaml",
+                                                      "tool", "world"]
+
+
+def test_cli_campaign_old_format_and_more_tool_sessions(tmp_path: Path) -> None:
+    base = ["campaign", "--truth", str(FIXTURE_TRUTH), "--seed", "5", "--iso-sessions", "0"]
+    assert simulate_main([*base, "--out", str(tmp_path / "old"), "--tool-sessions", "0", "--no-reference-shots"]) == 0
+    assert simulate_main([*base, "--out", str(tmp_path / "two"), "--tool-sessions", "2"]) == 0
+    old, two = _sessions_in(tmp_path / "old"), _sessions_in(tmp_path / "two")
+    assert len(old) == 10 and not any(k.startswith("tool/") for k in old)
+    assert not any("\n," in p.read_text() for p in (tmp_path / "old").rglob("*.tracker.csv"))
+    assert [k for k in two if k.startswith("tool/")] == ["tool/ee1", "tool/ee2"]
+    assert (tmp_path / "two/tool/ee1.robot.csv").read_text() != (tmp_path / "two/tool/ee2.robot.csv").read_text()
+
+
+def test_cli_truth_draws_the_backlash(tmp_path: Path, nominal) -> None:
+    for seed in (1, 2):
+        assert simulate_main(["truth", "--seed", str(seed), "--out", str(tmp_path / f"t{seed}.yaml")]) == 0
+    t1, t2 = load_model(tmp_path / "t1.yaml"), load_model(tmp_path / "t2.yaml")
+    assert "q1_backlash" in (tmp_path / "t1.yaml").read_text()
+    assert 0.02 <= t1["b_q1"] <= 0.12 and 0.02 <= t2["b_q1"] <= 0.12 and t1["b_q1"] != t2["b_q1"]
+    assert t1 == random_truth(nominal, np.random.default_rng(1))

@@ -12,6 +12,13 @@ from typing import Any, Mapping
 
 import pandas as pd
 
+from calib.identify.endeffector import (
+    EndEffectorError,
+    EndEffectorFit,
+    direct_inputs,
+    identify_end_effector,
+    tool_shots,
+)
 from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
 from calib.identify.parameters import (
@@ -26,9 +33,9 @@ from calib.identify.world import WorldError, WorldFrame, identify_world, world_s
 from calib.model import Model
 
 __all__ = [
-    "AxisError", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
+    "AxisError", "EndEffectorError", "EndEffectorFit", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
     "assembly", "calibrated_model", "identify", "identify_world", "joint_offsets", "joint_points",
-    "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
+    "identify_end_effector", "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
 ]
 
 
@@ -55,11 +62,17 @@ class Identification:
     joints: Mapping[str, JointPoints]
     parameters: pd.DataFrame
     calibrated: Model
+    end_effector: EndEffectorFit | None = None
 
 
 def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], nominal: Model,
-             smr_radius: float, limits: FitLimits = FitLimits(), max_chi2: float = MAX_CHI2) -> Identification:
-    """Run groups 1–4 on ingested session tables (``calib.campaign`` layout)."""
+             smr_radius: float, limits: FitLimits = FitLimits(), max_chi2: float = MAX_CHI2,
+             refine: bool = True) -> Identification:
+    """Run every stage on ingested session tables (``calib.campaign`` layout).
+
+    Groups 1–4 by direct measurement; groups 5 and 6 from the ``tool`` sessions when there
+    are any (else they stay nominal, as the workflow's model stage says).
+    """
     world = identify_world(world_shots(sessions, config["targets"]), smr_radius)
     axes = {k: session_axes(df, k, config["nests"], nominal, limits)
             for k, df in sessions.items() if k.startswith(("joints/", "links/"))}
@@ -69,5 +82,11 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
         jp = joint_points(world, ests, nominal, mech, max_chi2)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
-    table = parameter_table(nominal, tables)
-    return Identification(world, axes, joints, table, calibrated_model(nominal, table))
+    tool = {k: df for k, df in sessions.items() if len(df) and (df["kind"] == "tool").all()}
+    fit, refined = None, None
+    if tool:
+        shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
+        fit = identify_end_effector(direct_inputs(world, joints, nominal), shots, refine)
+        refined = fit.parameter_rows(nominal)
+    table = parameter_table(nominal, tables, refined=refined)
+    return Identification(world, axes, joints, table, calibrated_model(nominal, table), fit)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from calib.campaign import pose_rows
 from calib.fit import CircleFit, fit_circle, fit_rigid, frame_from_points
 from calib.fit.errors import FitError
 from calib.identify.topology import View, link_views, sweep_views
@@ -204,6 +205,7 @@ def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array
 def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Mapping[str, Sequence[str]],
                home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
+    df = pose_rows(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
     estimates, residuals = [], []
     for view in sweep_views(mech, joint):
@@ -244,6 +246,7 @@ def rigid_sigma(pts: Array) -> tuple[float, int]:
 def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Sequence[str]],
               home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
     """Axes between moving links, each seen in the three-nest frame of its neighbour."""
+    df = pose_rows(df)
     h = home_pose(df, home, session)
     views = link_views(mech, layout)
     frames = {v.frame for v in views}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -10,8 +10,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from calib.identify.axes import AxisEstimate
-from calib.identify.propagate import propagate
-from calib.identify.world import WorldFrame
+from calib.identify.propagate import jacobian, propagate
+from calib.identify.world import VECTOR, WorldFrame
 from calib.model import Model
 from calib.rotations import apply
 
@@ -40,6 +40,9 @@ class JointPoints:
     estimates : one row per nest estimate: joint, session, nest, frame, y, z, std_y, std_z,
         weight (its share of the combined point's information), chi2 (its squared
         Mahalanobis distance from the combined point).
+    d_world : (10, 12) ∂yz/∂(world vector, :data:`calib.identify.world.VECTOR`): how the points
+        move with the world frame, so that a later stage can rebuild their correlation with the
+        world frame and with the other mechanism (both share its uncertainty). Zeros when unknown.
     """
 
     mechanism: str
@@ -48,6 +51,7 @@ class JointPoints:
     cov: Array
     normals: Array
     estimates: pd.DataFrame
+    d_world: Array = field(default_factory=lambda: np.zeros((10, len(VECTOR))))
 
     def point(self, name: str) -> Array:
         """(y, z) of ``"A"`` … ``"E"``."""
@@ -62,6 +66,8 @@ class JointPoints:
             df[f"cov_{name}"] = self.cov[:, j]
         for k, c in enumerate("xyz"):
             df[f"normal_{c}"] = np.repeat(self.normals[:, k], 2)
+        for j, name in enumerate(VECTOR):
+            df[f"dworld_{name}"] = self.d_world[:, j]
         return df
 
     @classmethod
@@ -70,9 +76,12 @@ class JointPoints:
         labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
         t = table.set_index("quantity").loc[labels]
         normals = t[["normal_x", "normal_y", "normal_z"]].to_numpy(dtype=float)[::2]
+        d_cols = [f"dworld_{n}" for n in VECTOR]
+        d_world = (t[d_cols].to_numpy(dtype=float) if all(c in t.columns for c in d_cols)
+                   else np.zeros((10, len(VECTOR))))
         return cls(str(table["mechanism"].iloc[0]), float(t["x_plane"].iloc[0]),
                    t["value"].to_numpy(dtype=float).reshape(5, 2),
-                   t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float), normals, estimates)
+                   t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float), normals, estimates, d_world)
 
 
 def _on_plane(T_0_L: Array, centre: Array, normal: Array, x_plane: float) -> Array:
@@ -140,10 +149,11 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     covs = ([world.cov] + [homes[h].home_sigma**2 * np.eye(9) for h in home_keys] + [e.cov for e in ests])
     steps = [1e-5] + [1e-4] * (n_h + len(ests))
     value, cov = propagate(f, blocks, covs, steps)
+    d_world = jacobian(f, blocks, 0, steps[0])
     yz = value.reshape(5, 2)
     table = _estimate_table(mech, ests, T0, x_plane, yz, single, W, info)
     _check_consistency(table, yz, max_chi2)
-    return JointPoints(mech, x_plane, yz, cov, _mean_normals(ests, groups, T0), table)
+    return JointPoints(mech, x_plane, yz, cov, _mean_normals(ests, groups, T0), table, d_world)
 
 
 def _estimate_table(mech: str, ests: Sequence[AxisEstimate], T0: Array, x_plane: float, yz: Array,

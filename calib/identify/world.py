@@ -10,6 +10,7 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from calib.campaign import pose_rows
 from calib.fit import fit_line, fit_plane, frame_from_points
 from calib.fit.errors import FitError
 from calib.identify.propagate import propagate
@@ -183,6 +184,8 @@ def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, obje
     for key in ("world/nests", "world/plate", "world/origin", "world/guide"):
         if key not in sessions:
             raise WorldError(f"campaign has no {key} session")
+    # reference shots register a session to Φ_W; they are not part of its measurement
+    sessions = {key: pose_rows(sessions[key]) for key in ("world/nests", "world/plate", "world/origin", "world/guide")}
     nests_df = sessions["world/nests"]
     # campaign.yaml's targets.world names PW1, PW2, PW3 in that order
     names = list(targets["world"])  # type: ignore[call-overload]

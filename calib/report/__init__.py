@@ -21,6 +21,8 @@ estimates  ``results/<c>/joints/<m>.estimates.parquet``
 parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
 model      ``[results/<c>/model/calibrated.yaml]`` (other, non-YAML files are ignored)
+endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
+           combinations (campaigns with tool/ sessions only)
 ========== ==================================================================
 
 Every kind is optional: what is missing is left out of the report (and said so).
@@ -46,7 +48,7 @@ from calib.model import Model, load_model
 
 __all__ = ["CampaignResults", "atomic_output", "load_results", "session_order"]
 
-KIND_ORDER = {"world": 0, "joints": 1, "links": 2, "iso": 3}
+KIND_ORDER = {"world": 0, "joints": 1, "links": 2, "tool": 3, "iso": 4}
 
 
 @dataclass
@@ -64,6 +66,8 @@ class CampaignResults:
     parameters : ``parameters.parquet`` or None.
     iso : model name -> ISO metrics table (P1 … P9).
     calibrated : the calibrated model, or None.
+    endeffector : kind (``parameters``, ``residuals``, ``identifiability``, ``combinations``) ->
+        the end-effector stage's table; empty for a campaign without tool/ sessions.
     """
 
     root: Path
@@ -77,6 +81,7 @@ class CampaignResults:
     parameters: pd.DataFrame | None = None
     iso: dict[str, pd.DataFrame] = field(default_factory=dict)
     calibrated: Model | None = None
+    endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
 
     def nominal(self) -> Model:
         """The nominal model named by campaign.yaml."""
@@ -183,6 +188,9 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     model_files = [p for p in _paths(inputs, "model") if p.suffix.lower() in (".yaml", ".yml")]
     if model_files:
         res.calibrated = load_model(model_files[0])
+
+    for p in _paths(inputs, "endeffector"):
+        res.endeffector[p.name.removesuffix(".parquet")] = pd.read_parquet(p)
     return res
 
 

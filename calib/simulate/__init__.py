@@ -3,9 +3,9 @@
 The truth never goes into a campaign folder; it lives with the caller (``tests/``).
 """
 
-from calib.simulate.scenario import NestSpec, Scenario, TrackerNoise, make_scenario, random_truth
+from calib.simulate.scenario import NestSpec, Scenario, TrackerNoise, make_scenario, noise_free, random_truth
 from calib.simulate.robot import execute
-from calib.simulate.sessions import SessionData, simulate_campaign, simulate_program
+from calib.simulate.sessions import SessionData, simulate_campaign, simulate_program, simulate_tool_session
 
 __all__ = [
     "NestSpec",
@@ -14,7 +14,9 @@ __all__ = [
     "TrackerNoise",
     "execute",
     "make_scenario",
+    "noise_free",
     "random_truth",
     "simulate_campaign",
     "simulate_program",
+    "simulate_tool_session",
 ]

@@ -30,10 +30,14 @@ FIXTURE_TOOL = {"d_e1": 0.30, "d_e2": -0.20, "d_f1": 0.25, "d_f2": -0.30, "d_fw"
                 "smr_x": 0.20, "smr_y": -0.15, "smr_z": 0.30}
 
 
+#: the guide manufacturer's lost motion (mm): the fixture's true b_q1
+FIXTURE_BACKLASH = 0.076
+
+
 def fixture_truth(nominal: Model) -> Model:
-    """Paper Table 4's identified column plus a few tenths in the tool group."""
+    """Paper Table 4's identified column, a few tenths in the tool group and the guide's backlash."""
     tool = {k: nominal[k] + v for k, v in FIXTURE_TOOL.items()}
-    return nominal.replace(**PAPER_IDENTIFIED, **tool)
+    return nominal.replace(**PAPER_IDENTIFIED, **tool, b_q1=FIXTURE_BACKLASH)
 
 
 def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/calibrated/s01") -> Path:
@@ -60,12 +64,18 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--out", type=Path, required=True)
     c.add_argument("--nominal", type=Path, default=NOMINAL)
     c.add_argument("--iso-sessions", type=int, default=1)
+    c.add_argument("--tool-sessions", type=int, default=1,
+                   help="end-effector sessions tool/ee1 … (0: an old-format campaign without tool/)")
+    c.add_argument("--no-reference-shots", action="store_true",
+                   help="no reference shots of the world nests (an old-format campaign)")
     r = sub.add_parser("run", help="run a controller program (ISO log CSV) on the true robot")
     r.add_argument("--truth", type=Path, required=True)
     r.add_argument("--seed", type=int, required=True)
     r.add_argument("--program", type=Path, required=True)
     r.add_argument("--campaign", type=Path, required=True)
     r.add_argument("--session", default="iso/calibrated/s01")
+    r.add_argument("--no-reference-shots", action="store_true",
+                   help="no reference shots of the world nests (for an old-format campaign)")
     f = sub.add_parser("fixture", help="regenerate raw/fixture (and its truth file) byte for byte")
     f.add_argument("--out", type=Path, default=ROOT / "raw" / "fixture")
     f.add_argument("--truth-out", type=Path, default=FIXTURE_TRUTH)
@@ -77,10 +87,11 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "campaign":
         truth, nominal = load_model(args.truth), load_model(args.nominal)
-        scenario = make_scenario(truth, args.seed)
-        write_campaign(args.out, scenario, simulate_campaign(scenario, nominal, args.iso_sessions), args.nominal)
+        scenario = make_scenario(truth, args.seed, reference_shots=not args.no_reference_shots)
+        sessions = simulate_campaign(scenario, nominal, args.iso_sessions, args.tool_sessions)
+        write_campaign(args.out, scenario, sessions, args.nominal)
     elif args.command == "run":
-        scenario = make_scenario(load_model(args.truth), args.seed)
+        scenario = make_scenario(load_model(args.truth), args.seed, reference_shots=not args.no_reference_shots)
         program = pd.read_csv(args.program)
         write_session(args.campaign, simulate_program(scenario, program, args.session))
     elif args.command == "fixture":

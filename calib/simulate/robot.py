@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from calib.kinematics import Kinematics, forward, perp
+from calib.kinematics import Kinematics, forward, perp, with_backlash
 from calib.simulate.scenario import NestSpec, Scenario
 
 Array = NDArray[np.float64]
@@ -24,7 +24,7 @@ class Execution:
 
     Attributes
     ----------
-    q_true : (n, 6) joint values actually reached (commanded + jitter, q1 with the backlash lag).
+    q_true : (n, 6) joint values actually reached (q1 with the backlash lag, then jitter).
     kin : forward kinematics of the true model at ``q_true``.
     """
 
@@ -32,25 +32,16 @@ class Execution:
     kin: Kinematics
 
 
-def carriage_lag(q1: ArrayLike, backlash: float, start_direction: float = 1.0) -> Array:
-    """Carriage position error (mm) per pose: it lags by half the backlash behind its last motion.
+def execute(scenario: Scenario, q_cmd: ArrayLike, rng: np.random.Generator, q1_start: float) -> Execution:
+    """Run commanded poses ``q_cmd : (n, 6)``, in visiting order, on the true robot.
 
-    ``q1 : (n,)`` commanded positions in pose order; each program starts as if the carriage
-    had last moved in +x (it homes from below).
+    ``q1_start`` is the commanded q1 the robot comes from (home q1, or P1's for an ISO path).
+    The carriage lags per :func:`calib.kinematics.with_backlash` with the truth's ``b_q1``;
+    then q1 and the encoders jitter (``q1_std``, ``encoder_std``).
     """
-    q1 = np.asarray(q1, dtype=float)
-    step = np.sign(np.diff(q1, prepend=q1[:1]))
-    step[0] = start_direction
-    # carry the last non-zero direction forward over poses where q1 does not move
-    idx = np.maximum.accumulate(np.where(step != 0, np.arange(len(step)), 0))
-    return -0.5 * backlash * step[idx]
-
-
-def execute(scenario: Scenario, q_cmd: ArrayLike, rng: np.random.Generator) -> Execution:
-    """Run commanded poses ``q_cmd : (n, 6)`` on the true robot."""
     q_cmd = np.round(np.atleast_2d(np.asarray(q_cmd, dtype=float)), LOG_DECIMALS)
-    q = q_cmd.copy()
-    q[:, 0] += carriage_lag(q_cmd[:, 0], scenario.backlash) + rng.normal(0.0, scenario.q1_std, len(q))
+    q = with_backlash(scenario.truth, q_cmd, float(np.round(q1_start, LOG_DECIMALS)))
+    q[:, 0] += rng.normal(0.0, scenario.q1_std, len(q))
     q[:, 1:] += rng.normal(0.0, scenario.encoder_std, (len(q), 5))
     return Execution(q, forward(scenario.truth, q))
 

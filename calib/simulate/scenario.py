@@ -62,7 +62,7 @@ class Scenario:
 
     Attributes
     ----------
-    truth : the true kinematic model.
+    truth : the true kinematic model; its ``b_q1`` is the true lost motion of the linear guide.
     seed : root of every random stream.
     T_L_W : (4, 4) world to tracker, ``p_L = T_L_W @ p_W``.
     world_nests : PW name -> (3,) SMR centre in Φ_W.
@@ -84,7 +84,9 @@ class Scenario:
     noise: TrackerNoise = field(default_factory=TrackerNoise)
     encoder_std: float = 1e-4  # deg, per pose (servo jitter and quantisation)
     q1_std: float = 1e-3  # mm, per pose
-    backlash: float = 0.076  # mm on the linear guide
+    #: shoot the world nests twice each at the start and at the end of every session but
+    #: world/nests (rows with an empty pose); False gives an old-format campaign
+    reference_shots: bool = True
     layout: Mapping[str, Mapping[str, list[str]]] = field(default_factory=lambda: DEFAULT_NESTS)
     targets: Mapping[str, object] = field(default_factory=lambda: DEFAULT_TARGETS)
     iso: Mapping[str, object] = field(default_factory=lambda: DEFAULT_ISO)
@@ -147,6 +149,19 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
                     origin_smr=origin, base_smr=base, nests=_nests(rng, layout), **kwargs)  # type: ignore[arg-type]
 
 
+#: what :func:`noise_free` switches off: the tracker, the encoders and the guide's jitter
+NOISE_FREE: dict[str, object] = {"noise": TrackerNoise(0.0, 0.0, 0.0, 0.0), "encoder_std": 0.0, "q1_std": 0.0}
+
+
+def noise_free(truth: Model, seed: int, **overrides: object) -> Scenario:
+    """:func:`make_scenario` without any noise: shots are exact, joints reach ``with_backlash(q)``.
+
+    The backlash stays (it is the truth's ``b_q1``, a model parameter, not noise); the random
+    streams are drawn as in a noisy scenario of the same seed, with zero spread.
+    """
+    return make_scenario(truth, seed, **{**NOISE_FREE, **overrides})
+
+
 #: Paper Table 4, identified column: the reference true robot for groups 1–4.
 PAPER_IDENTIFIED = {
     "l_10": 151.580, "l_11": 400.510, "l_12": 518.605, "l_13": 400.656, "l_14": 523.003,
@@ -158,16 +173,29 @@ PAPER_IDENTIFIED = {
 }
 
 
-def random_truth(nominal: Model, rng: np.random.Generator, tool_scale: float = 0.3) -> Model:
+#: range of the true lost motion of the linear guide drawn by :func:`random_truth` (mm)
+BACKLASH_RANGE = (0.02, 0.12)
+
+
+def random_truth(nominal: Model, rng: np.random.Generator, tool_scale: float = 0.3,
+                 backlash: tuple[float, float] = BACKLASH_RANGE) -> Model:
     """A random true robot with deviations from ``nominal`` as large as the paper's.
 
     Groups 1–4 deviate like paper Table 4 (identified − nominal: up to ~6 mm, ~1.5°);
     the tool group by a few tenths (``tool_scale`` mm or deg); dq1 stays 0 (MODEL.md).
+    The guide's lost motion b_q1 (group 6) is drawn uniformly in ``backlash`` (mm, ≥ 0),
+    whatever the nominal's. Draws follow the parameter table's order, b_q1 last.
     """
     spread = {1: (6.0, 0.3), 2: (None, 1.5), 3: (5.0, 1.5), 4: (4.0, None), 5: (tool_scale, tool_scale)}
+    lo, hi = backlash
+    if not 0.0 <= lo <= hi:
+        raise ValueError(f"backlash range must satisfy 0 <= low <= high, got {backlash}")
     updates = {}
     for spec in PARAMETERS:
         if spec.name == "dq1":
+            continue
+        if spec.group == 6:
+            updates[spec.name] = rng.uniform(lo, hi)
             continue
         mm, deg = spread[spec.group]
         scale = mm if spec.unit == "mm" else deg

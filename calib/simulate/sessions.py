@@ -4,20 +4,35 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime, timedelta
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from calib.kinematics import PROXIMAL, UnreachableError, forward, to_world
+from calib.kinematics import PROXIMAL, UnreachableError, forward, inverse, to_world
 from calib.model import JOINTS, Model
-from calib.program import iso_program
+from calib.program import START_POINT, iso_program, iso_start_q1
 from calib.rotations import apply
-from calib.simulate.robot import execute, nest_position
+from calib.simulate.robot import LOG_DECIMALS, execute, nest_position
 from calib.simulate.scenario import Scenario
 
 Array = NDArray[np.float64]
 START = datetime(2026, 11, 2, 8, 0, 0)
+#: seconds between two tracker shots
+SHOT_SECONDS = 4
+#: sessions without reference shots: world/nests shoots the world nests themselves
+NO_REFERENCE = ("world/nests",)
+#: shots of each world nest at the start and again at the end of a session
+REFERENCE_REPEATS = 2
+
+#: end-effector session of the reference design: poses, half box around the ISO centre
+#: (mm, Φ_W), wrist roll range (deg), proximal joint wiggle (deg), five-bar margin
+TOOL_POSES = 80
+TOOL_HALF_BOX = (220.0, 90.0, 70.0)
+TOOL_GAMMA = (140.0, 220.0)
+TOOL_WIGGLE = 3.0
+ASSEMBLY_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -26,6 +41,9 @@ class SessionData:
 
     ``tracker`` has ``pose, target, x, y, z, time, sigma`` (mm, Φ_L); ``robot`` the
     controller log (``pose, q1 … q6`` and, for ISO sessions, ``cycle, point, cmd_*``) or None.
+    Reference shots of the world nests (:data:`NO_REFERENCE`, ``Scenario.reference_shots``)
+    open and close the tracker table with ``pose`` <NA> (nullable ``Int64``; ``int64`` when a
+    table has none); the writer leaves that cell empty.
     """
 
     key: str
@@ -53,12 +71,37 @@ def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator) -> tuple[Arr
     return noisy, sigma
 
 
-def _tracker_table(scenario: Scenario, pose: NDArray[np.integer], target: list[str], p_W: Array,
+def _shot_times(start: datetime, n: int) -> list[str]:
+    return [(start + timedelta(seconds=SHOT_SECONDS * k)).isoformat() for k in range(n)]
+
+
+def has_reference_shots(scenario: Scenario, key: str) -> bool:
+    """Whether session ``key`` opens and closes with reference shots of the world nests."""
+    return scenario.reference_shots and key not in NO_REFERENCE
+
+
+def _tracker_table(scenario: Scenario, key: str, pose: NDArray[np.integer], target: list[str], p_W: Array,
                    rng: np.random.Generator, start: datetime) -> pd.DataFrame:
+    """The tracker export of a session: its shots of ``p_W`` (Φ_W), framed by the reference shots.
+
+    Reference shots draw their noise from their own stream (``<key>#reference``), so switching
+    them off changes no other shot; the clock runs on through all rows at :data:`SHOT_SECONDS`.
+    """
     p_L, sigma = shoot(scenario, p_W, rng)
-    times = [(start + timedelta(seconds=4 * k)).isoformat() for k in range(len(pose))]
-    return pd.DataFrame({"pose": np.asarray(pose, dtype=np.int64), "target": target, "x": p_L[:, 0],
-                         "y": p_L[:, 1], "z": p_L[:, 2], "time": times, "sigma": sigma})
+    pose_col: object = np.asarray(pose, dtype=np.int64)
+    if has_reference_shots(scenario, key):
+        world: list[str] = list(scenario.targets["world"])  # type: ignore[call-overload]
+        names = [str(n) for n in world for _ in range(REFERENCE_REPEATS)]
+        ref_W = np.stack([np.asarray(scenario.world_nests[n], dtype=float) for n in names])
+        ref_rng = scenario.rng(f"{key}#reference")
+        first_L, first_s = shoot(scenario, ref_W, ref_rng)
+        last_L, last_s = shoot(scenario, ref_W, ref_rng)
+        p_L, sigma = np.vstack([first_L, p_L, last_L]), np.concatenate([first_s, sigma, last_s])
+        none = [pd.NA] * len(names)
+        pose_col = pd.array(none + [int(v) for v in np.asarray(pose)] + none, dtype="Int64")
+        target = names + list(target) + names
+    return pd.DataFrame({"pose": pose_col, "target": target, "x": p_L[:, 0], "y": p_L[:, 1], "z": p_L[:, 2],
+                         "time": _shot_times(start, len(p_L)), "sigma": sigma})
 
 
 def _robot_table(q: Array, extra: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -75,7 +118,7 @@ def _static(scenario: Scenario, key: str, names: list[str], p_0_or_W: Array, rep
     p_W = p if in_world else to_world(scenario.truth, p)
     target = [n for n in names for _ in range(repeats)]
     pose = np.arange(1, len(p) + 1)
-    return SessionData(key, _tracker_table(scenario, pose, target, p_W, scenario.rng(key), start), None)
+    return SessionData(key, _tracker_table(scenario, key, pose, target, p_W, scenario.rng(key), start), None)
 
 
 def guide_program(home: Array, n: int = 25, span: float = 300.0) -> Array:
@@ -117,15 +160,20 @@ def link_program(home: Array, mech: str, n: int = 50, amplitude: float = 55.0) -
     return q
 
 
+def _home_q1(scenario: Scenario) -> float:
+    """Where every session but an ISO path starts from: q1 of the model's ``home:``."""
+    return float(scenario.truth.home["q1"])
+
+
 def _nest_session(scenario: Scenario, key: str, q: Array, nest_names: list[str], start: datetime) -> SessionData:
     rng = scenario.rng(key)
-    run = execute(scenario, q, rng)
+    run = execute(scenario, q, rng, _home_q1(scenario))
     by_name = {n.name: n for n in scenario.nests}
     p_0 = np.stack([nest_position(run.kin, by_name[name]) for name in nest_names], axis=1)  # (n, k, 3)
     pose = np.repeat(np.arange(1, len(q) + 1), len(nest_names))
     target = nest_names * len(q)
     p_W = to_world(scenario.truth, p_0.reshape(-1, 3))
-    return SessionData(key, _tracker_table(scenario, pose, target, p_W, rng, start), _robot_table(q))
+    return SessionData(key, _tracker_table(scenario, key, pose, target, p_W, rng, start), _robot_table(q))
 
 
 def sweep_nests(scenario: Scenario, mech: str, joint: str) -> list[str]:
@@ -137,23 +185,130 @@ def sweep_nests(scenario: Scenario, mech: str, joint: str) -> list[str]:
     return [n for link in shot for n in links[link]]
 
 
-def simulate_program(scenario: Scenario, program: pd.DataFrame, key: str, start: datetime = START) -> SessionData:
-    """Run a controller program (an ISO log: ``pose, cycle, point, cmd_*, q1 … q6``) and shoot the tool SMR."""
+def five_bar_margin_ok(model: Model, q: ArrayLike, margin: float = ASSEMBLY_MARGIN) -> NDArray[np.bool_]:
+    """Per pose of ``q : (n, 6)``: forward kinematics succeeds with room to spare.
+
+    Each five-bar's |B_i − D_i| must stay ``margin`` × (l_i2 + l_i4) inside
+    [|l_i2 − l_i4|, l_i2 + l_i4] (5 % of the fully stretched length by default), and F2 ahead
+    of F1 (:func:`calib.kinematics.forward`).
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    ok = np.ones(len(q), dtype=bool)
+    for k in range(len(q)):
+        try:
+            kin = forward(model, q[k])
+        except UnreachableError:
+            ok[k] = False
+            continue
+        for i in ("1", "2"):
+            l2, l4 = model[f"l_{i}2"], model[f"l_{i}4"]
+            room = margin * (l2 + l4)
+            bd = float(np.linalg.norm(kin.points[f"B{i}"][0] - kin.points[f"D{i}"][0]))
+            if not abs(l2 - l4) + room <= bd <= l2 + l4 - room:
+                ok[k] = False
+    return ok
+
+
+class ToolPoses(NamedTuple):
+    """Commanded poses of an end-effector session, in visiting order.
+
+    ``q : (n, 6)`` the controller log; ``gamma : (n,)`` wrist roll (deg) and ``target_W : (n, 3)``
+    SMR target (mm, Φ_W) given to the inverse kinematics before q2 … q5 were moved.
+    """
+
+    q: Array
+    gamma: Array
+    target_W: Array
+
+
+def tool_program(truth: Model, nominal: Model, centre_W: ArrayLike, rng: np.random.Generator,
+                 n: int = TOOL_POSES, half_box: tuple[float, float, float] = TOOL_HALF_BOX,
+                 gamma: tuple[float, float] = TOOL_GAMMA, wiggle: float = TOOL_WIGGLE,
+                 max_tries: int = 100) -> ToolPoses:
+    """Commanded poses of an end-effector session (:class:`ToolPoses`).
+
+    Each pose: an SMR target uniform in ``centre_W ± half_box`` (Φ_W) and a roll γ uniform in
+    ``gamma``, through the controller's (``nominal``) inverse kinematics; then q2 … q5 each
+    moved by up to ± ``wiggle`` deg so that the wrist's α, β ≠ 0. Poses the inverse kinematics
+    cannot reach, or without :func:`five_bar_margin_ok` on both ``truth`` and ``nominal``, are
+    drawn again. Draws are independent, so their order is a random visiting order: q1 is
+    approached from both sides.
+    """
+    centre = np.asarray(centre_W, dtype=float)
+    box = np.asarray(half_box, dtype=float)
+    qs: list[Array] = []
+    gs: list[float] = []
+    ts: list[Array] = []
+    for _ in range(max_tries * n):
+        if len(qs) == n:
+            break
+        target = centre + rng.uniform(-1.0, 1.0, 3) * box
+        g = float(rng.uniform(*gamma))
+        dq = rng.uniform(-wiggle, wiggle, 4)
+        try:
+            q = inverse(nominal, target, g)[0]
+        except UnreachableError:
+            continue
+        q[1:5] += dq
+        q = np.round(q, LOG_DECIMALS)
+        if five_bar_margin_ok(truth, q)[0] and five_bar_margin_ok(nominal, q)[0]:
+            qs.append(q)
+            gs.append(g)
+            ts.append(target)
+    if len(qs) < n:
+        raise ValueError(f"only {len(qs)} of {n} tool poses assemblable after {max_tries * n} draws")
+    return ToolPoses(np.stack(qs), np.array(gs), np.stack(ts))
+
+
+def simulate_tool_session(scenario: Scenario, nominal: Model, key: str, start: datetime = START,
+                          n: int = TOOL_POSES) -> SessionData:
+    """An end-effector session (``tool/ee<k>``): ``n`` poses from home, one shot of the tool SMR each."""
     rng = scenario.rng(key)
-    q = program[list(JOINTS)].to_numpy(dtype=float)
-    run = execute(scenario, q, rng)
+    q = tool_program(scenario.truth, nominal, scenario.iso["centre"], rng, n).q  # type: ignore[arg-type]
+    run = execute(scenario, q, rng, _home_q1(scenario))
     p_W = to_world(scenario.truth, run.kin.p_S)
     tool = str(scenario.targets["tool"])
-    tracker = _tracker_table(scenario, program["pose"].to_numpy(), [tool] * len(q), p_W, rng, start)
+    tracker = _tracker_table(scenario, key, np.arange(1, len(q) + 1), [tool] * len(q), p_W, rng, start)
+    return SessionData(key, tracker, _robot_table(q))
+
+
+def program_q1_start(program: pd.DataFrame, home_q1: float) -> float:
+    """Commanded q1 a program starts from: an ISO path's (:func:`calib.program.iso_start_q1`,
+    its first P1 row), else ``home_q1`` for a log without ``point`` or without a P1 row."""
+    if "point" in program.columns and (program["point"].astype(str) == START_POINT).any():
+        return iso_start_q1(program.assign(point=program["point"].astype(str)))
+    return float(home_q1)
+
+
+def simulate_program(scenario: Scenario, program: pd.DataFrame, key: str, start: datetime = START,
+                     q1_start: float | None = None) -> SessionData:
+    """Run a controller program (an ISO log: ``pose, cycle, point, cmd_*, q1 … q6``) and shoot the tool SMR.
+
+    The carriage comes from ``q1_start``; by default :func:`program_q1_start` (P1 for an ISO
+    path, so its first move is P1 → P9; home q1 for a log without P1).
+    """
+    rng = scenario.rng(key)
+    q = program[list(JOINTS)].to_numpy(dtype=float)
+    if q1_start is None:
+        q1_start = program_q1_start(program, _home_q1(scenario))
+    run = execute(scenario, q, rng, q1_start)
+    p_W = to_world(scenario.truth, run.kin.p_S)
+    tool = str(scenario.targets["tool"])
+    tracker = _tracker_table(scenario, key, program["pose"].to_numpy(), [tool] * len(q), p_W, rng, start)
     return SessionData(key, tracker, program.reset_index(drop=True))
 
 
-def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1) -> list[SessionData]:
-    """Every session of the reference design, with the ISO path commanded by ``nominal``."""
+def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1,
+                      tool_sessions: int = 1) -> list[SessionData]:
+    """Every session of the reference design, with the tool and ISO poses commanded by ``nominal``.
+
+    ``tool_sessions`` end-effector sessions ``tool/ee1`` … (0: an old-format campaign without
+    ``tool/``) come after the link sessions, before ``iso_sessions`` ISO runs.
+    """
     truth = scenario.truth
     home = np.array(truth.home_vector())
     k = len(scenario.plate_spots)
-    starts = (START + timedelta(hours=h) for h in range(100))
+    starts = (START + timedelta(hours=h) for h in range(1000))
     world = list(scenario.targets["world"])  # type: ignore[call-overload]
     sessions = [
         _static(scenario, "world/nests", world, np.stack([scenario.world_nests[n] for n in world]), 5,
@@ -165,10 +320,10 @@ def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1)
     ]
     q = guide_program(home)
     rng = scenario.rng("world/guide")
-    run = execute(scenario, q, rng)
+    run = execute(scenario, q, rng, _home_q1(scenario))
     base = scenario.base_smr + np.column_stack([run.q_true[:, 0] + truth["dq1"], np.zeros((len(q), 2))])
-    tracker = _tracker_table(scenario, np.arange(1, len(q) + 1), [str(scenario.targets["base"])] * len(q),
-                             to_world(truth, base), rng, next(starts))
+    tracker = _tracker_table(scenario, "world/guide", np.arange(1, len(q) + 1),
+                             [str(scenario.targets["base"])] * len(q), to_world(truth, base), rng, next(starts))
     sessions.append(SessionData("world/guide", tracker, _robot_table(q)))
     for mech in ("m1", "m2"):
         for col in PROXIMAL[mech]:
@@ -177,6 +332,8 @@ def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1)
                                           sweep_nests(scenario, mech, joint), next(starts)))
         names = [n for link in scenario.layout[mech].values() for n in link]
         sessions.append(_nest_session(scenario, f"links/{mech}", link_program(home, mech), names, next(starts)))
+    for t in range(tool_sessions):
+        sessions.append(simulate_tool_session(scenario, nominal, f"tool/ee{t + 1}", next(starts)))
     program = iso_program(nominal, dict(scenario.iso))
     for s in range(iso_sessions):
         sessions.append(simulate_program(scenario, program, f"iso/nominal/s{s + 1:02d}", next(starts)))

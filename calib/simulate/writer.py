@@ -20,14 +20,17 @@ TRACKER_HEADER = ("# Laser tracker export (simulated campaign)\n"
 
 
 def format_table(df: pd.DataFrame) -> str:
-    """CSV text with a fixed number of decimals per column and ``\\n`` line ends."""
+    """CSV text with a fixed number of decimals per column and ``\\n`` line ends.
+
+    A missing value outside the decimal columns (the ``pose`` of a reference shot) is an empty cell.
+    """
     cols = []
     for name in df.columns:
         values = df[name]
         if name in DECIMALS:
             cols.append([f"{v:.{DECIMALS[name]}f}" for v in values.to_numpy(dtype=float)])
         else:
-            cols.append([str(v) for v in values])
+            cols.append(["" if pd.isna(v) else str(v) for v in values])
     lines = [",".join(df.columns)] + [",".join(row) for row in zip(*cols)]
     return "\n".join(lines) + "\n"
 

@@ -1,7 +1,7 @@
 # Helpers shared by the rules: which campaigns there are, their sessions, and the paths of
 # every artifact. Functions only (no rules); evaluated once, when the DAG is built.
 #
-# A campaign is a folder with a campaign.yaml (../shared/spec/CAMPAIGN.md). Which
+# A campaign is a folder with a campaign.yaml (docs/CAMPAIGN.md). Which
 # campaigns: config["campaign"] if given (one folder anywhere), else every folder under
 # config["raw_dir"] that has a campaign.yaml. Its sessions are found from its file names
 # (calib.campaign.discover_sessions) now, so adding files to a campaign adds jobs and
@@ -77,6 +77,11 @@ class CampaignInfo:
 
     def keys(self, prefix=""):
         return [key for key in self.sessions if key.startswith(prefix)]
+
+    @property
+    def tool_keys(self):
+        """The end-effector sessions (tool/…), by key."""
+        return [key for key, ref in self.sessions.items() if ref.kind == "tool"]
 
     def mechanism_keys(self, mechanism):
         """The sweep and link sessions of one mechanism, by key."""
@@ -214,6 +219,14 @@ def iso_path(c, model):
     return f"results/{c}/iso/{model}.parquet"
 
 
+#: the end-effector stage's tables (results/<c>/endeffector/<kind>.parquet)
+ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations")
+
+
+def endeffector_paths(c):
+    return {kind: f"results/{c}/endeffector/{kind}.parquet" for kind in ENDEFFECTOR_KINDS}
+
+
 def model_paths(c):
     return {"model": f"results/{c}/model/calibrated.yaml",
             "parameters": f"results/{c}/model/parameters.parquet"}
@@ -257,13 +270,25 @@ def mechanism_axes(wildcards):
             "nominal": info.model}
 
 
-def parameter_inputs(wildcards):
-    """World frame and groups 2–4 of every mechanism, for the parameter table."""
-    info = campaign(wildcards)
-    return {"world": world_path(wildcards.c),
-            "parameters": [stage_path(wildcards.c, stage, m) for m in info.mechanisms
-                           for stage in ("offsets", "assembly", "lengths")],
+def endeffector_inputs(wildcards):
+    """The world frame, every mechanism's joint points and the tool sessions."""
+    c, info = wildcards.c, campaign(wildcards)
+    if not info.tool_keys:
+        raise WorkflowError(f"campaign {info.name}: no tool/ session in {info.folder}")
+    return {"world": world_path(c),
+            "joints": [joints_path(c, m) for m in info.mechanisms],
+            "estimates": [estimates_path(c, m) for m in info.mechanisms],
+            "sessions": [ingest_path(c, k) for k in info.tool_keys],
             "nominal": info.model}
+
+
+def parameter_inputs(wildcards):
+    """World frame, groups 2–4 of every mechanism and, with tool sessions, groups 5–6."""
+    info = campaign(wildcards)
+    tables = [stage_path(wildcards.c, stage, m) for m in info.mechanisms for stage in ("offsets", "assembly", "lengths")]
+    if info.tool_keys:
+        tables.append(endeffector_paths(wildcards.c)["parameters"])
+    return {"world": world_path(wildcards.c), "parameters": tables, "nominal": info.model}
 
 
 def iso_inputs(wildcards):
@@ -305,10 +330,12 @@ def report_inputs(wildcards):
         "parameters": [model_paths(c)["parameters"]],
         "iso": [iso_path(c, model) for model in info.iso_models],
         "model": model,
+        "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
     }
 
 
-REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model",
+               "endeffector")
 
 
 def all_results(c):
@@ -320,6 +347,8 @@ def all_results(c):
             files += [axes_path(c, k), residuals_path(c, k)]
         files += [joints_path(c, m), estimates_path(c, m)]
         files += [stage_path(c, stage, m) for stage in ("offsets", "assembly", "lengths")]
+    if info.tool_keys:
+        files += list(endeffector_paths(c).values())
     files += list(model_paths(c).values())
     if "iso" in info.config:
         files.append(program_path(c))

@@ -1,4 +1,4 @@
-# campaign.yaml of a measurement campaign folder (shared/spec/CAMPAIGN.md).
+# campaign.yaml of a measurement campaign folder (the campaign format, CAMPAIGN.md).
 # Defaults are given with `default:` so that snakemake's validate(..., set_default=True)
 # fills them the same way as calib.campaign.load_config does.
 $schema: "https://json-schema.org/draft/2020-12/schema"
@@ -13,6 +13,12 @@ properties:
     minLength: 1
   robot:
     description: Robot name; must match the model file's `robot`.
+    type: string
+    minLength: 1
+  robot_serial:
+    description: >-
+      Serial of the physical robot measured (text, e.g. "MR-0001"); campaigns with the same
+      serial make that robot's history. No default: absent when not given.
     type: string
     minLength: 1
   model:

@@ -1,0 +1,583 @@
+"""Groups 5 and 6 from the end-effector sessions: tool, carriage and the guide's backlash.
+
+With groups 1–4 held at their direct values, the tool SMR's shots (Φ_L, carried to Φ_0 by
+the world frame) are fitted against forward kinematics with the backlash law, by least
+squares over a masked flat vector of the group 5 and 6 parameters. Before any number is
+trusted, the column-scaled Jacobian's SVD says which directions the shots determine; the
+ones they cannot (d_e1, d_e2, q̃1 against d_f1 and d_f2, d_fw against smr_x) are held at
+nominal by the convention of :data:`CONVENTION`, and a session that leaves anything else
+undetermined stops with a message instead of numbers.
+
+The robust part: a first fit with a soft-L1 loss, so that a beam-break shot cannot pull
+it; shots whose residual is far beyond the fit's robust scale are then left out and the
+fit repeated by plain least squares, which gives the covariance. The covariance carries
+both the shots' noise and the uncertainty of groups 1–4 (the world frame and both
+mechanisms' joint points, with their correlations), propagated through the fit.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from scipy import optimize, stats
+
+from calib.campaign import pose_rows
+from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
+from calib.identify.joints import JointPoints
+from calib.identify.parameters import COLUMNS, mechanism_functions
+from calib.identify.propagate import jacobian
+from calib.identify.world import VECTOR, WORLD_PARAMS, WorldFrame
+from calib.kinematics import UnreachableError, backlash_direction, backlash_lag, forward, to_world
+from calib.model import JOINTS, Model
+from calib.params import BY_NAME, DIRECT_GROUPS, names_in_group
+from calib.rotations import apply
+
+Array = NDArray[np.float64]
+
+#: every parameter of groups 5 and 6, in table order: the columns of the identifiability SVD
+PARAMS: tuple[str, ...] = (*names_in_group(5), *names_in_group(6))
+#: the directions the tool SMR cannot see, held at nominal, and why (MODEL.md)
+CONVENTION: dict[str, str] = {
+    "d_e1": "held at nominal: d_e1 does not enter the tool SMR's position",
+    "d_e2": "held at nominal: d_e2 does not enter the tool SMR's position",
+    "dq1": "held at 0: only d_f1 + q̃1 and d_f2 + q̃1 are seen, so d_f1 and d_f2 carry q̃1",
+    "d_fw": "held at nominal: only d_fw + smr_x is seen (both along F1→F2), so smr_x carries the sum",
+}
+#: what the fit estimates
+FREE: tuple[str, ...] = tuple(n for n in PARAMS if n not in CONVENTION)
+#: groups 1–4, which the refinement fits again with their direct estimate as a prior
+DIRECT_NAMES: tuple[str, ...] = tuple(n for g in DIRECT_GROUPS for n in names_in_group(g))
+#: the observable combinations, as coefficients over PARAMS, and how they read
+COMBINATIONS: dict[str, dict[str, float]] = {
+    "d_f1 + dq1": {"d_f1": 1.0, "dq1": 1.0},
+    "d_f2 − d_f1": {"d_f2": 1.0, "d_f1": -1.0},
+    "d_fw + smr_x": {"d_fw": 1.0, "smr_x": 1.0},
+    "smr_y": {"smr_y": 1.0},
+    "smr_z": {"smr_z": 1.0},
+    "dq6": {"dq6": 1.0},
+    "b_q1": {"b_q1": 1.0},
+}
+
+#: fewer tool poses than this cannot check the fit against its own residuals
+MIN_POSES = 12
+#: poses reached by moves in each direction of q1, at the least, to tell b_q1 from d_f1
+MIN_PER_SIDE = 4
+#: the wrist roll γ must span this much (deg) to tell dq6 and the SMR offset apart
+MIN_GAMMA_SPAN = 20.0
+#: condition number of the column-scaled Jacobian of the free parameters above which the
+#: sessions do not determine them (the reference design gives a few tens)
+MAX_CONDITION = 1e4
+#: a shot is an outlier when |r|² / σ² exceeds this (χ², 3 dof, p = 1e-4)
+OUTLIER_CHI2 = float(stats.chi2.isf(1e-4, 3))
+#: more rejected shots than this share means a bad session, not the odd beam break
+MAX_OUTLIER_SHARE = 0.10
+#: floor of the robust residual scale (mm): the tracker's noise, about 5 µm per coordinate
+MIN_SCALE = 0.003
+
+
+class EndEffectorError(ValueError):
+    """Tool sessions that cannot determine groups 5 and 6."""
+
+
+@dataclass(frozen=True)
+class ToolShots:
+    """The tool SMR's shots of every end-effector session, in visiting order per session.
+
+    Attributes
+    ----------
+    session : (n,) session key of each shot.
+    pose : (n,) pose number; line : (n,) line of the shot in its tracker file.
+    q : (n, 6) commanded joints (q1 mm, q2 … q6 deg).
+    s : (n,) direction of the last q1 move (:func:`calib.kinematics.backlash_direction`),
+        each session starting from home.
+    p_L : (n, 3) shot positions in Φ_L (mm).
+    """
+
+    session: NDArray[np.object_]
+    pose: NDArray[np.int64]
+    line: NDArray[np.int64]
+    q: Array
+    s: Array
+    p_L: Array
+
+    def __len__(self) -> int:
+        return len(self.pose)
+
+    def subset(self, keep: NDArray[np.bool_]) -> "ToolShots":
+        return ToolShots(self.session[keep], self.pose[keep], self.line[keep], self.q[keep], self.s[keep],
+                         self.p_L[keep])
+
+    def where(self, k: int) -> str:
+        """``tool/ee1.tracker.csv line 57 (pose 12)``: how a message names shot ``k``."""
+        return f"{self.session[k]}.tracker.csv line {self.line[k]} (pose {self.pose[k]})"
+
+
+def _visiting_order(rows: pd.DataFrame) -> pd.DataFrame:
+    """The poses in the order the robot visited them: the controller log's order."""
+    key = "log_line" if "log_line" in rows.columns else "pose"
+    return rows.sort_values([key, "line"], kind="stable")
+
+
+def tool_shots(sessions: Mapping[str, pd.DataFrame], target: str, home_q1: float) -> ToolShots:
+    """Collect the shots of ``target`` (targets.tool) from the ``tool`` session tables.
+
+    Reference shots are left out; the backlash direction is taken per session, each one
+    starting from ``home_q1``.
+    """
+    parts = []
+    for key in sorted(sessions):
+        rows = pose_rows(sessions[key])
+        rows = _visiting_order(rows[rows["target"] == target])
+        if rows.empty:
+            raise EndEffectorError(f"{key}.tracker.csv: no shot of the tool SMR {target!r}")
+        q = rows[list(JOINTS)].to_numpy(dtype=float)
+        parts.append((np.full(len(rows), key, dtype=object), rows["pose"].to_numpy(dtype=np.int64),
+                      rows["line"].to_numpy(dtype=np.int64), q, backlash_direction(q[:, 0], home_q1),
+                      rows[["x", "y", "z"]].to_numpy(dtype=float)))
+    if not parts:
+        raise EndEffectorError("no tool/ session: groups 5 and 6 need an end-effector session")
+    return ToolShots(*(np.concatenate([p[k] for p in parts]) for k in range(6)))  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------------------
+# Groups 1–4 as inputs: their values and joint covariance
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DirectInputs:
+    """Groups 1–4 as the direct method left them, as one flat input vector with covariance.
+
+    ``u`` stacks the world vector (:data:`calib.identify.world.VECTOR`, 12) and each
+    mechanism's joint points (10 each, sorted by mechanism). Its covariance keeps what the
+    stages share: the joint points of both mechanisms depend on the world frame.
+    """
+
+    world: WorldFrame
+    joints: Mapping[str, JointPoints]
+    nominal: Model
+    u: Array
+    cov: Array
+
+    def split(self, u: Array) -> tuple[Array, dict[str, Array]]:
+        w = u[: len(VECTOR)]
+        yz = {m: u[len(VECTOR) + 10 * k: len(VECTOR) + 10 * (k + 1)] for k, m in enumerate(sorted(self.joints))}
+        return w, yz
+
+    @functools.cached_property
+    def _functions(self) -> dict[str, list]:
+        return {m: mechanism_functions(jp, self.nominal) for m, jp in self.joints.items()}
+
+    def model(self, u: Array | None = None) -> Model:
+        """The nominal model with groups 1–4 from ``u`` (default: the direct values)."""
+        w, yz = self.split(self.u if u is None else u)
+        values = dict(zip(WORLD_PARAMS, map(float, w[:6])))
+        for m, functions in self._functions.items():
+            points = yz[m].reshape(5, 2)
+            for names, h in functions:
+                values.update(zip(names, map(float, h(points))))
+        return self.nominal.replace(**values)
+
+    def T_0_L(self, u: Array | None = None) -> Array:
+        return self.world.T_0_L(self.split(self.u if u is None else u)[0])
+
+    def direct_values(self) -> dict[str, float]:
+        """Groups 1–4 as the direct method gave them."""
+        model = self.model()
+        return {n: model[n] for n in DIRECT_NAMES}
+
+    def direct_std(self) -> dict[str, float]:
+        """Their standard uncertainties, from the joint covariance of ``u``."""
+        def values(b: Sequence[Array]) -> Array:
+            model = self.model(b[0])
+            return np.array([model[n] for n in DIRECT_NAMES])
+
+        G = jacobian(values, [self.u], 0, 1e-6)
+        return dict(zip(DIRECT_NAMES, np.sqrt(np.diag(G @ self.cov @ G.T))))
+
+
+def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal: Model) -> DirectInputs:
+    """Stack the world vector and the joint points with their joint covariance."""
+    mechs = sorted(joints)
+    u = np.concatenate([world.vector, *(joints[m].yz.ravel() for m in mechs)])
+    n_w = len(VECTOR)
+    C = np.zeros((len(u), len(u)))
+    C[:n_w, :n_w] = world.cov
+    for a, ma in enumerate(mechs):
+        sa = slice(n_w + 10 * a, n_w + 10 * (a + 1))
+        Ja = joints[ma].d_world
+        C[sa, :n_w] = Ja @ world.cov
+        C[:n_w, sa] = C[sa, :n_w].T
+        for b, mb in enumerate(mechs):
+            sb = slice(n_w + 10 * b, n_w + 10 * (b + 1))
+            C[sa, sb] = joints[ma].cov if a == b else Ja @ world.cov @ joints[mb].d_world.T
+    return DirectInputs(world, dict(joints), nominal, u, C)
+
+
+# --------------------------------------------------------------------------------------
+# The fit
+# --------------------------------------------------------------------------------------
+
+
+def predict_0(model: Model, shots: ToolShots) -> Array:
+    """(n, 3) the tool SMR in Φ_0 by forward kinematics with the backlash law."""
+    q = shots.q.copy()
+    q[:, 0] += backlash_lag(model["b_q1"], shots.s)
+    return forward(model, q, labels=[shots.where(k) for k in range(len(shots))]).p_S
+
+
+@dataclass(frozen=True)
+class EndEffectorFit:
+    """What the end-effector identification found.
+
+    Attributes
+    ----------
+    values : every group 5 and 6 parameter (the :data:`CONVENTION` ones at nominal).
+    cov : (f, f) over :data:`FREE`, shots' noise plus groups 1–4 propagated.
+    cov_noise : (f, f) the shots' part alone.
+    svd : the column-scaled SVD over all of :data:`PARAMS` at the solution.
+    reduced : the same over :data:`FREE` only (its condition number gates the fit).
+    null : (k, p) the null directions, one per :data:`CONVENTION` parameter (:func:`null_basis`).
+    residuals : one row per shot (Φ_W, mm): session, pose, line, x/y/z measured, px/py/pz
+        predicted, rx/ry/rz, r, s, gamma, outlier.
+    rms : RMS of the inliers' residual norms (mm); sigma : a-posteriori σ per coordinate (mm).
+    scale : the robust scale the outliers were judged by (mm per coordinate).
+    sessions : the tool session keys.
+    refined : groups 1–4 as refined with the tool shots (empty when they were held).
+    refined_cov : (33, 33) over :data:`DIRECT_NAMES` then :data:`FREE` (empty when held).
+    direct, direct_std : groups 1–4 as the direct method gave them.
+    """
+
+    values: Mapping[str, float]
+    cov: Array
+    cov_noise: Array
+    svd: SVDReport
+    reduced: SVDReport
+    null: Array
+    residuals: pd.DataFrame
+    rms: float
+    sigma: float
+    scale: float
+    sessions: tuple[str, ...]
+    refined: Mapping[str, float]
+    refined_cov: Array
+    direct: Mapping[str, float]
+    direct_std: Mapping[str, float]
+
+    @property
+    def std(self) -> dict[str, float]:
+        return dict(zip(FREE, np.sqrt(np.diag(self.cov))))
+
+    @property
+    def estimated(self) -> tuple[tuple[str, ...], Array]:
+        """The parameters this fit estimated and their joint covariance: groups 1–4 (when
+        refined) and :data:`FREE`."""
+        if self.refined:
+            return (*DIRECT_NAMES, *FREE), self.refined_cov
+        return FREE, self.cov
+
+    def combinations(self) -> pd.DataFrame:
+        """The observable combinations (:data:`COMBINATIONS`) with value and σ."""
+        rows = []
+        for label, coef in COMBINATIONS.items():
+            value = sum(c * self.values[n] for n, c in coef.items())
+            a = np.array([coef.get(n, 0.0) for n in FREE])
+            unit = BY_NAME[next(iter(coef))].unit
+            rows.append({"combination": label, "unit": unit, "value": value, "std": float(np.sqrt(a @ self.cov @ a))})
+        return pd.DataFrame(rows)
+
+    def parameter_rows(self, nominal: Model) -> pd.DataFrame:
+        """The parameters this stage decides, in the parameter-table layout.
+
+        Groups 5 and 6, preceded by groups 1–4 when they were refined. Columns:
+        ``calib.identify.parameters.COLUMNS`` plus ``direct`` and ``direct_std``, the direct
+        method's value and σ (NaN for groups 5 and 6).
+        """
+        where = f"{', '.join(self.sessions)}: {int((~self.residuals['outlier']).sum())} shots"
+        std = self.std
+        rows = []
+        refined_std = dict(zip(DIRECT_NAMES, np.sqrt(np.diag(self.refined_cov)))) if self.refined else {}
+        names, cov = self.estimated
+        for name in (DIRECT_NAMES if self.refined else ()):
+            rows.append({"parameter": name, "identified": self.refined[name], "std": refined_std[name],
+                         "method": f"refined by the end-effector fit ({where}), direct measurement as prior",
+                         "direct": self.direct[name], "direct_std": self.direct_std[name]})
+        for name in PARAMS:
+            if name in CONVENTION:
+                method, sd = f"{CONVENTION[name]} (not observable from the tool SMR)", float("nan")
+            else:
+                method, sd = f"end-effector fit ({where})", std[name]
+            rows.append({"parameter": name, "identified": self.values[name], "std": sd, "method": method,
+                         "direct": float("nan"), "direct_std": float("nan")})
+        for row in rows:
+            spec = BY_NAME[row["parameter"]]
+            row.update(group=spec.group, unit=spec.unit, nominal=nominal[spec.name])
+            k = names.index(spec.name) if spec.name in names else None
+            row.update({f"cov_{n}": (cov[k, j] if k is not None else float("nan")) for j, n in enumerate(names)})
+        return pd.DataFrame(rows, columns=[*COLUMNS, "direct", "direct_std", *(f"cov_{n}" for n in names)])
+
+    def identifiability_table(self) -> pd.DataFrame:
+        """One row per singular direction, of the full problem and of the free parameters."""
+        rows = []
+        null_rows = iter(self.null)
+        fixed = list(CONVENTION)
+        for problem, report in (("all groups 5-6", self.svd), ("after the convention", self.reduced)):
+            mask = report.null_mask()
+            for k, (sv, rel) in enumerate(zip(report.singular_values, report.relative)):
+                if mask[k] and problem == "all groups 5-6":
+                    j = next(null_rows)
+                    name = fixed[int(np.flatnonzero(j[[report.names.index(n) for n in fixed]])[0])]
+                    direction, note = describe(j, report.names, normalise=False), CONVENTION[name]
+                else:
+                    direction, note = describe(report.directions[k], report.names), ""
+                rows.append({"problem": problem, "index": k + 1, "singular_value": float(sv),
+                             "relative": float(rel), "status": "null" if mask[k] else "observable",
+                             "direction": direction, "note": note, "condition": report.condition})
+        return pd.DataFrame(rows)
+
+
+def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
+    """The common ways a session cannot determine the tool group, in words."""
+    problems = []
+    sessions = ", ".join(dict.fromkeys(shots.session))
+    n = len(np.unique(np.stack([shots.session.astype(str), shots.pose.astype(str)]), axis=1).T)
+    if n < MIN_POSES:
+        problems.append(f"{sessions}: {n} tool pose(s); the end-effector fit needs at least {MIN_POSES} "
+                        "(the reference design has about 80 over the working volume)")
+    up, down = int((shots.s > 0).sum()), int((shots.s < 0).sum())
+    if min(up, down) < MIN_PER_SIDE:
+        side = "+x (increasing q1)" if down < up else "−x (decreasing q1)"
+        problems.append(f"{sessions}: q1 is approached from one side only ({up} pose(s) after a move in +x, "
+                        f"{down} after a move in −x): the guide's backlash b_q1 cannot be told from d_f1; "
+                        f"visit the poses in an order that also reaches at least {MIN_PER_SIDE} of them by a move "
+                        f"opposite to {side}")
+    span = float(np.ptp(gamma)) if len(gamma) else 0.0
+    if span < MIN_GAMMA_SPAN:
+        problems.append(f"{sessions}: the wrist roll γ spans only {span:.1f}° (needs ≥ {MIN_GAMMA_SPAN:g}°, "
+                        "the reference design 140°–220°): with one orientation the SMR offset, dq6 and d_f1 "
+                        "cannot be told apart")
+    return problems
+
+
+def _residual_fn(inputs: DirectInputs, shots: ToolShots, names: Sequence[str], base: Model):
+    p0 = apply(inputs.T_0_L(), shots.p_L)
+
+    def r(x: Array) -> Array:
+        model = base.replace(**dict(zip(names, map(float, x))))
+        return (p0 - predict_0(model, shots)).ravel()
+
+    return r
+
+
+def _fit(r, x0: Array, loss: str, f_scale: float) -> Array:
+    sol = optimize.least_squares(r, x0, loss=loss, f_scale=f_scale, method="trf",
+                                 xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
+    return np.asarray(sol.x, dtype=float)
+
+
+def _jac(r, x: Array) -> Array:
+    return jacobian(lambda b: r(b[0]), [x], 0, 1e-6)
+
+
+def _gamma(model: Model, shots: ToolShots) -> Array:
+    kin = forward(model, shots.q, labels=[shots.where(k) for k in range(len(shots))])
+    return np.degrees(np.arctan2(kin.R_0w[:, 2, 1], kin.R_0w[:, 1, 1])) % 360.0
+
+
+def _outlier_message(shots: ToolShots, d2: Array, scale: float, bad: NDArray[np.bool_]) -> str:
+    worst = np.argsort(-d2)[: min(5, int(bad.sum()))]
+    lines = [f"{shots.where(k)}: residual {np.sqrt(d2[k]):.3f} mm" for k in worst]
+    return (f"{int(bad.sum())} of {len(shots)} tool shots are far off the fit (robust σ {scale:.4f} mm per "
+            f"coordinate; more than {MAX_OUTLIER_SHARE:.0%} is not the odd beam break): a wrong target, "
+            "a tracker moved, or a log that does not match the shots? Worst:\n" + "\n".join(lines))
+
+
+def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool = True) -> EndEffectorFit:
+    """Groups 5 and 6 from the tool shots, and optionally groups 1–4 refined with them.
+
+    First groups 1–4 are held at ``inputs`` (their direct values): a robust fit, the outlier
+    rejection, a plain refit and the identifiability check, all over groups 5 and 6 only.
+    With ``refine``, groups 1–4 are then fitted too, together with groups 5 and 6, with their
+    direct values and joint covariance as a prior: the tool shots see combinations of the link
+    lengths and the world frame that the direct method measures less well.
+
+    Raises
+    ------
+    EndEffectorError
+        Too few poses, q1 approached from one side only, no change of orientation, any other
+        direction the shots leave undetermined (named from the SVD), a pose the model cannot
+        reach, or too many outliers.
+    """
+    base = inputs.model()
+    try:
+        gamma = _gamma(base, shots)
+    except UnreachableError as exc:
+        raise EndEffectorError(f"end-effector fit: {exc}") from None
+    problems = _design_checks(shots, gamma)
+    if problems:
+        raise EndEffectorError("the tool sessions cannot determine groups 5 and 6:\n" + "\n".join(problems))
+
+    r_free = _residual_fn(inputs, shots, FREE, base)
+    x0 = np.array([base[n] for n in FREE])
+    try:
+        # plain least squares first: started millimetres away, a robust loss would see every
+        # shot as an outlier and take a wild first step
+        x_start = _fit(r_free, x0, "linear", 1.0)
+        x_robust = _fit(r_free, x_start, "soft_l1", 3 * MIN_SCALE)
+        res = r_free(x_robust).reshape(-1, 3)
+    except UnreachableError as exc:
+        raise EndEffectorError(f"end-effector fit: {exc}") from None
+    scale = max(MIN_SCALE, 1.4826 * float(np.median(np.abs(res))))
+    d2 = np.sum(res**2, axis=1)
+    bad = d2 / scale**2 > OUTLIER_CHI2
+    if bad.sum() > MAX_OUTLIER_SHARE * len(shots):
+        raise EndEffectorError(_outlier_message(shots, d2, scale, bad))
+    inliers = shots.subset(~bad)
+    r_in = _residual_fn(inputs, inliers, FREE, base)
+    x = _fit(r_in, x_robust, "linear", 1.0)
+    held = base.replace(**dict(zip(FREE, map(float, x))))
+    svd, reduced, null = _identifiability(inputs, inliers, held)
+
+    if refine:
+        solution = _refine(inputs, inliers, x)
+    else:
+        solution = _held_solution(inputs, inliers, x, r_in)
+    residuals = _residual_table(solution.model, solution.T_0_L, shots, gamma, bad)
+    rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
+    values = {n: solution.model[n] for n in PARAMS}
+    return EndEffectorFit(values, solution.cov, solution.cov_noise, svd, reduced, null, residuals, rms,
+                          solution.sigma, scale, tuple(dict.fromkeys(shots.session)), solution.refined,
+                          solution.refined_cov, inputs.direct_values(), inputs.direct_std())
+
+
+@dataclass(frozen=True)
+class _Solution:
+    model: Model  # every parameter at the solution
+    T_0_L: Array  # the tracker in Φ_0 at the solution
+    cov: Array  # (f, f) over FREE
+    cov_noise: Array
+    sigma: float  # σ per coordinate of a tool shot, a posteriori (mm)
+    refined: dict[str, float]  # groups 1–4 as refined (empty when held)
+    refined_cov: Array  # over DIRECT_NAMES + FREE (empty when held)
+
+
+def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> _Solution:
+    """Groups 1–4 held: the shots' noise plus groups 1–4's covariance through the fit."""
+    model = inputs.model().replace(**dict(zip(FREE, map(float, x))))
+    J = _jac(r_in, x)
+    res_in = r_in(x)
+    sigma2 = float(res_in @ res_in / max(len(res_in) - len(FREE), 1))
+    N_inv = np.linalg.inv(J.T @ J)
+    A = N_inv @ J.T  # δx = −A δr
+    J_u = _input_jacobian(inputs, inliers, model)
+    cov_noise = sigma2 * N_inv
+    cov = cov_noise + A @ J_u @ inputs.cov @ J_u.T @ A.T
+    return _Solution(model, inputs.T_0_L(), cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
+
+
+def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solution:
+    """Groups 1–6 together: the tool shots, and groups 1–4's direct estimate as a prior.
+
+    u is written as u0 + S ξ with S S^T = C_u (over the directions C_u does not rule out),
+    so that the prior is ξ ~ N(0, I) and every unknown is well scaled. The shots are weighted
+    by their a-posteriori σ, re-estimated from the refined fit's residuals (twice; the
+    degrees of freedom are the tool rows' share of the hat matrix).
+    """
+    lam, V = np.linalg.eigh(inputs.cov)
+    keep = lam > 1e-12 * lam.max()
+    S = V[:, keep] * np.sqrt(lam[keep])
+    k = int(keep.sum())
+    own = {n: inputs.nominal[n] for n in PARAMS}
+
+    def unpack(z: Array) -> tuple[Array, Model]:
+        u = inputs.u + S @ z[:k]
+        model = inputs.model(u).replace(**own).replace(**dict(zip(FREE, map(float, z[k:]))))
+        return u, model
+
+    def tool_residuals(z: Array) -> Array:
+        u, model = unpack(z)
+        return (apply(inputs.T_0_L(u), inliers.p_L) - predict_0(model, inliers)).ravel()
+
+    z = np.concatenate([np.zeros(k), x_held])
+    r_held = tool_residuals(z)
+    sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(len(r_held) - len(FREE), 1))))
+    for _ in range(2):
+        def whitened(zz: Array, s: float = sigma) -> Array:
+            return np.concatenate([tool_residuals(zz) / s, zz[:k]])
+
+        z = _fit(whitened, z, "linear", 1.0)
+        J = _jac(whitened, z)
+        cov_z = np.linalg.inv(J.T @ J)
+        n_tool = len(r_held)
+        hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
+        r_tool = tool_residuals(z)
+        sigma = max(MIN_SCALE, float(np.sqrt(r_tool @ r_tool / max(n_tool - hat, 1.0))))
+    whitened_final = lambda zz: np.concatenate([tool_residuals(zz) / sigma, zz[:k]])  # noqa: E731
+    J = _jac(whitened_final, z)
+    cov_z = np.linalg.inv(J.T @ J)
+    u, model = unpack(z)
+    cov_x = cov_z[k:, k:]
+    # what the shots alone would leave: the same fit without the prior's rows, groups 1–4 held
+    J_x = J[: len(r_held), k:] * sigma
+    cov_noise = sigma**2 * np.linalg.inv(J_x.T @ J_x)
+    # groups 1–4 and 5–6 together, so that their correlations stay (the prediction needs them)
+    def estimated(b: Sequence[Array]) -> Array:
+        m = unpack(b[0])[1]
+        return np.array([m[n] for n in (*DIRECT_NAMES, *FREE)])
+
+    G = jacobian(estimated, [z], 0, 1e-6)
+    refined_cov = G @ cov_z @ G.T
+    refined = {n: model[n] for n in DIRECT_NAMES}
+    return _Solution(model, inputs.T_0_L(u), cov_x, cov_noise, sigma, refined, refined_cov)
+
+
+def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> tuple[SVDReport, SVDReport, Array]:
+    """SVD over all of groups 5 and 6, the convention's check, and the SVD over the free ones."""
+    r_all = _residual_fn(inputs, shots, PARAMS, fitted)
+    J_all = _jac(r_all, np.array([fitted[n] for n in PARAMS]))
+    svd = scaled_svd(J_all, PARAMS)
+    reduced = scaled_svd(J_all[:, [PARAMS.index(n) for n in FREE]], FREE)
+    if reduced.condition > MAX_CONDITION or reduced.null_mask().any():
+        weakest = describe(reduced.directions[-1], FREE)
+        raise EndEffectorError(
+            f"the tool sessions cannot determine groups 5 and 6: the combination {weakest} is (almost) not seen "
+            f"(condition number {reduced.condition:.3g} > {MAX_CONDITION:g}); vary the wrist roll, the position "
+            "and the direction of the q1 moves more widely (the reference design: about 80 poses over the working "
+            "volume, γ 140°–220°, random order)")
+    try:
+        null = null_basis(svd, list(CONVENTION), NULL_TOL)
+    except ValueError as exc:
+        raise EndEffectorError(f"end-effector fit: the shots' null directions do not match the convention: {exc}") \
+            from None
+    return svd, reduced, null
+
+
+def _input_jacobian(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> Array:
+    """∂r/∂u (3n, len(u)): how the residuals move with groups 1–4 (the fitted 5 and 6 held)."""
+    own = {n: fitted[n] for n in PARAMS}
+
+    def r(b: Sequence[Array]) -> Array:
+        model = inputs.model(b[0]).replace(**own)
+        return (apply(inputs.T_0_L(b[0]), shots.p_L) - predict_0(model, shots)).ravel()
+
+    return jacobian(r, [inputs.u], 0, 1e-6)
+
+
+def _residual_table(model: Model, T_0_L: Array, shots: ToolShots, gamma: Array,
+                    outlier: NDArray[np.bool_]) -> pd.DataFrame:
+    """Per shot, in Φ_W: measured, predicted, residual (measured − predicted)."""
+    measured = to_world(model, apply(T_0_L, shots.p_L))
+    predicted = to_world(model, predict_0(model, shots))
+    d = measured - predicted
+    return pd.DataFrame({
+        "session": shots.session.astype(str), "pose": shots.pose, "line": shots.line,
+        "x": measured[:, 0], "y": measured[:, 1], "z": measured[:, 2],
+        "px": predicted[:, 0], "py": predicted[:, 1], "pz": predicted[:, 2],
+        "rx": d[:, 0], "ry": d[:, 1], "rz": d[:, 2], "r": np.linalg.norm(d, axis=1),
+        "s": shots.s, "gamma": gamma, "q1": shots.q[:, 0], "outlier": outlier,
+    })

@@ -1,0 +1,19 @@
+# Groups 5 and 6: the tool, the carriage and the guide's backlash, fitted to the tool SMR's
+# shots of every tool/ session with groups 1–4 held at their direct values. Only campaigns
+# with a tool/ session have this job; without one, groups 5 and 6 stay nominal.
+
+
+rule endeffector:
+    input:
+        unpack(endeffector_inputs),
+    output:
+        **endeffector_paths("{c}"),
+    params:
+        code=CODE,
+        tool_target=lambda w: campaign(w).config["targets"]["tool"],
+    log:
+        "logs/{c}/endeffector.log",
+    conda:
+        "../envs/calib.yaml"
+    script:
+        "../scripts/endeffector.py"
