@@ -427,11 +427,6 @@ def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence
     return written
 
 
-#: why groups 5 and 6 stay nominal in a campaign without end-effector sessions
-NO_TOOL_SESSION = ("nominal: the campaign has no tool/ session, which the end-effector identification of groups "
-                   "5 and 6 needs")
-
-
 @_stage("model")
 def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, out_parameters: PathLike, *,
           nominal: PathLike) -> tuple[Path, Path]:
@@ -441,16 +436,15 @@ def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, 
     end-effector stage's parameter table; without it groups 5 and 6 stay nominal.
     """
     from calib.identify import calibrated_model, parameter_table, world_parameters
+    from calib.identify.parameters import WHY_NO_TOOL
     from calib.model import dump_model
-    from calib.params import END_EFFECTOR_GROUPS
 
     nominal_model = _load_model(nominal)
     tables = [world_parameters(_read_world(world), nominal_model)]
     direct = [p for p in parameters if Path(p).parent.name != "endeffector"]
     tables += [artifact.read_table(p) for p in direct]
     refined = [artifact.read_table(p) for p in parameters if Path(p).parent.name == "endeffector"]
-    why = {} if refined else {g: NO_TOOL_SESSION for g in END_EFFECTOR_GROUPS}
-    table = parameter_table(nominal_model, tables, why, refined[0] if refined else None)
+    table = parameter_table(nominal_model, tables, {} if refined else WHY_NO_TOOL, refined[0] if refined else None)
     calibrated = calibrated_model(nominal_model, table)
     inputs = [world, *parameters, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})

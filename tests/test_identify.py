@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from calib.identify import identify
-from calib.params import names_in_group
+from calib.params import NAMES, names_in_group
 from conftest import SEEDS, Simulated, simulated_seed
 
 DISTAL = {"l_12", "l_14", "l_22", "l_24"}
@@ -42,15 +42,23 @@ def test_every_group_1_to_4_parameter_is_identified(fixture_result: Simulated) -
     ident = t[t["group"] < 5]
     assert len(ident) == 26
     assert (ident["std"] > 0).all() and np.isfinite(ident["std"]).all()
-    group5 = t[t["group"] == 5]
-    assert (group5["identified"] == group5["nominal"]).all()
-    assert group5["std"].isna().all()
     assert list(t["parameter"][:6]) == names_in_group(1)
+    assert list(t["parameter"]) == list(NAMES) and len(t) == 37  # groups 5 and 6: tests/test_endeffector.py
+
+
+@pytest.mark.parametrize("seed", SEEDS[:5])
+def test_direct_values_within_tolerance(seed: int, campaigns_dir: str) -> None:
+    """The direct method alone (before the end-effector refinement) meets the tolerances too."""
+    t = simulated_seed(seed, campaigns_dir).direct_errors()
+    t["tol"] = [tolerance(p, u) for p, u in zip(t["parameter"], t["unit"])]
+    bad = t[t["error"].abs() > t["tol"]]
+    assert bad.empty, f"outside tolerance:\n{bad.to_string()}"
 
 
 def test_uncertainties_are_honest(campaigns_dir: str) -> None:
-    """Over 20 campaigns the share of |error| > 2σ lies in [1 %, 12 %] (4.6 % if Gaussian)."""
-    errors = pd.concat([simulated_seed(s, campaigns_dir).errors() for s in SEEDS])
+    """Over 20 campaigns the share of |error| > 2σ of the direct method lies in [1 %, 12 %]
+    (4.6 % if Gaussian)."""
+    errors = pd.concat([simulated_seed(s, campaigns_dir).direct_errors() for s in SEEDS])
     share = float((errors["z"].abs() > 2).mean())
     rms_z = errors.groupby("parameter")["z"].apply(lambda z: float(np.sqrt(np.mean(z**2))))
     print(f"share beyond 2σ: {share:.3f} of {len(errors)}\n{rms_z.round(2).to_string()}")
@@ -115,11 +123,11 @@ def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
     sessions = dict(c.sessions)
     for key, s in extra.items():
         sessions[key] = s.tracker.merge(s.robot, on="pose")
-    more = identify(sessions, c.config, c.nominal, c.smr_radius)
+    more = identify(sessions, c.config, c.nominal, c.smr_radius, refine=False)
     est = more.joints["m1"].estimates
     assert set(est[est["joint"] == "E1"]["session"]) == {"links/m1", "links/m1_b"}
     assert (more.joints["m2"].estimates["session"] == "joints/m2_q4_b").sum() == 6
-    before = fixture_result.ident.parameters.set_index("parameter")
+    before = identify(c.sessions, c.config, c.nominal, c.smr_radius, refine=False).parameters.set_index("parameter")
     after = more.parameters.set_index("parameter")
     for name in ("l_12", "l_14", "l_24", "dq4"):
         assert after.loc[name, "std"] < before.loc[name, "std"]

@@ -9,6 +9,7 @@ import pytest
 
 from calib.identify import AxisError, JointError, WorldError, identify, joint_points
 from calib.identify.axes import link_axes, sweep_axes
+from calib.identify.endeffector import COMBINATIONS
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.scenario import DEFAULT_NESTS, DEFAULT_TARGETS, TrackerNoise
 
@@ -18,12 +19,13 @@ HOME = (0.0, -20.0, -45.0, -20.0, -45.0, 0.0)
 
 
 def _sessions(truth, nominal, **overrides) -> dict[str, pd.DataFrame]:
-    sc = make_scenario(truth, 11, **overrides)
+    """Session tables straight from the simulator (what the reader would give, without reference shots)."""
+    sc = make_scenario(truth, 11, reference_shots=False, **overrides)
     out = {}
     for s in simulate_campaign(sc, nominal, iso_sessions=0):
         df = s.tracker.merge(s.robot, on="pose") if s.robot is not None else s.tracker.assign(
             **{f"q{k}": np.nan for k in range(1, 7)})
-        out[s.key] = df
+        out[s.key] = df.assign(line=np.arange(len(df)) + 2)
     return out
 
 
@@ -34,14 +36,23 @@ def quiet(nominal):
     return truth, sessions
 
 
-def test_noise_free_campaign_recovers_the_truth(quiet, nominal) -> None:
+@pytest.mark.parametrize("refine", [True, False])
+def test_noise_free_campaign_recovers_the_truth(quiet, nominal, refine: bool) -> None:
     truth, sessions = quiet
-    ident = identify(sessions, CONFIG, nominal, 38.1 / 2)
+    ident = identify(sessions, CONFIG, nominal, 38.1 / 2, refine=refine)
     t = ident.parameters[ident.parameters["group"] < 5]
     err = (t["identified"] - [truth[n] for n in t["parameter"]]).abs()
     print(pd.DataFrame({"parameter": t["parameter"], "error": err}).to_string())
     assert err.max() < 2e-5
-    assert (t["std"] < 1e-4).all()
+    assert (t["std"] < 1e-4).all() or refine  # the refinement weights the shots by a floor of 3 µm
+    # groups 5 and 6: the observable combinations and the backlash
+    fit = ident.end_effector
+    combinations = fit.combinations()
+    true = [sum(c * truth[n] for n, c in COMBINATIONS[k].items()) for k in combinations["combination"]]
+    errors = (combinations["value"] - true).abs()
+    print(combinations.assign(error=errors).to_string())
+    assert errors.max() < 1e-5
+    assert abs(ident.calibrated["b_q1"] - truth["b_q1"]) < 1e-5
 
 
 def test_short_arc_is_refused_with_names(quiet) -> None:

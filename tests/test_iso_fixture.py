@@ -21,7 +21,7 @@ def test_calibration_improves_apa_twentyfold(fixture_result: Simulated) -> None:
         print("\nISO 9283 after calibration (iso/calibrated), mm\n", after.round(3).to_string(index=False))
     b, a = summary(before), summary(after)
     print(f"\nmax APA {b['max_APA']:.3f} -> {a['max_APA']:.3f} mm; max RPA {b['max_RPA']:.3f} -> {a['max_RPA']:.3f} mm")
-    assert a["max_APA"] < 1.0
+    assert a["max_APA"] < 0.03 and a["max_RPA"] < 0.03
     assert b["max_APA"] >= 20 * a["max_APA"]
     # MODEL.md: with Table 4's identified column as the truth, APA before is about 25–41 mm
     assert 20.0 < b["max_APA"] < 45.0
@@ -30,9 +30,11 @@ def test_calibration_improves_apa_twentyfold(fixture_result: Simulated) -> None:
 
 
 def test_repeatability_matches_the_simulated_noise(fixture_result: Simulated) -> None:
-    """RP reflects tracker noise and backlash only, equal before and after calibration."""
+    """RP reflects tracker noise and backlash only; compensating the backlash shrinks P1's x spread."""
     before, after = _metrics(fixture_result, "nominal"), _metrics(fixture_result, "calibrated")
-    # P1 is approached from both x directions, so the 76 μm backlash spreads it in x
-    assert 0.04 < after.loc[0, "RPx"] < 0.09
-    assert (after["RP"].iloc[1:] < 0.06).all()
-    assert np.allclose(before["RP"], after["RP"], atol=0.03)
+    # P1 is approached from both x directions, so before compensation the 76 μm backlash spreads it in x
+    assert 0.04 < before.loc[0, "RPx"] < 0.09
+    # with the compensated program the carriage lands on the same spot from either side
+    assert after.loc[0, "RPx"] < 0.6 * before.loc[0, "RPx"]
+    assert (after["RP"] < 0.05).all()
+    assert np.allclose(before["RP"].iloc[1:], after["RP"].iloc[1:], atol=0.02)

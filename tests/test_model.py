@@ -32,7 +32,7 @@ def nominal_dict() -> dict:
 
 def test_load_nominal_values(nominal: Model) -> None:
     v = nominal.values
-    assert len(v) == 36
+    assert len(v) == 37
     assert nominal.robot == "MedRUE"
     assert (v["x_W"], v["y_W"], v["z_W"]) == (-110.0, -136.0, 30.0)
     assert (v["gamma_W"], v["beta_W"], v["alpha_W"]) == (0.0, 0.0, 0.0)
@@ -43,6 +43,7 @@ def test_load_nominal_values(nominal: Model) -> None:
     assert (v["d_e1"], v["d_f1"], v["d_e2"], v["d_f2"]) == (0.0, 60.0, 250.0, 190.0)
     assert v["d_fw"] == 65.0
     assert (v["smr_x"], v["smr_y"], v["smr_z"]) == (0.0, 0.0, 60.0)
+    assert v["b_q1"] == 0.0
     assert dict(nominal.home) == {"q1": 0.0, "q2": -20.0, "q3": -45.0, "q4": -20.0, "q5": -45.0, "q6": 0.0}
     assert nominal.home_vector() == [0.0, -20.0, -45.0, -20.0, -45.0, 0.0]
     assert nominal["l_11"] == 400.0
@@ -101,8 +102,9 @@ _finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
 @settings(max_examples=200, deadline=None)
-@given(values=st.lists(_finite, min_size=36, max_size=36), home=st.lists(_finite, min_size=6, max_size=6))
+@given(values=st.lists(_finite, min_size=37, max_size=37), home=st.lists(_finite, min_size=6, max_size=6))
 def test_dump_load_round_trip_any_floats(values: list[float], home: list[float]) -> None:
+    values[NAMES.index("b_q1")] = abs(values[NAMES.index("b_q1")])  # a lost motion is ≥ 0
     model = Model(dict(zip(NAMES, values)), dict(zip(JOINTS, home)))
     _assert_same(model, Model.from_dict(yaml.safe_load(dump_model(model))))
 
@@ -224,6 +226,7 @@ MODEL_MD_GROUPS = {
     3: "y_O1 z_O1 y_O2 z_O2 theta_1 theta_2",
     4: "l_10 l_11 l_12 l_13 l_14 l_20 l_21 l_22 l_23 l_24",
     5: "d_e1 d_e2 d_f1 d_f2 d_fw dq1 dq6 smr_x smr_y smr_z",
+    6: "b_q1",
 }
 DEG = {"gamma_W", "beta_W", "alpha_W", "dq2", "dq3", "dq4", "dq5", "theta_1", "theta_2", "dq6"}
 PATHS = {  # MODEL.md's "Mapping" paragraph
@@ -239,21 +242,40 @@ PATHS = {  # MODEL.md's "Mapping" paragraph
     **{f"d_f{i}": ("mechanisms", f"m{i}", "d_f") for i in (1, 2)},
     "dq1": ("tool", "q1_offset"), "dq6": ("tool", "q6_offset"), "d_fw": ("tool", "d_fw"),
     "smr_x": ("tool", "smr", 0), "smr_y": ("tool", "smr", 1), "smr_z": ("tool", "smr", 2),
+    "b_q1": ("tool", "q1_backlash"),
 }
 
 
 def test_flat_table_matches_model_md() -> None:
-    assert len(PARAMETERS) == len(NAMES) == len(set(NAMES)) == 36
+    assert len(PARAMETERS) == len(NAMES) == len(set(NAMES)) == 37
     assert set(GROUP_NAMES) == set(MODEL_MD_GROUPS)
     for group, names in MODEL_MD_GROUPS.items():
         assert set(names_in_group(group)) == set(names.split()), group
         assert len(names_in_group(group)) == len(names.split())
-    assert sum(len(n.split()) for n in MODEL_MD_GROUPS.values()) == 36
+    assert sum(len(n.split()) for n in MODEL_MD_GROUPS.values()) == 37
     for spec in PARAMETERS:
         assert BY_NAME[spec.name] is spec
         assert spec.unit == ("deg" if spec.name in DEG else "mm"), spec.name
         assert spec.path == PATHS[spec.name], spec.name
     assert set(PATHS) == set(NAMES)
+
+
+def test_a_model_without_backlash_still_loads(tmp_path: Path) -> None:
+    """Model files written before the backlash was modelled have no tool.q1_backlash: 0."""
+    old = tmp_path / "old.yaml"
+    old.write_text("".join(line for line in NOMINAL.read_text().splitlines(keepends=True) if "q1_backlash" not in line))
+    model = load_model(old)
+    assert model["b_q1"] == 0.0
+    assert model == load_model(NOMINAL)
+    assert "q1_backlash: 0.0" in dump_model(model)
+
+
+def test_negative_backlash_is_refused(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(NOMINAL.read_text().replace("q1_backlash: 0.0", "q1_backlash: -0.05"))
+    with pytest.raises(ModelError, match=r"bad.yaml: tool.q1_backlash is a lost motion and cannot be negative, "
+                                         r"got -0.05"):
+        load_model(bad)
 
 
 def test_the_repository_copy_is_the_spec_nominal() -> None:

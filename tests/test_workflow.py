@@ -125,11 +125,14 @@ def identify_copy(project: Path):
     return campaign, identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
 
 
-def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
-    """A second sweep of q4: the same poses, the tracker coordinates re-noised."""
+def renoised_copy(tracker: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
+    """A repeat of a session: the same poses (its log copied), the tracker coordinates re-noised.
+
+    ``tracker`` is ``<stem>.tracker.csv``; ``dest`` the new ``<stem>.tracker.csv``.
+    """
     rng = np.random.default_rng(seed)
     lines, header = [], None
-    for line in (src.with_suffix("").with_suffix(".tracker.csv")).read_text().splitlines():
+    for line in tracker.read_text().splitlines():
         if line.startswith("#") or not line.strip():
             lines.append(line)
         elif header is None:
@@ -141,8 +144,14 @@ def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) 
                 k = header.index(axis)
                 fields[k] = f"{float(fields[k]) + rng.normal(0.0, sigma):.4f}"
             lines.append(",".join(fields))
-    (dest / "m2_q4_b.tracker.csv").write_text("\n".join(lines) + "\n")
-    shutil.copy(src.parent / "m2_q4.robot.csv", dest / "m2_q4_b.robot.csv")
+    dest.write_text("\n".join(lines) + "\n")
+    robot = ".robot.csv"
+    shutil.copy(str(tracker).replace(".tracker.csv", robot), str(dest).replace(".tracker.csv", robot))
+
+
+def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
+    """A second sweep of q4 (``joints/m2_q4_b``)."""
+    renoised_copy(src.with_suffix("").with_suffix(".tracker.csv"), dest / "m2_q4_b.tracker.csv", seed, sigma)
 
 
 # --------------------------------------------------------------------------------------
@@ -175,7 +184,7 @@ def test_parameters_match_direct_identification(base):
     assert list(table.columns) == ["parameter", "group", "unit", "nominal", "identified", "std", "method"]
     expected = ident.parameters
     assert table["parameter"].tolist() == expected["parameter"].tolist()
-    assert len(table) == 36
+    assert len(table) == 37
     assert table["group"].tolist() == expected["group"].tolist()
     assert table["unit"].tolist() == expected["unit"].tolist()
     assert table["method"].tolist() == expected["method"].tolist()
@@ -235,7 +244,8 @@ def test_iso_tables_match_direct_assessment(base):
 
 def test_every_artifact_reads_back_with_its_provenance(base):
     files = sorted(results(base).rglob("*.parquet"))
-    assert len(files) == 11 + 1 + 12 + 4 + 6 + 1 + 1  # ingest, world, axes (+res), joints (+est), groups, params, iso
+    # ingest, world, axes (+res), joints (+est), groups, end-effector, params, iso
+    assert len(files) == 12 + 1 + 12 + 4 + 6 + 4 + 1 + 1
     for path in files:
         via_pandas = pd.read_parquet(path)
         via_arrow = pq.read_table(path)
@@ -259,7 +269,13 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     assert axes["params"]["min_arc_deg"] == 20.0 and axes["units"]["arc_deg"] == "deg"
     params = artifact.read_provenance(results(base) / "model" / "parameters.parquet")
     assert params["units"]["identified"] == "[unit]"
-    assert len(params["inputs"]) == 1 + 6 + 1  # world, 3 groups x 2 mechanisms, nominal model
+    assert len(params["inputs"]) == 1 + 6 + 1 + 1  # world, 3 groups x 2 mechanisms, end-effector, nominal model
+    ee = artifact.read_provenance(results(base) / "endeffector" / "parameters.parquet")
+    assert ee["stage"] == "endeffector" and ee["params"]["sessions"] == ["tool/ee1"]
+    assert f"results/{NAME}/ingest/tool/ee1.parquet" in ee["inputs"]
+    assert ee["units"]["identified"] == "[unit]" and ee["units"]["cov_b_q1"] == "[unit]*mm"
+    res = artifact.read_provenance(results(base) / "endeffector" / "residuals.parquet")
+    assert res["units"]["r"] == "mm" and res["units"]["gamma"] == "deg"
 
 
 def test_campaign_folder_is_only_read(base):
@@ -339,6 +355,7 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
         job("offsets", c=NAME, m="m2"): 1,
         job("assembly", c=NAME, m="m2"): 1,
         job("lengths", c=NAME, m="m2"): 1,
+        job("endeffector", c=NAME): 1,
         job("model", c=NAME): 1,
         job("iso_program", c=NAME): 1,
         job("report", c=NAME): 1,
@@ -356,16 +373,49 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
     table = artifact.read_table(results(work) / "model" / "parameters.parquet")
     np.testing.assert_allclose(table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float),
                                rtol=1e-12, atol=1e-12)
-    before = artifact.read_table(results(base) / "model" / "parameters.parquet").set_index("parameter")
-    after = table.set_index("parameter")
+    # the direct method's values: m1's and the world's untouched, m2's moved
+    ee = "endeffector/parameters.parquet"
+    before = artifact.read_table(results(base) / ee).set_index("parameter")
+    after = artifact.read_table(results(work) / ee).set_index("parameter")
     m1_or_world = ["x_W", "y_W", "z_W", "gamma_W", "beta_W", "alpha_W", "dq2", "dq3", "y_O1", "z_O1", "theta_1",
                    "l_10", "l_11", "l_12", "l_13", "l_14"]
-    pd.testing.assert_series_equal(after.loc[m1_or_world, "identified"], before.loc[m1_or_world, "identified"])
+    pd.testing.assert_series_equal(after.loc[m1_or_world, "direct"], before.loc[m1_or_world, "direct"])
     m2 = ["dq4", "dq5", "y_O2", "z_O2", "theta_2", "l_20", "l_21", "l_22", "l_23", "l_24"]
-    assert (after.loc[m2, "identified"] != before.loc[m2, "identified"]).any()
+    assert (after.loc[m2, "direct"] != before.loc[m2, "direct"]).any()
     # the extra sweep is one more estimate of A2 and B2 in the joints stage
     est = artifact.read_table(results(work) / "joints" / "m2.estimates.parquet")
     assert "joints/m2_q4_b" in set(est["session"])
+
+
+def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
+    tool = work / CAMPAIGN / "tool"
+    renoised_copy(tool / "ee1.tracker.csv", tool / "ee2.tracker.csv", seed=11)
+    jobs = planned(snakemake(work, "-n"))
+    assert jobs == Counter({
+        job("ingest", c=NAME, key="tool/ee2"): 1,
+        job("endeffector", c=NAME): 1,
+        job("model", c=NAME): 1,
+        job("iso_program", c=NAME): 1,
+        job("report", c=NAME): 1,
+        job("rerun", c=NAME): 1,
+        job("all"): 1,
+    })
+    ok(snakemake(work, "all_results"))
+    untouched = ["world.parquet", "iso/nominal.parquet", "joints/m1.parquet", "joints/m2.parquet",
+                 "lengths/m2.parquet", "ingest/tool/ee1.parquet"]
+    for name in untouched:
+        assert (results(work) / name).read_bytes() == (results(base) / name).read_bytes(), name
+    residuals = artifact.read_table(results(work) / "endeffector" / "residuals.parquet")
+    assert Counter(residuals["session"]) == Counter({"tool/ee1": 80, "tool/ee2": 80})
+    _, ident = identify_copy(work)
+    table = artifact.read_table(results(work) / "model" / "parameters.parquet")
+    np.testing.assert_allclose(table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float),
+                               rtol=0, atol=1e-9)
+    # twice the shots: the tool group's σ shrink
+    before = artifact.read_table(results(base) / "model" / "parameters.parquet").set_index("parameter")
+    after = table.set_index("parameter")
+    for name in ("d_f1", "smr_y", "dq6", "b_q1"):
+        assert after.loc[name, "std"] < before.loc[name, "std"], name
 
 
 # --------------------------------------------------------------------------------------
@@ -431,7 +481,7 @@ def test_every_campaign_under_raw_is_processed(work):
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: fixture", "name: other"))
     jobs = planned(snakemake(work, "-n", campaign=False))
     campaigns = Counter(dict(wc).get("c") for rule, wc in jobs.elements())
-    assert campaigns == Counter({"other": 31, None: 1})  # every stage of the new campaign, then `all`
+    assert campaigns == Counter({"other": 33, None: 1})  # every stage of the new campaign, then `all`
     assert planned(snakemake(work, "-n")) == Counter()  # the one-folder form still sees only the fixture
 
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: other", "name: fixture"))

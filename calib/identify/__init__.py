@@ -22,6 +22,7 @@ from calib.identify.endeffector import (
 from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
 from calib.identify.parameters import (
+    WHY_NO_TOOL,
     assembly,
     calibrated_model,
     joint_offsets,
@@ -82,11 +83,11 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
         jp = joint_points(world, ests, nominal, mech, max_chi2)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
-    tool = {k: df for k, df in sessions.items() if len(df) and (df["kind"] == "tool").all()}
+    tool = {k: df for k, df in sessions.items() if k.startswith("tool/")}
     fit, refined = None, None
     if tool:
         shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
         fit = identify_end_effector(direct_inputs(world, joints, nominal), shots, refine)
         refined = fit.parameter_rows(nominal)
-    table = parameter_table(nominal, tables, refined=refined)
+    table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
     return Identification(world, axes, joints, table, calibrated_model(nominal, table), fit)

@@ -13,10 +13,13 @@ from calib.identify.propagate import propagate
 from calib.identify.world import WORLD_PARAMS, WorldFrame
 from calib.kinematics import PROXIMAL, angle_of, wrap_deg
 from calib.model import Model
-from calib.params import BY_NAME, NAMES, GROUP_NAMES
+from calib.params import BY_NAME, END_EFFECTOR_GROUPS, GROUP_NAMES, NAMES
 
 Array = NDArray[np.float64]
 COLUMNS = ["parameter", "group", "unit", "nominal", "identified", "std", "method"]
+#: why groups 5 and 6 stay nominal in a campaign without end-effector sessions
+WHY_NO_TOOL = dict.fromkeys(END_EFFECTOR_GROUPS, "nominal: the campaign has no tool/ session, which the "
+                            "end-effector identification of groups 5 and 6 needs")
 
 
 def _angle(v: Array) -> float:
