@@ -11,13 +11,17 @@ of raw/fixture *without* iso/calibrated in a temporary folder, then times three 
 - partial: after copying iso/calibrated/ in (its ingest, its ISO assessment, the report
            and the recording re-run; nothing else).
 
-Prints every sample and the median of each.
+Prints every sample and the median of each, then the time of each stage in the cold runs,
+side by side, as the stages log it ("stage <name> done in <t> s": the work inside the job,
+without the interpreter start-up), with the end-effector stage's target of 2 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -29,6 +33,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
 PROJECT_FILES = ("Snakefile", "workflow", "config", "calib")
+#: targets per stage (s, inside the job), where there is one
+STAGE_TARGETS = {"endeffector": 2.0}
+_DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s")
+
+
+def stage_times(project: Path) -> dict[str, list[float]]:
+    """Per stage, the time of each of its jobs, from the jobs' logs."""
+    out: dict[str, list[float]] = collections.defaultdict(list)
+    for log in (project / "logs").rglob("*.log"):
+        for name, seconds in _DONE.findall(log.read_text(encoding="utf-8", errors="replace")):
+            out[name].append(float(seconds))
+    return dict(out)
 
 
 def make_project(dest: Path) -> Path:
@@ -60,11 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     samples: dict[str, list[float]] = {"cold": [], "no-op": [], "partial": []}
+    stages: dict[str, list[float]] = collections.defaultdict(list)
     tmp = Path(tempfile.mkdtemp(prefix="medrue-bench-"))
     try:
         for i in range(args.repeats):
             project = make_project(tmp / f"run{i}")
             samples["cold"].append(timed_run(project, args.cores))
+            for name, values in stage_times(project).items():
+                stages[name].extend(values)
             samples["no-op"].append(timed_run(project, args.cores))
             shutil.copytree(FIXTURE / "iso" / "calibrated", project / "raw" / "fixture" / "iso" / "calibrated")
             samples["partial"].append(timed_run(project, args.cores))
@@ -80,6 +99,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'run':<10}{'median':>9}{'min':>9}{'max':>9}")
     for kind, values in samples.items():
         print(f"{kind:<10}{statistics.median(values):>9.2f}{min(values):>9.2f}{max(values):>9.2f}")
+
+    print(f"\nstages of the cold runs (inside the job, s; {args.repeats} repeats)")
+    print(f"{'stage':<13}{'jobs':>6}{'median':>9}{'max':>9}{'target':>9}")
+    for name, values in sorted(stages.items(), key=lambda kv: -max(kv[1])):
+        target = f"≤ {STAGE_TARGETS[name]:g}" if name in STAGE_TARGETS else ""
+        flag = "  over target" if name in STAGE_TARGETS and max(values) > STAGE_TARGETS[name] else ""
+        print(f"{name:<13}{len(values) // args.repeats:>6}{statistics.median(values):>9.2f}{max(values):>9.2f}"
+              f"{target:>9}{flag}")
     return 0
 
 

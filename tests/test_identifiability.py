@@ -59,3 +59,11 @@ def test_column_scaling_makes_units_irrelevant() -> None:
 def test_shape_is_checked() -> None:
     with pytest.raises(ValueError, match=r"J must be \(m, 2\) for 2 names, got shape \(4, 3\)"):
         scaled_svd(np.zeros((4, 3)), ["a", "b"])
+
+
+def test_outlier_threshold_is_the_chi2_quantile() -> None:
+    from scipy import stats
+
+    from calib.identify.endeffector import OUTLIER_CHI2
+
+    assert OUTLIER_CHI2 == pytest.approx(stats.chi2.isf(1e-4, 3), abs=1e-6)

@@ -8,12 +8,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 from test_report import EVIL, evil_campaign, write_results
 
 import calib.report.recording as recording_module
+from calib.campaign import pose_rows
 from calib.kinematics import forward, to_world
 from calib.report.recording import entity, read_entities, write_recording
 from calib.rotations import apply
@@ -121,8 +123,11 @@ def test_shots_are_in_the_world_frame(recording, fixture_result):
     df = c.sessions["iso/calibrated/s01"]
     (logged,) = rows(recording, "/world/tracker/iso/calibrated/s01", "Points3D:positions")
     expected = apply(ident.world.T_W_L, df[["x", "y", "z"]].to_numpy(float))
-    np.testing.assert_allclose(logged, expected, atol=1e-3)  # float32 in the file
+    np.testing.assert_allclose(logged, expected, atol=1e-3)  # float32 in the file, reference shots too
     # in Φ_W the calibrated robot lands within a millimetre of the commanded points
+    at_pose = ~df["reference"].to_numpy(bool)
+    df = pose_rows(df)
+    logged, expected = logged[at_pose], expected[at_pose]
     assert np.max(np.linalg.norm(logged - df[["cmd_x", "cmd_y", "cmd_z"]].to_numpy(float), axis=1)) < 1.5
     shots = np.concatenate(rows(recording, "/world/iso/calibrated/shot", "Points3D:positions"))
     np.testing.assert_allclose(shots, expected[np.argsort(df["pose"].to_numpy(), kind="stable")], atol=1e-3)
@@ -189,3 +194,51 @@ def test_positions_column_type(recording):
     chunk = next(c for c in RrdReader(recording).store().stream().to_chunks() if c.entity_path == "/world/iso/commanded")
     col = chunk.to_record_batch().column("Points3D:positions")
     assert isinstance(col.type, (pa.ListType, pa.LargeListType))
+
+
+def test_tool_shots_and_their_scaled_residuals(recording, entities, fixture_result):
+    resid = fixture_result.ident.end_effector.residuals
+    assert len(resid) == 80 and not resid["outlier"].any()
+    assert entities["/world/tool/shots"]["static"] and entities["/world/tool/shots"]["positions"] == 80
+    assert "/world/tool/outliers" not in entities  # none in the fixture
+    (shots,) = rows(recording, "/world/tool/shots", "Points3D:positions")
+    np.testing.assert_allclose(shots, resid[["x", "y", "z"]].to_numpy(float), atol=1e-3)
+    path = f"/world/tool/residuals_x{recording_module.RESIDUAL_SCALE}"
+    assert recording_module.RESIDUAL_SCALE == 1000 and path in entities
+    (origins,) = rows(recording, path, "Arrows3D:origins")
+    (vectors,) = rows(recording, path, "Arrows3D:vectors")
+    assert len(origins) == len(vectors) == 80
+    np.testing.assert_allclose(origins, resid[["px", "py", "pz"]].to_numpy(float), atol=1e-3)
+    np.testing.assert_allclose(vectors, 1000 * resid[["rx", "ry", "rz"]].to_numpy(float), rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(origins + vectors / 1000, shots, atol=1e-3)  # from predicted to measured
+    text = next(c for c in RrdReader(recording).store().stream().to_chunks() if c.entity_path == "/campaign")
+    facts = text.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+    assert "End-effector fit: 80 tool shots of tool/ee1, 0 outlier(s) left out" in facts
+    assert "world/tool/residuals_x1000: residual arrows, predicted -> measured, drawn x1000" in facts
+    assert "tool/ee1: 92 shots, 80 poses, 12 reference shots" in facts
+
+
+def test_tool_outliers_in_their_own_colour(tmp_path, fixture_result):
+    inputs = write_results(fixture_result, tmp_path / "results", models=("nominal",))
+    path = next(p for p in inputs["endeffector"] if p.stem == "residuals")
+    resid = pd.read_parquet(path)
+    bad = [3, 40, 77]
+    resid.loc[bad, "outlier"] = True
+    resid.to_parquet(path)
+    out = tmp_path / "out" / "campaign.rrd"
+    write_recording(out, fixture_result.campaign.root, inputs)
+    e = read_entities(out)
+    assert e["/world/tool/shots"]["positions"] == 77 and e["/world/tool/outliers"]["positions"] == 3
+    (outliers,) = rows(out, "/world/tool/outliers", "Points3D:positions")
+    np.testing.assert_allclose(outliers, resid.loc[bad, ["x", "y", "z"]].to_numpy(float), atol=1e-3)
+    (vectors,) = rows(out, f"/world/tool/residuals_x{recording_module.RESIDUAL_SCALE}", "Arrows3D:vectors")
+    assert len(vectors) == 77  # an outlier's residual is not drawn (it may be metres long once scaled)
+    chunk = next(c for c in RrdReader(out).store().stream().to_chunks() if c.entity_path == "/world/tool/outliers")
+    colours = chunk.to_record_batch().column("Points3D:colors").to_pylist()[0]
+    shots = next(c for c in RrdReader(out).store().stream().to_chunks() if c.entity_path == "/world/tool/shots")
+    assert colours != shots.to_record_batch().column("Points3D:colors").to_pylist()[0]
+    cli = rerun_cli()
+    if cli is not None:
+        done = subprocess.run([cli, "rrd", "verify", str(out)], check=False, capture_output=True, text=True,
+                              timeout=120, stdin=subprocess.DEVNULL)
+        assert done.returncode == 0, done.stdout + done.stderr

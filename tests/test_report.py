@@ -6,6 +6,7 @@ import base64
 import json
 import re
 import shutil
+from html import unescape
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import pytest
 import yaml
 
 from calib.assess import assess, iso_shots_world
+from calib.campaign import pose_rows
 from calib.iso9283 import vap_p1
 from calib.model import save_model
 from calib.report import CampaignResults, load_results
@@ -27,7 +29,7 @@ from calib.report.html import (
     write_report,
 )
 
-KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model")
+KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector")
 EVIL = "<script>alert(1)</script>"
 EVIL_NEST = "<script>alert(2)</script>"
 
@@ -56,6 +58,11 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
         put(jp.to_table(), f"joints/{m}.parquet", "joints")
         put(jp.estimates, f"joints/{m}.estimates.parquet", "estimates")
     put(ident.parameters, "model/parameters.parquet", "parameters")
+    fit = ident.end_effector
+    if fit is not None:  # the end-effector stage's four tables, as calib.stages.endeffector writes them
+        for kind, table in (("parameters", fit.parameter_rows(c.nominal)), ("residuals", fit.residuals),
+                            ("identifiability", fit.identifiability_table()), ("combinations", fit.combinations())):
+            put(table.reset_index(drop=True), f"endeffector/{kind}.parquet", "endeffector")
     for model in models:
         sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
         put(assess(ident.world, sessions, model), f"iso/{model}.parquet", "iso")
@@ -132,8 +139,9 @@ def test_one_self_contained_file_that_loads_nothing(report):
     assert [p.name for p in path.parent.iterdir()] == ["report.html"]  # no temporary file left
     # plotly.js inlined exactly once; one drawing script per figure; no MathJax
     assert text.count("* plotly.js v") == 1
-    assert text.count("Plotly.newPlot(") == 10  # 6 residual plots, 2 P1 plots, the bars, the box
-    assert text.count('"showSendToCloud": false') == 10  # no "Share chart" upload button
+    # 6 circle-fit residual plots, the tool fit's residuals, 2 P1 plots, the bars, the box
+    assert text.count("Plotly.newPlot(") == 11
+    assert text.count('"showSendToCloud": false') == 11  # no "Share chart" upload button
     assert not re.search(r"<script\b[^>]*\bsrc\s*=", text, flags=re.IGNORECASE)
     assert not re.search(r"<link\b", text, flags=re.IGNORECASE)
     outside = _without_scripts(text)
@@ -160,8 +168,11 @@ def test_campaign_facts_and_sessions(report, fixture_result):
     rows = {cells[0]: cells for cells in map(_cells, _rows(text, "session-row"))}
     assert set(rows) == set(c.sessions)
     for key, df in c.sessions.items():
-        assert rows[key][2:5] == [str(len(df)), str(df["pose"].nunique()), str(df["target"].nunique())]
-    assert rows["joints/m2_q4"][1:4] == ["sweep", "396", "66"]
+        at_poses = pose_rows(df)  # reference shots (pose -1) are not a pose
+        assert rows[key][2:6] == [str(len(df)), str(at_poses["pose"].nunique()), str(at_poses["target"].nunique()),
+                                  str(len(df) - len(at_poses))]
+    assert rows["joints/m2_q4"][1:6] == ["sweep", "408", "66", "6", "12"]
+    assert rows["tool/ee1"][1:6] == ["tool", "92", "80", "1", "12"]
 
 
 def test_dates_with_utc_offsets_and_missing_times():
@@ -177,20 +188,56 @@ def test_dates_with_utc_offsets_and_missing_times():
 def test_parameter_table_like_table_4(report, fixture_result):
     _, text = report
     p = fixture_result.ident.parameters.set_index("parameter")
+    direct = fixture_result.ident.end_effector.direct
+    direct_std = fixture_result.ident.end_effector.direct_std
+    head = _cells(re.search(r'<table class="parameters">.*?</thead>', text, flags=re.DOTALL).group(0))
+    assert head == ["Parameter", "Unit", "Nominal", "Direct ± u", "Calibrated ± u", "Calibrated − nominal",
+                    "Calibrated − direct", "Method"]
     rows = {cells[0]: cells for cells in map(_cells, _rows(text, "param-row"))}
-    assert len(rows) == 36
+    assert len(rows) == 37
     l21 = p.loc["l_21"]
-    assert rows["l_21"] == ["l_21", "mm", f"{l21.nominal:.3f}", f"{l21.identified:.3f} ± {l21['std']:.3f}",
-                            f"{l21.identified - l21.nominal:+.3f}", "|A2B2| ⟂ joint axes"]
-    assert rows["l_21"][3] == "400.402 ± 0.002"  # the fixture's value, as shown
+    # groups 1–4 refined: the direct value beside the refined one; the shared method is in the group's header
+    assert rows["l_21"] == ["l_21", "mm", f"{l21.nominal:.3f}", f"{direct['l_21']:.3f} ± {direct_std['l_21']:.3f}",
+                            f"{l21.identified:.3f} ± {l21['std']:.3f}", f"{l21.identified - l21.nominal:+.3f}",
+                            "0.000", ""]
+    assert rows["l_21"][4] == "400.402 ± 0.002"  # the fixture's value, as shown
+    l12 = p.loc["l_12"]
+    assert rows["l_12"][3] == f"{direct['l_12']:.3f} ± {direct_std['l_12']:.3f}" == "518.603 ± 0.027"
+    assert rows["l_12"][4] == f"{l12.identified:.3f} ± {l12['std']:.3f}" == "518.610 ± 0.005"
+    assert rows["l_12"][6] == f"{l12.identified - direct['l_12']:+.3f}"
     dq4 = p.loc["dq4"]
-    assert rows["dq4"][3] == f"{dq4.identified:.4f} ± {dq4['std']:.4f}"
-    group5 = [n for n in p.index if p.loc[n, "group"] == 5]
-    assert len(group5) == 10 and len(_rows(text, "param-row nominal")) == 10
-    assert all(rows[n][3] == "nominal" and rows[n][4] == "—" for n in group5)
-    heads = re.findall(r'<tr class="group"><th colspan="6">(.*?)</th>', text)
-    assert [h.split(":")[0] for h in heads] == [f"Group {g}" for g in range(1, 6)]
-    assert "world" in heads[0] and "link lengths" in heads[3] and "not identified" in heads[4]
+    assert rows["dq4"][4] == f"{dq4.identified:.4f} ± {dq4['std']:.4f}"
+    # groups 5 and 6: the end-effector fit's value ± u; four held at nominal by the convention, saying why
+    group56 = [n for n in p.index if p.loc[n, "group"] >= 5]
+    assert len(group56) == 11 and all(rows[n][3] == "—" for n in group56)
+    held = {"d_e1", "d_e2", "d_fw", "dq1"}
+    assert {_cells(r)[0] for r in _rows(text, "param-row nominal")} == held
+    for n in group56:
+        r = p.loc[n]
+        if n in held:
+            assert rows[n][4:7] == ["nominal", "—", "—"] and unescape(rows[n][7]) == r.method
+            assert "not observable from the tool SMR" in rows[n][7]
+        else:
+            dec = 4 if r.unit == "deg" else 3
+            assert rows[n][4] == f"{r.identified:.{dec}f} ± {r['std']:.{dec}f}" and rows[n][7] == ""
+    assert rows["b_q1"][4] == "0.075 ± 0.002"
+    heads = re.findall(r'<tr class="group"><th colspan="8">(.*?)</th>', text)
+    heads = [re.sub(r"<[^>]+>", "", h) for h in heads]
+    assert [h.split(":")[0] for h in heads] == [f"Group {g}" for g in range(1, 7)]
+    assert "world" in heads[0] and "link lengths" in heads[3] and "joint backlash" in heads[5]
+    refined = p.loc["x_W", "method"]
+    assert refined.startswith("refined by the end-effector fit")
+    assert all(h.endswith(f" — {refined}") for h in heads[:4])
+    fit = p.loc["d_f1", "method"]
+    assert heads[4] == f"Group 5: tool and carriage — {fit}, except where a row says otherwise"
+    assert heads[5] == f"Group 6: joint backlash — {fit}"
+    # each method text once: in its header, or on its own row
+    outside = _without_scripts(text)
+    assert outside.count(refined) == 4 and outside.count(f"— {fit}") == 2
+    summary = re.sub(r"<[^>]+>", "", re.search(r'<p class="summary params-refined">(.*?)</p>', text).group(1))
+    assert summary.startswith("Groups 1–4: the Direct column is the value by direct measurement")
+    assert "The calibrated model uses the refined value." in summary
+    assert "params-nominal" not in text
 
 
 def test_fit_quality_table(report, fixture_result):
@@ -304,7 +351,7 @@ def test_iso_tables_and_summary(report, results, fixture_result):
     rpa_b, rpa_a = np.nanmax(before["RPA"]), np.nanmax(after["RPA"])
     assert f"max APA {apa_b:.3f} mm → {apa_a:.3f} mm ({apa_b / apa_a:.1f}× better)" in text
     assert f"max RPA {rpa_b:.3f} mm → {rpa_a:.3f} mm ({rpa_b / rpa_a:.1f}× better)" in text
-    assert f"{apa_a:.3f}" == "0.811"
+    assert apa_a < 0.05  # the fixture's simulated robot has no error the model misses
     vb, va = vap["nominal"], vap["calibrated"]
     factor = "unchanged" if 1 / 1.05 < vb / va < 1.05 else f"{vb / va:.1f}× better"
     assert f"vAP at P1 {vb:.3f} mm → {va:.3f} mm ({factor})" in text
@@ -321,16 +368,19 @@ def test_iso_tables_and_summary(report, results, fixture_result):
                               "RPAx", "RPAy", "RPAz", "vAP at P1"]
 
 
-def test_figures_are_embedded(report):
+def test_figures_are_embedded(report, results):
     _, text = report
     ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
-    assert ids == [f"fig-residuals-{k}" for k in range(6)] + ["fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
+    assert ids == ([f"fig-residuals-{k}" for k in range(6)]
+                   + ["fig-ee-residuals", "fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"])
     bars, layout = _plot(text, "fig-iso-bars")
     assert [t["type"] for t in bars] == ["bar"] * 4  # APA and RPA, before and after
     assert layout["yaxis"]["type"] == layout["yaxis2"]["type"] == "log"
     apa = [t for t in bars if t["xaxis"] == "x"]
     assert [t["name"] for t in apa] == ["before (nominal model)", "after (calibrated model)"]
-    assert apa[1]["x"] == [f"P{i}" for i in range(1, 10)] and max(_values(apa[1]["y"])) == pytest.approx(0.811, abs=5e-4)
+    calibrated = pd.read_parquet(next(p for p in results["iso"] if p.stem == "calibrated"))
+    assert apa[1]["x"] == [f"P{i}" for i in range(1, 10)]
+    np.testing.assert_allclose(_values(apa[1]["y"]), calibrated["APA"].to_numpy(float), rtol=1e-9)
     box, _ = _plot(text, "fig-iso-box")
     assert [t["type"] for t in box] == ["scatter3d"] * 6  # box, commanded, 2 × (barycentres, APA lines)
     assert box[1]["text"] == [f"P{i}" for i in range(1, 10)]
@@ -351,7 +401,7 @@ def test_campaign_names_are_escaped(tmp_path, fixture_result):
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text  # name and serial, shown as text
     assert "&lt;script&gt;alert(2)&lt;/script&gt;" in text  # the nest, in the fit table and the plot
     assert "FARO &quot;&amp;&quot; &lt;b&gt;" in text
-    assert text.count("<script") == text.count("</script>") == 2 + 10
+    assert text.count("<script") == text.count("</script>") == 2 + 11
 
 
 def test_partial_inputs(tmp_path, fixture_result):
@@ -366,8 +416,8 @@ def test_partial_inputs(tmp_path, fixture_result):
     sessions = {k: v for k, v in fixture_result.campaign.sessions.items() if k.startswith("iso/nominal/")}
     vap = vap_p1(iso_shots_world(fixture_result.ident.world, sessions))
     assert f"vAP at P1 {vap:.3f} mm (no calibrated" in text
-    assert "No circle fits" in text and len(_rows(text, "param-row")) == 36
-    assert text.count("Plotly.newPlot(") == 3  # bars, one P1 plot, the box
+    assert "No circle fits" in text and len(_rows(text, "param-row")) == 37
+    assert text.count("Plotly.newPlot(") == 4  # the tool fit's residuals, bars, one P1 plot, the box
 
 
 def test_failed_write_keeps_the_old_report(tmp_path, fixture_result, results):

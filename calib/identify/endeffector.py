@@ -24,7 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy import optimize, stats
+from scipy import optimize
 
 from calib.campaign import pose_rows
 from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
@@ -72,8 +72,9 @@ MIN_GAMMA_SPAN = 20.0
 #: condition number of the column-scaled Jacobian of the free parameters above which the
 #: sessions do not determine them (the reference design gives a few tens)
 MAX_CONDITION = 1e4
-#: a shot is an outlier when |r|² / σ² exceeds this (χ², 3 dof, p = 1e-4)
-OUTLIER_CHI2 = float(stats.chi2.isf(1e-4, 3))
+#: a shot is an outlier when |r|² / σ² exceeds this: the χ² quantile of 3 dof at p = 1e-4,
+#: scipy.stats.chi2.isf(1e-4, 3) (written out: importing scipy.stats costs a quarter second)
+OUTLIER_CHI2 = 21.107513
 #: more rejected shots than this share means a bad session, not the odd beam break
 MAX_OUTLIER_SHARE = 0.10
 #: floor of the robust residual scale (mm): the tracker's noise, about 5 µm per coordinate

@@ -1,4 +1,5 @@
-"""Plotly figures of the report: fit residuals, the P1 clusters, ISO bars, the ISO box in 3D.
+"""Plotly figures of the report: fit residuals, the tool fit's residuals, the P1 clusters, ISO
+bars, the ISO box in 3D.
 
 Every text that comes from the campaign (session, nest, model names) is HTML-escaped
 here, because plotly renders its strings as (a subset of) HTML. Lengths are mm in Φ_W,
@@ -68,6 +69,60 @@ def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
     fig.update_yaxes(title_text="axial (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
     return _layout(fig, f"Circle-fit residuals: {escape(session)}", height=460)
+
+
+def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
+    """The end-effector fit's residuals per pose (µm): |r| on a log scale, one trace per session,
+    outliers marked, the RMS as a line; below, r_x, r_y, r_z of the shots in the fit.
+
+    ``residuals``: the end-effector stage's table (``session, pose, line, rx, ry, rz, r, s,
+    gamma, outlier``; mm, Φ_W). ``rms``: RMS of the inliers' |r| (mm).
+    """
+    titles = ("|measured − predicted| (log scale)", "components in Φ_W (shots in the fit)")
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.1, subplot_titles=titles)
+    df = residuals.copy()
+    df["outlier"] = df["outlier"].astype(bool)
+    df["session"] = df["session"].astype(str)
+    hover = ("%{customdata[0]} pose %{x}, line %{customdata[1]}<br>|r| %{customdata[2]:.1f} µm"
+             "<br>last q1 move %{customdata[3]}, γ %{customdata[4]:.1f}°<extra></extra>")
+
+    def custom(g: pd.DataFrame) -> np.ndarray:
+        s = np.where(g["s"].to_numpy(dtype=float) > 0, "+x", "−x") if "s" in g.columns else np.full(len(g), "—")
+        gamma = g["gamma"].to_numpy(dtype=float) if "gamma" in g.columns else np.full(len(g), np.nan)
+        return np.stack([[escape(v) for v in g["session"]], g["line"].astype(int).astype(str),
+                         1000.0 * g["r"].to_numpy(dtype=float), s, gamma], axis=1).astype(object)
+
+    for k, (session, g) in enumerate(df.groupby("session", sort=True)):
+        g = g[~g["outlier"]].sort_values("pose")
+        if g.empty:
+            continue
+        colour = PALETTE[k % len(PALETTE)]
+        fig.add_trace(go.Scatter(x=g["pose"].to_numpy(), y=1000.0 * g["r"].to_numpy(dtype=float), mode="markers",
+                                 marker={"size": 6, "color": colour}, name=escape(session), legendgroup=escape(session),
+                                 customdata=custom(g), hovertemplate=hover), row=1, col=1)
+    bad = df[df["outlier"]]
+    if len(bad):
+        fig.add_trace(go.Scatter(x=bad["pose"].to_numpy(), y=1000.0 * bad["r"].to_numpy(dtype=float), mode="markers",
+                                 marker={"size": 11, "color": "#b00020", "symbol": "x"},
+                                 name=f"outliers ({len(bad)}, left out)", customdata=custom(bad),
+                                 hovertemplate="outlier: " + hover), row=1, col=1)
+    if np.isfinite(rms) and len(df):
+        x = [float(df["pose"].min()), float(df["pose"].max())]
+        fig.add_trace(go.Scatter(x=x, y=[1000.0 * rms] * 2, mode="lines", line={"color": "#444", "dash": "dash",
+                                                                                 "width": 1},
+                                 name=f"RMS {1000.0 * rms:.1f} µm", hoverinfo="skip"), row=1, col=1)
+    good = df[~df["outlier"]].sort_values(["session", "pose"])
+    for col, colour in (("rx", "#1f77b4"), ("ry", "#2ca02c"), ("rz", "#ff7f0e")):
+        name = f"r_{col[1]}"
+        fig.add_trace(go.Scatter(x=good["pose"].to_numpy(), y=1000.0 * good[col].to_numpy(dtype=float),
+                                 mode="markers", marker={"size": 5, "color": colour, "opacity": 0.8}, name=name,
+                                 customdata=[escape(v) for v in good["session"]],
+                                 hovertemplate=f"{name} %{{y:.1f}} µm<br>%{{customdata}} pose %{{x}}<extra></extra>"),
+                      row=2, col=1)
+    fig.update_yaxes(type="log", title_text="|r| (µm)", row=1, col=1)
+    fig.update_yaxes(title_text="r (µm)", row=2, col=1, zeroline=True)
+    fig.update_xaxes(title_text="pose", row=2, col=1)
+    return _layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {1000.0 * rms:.1f} µm)", height=520)
 
 
 def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:

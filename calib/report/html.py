@@ -19,10 +19,11 @@ import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
 
 from calib.assess import iso_shots_world
-from calib.campaign import LENGTH_TO_MM
+from calib.campaign import LENGTH_TO_MM, pose_rows
+from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS, p1_approach_clusters, vap_p1
-from calib.params import GROUP_NAMES
+from calib.params import END_EFFECTOR_GROUPS, GROUP_NAMES
 from calib.report import CampaignResults, atomic_output, load_results
 from calib.report import figures as F
 
@@ -30,7 +31,7 @@ from calib.report import figures as F
 MIN_ARC_DEG = 30.0
 #: a short arc is a WARNING only if it carries at least this share of its joint point's
 #: information; below, the covariance weighting already discounts it and it is only noted
-#: (the ~22° arcs of D_i in the q_a sweeps, MODEL.md)
+#: (the ~22° arcs of D_i in the q_a sweeps)
 SHORT_ARC_WEIGHT = 0.25
 RMS_FACTOR = 3.0
 MAX_CHI2 = 9.0
@@ -38,7 +39,7 @@ MAX_CHI2 = 9.0
 DECIMALS = {"mm": 3, "deg": 4}
 #: ISO table rows, in the paper's order
 ISO_ROWS = ("APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA", "RPAx", "RPAy", "RPAz")
-#: the paper's figures (MODEL.md), for comparison
+#: the paper's figures, for comparison
 PAPER = {"APA": (5.770, 0.764), "RPA": (3.018, 0.489)}
 
 CSS = """
@@ -57,6 +58,8 @@ th,td{padding:.22rem .6rem;border-bottom:1px solid var(--line);text-align:left;v
 thead th{background:var(--head);font-weight:600;border-bottom:2px solid #cfd5dd}
 th.num,td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 tr.group th{background:#e9f0f8;color:var(--accent);font-weight:600}
+tr.group .group-method{color:var(--fg);font-weight:400}
+tr.null td{color:var(--muted)}
 tr.nominal td{color:var(--muted)}
 td.code,span.code{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.85rem}
 .warn{color:var(--warn);font-weight:600}
@@ -96,6 +99,21 @@ def fmt_std(v: object, decimals: int) -> str:
     if x > 0 and round(x, decimals) == 0:
         return f"{x:.1g}"
     return f"{x:.{decimals}f}"
+
+
+def fmt_diff(v: object, decimals: int = 3) -> str:
+    """A signed difference; one that rounds to zero shows as "0.000" (no "−0.000")."""
+    if _finite(v) and round(float(v), decimals) == 0:  # type: ignore[arg-type]
+        return f"{0.0:.{decimals}f}"
+    return fmt(v, decimals, signed=True)
+
+
+def _groups_text(groups: Sequence[int]) -> str:
+    """``[1, 2, 3, 4]`` -> "1–4", ``[1, 3]`` -> "1 and 3"."""
+    g = sorted(groups)
+    if len(g) > 2 and g == list(range(g[0], g[-1] + 1)):
+        return f"{g[0]}–{g[-1]}"
+    return ", ".join(map(str, g[:-1])) + (" and " if len(g) > 1 else "") + str(g[-1])
 
 
 def _td(text: str, cls: str = "") -> str:
@@ -188,39 +206,104 @@ def facts_section(res: CampaignResults) -> str:
     for key, df in res.sessions.items():
         kind = str(df["kind"].iloc[0]) if "kind" in df.columns and len(df) else key.split("/")[0]
         t0, t1 = _when(session_times[key])
-        poses = df["pose"].nunique() if "pose" in df.columns else 0
-        targets = df["target"].nunique() if "target" in df.columns else 0
+        at_poses = pose_rows(df)  # reference shots (world nests, no robot pose) counted apart
+        poses = at_poses["pose"].nunique() if "pose" in df.columns else 0
+        targets = at_poses["target"].nunique() if "target" in df.columns else 0
         srows.append(f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
                      f'<td class="num">{len(df)}</td><td class="num">{poses}</td><td class="num">{targets}</td>'
-                     f"{_td(t0)}{_td(t1)}</tr>")
+                     f'<td class="num">{len(df) - len(at_poses)}</td>{_td(t0)}{_td(t1)}</tr>')
     out.append("<h3>Sessions</h3>")
     if srows:
         out.append(_table([("Session", False), ("Kind", False), ("Shots", True), ("Poses", True),
-                           ("Targets", True), ("First shot", False), ("Last shot", False)], srows, "sessions"))
+                           ("Targets", True), ("Reference shots", True), ("First shot", False),
+                           ("Last shot", False)], srows, "sessions"))
+        out.append('<p class="note">Shots: every shot of the session; poses and targets: those of the shots at '
+                   "robot poses; reference shots: the world nests shot without a robot pose, which tie the "
+                   "session to the world frame.</p>")
     else:
         out.append('<p class="muted">No ingested sessions were given.</p>')
     return "\n".join(out)
 
 
+def _direct_values(res: CampaignResults) -> dict[str, tuple[float, float]]:
+    """Parameter -> (value, σ) by direct measurement, for the rows the end-effector fit refined."""
+    ee = res.endeffector.get("parameters")
+    if ee is None or ee.empty or not {"direct", "direct_std"} <= set(ee.columns):
+        return {}
+    return {str(r.parameter): (float(r.direct), float(r.direct_std)) for r in ee.itertuples(index=False)
+            if _finite(r.direct)}
+
+
+def _shared_method(methods: Sequence[str]) -> str | None:
+    """The method a group's header shows: the one most of its rows share (None if no two do)."""
+    counts: dict[str, int] = {}
+    for m in methods:
+        counts[m] = counts.get(m, 0) + 1
+    best = max(counts, key=lambda m: counts[m])  # first of the most common, in table order
+    return best if counts[best] > 1 or len(methods) == 1 else None
+
+
+def _why_nominal(p: pd.DataFrame) -> str | None:
+    """The sentence saying that groups 5 and 6 stay nominal, and why; None if any is identified."""
+    eg = p[p["group"].isin(END_EFFECTOR_GROUPS)]
+    if eg.empty or eg["std"].map(_finite).any():
+        return None
+    groups = " and ".join(f"{g} ({GROUP_NAMES.get(g, '')})" for g in sorted(eg["group"].astype(int).unique()))
+    reasons = []
+    for m in dict.fromkeys(eg["method"].astype(str)):
+        reasons.append(m.removeprefix("nominal: ") if m.startswith("nominal: ") else m)
+    return f"Groups {groups} stay at their nominal values: {'; '.join(reasons)}."
+
+
 def parameters_section(res: CampaignResults) -> str:
-    """The paper's Table 4: nominal, identified ± standard uncertainty, difference; by group."""
+    """The paper's Table 4: nominal, identified ± standard uncertainty, difference; by group.
+
+    When the end-effector fit refined groups 1–4, their direct value ± u is shown beside the
+    refined one (which the calibrated model uses). A method shared by most rows of a group is
+    said once, in the group's header; a row shows its own only where it differs.
+    """
     out = ['<h2 id="parameters">Identified parameters</h2>']
     p = res.parameters
     if p is None or p.empty:
         out.append('<p class="muted">No parameter table (model/parameters.parquet) was given.</p>')
         return "\n".join(out)
-    head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Identified ± u", True),
-            ("Identified − nominal", True), ("Method", False)]
+    direct = _direct_values(res)
+    refined = bool(direct)
+    why = _why_nominal(p)
+    if why is not None:
+        absent = "" if _has_endeffector_section(res) else " This report therefore has no end-effector section."
+        out.append(f'<p class="summary params-nominal">{escape(why)}{absent}</p>')
+    if refined:
+        groups = sorted({int(g) for g in p.loc[p["parameter"].isin(direct), "group"]})
+        out.append(
+            '<p class="summary params-refined">Groups '
+            f"{_groups_text(groups)}: the <b>Direct</b> column is the value by direct measurement "
+            "(the world frame and the circle fits of the joint sweeps and link sessions); the <b>Calibrated</b> "
+            "column is that value refined by the end-effector fit, which fits the tool SMR's shots with the direct "
+            "values and their covariance as a prior. The calibrated model uses the refined value. Groups "
+            f"{_groups_text(END_EFFECTOR_GROUPS)} have no direct measurement: their "
+            "values come from the end-effector fit alone.</p>")
+        head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Direct ± u", True),
+                ("Calibrated ± u", True), ("Calibrated − nominal", True), ("Calibrated − direct", True),
+                ("Method", False)]
+    else:
+        head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Identified ± u", True),
+                ("Identified − nominal", True), ("Method", False)]
     rows = []
     for group, g in p.groupby("group", sort=True):
         gi = int(group)
         label = GROUP_NAMES.get(gi, f"group {gi}")
-        suffix = " — nominal, not identified by direct measurement" if gi == 5 else ""
-        rows.append(f'<tr class="group"><th colspan="6">Group {gi}: {escape(label)}{escape(suffix)}</th></tr>')
-        for r in g.itertuples(index=False):
+        methods = [str(m) for m in g["method"]]
+        shared = _shared_method(methods)
+        header = f"Group {gi}: {escape(label)}"
+        if shared is not None:
+            rest = "" if all(m == shared for m in methods) else ", except where a row says otherwise"
+            header += f'<span class="group-method"> — {escape(shared)}{rest}</span>'
+        rows.append(f'<tr class="group"><th colspan="{len(head)}">{header}</th></tr>')
+        for r, method in zip(g.itertuples(index=False), methods):
             unit = str(r.unit)
             dec = DECIMALS.get(unit, 4)
-            identified = _finite(r.std) and gi != 5
+            identified = _finite(r.std)
             name = escape(str(r.parameter))
             if identified:
                 ident = f"{fmt(r.identified, dec)} ± {fmt_std(r.std, dec)}"
@@ -230,12 +313,20 @@ def parameters_section(res: CampaignResults) -> str:
                 ident = '<span class="muted">nominal</span>'
                 diff = "—"
                 cls = "param-row nominal"
-            rows.append(f'<tr class="{cls}" id="param-{name}">{_td(name, "code")}{_td(escape(unit))}'
-                        f'{_num(r.nominal, dec)}<td class="num">{ident}</td><td class="num">{diff}</td>'
-                        f'{_td(escape(str(r.method)), "muted")}</tr>')
+            cells = [_td(name, "code"), _td(escape(unit)), _num(r.nominal, dec)]
+            if refined:
+                d = direct.get(str(r.parameter))
+                cells.append(_td(f"{fmt(d[0], dec)} ± {fmt_std(d[1], dec)}" if d else "—", "num"))
+                cells += [_td(ident, "num"), _td(diff, "num")]
+                cells.append(_td(fmt_diff(float(r.identified) - d[0], dec) if d and identified else "—", "num"))
+            else:
+                cells += [_td(ident, "num"), _td(diff, "num")]
+            cells.append(_td("" if method == shared else escape(method), "muted"))
+            rows.append(f'<tr class="{cls}" id="param-{name}">{"".join(cells)}</tr>')
     out.append(_table(head, rows, "parameters"))
     out.append('<p class="note">u is the standard uncertainty (1σ), propagated from the tracker shots through '
-               "every fit and the world frame. Lengths in mm, angles in degrees.</p>")
+               "every fit and the world frame. Lengths in mm, angles in degrees. A parameter shown as nominal "
+               "is not identified: its method says why.</p>")
     return "\n".join(out)
 
 
@@ -376,6 +467,143 @@ def fits_section(res: CampaignResults) -> str:
     return "\n".join(out)
 
 
+def _has_endeffector_section(res: CampaignResults) -> bool:
+    """A campaign with tool/ sessions (or end-effector tables) gets the end-effector section."""
+    return bool(res.endeffector) or any(k.startswith("tool/") for k in res.sessions)
+
+
+def _g(v: object) -> str:
+    """A number with 3 significant digits, "∞" for infinity, "—" for NaN/None."""
+    try:
+        x = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return "—"
+    if math.isinf(x):
+        return "∞"
+    return f"{x:.3g}" if math.isfinite(x) else "—"
+
+
+def _held_parameter(note: str, parameters: pd.DataFrame | None) -> str | None:
+    """The parameter a convention note holds: the group 5–6 row whose method starts with it."""
+    if parameters is None or not note or "method" not in parameters.columns:
+        return None
+    hit = parameters[parameters["method"].astype(str).str.startswith(note)]
+    return str(hit["parameter"].iloc[0]) if len(hit) else None
+
+
+def tool_rms(residuals: pd.DataFrame) -> float:
+    """RMS (mm) of the residual norms of the shots in the fit (outliers left out)."""
+    keep = ~residuals["outlier"].astype(bool) if "outlier" in residuals.columns else np.ones(len(residuals), bool)
+    r = residuals.loc[keep, "r"].to_numpy(dtype=float)
+    return float(np.sqrt(np.mean(r**2))) if len(r) else float("nan")
+
+
+def endeffector_section(res: CampaignResults) -> str:
+    """Groups 5 and 6: the observable combinations, the identifiability, the tool fit's residuals.
+
+    Empty (no section) for a campaign without tool/ sessions.
+    """
+    if not _has_endeffector_section(res):
+        return ""
+    out = ['<h2 id="endeffector">End-effector identification</h2>']
+    ee = res.endeffector
+    if not ee:
+        out.append('<p class="muted">No end-effector tables (endeffector/*.parquet) were given.</p>')
+        return "\n".join(out)
+    resid = ee.get("residuals")
+    ident = ee.get("identifiability")
+    comb = ee.get("combinations")
+    params = ee.get("parameters")
+
+    facts = []
+    if resid is not None and len(resid):
+        outlier = resid["outlier"].astype(bool).to_numpy()
+        sessions = list(dict.fromkeys(resid["session"].astype(str)))
+        rms = tool_rms(resid)
+        n_out = int(outlier.sum())
+        facts.append(f"the tool SMR's shots of {escape(', '.join(sessions))}: {len(resid)} shots, "
+                     f"{n_out} outlier{'s' if n_out != 1 else ''} left out; RMS of the residuals "
+                     f'<span class="ee-rms">{fmt(1000 * rms, 1)} µm</span>')
+    if ident is not None and len(ident):
+        after = ident[ident["problem"] == "after the convention"]
+        if len(after):
+            facts.append(f'condition number after the convention <span class="ee-condition">'
+                         f'{_g(after["condition"].iloc[0])}</span>')
+    refined = params is not None and "direct" in params.columns and params["direct"].map(_finite).any()
+    lead = ("Groups 5 (tool and carriage) and 6 (the guide's backlash b_q1) fitted by forward kinematics with "
+            "the backlash law to ")
+    tail = (". Groups 1–4 were fitted again with them, their direct values as a prior (see the parameter table)."
+            if refined else ", groups 1–4 held at their direct values.")
+    out.append(f'<p class="summary ee-summary">{lead}{"; ".join(facts) or "the tool sessions"}{tail}</p>')
+
+    out.append("<h3>Observable combinations</h3>")
+    if comb is None or comb.empty:
+        out.append('<p class="muted">No combinations table (endeffector/combinations.parquet) was given.</p>')
+    else:
+        rows = []
+        for r in comb.itertuples(index=False):
+            dec = DECIMALS.get(str(r.unit), 4)
+            rows.append(f'<tr class="comb-row">{_td(escape(str(r.combination)), "code")}{_td(escape(str(r.unit)))}'
+                        f'<td class="num">{fmt(r.value, dec)} ± {fmt_std(r.std, dec)}</td></tr>')
+        out.append(_table([("Combination", False), ("Unit", False), ("Value ± u", True)], rows, "combinations"))
+        out.append('<p class="note">What the tool SMR\'s shots determine, whatever the convention below: the '
+                   "individual parameters of the table above follow from these and the parameters the convention "
+                   "holds. u: standard uncertainty (1σ), the shots' noise and groups 1–4's uncertainty propagated "
+                   "through the fit.</p>")
+
+    out.append("<h3>Identifiability</h3>")
+    if ident is None or ident.empty:
+        out.append('<p class="muted">No identifiability table (endeffector/identifiability.parquet) was given.</p>')
+    else:
+        head = [("#", True), ("Singular value", True), ("Relative", True), ("Status", False),
+                ("Direction", False), ("Held by the convention", False)]
+        rows = []
+        titles = {"all groups 5-6": "All of groups 5–6", "after the convention": "After the convention"}
+        for problem, g in ident.groupby("problem", sort=False):
+            n_null = int((g["status"] == "null").sum())
+            title = titles.get(str(problem), str(problem))
+            rows.append(f'<tr class="group"><th colspan="{len(head)}">{escape(title)} ({len(g)} parameters)'
+                        f'<span class="group-method"> — condition number {_g(g["condition"].iloc[0])}, '
+                        f"{n_null} null direction{'s' if n_null != 1 else ''}</span></th></tr>")
+            for r in g.itertuples(index=False):
+                null = str(r.status) == "null"
+                note = str(r.note) if isinstance(r.note, str) else ""
+                held = _held_parameter(note, params)
+                conv = ((f'<span class="code">{escape(held)}</span>: ' if held else "") + escape(note)) if note else ""
+                status = f'<span class="muted">{escape(str(r.status))}</span>' if null else escape(str(r.status))
+                rows.append(f'<tr class="svd-row{" null" if null else ""}" data-problem="{escape(str(problem))}">'
+                            f'<td class="num">{int(r.index)}</td><td class="num">{_g(r.singular_value)}</td>'
+                            f'<td class="num">{_g(r.relative)}</td>{_td(status)}'
+                            f'{_td(escape(str(r.direction)), "code")}{_td(conv)}</tr>')
+        out.append(_table(head, rows, "identifiability"))
+        out.append('<p class="note">Singular values of the tool residuals\' Jacobian with its columns scaled to '
+                   "unit norm; relative: divided by the largest. A null direction is a combination of parameters "
+                   "the tool SMR cannot see: the convention fixes each by holding one parameter (its value in the "
+                   "parameter table, its reason in the last column). What is left must have a condition number "
+                   f"under {MAX_CONDITION:g}, or the fit stops.</p>")
+
+    out.append("<h3>Tool fit residuals</h3>")
+    if resid is None or resid.empty:
+        out.append('<p class="muted">No residuals table (endeffector/residuals.parquet) was given.</p>')
+    else:
+        out.append(_figure(F.tool_residual_figure(resid, tool_rms(resid)), "fig-ee-residuals"))
+        bad = resid[resid["outlier"].astype(bool)].sort_values(["session", "line"], kind="stable")
+        if bad.empty:
+            out.append('<p class="ok ee-outliers">No outliers: every tool shot is in the fit.</p>')
+        else:
+            rows = [f'<tr class="outlier-row">{_td(escape(f"{r.session}.tracker.csv"), "code")}'
+                    f'<td class="num">{int(r.line)}</td><td class="num">{int(r.pose)}</td>{_num(r.r, 3)}'
+                    f"{_num(r.rx, 3)}{_num(r.ry, 3)}{_num(r.rz, 3)}</tr>" for r in bad.itertuples(index=False)]
+            out.append(f'<p class="ee-outliers"><span class="warn">{len(bad)} outlier{"s" if len(bad) != 1 else ""}'
+                       "</span> left out of the fit:</p>")
+            out.append(_table([("File", False), ("Line", True), ("Pose", True), ("|r| (mm)", True),
+                               ("r_x (mm)", True), ("r_y (mm)", True), ("r_z (mm)", True)], rows, "outliers"))
+        out.append('<p class="note">Residual: measured − predicted position of the tool SMR in Φ_W. A shot is an '
+                   f"outlier, left out of the fit, when |r|²/σ² > {OUTLIER_CHI2:.1f} (χ², 3 degrees of freedom, "
+                   "p = 10⁻⁴) with σ the robust scale of a first fit; the RMS is over the shots in the fit.</p>")
+    return "\n".join(out)
+
+
 def _factor(before: float, after: float) -> str:
     """"12.3× better", "2.0× worse" or "unchanged" (within 5 %)."""
     if not (_finite(before) and _finite(after)) or before <= 0 or after <= 0:
@@ -414,8 +642,21 @@ def iso_vap(shots: Mapping[str, pd.DataFrame]) -> dict[str, float]:
     return out
 
 
-def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | None = None) -> str:
+def _backlash_text(b_q1: float | None) -> str:
+    """What the after-calibration ISO program does about the guide's backlash."""
+    if b_q1 is None or not _finite(b_q1):
+        return ""
+    if b_q1 > 0:
+        return (f" The after-calibration ISO program is compensated for the guide's backlash (calibrated "
+                f"b_q1 = {fmt(b_q1, 3)} mm): each q1 command overshoots by b_q1/2 in the direction of its move.")
+    return " The after-calibration ISO program has no backlash compensation: the calibrated model's b_q1 is 0."
+
+
+def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | None = None,
+                  b_q1: float | None = None) -> str:
+    """The before → after line; ``b_q1``: the calibrated model's backlash (mm), None if unknown."""
     vap = vap or {}
+    backlash = _backlash_text(b_q1) if "calibrated" in iso else ""
 
     def mx(df: pd.DataFrame, col: str) -> float:
         v = df[col].to_numpy(dtype=float)
@@ -431,9 +672,10 @@ def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | No
         b, a = vap.get("nominal", float("nan")), vap.get("calibrated", float("nan"))
         parts.append(f'<span class="iso-vap">vAP at P1 {fmt(b)} mm → {fmt(a)} mm ({_factor(b, a)})</span>')
         paper = ", ".join(f"max {m} {b:.3f} → {a:.3f} mm" for m, (b, a) in PAPER.items())
-        return (f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.</p>'
+        return (f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.'
+                f'<span class="iso-backlash">{escape(backlash)}</span></p>'
                 f'<p class="note">The paper reports {paper}. Its "before" figures depend on geometry it does not '
-                "give (MODEL.md): compare the after-calibration figures.</p>")
+                "give (see the project's docs): compare the after-calibration figures.</p>")
     parts = []
     for model, df in iso.items():
         parts.append(f"{escape(F.model_label(model))}: max APA {fmt(mx(df, 'APA'))} mm, "
@@ -441,7 +683,8 @@ def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | No
                      f"vAP at P1 {fmt(vap.get(model, float('nan')))} mm")
     missing = [m for m in ("nominal", "calibrated") if m not in iso]
     note = f" (no {' and no '.join(missing)} ISO assessment, so no improvement factor)" if missing else ""
-    return f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.</p>'
+    return (f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.'
+            f'<span class="iso-backlash">{escape(backlash)}</span></p>')
 
 
 def _iso_table(model: str, df: pd.DataFrame, vap: float = float("nan")) -> str:
@@ -468,7 +711,8 @@ def iso_section(res: CampaignResults) -> str:
     shots = iso_shots(res)
     vap = iso_vap(shots)
     if iso:
-        out.append(_summary_line(iso, vap))
+        b_q1 = float(res.calibrated["b_q1"]) if res.calibrated is not None else None
+        out.append(_summary_line(iso, vap, b_q1))
         for model, df in iso.items():
             sessions = sorted(res.iso_sessions(model))
             src = f" — sessions {', '.join(escape(s) for s in sessions)}" if sessions else ""
@@ -507,9 +751,13 @@ def iso_section(res: CampaignResults) -> str:
 def render_report(res: CampaignResults) -> str:
     """The whole page."""
     created = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
-    sections = [facts_section(res), parameters_section(res), fits_section(res), iso_section(res)]
-    nav = "".join(f'<a href="#{a}">{t}</a>' for a, t in (("campaign", "Campaign"), ("parameters", "Parameters"),
-                                                         ("fits", "Fit quality"), ("iso", "ISO 9283")))
+    sections = [facts_section(res), parameters_section(res), fits_section(res), endeffector_section(res),
+                iso_section(res)]
+    links = [("campaign", "Campaign"), ("parameters", "Parameters"), ("fits", "Fit quality")]
+    if _has_endeffector_section(res):
+        links.append(("endeffector", "End-effector"))
+    links.append(("iso", "ISO 9283"))
+    nav = "".join(f'<a href="#{a}">{t}</a>' for a, t in links)
     model = ""
     if res.calibrated is not None:
         model = f' Calibrated model: <span class="code">{escape(Path(res.calibrated.source).name)}</span>.'
@@ -528,7 +776,7 @@ def render_report(res: CampaignResults) -> str:
 <p class="sub">{escape(str(res.config.get("robot", "")))} kinematic calibration by direct measurement with a laser
 tracker. Generated {created}.{model}</p>
 <nav>{nav}</nav>
-{chr(10).join(sections)}
+{chr(10).join(s for s in sections if s)}
 <p class="note">Units: lengths in mm and angles in degrees throughout (fit residuals and cluster spreads
 in µm); coordinates in the world frame Φ_W unless a table says otherwise.</p>
 </body>

@@ -14,6 +14,11 @@ Open it with ``rerun reports/<campaign>/campaign.rrd``. Everything is in the wor
 ``world/joints/<m>``                   Points3D A…E combined at home, ``…/axes`` Arrows3D
 ``world/robot/<model>``                ``links`` (LineStrips3D A-B-E-D-C-A, E-F, F1-F2,
                                        F1-wrist-SMR), ``joints`` (Points3D), ``smr`` at home
+``world/tool/shots``                   Points3D: the tool SMR's shots in the end-effector fit
+                                       (measured, Φ_W); ``world/tool/outliers`` those left out
+``world/tool/residuals_x1000``         Arrows3D: each fitted shot's residual, from the predicted
+                                       to the measured position, scaled up ×1000 (µm -> mm);
+                                       none for an outlier (it may be metres long once scaled)
 ``world/iso/commanded``, ``…/box``     the commanded P1…P9 and the ISO box
 ``world/iso/<model>/barycentres``      measured barycentres (static)
 ``world/iso/<model>/shot``             on the ``pose`` timeline: the shot of that pose
@@ -38,7 +43,7 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from calib.assess import iso_shots_world
-from calib.campaign import LENGTH_TO_MM
+from calib.campaign import LENGTH_TO_MM, pose_rows
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS
@@ -55,6 +60,11 @@ AXIS_LENGTH = 150.0  # mm, the triads of the frames
 KIND_COLOURS = {"world": (120, 120, 120), "joints": (31, 119, 180), "links": (44, 160, 44), "iso": (148, 103, 189)}
 MODEL_COLOURS = {"nominal": (214, 39, 40), "calibrated": (31, 119, 180)}
 OTHER = (255, 127, 14)
+TOOL_COLOUR = (23, 190, 207)
+OUTLIER_COLOUR = (176, 0, 32)
+#: the tool fit's residuals (µm) are drawn this many times longer than they are
+RESIDUAL_SCALE = 1000
+RESIDUAL_ENTITY = f"world/tool/residuals_x{RESIDUAL_SCALE}"
 POINT_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
                  (227, 119, 194), (127, 127, 127), (23, 190, 207)]
 
@@ -97,7 +107,19 @@ def _facts(res: CampaignResults) -> str:
              f"Tracker: {tr.get('make', '')} {tr.get('model', '')}, serial {tr.get('serial', '')}",
              f"SMR diameter: {cfg.get('smr_diameter')} {cfg.get('units', {}).get('length', 'mm')}",
              "Everything in the world frame Φ_W, mm.", "", "Sessions (shots, poses):"]
-    lines += [f"  {k}: {len(df)} shots, {df['pose'].nunique()} poses" for k, df in res.sessions.items()]
+    for k, df in res.sessions.items():
+        poses = pose_rows(df)
+        ref = len(df) - len(poses)
+        lines.append(f"  {k}: {len(df)} shots, {poses['pose'].nunique()} poses"
+                     + (f", {ref} reference shots" if ref else ""))
+    tool = res.endeffector.get("residuals")
+    if tool is not None and len(tool):
+        out = tool["outlier"].astype(bool)
+        rms = float(np.sqrt(np.mean(tool.loc[~out, "r"].to_numpy(float) ** 2))) if (~out).any() else float("nan")
+        lines += ["", f"End-effector fit: {len(tool)} tool shots of {', '.join(dict.fromkeys(tool['session']))}, "
+                      f"{int(out.sum())} outlier(s) left out (world/tool/outliers), RMS {1000 * rms:.1f} µm.",
+                  f"  {RESIDUAL_ENTITY}: residual arrows, predicted -> measured, drawn x{RESIDUAL_SCALE} "
+                  f"(1 µm of residual = {RESIDUAL_SCALE / 1000:g} mm in the view)."]
     for model, df in res.iso.items():
         lines.append(f"ISO {model}: max APA {np.nanmax(df['APA'].to_numpy(float)):.3f} mm, "
                      f"max RPA {np.nanmax(df['RPA'].to_numpy(float)):.3f} mm")
@@ -240,6 +262,32 @@ def log_iso(rec: rr.RecordingStream, res: CampaignResults) -> None:
             rec.send_columns(entity("iso_error", name), indexes=time, columns=rr.Scalars.columns(scalars=err))
 
 
+def log_tool(rec: rr.RecordingStream, res: CampaignResults) -> None:
+    """The end-effector fit's tool shots (Φ_W) and their residuals, scaled by :data:`RESIDUAL_SCALE`."""
+    df = res.endeffector.get("residuals")
+    if df is None or df.empty:
+        return
+    out = df["outlier"].astype(bool).to_numpy()
+    measured = df[["x", "y", "z"]].to_numpy(dtype=float)
+    predicted = df[["px", "py", "pz"]].to_numpy(dtype=float)
+    r_um = 1000.0 * df["r"].to_numpy(dtype=float)
+    labels = [f"{s} pose {int(p)}: |r| {r:.1f} µm" for s, p, r in zip(df["session"].astype(str), df["pose"], r_um)]
+    keep = ~out
+    if keep.any():
+        rec.log("world/tool/shots", rr.Points3D(measured[keep], radii=2.0, colors=TOOL_COLOUR,
+                                                labels=[lb for lb, k in zip(labels, keep) if k], show_labels=False),
+                static=True)
+        rec.log(RESIDUAL_ENTITY,
+                rr.Arrows3D(origins=predicted[keep], vectors=RESIDUAL_SCALE * (measured[keep] - predicted[keep]),
+                            radii=0.4, colors=TOOL_COLOUR,
+                            labels=[f"{lb} (drawn x{RESIDUAL_SCALE})" for lb, k in zip(labels, keep) if k],
+                            show_labels=False), static=True)
+    if out.any():
+        bad = [f"outlier, left out: {lb}" for lb, o in zip(labels, out) if o]
+        rec.log("world/tool/outliers", rr.Points3D(measured[out], radii=4.0, colors=OUTLIER_COLOUR, labels=bad,
+                                                   show_labels=True), static=True)
+
+
 def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
@@ -267,6 +315,7 @@ def record(rec: rr.RecordingStream, res: CampaignResults, models: Mapping[str, M
     log_fits(rec, res)
     log_joints(rec, res)
     log_robot(rec, res, models)
+    log_tool(rec, res)
     log_iso(rec, res)
 
 
