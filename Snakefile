@@ -31,3 +31,13 @@ rule all:
     input:
         [f for c in CAMPAIGNS for f in report_paths(c).values()],
         [f for c in CAMPAIGNS for f in all_results(c)],
+
+
+# A failed run leaves the outputs it did not get to as they were; next to changed inputs they
+# would look current. Remove every output whose inputs have changed since it was made.
+onerror:
+    from calib.stale import describe, remove_stale
+
+    message = describe(remove_stale(Path.cwd()), Path.cwd())
+    if message:
+        print(message, file=sys.stderr)

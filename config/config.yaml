@@ -18,3 +18,9 @@ max_fit_rms: 0.25
 # Largest squared Mahalanobis distance (2 dof) of one estimate of a joint point from the
 # combined point: above it the estimates disagree far beyond their uncertainties.
 max_chi2: 40.0
+
+# How far an identified parameter may be from the nominal model before the run stops as
+# implausible, per group and unit (defaults: world 100 mm / 10 deg, joint offsets 5 deg,
+# assembly 20 mm / 5 deg, link lengths 10 mm, tool 10 mm / 5 deg, backlash 1 mm), e.g.
+#   plausible: {lengths_mm: 20.0}
+plausible: {}

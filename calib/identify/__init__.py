@@ -7,7 +7,7 @@ Stages: :func:`identify_world` (group 1), :func:`session_axes` per sweep or link
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import pandas as pd
@@ -30,11 +30,15 @@ from calib.identify.parameters import (
     parameter_table,
     world_parameters,
 )
+from calib.identify.plausibility import Bounds, PlausibilityError, check_guide_travel, check_parameters
+from calib.identify.stations import Station, StationError, register_session, registered
 from calib.identify.world import WorldError, WorldFrame, identify_world, world_shots
 from calib.model import Model
 
+NESTS_KEY = "world/nests"
+
 __all__ = [
-    "AxisError", "EndEffectorError", "EndEffectorFit", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
+    "AxisError", "Bounds", "EndEffectorError", "PlausibilityError", "Station", "StationError", "register", "EndEffectorFit", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
     "assembly", "calibrated_model", "identify", "identify_world", "joint_offsets", "joint_points",
     "identify_end_effector", "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
 ]
@@ -64,30 +68,50 @@ class Identification:
     parameters: pd.DataFrame
     calibrated: Model
     end_effector: EndEffectorFit | None = None
+    stations: Mapping[str, Station] = field(default_factory=dict)
+
+
+def register(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> tuple[dict[str, pd.DataFrame],
+                                                                                     dict[str, Station]]:
+    """Every session but world/nests registered to its tracker frame, as the ingest stage does.
+
+    Returns the registered tables and each session's :class:`~calib.identify.stations.Station`.
+    """
+    nests = sessions[NESTS_KEY]
+    stations = {k: register_session(df, nests, config["targets"]["world"]) for k, df in sessions.items()
+                if k != NESTS_KEY}
+    return {k: registered(df, stations[k]) if k in stations else df for k, df in sessions.items()}, stations
 
 
 def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], nominal: Model,
              smr_radius: float, limits: FitLimits = FitLimits(), max_chi2: float = MAX_CHI2,
-             refine: bool = True) -> Identification:
-    """Run every stage on ingested session tables (``calib.campaign`` layout).
+             refine: bool = True, bounds: Bounds = Bounds()) -> Identification:
+    """Run every stage on read session tables (``calib.campaign`` layout), as the workflow does.
 
-    Groups 1–4 by direct measurement; groups 5 and 6 from the ``tool`` sessions when there
+    Sessions are registered to the tracker frame of world/nests first (:func:`register`);
+    groups 1–4 by direct measurement; groups 5 and 6 from the ``tool`` sessions when there
     are any (else they stay nominal, as the workflow's model stage says).
     """
+    if "world/guide" in sessions:
+        check_guide_travel(sessions["world/guide"], str(config.get("units", {}).get("length", "mm")))
+    sessions, stations = register(sessions, config)
     world = identify_world(world_shots(sessions, config["targets"]), smr_radius)
+    check_parameters(world_parameters(world, nominal), nominal, bounds)
     axes = {k: session_axes(df, k, config["nests"], nominal, limits)
             for k, df in sessions.items() if k.startswith(("joints/", "links/"))}
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
         ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
-        jp = joint_points(world, ests, nominal, mech, max_chi2)
+        jp = joint_points(world, ests, nominal, mech, max_chi2, stations)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
     tool = {k: df for k, df in sessions.items() if k.startswith("tool/")}
     fit, refined = None, None
     if tool:
         shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
-        fit = identify_end_effector(direct_inputs(world, joints, nominal), shots, refine)
+        fit = identify_end_effector(direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}), shots,
+                                    refine)
         refined = fit.parameter_rows(nominal)
     table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
-    return Identification(world, axes, joints, table, calibrated_model(nominal, table), fit)
+    check_parameters(table, nominal, bounds)
+    return Identification(world, axes, joints, table, calibrated_model(nominal, table), fit, stations)

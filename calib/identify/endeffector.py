@@ -17,6 +17,7 @@ mechanisms' joint points, with their correlations), propagated through the fit.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -31,6 +32,7 @@ from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_b
 from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS, mechanism_functions
 from calib.identify.propagate import jacobian
+from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WORLD_PARAMS, WorldFrame
 from calib.kinematics import UnreachableError, backlash_direction, backlash_lag, forward, to_world
 from calib.model import JOINTS, Model
@@ -72,13 +74,11 @@ MIN_GAMMA_SPAN = 20.0
 #: condition number of the column-scaled Jacobian of the free parameters above which the
 #: sessions do not determine them (the reference design gives a few tens)
 MAX_CONDITION = 1e4
-#: a shot is an outlier when |r|² / σ² exceeds this: the χ² quantile of 3 dof at p = 1e-4,
-#: scipy.stats.chi2.isf(1e-4, 3) (written out: importing scipy.stats costs a quarter second)
-OUTLIER_CHI2 = 21.107513
-#: more rejected shots than this share means a bad session, not the odd beam break
-MAX_OUTLIER_SHARE = 0.10
-#: floor of the robust residual scale (mm): the tracker's noise, about 5 µm per coordinate
-MIN_SCALE = 0.003
+# The outlier rule's thresholds are shared by every fit of shots (calib.fit.robust owns them):
+# OUTLIER_CHI2, the χ² quantile of 3 dof at p = 1e-4 (a shot is an outlier when |r|² / σ²
+# exceeds it); MAX_OUTLIER_SHARE, more rejected shots than this share means a bad session, not
+# the odd beam break; MIN_SCALE, the floor of the robust residual scale (mm).
+from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2  # noqa: E402
 
 
 class EndEffectorError(ValueError):
@@ -154,9 +154,11 @@ def tool_shots(sessions: Mapping[str, pd.DataFrame], target: str, home_q1: float
 class DirectInputs:
     """Groups 1–4 as the direct method left them, as one flat input vector with covariance.
 
-    ``u`` stacks the world vector (:data:`calib.identify.world.VECTOR`, 12) and each
-    mechanism's joint points (10 each, sorted by mechanism). Its covariance keeps what the
-    stages share: the joint points of both mechanisms depend on the world frame.
+    ``u`` stacks the world vector (:data:`calib.identify.world.VECTOR`, 12), each
+    mechanism's joint points (10 each, sorted by mechanism) and the registration error of
+    each re-stationed tool session (6 each, :func:`calib.identify.stations.perturb`, zero at
+    the estimate). Its covariance keeps what the stages share: the joint points of both
+    mechanisms depend on the world frame.
     """
 
     world: WorldFrame
@@ -164,11 +166,16 @@ class DirectInputs:
     nominal: Model
     u: Array
     cov: Array
+    stations: Mapping[str, Station] = dataclasses.field(default_factory=dict)
 
     def split(self, u: Array) -> tuple[Array, dict[str, Array]]:
         w = u[: len(VECTOR)]
         yz = {m: u[len(VECTOR) + 10 * k: len(VECTOR) + 10 * (k + 1)] for k, m in enumerate(sorted(self.joints))}
         return w, yz
+
+    def registration(self, u: Array) -> dict[str, Array]:
+        start = len(VECTOR) + 10 * len(self.joints)
+        return {key: u[start + 6 * k: start + 6 * (k + 1)] for k, key in enumerate(self.stations)}
 
     @functools.cached_property
     def _functions(self) -> dict[str, list]:
@@ -187,6 +194,17 @@ class DirectInputs:
     def T_0_L(self, u: Array | None = None) -> Array:
         return self.world.T_0_L(self.split(self.u if u is None else u)[0])
 
+    def measured_0(self, shots: "ToolShots", u: Array | None = None) -> Array:
+        """(n, 3) the shots in Φ_0, for the world frame and the registrations in ``u``."""
+        u = self.u if u is None else u
+        p = shots.p_L
+        if self.stations:
+            p = p.copy()
+            for key, delta in self.registration(u).items():
+                rows = shots.session == key
+                p[rows] = perturb(self.stations[key], p[rows], delta)[0]
+        return apply(self.T_0_L(u), p)
+
     def direct_values(self) -> dict[str, float]:
         """Groups 1–4 as the direct method gave them."""
         model = self.model()
@@ -202,10 +220,13 @@ class DirectInputs:
         return dict(zip(DIRECT_NAMES, np.sqrt(np.diag(G @ self.cov @ G.T))))
 
 
-def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal: Model) -> DirectInputs:
-    """Stack the world vector and the joint points with their joint covariance."""
+def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal: Model,
+                  stations: Mapping[str, Station] | None = None) -> DirectInputs:
+    """Stack the world vector, the joint points and the tool sessions' registrations with
+    their joint covariance (``stations``: session key -> station; only re-stationed ones count)."""
     mechs = sorted(joints)
-    u = np.concatenate([world.vector, *(joints[m].yz.ravel() for m in mechs)])
+    moved = {k: st for k, st in sorted((stations or {}).items()) if st.registered}
+    u = np.concatenate([world.vector, *(joints[m].yz.ravel() for m in mechs), np.zeros(6 * len(moved))])
     n_w = len(VECTOR)
     C = np.zeros((len(u), len(u)))
     C[:n_w, :n_w] = world.cov
@@ -217,7 +238,10 @@ def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal:
         for b, mb in enumerate(mechs):
             sb = slice(n_w + 10 * b, n_w + 10 * (b + 1))
             C[sa, sb] = joints[ma].cov if a == b else Ja @ world.cov @ joints[mb].d_world.T
-    return DirectInputs(world, dict(joints), nominal, u, C)
+    start = n_w + 10 * len(mechs)
+    for k, st in enumerate(moved.values()):
+        C[start + 6 * k: start + 6 * (k + 1), start + 6 * k: start + 6 * (k + 1)] = st.cov
+    return DirectInputs(world, dict(joints), nominal, u, C, moved)
 
 
 # --------------------------------------------------------------------------------------
@@ -366,7 +390,7 @@ def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
 
 
 def _residual_fn(inputs: DirectInputs, shots: ToolShots, names: Sequence[str], base: Model):
-    p0 = apply(inputs.T_0_L(), shots.p_L)
+    p0 = inputs.measured_0(shots)
 
     def r(x: Array) -> Array:
         model = base.replace(**dict(zip(names, map(float, x))))
@@ -448,7 +472,7 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
         solution = _refine(inputs, inliers, x)
     else:
         solution = _held_solution(inputs, inliers, x, r_in)
-    residuals = _residual_table(solution.model, solution.T_0_L, shots, gamma, bad)
+    residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad)
     rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
     values = {n: solution.model[n] for n in PARAMS}
     return EndEffectorFit(values, solution.cov, solution.cov_noise, svd, reduced, null, residuals, rms,
@@ -459,7 +483,7 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
 @dataclass(frozen=True)
 class _Solution:
     model: Model  # every parameter at the solution
-    T_0_L: Array  # the tracker in Φ_0 at the solution
+    u: Array  # groups 1–4 (and the registrations) at the solution
     cov: Array  # (f, f) over FREE
     cov_noise: Array
     sigma: float  # σ per coordinate of a tool shot, a posteriori (mm)
@@ -478,7 +502,7 @@ def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> 
     J_u = _input_jacobian(inputs, inliers, model)
     cov_noise = sigma2 * N_inv
     cov = cov_noise + A @ J_u @ inputs.cov @ J_u.T @ A.T
-    return _Solution(model, inputs.T_0_L(), cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
+    return _Solution(model, inputs.u, cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
 
 
 def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solution:
@@ -502,7 +526,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
 
     def tool_residuals(z: Array) -> Array:
         u, model = unpack(z)
-        return (apply(inputs.T_0_L(u), inliers.p_L) - predict_0(model, inliers)).ravel()
+        return (inputs.measured_0(inliers, u) - predict_0(model, inliers)).ravel()
 
     z = np.concatenate([np.zeros(k), x_held])
     r_held = tool_residuals(z)
@@ -534,7 +558,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
     G = jacobian(estimated, [z], 0, 1e-6)
     refined_cov = G @ cov_z @ G.T
     refined = {n: model[n] for n in DIRECT_NAMES}
-    return _Solution(model, inputs.T_0_L(u), cov_x, cov_noise, sigma, refined, refined_cov)
+    return _Solution(model, u, cov_x, cov_noise, sigma, refined, refined_cov)
 
 
 def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> tuple[SVDReport, SVDReport, Array]:
@@ -564,15 +588,15 @@ def _input_jacobian(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> Ar
 
     def r(b: Sequence[Array]) -> Array:
         model = inputs.model(b[0]).replace(**own)
-        return (apply(inputs.T_0_L(b[0]), shots.p_L) - predict_0(model, shots)).ravel()
+        return (inputs.measured_0(shots, b[0]) - predict_0(model, shots)).ravel()
 
     return jacobian(r, [inputs.u], 0, 1e-6)
 
 
-def _residual_table(model: Model, T_0_L: Array, shots: ToolShots, gamma: Array,
+def _residual_table(model: Model, measured_0: Array, shots: ToolShots, gamma: Array,
                     outlier: NDArray[np.bool_]) -> pd.DataFrame:
     """Per shot, in Φ_W: measured, predicted, residual (measured − predicted)."""
-    measured = to_world(model, apply(T_0_L, shots.p_L))
+    measured = to_world(model, measured_0)
     predicted = to_world(model, predict_0(model, shots))
     d = measured - predicted
     return pd.DataFrame({

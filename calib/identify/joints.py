@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from calib.identify.axes import AxisEstimate
 from calib.identify.propagate import jacobian, propagate
+from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WorldFrame
 from calib.model import Model
 from calib.rotations import apply
@@ -108,7 +109,7 @@ def _own_covariance(e: AxisEstimate, T_0_L: Array, x_plane: float) -> Array:
 
 
 def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str,
-                 max_chi2: float = MAX_CHI2) -> JointPoints:
+                 max_chi2: float = MAX_CHI2, stations: Mapping[str, Station] | None = None) -> JointPoints:
     """Combine every axis estimate of mechanism ``mech`` into A … E in Φ_0.
 
     Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit
@@ -116,7 +117,9 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     (so a short arc, such as D from a q_a sweep, counts for little beside the link session).
     The combined points' covariance is propagated, with those weights held fixed, from the
     independent inputs: the world vector, each link session's home-frame shots (shared by
-    the estimates made in that frame) and every estimate's (centre, normal).
+    the estimates made in that frame), the registration of each session the tracker was
+    re-stationed for (``stations``, by session key: shared by that session's estimates) and
+    every estimate's (centre, normal).
     """
     i = mech[1]
     x_plane = nominal[f"d_e{i}"] + nominal.home["q1"] + nominal["dq1"]
@@ -134,20 +137,28 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     info = {p: np.sum([W[k] for k in ks], axis=0) for p, ks in groups.items()}
     gain = [np.linalg.solve(info[e.joint[0]], W[k]) for k, e in enumerate(ests)]
     n_h = len(home_keys)
+    moved = {k: st for k, st in (stations or {}).items() if st.registered and any(e.session == k for e in ests)}
+    moved_keys = list(moved)
+    n_s = len(moved_keys)
 
     def f(b: Sequence[Array]) -> Array:
         T = world.T_0_L(b[0])
         frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1: 1 + n_h])}
+        registration = dict(zip(moved_keys, b[1 + n_h: 1 + n_h + n_s]))
         out = np.zeros((5, 2))
         for k, e in enumerate(ests):
-            axis = e.axis_in_tracker(b[1 + n_h + k], frames[e.home_key] if e.home_key else np.eye(4))
+            axis = e.axis_in_tracker(b[1 + n_h + n_s + k], frames[e.home_key] if e.home_key else np.eye(4))
+            if e.session in registration:
+                c, n = perturb(moved[e.session], axis[:3], registration[e.session], axis[3:])
+                axis = np.concatenate([c, n])  # type: ignore[list-item]
             out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
 
     blocks = ([world.vector] + [homes[h].home.ravel() for h in home_keys]  # type: ignore[union-attr]
-              + [np.concatenate([e.centre, e.normal]) for e in ests])
-    covs = ([world.cov] + [homes[h].home_sigma**2 * np.eye(9) for h in home_keys] + [e.cov for e in ests])
-    steps = [1e-5] + [1e-4] * (n_h + len(ests))
+              + [np.zeros(6) for _ in moved_keys] + [np.concatenate([e.centre, e.normal]) for e in ests])
+    covs = ([world.cov] + [homes[h].home_sigma**2 * np.eye(9) for h in home_keys] + [moved[k].cov for k in moved_keys]
+            + [e.cov for e in ests])
+    steps = [1e-5] + [1e-4] * n_h + [1e-7] * n_s + [1e-4] * len(ests)
     value, cov = propagate(f, blocks, covs, steps)
     d_world = jacobian(f, blocks, 0, steps[0])
     yz = value.reshape(5, 2)

@@ -87,6 +87,11 @@ class Scenario:
     #: shoot the world nests twice each at the start and at the end of every session but
     #: world/nests (rows with an empty pose); False gives an old-format campaign
     reference_shots: bool = True
+    #: set the tracker up at a new station (metres, tens of degrees away) for every session
+    #: but world/nests, as a campaign over several days does
+    restation: bool = False
+    #: session key -> (translation mm, rotation deg): the tracker bumped halfway through it
+    bumps: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     layout: Mapping[str, Mapping[str, list[str]]] = field(default_factory=lambda: DEFAULT_NESTS)
     targets: Mapping[str, object] = field(default_factory=lambda: DEFAULT_TARGETS)
     iso: Mapping[str, object] = field(default_factory=lambda: DEFAULT_ISO)
@@ -94,6 +99,27 @@ class Scenario:
     def rng(self, key: str) -> np.random.Generator:
         """An independent stream per session key, so adding a session changes no other."""
         return np.random.default_rng([self.seed, zlib.crc32(key.encode())])
+
+    def station(self, key: str) -> Array:
+        """(4, 4) world to tracker for session ``key``: :attr:`T_L_W`, or a station of its own."""
+        if not self.restation or key == "world/nests":
+            return self.T_L_W
+        centre = np.asarray(self.iso["centre"], dtype=np.float64)  # type: ignore[index]
+        return _tracker_pose(self.rng(f"{key}#station"), centre)
+
+    def bump(self, key: str) -> Array:
+        """(4, 4) the tracker's move halfway through session ``key``, in its own frame (identity if none)."""
+        if key not in self.bumps:
+            return np.eye(4)
+        mm, deg = self.bumps[key]
+        rng = self.rng(f"{key}#bump")
+        t = rng.normal(size=3)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = np.radians(deg)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+        return transform(R, mm * t / np.linalg.norm(t))
 
 
 def _tracker_pose(rng: np.random.Generator, centre_W: Array) -> Array:

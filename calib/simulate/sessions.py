@@ -51,12 +51,14 @@ class SessionData:
     robot: pd.DataFrame | None
 
 
-def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator) -> tuple[Array, Array]:
+def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator,
+          T_L_W: Array | None = None) -> tuple[Array, Array]:
     """Tracker measurements of SMR centres ``p_W : (n, 3)``: ``(p_L (n, 3), sigma (n,))``.
 
     Noise is drawn in the tracker's spherical coordinates (range, two transverse directions).
+    ``T_L_W`` is the tracker's station (default: the scenario's).
     """
-    p_L = apply(scenario.T_L_W, p_W)
+    p_L = apply(scenario.T_L_W if T_L_W is None else T_L_W, p_W)
     d = np.linalg.norm(p_L, axis=1)
     r = p_L / d[:, None]
     az = np.cross([0.0, 0.0, 1.0], r)
@@ -87,15 +89,20 @@ def _tracker_table(scenario: Scenario, key: str, pose: NDArray[np.integer], targ
     Reference shots draw their noise from their own stream (``<key>#reference``), so switching
     them off changes no other shot; the clock runs on through all rows at :data:`SHOT_SECONDS`.
     """
-    p_L, sigma = shoot(scenario, p_W, rng)
+    T_L_W = scenario.station(key)
+    bumped = scenario.bump(key) @ T_L_W
+    half = len(p_W) // 2  # the bump happens halfway through the session's poses
+    first_half, first_sigma = shoot(scenario, p_W[:half], rng, T_L_W)
+    second_half, second_sigma = shoot(scenario, p_W[half:], rng, bumped)
+    p_L, sigma = np.vstack([first_half, second_half]), np.concatenate([first_sigma, second_sigma])
     pose_col: object = np.asarray(pose, dtype=np.int64)
     if has_reference_shots(scenario, key):
         world: list[str] = list(scenario.targets["world"])  # type: ignore[call-overload]
         names = [str(n) for n in world for _ in range(REFERENCE_REPEATS)]
         ref_W = np.stack([np.asarray(scenario.world_nests[n], dtype=float) for n in names])
         ref_rng = scenario.rng(f"{key}#reference")
-        first_L, first_s = shoot(scenario, ref_W, ref_rng)
-        last_L, last_s = shoot(scenario, ref_W, ref_rng)
+        first_L, first_s = shoot(scenario, ref_W, ref_rng, T_L_W)
+        last_L, last_s = shoot(scenario, ref_W, ref_rng, bumped)
         p_L, sigma = np.vstack([first_L, p_L, last_L]), np.concatenate([first_s, sigma, last_s])
         none = [pd.NA] * len(names)
         pose_col = pd.array(none + [int(v) for v in np.asarray(pose)] + none, dtype="Int64")

@@ -1,12 +1,14 @@
 # Stage 1: one artifact per session: tracker shots joined to the controller's poses on
-# `pose`, in mm and degrees, validated (calib.campaign.read_session).
+# `pose`, in mm and degrees, validated (calib.campaign.read_session), and registered to the
+# tracker frame of world/nests by the session's reference shots (calib.identify.stations).
 
 
 rule ingest:
     input:
         unpack(ingest_inputs),
     output:
-        "results/{c}/ingest/{key}.parquet",
+        table="results/{c}/ingest/{key}.parquet",
+        station="results/{c}/ingest/{key}.station.parquet",
     params:
         code=CODE,
     log:

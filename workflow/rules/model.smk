@@ -1,5 +1,5 @@
-# Model update: the parameter table (all 36 parameters, CAMPAIGN.md) and the calibrated
-# model; then the ISO validation program the robot runs with the calibrated model.
+# Model update: the parameter table (every parameter) and the calibrated model, after the
+# plausibility check; then the ISO validation program the robot runs with the calibrated model.
 
 
 rule model:
@@ -10,6 +10,7 @@ rule model:
         parameters="results/{c}/model/parameters.parquet",
     params:
         code=CODE,
+        plausible=config["plausible"],
     log:
         "logs/{c}/model.log",
     conda:

@@ -33,3 +33,21 @@ properties:
     type: number
     exclusiveMinimum: 0
     default: 40.0
+  plausible:
+    description: >
+      How far (mm, deg) an identified parameter may be from the nominal model before the run
+      stops as implausible (a wrong targets.world order, a mirrored frame, wrong units). Keys
+      <group>_<unit>; any left out keep their default (calib.identify.plausibility).
+    type: object
+    additionalProperties: false
+    properties:
+      world_mm: {type: number, exclusiveMinimum: 0}
+      world_deg: {type: number, exclusiveMinimum: 0}
+      offsets_deg: {type: number, exclusiveMinimum: 0}
+      assembly_mm: {type: number, exclusiveMinimum: 0}
+      assembly_deg: {type: number, exclusiveMinimum: 0}
+      lengths_mm: {type: number, exclusiveMinimum: 0}
+      tool_mm: {type: number, exclusiveMinimum: 0}
+      tool_deg: {type: number, exclusiveMinimum: 0}
+      backlash_mm: {type: number, exclusiveMinimum: 0}
+    default: {}

@@ -9,5 +9,6 @@ stages.endeffector(
     {kind: snakemake.output[kind] for kind in ("parameters", "residuals", "identifiability", "combinations")},
     nominal=snakemake.input.nominal,
     tool_target=snakemake.params.tool_target,
+    stations=list(snakemake.input.stations),
     log=snakemake.log[0],
 )

@@ -4,6 +4,8 @@ from calib import stages
 stages.ingest(
     snakemake.input.campaign,
     snakemake.wildcards.key,
-    snakemake.output[0],
+    snakemake.output.table,
+    snakemake.output.station,
+    nests=snakemake.input.get("nests"),
     log=snakemake.log[0],
 )

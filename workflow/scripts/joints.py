@@ -10,5 +10,6 @@ stages.joints(
     mechanism=snakemake.wildcards.m,
     nominal=snakemake.input.nominal,
     max_chi2=snakemake.params.max_chi2,
+    stations=list(snakemake.input.stations),
     log=snakemake.log[0],
 )

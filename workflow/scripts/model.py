@@ -7,5 +7,6 @@ stages.model(
     snakemake.output.model,
     snakemake.output.parameters,
     nominal=snakemake.input.nominal,
+    plausible=snakemake.params.plausible,
     log=snakemake.log[0],
 )

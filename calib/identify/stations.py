@@ -1,0 +1,257 @@
+"""Tracker stations: each session registered to the frame of ``world/nests`` by its reference shots.
+
+A campaign over several days moves the tracker between sessions. Every session but
+``world/nests`` shoots the world nests PW1, PW2, PW3 at its start and at its end (reference
+shots, rows with an empty pose). This module
+
+- checks that the tracker did not move *during* the session: the start and end reference
+  shots of each nest must agree within their noise; a bumped or drifting tracker is an error
+  naming the session, the nests and the size of the move;
+- registers the session to Φ_L0, the tracker frame of ``world/nests`` (in which the world
+  frame Φ_W is built): a rigid transform from the reference shots onto the world nests' means,
+  with its covariance from the shots' noise;
+- keeps the identity when the reference shots agree with the world nests where they are (the
+  tracker did not move since ``world/nests``): registering then would only add the reference
+  shots' noise.
+
+A session without reference shots is taken in Φ_L0 as it is: the tracker is assumed not to
+have moved, and the station record says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from calib.campaign import pose_rows, reference_rows
+from calib.fit import fit_rigid
+from calib.fit.errors import FitError
+from calib.rotations import apply
+
+Array = NDArray[np.float64]
+
+#: floor of the reference shots' noise per coordinate (mm): the tracker's, about 5 µm
+MIN_SIGMA = 0.003
+#: a start–end difference below this (mm) is never a move, whatever the noise estimate says
+MOVE_FLOOR = 0.02
+#: χ² (3 dof per nest) of the start–end differences above which the tracker moved; with the
+#: floor above, a clean session never trips it and a 0.1 mm bump always does
+MOVE_CHI2_PER_NEST = 30.0
+#: the reference shots must match the world nests' layout to this (mm RMS) after registration:
+#: more means a nest was moved, or the reference shots name the wrong nests
+MAX_LAYOUT_RMS = 0.05
+#: the tracker is taken to be at the same station as for world/nests when every nest's
+#: reference shots are within this many σ (and MOVE_FLOOR) of the nest's mean there
+SAME_STATION_SIGMAS = 5.0
+
+
+class StationError(ValueError):
+    """Reference shots that show a tracker moved during a session, or do not fit the nests."""
+
+
+@dataclass(frozen=True)
+class Station:
+    """How one session's tracker frame Φ_Ls relates to Φ_L0 (world/nests).
+
+    Attributes
+    ----------
+    session : the session key.
+    status : ``"defines"`` (world/nests), ``"same"`` (reference shots agree with Φ_L0: the
+        identity is kept), ``"registered"`` (a new station: moved by ``T_L0_Ls``) or
+        ``"assumed"`` (no reference shots: the tracker is assumed not to have moved).
+    T_L0_Ls : (4, 4) ``p_L0 = T_L0_Ls @ p_Ls``.
+    cov : (6, 6) over a small left perturbation (δt mm, δω rad) of ``T_L0_Ls`` in Φ_L0; zeros
+        unless ``registered``.
+    sigma : per-coordinate σ of the reference shots (mm), NaN without them.
+    offset : largest distance (mm) between a nest's reference shots and its world/nests
+        mean before registration (how far the tracker moved, seen at the nests).
+    drift : nest name -> distance (mm) between its start and end reference means.
+    layout_rms : RMS (mm) of the reference shots about the registered nests.
+    n_reference : number of reference shots.
+    """
+
+    session: str
+    status: str
+    T_L0_Ls: Array
+    cov: Array
+    sigma: float
+    offset: float
+    drift: dict[str, float]
+    layout_rms: float
+    n_reference: int
+
+    @property
+    def registered(self) -> bool:
+        return self.status == "registered"
+
+    def to_table(self) -> pd.DataFrame:
+        """One row: the station's figures, T as 16 columns, cov as 36 columns."""
+        row: dict[str, object] = {"session": self.session, "status": self.status, "sigma": self.sigma,
+                                  "offset": self.offset, "layout_rms": self.layout_rms,
+                                  "n_reference": self.n_reference,
+                                  "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items())}
+        row.update({f"T_{r}{c}": float(self.T_L0_Ls[r, c]) for r in range(4) for c in range(4)})
+        row.update({f"cov_{r}{c}": float(self.cov[r, c]) for r in range(6) for c in range(6)})
+        return pd.DataFrame([row])
+
+    @classmethod
+    def from_table(cls, df: pd.DataFrame) -> "Station":
+        r = df.iloc[0]
+        T = np.array([[r[f"T_{i}{j}"] for j in range(4)] for i in range(4)], dtype=float)
+        cov = np.array([[r[f"cov_{i}{j}"] for j in range(6)] for i in range(6)], dtype=float)
+        drift = {}
+        for item in str(r["drift"]).split(", "):
+            if item:
+                name, value = item.rsplit(" ", 1)
+                drift[name] = float(value)
+        return cls(str(r["session"]), str(r["status"]), T, cov, float(r["sigma"]), float(r["offset"]), drift,
+                   float(r["layout_rms"]), int(r["n_reference"]))
+
+
+def _identity(session: str, status: str, n_reference: int = 0) -> Station:
+    nan = float("nan")
+    return Station(session, status, np.eye(4), np.zeros((6, 6)), nan, nan, {}, nan, n_reference)
+
+
+def nest_means(nests: pd.DataFrame, names: Sequence[str]) -> dict[str, Array]:
+    """Mean position (Φ_L0) of each world nest's shots in ``world/nests``.
+
+    The median first, then the mean of the shots within 1 mm of it, so that one beam break
+    does not move the nest.
+    """
+    rows = pose_rows(nests)
+    out = {}
+    for name in names:
+        p = rows.loc[rows["target"] == name, ["x", "y", "z"]].to_numpy(dtype=float)
+        if len(p) == 0:
+            continue
+        median = np.median(p, axis=0)
+        near = p[np.linalg.norm(p - median, axis=1) < 1.0]
+        out[name] = (near if len(near) else p).mean(axis=0)
+    return out
+
+
+def _phases(table: pd.DataFrame, refs: pd.DataFrame) -> NDArray[np.object_]:
+    """``start``, ``end`` or ``middle`` for each reference shot, by its line in the file."""
+    lines = pose_rows(table)["line"].to_numpy()
+    first, last = (lines.min(), lines.max()) if len(lines) else (np.inf, -np.inf)
+    line = refs["line"].to_numpy()
+    return np.where(line < first, "start", np.where(line > last, "end", "middle")).astype(object)
+
+
+def _pooled_sigma(points: Array, groups: Sequence[object]) -> float:
+    """Per-coordinate σ from the scatter of repeated shots within each group (floored)."""
+    keys = list(dict.fromkeys(groups))
+    ss, dof = 0.0, 0
+    g = np.asarray(groups, dtype=object)
+    for key in keys:
+        p = points[g == key]
+        if len(p) > 1:
+            ss += float(np.sum((p - p.mean(axis=0)) ** 2))
+            dof += 3 * (len(p) - 1)
+    return max(MIN_SIGMA, float(np.sqrt(ss / dof))) if dof else MIN_SIGMA
+
+
+def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], sigma: float) -> dict[str, float]:
+    """Start against end per nest; raise when the tracker moved in between."""
+    drift, chi2 = {}, {}
+    xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
+    target = refs["target"].to_numpy()
+    for name in dict.fromkeys(target):
+        start = xyz[(target == name) & (phase == "start")]
+        end = xyz[(target == name) & (phase == "end")]
+        if len(start) and len(end):
+            d = float(np.linalg.norm(end.mean(axis=0) - start.mean(axis=0)))
+            drift[str(name)] = d
+            chi2[str(name)] = d**2 / (sigma**2 * (1 / len(start) + 1 / len(end)))
+    moved = [n for n in drift if drift[n] > MOVE_FLOOR and chi2[n] > MOVE_CHI2_PER_NEST]
+    if moved:
+        sizes = ", ".join(f"{n} {drift[n]:.3f} mm" for n in drift)
+        raise StationError(
+            f"{session}.tracker.csv: the tracker moved during the session: the reference shots at its end differ "
+            f"from those at its start by {sizes} (noise {sigma:.4f} mm per coordinate). A bumped or drifting "
+            "tracker makes the whole session untrustworthy: measure it again with the tracker undisturbed "
+            "(or split it where the tracker moved, with reference shots at both ends of each part)")
+    return drift
+
+
+def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Sequence[str]) -> Station:
+    """The station of one session from its reference shots (see the module docstring).
+
+    Parameters
+    ----------
+    table : the session's table (``calib.campaign.read_session``), Φ_Ls.
+    nests : the ``world/nests`` table, Φ_L0.
+    world_targets : ``targets.world`` of campaign.yaml (PW1, PW2, PW3 in that order).
+
+    Raises
+    ------
+    StationError
+        The tracker moved during the session (start and end disagree), or the reference
+        shots do not fit the world nests' layout.
+    """
+    session = str(table["session"].iloc[0]) if len(table) else "?"
+    refs = reference_rows(table)
+    if refs.empty:
+        return _identity(session, "assumed")
+    means = nest_means(nests, world_targets)
+    missing = sorted(set(refs["target"]) - set(means))
+    if missing:
+        raise StationError(f"{session}.tracker.csv: reference shots of {missing}, which world/nests never shot")
+    phase = _phases(table, refs)
+    xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
+    sigma = _pooled_sigma(xyz, [f"{t} {p}" for t, p in zip(refs["target"], phase)])
+    drift = _check_drift(session, refs, phase, sigma)
+    target = refs["target"].to_numpy()
+    dst = np.stack([means[str(t)] for t in target])
+    offset = max(float(np.linalg.norm(xyz[target == n].mean(axis=0) - means[str(n)])) for n in dict.fromkeys(target))
+    n_nests = len(set(target))
+    same_limit = max(MOVE_FLOOR, SAME_STATION_SIGMAS * sigma * np.sqrt(3.0))
+    if offset <= same_limit:
+        return Station(session, "same", np.eye(4), np.zeros((6, 6)), sigma, offset, drift, offset, len(refs))
+    if n_nests < 3:
+        raise StationError(f"{session}.tracker.csv: the tracker is not where it was for world/nests (the reference "
+                           f"shots are {offset:.3f} mm off), and reference shots of {n_nests} nest(s) cannot register "
+                           "it: shoot all three world nests")
+    try:
+        fit = fit_rigid(xyz, dst)
+    except FitError as exc:
+        raise StationError(f"{session}.tracker.csv: reference shots cannot register the session: {exc}") from None
+    if fit.rms > MAX_LAYOUT_RMS:
+        worst = np.linalg.norm(fit.residuals, axis=1)
+        k = int(np.argmax(worst))
+        raise StationError(
+            f"{session}.tracker.csv: the reference shots do not match the world nests' layout (RMS {fit.rms:.3f} mm "
+            f"after registration; worst line {int(refs['line'].iloc[k])}, {target[k]}, {worst[k]:.3f} mm): "
+            "a nest moved since world/nests, or a reference shot names the wrong nest")
+    # the fit's covariance is scaled by its own residuals (3 dof of redundancy only): use the
+    # noise of the repeated reference shots instead
+    s0_sq = float(np.sum(fit.residuals**2)) / max(3 * len(xyz) - 6, 1)
+    cov = fit.cov * (sigma**2 / s0_sq) if s0_sq > 0 else fit.cov
+    return Station(session, "registered", fit.T, cov, sigma, offset, drift, fit.rms, len(refs))
+
+
+def perturb(station: Station, points: Array, delta: Array, directions: Array | None = None) -> tuple[Array, Array | None]:
+    """Registered points ``(..., 3)`` (and directions) moved by a small error ``delta : (6,)`` of the
+    registration (δt, δω, the parametrisation of :attr:`Station.cov`).
+
+    ``p' = p + δt + δω × (p − t)`` with t the registration's translation (the image of the
+    session frame's origin, which the covariance refers to); directions turn by δω only.
+    """
+    t = station.T_L0_Ls[:3, 3]
+    dt, dw = np.asarray(delta[:3], dtype=float), np.asarray(delta[3:6], dtype=float)
+    moved = points + dt + np.cross(dw, points - t)
+    turned = None if directions is None else directions + np.cross(dw, directions)
+    return moved, turned
+
+
+def registered(table: pd.DataFrame, station: Station) -> pd.DataFrame:
+    """The session's table with every shot carried to Φ_L0."""
+    if not station.registered:
+        return table
+    xyz = apply(station.T_L0_Ls, table[["x", "y", "z"]].to_numpy(dtype=float))
+    return table.assign(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2])

@@ -1,0 +1,119 @@
+"""Outputs made from data that has since changed: found by their provenance, and removed.
+
+Every Parquet artifact records the SHA-256 of the files it was made from. An artifact is
+stale when one of those files has changed, is gone, or is itself stale; the model file, the
+ISO program, the report and the recording are stale with the artifacts they come from.
+When a run fails half-way, snakemake leaves the outputs it did not get to as they were:
+next to changed inputs they would look current. :func:`remove_stale` takes them away, so that
+what is left is either current or absent. The workflow calls it when a run fails (and when a
+campaign folder cannot even be read); ``python -m calib.stale`` runs it by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+from pathlib import Path
+from typing import Iterable
+
+from calib import artifact
+
+#: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
+_FOLLOWERS = {"model/calibrated.yaml": "model/parameters.parquet",
+              "model/iso_program_calibrated.csv": "model/parameters.parquet"}
+
+
+@functools.lru_cache(maxsize=None)
+def _digest(path: str) -> str | None:
+    try:
+        return artifact.file_sha256(path)
+    except OSError:
+        return None
+
+
+def _record(path: Path) -> dict | None:
+    try:
+        return artifact.read_provenance(path)
+    except (OSError, ValueError):  # unreadable or not an artifact: cannot vouch for it
+        return None
+
+
+def stale_outputs(project: Path | str = ".") -> list[Path]:
+    """Every output under ``results/`` and ``reports/`` of ``project`` that is not current.
+
+    Input paths in the provenance are relative to the project (the workflow's working
+    directory) or absolute.
+    """
+    project = Path(project)
+    _digest.cache_clear()
+    artifacts = sorted((project / "results").rglob("*.parquet"))
+    records = {p: _record(p) for p in artifacts}
+    stale: set[Path] = {p for p, r in records.items() if r is None}
+    stale_resolved = {p.resolve() for p in stale}
+    changed = True
+    while changed:  # an artifact made from a stale one is stale: iterate to the fixed point
+        changed = False
+        for path, record in records.items():
+            if path in stale or record is None:
+                continue
+            for name, digest in record["inputs"].items():
+                source = Path(name) if Path(name).is_absolute() else project / name
+                if source.resolve() in stale_resolved or _digest(str(source)) != digest:
+                    stale.add(path)
+                    stale_resolved.add(path.resolve())
+                    changed = True
+                    break
+    out = set(stale)
+    for campaign in sorted(p for p in (project / "results").glob("*") if p.is_dir()):
+        for follower, leader in _FOLLOWERS.items():
+            f, lead = campaign / follower, campaign / leader
+            if f.exists() and (not lead.exists() or lead in stale or f.stat().st_mtime < lead.stat().st_mtime - 1):
+                out.add(f)
+        reports = project / "reports" / campaign.name
+        if reports.is_dir():
+            made = [p for p in campaign.rglob("*") if p.is_file()]
+            bad = any(p in out for p in made) or not made
+            for report in (p for p in reports.iterdir() if p.is_file()):
+                if bad or any(p.stat().st_mtime > report.stat().st_mtime + 1 for p in made):
+                    out.add(report)
+    return sorted(out)
+
+
+def remove_stale(project: Path | str = ".") -> list[Path]:
+    """Delete :func:`stale_outputs`; returns what was removed."""
+    removed = []
+    for path in stale_outputs(project):
+        try:
+            os.unlink(path)
+            removed.append(path)
+        except FileNotFoundError:
+            pass
+    return removed
+
+
+def describe(removed: Iterable[Path], project: Path | str = ".") -> str:
+    names = [os.path.relpath(p, project) for p in removed]
+    if not names:
+        return ""
+    shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+    return (f"removed {len(names)} output(s) made from data that has changed since, which this run did not get to "
+            f"remake: {shown}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m calib.stale", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("project", nargs="?", default=".", help="the project folder (default: .)")
+    parser.add_argument("--dry-run", action="store_true", help="list them, remove nothing")
+    args = parser.parse_args(argv)
+    if args.dry_run:
+        for p in stale_outputs(args.project):
+            print(os.path.relpath(p, args.project))
+        return 0
+    print(describe(remove_stale(args.project), args.project) or "nothing stale")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
