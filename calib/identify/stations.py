@@ -37,7 +37,8 @@ Array = NDArray[np.float64]
 #: floor of the reference shots' noise per coordinate (mm): the tracker's, about 5 µm
 MIN_SIGMA = 0.003
 #: a start–end difference below this (mm) is never a move, whatever the noise estimate says
-MOVE_FLOOR = 0.02
+#: (four shots per nest estimate the noise poorly; a 0.15 mm bump is far above it)
+MOVE_FLOOR = 0.05
 #: χ² (3 dof per nest) of the start–end differences above which the tracker moved; with the
 #: floor above, a clean session never trips it and a 0.1 mm bump always does
 MOVE_CHI2_PER_NEST = 30.0
@@ -45,8 +46,9 @@ MOVE_CHI2_PER_NEST = 30.0
 #: more means a nest was moved, or the reference shots name the wrong nests
 MAX_LAYOUT_RMS = 0.05
 #: the tracker is taken to be at the same station as for world/nests when every nest's
-#: reference shots are within this many σ (and MOVE_FLOOR) of the nest's mean there
+#: reference shots are within this many σ (and SAME_LIMIT mm) of the nest's mean there
 SAME_STATION_SIGMAS = 5.0
+SAME_LIMIT = 0.02
 
 
 class StationError(ValueError):
@@ -204,13 +206,16 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
         raise StationError(f"{session}.tracker.csv: reference shots of {missing}, which world/nests never shot")
     phase = _phases(table, refs)
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
+    # the scatter of a few repeated shots, or the tracker's own σ when it says more
     sigma = _pooled_sigma(xyz, [f"{t} {p}" for t, p in zip(refs["target"], phase)])
+    if "sigma" in refs.columns and refs["sigma"].notna().any():
+        sigma = max(sigma, float(np.nanmedian(refs["sigma"].to_numpy(dtype=float))))
     drift = _check_drift(session, refs, phase, sigma)
     target = refs["target"].to_numpy()
     dst = np.stack([means[str(t)] for t in target])
     offset = max(float(np.linalg.norm(xyz[target == n].mean(axis=0) - means[str(n)])) for n in dict.fromkeys(target))
     n_nests = len(set(target))
-    same_limit = max(MOVE_FLOOR, SAME_STATION_SIGMAS * sigma * np.sqrt(3.0))
+    same_limit = max(SAME_LIMIT, SAME_STATION_SIGMAS * sigma * np.sqrt(3.0))
     if offset <= same_limit:
         return Station(session, "same", np.eye(4), np.zeros((6, 6)), sigma, offset, drift, offset, len(refs))
     if n_nests < 3:
