@@ -32,7 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
-PROJECT_FILES = ("Snakefile", "workflow", "config", "calib")
+PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
 #: targets per stage (s, inside the job), where there is one
 STAGE_TARGETS = {"endeffector": 2.0}
 _DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s")

@@ -31,7 +31,7 @@ from calib.program import iso_program
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
-PROJECT_FILES = ("Snakefile", "workflow", "config", "calib")
+PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
 CAMPAIGN = Path("raw") / "fixture"  # inside each test project
 NAME = "fixture"
 TIMEOUT = 900
