@@ -10,6 +10,38 @@ Sessions live in the folders ``world/`` (nests, plate, origin, guide), ``joints/
 (sweeps), ``links/`` (link sessions), ``tool/`` (end-effector sessions: the tool SMR at
 poses over the working volume) and ``iso/<model>/`` (ISO 9283 runs).
 
+Hostile or broken files
+-----------------------
+Whatever a file holds, reading it ends in a table or in a :class:`CampaignError`, never in
+another exception, and memory stays linear in the size of the files read (bounded by the
+limits below). Each limit is checked before the content it guards is read:
+
+==============================  =======================  =====================================
+what                            limit                    constant
+==============================  =======================  =====================================
+campaign.yaml                   1 MB                     :data:`MAX_CONFIG_BYTES`
+the model file                  1 MB                     :data:`calib.model.MAX_MODEL_BYTES`
+YAML nesting (both files)       20 levels                :data:`calib.model.MAX_YAML_DEPTH`
+a tracker / controller CSV      200 MB                   :data:`MAX_DATA_BYTES`
+one line of a CSV file          10,000 characters        :data:`MAX_LINE_CHARS`
+lines of a CSV file             2,000,000                :data:`MAX_LINES`
+a value quoted in a message     200 characters + "…"     :data:`calib.messages.QUOTE_LIMIT`
+==============================  =======================  =====================================
+
+* YAML aliases and anchors are refused in campaign.yaml and the model file (an alias bomb
+  of 1 KB expands to gigabytes), as are duplicate keys and keys that are not text.
+* The campaign folder must be self-contained: a symbolic link anywhere in it (campaign.yaml,
+  the model file, a session file, a session folder) is refused, and so is a ``model:`` path
+  that leaves the folder (absolute, or with ``..``). The model file may be in a sub-folder
+  (``model: models/nominal.yaml``); that one folder is then allowed next to the session
+  folders.
+* A data file must be a readable regular file (not a folder, FIFO or device), and its header
+  and data lines UTF-8 text without control characters (comment lines may hold anything, e.g.
+  the °C of a legacy code page: they are skipped): a binary file is reported at its first
+  bad line.
+* Every message quotes file content through :mod:`calib.messages`: each value capped at 200
+  characters, control characters (ESC, CR, NUL, DEL, C1, bidi marks) written as escapes.
+
 Every session but ``world/nests`` may hold *reference shots*: rows of a world nest
 (``targets.world``) whose ``pose`` is empty. They are not robot poses; a session table keeps
 them with ``reference`` True (see :func:`read_session`), and :func:`pose_rows` /
@@ -37,19 +69,34 @@ import datetime as dt
 import difflib
 import fnmatch
 import functools
+import io
 import math
+import os
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any, Iterable, Mapping
 
 import jsonschema
 import numpy as np
 import pandas as pd
-import yaml
 
 from calib.kinematics import PROXIMAL
-from calib.model import JOINTS, Model, ModelError, load_model
+from calib.messages import clean, excerpt
+from calib.messages import quote as _q
+from calib.model import (
+    JOINTS,
+    MAX_MODEL_BYTES,
+    MAX_YAML_DEPTH,
+    FileProblem,
+    Model,
+    ModelError,
+    decode_utf8,
+    load_model,
+    open_input,
+    parse_yaml,
+    read_input_bytes,
+)
 
 __all__ = [
     "ANGLE_TO_DEG",
@@ -58,6 +105,12 @@ __all__ = [
     "ISO_COLUMNS",
     "KINDS",
     "LENGTH_TO_MM",
+    "MAX_CONFIG_BYTES",
+    "MAX_DATA_BYTES",
+    "MAX_LINES",
+    "MAX_LINE_CHARS",
+    "MAX_MODEL_BYTES",
+    "MAX_YAML_DEPTH",
     "PROXIMAL_JOINTS",
     "SCHEMA_PATH",
     "UNITS",
@@ -123,6 +176,16 @@ _ISO_POINT = re.compile(r"P[1-9]")
 #: Field delimiters that exports commonly use; a header split on the wrong one gets a hint.
 _USUAL_DELIMITERS = (";", ",", "\t")
 _MAX_PROBLEMS = 20  # enough to fix a file in one go, short enough to read
+_KEPT_PROBLEMS = 1000  # problems kept (the rest only counted): a file bad on every row stays small
+
+#: Largest campaign.yaml read, in bytes (a real one is about 1 KB).
+MAX_CONFIG_BYTES = 1_000_000
+#: Largest tracker export or controller log read, in bytes (the fixture's largest is 50 KB).
+MAX_DATA_BYTES = 200_000_000
+#: Longest line of a CSV file, in characters (a data row is under 200).
+MAX_LINE_CHARS = 10_000
+#: Most physical lines of a CSV file (header, comments and data rows together).
+MAX_LINES = 2_000_000
 
 
 class CampaignError(ValueError):
@@ -138,15 +201,24 @@ class CampaignError(ValueError):
         File (relative to the campaign folder) of the first problem.
     line : int or None
         1-based physical line of the first problem, if it has one.
+    more : int
+        Problems counted but not kept in ``problems`` (beyond the first thousand).
+
+    Every problem line is passed through :func:`calib.messages.clean` (control characters
+    escaped, length capped), so the message is safe to print whatever the files held.
     """
 
-    def __init__(self, problems: str | Iterable[str], *, file: str | None = None, line: int | None = None):
-        self.problems = [problems] if isinstance(problems, str) else list(problems)
+    def __init__(self, problems: str | Iterable[str], *, file: str | None = None, line: int | None = None,
+                 more: int = 0):
+        problems = [problems] if isinstance(problems, str) else list(problems)
+        self.problems = [clean(p, newlines=False) for p in problems]
         self.file = file
         self.line = line
+        self.more = more
         shown = self.problems[:_MAX_PROBLEMS]
-        if len(self.problems) > _MAX_PROBLEMS:
-            shown.append(f"… and {len(self.problems) - _MAX_PROBLEMS} more problems")
+        hidden = len(self.problems) + more - len(shown)
+        if hidden > 0:
+            shown.append(f"… and {hidden} more problems")
         super().__init__("\n".join(shown))
 
 
@@ -164,21 +236,27 @@ class _Problems:
 
     def __init__(self) -> None:
         self.messages: list[str] = []
+        self.more = 0  # problems beyond _KEPT_PROBLEMS, counted only
         self.first: tuple[str | None, int | None] = (None, None)
 
     def add(self, file: str, line: int | None, text: str) -> None:
         if not self.messages:
             self.first = (file, line)
-        self.messages.append(f"{_where(file, line)}: {text}")
+        if len(self.messages) < _KEPT_PROBLEMS:
+            self.messages.append(f"{_where(file, line)}: {text}")
+        else:
+            self.more += 1
 
     def extend(self, error: CampaignError) -> None:
         if not self.messages:
             self.first = (error.file, error.line)
-        self.messages.extend(error.problems)
+        room = max(_KEPT_PROBLEMS - len(self.messages), 0)
+        self.messages.extend(error.problems[:room])
+        self.more += error.more + max(len(error.problems) - room, 0)
 
     def raise_if_any(self) -> None:
         if self.messages:
-            raise CampaignError(self.messages, file=self.first[0], line=self.first[1])
+            raise CampaignError(self.messages, file=self.first[0], line=self.first[1], more=self.more)
 
 
 # --------------------------------------------------------------------------------------
@@ -186,45 +264,19 @@ class _Problems:
 # --------------------------------------------------------------------------------------
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last one)."""
-
-
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    seen: dict[Any, int] = {}
-    for key_node, _ in node.value:
-        if key_node.tag == "tag:yaml.org,2002:merge":
-            continue
-        key = loader.construct_object(key_node, deep=True)
-        line = key_node.start_mark.line + 1
-        if key in seen:
-            raise CampaignError(
-                f"{CONFIG_FILE} line {line}: duplicate key {key!r} (first on line {seen[key]})",
-                file=CONFIG_FILE,
-                line=line,
-            )
-        seen[key] = line
-    return loader.construct_mapping(node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 def _read_yaml(path: Path) -> Any:
+    """campaign.yaml parsed by the guarded loader (calib.model.parse_yaml): no aliases, no
+    deep nesting, no duplicate keys, at most MAX_CONFIG_BYTES, never a symbolic link."""
     try:
-        return yaml.load(path.read_text(encoding="utf-8-sig"), Loader=_StrictLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise CampaignError(
-            f"{_where(CONFIG_FILE, line)}: not valid YAML: {problem}", file=CONFIG_FILE, line=line
-        ) from None
+        return parse_yaml(decode_utf8(read_input_bytes(path, MAX_CONFIG_BYTES, follow_symlinks=False)), CONFIG_FILE)
+    except FileProblem as exc:
+        raise CampaignError(f"{_where(CONFIG_FILE, exc.line)}: {exc.problem}", file=CONFIG_FILE,
+                            line=exc.line) from None
 
 
 @functools.lru_cache(maxsize=1)
 def _schema() -> dict:
-    schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
+    schema = parse_yaml(SCHEMA_PATH.read_text(encoding="utf-8"), "the campaign schema")
     jsonschema.Draft202012Validator.check_schema(schema)
     return schema
 
@@ -271,36 +323,36 @@ def _describe_schema_error(error: jsonschema.ValidationError) -> list[str]:
         out = []
         for key in (k for k in value if k not in known):
             close = difflib.get_close_matches(str(key), known, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else f" (known keys: {', '.join(known)})"
-            out.append(f"unknown key {key!r} {where}{hint}")
+            hint = f" (did you mean {_q(close[0])}?)" if close else f" (known keys: {', '.join(known)})"
+            out.append(f"unknown key {_q(key)} {where}{hint}")
         return out
     if kind == "required":
-        return [f"missing key {key!r} {where}" for key in error.validator_value if key not in value]
+        return [f"missing key {_q(key)} {where}" for key in error.validator_value if key not in value]
     label = path or "top level"
     if kind == "type":
         expected = error.validator_value
         words = " or ".join(_TYPE_WORDS.get(t, t) for t in ([expected] if isinstance(expected, str) else expected))
         hint = " (quote it to keep it as text)" if expected == "string" else ""
-        return [f"{label}: expected {words}, got {value!r}{hint}"]
+        return [f"{label}: expected {words}, got {_q(value)}{hint}"]
     if kind == "enum":
-        return [f"{label}: {value!r} is not one of {', '.join(map(str, error.validator_value))}"]
+        return [f"{label}: {_q(value)} is not one of {', '.join(map(str, error.validator_value))}"]
     if kind in ("minItems", "maxItems"):
         schema = error.schema
         lo, hi = schema.get("minItems"), schema.get("maxItems")
         count = f"exactly {lo}" if lo == hi else (f"at least {lo}" if kind == "minItems" else f"at most {hi}")
         return [f"{label}: expected {count} items, got {len(value)}"]
     if kind == "uniqueItems":
-        return [f"{label}: lists a name more than once: {value!r}"]
+        return [f"{label}: lists a name more than once: {_q(value)}"]
     if kind == "minLength":
         return [f"{label}: must not be empty"]
     if kind == "maxLength":
-        return [f"{label}: must be a single character, got {value!r}"]
+        return [f"{label}: must be a single character, got {_q(value)}"]
     if kind == "pattern":
-        return [f"{label}: {value!r} must be one word (no spaces)"]
+        return [f"{label}: {_q(value)} must be one word (no spaces)"]
     if kind == "exclusiveMinimum":
-        return [f"{label}: must be > {error.validator_value}, got {value!r}"]
+        return [f"{label}: must be > {error.validator_value}, got {_q(value)}"]
     if kind == "minimum":
-        return [f"{label}: must be ≥ {error.validator_value}, got {value!r}"]
+        return [f"{label}: must be ≥ {error.validator_value}, got {_q(value)}"]
     if kind == "minProperties":
         keys = ", ".join(error.schema.get("properties", {}))
         return [f"{label}: must not be empty (keys: {keys})"]
@@ -323,7 +375,7 @@ def _check_config_names(config: Mapping[str, Any]) -> list[str]:
     problems = []
     export = config["tracker_export"]
     if export["delimiter"] == export["decimal"]:
-        problems.append(f"tracker_export: delimiter and decimal mark are both {export['delimiter']!r}")
+        problems.append(f"tracker_export: delimiter and decimal mark are both {_q(export['delimiter'])}")
     targets = config["targets"]
     owner = {targets[key]: f"targets.{key}" for key in ("origin", "base", "tool")}
     owner.update(dict.fromkeys(targets["world"], "targets.world"))
@@ -333,7 +385,7 @@ def _check_config_names(config: Mapping[str, Any]) -> list[str]:
             for name in names:
                 here = f"nests.{mechanism}.{link}"
                 if name in owner:
-                    problems.append(f"{here}: nest {name!r} is already listed under {owner[name]}")
+                    problems.append(f"{here}: nest {_q(name)} is already listed under {owner[name]}")
                 else:
                     owner[name] = here
     return [f"{CONFIG_FILE}: {p}" for p in problems]
@@ -358,28 +410,97 @@ def load_config(folder: str | Path) -> dict[str, Any]:
     Raises
     ------
     CampaignError
-        If the file is missing, not YAML, has a duplicate, unknown or missing key, a value
-        of the wrong type, or names a model file that does not exist.
+        If the file is missing, a symbolic link, not a readable regular file, over
+        :data:`MAX_CONFIG_BYTES`, not YAML (aliases, anchors, nesting deeper than
+        :data:`MAX_YAML_DEPTH` included), has a duplicate, unknown or missing key, a value of
+        the wrong type or a number that is not finite, or names a model file that does not
+        exist, is a symbolic link or lies outside the campaign folder.
     """
     root = Path(folder)
     path = root / CONFIG_FILE
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise CampaignError(f"{CONFIG_FILE}: not found in {root} (every campaign folder has one)", file=CONFIG_FILE)
     config = _read_yaml(path)
     _validate_config(config)
-    problems = _check_config_names(config)
-    model_path = _model_path(root, config)
-    if not model_path.is_file():
-        problems.append(f"{CONFIG_FILE}: model: file {config['model']!r} not found (looked for {model_path})")
+    problems = _check_config_names(config) + _check_finite(config)
+    model_problem = _check_model_path(root, config["model"])
+    if model_problem is not None:
+        problems.append(model_problem[1])
     if problems:
-        raise CampaignError(problems, file=CONFIG_FILE)
+        # file: the model file's entry when that is the one problem (a symbolic link, a folder)
+        only_model = model_problem is not None and len(problems) == 1
+        raise CampaignError(problems, file=model_problem[0] if only_model else CONFIG_FILE)
     config.setdefault("name", root.resolve().name)
     return config
+
+
+def _check_finite(config: Any, path: str = "") -> list[str]:
+    """A number in campaign.yaml that is .nan or .inf (the schema's number type admits them)."""
+    if isinstance(config, dict):
+        return [p for key, value in config.items() for p in _check_finite(value, f"{path}.{key}" if path else str(key))]
+    if isinstance(config, list):
+        return [p for k, value in enumerate(config) for p in _check_finite(value, f"{path}[{k}]")]
+    if isinstance(config, float) and not math.isfinite(config):
+        return [f"{CONFIG_FILE}: {path}: must be a finite number, got {config}"]
+    return []
+
+
+_SELF_CONTAINED = ("the campaign folder must be self-contained: put the nominal model file inside it "
+                   "and name it relative to campaign.yaml (e.g. model: nominal.yaml)")
+
+
+def _model_parts(model: str) -> tuple[str, ...] | None:
+    """The parts of a ``model:`` path inside the campaign folder; None if it leaves the folder."""
+    posix, windows = PurePosixPath(model), PureWindowsPath(model)
+    if posix.is_absolute() or windows.drive or windows.root or model.startswith("~"):
+        return None
+    parts = tuple(part for part in posix.parts if part != ".")
+    return None if ".." in parts else parts
+
+
+def _check_model_path(root: Path, model: str) -> tuple[str, str] | None:
+    """``(file, problem)`` if ``model:`` names no regular file inside the campaign folder."""
+    shown = _q(model)
+    parts = _model_parts(model)
+    if parts is None:
+        why = "leaves the campaign folder ('..')" if ".." in PurePosixPath(model).parts else "is an absolute path"
+        return CONFIG_FILE, f"{CONFIG_FILE}: model: {shown} {why}; {_SELF_CONTAINED}"
+    if not parts or any(not _printable_name(part) for part in parts):
+        return CONFIG_FILE, f"{CONFIG_FILE}: model: {shown} is not a file name"
+    if parts[0] in _SESSION_FOLDERS:
+        return CONFIG_FILE, (f"{CONFIG_FILE}: model: {shown} is inside the session folder {parts[0]}/; put the "
+                             "model file next to campaign.yaml or in a folder of its own (e.g. models/)")
+    try:
+        for depth in range(1, len(parts) + 1):
+            entry = root.joinpath(*parts[:depth])
+            rel = "/".join(parts[:depth])
+            if entry.is_symlink():
+                what = "folder" if entry.is_dir() else "file"
+                return rel, f"{rel}: is a symbolic link; copy the {what} into the campaign folder instead"
+            if not os.path.lexists(entry):
+                return CONFIG_FILE, f"{CONFIG_FILE}: model: file {shown} not found (looked for {root / model})"
+        if entry.is_dir():
+            return rel, f"{rel}: is a folder, not a file (campaign.yaml names it as model:)"
+        if not entry.is_file():
+            return rel, f"{rel}: is not a regular file (a FIFO, socket or device; campaign.yaml names it as model:)"
+    except OSError as exc:
+        return CONFIG_FILE, f"{CONFIG_FILE}: model: {shown} cannot be checked ({exc.strerror or exc})"
+    return None
+
+
+def _printable_name(name: str) -> bool:
+    return bool(name) and name.isprintable()
 
 
 def _model_path(root: Path, config: Mapping[str, Any]) -> Path:
     # Relative to campaign.yaml, not to the working directory the pipeline runs in.
     return root / config["model"]
+
+
+def _model_folder(model: str | None) -> str | None:
+    """The top-level folder that holds the model file (``models`` for models/nominal.yaml)."""
+    parts = _model_parts(model) if isinstance(model, str) else None
+    return parts[0] if parts and len(parts) > 1 else None
 
 
 def load_nominal(folder: str | Path, config: Mapping[str, Any]) -> Model:
@@ -388,17 +509,23 @@ def load_nominal(folder: str | Path, config: Mapping[str, Any]) -> Model:
     Raises
     ------
     CampaignError
-        If the model file is invalid (wrapping ``calib.model.ModelError``) or is for
-        another robot than ``config['robot']``.
+        If the model file is invalid (wrapping ``calib.model.ModelError``: also a file over
+        :data:`MAX_MODEL_BYTES`, YAML aliases, deep nesting, a duplicate key) or is for
+        another robot than ``config['robot']``; or, as :func:`load_config` does, if it is a
+        symbolic link or outside the campaign folder.
     """
-    path = _model_path(Path(folder), config)
+    root = Path(folder)
+    where = _check_model_path(root, config["model"])
+    if where is not None:
+        raise CampaignError(where[1], file=where[0])
+    path = _model_path(root, config)
     try:
         model = load_model(path)
     except ModelError as exc:
-        raise CampaignError(f"{CONFIG_FILE}: model {config['model']!r}: {exc}", file=CONFIG_FILE) from exc
+        raise CampaignError(f"{CONFIG_FILE}: model {_q(config['model'])}: {exc}", file=CONFIG_FILE) from None
     if model.robot != config["robot"]:
         raise CampaignError(
-            f"{CONFIG_FILE}: robot is {config['robot']!r} but model {config['model']!r} is for {model.robot!r}",
+            f"{CONFIG_FILE}: robot is {_q(config['robot'])} but model {_q(config['model'])} is for {_q(model.robot)}",
             file=CONFIG_FILE,
         )
     return model
@@ -479,19 +606,56 @@ def _ignored(entry: Path) -> bool:
     return entry.name.startswith(".") or entry.name.upper().startswith("README")
 
 
+def _entries(root: Path, folder: str, problems: _Problems) -> list[Path]:
+    """The entries of ``root/folder`` to look at, sorted: hidden files and README* skipped.
+
+    A symbolic link (to a file or a folder) is a problem and left out: the campaign folder
+    must hold its data, so that what was measured cannot change under it or point outside it.
+    So is a name with a control character (it could not be named safely in a message), and
+    a folder that cannot be listed.
+    """
+    directory = root / folder if folder else root
+    try:
+        listed = sorted(directory.iterdir())
+    except OSError as exc:
+        problems.add(folder or ".", None, f"cannot list the folder ({_reason(exc)})")
+        return []
+    out = []
+    for entry in listed:
+        if _ignored(entry):
+            continue
+        rel = f"{folder}/{entry.name}" if folder else entry.name
+        try:
+            link, is_dir = entry.is_symlink(), entry.is_dir()
+        except OSError as exc:
+            problems.add(rel, None, f"cannot be read ({_reason(exc)})")
+            continue
+        if link:
+            what = "folder" if is_dir else "file"
+            problems.add(rel, None, f"is a symbolic link; copy the {what} into the campaign folder instead")
+        elif not entry.name.isprintable():
+            problems.add(rel, None, "the name has a control character or undecodable bytes; rename it")
+        else:
+            out.append(entry)
+    return out
+
+
+def _reason(exc: OSError) -> str:
+    return "permission denied" if isinstance(exc, PermissionError) else (exc.strerror or type(exc).__name__)
+
+
 def _session_files(root: Path, folder: str, problems: _Problems) -> dict[str, dict[str, Path]]:
     """``stem -> {"tracker"|"robot": path}`` of ``root/folder``; anything else is a problem."""
     stems: dict[str, dict[str, Path]] = {}
-    directory = root / folder
-    for entry in sorted(directory.iterdir()):
-        if _ignored(entry):
-            continue
+    for entry in _entries(root, folder, problems):
         rel = f"{folder}/{entry.name}"
         suffix = next((s for s in _SUFFIXES if entry.name.endswith(s)), None)
         if entry.is_dir():
             problems.add(rel, None, f"unexpected folder in {folder}/")
         elif suffix is None or entry.name == suffix:
             problems.add(rel, None, f"unknown file in {folder}/ (expected <name>.tracker.csv / <name>.robot.csv)")
+        elif not entry.is_file():
+            problems.add(rel, None, "is not a regular file (a FIFO, socket or device); copy the data into a file")
         else:
             stems.setdefault(entry.name[: -len(suffix)], {})[_SUFFIXES[suffix]] = entry
     return stems
@@ -501,6 +665,8 @@ def _paired(folder: str, stem: str, files: Mapping[str, Path], problems: _Proble
     """Whether both files of a tracker + robot session are there (a problem otherwise)."""
     for have, need in (("tracker", "robot"), ("robot", "tracker")):
         if have in files and need not in files:
+            if os.path.lexists(files[have].with_name(f"{stem}.{need}.csv")):
+                return False  # there, but refused by _session_files (a symbolic link, a FIFO, a folder)
             problems.add(f"{folder}/{stem}.{have}.csv", None, f"no matching {folder}/{stem}.{need}.csv (both are needed)")
             return False
     return True
@@ -512,6 +678,8 @@ def _names(folder: str, stem: str, files: Mapping[str, Path]) -> str:
 
 def _discover_world(root: Path, problems: _Problems) -> list[SessionRef]:
     folder = "world"
+    if (root / folder).is_symlink():
+        return []  # reported by _check_top_level
     if not (root / folder).is_dir():
         for stem in (*_WORLD_TRACKER_ONLY, "guide"):
             problems.add(f"{folder}/{stem}.tracker.csv", None, "missing (no world/ folder)")
@@ -524,11 +692,12 @@ def _discover_world(root: Path, problems: _Problems) -> list[SessionRef]:
             problems.add(f"{folder}/{stem}.robot.csv", None, f"unexpected file: {folder}/{stem} is tracker only")
         if "tracker" in files:
             refs.append(SessionRef(f"{folder}/{stem}", stem, files["tracker"]))
-        else:
+        elif not os.path.lexists(root / folder / f"{stem}.tracker.csv"):  # (else refused by _session_files)
             problems.add(f"{folder}/{stem}.tracker.csv", None, "missing (every campaign needs it)")
     files = stems.pop("guide", {})
     if not files:
-        problems.add(f"{folder}/guide.tracker.csv", None, "missing (every campaign needs it, with guide.robot.csv)")
+        if not os.path.lexists(root / folder / "guide.tracker.csv"):
+            problems.add(f"{folder}/guide.tracker.csv", None, "missing (every campaign needs it, with guide.robot.csv)")
     elif _paired(folder, "guide", files, problems):
         refs.append(SessionRef(f"{folder}/guide", "guide", files["tracker"], files["robot"]))
     for stem, files in stems.items():
@@ -548,10 +717,11 @@ def _discover_joints(root: Path, problems: _Problems) -> list[SessionRef]:
         mechanism, _, rest = stem.partition("_")
         joint, _, tag = rest.partition("_")
         if mechanism not in PROXIMAL_JOINTS:
-            problems.add(names, None, f"unknown mechanism {mechanism!r} (expected joints/<m>_<q>[_<tag>], m = {_MECHANISMS})")
+            problems.add(names, None,
+                         f"unknown mechanism {_q(mechanism)} (expected joints/<m>_<q>[_<tag>], m = {_MECHANISMS})")
         elif joint not in PROXIMAL_JOINTS[mechanism]:
             proximal = " or ".join(PROXIMAL_JOINTS[mechanism])
-            what = f"{joint!r} is not a proximal joint of {mechanism}" if joint else "no joint in the name"
+            what = f"{_q(joint)} is not a proximal joint of {mechanism}" if joint else "no joint in the name"
             problems.add(names, None, f"{what} (expected joints/{mechanism}_<q>[_<tag>], q = {proximal})")
         elif rest.endswith("_"):
             problems.add(names, None, "empty repeat tag (expected joints/<m>_<q>[_<tag>])")
@@ -568,7 +738,7 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
         if mechanism not in PROXIMAL_JOINTS:
             problems.add(
                 _names(folder, stem, files), None,
-                f"unknown mechanism {mechanism!r} (expected links/<m>[_<tag>], m = {_MECHANISMS})",
+                f"unknown mechanism {_q(mechanism)} (expected links/<m>[_<tag>], m = {_MECHANISMS})",
             )
         elif sep and not tag:
             problems.add(_names(folder, stem, files), None, "empty repeat tag (expected links/<m>[_<tag>])")
@@ -587,9 +757,7 @@ def _discover_tool(root: Path, problems: _Problems) -> list[SessionRef]:
 
 def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     refs = []
-    for entry in sorted((root / "iso").iterdir()):
-        if _ignored(entry):
-            continue
+    for entry in _entries(root, "iso", problems):
         if not entry.is_dir() or entry.name not in ISO_MODELS:
             what = "folder" if entry.is_dir() else "file"
             problems.add(f"iso/{entry.name}", None, f"unknown {what} in iso/ (expected folders {' and '.join(ISO_MODELS)})")
@@ -601,38 +769,59 @@ def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     return refs
 
 
-def _check_top_level(root: Path, problems: _Problems) -> None:
+def _check_top_level(root: Path, problems: _Problems, model_folder: str | None) -> None:
     """Folders other than the session folders, and CSV files outside them, are problems.
 
     A data file left where the reader does not look would otherwise be silently ignored.
     ``campaign.yaml``, the model file and notes (any file that is not ``*.csv``) may sit at
-    the top level.
+    the top level; ``model_folder`` (the folder of a model file in a sub-folder) is allowed
+    too, and looked into for CSV files and symbolic links as well.
     """
     if not root.is_dir():
         return  # reported as missing world files (and campaign.yaml by load_config)
     folders = ", ".join(_SESSION_FOLDERS)
     places = ", ".join(f"{name}/" for name in _SESSION_FOLDERS[:-1]) + f" or {_SESSION_FOLDERS[-1]}/"
-    for entry in sorted(root.iterdir()):
-        if _ignored(entry):
-            continue
-        if entry.is_dir() and entry.name not in _SESSION_FOLDERS:
-            problems.add(entry.name, None, f"unknown folder in the campaign folder (known folders: {folders})")
+    outside = f"data file outside the session folders (session files belong in {places})"
+    for entry in _entries(root, "", problems):
+        if entry.is_dir() and entry.name == model_folder and entry.name not in _SESSION_FOLDERS:
+            for inner in _entries(root, entry.name, problems):
+                if inner.name.lower().endswith(".csv"):
+                    problems.add(f"{entry.name}/{inner.name}", None, outside)
+        elif entry.is_dir() and entry.name not in _SESSION_FOLDERS:
+            hint = f" and {model_folder}/, the model file's" if model_folder else ""
+            problems.add(entry.name, None, f"unknown folder in the campaign folder (known folders: {folders}{hint})")
         elif entry.is_file() and entry.name.lower().endswith(".csv"):
-            problems.add(entry.name, None, f"data file outside the session folders (session files belong in {places})")
+            problems.add(entry.name, None, outside)
 
 
-def discover_sessions(folder: str | Path) -> list[SessionRef]:
+def _configured_model(root: Path) -> str | None:
+    """``model:`` of campaign.yaml if it can be read (its problems are load_config's to report)."""
+    if not os.path.lexists(root / CONFIG_FILE):
+        return None
+    try:
+        data = _read_yaml(root / CONFIG_FILE)
+    except CampaignError:
+        return None
+    model = data.get("model") if isinstance(data, dict) else None
+    return model if isinstance(model, str) else None
+
+
+def discover_sessions(folder: str | Path, model: str | None = None) -> list[SessionRef]:
     """Find the sessions of a campaign folder from its file names (CAMPAIGN.md).
 
     Hidden files and ``README*`` are ignored; every other file under ``world/``,
     ``joints/``, ``links/``, ``tool/`` and ``iso/`` must be a session file. At the top level,
     any other folder and any ``*.csv`` file is an error too; other files (``campaign.yaml``,
-    the model file, notes) are left alone.
+    the model file, notes) are left alone, and so is the folder of the model file when it is
+    in one (``model: models/nominal.yaml``). A symbolic link anywhere is an error.
 
     Parameters
     ----------
     folder : str or Path
         The campaign folder.
+    model : str, optional
+        campaign.yaml's ``model:`` (relative to the folder), which says which folder holds the
+        model file. Default: read from the folder's campaign.yaml (when it can be read).
 
     Returns
     -------
@@ -642,19 +831,22 @@ def discover_sessions(folder: str | Path) -> list[SessionRef]:
     Raises
     ------
     CampaignError
-        Naming every missing world file, unknown file or folder, file without its pair, and
-        sweep file whose joint is not a proximal joint of its mechanism.
+        Naming every missing world file, unknown file or folder, file without its pair,
+        symbolic link, file that is not a regular file, and sweep file whose joint is not a
+        proximal joint of its mechanism.
     """
     root = Path(folder)
     problems = _Problems()
-    _check_top_level(root, problems)
+    _check_top_level(root, problems, _model_folder(model if model is not None else _configured_model(root)))
     refs = _discover_world(root, problems)
     optional = (("joints", _discover_joints), ("links", _discover_links), ("tool", _discover_tool),
                 ("iso", _discover_iso))
     for sub, discover in optional:
+        if (root / sub).is_symlink():
+            continue  # reported by _check_top_level
         if (root / sub).is_dir():
             refs += discover(root, problems)
-        elif (root / sub).exists():
+        elif os.path.lexists(root / sub):
             problems.add(sub, None, "expected a folder, found a file")
     problems.raise_if_any()
     return sorted(refs, key=lambda ref: ref.key)
@@ -681,28 +873,88 @@ class _Rows:
     first_row_text: str = ""
 
 
-def _read_text(path: Path, name: str) -> str:
+# In a data line (not a comment): C0 controls but the tab, DEL, and C1 controls; CR and LF
+# are line ends. Such a character means a binary file or terminal escape codes, never data.
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+_UNDECODED = re.compile("[\udc80-\udcff]")  # bytes that are not UTF-8 (surrogateescape)
+_CHUNK = 1 << 20
+
+
+def _open_data(path: Path, name: str) -> io.BufferedReader:
+    """The file opened for reading, after the checks of calib.model.open_input (no symlink)."""
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise CampaignError(f"{name}: missing file ({path})", file=name) from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        # Tracker software on Windows writes its comment lines (°C, µm …) in a legacy code
-        # page; the data itself is ASCII, so Latin-1 reads it right and never fails.
-        return data.decode("latin-1")
+        return open_input(path, MAX_DATA_BYTES, follow_symlinks=False)
+    except FileProblem as exc:
+        problem = f"missing file ({path})" if exc.problem == "not found" else exc.problem
+        if problem.startswith("is ") and "more than the limit" in problem:
+            problem += " for a data file (split the session into repeat sessions, e.g. joints/m2_q4_b)"
+        raise CampaignError(f"{name}: {problem}", file=name) from None
+
+
+def _count_lines(f: io.BufferedReader) -> int:
+    """Physical lines of the file (LF, CRLF or CR ends), counted on the bytes, then rewound."""
+    lf = cr = 0
+    last = b""
+    while chunk := f.read(_CHUNK):
+        lf += chunk.count(b"\n")
+        cr += chunk.count(b"\r")
+        last = chunk[-1:]
+    f.seek(0)
+    return max(lf, cr) + (1 if last not in (b"", b"\n", b"\r") else 0)
+
+
+def _text_lines(path: Path, name: str) -> Iterable[tuple[int, str]]:
+    """``(physical line, text)`` of a data file, streamed, within the limits of the module.
+
+    Comment lines (``#``) may hold any bytes and are returned as they are; any other line
+    must be UTF-8 without control characters. The first line that breaks a limit or a rule
+    ends the reading with a CampaignError naming the line: a binary file or a file of the
+    wrong kind has one on nearly every line, and one is enough to say so.
+    """
+    with _open_data(path, name) as raw:
+        try:
+            lines = _count_lines(raw)
+            if lines > MAX_LINES:
+                raise CampaignError(f"{name}: {lines:,} lines, more than the limit of {MAX_LINES:,} for a data file "
+                                    "(split the session into repeat sessions, e.g. joints/m2_q4_b)", file=name)
+            text = io.TextIOWrapper(raw, encoding="utf-8-sig", errors="surrogateescape", newline=None)
+            number = 0
+            while line := text.readline(MAX_LINE_CHARS + 2):
+                number += 1
+                line = line[:-1] if line.endswith("\n") else line
+                if len(line) > MAX_LINE_CHARS:
+                    raise CampaignError(f"{name} line {number}: longer than {MAX_LINE_CHARS:,} characters "
+                                        "(not a tracker export or controller log?)", file=name, line=number)
+                if line.lstrip().startswith("#"):
+                    yield number, line
+                    continue
+                undecoded = _UNDECODED.search(line)
+                if undecoded:
+                    byte = ord(undecoded.group()) - 0xDC00
+                    raise CampaignError(f"{name} line {number}: not UTF-8 text (byte 0x{byte:02x}); save the file "
+                                        "as UTF-8 (only comment lines may use another encoding)",
+                                        file=name, line=number)
+                control = _CONTROL.search(line)
+                if control:
+                    raise CampaignError(f"{name} line {number}: control character {_q(control.group())}: not a "
+                                        "plain-text CSV file (a binary file, or terminal escape codes?)",
+                                        file=name, line=number)
+                yield number, line
+        except OSError as exc:
+            raise CampaignError(f"{name}: cannot be read ({_reason(exc)})", file=name) from None
 
 
 def _read_rows(path: Path, name: str, delimiter: str) -> _Rows:
     """Split a CSV file into header and data rows, keeping physical 1-based line numbers."""
-    text = _read_text(path, name)
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     table: _Rows | None = None
-    for number, line in enumerate(lines, start=1):
+    for number, line in _text_lines(path, name):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        fields = _split(line, delimiter)
+        try:
+            fields = _split(line, delimiter)
+        except csv.Error as exc:
+            raise CampaignError(f"{name} line {number}: cannot be split into fields ({exc})",
+                                file=name, line=number) from None
         if table is None:
             table = _Rows(name, [f.lower() for f in fields], number, line)
         else:
@@ -759,19 +1011,21 @@ def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str]
         if found is not None:
             # The whole header is one or a few unknown "columns": only the hint helps.
             word = "column" if len(missing) == 1 else "columns"
-            problems.add(table.name, line, f"missing {word} {', '.join(map(repr, missing))} "
-                                           f"(header: {', '.join(header)}): {_delimiter_hint(table, found, tracker)}")
+            problems.add(table.name, line, f"missing {word} {', '.join(map(_q, missing))} "
+                                           f"(header: {excerpt(', '.join(header))}): "
+                                           f"{_delimiter_hint(table, found, tracker)}")
             problems.raise_if_any()
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
-        problems.add(table.name, line, f"column {', '.join(map(repr, repeated))} appears more than once")
+        problems.add(table.name, line, f"column {', '.join(map(_q, repeated))} appears more than once")
     if missing:
         word = "column" if len(missing) == 1 else "columns"
-        problems.add(table.name, line, f"missing {word} {', '.join(map(repr, missing))} (header: {', '.join(header)})")
+        problems.add(table.name, line,
+                     f"missing {word} {', '.join(map(_q, missing))} (header: {excerpt(', '.join(header))})")
     unknown = [c for c in header if c not in required and c not in optional]
     if unknown:
         word = "column" if len(unknown) == 1 else "columns"
-        problems.add(table.name, line, f"unknown {word} {', '.join(map(repr, unknown))} "
+        problems.add(table.name, line, f"unknown {word} {', '.join(map(_q, unknown))} "
                                        f"(expected {', '.join(required + optional)})")
     problems.raise_if_any()
 
@@ -831,11 +1085,12 @@ class _Columns:
             number = _number_text(text, self.decimal)
             value = None if number is None else float(number)
             if value is None:
-                self._bad(k, f"column {column!r}: not a number: {text!r}" if text else f"column {column!r} is empty")
+                self._bad(k, f"column {_q(column)}: not a number: {_q(text)}" if text
+                          else f"column {_q(column)} is empty")
             elif not math.isfinite(value):  # 1e999 overflows to inf
-                self._bad(k, f"column {column!r}: not a finite number: {text!r}")
+                self._bad(k, f"column {_q(column)}: not a finite number: {_q(text)}")
             elif minimum is not None and value < minimum:
-                self._bad(k, f"column {column!r}: must be ≥ {minimum:g}, got {text!r}")
+                self._bad(k, f"column {_q(column)}: must be ≥ {minimum:g}, got {_q(text)}")
             else:
                 out[k] = value
         return out
@@ -851,13 +1106,13 @@ class _Columns:
             if blank is not None and blank[k]:
                 out[k] = blank_value
             elif not text:
-                self._bad(k, f"column {column!r} is empty" + (f" ({empty_hint})" if empty_hint else ""))
+                self._bad(k, f"column {_q(column)} is empty" + (f" ({empty_hint})" if empty_hint else ""))
             elif not _INTEGER.fullmatch(text):
-                self._bad(k, f"column {column!r}: not an integer: {text!r}")
+                self._bad(k, f"column {_q(column)}: not an integer: {_q(text)}")
             elif not _INT64_MIN <= int(text) <= _INT64_MAX:  # would not fit the int64 column
-                self._bad(k, f"column {column!r}: integer too large: {text!r}")
+                self._bad(k, f"column {_q(column)}: integer too large: {_q(text)}")
             elif minimum is not None and int(text) < minimum:
-                self._bad(k, f"column {column!r}: must be ≥ {minimum}, got {text!r}")
+                self._bad(k, f"column {_q(column)}: must be ≥ {minimum}, got {_q(text)}")
             else:
                 out[k] = int(text)
         return out
@@ -868,7 +1123,8 @@ class _Columns:
             return out
         for k, text in self._cells(column):
             if pattern is not None and not pattern.fullmatch(text):
-                self._bad(k, f"column {column!r}: {text!r} is not {what}" if text else f"column {column!r} is empty")
+                self._bad(k, f"column {_q(column)}: {_q(text)} is not {what}" if text
+                          else f"column {_q(column)} is empty")
             else:
                 out[k] = text
         return out
@@ -880,7 +1136,7 @@ class _Columns:
                 try:
                     dt.datetime.fromisoformat(text)
                 except ValueError:
-                    self._bad(k, f"column {column!r}: not an ISO 8601 time: {text!r}")
+                    self._bad(k, f"column {_q(column)}: not an ISO 8601 time: {_q(text)}")
         return out
 
     def keep(self) -> np.ndarray:
@@ -964,11 +1220,11 @@ def _allowed_targets(ref: SessionRef, config: Mapping[str, Any]) -> tuple[Any, s
         return names.__contains__, f"world nests are {', '.join(targets['world'])}"
     if ref.kind == "plate":
         glob = targets["plate"]
-        return (lambda name: fnmatch.fnmatchcase(name, glob)), f"plate spots match {glob!r}"
+        return (lambda name: fnmatch.fnmatchcase(name, glob)), f"plate spots match {_q(glob)}"
     single = {"origin": "origin", "guide": "base", "tool": "tool", "iso": "tool"}
     if ref.kind in single:
         key = single[ref.kind]
-        return targets[key].__eq__, f"{_a(ref.kind)} session shoots targets.{key} = {targets[key]!r}"
+        return targets[key].__eq__, f"{_a(ref.kind)} session shoots targets.{key} = {_q(targets[key])}"
     links = config["nests"].get(ref.mechanism)
     if not links:
         return (lambda name: False), f"campaign.yaml has no nests.{ref.mechanism}"
@@ -993,18 +1249,18 @@ def _check_shots(ref: SessionRef, shots: pd.DataFrame, config: Mapping[str, Any]
         if not known(target):
             # A world nest with a pose is the likeliest slip: a reference shot given a pose.
             hint = "; a reference shot of a world nest leaves 'pose' empty" if target in world else ""
-            problems.add(ref.tracker_name, int(line), f"unknown target {target!r} ({description}{hint})")
+            problems.add(ref.tracker_name, int(line), f"unknown target {_q(target)} ({description}{hint})")
         key = (int(pose), target)
         if key in first:
             problems.add(ref.tracker_name, int(line),
-                         f"duplicate shot of target {target!r} at pose {pose} (lines {first[key]} and {line})")
+                         f"duplicate shot of target {_q(target)} at pose {pose} (lines {first[key]} and {line})")
         else:
             first[key] = int(line)
     if ref.kind == "nests":
         shot = set(shots["target"])
         for nest in config["targets"]["world"]:
             if nest not in shot:
-                problems.add(ref.tracker_name, None, f"no shot of world nest {nest!r}")
+                problems.add(ref.tracker_name, None, f"no shot of world nest {_q(nest)}")
     problems.raise_if_any()
 
 
@@ -1202,7 +1458,7 @@ def read_campaign(folder: str | Path) -> Campaign:
     root = Path(folder)
     config = load_config(root)
     nominal = load_nominal(root, config)
-    refs = discover_sessions(root)
+    refs = discover_sessions(root, config["model"])
     problems = _Problems()
     sessions = {}
     for ref in refs:

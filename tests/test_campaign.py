@@ -650,7 +650,8 @@ def test_wrong_delimiter_says_which_one_the_file_uses(tmp_path: Path, written, r
     with pytest.raises(CampaignError) as info:
         cp.read_campaign(folder)
     name = "tab" if written[0] == "\t" else repr(written[0])
-    header = written[0].join(SWEEP_HEADER)
+    # messages write a tab as \t (calib.messages: no control character reaches a terminal)
+    header = written[0].join(SWEEP_HEADER).replace("\t", "\\t")
     # one line per tracker file, and no "unknown column 'target;time;…'" besides
     assert len(info.value.problems) == 7
     assert [p for p in info.value.problems if p.startswith(SWEEP)] == [

@@ -23,6 +23,7 @@ iso        ``results/<c>/iso/<model>.parquet``
 model      ``[results/<c>/model/calibrated.yaml]`` (other, non-YAML files are ignored)
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
            combinations (campaigns with tool/ sessions only)
+stations   ``results/<c>/ingest/<key>.station.parquet``, one per session
 ========== ==================================================================
 
 Every kind is optional: what is missing is left out of the report (and said so).
@@ -43,6 +44,7 @@ import pandas as pd
 from calib.campaign import load_config, load_nominal
 from calib.identify.axes import SessionAxes
 from calib.identify.joints import JointPoints
+from calib.identify.stations import Station
 from calib.identify.world import WorldFrame
 from calib.model import Model, load_model
 
@@ -68,6 +70,7 @@ class CampaignResults:
     calibrated : the calibrated model, or None.
     endeffector : kind (``parameters``, ``residuals``, ``identifiability``, ``combinations``) ->
         the end-effector stage's table; empty for a campaign without tool/ sessions.
+    stations : session key -> its tracker station (``ingest/<key>.station.parquet``).
     """
 
     root: Path
@@ -82,6 +85,7 @@ class CampaignResults:
     iso: dict[str, pd.DataFrame] = field(default_factory=dict)
     calibrated: Model | None = None
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
+    stations: dict[str, Station] = field(default_factory=dict)
 
     def nominal(self) -> Model:
         """The nominal model named by campaign.yaml."""
@@ -191,6 +195,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
 
     for p in _paths(inputs, "endeffector"):
         res.endeffector[p.name.removesuffix(".parquet")] = pd.read_parquet(p)
+
+    for p in _paths(inputs, "stations"):
+        station = Station.from_table(pd.read_parquet(p))
+        res.stations[station.session] = station
     return res
 
 

@@ -63,6 +63,7 @@ tr.null td{color:var(--muted)}
 tr.nominal td{color:var(--muted)}
 td.code,span.code{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.85rem}
 .warn{color:var(--warn);font-weight:600}
+.warn-note{color:var(--warn);max-width:60rem}
 .fit-note{color:#8a6100}
 .ok{color:#2e7d32}
 .muted{color:var(--muted)}
@@ -170,6 +171,11 @@ def _when(t: pd.Series) -> tuple[str, str]:
             escape(t.max().strftime("%Y-%m-%d %H:%M:%S") + zone))
 
 
+#: how a session's tracker station reads in the report
+STATION_WORDS = {"defines": "defines the world frame", "same": "same station", "registered": "registered",
+                 "assumed": "assumed unmoved"}
+
+
 def facts_section(res: CampaignResults) -> str:
     """The campaign's facts and its sessions (shots, poses, dates)."""
     cfg = res.config
@@ -209,17 +215,30 @@ def facts_section(res: CampaignResults) -> str:
         at_poses = pose_rows(df)  # reference shots (world nests, no robot pose) counted apart
         poses = at_poses["pose"].nunique() if "pose" in df.columns else 0
         targets = at_poses["target"].nunique() if "target" in df.columns else 0
+        station = res.stations.get(key)
+        status = STATION_WORDS.get(station.status, station.status) if station is not None else "—"
+        moved = fmt(station.offset, 3) if station is not None and station.registered else "—"
         srows.append(f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
                      f'<td class="num">{len(df)}</td><td class="num">{poses}</td><td class="num">{targets}</td>'
-                     f'<td class="num">{len(df) - len(at_poses)}</td>{_td(t0)}{_td(t1)}</tr>')
+                     f'<td class="num">{len(df) - len(at_poses)}</td>{_td(escape(status), "station")}'
+                     f'<td class="num">{moved}</td>{_td(t0)}{_td(t1)}</tr>')
     out.append("<h3>Sessions</h3>")
     if srows:
         out.append(_table([("Session", False), ("Kind", False), ("Shots", True), ("Poses", True),
-                           ("Targets", True), ("Reference shots", True), ("First shot", False),
-                           ("Last shot", False)], srows, "sessions"))
+                           ("Targets", True), ("Reference shots", True), ("Tracker station", False),
+                           ("Station moved by (mm)", True), ("First shot", False), ("Last shot", False)],
+                          srows, "sessions"))
         out.append('<p class="note">Shots: every shot of the session; poses and targets: those of the shots at '
                    "robot poses; reference shots: the world nests shot without a robot pose, which tie the "
-                   "session to the world frame.</p>")
+                   "session to the world frame. Tracker station: how the session was tied to the frame of "
+                   "world/nests — the same station (its reference shots agree with the nests where they were), "
+                   "registered (the tracker had moved; the session was carried back by its reference shots, and "
+                   "the registration's uncertainty is in every σ below), or assumed (no reference shots).</p>")
+        assumed = [k for k, st in res.stations.items() if st.status == "assumed"]
+        if assumed:
+            out.append(f'<p class="warn-note">{len(assumed)} session(s) have no reference shots '
+                       f'({escape(", ".join(assumed))}): for them the tracker was <b>assumed not to have moved</b> '
+                       "since world/nests. Nothing in the data checks that assumption.</p>")
     else:
         out.append('<p class="muted">No ingested sessions were given.</p>')
     return "\n".join(out)

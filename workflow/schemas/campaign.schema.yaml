@@ -22,7 +22,10 @@ properties:
     type: string
     minLength: 1
   model:
-    description: Nominal model file of this robot, path relative to campaign.yaml.
+    description: >-
+      Nominal model file of this robot, path relative to campaign.yaml and inside the
+      campaign folder (no absolute path, no '..', no symbolic link): the folder is
+      self-contained. It may be in a sub-folder of its own (models/nominal.yaml).
     type: string
     minLength: 1
   units:
