@@ -80,10 +80,12 @@ def _stage(name: str) -> Callable:
                 logging.getLogger("calib.stages").info("stage %s done in %.2f s", name,
                                                        time.perf_counter() - start)
                 return result
-            except ValueError as exc:  # a problem with the input: say what, where
-                message = str(exc) or type(exc).__name__
+            except (ValueError, OSError) as exc:  # a problem with the input (or a file): say what, where
+                from calib.messages import clean  # the one place that makes file content safe to print
+
+                message = clean(str(exc) or type(exc).__name__)
                 logging.getLogger("calib.stages").error("stage %s failed:\n%s\n\n%s", name, message,
-                                                        traceback.format_exc())
+                                                        clean(traceback.format_exc()))
                 print(f"Error in stage {name}:\n{message}", file=sys.stderr)
                 raise SystemExit(1) from None
             except BaseException:
@@ -116,6 +118,19 @@ def _units(df: pd.DataFrame, rule: Callable[[str], str | None]) -> dict[str, str
     return out
 
 
+def _outlier_units(column: str) -> str | None:
+    """The rejected-shots tables (``world.outliers.parquet``, ``axes/<key>.outliers.parquet``)."""
+    from calib.fit.robust import OUTLIER_UNITS
+
+    return OUTLIER_UNITS.get(column)
+
+
+def _outliers_path(out: PathLike) -> Path:
+    """``results/<c>/world.parquet`` -> ``results/<c>/world.outliers.parquet`` (likewise axes)."""
+    out = Path(out)
+    return out.with_name(f"{out.name.removesuffix('.parquet')}.outliers.parquet")
+
+
 def _axes_units(column: str) -> str | None:
     fixed = {"session": "", "joint": "", "nest": "", "frame": "", "n_points": "", "rms": "mm", "arc_deg": "deg",
              "radius": "mm", "cx": "mm", "cy": "mm", "cz": "mm", "nx": "", "ny": "", "nz": "", "home_sigma": "mm",
@@ -127,7 +142,7 @@ def _axes_units(column: str) -> str | None:
         return {0: "", 1: "mm", 2: "mm2"}[(i < 3) + (j < 3)]
     if column.startswith("home_"):
         return "mm"
-    return None
+    return _outlier_units(column)  # the outliers table: line, target, fit, residual, threshold
 
 
 def _joints_units(column: str) -> str | None:
@@ -230,6 +245,14 @@ def _read_joints(table: PathLike, estimates: PathLike):
     return JointPoints.from_tables(artifact.read_table(table), artifact.read_table(estimates))
 
 
+def _read_stations(paths: Iterable[PathLike]):
+    """Session key -> :class:`calib.identify.stations.Station`."""
+    from calib.identify.stations import Station
+
+    stations = [Station.from_table(artifact.read_table(p)) for p in paths]
+    return {st.session: st for st in stations}
+
+
 def _tmp_for(path: Path) -> Path:
     return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
 
@@ -255,14 +278,19 @@ def _atomic_file(path: PathLike, write: Callable[[Path], Any]) -> Path:
 
 
 @_stage("ingest")
-def ingest(campaign_yaml: PathLike, key: str, out: PathLike) -> Path:
+def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLike, *,
+           nests: PathLike | None = None) -> Path:
     """One session of the campaign whose ``campaign.yaml`` is given, validated, in mm and deg.
 
     Reads the session's tracker export and controller log, campaign.yaml and the nominal
     model it names (the robot must match), and writes the session table of
-    ``calib.campaign.read_session``; the four files are the artifact's inputs.
+    ``calib.campaign.read_session``, registered to the tracker frame of ``world/nests`` by
+    its reference shots (``calib.identify.stations``; ``nests`` is that session's ingested
+    table, None for world/nests itself). ``out_station`` records the registration.
     """
     from calib.campaign import UNITS, CampaignError, discover_sessions, load_config, load_nominal, read_session
+    from calib.identify.plausibility import PlausibilityError, check_guide_travel
+    from calib.identify.stations import StationError, _identity, register_session, registered
 
     folder = Path(campaign_yaml).parent
     try:
@@ -279,36 +307,95 @@ def ingest(campaign_yaml: PathLike, key: str, out: PathLike) -> Path:
         prefix = artifact.input_name(folder)
         raise CampaignError([f"{prefix}/{p}" for p in exc.problems],
                             file=exc.file and f"{prefix}/{exc.file}", line=exc.line) from None
+    try:
+        if ref.kind == "guide":
+            check_guide_travel(df, config["units"]["length"])
+        if nests is None:
+            station = _identity(key, "defines")
+        else:
+            station = register_session(df, artifact.read_table(nests), config["targets"]["world"], key)
+            df = registered(df, station)
+    except (PlausibilityError, StationError) as exc:
+        # they name the session's file relative to the campaign folder, like the reader
+        raise type(exc)(f"{artifact.input_name(folder)}/{exc}") from None
     inputs = [ref.tracker_path, *([ref.robot_path] if ref.robot_path else []), Path(campaign_yaml),
-              folder / config["model"]]
+              folder / config["model"], *([nests] if nests is not None else [])]
     params = {"campaign": config["name"], "session": key, "kind": ref.kind, "units": config["units"],
-              "tracker_export": config["tracker_export"]}
-    log.info("%s: %d shots, %d poses, kind %s", key, len(df), df["pose"].nunique(), ref.kind)
+              "tracker_export": config["tracker_export"], "station": station.status}
+    log.info("%s: %d shots, %d poses, kind %s; station %s (%d reference shots)", key, len(df),
+             df["pose"].nunique(), ref.kind, station.status, station.n_reference)
+    if station.drift:
+        log.info("reference shots start vs end: %s mm", ", ".join(f"{k} {v:.4f}" for k, v in station.drift.items()))
+    stable = station.to_table()
+    artifact.write_table(stable, out_station, stage="ingest", inputs=inputs, params=params,
+                         units=_units(stable, _station_units))
     return artifact.write_table(df, out, stage="ingest", inputs=inputs, params=params,
                                 units=_units(df, UNITS.get))
 
 
+def _station_units(column: str) -> str | None:
+    fixed = {"session": "", "status": "", "sigma": "mm", "offset": "mm", "layout_rms": "mm", "n_reference": "",
+             "drift": "mm"}
+    if column in fixed:
+        return fixed[column]
+    if column.startswith("T_"):  # T_L0_Ls: translation column in mm, rotation part unitless
+        return "mm" if column[3] == "3" and column[2] != "3" else ""
+    if column.startswith("cov_"):  # over (δt mm, δω rad)
+        i, j = int(column[4]), int(column[5])
+        return {0: "mm2", 1: "mm*rad", 2: "rad2"}[(i >= 3) + (j >= 3)]
+    return None
+
+
 @_stage("world")
-def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, Any], smr_radius: float) -> Path:
-    """Group 1 (world frame and Φ_0) from the ingested world/* sessions."""
+def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, Any], smr_radius: float,
+          out_outliers: PathLike | None = None, nominal: PathLike | None = None,
+          plausible: Mapping[str, float] | None = None) -> tuple[Path, Path]:
+    """Group 1 (world frame and Φ_0) from the ingested world/* sessions.
+
+    With ``nominal``, the world parameters are checked against it first
+    (``calib.identify.plausibility``): a world frame that cannot be this robot's (the order of
+    targets.world, a mirrored frame, the units) stops here, before anything is built on it.
+
+    Also writes the shots the world's fits left out (``world.outliers.parquet`` beside ``out``
+    unless ``out_outliers`` says where; empty, with its columns, when there are none); each is
+    logged as a warning by ``calib.identify.world``.
+    """
     from calib.identify import identify_world, world_shots
 
     tables = _read_keyed(sessions)
     frame = identify_world(world_shots(tables, targets), float(smr_radius))
+    if nominal is not None:
+        from calib.identify import world_parameters
+        from calib.identify.plausibility import Bounds, check_parameters
+
+        nominal_model = _load_model(nominal)
+        check_parameters(world_parameters(frame, nominal_model), nominal_model, Bounds.from_config(plausible))
     table = frame.to_table()
     table.insert(1, "unit", [_world_row_unit(q) for q in table["quantity"]])
     for name, value in frame.params.items():
         log.info("%s = %.6g", name, value)
-    return artifact.write_table(table, out, stage="world", inputs=sessions,
-                                params={"targets": targets, "smr_radius": float(smr_radius)},
-                                units=_world_units(table))
+    params = {"targets": targets, "smr_radius": float(smr_radius)}
+    outliers = frame.outliers.reset_index(drop=True)
+    log.info("world: %d shot(s) left out as outliers", len(outliers))
+    inputs = [*sessions, *([nominal] if nominal is not None else [])]
+    written = artifact.write_table(table, out, stage="world", inputs=inputs, params=params,
+                                   units=_world_units(table))
+    out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
+    artifact.write_table(outliers, out_outliers, stage="world", inputs=inputs, params=params,
+                         units=_units(outliers, _outlier_units))
+    return Path(written), Path(out_outliers)
 
 
 @_stage("axes")
 def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
          nests: Mapping[str, Mapping[str, list[str]]], nominal: PathLike, min_arc_deg: float,
-         max_fit_rms: float) -> tuple[Path, Path]:
-    """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate)."""
+         max_fit_rms: float, out_outliers: PathLike | None = None) -> tuple[Path, Path, Path]:
+    """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate).
+
+    Also writes the shots the fits left out (``<key>.outliers.parquet`` beside ``out`` unless
+    ``out_outliers`` says where; empty, with its columns, when there are none); each is logged
+    as a warning by ``calib.identify.axes``.
+    """
     from calib.identify import FitLimits, session_axes
 
     df = artifact.read_table(session)
@@ -323,14 +410,25 @@ def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
     artifact.write_table(table, out, stage="axes", inputs=inputs, params=params, units=_units(table, _axes_units))
     artifact.write_table(residuals, out_residuals, stage="axes", inputs=inputs, params=params,
                          units=_units(residuals, _axes_units))
-    return Path(out), Path(out_residuals)
+    outliers = result.outliers.reset_index(drop=True)
+    log.info("%s: %d shot(s) left out as outliers", key, len(outliers))
+    out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
+    artifact.write_table(outliers, out_outliers, stage="axes", inputs=inputs, params=params,
+                         units=_units(outliers, _axes_units))
+    return Path(out), Path(out_residuals), Path(out_outliers)
 
 
 @_stage("joints")
 def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLike], out: PathLike,
-           out_estimates: PathLike, *, mechanism: str, nominal: PathLike, max_chi2: float) -> tuple[Path, Path]:
-    """Joint points A…E of ``mechanism`` from the world frame and all its sessions' axes."""
+           out_estimates: PathLike, *, mechanism: str, nominal: PathLike, max_chi2: float,
+           stations: Sequence[PathLike] = (), nests: Mapping[str, Sequence[str]] | None = None) -> tuple[Path, Path]:
+    """Joint points A…E of ``mechanism`` from the world frame and all its sessions' axes.
+
+    ``stations`` are the sessions' registrations (``ingest/<key>.station.parquet``), whose
+    uncertainty is carried into the points'.
+    """
     from calib.identify import SessionAxes, joint_points
+    from calib.identify.joints import check_nests_shot
 
     if len(axes) != len(residuals):
         raise ValueError(f"joints {mechanism}: {len(axes)} axes tables but {len(residuals)} residual tables")
@@ -339,11 +437,14 @@ def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLi
         sessions.append(SessionAxes.from_tables(artifact.read_table(table_path), artifact.read_table(res_path)))
     sessions.sort(key=lambda s: s.session)  # the order calib.identify.identify uses
     estimates = [e for s in sessions for e in s.estimates]
-    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2))
+    if nests is not None:  # the mechanism's nests as campaign.yaml lists them
+        check_nests_shot(estimates, nests, mechanism)
+    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2),
+                      _read_stations(stations))
     table, est = jp.to_table(), jp.estimates.reset_index(drop=True)
     for name, value, std in zip(table["quantity"], table["value"], table["std"]):
         log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
-    inputs = [world, *axes, nominal]
+    inputs = [world, *axes, *stations, nominal]
     params = {"mechanism": mechanism, "sessions": [s.session for s in sessions], "max_chi2": float(max_chi2)}
     artifact.write_table(table, out, stage="joints", inputs=inputs, params=params, units=_units(table, _joints_units))
     artifact.write_table(est, out_estimates, stage="joints", inputs=inputs, params=params,
@@ -388,7 +489,7 @@ def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
 @_stage("endeffector")
 def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence[PathLike],
                 sessions: Sequence[PathLike], out: Mapping[str, PathLike], *, nominal: PathLike,
-                tool_target: str) -> dict[str, Path]:
+                tool_target: str, stations: Sequence[PathLike] = ()) -> dict[str, Path]:
     """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 held at their direct values.
 
     ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
@@ -404,7 +505,8 @@ def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence
         jps[jp.mechanism] = jp
     tables = _read_keyed(sessions)
     shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
-    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model), shots)
+    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model, _read_stations(stations)),
+                                shots)
     params_table = fit.parameter_rows(nominal_model)
     outliers = fit.residuals[fit.residuals["outlier"]]
     for r in outliers.itertuples(index=False):
@@ -414,7 +516,7 @@ def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence
         log.info("%s = %.6g ± %.2g %s", r.combination, r.value, r.std, r.unit)
     log.info("tool fit: %d shots, rms %.4f mm, %d outlier(s), condition %.3g", len(fit.residuals), fit.rms,
              len(outliers), fit.reduced.condition)
-    inputs = [world, *joints, *estimates, *sessions, nominal]
+    inputs = [world, *joints, *estimates, *sessions, *stations, nominal]
     params = {"sessions": list(fit.sessions), "tool_target": tool_target, "free": list(FREE),
               "refined": sorted(fit.refined),
               "rms": fit.rms, "sigma": fit.sigma, "robust_scale": fit.scale, "condition": fit.reduced.condition}
@@ -429,7 +531,7 @@ def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence
 
 @_stage("model")
 def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, out_parameters: PathLike, *,
-          nominal: PathLike) -> tuple[Path, Path]:
+          nominal: PathLike, plausible: Mapping[str, float] | None = None) -> tuple[Path, Path]:
     """The parameter table (every parameter, CAMPAIGN.md) and the calibrated model file.
 
     ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
@@ -437,6 +539,7 @@ def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, 
     """
     from calib.identify import calibrated_model, parameter_table, world_parameters
     from calib.identify.parameters import WHY_NO_TOOL
+    from calib.identify.plausibility import Bounds, check_parameters
     from calib.model import dump_model
 
     nominal_model = _load_model(nominal)
@@ -445,6 +548,8 @@ def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, 
     tables += [artifact.read_table(p) for p in direct]
     refined = [artifact.read_table(p) for p in parameters if Path(p).parent.name == "endeffector"]
     table = parameter_table(nominal_model, tables, {} if refined else WHY_NO_TOOL, refined[0] if refined else None)
+    # nothing is written for a model that cannot be this robot's
+    check_parameters(table, nominal_model, Bounds.from_config(plausible))
     calibrated = calibrated_model(nominal_model, table)
     inputs = [world, *parameters, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
@@ -487,8 +592,8 @@ def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: 
 
 
 def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:
-    keys = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector")
-    return {k: [Path(p) for p in inputs.get(k, ())] for k in keys}
+    # the workflow's REPORT_KEYS decide the kinds; calib.report reads those it knows
+    return {str(k): [Path(p) for p in v] for k, v in inputs.items()}
 
 
 @_stage("report")

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from calib.identify import identify
+from calib.identify import Bounds, identify
 from calib.params import NAMES, names_in_group
 from conftest import SEEDS, Simulated, simulated_seed
 
@@ -81,7 +81,8 @@ def test_short_arc_estimate_counts_little(fixture_result: Simulated) -> None:
 def test_smr_radius_matters(fixture_result: Simulated) -> None:
     """Trap 1: forgetting the SMR radius puts the plate surface 19.05 mm too high."""
     c = fixture_result.campaign
-    wrong = identify(c.sessions, c.config, c.nominal, smr_radius=0.0)
+    # (the plausibility check would stop it: Φ_0 moves by a radius, past the assembly bound)
+    wrong = identify(c.sessions, c.config, c.nominal, smr_radius=0.0, bounds=Bounds.from_config({"assembly_mm": 50.0}))
     right = fixture_result.ident.parameters.set_index("parameter")["identified"]
     wrong_p = wrong.parameters.set_index("parameter")["identified"]
     # Φ_0's origin moves along z_0 ≈ z_W by one radius

@@ -29,7 +29,8 @@ from calib.report.html import (
     write_report,
 )
 
-KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector")
+KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector",
+         "stations", "outliers")
 EVIL = "<script>alert(1)</script>"
 EVIL_NEST = "<script>alert(2)</script>"
 
@@ -58,6 +59,11 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
         put(jp.to_table(), f"joints/{m}.parquet", "joints")
         put(jp.estimates, f"joints/{m}.estimates.parquet", "estimates")
     put(ident.parameters, "model/parameters.parquet", "parameters")
+    for key, st in ident.stations.items():
+        put(st.to_table(), f"ingest/{key}.station.parquet", "stations")
+    put(ident.world.outliers.reset_index(drop=True), "world.outliers.parquet", "outliers")
+    for key, axes in ident.axes.items():
+        put(axes.outliers.reset_index(drop=True), f"axes/{key}.outliers.parquet", "outliers")
     fit = ident.end_effector
     if fit is not None:  # the end-effector stage's four tables, as calib.stages.endeffector writes them
         for kind, table in (("parameters", fit.parameter_rows(c.nominal)), ("residuals", fit.residuals),

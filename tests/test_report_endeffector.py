@@ -77,8 +77,9 @@ def _group_heads(text: str, table: str) -> list[str]:
 
 def test_section_is_in_the_nav_after_the_fits(text):
     nav = re.search(r"<nav>(.*?)</nav>", text).group(1)
-    assert re.findall(r'href="#([^"]+)"', nav) == ["campaign", "parameters", "fits", "endeffector", "iso"]
-    assert re.findall(r'<h2 id="([^"]+)"', text) == ["campaign", "parameters", "fits", "endeffector", "iso"]
+    order = ["campaign", "parameters", "fits", "outliers", "endeffector", "iso"]
+    assert re.findall(r'href="#([^"]+)"', nav) == order
+    assert re.findall(r'<h2 id="([^"]+)"', text) == order
     assert "End-effector identification</h2>" in text
 
 
@@ -93,7 +94,9 @@ def test_observable_combinations_are_the_artifact_values(text, tables, fixture_r
         expected.append([r.combination, r.unit, f"{r.value:.{dec}f} ± {r.std:.{dec}f}"])
     assert rows == expected
     as_shown = {r[0]: r[2] for r in rows}
-    assert as_shown["b_q1"] == "0.075 ± 0.002" and as_shown["d_f2 − d_f1"] == "129.442 ± 0.019"
+    # the fixture's truth: b_q1 0.076, d_f2 − d_f1 = 189.7 − 60.25
+    assert abs(float(as_shown["b_q1"].split(" ± ")[0]) - 0.076) < 0.005
+    assert abs(float(as_shown["d_f2 − d_f1"].split(" ± ")[0]) - 129.45) < 0.05
     # the same numbers as the fit itself
     fit = fixture_result.ident.end_effector.combinations().set_index("combination")
     np.testing.assert_allclose(comb.set_index("combination").loc[fit.index, "value"], fit["value"], rtol=0, atol=1e-12)

@@ -244,12 +244,13 @@ def test_iso_tables_match_direct_assessment(base):
 
 def test_every_artifact_reads_back_with_its_provenance(base):
     files = sorted(results(base).rglob("*.parquet"))
-    # ingest, world, axes (+res), joints (+est), groups, end-effector, params, iso
-    assert len(files) == 12 + 1 + 12 + 4 + 6 + 4 + 1 + 1
+    # ingest (+station), world (+outliers), axes (+res, +outliers), joints (+est), groups, end-effector, params, iso
+    assert len(files) == 24 + 2 + 18 + 4 + 6 + 4 + 1 + 1
     for path in files:
         via_pandas = pd.read_parquet(path)
         via_arrow = pq.read_table(path)
-        assert via_arrow.num_rows == len(via_pandas) > 0, path
+        assert via_arrow.num_rows == len(via_pandas), path
+        assert len(via_pandas) > 0 or path.name.endswith(".outliers.parquet"), path
         record = artifact.read_provenance(path)
         assert record["schema"] == 1
         assert record["code_version"].startswith(f"{calib.__version__}+")
@@ -261,7 +262,8 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     ingest = artifact.read_provenance(results(base) / "ingest" / "joints" / "m2_q4.parquet")
     assert set(ingest["inputs"]) == {f"{CAMPAIGN.as_posix()}/{n}" for n in
                                      ("joints/m2_q4.tracker.csv", "joints/m2_q4.robot.csv", "campaign.yaml",
-                                      "nominal.yaml")}
+                                      "nominal.yaml")} | {f"results/{NAME}/ingest/world/nests.parquet"}
+    assert ingest["params"]["station"] == "same"
     assert ingest["stage"] == "ingest" and ingest["params"]["session"] == "joints/m2_q4"
     assert ingest["units"] == {c: UNITS[c] for c in ingest["units"]}
     assert ingest["units"]["x"] == "mm" and ingest["units"]["q4"] == "deg"

@@ -3,6 +3,9 @@
 Every fit takes ``points : (n, 3)``, returns a frozen dataclass with ``residuals``,
 ``rms``, ``cov`` (``s0² (JᵀJ)⁻¹``, ``s0² = Σ res² / (m − p)``) and ``n_points``, and
 raises `FitError` on degenerate input. See docs/ARCHITECTURE.md, "Fits".
+
+`calib.fit.robust` holds the outlier rule every fit of tracker shots shares (its thresholds,
+the residual scale, the iterative rejection and the rejected-shots table).
 """
 
 from .circle import CircleFit, fit_circle

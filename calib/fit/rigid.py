@@ -117,3 +117,47 @@ def fit_rigid(src, dst) -> RigidFit:
     return RigidFit(R=frozen(R), t=frozen(t), T=frozen(T), residuals=frozen(res),
                     rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))), cov=frozen(cov),
                     n_points=n)
+
+
+def align_many(shape, pts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kabsch of one shape onto many poses at once, ``pts[p] ≈ R[p] @ shape + t[p]``.
+
+    Parameters
+    ----------
+    shape : (k, 3)
+        The rigid shape (k >= 3 non-collinear points), mm.
+    pts : (n, k, 3)
+        The same k points in n poses, mm.
+
+    Returns
+    -------
+    R : (n, 3, 3), t : (n, 3), residuals : (n, k, 3) ``pts − (R shape + t)``.
+    """
+    shape = np.asarray(shape, dtype=np.float64)
+    pts = np.asarray(pts, dtype=np.float64)
+    cs, cp = shape.mean(axis=0), pts.mean(axis=1)
+    x, y = shape - cs, pts - cp[:, None, :]
+    u, _, vt = np.linalg.svd(np.einsum("kj,nkl->njl", x, y))
+    v = np.swapaxes(vt, 1, 2)
+    d = np.sign(np.linalg.det(v @ np.swapaxes(u, 1, 2)))
+    D = np.zeros((len(pts), 3, 3))
+    D[:, 0, 0] = D[:, 1, 1] = 1.0
+    D[:, 2, 2] = np.where(d == 0, 1.0, d)
+    R = v @ D @ np.swapaxes(u, 1, 2)
+    t = cp - np.einsum("nij,j->ni", R, cs)
+    res = pts - (np.einsum("nij,kj->nki", R, shape) + t[:, None, :])
+    return R, t, res
+
+
+def mean_shape(pts, iterations: int = 3) -> np.ndarray:
+    """The mean rigid shape ``(k, 3)`` of ``pts : (n, k, 3)``: the poses aligned onto it, averaged.
+
+    Starts from the first pose and refines ``iterations`` times (the first pose's noise would
+    bias it otherwise); the result is in the first pose's coordinates to within that noise.
+    """
+    pts = np.asarray(pts, dtype=np.float64)
+    shape = pts[0]
+    for _ in range(iterations):
+        R, t, _ = align_many(shape, pts)
+        shape = np.einsum("nji,nkj->nki", R, pts - t[:, None, :]).mean(axis=0)
+    return shape

@@ -20,7 +20,7 @@ from calib.identify.endeffector import (
     tool_shots,
 )
 from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
-from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
+from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (
     WHY_NO_TOOL,
     assembly,
@@ -78,7 +78,7 @@ def register(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) ->
     Returns the registered tables and each session's :class:`~calib.identify.stations.Station`.
     """
     nests = sessions[NESTS_KEY]
-    stations = {k: register_session(df, nests, config["targets"]["world"]) for k, df in sessions.items()
+    stations = {k: register_session(df, nests, config["targets"]["world"], k) for k, df in sessions.items()
                 if k != NESTS_KEY}
     return {k: registered(df, stations[k]) if k in stations else df for k, df in sessions.items()}, stations
 
@@ -102,6 +102,7 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
         ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
+        check_nests_shot(ests, config["nests"][mech], mech)
         jp = joint_points(world, ests, nominal, mech, max_chi2, stations)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]

@@ -3,25 +3,46 @@
 A sweep's circles are fitted in the tracker frame; a link session's in the three-nest
 frame of the neighbouring link, then carried to the tracker frame at the home pose. Each
 nest gives one :class:`AxisEstimate`; combining them is :mod:`calib.identify.joints`'s job.
+
+Every fit is robust (:mod:`calib.fit.robust`): each circle leaves out the shots far off it;
+in a link session each link frame's three nests are first checked for their rigid shape pose
+by pose, and a pose where one of them is off is left out of every view in that frame (its
+frame would be wrong, and with it every point seen in it). The shots left out are named in
+:attr:`SessionAxes.outliers`; too many of them in one fit stop the run.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from calib.campaign import pose_rows
 from calib.fit import CircleFit, fit_circle, fit_rigid, frame_from_points
+from calib.fit.circle import circle_jacobian, circle_residuals, robust_circle_start, tangent_basis
 from calib.fit.errors import FitError
+from calib.fit.rigid import align_many, mean_shape
+from calib.fit.robust import (
+    Rejection,
+    chi2_threshold,
+    log_outliers,
+    max_rejections,
+    outlier_table,
+    reject,
+    tracker_floor,
+    worst_lines,
+)
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
 from calib.rotations import apply, invert
 
 Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
 
 
 class AxisError(ValueError):
@@ -99,11 +120,17 @@ class AxisEstimate:
 
 @dataclass(frozen=True)
 class SessionAxes:
-    """Every axis estimate of one session, with the fits' residuals for the report."""
+    """Every axis estimate of one session, with the fits' residuals for the report.
+
+    ``residuals`` has the shots each circle was fitted to (those left out are not in it);
+    ``outliers`` the shots left out (:data:`calib.fit.robust.OUTLIER_COLUMNS`), written by
+    the stage as ``axes/<key>.outliers.parquet``.
+    """
 
     session: str
     estimates: tuple[AxisEstimate, ...]
     residuals: pd.DataFrame  # session, joint, nest, frame, pose, radial, axial (mm)
+    outliers: pd.DataFrame = field(default_factory=outlier_table, compare=False)
 
     def to_table(self) -> pd.DataFrame:
         """One row per estimate; ``cov`` flattened into 36 columns."""
@@ -120,8 +147,9 @@ class SessionAxes:
         return pd.DataFrame(rows)
 
     @classmethod
-    def from_tables(cls, table: pd.DataFrame, residuals: pd.DataFrame) -> "SessionAxes":
-        """Inverse of :meth:`to_table` (with the residual table)."""
+    def from_tables(cls, table: pd.DataFrame, residuals: pd.DataFrame,
+                    outliers: pd.DataFrame | None = None) -> "SessionAxes":
+        """Inverse of :meth:`to_table` (with the residual table and, optionally, the outliers)."""
         est = []
         for r in table.itertuples(index=False):
             d = r._asdict()
@@ -132,7 +160,8 @@ class SessionAxes:
                                     cov, None if np.isnan(home).any() else home.reshape(3, 3),
                                     float(d["home_sigma"]), d["radius"], d["rms"], d["arc_deg"], int(d["n_points"])))
         session = str(table["session"].iloc[0]) if len(table) else ""
-        return cls(session, tuple(est), residuals)
+        return cls(session, tuple(est), residuals, outlier_table() if outliers is None else outlier_table(
+            outliers.to_dict("records")))
 
 
 #: how far (mm, deg) a logged joint may be from the model's home and still be "at home":
@@ -173,28 +202,138 @@ def check_sweep_log(df: pd.DataFrame, session: str, joint: str, home: Sequence[f
                         f"{min_arc_deg:g}° (min_arc_deg)")
 
 
-def _shots(df: pd.DataFrame, names: Sequence[str]) -> tuple[Array, Array]:
-    """Poses shot for every one of ``names``, and the shots ``(n_poses, k, 3)`` in pose order."""
+@dataclass(frozen=True)
+class _Shots:
+    """The poses shot for every one of ``names``, in pose order: ``pts (n, k, 3)`` (Φ_L, mm)
+    and each shot's tracker-file ``lines (n, k)`` and ``sigma (n, k)`` (mm, NaN if absent)."""
+
+    names: tuple[str, ...]
+    poses: NDArray[np.int64]
+    pts: Array
+    lines: NDArray[np.int64]
+    sigma: Array
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+    def subset(self, keep: NDArray[np.bool_]) -> "_Shots":
+        return _Shots(self.names, self.poses[keep], self.pts[keep], self.lines[keep], self.sigma[keep])
+
+
+def _shots(df: pd.DataFrame, names: Sequence[str]) -> _Shots:
+    """:class:`_Shots` of ``names`` (none when one of them is never shot)."""
+    names = tuple(names)
     sub = df[df["target"].isin(list(names))]
+    k = len(names)
     if set(names) - set(sub["target"]):
-        return np.zeros(0, dtype=np.int64), np.zeros((0, len(names), 3))
-    wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z"]).dropna()
-    poses = wide.index.to_numpy()
+        return _Shots(names, np.zeros(0, dtype=np.int64), np.zeros((0, k, 3)), np.zeros((0, k), dtype=np.int64),
+                      np.zeros((0, k)))
+    sub = sub.assign(line=sub["line"] if "line" in sub.columns else -1,
+                     sigma=sub["sigma"] if "sigma" in sub.columns else np.nan)
+    wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z", "line", "sigma"])
+    wide = wide.dropna(subset=[(c, n) for c in "xyz" for n in names])
+    poses = wide.index.to_numpy().astype(np.int64)
     pts = np.stack([wide[[("x", n), ("y", n), ("z", n)]].to_numpy(dtype=float) for n in names], axis=1)
-    return poses, pts
+    lines = np.stack([wide[("line", n)].to_numpy(dtype=float) for n in names], axis=1).astype(np.int64)
+    sigma = np.stack([wide[("sigma", n)].to_numpy(dtype=float) for n in names], axis=1)
+    return _Shots(names, poses, pts, lines, sigma)
 
 
-def _fit(points: Array, view: View, session: str, nest: str, limits: FitLimits) -> CircleFit:
-    where = "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
-    try:
-        fit = fit_circle(points, min_arc_deg=limits.min_arc_deg)
-    except FitError as exc:
-        raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): {exc}") from None
-    if fit.rms > limits.max_rms:
+def _where(view: View) -> str:
+    return "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
+
+
+def _rows(session: str, poses: Array, lines: Array, targets: Sequence[str], idx: Sequence[int], fit: str,
+          rej: Rejection) -> list[dict]:
+    return [{"session": session, "line": int(lines[i]), "pose": int(poses[i]), "target": str(targets[i]),
+             "fit": fit, "residual": float(rej.norm[i]), "threshold": float(rej.threshold[i])} for i in idx]
+
+
+def frame_covariance(p_F: Array, shape_F: Array) -> Array:
+    """(n, 3, 3) covariance of points seen in a three-nest frame, in units of the shots' σ².
+
+    ``p_F : (n, 3)`` the points in the frame; ``shape_F : (3, 3)`` the frame's nests in it.
+    Each point carries its own shot's noise and the frame's, levered by its distance from the
+    nests: with isotropic shot noise σ, ``σ² (J Jᵀ + I)``, J the derivative of the point's
+    frame coordinates over the nests' nine. The lever makes it differ tenfold around a circle.
+    """
+    a, b, c = np.asarray(shape_F, dtype=float)
+    h = 1e-3
+    J = np.zeros((9, len(p_F), 3))
+    for k in range(9):
+        d = np.zeros(9)
+        d[k] = h
+        T = frame_from_points(a + d[:3], b + d[3:6], c + d[6:])
+        J[k] = ((p_F - T[:3, 3]) @ T[:3, :3] - p_F) / h
+    return np.einsum("kni,knj->nij", J, J) + np.eye(3)
+
+
+def _whitened(points: Array, c: CircleFit, cov3: Array) -> Array:
+    """The circle residuals of ``points`` divided by their own σ (:func:`frame_covariance`)."""
+    r = circle_residuals(points, c.centre, c.normal, c.radius)
+    y = points - c.centre
+    w = y - (y @ c.normal)[:, None] * c.normal
+    e_r = w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), 1e-300)
+    P = np.stack([e_r, np.broadcast_to(c.normal, e_r.shape)], axis=1)  # (n, 2, 3): radial, axial
+    L = np.linalg.cholesky(P @ cov3 @ np.swapaxes(P, 1, 2))
+    return np.linalg.solve(L, r[:, :, None])[:, :, 0]
+
+
+def _fit(points: Array, view: View, session: str, nest: str, limits: FitLimits, poses: Array, lines: Array,
+         floor: float, cov3: Array | None = None) -> tuple[CircleFit, NDArray[np.bool_], list[dict]]:
+    """The nest's circle about ``view.joint``, robustly: (fit on the kept shots, kept, rejected rows).
+
+    Residuals (radial, axial) at 2 dof. In the tracker frame the scale is per component, at
+    least the tracker's noise ``floor``; in a link frame (``cov3``, :func:`frame_covariance`)
+    each residual is first divided by its own σ, and one scale factor, at least 1, is
+    estimated for all. The checks then: an RMS of the kept shots above ``max_rms`` (no
+    circle: a nest on another link, a loose nest), then too many shots left out.
+    """
+    where = _where(view)
+
+    def circle(keep: NDArray[np.bool_]) -> CircleFit:
+        try:  # the arc is checked on the final fit: an intermediate one, pulled by a gross error, may see less
+            return fit_circle(points[keep], min_arc_deg=0.0)
+        except FitError as exc:
+            raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): {exc}") from None
+
+    def distances(c: CircleFit) -> Array:
+        return np.linalg.norm(circle_residuals(points, c.centre, c.normal, c.radius), axis=1)
+
+    def leverage(c: CircleFit, keep: NDArray[np.bool_]) -> Array:
+        # per point, the mean of its two residuals' leverages in the fit on ``keep``
+        e1, e2 = tangent_basis(c.normal)
+        J = circle_jacobian(points, c.centre, c.normal, np.column_stack([e1, e2])).reshape(len(points), 2, 6)
+        N = np.einsum("nij,nik->jk", J[keep], J[keep])
+        return np.einsum("nij,jk,nik->n", J, np.linalg.pinv(N), J) / 2.0
+
+    start = robust_circle_start(points, floor)
+    if cov3 is None:
+        rej = reject(circle, lambda c: circle_residuals(points, c.centre, c.normal, c.radius), len(points),
+                     dof=2, floor=floor, n_params=6, min_keep=3, start=start, leverage=leverage)
+        sigma = rej.sigma
+    else:
+        rej = reject(circle, lambda c: _whitened(points, c, floor**2 * cov3), len(points), dof=2, floor=1.0,
+                     n_params=6, min_keep=3, isotropic=True, norms=distances, start=start, leverage=leverage)
+        sigma = rej.sigma * floor  # the shots' σ the residuals say
+    fit = rej.model
+    if rej.complete and fit.arc_deg < limits.min_arc_deg:
+        raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): arc of {fit.arc_deg:.1f}° "
+                        f"covered by the points is shorter than min_arc_deg = {limits.min_arc_deg:.1f}°")
+    name = f"circle of {nest} about {view.joint} ({where})"
+    rows = _rows(session, poses, lines, [nest] * len(points), rej.rejected, name, rej)
+    if rej.complete and fit.rms > limits.max_rms:
+        left = f" ({rej.n_rejected} far-off shot(s) already left out)" if rej.n_rejected else ""
         raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): RMS {fit.rms:.3f} mm "
                         f"exceeds {limits.max_rms} mm (max_fit_rms): is {nest} fixed to {view.traced} as "
-                        "campaign.yaml says, and did the link not slip?")
-    return fit
+                        f"campaign.yaml says, and did the link not slip?{left}")
+    if not rej.complete or rej.n_rejected > max_rejections(len(points)):
+        about = view.joint if view.frame == "L" else f"{view.joint} in the frame of {view.frame}"
+        raise AxisError(f"{session}.tracker.csv: {rej.n_rejected} of {len(points)} shots of nest {nest} are far off "
+                        f"their circle about {about} (robust σ {sigma:.3f} mm; at most "
+                        f"{max_rejections(len(points))} may be left out): a loose nest, or a nest listed under the "
+                        f"wrong link? Worst: {worst_lines(outlier_table(rows))}")
+    return fit, rej.keep, rows
 
 
 def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array) -> pd.DataFrame:
@@ -207,18 +346,22 @@ def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Ma
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
     df = pose_rows(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
-    estimates, residuals = [], []
+    estimates, residuals, outliers = [], [], []
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):
-            poses, pts = _shots(df, [nest])
-            if len(poses) == 0:
+            sh = _shots(df, [nest])
+            if len(sh) == 0:
                 continue
-            c = _fit(pts[:, 0], view, session, nest, limits)
+            c, keep, rows = _fit(sh.pts[:, 0], view, session, nest, limits, sh.poses, sh.lines[:, 0],
+                                 tracker_floor(sh.sigma[:, 0]))
             estimates.append(AxisEstimate(view.joint, session, nest, "L", c.centre, c.normal, c.cov[:6, :6],
                                           None, float("nan"), c.radius, c.rms, c.arc_deg, c.n_points))
-            residuals.append(_residual_rows(session, view, nest, poses, c.residuals))
+            residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
+            outliers += rows
     _require(estimates, session, [v.joint for v in sweep_views(mech, joint)])
-    return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True))
+    table = outlier_table(outliers)
+    log_outliers(table, log)
+    return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True), table)
 
 
 def _require(estimates: Sequence[AxisEstimate], session: str, joints: Sequence[str]) -> None:
@@ -243,35 +386,140 @@ def rigid_sigma(pts: Array) -> tuple[float, int]:
     return float(np.sqrt(ss / dof)), dof
 
 
+def _blame(shape: Array, pts: Array, sigma: float) -> list[int]:
+    """Which of the nests ``pts : (k, 3)`` are off their rigid ``shape``, by the distances
+    between them: a nest that keeps its distance to another (within the χ² rule at σ per
+    coordinate) is cleared, with that other; the rest are blamed. When every nest is cleared
+    (the shape is off, its distances barely), the one whose removal leaves the others'
+    distances closest to the shape's."""
+    k = len(shape)
+    d_shape = np.linalg.norm(shape[:, None] - shape[None], axis=-1)
+    d_pose = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+    err = (d_pose - d_shape) ** 2
+    # a distance between two shots has variance 2σ² (each shot's noise along their line)
+    fine = err <= chi2_threshold(1) * 2.0 * sigma**2
+    np.fill_diagonal(fine, False)
+    blamed = [j for j in range(k) if not fine[j].any()]
+    if blamed:
+        return blamed
+    score = [float(np.sum(np.delete(np.delete(err, j, 0), j, 1))) for j in range(k)]
+    return [int(np.argmin(score))]
+
+
+@dataclass(frozen=True)
+class _LinkFrame:
+    """One link frame of a link session after its rigid-shape check."""
+
+    bad_poses: NDArray[np.int64]  # poses left out of every view in this frame
+    home: Array | None  # (3, 3) home-pose shots of the frame's nests (Φ_L); None without a home shot
+    sigma2_dof: float  # σ² · dof of the rigid residuals of the kept poses
+    dof: int
+    rows: list[dict]
+
+
+def _rigid_check(sh: _Shots, session: str, link: str, h: int) -> _LinkFrame:
+    """The frame's three nests pose by pose against their mean rigid shape (3 dof per pose,
+    isotropic scale, at least the tracker's noise); a pose whose shape is off is left out, and
+    the nest that breaks it named. A bad shot at the home pose is replaced by where the other
+    two and the link's motion put it (:func:`_planar_home`)."""
+    n, k = len(sh), len(sh.names)
+    fit_name = f"rigid shape of {link} ({', '.join(sh.names)})"
+    if n < 3:
+        raise AxisError(f"{session}: link {link} needs its nests shot in at least 3 poses, got {n}")
+    rej = reject(lambda keep: mean_shape(sh.pts[keep]), lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
+                 n, dof=3 * k - 6, floor=tracker_floor(sh.sigma), n_params=3 * k - 6, min_keep=3, n_shots=n * k,
+                 isotropic=True)
+    blamed = {int(i): _blame(rej.model, sh.pts[i], rej.sigma) for i in rej.rejected}
+    rows = [{"session": session, "line": int(sh.lines[i, j]), "pose": int(sh.poses[i]), "target": sh.names[j],
+             "fit": fit_name, "residual": float(rej.norm[i]), "threshold": float(rej.threshold[i])}
+            for i, js in blamed.items() for j in js]
+    if not rej.complete or len(rows) > max_rejections(n * k) or rej.keep.sum() < 3:
+        raise AxisError(f"{session}.tracker.csv: {rej.n_rejected} of {n} poses of link {link}'s nests "
+                        f"({', '.join(sh.names)}) break its rigid shape (robust σ {rej.sigma:.4f} mm; at most "
+                        f"{max_rejections(n * k)} may be left out): a loose nest, or a nest listed under the wrong "
+                        f"link? Worst: {worst_lines(outlier_table(rows), with_target=True)}")
+    s, dof = rigid_sigma(sh.pts[rej.keep])
+    home = None
+    at = np.flatnonzero(sh.poses == h)
+    if len(at):
+        i = int(at[0])
+        home = sh.pts[i]
+        if not rej.keep[i]:
+            if len(blamed[i]) != 1:
+                lines = ", ".join(str(sh.lines[i, j]) for j in blamed[i])
+                raise AxisError(f"{session}.tracker.csv: at the home pose {h}, {len(blamed[i])} shots of link {link}'s "
+                                f"nests are off its rigid shape (lines {lines}): its frame at home, which carries the "
+                                "axes seen in it to the tracker frame, cannot be rebuilt; shoot the home pose again")
+            j = blamed[i][0]
+            home = _planar_home(rej.model, sh.pts[rej.keep], home, j)
+            log.warning("%s: the home pose's shot of %s (line %d) is off the rigid shape of %s; the frame at home "
+                        "is rebuilt from the other two nests and the link's motion", session, sh.names[j],
+                        int(sh.lines[i, j]), link)
+    return _LinkFrame(sh.poses[~rej.keep], home, s**2 * dof, dof, rows)
+
+
+def _planar_home(shape: Array, good: Array, home: Array, bad: int) -> Array:
+    """The home shots with nest ``bad`` replaced by its position from the two good ones.
+
+    Two points leave the rotation about their line open; the link's motion closes it: a
+    five-bar's links turn about axes parallel to one direction n, so their orientation is
+    R_n(θ) R_0. n and R_0 come from the other poses (``good : (m, 3, 3)``), θ and the
+    translation from the two good home shots.
+    """
+    R, _, _ = align_many(shape, good)
+    w = Rotation.from_matrix(R @ R[0].T).as_rotvec()  # (m, 3): turns about n from the first pose
+    n = np.linalg.eigh(w.T @ w)[1][:, -1]
+    theta = w @ n
+    R0 = np.einsum("mij,mjk->ik", Rotation.from_rotvec(-theta[:, None] * n).as_matrix(), R)
+    u, _, vt = np.linalg.svd(R0)
+    R0 = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
+    keep = [j for j in range(len(home)) if j != bad]
+    a, p = shape[keep] @ R0.T, home[keep]
+    a_c, p_c = a - a.mean(axis=0), p - p.mean(axis=0)
+    e1, e2 = tangent_basis(n)
+    a2, p2 = np.column_stack([a_c @ e1, a_c @ e2]), np.column_stack([p_c @ e1, p_c @ e2])
+    angle = np.arctan2(np.sum(a2[:, 0] * p2[:, 1] - a2[:, 1] * p2[:, 0]), np.sum(a2 * p2))
+    Rn = Rotation.from_rotvec(angle * n).as_matrix()
+    t = p.mean(axis=0) - Rn @ a.mean(axis=0)
+    out = np.array(home, dtype=float)
+    out[bad] = Rn @ (R0 @ shape[bad]) + t
+    return out
+
+
 def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Sequence[str]],
               home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
-    """Axes between moving links, each seen in the three-nest frame of its neighbour."""
+    """Axes between moving links, each seen in the three-nest frame of its neighbour.
+
+    Each frame's three nests are checked for their rigid shape first (:func:`_rigid_check`);
+    its bad poses are left out of the views in that frame. The home-frame σ is pooled from the
+    kept poses' rigid residuals.
+    """
     df = pose_rows(df)
     h = home_pose(df, home, session)
     views = link_views(mech, layout)
-    frames = {v.frame for v in views}
-    sig2, dofs = [], []
-    for link in sorted(frames):
-        _, pts = _shots(df, layout[link])
-        if len(pts) < 3:
-            raise AxisError(f"{session}: link {link} needs its nests shot in at least 3 poses, got {len(pts)}")
-        s, dof = rigid_sigma(pts)
-        sig2.append(s**2 * dof)
-        dofs.append(dof)
-    sigma = float(np.sqrt(sum(sig2) / sum(dofs)))
+    frames = {link: _rigid_check(_shots(df, list(layout[link])[:3]), session, link, h)
+              for link in sorted({v.frame for v in views})}
+    sigma = float(np.sqrt(sum(f.sigma2_dof for f in frames.values()) / sum(f.dof for f in frames.values())))
     estimates, residuals = [], []
+    outliers = [row for f in frames.values() for row in f.rows]
     for view in views:
         frame_nests = list(layout[view.frame])[:3]
+        frame = frames[view.frame]
         for nest in layout[view.traced]:
-            poses, pts = _shots(df, [*frame_nests, nest])
-            if h not in poses:
+            sh = _shots(df, [*frame_nests, nest])
+            if h not in sh.poses or frame.home is None:
                 raise AxisError(f"{session}: the home pose {h} lacks a shot of {[*frame_nests, nest]}")
-            T_L_F = frame_from_points(pts[:, 0], pts[:, 1], pts[:, 2])
-            p_F = apply(invert(T_L_F), pts[:, 3])
-            c = _fit(p_F, view, session, nest, limits)
-            home_shots = pts[int(np.flatnonzero(poses == h)[0]), :3]
+            sh = sh.subset(~np.isin(sh.poses, frame.bad_poses))
+            to_F = invert(frame_from_points(sh.pts[:, 0], sh.pts[:, 1], sh.pts[:, 2]))
+            p_F = apply(to_F, sh.pts[:, 3])
+            shape_F = np.stack([apply(to_F, sh.pts[:, j]) for j in range(3)], axis=1).mean(axis=0)
+            c, keep, rows = _fit(p_F, view, session, nest, limits, sh.poses, sh.lines[:, 3],
+                                 tracker_floor(sh.sigma), frame_covariance(p_F, shape_F))
             estimates.append(AxisEstimate(view.joint, session, nest, view.frame, c.centre, c.normal, c.cov[:6, :6],
-                                          home_shots, sigma, c.radius, c.rms, c.arc_deg, c.n_points))
-            residuals.append(_residual_rows(session, view, nest, poses, c.residuals))
+                                          frame.home, sigma, c.radius, c.rms, c.arc_deg, c.n_points))
+            residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
+            outliers += rows
     _require(estimates, session, [v.joint for v in views])
-    return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True))
+    table = outlier_table(outliers)
+    log_outliers(table, log)
+    return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True), table)

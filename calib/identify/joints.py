@@ -85,6 +85,20 @@ class JointPoints:
                    t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float), normals, estimates, d_world)
 
 
+def check_nests_shot(estimates: Sequence[AxisEstimate], layout: Mapping[str, Sequence[str]], mech: str) -> None:
+    """Every nest campaign.yaml lists for mechanism ``mech`` gave at least one axis estimate.
+
+    A listed nest that no session shot is a typo in campaign.yaml or a nest that came off:
+    either way the campaign is not what its file says.
+    """
+    seen = {e.nest for e in estimates}  # every listed nest is traced in some sweep
+    missing = [(link, n) for link, names in layout.items() for n in names if n not in seen]
+    if missing:
+        lines = [f"campaign.yaml: nests.{mech}.{link}: nest {n!r} is never shot (in no sweep or link session of "
+                 f"{mech}): a typo in campaign.yaml, or a nest that came off?" for link, n in missing]
+        raise JointError("\n".join(lines))
+
+
 def _on_plane(T_0_L: Array, centre: Array, normal: Array, x_plane: float) -> Array:
     """(y, z) where the axis (centre, normal) in Φ_L crosses the plane x_0 = x_plane."""
     c = apply(T_0_L, centre)

@@ -59,6 +59,12 @@ class Bounds:
         return self.values[f"{_GROUP_KEY[spec.group]}_{spec.unit}"]
 
 
+def unit_hint(ratio: float) -> str:
+    """`` (a factor of 0.001: metres read as millimetres?)`` when ``ratio`` (measured over
+    expected size) is a unit factor, else empty."""
+    return _factor_hint(ratio)
+
+
 def _factor_hint(ratio: float) -> str:
     for factor, words in _FACTORS.items():
         if abs(ratio / factor - 1.0) < 0.05:

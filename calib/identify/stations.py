@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from calib.campaign import pose_rows, reference_rows
 from calib.fit import fit_rigid
 from calib.fit.errors import FitError
+from calib.identify.world import nest_means
 from calib.rotations import apply
 
 Array = NDArray[np.float64]
@@ -119,24 +120,6 @@ def _identity(session: str, status: str, n_reference: int = 0) -> Station:
     return Station(session, status, np.eye(4), np.zeros((6, 6)), nan, nan, {}, nan, n_reference)
 
 
-def nest_means(nests: pd.DataFrame, names: Sequence[str]) -> dict[str, Array]:
-    """Mean position (Φ_L0) of each world nest's shots in ``world/nests``.
-
-    The median first, then the mean of the shots within 1 mm of it, so that one beam break
-    does not move the nest.
-    """
-    rows = pose_rows(nests)
-    out = {}
-    for name in names:
-        p = rows.loc[rows["target"] == name, ["x", "y", "z"]].to_numpy(dtype=float)
-        if len(p) == 0:
-            continue
-        median = np.median(p, axis=0)
-        near = p[np.linalg.norm(p - median, axis=1) < 1.0]
-        out[name] = (near if len(near) else p).mean(axis=0)
-    return out
-
-
 def _phases(table: pd.DataFrame, refs: pd.DataFrame) -> NDArray[np.object_]:
     """``start``, ``end`` or ``middle`` for each reference shot, by its line in the file."""
     lines = pose_rows(table)["line"].to_numpy()
@@ -181,7 +164,28 @@ def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], s
     return drift
 
 
-def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Sequence[str]) -> Station:
+def _check_scale(session: str, refs: pd.DataFrame, means: dict[str, Array]) -> None:
+    """The nests must be as far apart from this station as from world/nests' (units)."""
+    names = [n for n in dict.fromkeys(refs["target"]) if n in means]
+    if len(names) < 2:
+        return
+    seen = {n: refs.loc[refs["target"] == n, ["x", "y", "z"]].to_numpy(dtype=float).mean(axis=0) for n in names}
+    pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
+    here = sum(float(np.linalg.norm(seen[a] - seen[b])) for a, b in pairs)
+    there = sum(float(np.linalg.norm(means[a] - means[b])) for a, b in pairs)
+    ratio = here / there if there > 0 else 1.0
+    if abs(ratio - 1.0) > 0.01:
+        from calib.identify.plausibility import unit_hint
+
+        raise StationError(
+            f"{session}.tracker.csv: the world nests are {ratio:.4g} times as far apart in this session's reference "
+            f"shots as in world/nests{unit_hint(ratio)}: the two files were not exported in the same unit (check the "
+            "tracker software's export unit against units.length in campaign.yaml), or the reference shots are not "
+            "of the world nests")
+
+
+def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Sequence[str],
+                     session: str | None = None) -> Station:
     """The station of one session from its reference shots (see the module docstring).
 
     Parameters
@@ -189,6 +193,7 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     table : the session's table (``calib.campaign.read_session``), Φ_Ls.
     nests : the ``world/nests`` table, Φ_L0.
     world_targets : ``targets.world`` of campaign.yaml (PW1, PW2, PW3 in that order).
+    session : the session's key, for messages (default: the table's ``session`` column).
 
     Raises
     ------
@@ -196,7 +201,8 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
         The tracker moved during the session (start and end disagree), or the reference
         shots do not fit the world nests' layout.
     """
-    session = str(table["session"].iloc[0]) if len(table) else "?"
+    if session is None:
+        session = str(table["session"].iloc[0]) if "session" in table.columns and len(table) else "?"
     refs = reference_rows(table)
     if refs.empty:
         return _identity(session, "assumed")
@@ -206,6 +212,7 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
         raise StationError(f"{session}.tracker.csv: reference shots of {missing}, which world/nests never shot")
     phase = _phases(table, refs)
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
+    _check_scale(session, refs, means)
     # the scatter of a few repeated shots, or the tracker's own σ when it says more
     sigma = _pooled_sigma(xyz, [f"{t} {p}" for t, p in zip(refs["target"], phase)])
     if "sigma" in refs.columns and refs["sigma"].notna().any():

@@ -1,8 +1,15 @@
-"""Group 1: the world frame Φ_W in the tracker frame, and Φ_0 in Φ_W (MODEL.md §1)."""
+"""Group 1: the world frame Φ_W in the tracker frame, and Φ_0 in Φ_W (MODEL.md §1).
+
+Every fit of the world's shots is robust (:mod:`calib.fit.robust`): the means of the repeated
+shots of PW1, PW2, PW3 and of the origin SMR, the plate's plane and the guide's line each
+leave out the shots far beyond their residual scale, name them (:attr:`WorldFrame.outliers`)
+and stop when there are too many.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -13,6 +20,18 @@ from scipy.spatial.transform import Rotation
 from calib.campaign import pose_rows
 from calib.fit import fit_line, fit_plane, frame_from_points
 from calib.fit.errors import FitError
+from calib.fit.plane import plane_jacobian
+from calib.fit.robust import (
+    Rejection,
+    least_median,
+    log_outliers,
+    max_rejections,
+    outlier_table,
+    reject,
+    robust_means,
+    tracker_floor,
+    worst_lines,
+)
 from calib.identify.propagate import propagate
 from calib.params import names_in_group
 from calib.rotations import euler_xyz_to_matrix, invert, matrix_to_euler_xyz, transform
@@ -21,6 +40,18 @@ Array = NDArray[np.float64]
 WORLD_PARAMS = names_in_group(1)
 #: the world vector: the six group-1 parameters, then a small left perturbation (δt, δr) of T_W_L
 VECTOR = [*WORLD_PARAMS, "dt_x", "dt_y", "dt_z", "dr_x", "dr_y", "dr_z"]
+#: the groups of repeated shots whose means the world frame uses, and their sessions
+REPEATED = ("PW1", "PW2", "PW3", "origin")
+#: which session each group of :class:`WorldShots` comes from (for messages without labels)
+GROUP_SESSION = {"PW1": "world/nests", "PW2": "world/nests", "PW3": "world/nests", "origin": "world/origin",
+                 "plate": "world/plate", "guide": "world/guide"}
+#: fewest plate spots (CAMPAIGN.md), before and after leaving out outliers
+MIN_PLATE = 6
+#: fewest guide shots the line fit is judged on
+MIN_GUIDE = 3
+#: what identifies a shot in the outlier table and messages
+LABEL_COLUMNS = ("session", "line", "pose", "target", "sigma")
+log = logging.getLogger(__name__)
 
 
 class WorldError(ValueError):
@@ -34,6 +65,9 @@ class WorldShots:
     nests : name -> (k, 3) repeated shots of PW1, PW2, PW3.
     plate : (m, 3) SMR centres on the plate; origin : (k, 3); guide : (n, 3) in pose order
     with ``guide_q1 : (n,)``.
+    labels : group (``PW1`` … ``PW3``, ``origin``, ``plate``, ``guide``) -> one row per shot,
+        in the order of the arrays: ``session, line, pose, target, sigma`` (the tracker file's
+        line and the shot's σ, mm); groups without labels are named by their position.
     """
 
     nests: Mapping[str, Array]
@@ -41,6 +75,36 @@ class WorldShots:
     origin: Array
     guide: Array
     guide_q1: Array
+    labels: Mapping[str, pd.DataFrame] = field(default_factory=dict)
+
+    def points(self, group: str) -> Array:
+        """(k, 3) the shots of one group."""
+        if group in ("PW1", "PW2", "PW3"):
+            return np.asarray(self.nests.get(group, np.zeros((0, 3))), dtype=float).reshape(-1, 3)
+        return np.asarray(getattr(self, group), dtype=float).reshape(-1, 3)
+
+    def label(self, group: str) -> pd.DataFrame:
+        """The group's labels (:data:`LABEL_COLUMNS`), made up from positions when absent."""
+        n = len(self.points(group))
+        df = self.labels.get(group)
+        if df is not None and len(df) == n:
+            return df.reset_index(drop=True)
+        target = group if group in ("PW1", "PW2", "PW3") else {"origin": "origin SMR", "plate": "plate spot",
+                                                                "guide": "guide SMR"}[group]
+        return pd.DataFrame({"session": GROUP_SESSION[group], "line": np.full(n, -1, dtype=np.int64),
+                             "pose": np.arange(1, n + 1, dtype=np.int64), "target": target,
+                             "sigma": np.full(n, np.nan)})
+
+    def subset(self, keep: Mapping[str, NDArray[np.bool_]]) -> "WorldShots":
+        """The same shots without the ones ``keep`` (group -> mask) leaves out."""
+        def pick(group: str) -> Array:
+            return self.points(group)[keep[group]] if group in keep else self.points(group)
+
+        labels = {g: self.label(g)[keep[g]].reset_index(drop=True) if g in keep else self.label(g)
+                  for g in (*REPEATED, "plate", "guide")}
+        q1 = np.asarray(self.guide_q1, dtype=float)
+        return WorldShots({n: pick(n) for n in self.nests}, pick("plate"), pick("origin"), pick("guide"),
+                          q1[keep["guide"]] if "guide" in keep else q1, labels)
 
 
 @dataclass(frozen=True)
@@ -53,12 +117,15 @@ class WorldFrame:
     params : x_W … alpha_W (mm, deg).
     cov : (12, 12) over :data:`VECTOR` (mm, deg, mm, rad).
     stats : per-fit quality figures for the report (rms, points, σ per shot).
+    outliers : the shots the fits left out (:data:`calib.fit.robust.OUTLIER_COLUMNS`); not
+        part of :meth:`to_table` (the stage writes it as ``world.outliers.parquet``).
     """
 
     T_W_L: Array
     params: Mapping[str, float]
     cov: Array
     stats: Mapping[str, float]
+    outliers: pd.DataFrame = field(default_factory=outlier_table, compare=False)
 
     @property
     def vector(self) -> Array:
@@ -133,22 +200,159 @@ def _pooled_cov(groups: Sequence[Array]) -> tuple[Array, int]:
     return dev.T @ dev / dof, dof
 
 
+def _outlier_rows(labels: pd.DataFrame, idx: Sequence[int], fit: str, rej: Rejection) -> list[dict]:
+    rows = []
+    for i in idx:
+        lab = labels.iloc[int(i)]
+        rows.append({"session": str(lab["session"]), "line": int(lab["line"]), "pose": int(lab["pose"]),
+                     "target": str(lab["target"]), "fit": fit, "residual": float(rej.norm[i]),
+                     "threshold": float(rej.threshold[i])})
+    return rows
+
+
+def _fitting(what: str, fit):
+    """``fit`` with a FitError worded as a world frame problem."""
+    def run(keep):
+        try:
+            return fit(keep)
+        except FitError as exc:
+            raise WorldError(f"world frame: {what}: {exc}") from None
+    return run
+
+
+def _repeated_outliers(shots: WorldShots) -> tuple[dict[str, NDArray[np.bool_]], list[dict]]:
+    """Means of the repeated shots of PW1, PW2, PW3 and the origin SMR (:func:`robust_means`)."""
+    groups = [g for g in REPEATED if len(shots.points(g))]
+    pts = np.concatenate([shots.points(g) for g in groups])
+    gid = np.concatenate([np.full(len(shots.points(g)), g, dtype=object) for g in groups])
+    labels = pd.concat([shots.label(g) for g in groups], ignore_index=True)
+    _, rej = robust_means(pts, gid, tracker_floor(labels["sigma"]))
+    keep, rows = {}, []
+    for g in groups:
+        mine = np.flatnonzero(gid == g)
+        fit = "mean of the origin SMR" if g == "origin" else f"mean of {g}"
+        group_rows = _outlier_rows(labels, [i for i in rej.rejected if gid[i] == g], fit, rej)
+        if len(group_rows) > max_rejections(len(mine)) or not rej.keep[mine].any():
+            session, target = group_rows[0]["session"], group_rows[0]["target"]
+            raise WorldError(
+                f"{session}.tracker.csv: {len(group_rows)} of {len(mine)} shots of {target} are far from their "
+                f"mean (robust σ {rej.sigma:.4f} mm per coordinate; at most {max_rejections(len(mine))} may be "
+                "left out): did the SMR move in its nest, or are shots of another target named after it? Worst: "
+                + worst_lines(outlier_table(group_rows)))
+        keep[g] = rej.keep[mine]
+        rows += group_rows
+    return keep, rows
+
+
+def nest_means(nests: pd.DataFrame, names: Sequence[str]) -> dict[str, Array]:
+    """Robust mean position of each world nest's shots in a ``world/nests`` table (its pose rows).
+
+    The same means the world frame is built from (:func:`calib.fit.robust.robust_means` at the
+    tracker's noise): a beam break of any size is left out, whereas within 1 mm of the median
+    would keep one of 0.5–1 mm and move the nest by a fifth of it.
+    """
+    rows = pose_rows(nests)
+    rows = rows[rows["target"].isin(list(names))]
+    if rows.empty:
+        return {}
+    sigma = rows["sigma"] if "sigma" in rows.columns else None
+    found, rej = robust_means(rows[["x", "y", "z"]].to_numpy(dtype=float), rows["target"].to_numpy(dtype=object),
+                              tracker_floor(sigma))
+    return {str(n): rej.model[k] for k, n in enumerate(found)}
+
+
+def _plate_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
+    pts, labels = shots.points("plate"), shots.label("plate")
+    fit = _fitting("plate", lambda keep: fit_plane(pts[keep]))
+
+    def heights(pl) -> Array:
+        return ((pts - pl.point) @ pl.normal)[:, None]
+
+    def leverage(pl, keep) -> Array:
+        J = plane_jacobian(pts - pl.point, pl.u, pl.v)
+        return np.einsum("ij,jk,ik->i", J, np.linalg.pinv(J[keep].T @ J[keep]), J)
+
+    start = least_median(lambda keep: fit_plane(pts[keep]), heights, len(pts), 3)
+    rej = reject(fit, heights, len(pts), dof=1, floor=tracker_floor(labels["sigma"]), n_params=3,
+                 min_keep=MIN_PLATE, start=start, leverage=leverage)
+    rows = _outlier_rows(labels, rej.rejected, "plate plane", rej)
+    left = int(rej.keep.sum())
+    if not rej.complete or rej.n_rejected > max_rejections(len(pts)) or left < MIN_PLATE:
+        session = rows[0]["session"] if rows else "world/plate"
+        raise WorldError(
+            f"{session}.tracker.csv: {rej.n_rejected} of {len(pts)} plate spots are far off the plate's plane "
+            f"(robust σ {rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out, and at least "
+            f"{MIN_PLATE} spots must remain): an SMR not resting on the plate, or a plate that is not flat? "
+            "Worst: " + worst_lines(outlier_table(rows), with_target=True))
+    return rej.keep, rows
+
+
+def _guide_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
+    pts, labels = shots.points("guide"), shots.label("guide")
+    fit = _fitting("guide", lambda keep: fit_line(pts[keep]))
+
+    def offsets(line) -> Array:
+        d = pts - line.point
+        return np.column_stack([d @ line.u, d @ line.v])
+
+    def leverage(line, keep) -> Array:
+        # the u and v offsets share it: 1/m + t²/Σt² about the kept shots' centroid, along the line
+        t = (pts - line.point) @ line.direction
+        return 1.0 / keep.sum() + t**2 / max(float(np.sum(t[keep] ** 2)), 1e-300)
+
+    start = least_median(lambda keep: fit_line(pts[keep]), offsets, len(pts), 2)
+    rej = reject(fit, offsets, len(pts), dof=2, floor=tracker_floor(labels["sigma"]), n_params=4,
+                 min_keep=MIN_GUIDE, start=start, leverage=leverage)
+    rows = _outlier_rows(labels, rej.rejected, "guide line", rej)
+    if not rej.complete or rej.n_rejected > max_rejections(len(pts)):
+        session = rows[0]["session"] if rows else "world/guide"
+        raise WorldError(
+            f"{session}.tracker.csv: {rej.n_rejected} of {len(pts)} shots of the guide SMR are far off the "
+            f"guide's line (robust σ {rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out): "
+            "an SMR that moved on the carriage, or a guide that is not straight? Worst: "
+            + worst_lines(outlier_table(rows)))
+    return rej.keep, rows
+
+
+def world_outliers(shots: WorldShots) -> tuple[WorldShots, pd.DataFrame]:
+    """The world's shots without their outliers, and the table of those left out.
+
+    Means of the repeated nest and origin shots (3 dof per shot), the plate's plane (1 dof:
+    the distance from it) and the guide's line (2 dof: the offset from it), each by
+    :func:`calib.fit.robust.reject` at the tracker's noise (the shots' ``sigma``) or the fit's
+    own robust scale, whichever is larger.
+
+    Raises
+    ------
+    WorldError
+        More shots of one fit far off than :func:`calib.fit.robust.max_rejections` allows, or
+        fewer left than the fit needs; the message names the file and its worst lines.
+    """
+    keep, rows = _repeated_outliers(shots)
+    keep["plate"], plate_rows = _plate_outliers(shots)
+    keep["guide"], guide_rows = _guide_outliers(shots)
+    return shots.subset(keep), outlier_table([*rows, *plate_rows, *guide_rows])
+
+
 def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
     """World frame, Φ_0 and their covariance, linearised from the shots.
 
-    Shot noise: the pooled covariance of the repeated nest and origin shots for those; for
-    the plate and the guide the a-posteriori variance of the plane and line fits (which
-    also absorbs flatness and straightness).
+    The shots' outliers are left out first (:func:`world_outliers`; logged as warnings and
+    kept in :attr:`WorldFrame.outliers`). Shot noise: the pooled covariance of the repeated
+    nest and origin shots for those; for the plate and the guide the a-posteriori variance
+    of the plane and line fits (which also absorbs flatness and straightness).
     """
     names = ("PW1", "PW2", "PW3")
     missing = [n for n in names if n not in shots.nests]
     if missing:
         raise WorldError(f"world/nests: no shots of {missing} (targets.world in campaign.yaml, in the order PW1, PW2, PW3)")
-    nests = [np.asarray(shots.nests[n], dtype=float) for n in names]
-    if len(shots.plate) < 6:
+    if len(shots.plate) < MIN_PLATE:
         raise WorldError(f"world/plate: need at least 6 spots on the plate (CAMPAIGN.md), got {len(shots.plate)}")
     if len(shots.origin) == 0:
         raise WorldError("world/origin: no shot of the origin SMR")
+    shots, outliers = world_outliers(shots)
+    log_outliers(outliers, log)
+    nests = [np.asarray(shots.nests[n], dtype=float) for n in names]
     try:
         ref = invert(frame_from_points(nests[2].mean(0), nests[0].mean(0), nests[1].mean(0)))
         plane = fit_plane(shots.plate)
@@ -173,7 +377,7 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
     params = dict(zip(WORLD_PARAMS, vec[:6]))
     stats = {"plate_rms": plane.rms, "plate_points": plane.n_points, "guide_rms": line.rms,
              "guide_points": line.n_points, "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)), "noise_dof": dof}
-    return WorldFrame(ref, params, cov, stats)
+    return WorldFrame(ref, params, cov, stats, outliers)
 
 
 def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, object]) -> WorldShots:
@@ -189,8 +393,20 @@ def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, obje
     nests_df = sessions["world/nests"]
     # campaign.yaml's targets.world names PW1, PW2, PW3 in that order
     names = list(targets["world"])  # type: ignore[call-overload]
-    nests = {role: xyz(nests_df[nests_df["target"] == name]) for role, name in zip(("PW1", "PW2", "PW3"), names)}
-    nests = {role: shots for role, shots in nests.items() if len(shots)}
-    guide = sessions["world/guide"].sort_values("pose")
-    return WorldShots(nests, xyz(sessions["world/plate"]), xyz(sessions["world/origin"]), xyz(guide),
-                      guide["q1"].to_numpy(dtype=float))
+    by_role = {role: nests_df[nests_df["target"] == name] for role, name in zip(("PW1", "PW2", "PW3"), names)}
+    by_role = {role: df for role, df in by_role.items() if len(df)}
+    guide = sessions["world/guide"].sort_values("pose", kind="stable")
+    tables = {**by_role, "origin": sessions["world/origin"], "plate": sessions["world/plate"], "guide": guide}
+    labels = {group: _labels(df, GROUP_SESSION[group]) for group, df in tables.items()}
+    return WorldShots({role: xyz(df) for role, df in by_role.items()}, xyz(sessions["world/plate"]),
+                      xyz(sessions["world/origin"]), xyz(guide), guide["q1"].to_numpy(dtype=float), labels)
+
+
+def _labels(df: pd.DataFrame, session: str) -> pd.DataFrame:
+    """:data:`LABEL_COLUMNS` of a session table's rows (in their order)."""
+    n = len(df)
+    def col(name: str, default: object) -> object:
+        return df[name].to_numpy() if name in df.columns else np.full(n, default)
+    return pd.DataFrame({"session": col("session", session), "line": np.asarray(col("line", -1), dtype=np.int64),
+                         "pose": np.asarray(col("pose", -1), dtype=np.int64), "target": col("target", ""),
+                         "sigma": np.asarray(col("sigma", np.nan), dtype=float)})

@@ -24,6 +24,7 @@ model      ``[results/<c>/model/calibrated.yaml]`` (other, non-YAML files are ig
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
            combinations (campaigns with tool/ sessions only)
 stations   ``results/<c>/ingest/<key>.station.parquet``, one per session
+outliers   ``results/<c>/world.outliers.parquet``, ``results/<c>/axes/<key>.outliers.parquet``
 ========== ==================================================================
 
 Every kind is optional: what is missing is left out of the report (and said so).
@@ -71,6 +72,8 @@ class CampaignResults:
     endeffector : kind (``parameters``, ``residuals``, ``identifiability``, ``combinations``) ->
         the end-effector stage's table; empty for a campaign without tool/ sessions.
     stations : session key -> its tracker station (``ingest/<key>.station.parquet``).
+    outliers : the shots the direct method's fits left out (``world.outliers.parquet`` and
+        ``axes/<key>.outliers.parquet`` together), or None when they were not given.
     """
 
     root: Path
@@ -86,6 +89,7 @@ class CampaignResults:
     calibrated: Model | None = None
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
     stations: dict[str, Station] = field(default_factory=dict)
+    outliers: pd.DataFrame | None = None
 
     def nominal(self) -> Model:
         """The nominal model named by campaign.yaml."""
@@ -199,6 +203,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     for p in _paths(inputs, "stations"):
         station = Station.from_table(pd.read_parquet(p))
         res.stations[station.session] = station
+
+    tables = [pd.read_parquet(p) for p in _paths(inputs, "outliers")]
+    if tables:
+        res.outliers = pd.concat(tables, ignore_index=True)
     return res
 
 

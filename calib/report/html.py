@@ -767,12 +767,62 @@ def iso_section(res: CampaignResults) -> str:
     return "\n".join(out)
 
 
+def rejected_shots(res: CampaignResults) -> pd.DataFrame:
+    """Every shot a fit left out: the direct method's and the end-effector fit's, one table.
+
+    Columns: file, line, pose, target, fit, residual (mm), threshold (mm, NaN where not given).
+    """
+    parts = []
+    if res.outliers is not None and len(res.outliers):
+        o = res.outliers
+        parts.append(pd.DataFrame({"file": o["session"].astype(str) + ".tracker.csv", "line": o["line"],
+                                   "pose": o["pose"], "target": o["target"], "fit": o["fit"],
+                                   "residual": o["residual"], "threshold": o["threshold"]}))
+    r = res.endeffector.get("residuals")
+    if r is not None and len(r) and "outlier" in r.columns:
+        bad = r[r["outlier"].astype(bool)]
+        if len(bad):
+            target = str((res.config.get("targets") or {}).get("tool", "tool SMR"))
+            parts.append(pd.DataFrame({"file": bad["session"].astype(str) + ".tracker.csv", "line": bad["line"],
+                                       "pose": bad["pose"], "target": target, "fit": "end-effector fit",
+                                       "residual": bad["r"], "threshold": float("nan")}))
+    if not parts:
+        return pd.DataFrame(columns=["file", "line", "pose", "target", "fit", "residual", "threshold"])
+    return pd.concat(parts, ignore_index=True).sort_values(["file", "line"], kind="stable", ignore_index=True)
+
+
+def outliers_section(res: CampaignResults) -> str:
+    """The shots left out as gross errors, each named by file and line."""
+    if res.outliers is None and not res.endeffector:
+        return ""
+    table = rejected_shots(res)
+    out = ['<h2 id="outliers">Rejected shots</h2>']
+    if table.empty:
+        out.append('<p class="ok">No shot was left out: every fit kept all of its shots.</p>')
+        return "\n".join(out)
+    out.append(f"<p>{len(table)} shot(s) were left out as gross errors (a beam break, a wrong target): each lay far "
+               "beyond the noise of its fit, which was then repeated without it. The file and line say where to look."
+               "</p>")
+    rows = []
+    for r in table.itertuples(index=False):
+        pose = "" if int(r.pose) < 0 else str(int(r.pose))
+        rows.append(f"<tr>{_td(escape(str(r.file)), 'code')}<td class=\"num\">{int(r.line)}</td>"
+                    f"<td class=\"num\">{pose}</td>{_td(escape(str(r.target)))}{_td(escape(str(r.fit)))}"
+                    f"{_num(r.residual, 3)}{_num(r.threshold, 3)}</tr>")
+    out.append(_table([("File", False), ("Line", True), ("Pose", True), ("Target", False), ("Fit", False),
+                       ("Residual (mm)", True), ("Threshold (mm)", True)], rows, "outliers"))
+    return "\n".join(out)
+
+
 def render_report(res: CampaignResults) -> str:
     """The whole page."""
     created = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
-    sections = [facts_section(res), parameters_section(res), fits_section(res), endeffector_section(res),
+    rejected = outliers_section(res)
+    sections = [facts_section(res), parameters_section(res), fits_section(res), rejected, endeffector_section(res),
                 iso_section(res)]
     links = [("campaign", "Campaign"), ("parameters", "Parameters"), ("fits", "Fit quality")]
+    if rejected:
+        links.append(("outliers", "Rejected shots"))
     if _has_endeffector_section(res):
         links.append(("endeffector", "End-effector"))
     links.append(("iso", "ISO 9283"))

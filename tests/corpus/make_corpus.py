@@ -256,8 +256,7 @@ CASES: list[Case] = [
           session="world/nests"),
     _case("yaml-unknown-nest", "campaign.yaml: nests.m1.L11 lists M1N11, a nest no session shot",
           lambda f, o: replace(f / "campaign.yaml", "L11: [M1N1, M1N2, M1N3]", "L11: [M1N1, M1N2, M1N3, M1N11]"),
-          "campaign.yaml: nests.m1.L11: nest 'M1N11' is never shot", stage="late", where="key",
-          xfail="no check yet that every nest listed in campaign.yaml is shot by some session"),
+          "campaign.yaml: nests.m1.L11: nest 'M1N11' is never shot", stage="late", where="key"),
     # ---------------------------------------------------------------- the model file
     _case("model-missing", "the model file named by campaign.yaml is not there",
           lambda f, o: (f / "nominal.yaml").unlink(),

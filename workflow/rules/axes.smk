@@ -9,6 +9,7 @@ rule axes:
     output:
         table="results/{c}/axes/{key}.parquet",
         residuals="results/{c}/axes/{key}.residuals.parquet",
+        outliers="results/{c}/axes/{key}.outliers.parquet",
     params:
         code=CODE,
         nests=lambda w: campaign(w).config["nests"],

@@ -33,9 +33,11 @@ from calib.campaign import (
     CampaignError,
     discover_sessions,
     load_config,
+    load_nominal,
     smr_radius_mm,
 )
 from calib.campaign import iso_settings as calib_iso_settings
+from calib.messages import clean, quote
 
 def _code_version():
     """SHA-256 of the calib package's sources. Every rule has it as a param, so a change to
@@ -97,8 +99,11 @@ def _short(path):
 
 
 def _campaign_error(folder, exc):
-    # calib names files relative to the campaign folder: name them from here instead.
-    lines = [line if line.startswith("…") else f"{folder}/{line}" for line in str(exc).splitlines()]
+    # calib names files relative to the campaign folder: name them from here instead. Every
+    # line goes through calib.messages.clean, so no byte of a campaign file reaches the
+    # terminal raw (control characters escaped, lines capped).
+    folder = clean(folder, newlines=False)
+    lines = [line if line.startswith("…") else f"{folder}/{line}" for line in clean(str(exc)).splitlines()]
     problems = "\n".join(lines)
     return WorkflowError(f"campaign {folder} is not valid:\n{problems}")
 
@@ -106,13 +111,17 @@ def _campaign_error(folder, exc):
 def load_campaign(folder):
     """Validate one campaign folder and discover its sessions (raises naming file and key)."""
     folder = _short(folder)
-    if not Path(folder, CONFIG_FILE).is_file():
-        raise WorkflowError(f"{folder}: not a campaign folder (no {CONFIG_FILE}; see CAMPAIGN.md)")
+    # (a campaign.yaml that is a symbolic link or a folder is there: load_config says what is wrong)
+    if not os.path.lexists(Path(folder, CONFIG_FILE)):
+        raise WorkflowError(f"{clean(folder, newlines=False)}: not a campaign folder (no {CONFIG_FILE}; "
+                            "see CAMPAIGN.md)")
     try:
         # load_config validates against workflow/schemas/campaign.schema.yaml and words every
         # problem as "campaign.yaml: unknown key 'nams' at top level (did you mean 'name'?)".
+        # The model file is read now too, so that a broken one stops the run before any job.
         settings = load_config(folder)
-        sessions = {ref.key: ref for ref in discover_sessions(folder)}
+        load_nominal(folder, settings)
+        sessions = {ref.key: ref for ref in discover_sessions(folder, settings["model"])}
     except CampaignError as exc:
         raise _campaign_error(folder, exc) from None
     # The same schema through snakemake's validator (after load_config, so that its clearer
@@ -120,10 +129,20 @@ def load_campaign(folder):
     validate(copy.deepcopy(settings), str(SCHEMA_PATH), set_default=False)
     name = settings["name"]
     if not _NAME.fullmatch(name):
-        raise WorkflowError(f"{folder}/{CONFIG_FILE}: name {name!r} must be a single folder name "
-                            "(letters, digits, '.', '_', '-'); it names results/<name>/ and reports/<name>/")
+        raise WorkflowError(f"{clean(folder, newlines=False)}/{CONFIG_FILE}: name {quote(name)} must be a single "
+                            "folder name (letters, digits, '.', '_', '-'); it names results/<name>/ and reports/<name>/")
     model = _short(Path(folder) / settings["model"])
     return CampaignInfo(name, folder, settings, model, sessions)
+
+
+def _dry_run():
+    """Whether this is `snakemake -n` (at parse time the workflow object does not know yet)."""
+    for arg in sys.argv[1:]:
+        if arg in ("-n", "--dry-run", "--dryrun") or (
+            arg.startswith("-") and not arg.startswith("--") and arg[1:].isalpha() and "n" in arg[1:]
+        ):
+            return True
+    return workflow.dryrun
 
 
 def find_campaigns():
@@ -138,7 +157,17 @@ def find_campaigns():
                                 "add one, or run with --config campaign=<folder>")
     found = {}
     for folder in folders:
-        info = load_campaign(folder)
+        try:
+            info = load_campaign(folder)
+        except WorkflowError:
+            # the folder changed so that it cannot be read: what was made from it is stale
+            if not _dry_run():
+                from calib.stale import describe, remove_stale
+
+                message = describe(remove_stale(Path.cwd()), Path.cwd())
+                if message:
+                    print(message, file=sys.stderr)
+            raise
         if info.name in found:
             raise WorkflowError(f"campaigns {found[info.name].folder} and {info.folder} are both named "
                                 f"{info.name!r}; set a different `name:` in one campaign.yaml")
@@ -184,10 +213,16 @@ def session(wildcards):
 # ---------------------------------------------------------------------------------------
 
 WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
+#: the session whose tracker frame every other session is registered to
+NESTS_KEY = "world/nests"
 
 
 def ingest_path(c, key):
     return f"results/{c}/ingest/{key}.parquet"
+
+
+def station_path(c, key):
+    return f"results/{c}/ingest/{key}.station.parquet"
 
 
 def axes_path(c, key):
@@ -196,6 +231,16 @@ def axes_path(c, key):
 
 def residuals_path(c, key):
     return f"results/{c}/axes/{key}.residuals.parquet"
+
+
+def axes_outliers_path(c, key):
+    """The shots the circle and link-frame fits of one session left out."""
+    return f"results/{c}/axes/{key}.outliers.parquet"
+
+
+def world_outliers_path(c):
+    """The shots the world frame's fits left out."""
+    return f"results/{c}/world.outliers.parquet"
 
 
 def world_path(c):
@@ -251,6 +296,8 @@ def ingest_inputs(wildcards):
     files = {"tracker": _short(ref.tracker_path), "campaign": info.campaign_yaml, "model": info.model}
     if ref.robot_path is not None:
         files["robot"] = _short(ref.robot_path)
+    if ref.key != NESTS_KEY:  # registered to the tracker frame of world/nests
+        files["nests"] = ingest_path(wildcards.c, NESTS_KEY)
     return files
 
 
@@ -267,6 +314,7 @@ def mechanism_axes(wildcards):
     return {"world": world_path(wildcards.c),
             "axes": [axes_path(wildcards.c, k) for k in keys],
             "residuals": [residuals_path(wildcards.c, k) for k in keys],
+            "stations": [station_path(wildcards.c, k) for k in keys],
             "nominal": info.model}
 
 
@@ -279,6 +327,7 @@ def endeffector_inputs(wildcards):
             "joints": [joints_path(c, m) for m in info.mechanisms],
             "estimates": [estimates_path(c, m) for m in info.mechanisms],
             "sessions": [ingest_path(c, k) for k in info.tool_keys],
+            "stations": [station_path(c, k) for k in info.tool_keys],
             "nominal": info.model}
 
 
@@ -331,20 +380,23 @@ def report_inputs(wildcards):
         "iso": [iso_path(c, model) for model in info.iso_models],
         "model": model,
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
+        "outliers": [world_outliers_path(c)] + [axes_outliers_path(c, k) for k in axes_keys],
+        "stations": [station_path(c, k) for k in info.sessions],
     }
 
 
 REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model",
-               "endeffector")
+               "endeffector", "stations", "outliers")
 
 
 def all_results(c):
     """Every results/ artifact of campaign ``c``."""
     info = CAMPAIGNS[c]
-    files = [ingest_path(c, k) for k in info.sessions] + [world_path(c)]
+    files = [ingest_path(c, k) for k in info.sessions] + [station_path(c, k) for k in info.sessions]
+    files += [world_path(c), world_outliers_path(c)]
     for m in info.mechanisms:
         for k in info.mechanism_keys(m):
-            files += [axes_path(c, k), residuals_path(c, k)]
+            files += [axes_path(c, k), residuals_path(c, k), axes_outliers_path(c, k)]
         files += [joints_path(c, m), estimates_path(c, m)]
         files += [stage_path(c, stage, m) for stage in ("offsets", "assembly", "lengths")]
     if info.tool_keys:

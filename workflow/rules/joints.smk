@@ -10,6 +10,7 @@ rule joints:
     params:
         code=CODE,
         max_chi2=config["max_chi2"],
+        nests=lambda w: campaign(w).config["nests"][w.m],
     log:
         "logs/{c}/joints/{m}.log",
     conda:

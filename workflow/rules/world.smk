@@ -1,15 +1,19 @@
-# Group 1: the world frame Φ_W in the tracker frame and Φ_0 in Φ_W, with covariance.
+# Group 1: the world frame Φ_W in the tracker frame and Φ_0 in Φ_W, with covariance, checked
+# against the nominal model before anything is built on it.
 
 
 rule world:
     input:
         sessions=world_inputs,
+        nominal=lambda w: campaign(w).model,
     output:
-        "results/{c}/world.parquet",
+        table="results/{c}/world.parquet",
+        outliers="results/{c}/world.outliers.parquet",
     params:
         code=CODE,
         targets=lambda w: campaign(w).config["targets"],
         smr_radius=smr_radius,
+        plausible=config["plausible"],
     log:
         "logs/{c}/world.log",
     conda:

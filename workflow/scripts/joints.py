@@ -11,5 +11,6 @@ stages.joints(
     nominal=snakemake.input.nominal,
     max_chi2=snakemake.params.max_chi2,
     stations=list(snakemake.input.stations),
+    nests=snakemake.params.nests,
     log=snakemake.log[0],
 )

@@ -3,8 +3,11 @@ from calib import stages
 
 stages.world(
     list(snakemake.input.sessions),
-    snakemake.output[0],
+    snakemake.output.table,
     targets=snakemake.params.targets,
     smr_radius=snakemake.params.smr_radius,
+    out_outliers=snakemake.output.outliers,
+    nominal=snakemake.input.nominal,
+    plausible=snakemake.params.plausible,
     log=snakemake.log[0],
 )
