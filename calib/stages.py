@@ -349,7 +349,7 @@ def _station_units(column: str) -> str | None:
 @_stage("world")
 def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, Any], smr_radius: float,
           out_outliers: PathLike | None = None, nominal: PathLike | None = None,
-          plausible: Mapping[str, float] | None = None) -> tuple[Path, Path]:
+          plausible: Mapping[str, float] | None = None, stations: Sequence[PathLike] = ()) -> tuple[Path, Path]:
     """Group 1 (world frame and Φ_0) from the ingested world/* sessions.
 
     With ``nominal``, the world parameters are checked against it first
@@ -363,7 +363,7 @@ def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, 
     from calib.identify import identify_world, world_shots
 
     tables = _read_keyed(sessions)
-    frame = identify_world(world_shots(tables, targets), float(smr_radius))
+    frame = identify_world(world_shots(tables, targets), float(smr_radius), _read_stations(stations))
     if nominal is not None:
         from calib.identify import world_parameters
         from calib.identify.plausibility import Bounds, check_parameters
@@ -377,7 +377,7 @@ def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, 
     params = {"targets": targets, "smr_radius": float(smr_radius)}
     outliers = frame.outliers.reset_index(drop=True)
     log.info("world: %d shot(s) left out as outliers", len(outliers))
-    inputs = [*sessions, *([nominal] if nominal is not None else [])]
+    inputs = [*sessions, *stations, *([nominal] if nominal is not None else [])]
     written = artifact.write_table(table, out, stage="world", inputs=inputs, params=params,
                                    units=_world_units(table))
     out_outliers = _outliers_path(out) if out_outliers is None else out_outliers

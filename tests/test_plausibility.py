@@ -48,7 +48,7 @@ CASES = {
     "two world nests swapped": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW2, PW1, PW3]"),
         r"gamma_W = 179\.\d+ deg, nominal 0\.0000: \+179\.\d+ deg off \(bound ±10\)(.|\n)*Likely cause: the world frame "
-        r"is turned by 180° against the nominal one: are the world nests listed in targets\.world in the order PW1, PW2, "
+        r"is turned by 180° against the nominal one: are the world nests listed in targets\.world of campaign\.yaml in the order PW1, PW2, "
         r"PW3"),
     "world nests rotated": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW3, PW1, PW2]"),

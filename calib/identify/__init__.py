@@ -95,7 +95,7 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
     if "world/guide" in sessions:
         check_guide_travel(sessions["world/guide"], str(config.get("units", {}).get("length", "mm")))
     sessions, stations = register(sessions, config)
-    world = identify_world(world_shots(sessions, config["targets"]), smr_radius)
+    world = identify_world(world_shots(sessions, config["targets"]), smr_radius, stations)
     check_parameters(world_parameters(world, nominal), nominal, bounds)
     axes = {k: session_axes(df, k, config["nests"], nominal, limits)
             for k, df in sessions.items() if k.startswith(("joints/", "links/"))}

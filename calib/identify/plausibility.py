@@ -102,7 +102,8 @@ def _world_cause(table: pd.DataFrame, nominal: Model) -> str:
     angles = [abs(((float(v[n]) + 180.0) % 360.0) - 180.0) for n in ("gamma_W", "beta_W", "alpha_W")]
     if max(angles) > 45.0:
         return (f"the world frame is turned by {max(angles):.0f}° against the nominal one: are the world nests listed "
-                "in targets.world in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the +y_W side)? "
+                "in targets.world of campaign.yaml in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the "
+                "+y_W side)? "
                 "Two swapped nests also mirror the frame")
     o = np.array([float(v[n]) for n in ("x_W", "y_W", "z_W")])
     o_nom = np.array([nominal[n] for n in ("x_W", "y_W", "z_W")])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -334,8 +334,12 @@ def world_outliers(shots: WorldShots) -> tuple[WorldShots, pd.DataFrame]:
     return shots.subset(keep), outlier_table([*rows, *plate_rows, *guide_rows])
 
 
-def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
+def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, Any] | None = None) -> WorldFrame:
     """World frame, Φ_0 and their covariance, linearised from the shots.
+
+    ``stations`` (session key -> :class:`calib.identify.stations.Station`): the registration
+    of world/plate, world/origin and world/guide when the tracker was re-stationed for them;
+    its uncertainty is a block of its own in the propagation.
 
     The shots' outliers are left out first (:func:`world_outliers`; logged as warnings and
     kept in :attr:`WorldFrame.outliers`). Shot noise: the pooled covariance of the repeated
@@ -363,17 +367,26 @@ def identify_world(shots: WorldShots, smr_radius: float) -> WorldFrame:
     s2_plate = float(np.sum(plane.residuals**2) / max(plane.n_points - 3, 1))
     s2_guide = float(np.sum(line.residuals**2) / max(2 * line.n_points - 4, 1))
 
+    from calib.identify.stations import perturb  # (stations imports this module)
+
+    slots = {"world/plate": 1, "world/origin": 2, "world/guide": 3}
+    moved = [(k, st) for k, st in sorted((stations or {}).items()) if k in slots and st.registered]
+
     def f(b: Sequence[Array]) -> Array:
         k = [len(n) for n in nests]
         flat = b[0].reshape(-1, 3)
         ns = [flat[: k[0]], flat[k[0]: k[0] + k[1]], flat[k[0] + k[1]:]]
-        return _frame_vector(ref, ns, b[1].reshape(-1, 3), b[2].reshape(-1, 3), b[3].reshape(-1, 3),
-                             shots.guide_q1, smr_radius)
+        pts = {slot: b[slot].reshape(-1, 3) for slot in (1, 2, 3)}
+        for j, (key, st) in enumerate(moved):
+            pts[slots[key]] = perturb(st, pts[slots[key]], b[4 + j])[0]
+        return _frame_vector(ref, ns, pts[1], pts[2], pts[3], shots.guide_q1, smr_radius)
 
     blocks: list[Array] = [np.concatenate(nests).ravel(), shots.plate.ravel(), shots.origin.ravel(), shots.guide.ravel()]
     covs: list[NDArray[np.floating]] = [np.kron(np.eye(sum(len(n) for n in nests)), S_rep), s2_plate * np.eye(shots.plate.size),
             np.kron(np.eye(len(shots.origin)), S_rep), s2_guide * np.eye(shots.guide.size)]
-    vec, cov = propagate(f, blocks, covs, steps=[1e-4] * 4)
+    blocks += [np.zeros(6) for _ in moved]
+    covs += [st.cov for _, st in moved]
+    vec, cov = propagate(f, blocks, covs, steps=[1e-4] * 4 + [1e-7] * len(moved))
     params = dict(zip(WORLD_PARAMS, vec[:6]))
     stats = {"plate_rms": plane.rms, "plate_points": plane.n_points, "guide_rms": line.rms,
              "guide_points": line.n_points, "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)), "noise_dof": dof}

@@ -415,7 +415,7 @@ CASES: list[Case] = [
     # ---------------------------------------------------------------- semantic faults (later checks)
     _case("late-world-order", "targets.world lists the world nests in the wrong order (PW2, PW1, PW3)",
           lambda f, o: replace(f / "campaign.yaml", "world: [PW1, PW2, PW3]", "world: [PW2, PW1, PW3]"),
-          "are the world nests listed in targets.world in the order PW1, PW2, PW3", stage="late", where="key"),
+          "are the world nests listed in targets.world of campaign.yaml in the order PW1, PW2, PW3", stage="late", where="key"),
     _case("late-metres", "joints/m2_q4.tracker.csv exported in metres while units.length says mm",
           lambda f, o: map_rows(f / SWEEP, _metres),
           f"{SWEEP}: the reference shots do not match the world nests' layout (RMS 476.038 mm after "

@@ -5,6 +5,7 @@
 rule world:
     input:
         sessions=world_inputs,
+        stations=lambda w: [station_path(w.c, k) for k in WORLD_KEYS],
         nominal=lambda w: campaign(w).model,
     output:
         table="results/{c}/world.parquet",

@@ -9,5 +9,6 @@ stages.world(
     out_outliers=snakemake.output.outliers,
     nominal=snakemake.input.nominal,
     plausible=snakemake.params.plausible,
+    stations=list(snakemake.input.stations),
     log=snakemake.log[0],
 )
