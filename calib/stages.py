@@ -326,6 +326,9 @@ def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLi
              df["pose"].nunique(), ref.kind, station.status, station.n_reference)
     if station.drift:
         log.info("reference shots start vs end: %s mm", ", ".join(f"{k} {v:.4f}" for k, v in station.drift.items()))
+    for line, target, distance in station.rejected:
+        log.warning("outlier left out: %s.tracker.csv line %d (%s): reference shot %.3f mm from the nest's other "
+                    "shots", key, line, target, distance)
     stable = station.to_table()
     artifact.write_table(stable, out_station, stage="ingest", inputs=inputs, params=params,
                          units=_units(stable, _station_units))
@@ -335,7 +338,7 @@ def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLi
 
 def _station_units(column: str) -> str | None:
     fixed = {"session": "", "status": "", "sigma": "mm", "offset": "mm", "layout_rms": "mm", "n_reference": "",
-             "drift": "mm"}
+             "drift": "mm", "rejected": "mm"}
     if column in fixed:
         return fixed[column]
     if column.startswith("T_"):  # T_L0_Ls: translation column in mm, rotation part unitless

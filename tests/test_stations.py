@@ -134,3 +134,29 @@ def test_registration_is_exact_on_noise_free_shots() -> None:
     p, _ = perturb(st, st.T_L0_Ls[:3, 3][None, :], np.array([0, 0, 0, 0, 0, 1e-3]))
     np.testing.assert_allclose(p[0], st.T_L0_Ls[:3, 3])
     assert tolerance("l_11", "mm") == 0.04  # the issue-#2 tolerance stays the looser one
+
+
+def test_a_beam_break_in_a_reference_shot_is_left_out(campaigns_dir: str, tmp_path: Path) -> None:
+    import shutil
+
+    sim = simulated_seed(SEEDS[0], campaigns_dir)
+    folder = tmp_path / "refbad"
+    shutil.copytree(sim.campaign.root, folder)
+    path = folder / "joints" / "m1_q3.tracker.csv"
+    lines = path.read_text().splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith(",PW2,"))
+    fields = lines[k].split(",")
+    fields[2] = f"{float(fields[2]) + 2.0:.4f}"
+    lines[k] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    c = read_campaign(folder)
+    ident = identify(c.sessions, c.config, c.nominal, c.smr_radius)
+    st = ident.stations["joints/m1_q3"]
+    assert st.status == "same" and len(st.rejected) == 1
+    line, target, distance = st.rejected[0]
+    assert (line, target) == (k + 1, "PW2") and distance == pytest.approx(2.0, abs=0.05)
+    back = Station.from_table(st.to_table()).rejected
+    assert back[0][:2] == st.rejected[0][:2] and back[0][2] == pytest.approx(distance, abs=1e-4)
+    before = sim.ident.parameters.set_index("parameter")["identified"]
+    after = ident.parameters.set_index("parameter")["identified"]
+    assert (after - before).abs().max() < 1e-9  # the session is used exactly as without the bad shot's damage

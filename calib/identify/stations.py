@@ -75,6 +75,7 @@ class Station:
     drift : nest name -> distance (mm) between its start and end reference means.
     layout_rms : RMS (mm) of the reference shots about the registered nests.
     n_reference : number of reference shots.
+    rejected : reference shots left out as gross errors: ``(line, target, distance mm)``.
     """
 
     session: str
@@ -86,6 +87,7 @@ class Station:
     drift: dict[str, float]
     layout_rms: float
     n_reference: int
+    rejected: tuple[tuple[int, str, float], ...] = ()
 
     @property
     def registered(self) -> bool:
@@ -96,7 +98,8 @@ class Station:
         row: dict[str, object] = {"session": self.session, "status": self.status, "sigma": self.sigma,
                                   "offset": self.offset, "layout_rms": self.layout_rms,
                                   "n_reference": self.n_reference,
-                                  "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items())}
+                                  "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items()),
+                                  "rejected": "; ".join(f"{line} {t} {d:.4f}" for line, t, d in self.rejected)}
         row.update({f"T_{r}{c}": float(self.T_L0_Ls[r, c]) for r in range(4) for c in range(4)})
         row.update({f"cov_{r}{c}": float(self.cov[r, c]) for r in range(6) for c in range(6)})
         return pd.DataFrame([row])
@@ -111,8 +114,13 @@ class Station:
             if item:
                 name, value = item.rsplit(" ", 1)
                 drift[name] = float(value)
+        rejected = []
+        for item in str(r.get("rejected", "") or "").split("; "):
+            if item:
+                line, target, d = item.split(" ")
+                rejected.append((int(line), target, float(d)))
         return cls(str(r["session"]), str(r["status"]), T, cov, float(r["sigma"]), float(r["offset"]), drift,
-                   float(r["layout_rms"]), int(r["n_reference"]))
+                   float(r["layout_rms"]), int(r["n_reference"]), tuple(rejected))
 
 
 def _identity(session: str, status: str, n_reference: int = 0) -> Station:
@@ -141,8 +149,14 @@ def _pooled_sigma(points: Array, groups: Sequence[object]) -> float:
     return max(MIN_SIGMA, float(np.sqrt(ss / dof))) if dof else MIN_SIGMA
 
 
-def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], sigma: float) -> dict[str, float]:
-    """Start against end per nest; raise when the tracker moved in between."""
+def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], sigma: float
+                 ) -> tuple[dict[str, float], list[str]]:
+    """Start against end per nest; raise when the tracker moved in between.
+
+    Returns the distances, and the nest (if any) that alone disagrees while every other nest
+    agrees: that is no tracker move (a rigid move shifts every nest) but bad shots of that nest,
+    which the caller leaves out.
+    """
     drift, chi2 = {}, {}
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     target = refs["target"].to_numpy()
@@ -154,6 +168,8 @@ def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], s
             drift[str(name)] = d
             chi2[str(name)] = d**2 / (sigma**2 * (1 / len(start) + 1 / len(end)))
     moved = [n for n in drift if drift[n] > MOVE_FLOOR and chi2[n] > MOVE_CHI2_PER_NEST]
+    if len(moved) == 1 and len(drift) >= 3:
+        return drift, moved
     if moved:
         sizes = ", ".join(f"{n} {drift[n]:.3f} mm" for n in drift)
         raise StationError(
@@ -161,7 +177,39 @@ def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], s
             f"from those at its start by {sizes} (noise {sigma:.4f} mm per coordinate). A bumped or drifting "
             "tracker makes the whole session untrustworthy: measure it again with the tracker undisturbed "
             "(or split it where the tracker moved, with reference shots at both ends of each part)")
-    return drift
+    return drift, []
+
+
+#: two reference shots of one nest in one phase further apart than this (mm, and 6σ) hold a
+#: gross error (a beam break): the one further from the nest's other shots is left out
+REFERENCE_SPREAD = 0.05
+
+
+def _reference_outliers(refs: pd.DataFrame, phase: NDArray[np.object_], means: dict[str, Array],
+                        sigma_floor: float) -> NDArray[np.bool_]:
+    """Which reference shots are gross errors (True), judged within each nest's own shots."""
+    xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
+    target = refs["target"].to_numpy()
+    bad = np.zeros(len(refs), dtype=bool)
+    limit = max(REFERENCE_SPREAD, 6.0 * sigma_floor)
+    for name in dict.fromkeys(target):
+        for ph in ("start", "end", "middle"):
+            idx = np.flatnonzero((target == name) & (phase == ph))
+            if len(idx) < 2:
+                continue
+            centre = np.median(xyz[idx], axis=0)
+            others = np.flatnonzero((target == name) & (phase != ph))
+            if len(idx) == 2:
+                if np.linalg.norm(xyz[idx[0]] - xyz[idx[1]]) <= limit:
+                    continue
+                # the pair disagrees: the shot further from the nest's other shots (or, without
+                # them, from where world/nests has the nest) is the bad one
+                ref = np.median(xyz[others], axis=0) if len(others) else means.get(str(name), centre)
+                d = np.linalg.norm(xyz[idx] - ref, axis=1)
+                bad[idx[int(np.argmax(d))]] = True
+            else:
+                bad[idx[np.linalg.norm(xyz[idx] - centre, axis=1) > limit]] = True
+    return bad
 
 
 def _check_scale(session: str, refs: pd.DataFrame, means: dict[str, Array]) -> None:
@@ -211,20 +259,34 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     if missing:
         raise StationError(f"{session}.tracker.csv: reference shots of {missing}, which world/nests never shot")
     phase = _phases(table, refs)
+    floor = MIN_SIGMA
+    if "sigma" in refs.columns and refs["sigma"].notna().any():
+        floor = max(floor, float(np.nanmedian(refs["sigma"].to_numpy(dtype=float))))
+    gross = _reference_outliers(refs, phase, means, floor)
+    rejected = tuple((int(line), str(t), float(np.linalg.norm(p - np.median(
+        refs.loc[(refs["target"] == t).to_numpy() & ~gross, ["x", "y", "z"]].to_numpy(dtype=float), axis=0))))
+        for line, t, p in zip(refs["line"][gross], refs["target"][gross],
+                              refs.loc[gross, ["x", "y", "z"]].to_numpy(dtype=float)))
+    refs, phase = refs[~gross].reset_index(drop=True), phase[~gross]
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     _check_scale(session, refs, means)
     # the scatter of a few repeated shots, or the tracker's own σ when it says more
     sigma = _pooled_sigma(xyz, [f"{t} {p}" for t, p in zip(refs["target"], phase)])
     if "sigma" in refs.columns and refs["sigma"].notna().any():
         sigma = max(sigma, float(np.nanmedian(refs["sigma"].to_numpy(dtype=float))))
-    drift = _check_drift(session, refs, phase, sigma)
+    drift, suspect = _check_drift(session, refs, phase, sigma)
+    if suspect:  # one nest's start and end disagree while the others agree: its shots, not the tracker
+        odd = refs["target"].isin(suspect).to_numpy()
+        rejected += tuple((int(line), str(t), drift[str(t)]) for line, t in zip(refs["line"][odd], refs["target"][odd]))
+        refs, phase = refs[~odd].reset_index(drop=True), phase[~odd]
+        xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     target = refs["target"].to_numpy()
     dst = np.stack([means[str(t)] for t in target])
     offset = max(float(np.linalg.norm(xyz[target == n].mean(axis=0) - means[str(n)])) for n in dict.fromkeys(target))
     n_nests = len(set(target))
     same_limit = max(SAME_LIMIT, SAME_STATION_SIGMAS * sigma * np.sqrt(3.0))
     if offset <= same_limit:
-        return Station(session, "same", np.eye(4), np.zeros((6, 6)), sigma, offset, drift, offset, len(refs))
+        return Station(session, "same", np.eye(4), np.zeros((6, 6)), sigma, offset, drift, offset, len(refs), rejected)
     if n_nests < 3:
         raise StationError(f"{session}.tracker.csv: the tracker is not where it was for world/nests (the reference "
                            f"shots are {offset:.3f} mm off), and reference shots of {n_nests} nest(s) cannot register "
@@ -244,7 +306,7 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     # noise of the repeated reference shots instead
     s0_sq = float(np.sum(fit.residuals**2)) / max(3 * len(xyz) - 6, 1)
     cov = fit.cov * (sigma**2 / s0_sq) if s0_sq > 0 else fit.cov
-    return Station(session, "registered", fit.T, cov, sigma, offset, drift, fit.rms, len(refs))
+    return Station(session, "registered", fit.T, cov, sigma, offset, drift, fit.rms, len(refs), rejected)
 
 
 def perturb(station: Station, points: Array, delta: Array, directions: Array | None = None) -> tuple[Array, Array | None]:

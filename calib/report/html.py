@@ -778,6 +778,11 @@ def rejected_shots(res: CampaignResults) -> pd.DataFrame:
         parts.append(pd.DataFrame({"file": o["session"].astype(str) + ".tracker.csv", "line": o["line"],
                                    "pose": o["pose"], "target": o["target"], "fit": o["fit"],
                                    "residual": o["residual"], "threshold": o["threshold"]}))
+    refs = [(key, line, target, d) for key, st in res.stations.items() for line, target, d in st.rejected]
+    if refs:
+        parts.append(pd.DataFrame({"file": [f"{k}.tracker.csv" for k, *_ in refs], "line": [r[1] for r in refs],
+                                   "pose": -1, "target": [r[2] for r in refs], "fit": "reference shots",
+                                   "residual": [r[3] for r in refs], "threshold": float("nan")}))
     r = res.endeffector.get("residuals")
     if r is not None and len(r) and "outlier" in r.columns:
         bad = r[r["outlier"].astype(bool)]
