@@ -418,8 +418,8 @@ CASES: list[Case] = [
           "are the world nests listed in targets.world of campaign.yaml in the order PW1, PW2, PW3", stage="late", where="key"),
     _case("late-metres", "joints/m2_q4.tracker.csv exported in metres while units.length says mm",
           lambda f, o: map_rows(f / SWEEP, _metres),
-          f"{SWEEP}: the reference shots do not match the world nests' layout (RMS 476.038 mm after "
-          "registration; worst line 6, PW1, 550.008 mm)", stage="late", where="line"),
+          f"{SWEEP}: the world nests are 0.001 times as far apart in this session's reference shots as in "
+          "world/nests (a factor of 0.001: metres read as millimetres?)", stage="late", where="entry"),
     _case("late-tracker-bumped", "the tracker was knocked in the middle of links/m1 (0.9 mm)",
           lambda f, o: map_rows(f / LINK, _bumped(270)),
           f"{LINK}: the tracker moved during the session: the reference shots at its end differ from those at "
