@@ -81,6 +81,7 @@ import jsonschema
 import numpy as np
 import pandas as pd
 
+from calib._workflow import workflow_dir
 from calib.kinematics import PROXIMAL
 from calib.messages import clean, excerpt
 from calib.messages import quote as _q
@@ -123,6 +124,7 @@ __all__ = [
     "load_config",
     "load_nominal",
     "pose_rows",
+    "check_campaign",
     "read_campaign",
     "read_session",
     "reference_rows",
@@ -130,7 +132,8 @@ __all__ = [
 
 CONFIG_FILE = "campaign.yaml"
 #: the one schema of campaign.yaml, shared with the workflow's validate() (project layout)
-SCHEMA_PATH = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "campaign.schema.yaml"
+# (calib._workflow: the repository's workflow/, or the copy inside an installed package)
+SCHEMA_PATH = workflow_dir() / "workflow" / "schemas" / "campaign.schema.yaml"
 
 LENGTH_TO_MM = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 ANGLE_TO_DEG = {"deg": 1.0, "rad": 180.0 / math.pi}
@@ -1469,3 +1472,65 @@ def read_campaign(folder: str | Path) -> Campaign:
     problems.raise_if_any()
     smr_radius = smr_radius_mm(config)
     return Campaign(root, config["name"], config, nominal, smr_radius, sessions, {r.key: r for r in refs})
+
+
+def _without_unknown_keys(data: Any, schema: Mapping[str, Any]) -> Any:
+    """``data`` without the keys the schema does not know (where it has ``properties`` and
+    allows no others), at every level it describes."""
+    if not (isinstance(data, dict) and isinstance(schema, Mapping) and isinstance(schema.get("properties"), Mapping)):
+        return data
+    known = schema["properties"]
+    closed = schema.get("additionalProperties", True) is False
+    return {k: _without_unknown_keys(v, known.get(k, {})) for k, v in data.items() if k in known or not closed}
+
+
+def _config_ignoring_unknown_keys(root: Path) -> dict[str, Any] | None:
+    """campaign.yaml as :func:`load_config` reads it but with its unknown keys left out, or
+    None if it has other problems too (then nothing after it can be checked)."""
+    try:
+        config = _without_unknown_keys(_read_yaml(root / CONFIG_FILE), _schema())
+        _validate_config(config)
+    except CampaignError:
+        return None
+    if _check_config_names(config) or _check_finite(config) or _check_model_path(root, config["model"]):
+        return None
+    config.setdefault("name", root.resolve().name)
+    return config
+
+
+def check_campaign(folder: str | Path) -> None:
+    """Check a whole campaign folder as :func:`read_campaign` reads it, listing every problem.
+
+    Unlike :func:`read_campaign`, an unknown key in campaign.yaml (a typo) does not stop the
+    check there: the key is reported and the rest (the model file, the layout, every session)
+    is checked with the key left out, so one run lists everything to fix. Only reads the folder.
+
+    Raises
+    ------
+    CampaignError
+        With every problem found.
+    """
+    root = Path(folder)
+    problems = _Problems()
+    try:
+        config = load_config(root)
+    except CampaignError as exc:
+        problems.extend(exc)
+        config = _config_ignoring_unknown_keys(root)
+        if config is None:
+            problems.raise_if_any()
+    try:
+        load_nominal(root, config)
+    except CampaignError as exc:
+        problems.extend(exc)
+    try:
+        refs = discover_sessions(root, config["model"])
+    except CampaignError as exc:
+        problems.extend(exc)
+        problems.raise_if_any()
+    for ref in refs:
+        try:
+            read_session(ref, config)
+        except CampaignError as exc:
+            problems.extend(exc)
+    problems.raise_if_any()

@@ -1,5 +1,6 @@
-# Sourced by setup_and_run.sh and test.sh: make .venv (Python >= 3.11) with the pinned
-# requirements, unless it is already there with exactly those requirements.
+# Sourced by setup_and_run.sh and test.sh: make .venv (Python >= 3.11) with the locked
+# environment (requirements.lock: every package, transitive ones too, pinned exactly; the
+# direct dependencies are requirements.txt), unless it is already there with exactly that lock.
 # Afterwards: $VENV_PY is the environment's python, and .venv/bin is first on PATH.
 set -euo pipefail
 
@@ -19,7 +20,11 @@ if ! "$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
     exit 1
 fi
 
-want="$("$PYTHON" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' requirements.txt)"
+# requirements.lock pins every package; a copy of the scripts without it (only requirements.txt
+# next to them) installs the direct pins instead.
+REQUIREMENTS=requirements.lock
+[ -f "$REQUIREMENTS" ] || REQUIREMENTS=requirements.txt
+want="$("$PYTHON" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' "$REQUIREMENTS")"
 if [ -x "$VENV_PY" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
     :  # up to date
 else
@@ -38,8 +43,8 @@ else
             "$PYTHON" -m pip --python "$VENV_PY" install --quiet pip
         fi
     fi
-    echo "installing requirements.txt into $VENV (first time: a few minutes)" >&2
-    "$VENV_PY" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+    echo "installing $REQUIREMENTS into $VENV (first time: a few minutes)" >&2
+    "$VENV_PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS"
     echo "$want" > "$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"

@@ -89,7 +89,7 @@ def _start(project: Path) -> subprocess.Popen:
 
 def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Path) -> None:
     project = make_project(tmp_path / "killed")
-    for name in ("scripts", "requirements.txt"):
+    for name in ("scripts", "requirements.txt", "requirements.lock"):
         src = ROOT / name
         shutil.copytree(src, project / name) if src.is_dir() else shutil.copy2(src, project / name)
     (project / ".venv").symlink_to(Path(sys.prefix))  # the environment the tests run in

@@ -1,0 +1,266 @@
+"""The ``medrue`` command: the calibration workflow and its tools from any working directory.
+
+The workflow stays the Snakefile (``Snakefile``, ``workflow/``); ``medrue run`` runs Snakemake's
+own command line on it (``python -m snakemake --snakefile … --directory <here>``), so every
+Snakemake option works after ``--``. The Snakefile, its settings and its profile are found by
+:mod:`calib._workflow`: the repository checkout calib is imported from, or the copy inside the
+installed package.
+
+Sub-commands
+------------
+medrue run [CAMPAIGN …] [--cores N] [-- snakemake args]
+    Calibrate: results/, reports/ and logs/ land in the working directory.
+medrue check CAMPAIGN
+    Every problem of a campaign folder at once, without running or writing anything.
+medrue simulate {campaign,run,fixture,truth} …
+    The simulator (``python -m calib.simulate``).
+medrue provenance FILE
+    The provenance record of an artifact, as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from calib import _workflow
+from calib.messages import clean
+
+__all__ = ["main", "snakemake_command"]
+
+PROG = "medrue"
+
+_EPILOG = """\
+examples:
+  medrue run raw/fixture                 calibrate one campaign folder (all cores)
+  medrue run                             every campaign under raw/ of this folder
+  medrue run raw/a raw/b --cores 4       two campaigns, one after the other
+  medrue run raw/fixture -- -n           what would run, and why (snakemake's dry run)
+  medrue check raw/fixture               list every problem of a campaign folder
+  medrue simulate truth --seed 3 --out truth.yaml
+  medrue provenance results/fixture/world.parquet
+
+Outputs (results/, reports/, logs/) go to the working directory; the campaign folder is only read.
+"""
+
+
+# --------------------------------------------------------------------------------------
+# run
+# --------------------------------------------------------------------------------------
+
+def snakemake_command(workdir: Path, campaign: str | None, cores: str, extra: list[str]) -> list[str]:
+    """The ``python -m snakemake`` command line that processes ``campaign`` (None: every
+    campaign under raw/ of ``workdir``) with outputs in ``workdir``."""
+    cmd = [sys.executable, "-m", "snakemake",
+           "--snakefile", str(_workflow.snakefile()),
+           "--directory", str(workdir),
+           "--workflow-profile", str(_workflow.workflow_profile()),
+           "--cores", str(cores)]
+    # The Snakefile reads config/config.yaml of the working directory; a folder without one
+    # (anywhere but the repository) gets the workflow's own defaults.
+    if not (workdir / "config" / "config.yaml").is_file():
+        cmd += ["--configfile", str(_workflow.configfile())]
+    if campaign is not None:
+        cmd += ["--config", f"campaign={campaign}"]
+    return cmd + list(extra)
+
+
+def _returncode(code: int) -> int:
+    """A subprocess's status as a shell reports it (killed by signal N: 128 + N)."""
+    return 128 - code if code < 0 else code
+
+
+def _run_snakemake(cmd: list[str], cwd: Path) -> int:
+    process = subprocess.Popen(cmd, cwd=cwd)
+    while True:
+        try:
+            return _returncode(process.wait())
+        except KeyboardInterrupt:
+            # Ctrl-C reached snakemake too (same process group): let it stop its jobs and
+            # clean up, and report its status.
+            continue
+
+
+def cmd_run(args: argparse.Namespace, extra: list[str]) -> int:
+    workdir = Path.cwd()
+    try:
+        _workflow.workflow_root()
+    except FileNotFoundError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 1
+    # The workflow takes one campaign folder per run (config["campaign"]): several are run
+    # one after the other, stopping at the first that fails.
+    campaigns = args.campaigns or [None]
+    for campaign in campaigns:
+        if campaign is not None and len(campaigns) > 1:
+            print(f"{PROG}: campaign {clean(campaign, newlines=False)}", file=sys.stderr, flush=True)
+        status = _run_snakemake(snakemake_command(workdir, campaign, args.cores, extra), workdir)
+        if status != 0:
+            return status
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# check
+# --------------------------------------------------------------------------------------
+
+def _shown_folder(folder: str) -> str:
+    """``folder`` as the workflow names it: relative to the working directory if below it."""
+    absolute = Path(os.path.abspath(folder))
+    cwd = Path.cwd()
+    return absolute.relative_to(cwd).as_posix() if absolute.is_relative_to(cwd) else absolute.as_posix()
+
+
+def campaign_problems(folder: str | Path) -> list[str]:
+    """Every problem of the campaign folder ``folder``, each ``<folder>/<file>[ line <n>]: <what>``
+    (as the workflow words them), or ``[]``. Only reads the folder."""
+    from calib.campaign import CONFIG_FILE, CampaignError, check_campaign
+
+    shown = clean(_shown_folder(str(folder)), newlines=False)
+    if not Path(folder).is_dir():
+        return [f"{shown}: not a folder"]
+    if not os.path.lexists(Path(folder, CONFIG_FILE)):
+        return [f"{shown}: not a campaign folder (no {CONFIG_FILE}; see docs/CAMPAIGN.md)"]
+    try:
+        check_campaign(folder)
+    except CampaignError as exc:
+        # calib names files relative to the campaign folder (and ends a long list with
+        # "… and N more problems", which is not a file's problem)
+        return [line if line.startswith("…") else f"{shown}/{line}" for line in clean(str(exc)).splitlines()]
+    except (ValueError, OSError) as exc:  # ModelError, a file that cannot be read, …
+        return [f"{shown}: {line}" for line in clean(str(exc)).splitlines()]
+    return []
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    problems = campaign_problems(args.campaign)
+    for line in problems:
+        print(line)
+    if problems:
+        return 1
+    print(f"{clean(_shown_folder(args.campaign), newlines=False)}: no problems found")
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# simulate
+# --------------------------------------------------------------------------------------
+
+def cmd_simulate(argv: list[str]) -> int:
+    from calib.simulate import __main__ as simulate
+
+    argv = list(argv)
+    # The simulator's default nominal model is raw/nominal.yaml of the source tree; an
+    # installed package has its copy next to the workflow.
+    if (argv and argv[0] in ("campaign", "truth") and not any(a == "--nominal" or a.startswith("--nominal=")
+                                                              for a in argv)
+            and not simulate.NOMINAL.is_file() and _workflow.nominal_model().is_file()):
+        argv += ["--nominal", str(_workflow.nominal_model())]
+    try:
+        return simulate.main(argv)
+    except (ValueError, OSError) as exc:  # a model file that does not load, a folder not writable, …
+        print(f"{PROG} simulate: {clean(str(exc))}", file=sys.stderr)
+        return 1
+
+
+# --------------------------------------------------------------------------------------
+# provenance
+# --------------------------------------------------------------------------------------
+
+def cmd_provenance(args: argparse.Namespace) -> int:
+    from calib.artifact import read_provenance
+
+    path = args.file
+    shown = clean(path, newlines=False)
+    if not Path(path).is_file():
+        print(f"{PROG}: {shown}: {'not a file' if Path(path).exists() else 'no such file'}", file=sys.stderr)
+        return 1
+    try:
+        record = read_provenance(path)
+    except (ValueError, OSError) as exc:  # ArtifactError, not a Parquet file (ArrowInvalid), …
+        reason = clean(str(exc), newlines=False)
+        print(f"{PROG}: {shown}: not a calib artifact ({reason})", file=sys.stderr)
+        return 1
+    # ensure_ascii: every control or unusual character of a recorded name as a JSON escape
+    print(json.dumps(record, indent=2, ensure_ascii=True))
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# the command line
+# --------------------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter, epilog=_EPILOG,
+        description="Kinematic calibration of the MedRUE robot from laser-tracker campaigns "
+                    f"(the Snakemake workflow in {_workflow.workflow_dir()}).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser(
+        "run", help="calibrate campaign folders (runs the Snakemake workflow)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        usage=f"{PROG} run [-h] [--cores N] [CAMPAIGN ...] [-- SNAKEMAKE_ARGS ...]",
+        description="Run the calibration workflow (snakemake) with this folder as its working directory: "
+                    "results/<campaign>/, reports/<campaign>/ and logs/ land here. Only what is out of "
+                    "date runs again.",
+        epilog="Everything after -- goes to snakemake unchanged, e.g.\n"
+               f"  {PROG} run raw/fixture -- -n            dry run: what would run, and why\n"
+               f"  {PROG} run raw/fixture -- all_results   results/ only, no report\n"
+               "Exit status: snakemake's (with several campaigns, that of the first that fails).")
+    run.add_argument("campaigns", nargs="*", metavar="CAMPAIGN",
+                     help="campaign folder (one with a campaign.yaml, anywhere on disk); several are run one "
+                          "after the other; none: every campaign under raw/ of the working directory")
+    run.add_argument("--cores", "-c", default="all", metavar="N",
+                     help="CPU cores snakemake may use (default: all)")
+
+    check = sub.add_parser(
+        "check", help="list every problem of a campaign folder, without running anything",
+        description="Read a campaign folder as the workflow does (campaign.yaml, the file layout, every "
+                    "session's data) and print every problem at once, one per line as "
+                    "<folder>/<file>[ line <n>]: <what is wrong>. Writes nothing. "
+                    "Exit status 0: no problems, 1: problems.")
+    check.add_argument("campaign", metavar="CAMPAIGN", help="the campaign folder")
+
+    # parsed by the simulator itself (see main): listed here for the help only
+    sub.add_parser("simulate", add_help=False,
+                   help="simulate campaigns and robots (python -m calib.simulate; "
+                        f"'{PROG} simulate --help' for its commands)")
+
+    prov = sub.add_parser(
+        "provenance", help="print the provenance record of an artifact",
+        description="Print the medrue.provenance record of a Parquet artifact of the workflow (stage, "
+                    "inputs with their SHA-256, parameters, units, code version) as indented JSON. "
+                    "Exit status 1 for a file that is not an artifact.")
+    prov.add_argument("file", metavar="FILE", help="an artifact, e.g. results/fixture/world.parquet")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``medrue`` with ``argv`` (default: the process's arguments); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "simulate":
+        return cmd_simulate(argv[1:])
+    extra: list[str] = []
+    if argv and argv[0] == "run" and "--" in argv:
+        cut = argv.index("--")
+        argv, extra = argv[:cut], argv[cut + 1:]
+    args = build_parser().parse_args(argv)
+    if args.command == "run":
+        return cmd_run(args, extra)
+    if args.command == "check":
+        return cmd_check(args)
+    if args.command == "provenance":
+        return cmd_provenance(args)
+    raise AssertionError(args.command)  # pragma: no cover (argparse allows no other)
+
+
+if __name__ == "__main__":
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    raise SystemExit(main())

@@ -1,0 +1,162 @@
+"""The ``medrue`` command line (calib.cli) and the workflow locator (calib._workflow).
+
+In-process (``calib.cli.main([...])`` with capsys); the console script only if it is installed.
+No full workflow run here (tests/test_workflow.py runs the workflow).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from calib import _workflow, cli
+from calib.artifact import write_table
+from calib.model import load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURE = ROOT / "raw" / "fixture"
+
+
+def _checksums(folder: Path) -> dict[str, str]:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture
+def broken(tmp_path, monkeypatch):
+    """A copy of the fixture with a non-number in a tracker file and an unknown key in campaign.yaml;
+    the working directory is tmp_path, so the folder is named ``broken``."""
+    folder = tmp_path / "broken"
+    shutil.copytree(FIXTURE, folder)
+    tracker = folder / "joints" / "m2_q4.tracker.csv"
+    lines = tracker.read_text(encoding="utf-8").splitlines(keepends=True)
+    row = next(i for i, line in enumerate(lines) if line.startswith("1,N1,"))
+    fields = lines[row].split(",")
+    fields[2] = "12.5abc"  # x
+    lines[row] = ",".join(fields)
+    tracker.write_text("".join(lines), encoding="utf-8")
+    config = folder / "campaign.yaml"
+    config.write_text(config.read_text(encoding="utf-8") + "colour: blue\n", encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    return folder, row + 1
+
+
+def test_check_lists_every_problem_and_writes_nothing(broken, capsys):
+    folder, line = broken
+    before = _checksums(folder)
+    assert cli.main(["check", "broken"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert any(o.startswith("broken/campaign.yaml: ") and "colour" in o for o in out), out
+    assert any(o.startswith(f"broken/joints/m2_q4.tracker.csv line {line}: ") and "12.5abc" in o for o in out), out
+    assert all(o.startswith("broken/") for o in out), out
+    assert "Traceback" not in "\n".join(out)
+    assert _checksums(folder) == before
+    assert sorted(p.name for p in folder.parent.iterdir()) == ["broken"]  # no results/, reports/, logs/
+
+
+def test_check_clean_fixture(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["check", str(FIXTURE)]) == 0
+    assert capsys.readouterr().out.strip() == f"{FIXTURE.as_posix()}: no problems found"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_check_not_a_campaign(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "empty").mkdir()
+    assert cli.main(["check", "empty"]) == 1
+    assert capsys.readouterr().out.startswith("empty: not a campaign folder")
+    assert cli.main(["check", "missing"]) == 1
+    assert capsys.readouterr().out.strip() == "missing: not a folder"
+
+
+def test_provenance_of_an_artifact(tmp_path, capsys):
+    source = tmp_path / "in.csv"
+    source.write_text("a\n1\n", encoding="utf-8")
+    path = write_table(pd.DataFrame({"x": [1.0, 2.0]}), tmp_path / "t.parquet", stage="unit-test",
+                       inputs=[source], params={"k": 1}, units={"x": "mm"})
+    assert cli.main(["provenance", str(path)]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["stage"] == "unit-test"
+    assert len(record["inputs"]) == 1
+    (name, digest), = record["inputs"].items()
+    assert name.endswith("in.csv")
+    assert digest == hashlib.sha256(source.read_bytes()).hexdigest()
+
+
+def test_provenance_of_a_plain_file(tmp_path, capsys):
+    plain = tmp_path / "plain.csv"
+    plain.write_text("a,b\n1,2\n", encoding="utf-8")
+    assert cli.main(["provenance", str(plain)]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert "not a calib artifact" in captured.err and "plain.csv" in captured.err
+    assert cli.main(["provenance", str(tmp_path / "none.parquet")]) == 1
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_simulate_truth(tmp_path):
+    out = tmp_path / "truth.yaml"
+    assert cli.main(["simulate", "truth", "--seed", "3", "--out", str(out)]) == 0
+    model = load_model(out)
+    nominal = load_model(ROOT / "raw" / "nominal.yaml")
+    assert set(model.values) == set(nominal.values)
+    assert model.values != nominal.values  # a random robot, not the nominal one
+
+
+def test_workflow_found_in_the_source_tree():
+    assert _workflow.workflow_root() == ROOT
+    assert _workflow.snakefile() == ROOT / "Snakefile"
+    assert _workflow.configfile() == ROOT / "config" / "config.yaml"
+    assert _workflow.workflow_profile() == ROOT / "profiles" / "default"
+    setup_py = (ROOT / "setup.py").read_text(encoding="utf-8")
+    for name in _workflow.WORKFLOW_FILES:  # what the wheel's build step (setup.py) copies
+        assert (ROOT / name).exists(), name
+        assert f'"{name}"' in setup_py, name
+
+
+def test_snakemake_command(tmp_path):
+    cmd = cli.snakemake_command(tmp_path, "raw/x", "2", ["-n"])
+    assert cmd[:3] == [sys.executable, "-m", "snakemake"]
+    assert cmd[cmd.index("--snakefile") + 1] == str(ROOT / "Snakefile")
+    assert cmd[cmd.index("--directory") + 1] == str(tmp_path)
+    assert cmd[cmd.index("--workflow-profile") + 1] == str(ROOT / "profiles" / "default")
+    assert cmd[cmd.index("--configfile") + 1] == str(ROOT / "config" / "config.yaml")  # none in tmp_path
+    assert cmd[cmd.index("--config") + 1] == "campaign=raw/x"
+    assert cmd[-1] == "-n"
+    # a working directory with its own settings uses them
+    assert "--configfile" not in cli.snakemake_command(ROOT, None, "all", [])
+
+
+def test_run_splits_snakemake_args(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(cli, "_run_snakemake", lambda cmd, cwd: calls.append(cmd) or (3 if len(calls) == 2 else 0))
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "a", "b", "c", "--cores", "2", "--", "-n", "--quiet"]) == 3
+    assert len(calls) == 2  # stops at the first that fails
+    assert [c[c.index("--config") + 1] for c in calls] == ["campaign=a", "campaign=b"]
+    assert all(c[c.index("--cores") + 1] == "2" and c[-2:] == ["-n", "--quiet"] for c in calls)
+
+
+def test_help(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    for command in ("run", "check", "simulate", "provenance"):
+        assert command in out
+
+
+@pytest.mark.skipif(shutil.which("medrue") is None, reason="the console script is not installed")
+def test_console_script(tmp_path):
+    done = subprocess.run(["medrue", "check", str(FIXTURE)], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("no problems found")
