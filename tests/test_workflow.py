@@ -389,6 +389,19 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
     assert "joints/m2_q4_b" in set(est["session"])
 
 
+def test_a_report_code_edit_reruns_only_the_report(work):
+    html = work / "calib" / "report" / "html.py"
+    text = html.read_text()
+    assert "h1{font-size:1.65rem" in text
+    html.write_text(text.replace("h1{font-size:1.65rem", "h1{font-size:1.70rem"))
+    jobs = planned(snakemake(work, "-n"))
+    assert jobs == Counter({job("report", c=NAME): 1, job("rerun", c=NAME): 1, job("all"): 1})
+    # and a change to the numerical code re-runs the stages that use it
+    model = work / "calib" / "identify" / "parameters.py"
+    model.write_text(model.read_text() + "\n# an edit\n")
+    assert job("world", c=NAME) in planned(snakemake(work, "-n"))
+
+
 def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
     tool = work / CAMPAIGN / "tool"
     renoised_copy(tool / "ee1.tracker.csv", tool / "ee2.tracker.csv", seed=11)

@@ -39,18 +39,29 @@ from calib.campaign import (
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.messages import clean, quote
 
-def _code_version():
-    """SHA-256 of the calib package's sources. Every rule has it as a param, so a change to
-    the code re-runs the stages (snakemake's params trigger) instead of leaving stale results."""
+def _code_version(parts, exclude=()):
+    """SHA-256 of the sources of the calib package the jobs import (a checkout's or an installed
+    one), below ``parts`` of it and not below ``exclude``. Every rule has the hash of the code
+    it uses as a param, so a change to that code re-runs the stage (snakemake's params trigger)
+    instead of leaving results made by older code, and a change to other code does not."""
+    import calib
+
+    root = Path(calib.__file__).resolve().parent
     digest = hashlib.sha256()
-    for path in sorted((PROJECT / "calib").rglob("*")):
-        if path.suffix in (".py", ".yaml") and "__pycache__" not in path.parts:
-            digest.update(path.relative_to(PROJECT).as_posix().encode())
-            digest.update(path.read_bytes())
+    for part in parts:
+        for path in sorted((root / part).rglob("*") if (root / part).is_dir() else [root / part]):
+            rel = path.relative_to(root)
+            if (path.suffix in (".py", ".yaml", ".html", ".css", ".j2") and "__pycache__" not in rel.parts
+                    and not any(rel.parts[: len(Path(e).parts)] == Path(e).parts for e in exclude)):
+                digest.update(rel.as_posix().encode())
+                digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
-CODE = _code_version()
+#: the code of the numerical stages: everything but the report's
+CODE = _code_version(["."], exclude=["report", "cli.py"])
+#: the report and the recording also use calib/report: editing it re-runs only them
+REPORT_CODE = _code_version(["."], exclude=["cli.py"])
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 

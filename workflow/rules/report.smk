@@ -14,7 +14,7 @@ rule report:
     output:
         "reports/{c}/report.html",
     params:
-        code=CODE,
+        code=REPORT_CODE,
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/report.log",
@@ -30,7 +30,7 @@ rule rerun:
     output:
         "reports/{c}/campaign.rrd",
     params:
-        code=CODE,
+        code=REPORT_CODE,
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/rerun.log",
