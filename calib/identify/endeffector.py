@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from scipy import optimize
 
 from calib.campaign import pose_rows
+from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2
 from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
 from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS, mechanism_functions
@@ -74,11 +75,8 @@ MIN_GAMMA_SPAN = 20.0
 #: condition number of the column-scaled Jacobian of the free parameters above which the
 #: sessions do not determine them (the reference design gives a few tens)
 MAX_CONDITION = 1e4
-# The outlier rule's thresholds are shared by every fit of shots (calib.fit.robust owns them):
-# OUTLIER_CHI2, the χ² quantile of 3 dof at p = 1e-4 (a shot is an outlier when |r|² / σ²
-# exceeds it); MAX_OUTLIER_SHARE, more rejected shots than this share means a bad session, not
-# the odd beam break; MIN_SCALE, the floor of the robust residual scale (mm).
-from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2  # noqa: E402
+# The outlier rule's thresholds (OUTLIER_CHI2, MAX_OUTLIER_SHARE, MIN_SCALE) are shared by every
+# fit of shots: calib.fit.robust owns them.
 
 
 class EndEffectorError(ValueError):

@@ -30,13 +30,14 @@ from numpy.typing import NDArray
 from calib.campaign import pose_rows, reference_rows
 from calib.fit import fit_rigid
 from calib.fit.errors import FitError
+from calib.fit.robust import MIN_SCALE
 from calib.identify.world import nest_means
 from calib.rotations import apply
 
 Array = NDArray[np.float64]
 
-#: floor of the reference shots' noise per coordinate (mm): the tracker's, about 5 µm
-MIN_SIGMA = 0.003
+#: floor of the reference shots' noise per coordinate (mm): the one of every fit of shots
+MIN_SIGMA = MIN_SCALE
 #: a start–end difference below this (mm) is never a move, whatever the noise estimate says
 #: (four shots per nest estimate the noise poorly; a 0.15 mm bump is far above it)
 MOVE_FLOOR = 0.05
