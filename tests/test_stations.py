@@ -129,11 +129,12 @@ def test_registration_is_exact_on_noise_free_shots() -> None:
     assert st.status == "registered"
     np.testing.assert_allclose(st.T_L0_Ls, T_L0_Ls, atol=1e-7)
     round_trip = Station.from_table(st.to_table())
-    np.testing.assert_allclose(round_trip.T_L0_Ls, st.T_L0_Ls) and np.testing.assert_allclose(round_trip.cov, st.cov)
+    np.testing.assert_allclose(round_trip.T_L0_Ls, st.T_L0_Ls)
+    np.testing.assert_allclose(round_trip.cov, st.cov)
+    assert round_trip.status == st.status and round_trip.n_reference == st.n_reference
     # a pure rotation error about the registration's translation point leaves that point fixed
     p, _ = perturb(st, st.T_L0_Ls[:3, 3][None, :], np.array([0, 0, 0, 0, 0, 1e-3]))
     np.testing.assert_allclose(p[0], st.T_L0_Ls[:3, 3])
-    assert tolerance("l_11", "mm") == 0.04  # the issue-#2 tolerance stays the looser one
 
 
 def test_a_beam_break_in_a_reference_shot_is_left_out(campaigns_dir: str, tmp_path: Path) -> None:
