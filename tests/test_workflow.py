@@ -8,6 +8,7 @@ the tests are independent and only the first pays for a full run.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -28,6 +29,7 @@ from calib.campaign import UNITS, read_campaign
 from calib.identify import WorldFrame, identify
 from calib.model import load_model
 from calib.program import iso_program
+from tests import fixture_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
@@ -345,6 +347,9 @@ def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
     nominal = artifact.read_table(results(work) / "iso" / "nominal.parquet")
     assert table["APA"].max() < nominal["APA"].max() / 5
     assert planned(snakemake(work, "-n")) == Counter()
+    # and the numbers are the fixture's, to 1e-9: refactors change no result
+    assert fixture_numbers.differences(fixture_numbers.snapshot(results(work)),
+                                       json.loads(fixture_numbers.SNAPSHOT.read_text())) == []
 
 
 def test_second_sweep_reruns_that_mechanism_only(work, base):

@@ -1,0 +1,63 @@
+"""The fixture's numbers: identified parameters and ISO 9283 tables, as a JSON snapshot.
+
+A refactor must not change what the workflow computes. ``test_workflow`` compares a fresh run
+of ``raw/fixture`` with ``tests/data/fixture_numbers.json`` to 1e-9; after a deliberate change
+of the method, regenerate it (with ``raw/fixture`` regenerated and run first)::
+
+    .venv/bin/python -m tests.fixture_numbers results/fixture > tests/data/fixture_numbers.json
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from calib.artifact import read_table
+
+SNAPSHOT = Path(__file__).parent / "data" / "fixture_numbers.json"
+TOLERANCE = 1e-9
+ISO_MODELS = ("nominal", "calibrated")
+
+
+def snapshot(results: Path) -> dict[str, Any]:
+    """``{"parameters": {name: [value, std]}, "iso": {model: {point: {metric: value}}}}``."""
+    parameters = read_table(results / "model" / "parameters.parquet")
+    out: dict[str, Any] = {
+        "parameters": {str(r.parameter): [float(r.identified), float(r.std)] for r in parameters.itertuples()},
+        "iso": {},
+    }
+    for model in ISO_MODELS:
+        table = read_table(results / "iso" / f"{model}.parquet")
+        numeric = [c for c in table.columns if c not in ("model", "point") and np.issubdtype(table[c].dtype, np.number)]
+        out["iso"][model] = {str(r["point"]): {c: float(r[c]) for c in numeric} for _, r in table.iterrows()}
+    return out
+
+
+def differences(got: dict[str, Any], want: dict[str, Any], tolerance: float = TOLERANCE) -> list[str]:
+    """Every number of ``want`` that ``got`` lacks or differs from by more than ``tolerance``."""
+    problems: list[str] = []
+
+    def walk(g: Any, w: Any, where: str) -> None:
+        if isinstance(w, dict):
+            if not isinstance(g, dict) or set(g) != set(w):
+                problems.append(f"{where}: keys {sorted(g) if isinstance(g, dict) else g!r} != {sorted(w)}")
+                return
+            for k in w:
+                walk(g[k], w[k], f"{where}/{k}")
+        elif isinstance(w, list):
+            for i, (a, b) in enumerate(zip(g, w, strict=True)):
+                walk(a, b, f"{where}[{i}]")
+        elif not (np.isnan(w) and np.isnan(g)) and abs(g - w) > tolerance:
+            problems.append(f"{where}: {g!r} != {w!r}")
+
+    walk(got, want, "")
+    return problems
+
+
+if __name__ == "__main__":
+    json.dump(snapshot(Path(sys.argv[1])), sys.stdout, indent=1, sort_keys=True)
+    sys.stdout.write("\n")
