@@ -14,8 +14,14 @@ from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).resolve().parent
 # keep in step with calib._workflow.WORKFLOW_FILES
-WORKFLOW_FILES = ("Snakefile", "workflow", "config/config.yaml", "profiles/default", "raw/nominal.yaml",
-                  "requirements.txt")
+WORKFLOW_FILES = (
+    "Snakefile",
+    "workflow",
+    "config/config.yaml",
+    "profiles/default",
+    "raw/nominal.yaml",
+    "requirements.txt",
+)
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".snakemake")
 
 

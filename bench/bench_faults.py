@@ -86,8 +86,11 @@ def main(argv: list[str] | None = None) -> int:
             write_campaign(moved, scenario, simulate_campaign(scenario, nominal, iso_sessions=0), NOMINAL)
             timed(clean)  # warm the imports and caches
             rows.append((seed, timed(clean), timed(dirty), timed(moved)))
-            print(f"seed {seed}: clean {rows[-1][1]:.2f} s, 2 % outliers {rows[-1][2]:.2f} s, "
-                  f"re-stationed {rows[-1][3]:.2f} s", flush=True)
+            print(
+                f"seed {seed}: clean {rows[-1][1]:.2f} s, 2 % outliers {rows[-1][2]:.2f} s, "
+                f"re-stationed {rows[-1][3]:.2f} s",
+                flush=True,
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\nidentification of one campaign (s), {len(rows)} seeds; a fault run may take ≤ {LIMIT:g}× the clean one")

@@ -87,8 +87,10 @@ def main(argv: list[str] | None = None) -> int:
             samples["no-op"].append(timed_run(project, args.cores))
             shutil.copytree(FIXTURE / "iso" / "calibrated", project / "raw" / "fixture" / "iso" / "calibrated")
             samples["partial"].append(timed_run(project, args.cores))
-            print(f"repeat {i + 1}/{args.repeats}: " + ", ".join(f"{k} {v[-1]:.1f} s" for k, v in samples.items()),
-                  flush=True)
+            print(
+                f"repeat {i + 1}/{args.repeats}: " + ", ".join(f"{k} {v[-1]:.1f} s" for k, v in samples.items()),
+                flush=True,
+            )
     finally:
         if args.keep:
             print(f"projects kept in {tmp}")
@@ -105,8 +107,10 @@ def main(argv: list[str] | None = None) -> int:
     for name, values in sorted(stages.items(), key=lambda kv: -max(kv[1])):
         target = f"≤ {STAGE_TARGETS[name]:g}" if name in STAGE_TARGETS else ""
         flag = "  over target" if name in STAGE_TARGETS and max(values) > STAGE_TARGETS[name] else ""
-        print(f"{name:<13}{len(values) // args.repeats:>6}{statistics.median(values):>9.2f}{max(values):>9.2f}"
-              f"{target:>9}{flag}")
+        print(
+            f"{name:<13}{len(values) // args.repeats:>6}{statistics.median(values):>9.2f}{max(values):>9.2f}"
+            f"{target:>9}{flag}"
+        )
     return 0
 
 

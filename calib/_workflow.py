@@ -18,15 +18,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["PACKAGE_COPY", "WORKFLOW_FILES", "configfile", "nominal_model", "snakefile", "workflow_dir",
-           "workflow_profile", "workflow_root"]
+__all__ = [
+    "PACKAGE_COPY",
+    "WORKFLOW_FILES",
+    "configfile",
+    "nominal_model",
+    "snakefile",
+    "workflow_dir",
+    "workflow_profile",
+    "workflow_root",
+]
 
 _PACKAGE = Path(__file__).resolve().parent
 #: the copy of the workflow inside an installed package (made by setup.py's build_py)
 PACKAGE_COPY = _PACKAGE / "_workflow_files"
 #: what setup.py copies into PACKAGE_COPY, relative to the repository's top folder
-WORKFLOW_FILES = ("Snakefile", "workflow", "config/config.yaml", "profiles/default", "raw/nominal.yaml",
-                  "requirements.txt")
+WORKFLOW_FILES = (
+    "Snakefile",
+    "workflow",
+    "config/config.yaml",
+    "profiles/default",
+    "raw/nominal.yaml",
+    "requirements.txt",
+)
 
 
 def _is_workflow(folder: Path) -> bool:
@@ -47,8 +61,10 @@ def workflow_root() -> Path:
     for folder in (_PACKAGE.parent, PACKAGE_COPY):
         if _is_workflow(folder):
             return folder
-    raise FileNotFoundError(f"no Snakefile next to {_PACKAGE} nor in {PACKAGE_COPY}: calib was installed "
-                            "without its workflow files (build it with setup.py's build_py)")
+    raise FileNotFoundError(
+        f"no Snakefile next to {_PACKAGE} nor in {PACKAGE_COPY}: calib was installed "
+        "without its workflow files (build it with setup.py's build_py)"
+    )
 
 
 def workflow_dir() -> Path:

@@ -30,8 +30,9 @@ import json
 import math
 import os
 import subprocess
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
@@ -69,8 +70,14 @@ def code_version() -> str:
 
     here = Path(__file__).resolve().parent
     try:
-        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=here, capture_output=True,
-                              text=True, timeout=10, check=False)
+        done = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
         describe = done.stdout.strip() if done.returncode == 0 else ""
     except (OSError, subprocess.SubprocessError):
         describe = ""
@@ -124,22 +131,30 @@ def _replace(tmp: Path, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def provenance(*, stage: str, inputs: Iterable[StrPath], params: Mapping[str, Any],
-               units: Mapping[str, str]) -> dict[str, Any]:
+def provenance(
+    *, stage: str, inputs: Iterable[StrPath], params: Mapping[str, Any], units: Mapping[str, str]
+) -> dict[str, Any]:
     """The provenance record of an artifact (the inputs are hashed now)."""
     return {
         "schema": SCHEMA_VERSION,
         "stage": str(stage),
         "code_version": code_version(),
-        "created": dt.datetime.now(dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
+        "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
         "inputs": {input_name(p): file_sha256(p) for p in sorted(set(map(str, inputs)))},
         "params": _jsonable(dict(params)),
         "units": {str(k): str(v) for k, v in units.items()},
     }
 
 
-def write_table(df: pd.DataFrame, path: StrPath, *, stage: str, inputs: Iterable[StrPath],
-                params: Mapping[str, Any], units: Mapping[str, str]) -> Path:
+def write_table(
+    df: pd.DataFrame,
+    path: StrPath,
+    *,
+    stage: str,
+    inputs: Iterable[StrPath],
+    params: Mapping[str, Any],
+    units: Mapping[str, str],
+) -> Path:
     """Write ``df`` as a Parquet artifact with its provenance, atomically.
 
     Parameters
@@ -175,9 +190,11 @@ def write_table(df: pd.DataFrame, path: StrPath, *, stage: str, inputs: Iterable
     missing = [c for c in columns if c not in units]
     extra = [c for c in units if c not in columns]
     if missing or extra:
-        raise ArtifactError(f"{path}: units must name every column exactly"
-                            + (f"; no unit for {missing}" if missing else "")
-                            + (f"; unit for unknown column(s) {extra}" if extra else ""))
+        raise ArtifactError(
+            f"{path}: units must name every column exactly"
+            + (f"; no unit for {missing}" if missing else "")
+            + (f"; unit for unknown column(s) {extra}" if extra else "")
+        )
     record = provenance(stage=stage, inputs=inputs, params=params, units={c: units[c] for c in columns})
     table = pa.Table.from_pandas(df, preserve_index=False)
     table = table.replace_schema_metadata({KEY: json.dumps(record, ensure_ascii=False, sort_keys=True)})

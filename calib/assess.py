@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -29,5 +29,8 @@ def assess(world: WorldFrame, sessions: Mapping[str, pd.DataFrame], model: str) 
 
 def summary(metrics: pd.DataFrame) -> dict[str, float]:
     """The figures a person quotes: max APA, max RP, max RPA (mm)."""
-    return {"max_APA": float(metrics["APA"].max()), "max_RP": float(metrics["RP"].max()),
-            "max_RPA": float(np.nanmax(metrics["RPA"].to_numpy(dtype=float)))}
+    return {
+        "max_APA": float(metrics["APA"].max()),
+        "max_RP": float(metrics["RP"].max()),
+        "max_RPA": float(np.nanmax(metrics["RPA"].to_numpy(dtype=float))),
+    }

@@ -73,9 +73,10 @@ import io
 import math
 import os
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath, PureWindowsPath
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import jsonschema
 import numpy as np
@@ -118,16 +119,16 @@ __all__ = [
     "Campaign",
     "CampaignError",
     "SessionRef",
+    "check_campaign",
     "discover_sessions",
     "iso_settings",
-    "smr_radius_mm",
     "load_config",
     "load_nominal",
     "pose_rows",
-    "check_campaign",
     "read_campaign",
     "read_session",
     "reference_rows",
+    "smr_radius_mm",
 ]
 
 CONFIG_FILE = "campaign.yaml"
@@ -158,8 +159,21 @@ _ROBOT_COLUMNS = ("pose", *JOINTS)
 _ISO_LOG_COLUMNS = ("cycle", "point", "cmd_x", "cmd_y", "cmd_z")
 
 #: Columns of every session table, in order.
-COLUMNS = ("session", "kind", "pose", "target", "x", "y", "z", "sigma", "time", "line", "reference", "log_line",
-           *JOINTS)
+COLUMNS = (
+    "session",
+    "kind",
+    "pose",
+    "target",
+    "x",
+    "y",
+    "z",
+    "sigma",
+    "time",
+    "line",
+    "reference",
+    "log_line",
+    *JOINTS,
+)
 #: Columns of an ``iso`` session table, in order.
 ISO_COLUMNS = (*COLUMNS, *_ISO_LOG_COLUMNS)
 
@@ -211,8 +225,9 @@ class CampaignError(ValueError):
     escaped, length capped), so the message is safe to print whatever the files held.
     """
 
-    def __init__(self, problems: str | Iterable[str], *, file: str | None = None, line: int | None = None,
-                 more: int = 0):
+    def __init__(
+        self, problems: str | Iterable[str], *, file: str | None = None, line: int | None = None, more: int = 0
+    ):
         problems = [problems] if isinstance(problems, str) else list(problems)
         self.problems = [clean(p, newlines=False) for p in problems]
         self.file = file
@@ -273,8 +288,9 @@ def _read_yaml(path: Path) -> Any:
     try:
         return parse_yaml(decode_utf8(read_input_bytes(path, MAX_CONFIG_BYTES, follow_symlinks=False)), CONFIG_FILE)
     except FileProblem as exc:
-        raise CampaignError(f"{_where(CONFIG_FILE, exc.line)}: {exc.problem}", file=CONFIG_FILE,
-                            line=exc.line) from None
+        raise CampaignError(
+            f"{_where(CONFIG_FILE, exc.line)}: {exc.problem}", file=CONFIG_FILE, line=exc.line
+        ) from None
 
 
 @functools.lru_cache(maxsize=1)
@@ -284,7 +300,7 @@ def _schema() -> dict:
     return schema
 
 
-def _properties_with_defaults(validator, properties, instance, schema):  # noqa: ANN001
+def _properties_with_defaults(validator, properties, instance, schema):
     # Same behaviour as snakemake's validate(set_default=True): fill a missing key from its
     # `default` before validating it, so nested defaults inside a defaulted mapping apply too.
     if validator.is_type(instance, "object"):
@@ -448,8 +464,10 @@ def _check_finite(config: Any, path: str = "") -> list[str]:
     return []
 
 
-_SELF_CONTAINED = ("the campaign folder must be self-contained: put the nominal model file inside it "
-                   "and name it relative to campaign.yaml (e.g. model: nominal.yaml)")
+_SELF_CONTAINED = (
+    "the campaign folder must be self-contained: put the nominal model file inside it "
+    "and name it relative to campaign.yaml (e.g. model: nominal.yaml)"
+)
 
 
 def _model_parts(model: str) -> tuple[str, ...] | None:
@@ -471,8 +489,10 @@ def _check_model_path(root: Path, model: str) -> tuple[str, str] | None:
     if not parts or any(not _printable_name(part) for part in parts):
         return CONFIG_FILE, f"{CONFIG_FILE}: model: {shown} is not a file name"
     if parts[0] in _SESSION_FOLDERS:
-        return CONFIG_FILE, (f"{CONFIG_FILE}: model: {shown} is inside the session folder {parts[0]}/; put the "
-                             "model file next to campaign.yaml or in a folder of its own (e.g. models/)")
+        return CONFIG_FILE, (
+            f"{CONFIG_FILE}: model: {shown} is inside the session folder {parts[0]}/; put the "
+            "model file next to campaign.yaml or in a folder of its own (e.g. models/)"
+        )
     try:
         for depth in range(1, len(parts) + 1):
             entry = root.joinpath(*parts[:depth])
@@ -543,9 +563,12 @@ def iso_settings(config: Mapping[str, Any]) -> dict[str, Any] | None:
         return None
     factor = LENGTH_TO_MM[config["units"]["length"]]
     iso = config["iso"]
-    return {"centre": [float(v) * factor for v in iso["centre"]],
-            "half_size": [float(v) * factor for v in iso["half_size"]],
-            "cycles": int(iso["cycles"]), "gamma": float(iso["gamma"])}
+    return {
+        "centre": [float(v) * factor for v in iso["centre"]],
+        "half_size": [float(v) * factor for v in iso["half_size"]],
+        "cycles": int(iso["cycles"]),
+        "gamma": float(iso["gamma"]),
+    }
 
 
 def smr_radius_mm(config: Mapping[str, Any]) -> float:
@@ -670,7 +693,9 @@ def _paired(folder: str, stem: str, files: Mapping[str, Path], problems: _Proble
         if have in files and need not in files:
             if os.path.lexists(files[have].with_name(f"{stem}.{need}.csv")):
                 return False  # there, but refused by _session_files (a symbolic link, a FIFO, a folder)
-            problems.add(f"{folder}/{stem}.{have}.csv", None, f"no matching {folder}/{stem}.{need}.csv (both are needed)")
+            problems.add(
+                f"{folder}/{stem}.{have}.csv", None, f"no matching {folder}/{stem}.{need}.csv (both are needed)"
+            )
             return False
     return True
 
@@ -718,10 +743,11 @@ def _discover_joints(root: Path, problems: _Problems) -> list[SessionRef]:
     for stem, files in _session_files(root, folder, problems).items():
         names = _names(folder, stem, files)
         mechanism, _, rest = stem.partition("_")
-        joint, _, tag = rest.partition("_")
+        joint, _, _tag = rest.partition("_")
         if mechanism not in PROXIMAL_JOINTS:
-            problems.add(names, None,
-                         f"unknown mechanism {_q(mechanism)} (expected joints/<m>_<q>[_<tag>], m = {_MECHANISMS})")
+            problems.add(
+                names, None, f"unknown mechanism {_q(mechanism)} (expected joints/<m>_<q>[_<tag>], m = {_MECHANISMS})"
+            )
         elif joint not in PROXIMAL_JOINTS[mechanism]:
             proximal = " or ".join(PROXIMAL_JOINTS[mechanism])
             what = f"{_q(joint)} is not a proximal joint of {mechanism}" if joint else "no joint in the name"
@@ -740,7 +766,8 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
         mechanism, sep, tag = stem.partition("_")
         if mechanism not in PROXIMAL_JOINTS:
             problems.add(
-                _names(folder, stem, files), None,
+                _names(folder, stem, files),
+                None,
                 f"unknown mechanism {_q(mechanism)} (expected links/<m>[_<tag>], m = {_MECHANISMS})",
             )
         elif sep and not tag:
@@ -753,9 +780,11 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
 def _discover_tool(root: Path, problems: _Problems) -> list[SessionRef]:
     # Like ISO sessions, end-effector sessions may have any name: nothing is read from it.
     folder = "tool"
-    return [SessionRef(f"{folder}/{stem}", "tool", files["tracker"], files["robot"])
-            for stem, files in _session_files(root, folder, problems).items()
-            if _paired(folder, stem, files, problems)]
+    return [
+        SessionRef(f"{folder}/{stem}", "tool", files["tracker"], files["robot"])
+        for stem, files in _session_files(root, folder, problems).items()
+        if _paired(folder, stem, files, problems)
+    ]
 
 
 def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
@@ -763,7 +792,9 @@ def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     for entry in _entries(root, "iso", problems):
         if not entry.is_dir() or entry.name not in ISO_MODELS:
             what = "folder" if entry.is_dir() else "file"
-            problems.add(f"iso/{entry.name}", None, f"unknown {what} in iso/ (expected folders {' and '.join(ISO_MODELS)})")
+            problems.add(
+                f"iso/{entry.name}", None, f"unknown {what} in iso/ (expected folders {' and '.join(ISO_MODELS)})"
+            )
             continue
         folder = f"iso/{entry.name}"
         for stem, files in _session_files(root, folder, problems).items():
@@ -842,8 +873,12 @@ def discover_sessions(folder: str | Path, model: str | None = None) -> list[Sess
     problems = _Problems()
     _check_top_level(root, problems, _model_folder(model if model is not None else _configured_model(root)))
     refs = _discover_world(root, problems)
-    optional = (("joints", _discover_joints), ("links", _discover_links), ("tool", _discover_tool),
-                ("iso", _discover_iso))
+    optional = (
+        ("joints", _discover_joints),
+        ("links", _discover_links),
+        ("tool", _discover_tool),
+        ("iso", _discover_iso),
+    )
     for sub, discover in optional:
         if (root / sub).is_symlink():
             continue  # reported by _check_top_level
@@ -918,30 +953,43 @@ def _text_lines(path: Path, name: str) -> Iterable[tuple[int, str]]:
         try:
             lines = _count_lines(raw)
             if lines > MAX_LINES:
-                raise CampaignError(f"{name}: {lines:,} lines, more than the limit of {MAX_LINES:,} for a data file "
-                                    "(split the session into repeat sessions, e.g. joints/m2_q4_b)", file=name)
+                raise CampaignError(
+                    f"{name}: {lines:,} lines, more than the limit of {MAX_LINES:,} for a data file "
+                    "(split the session into repeat sessions, e.g. joints/m2_q4_b)",
+                    file=name,
+                )
             text = io.TextIOWrapper(raw, encoding="utf-8-sig", errors="surrogateescape", newline=None)
             number = 0
             while line := text.readline(MAX_LINE_CHARS + 2):
                 number += 1
                 line = line[:-1] if line.endswith("\n") else line
                 if len(line) > MAX_LINE_CHARS:
-                    raise CampaignError(f"{name} line {number}: longer than {MAX_LINE_CHARS:,} characters "
-                                        "(not a tracker export or controller log?)", file=name, line=number)
+                    raise CampaignError(
+                        f"{name} line {number}: longer than {MAX_LINE_CHARS:,} characters "
+                        "(not a tracker export or controller log?)",
+                        file=name,
+                        line=number,
+                    )
                 if line.lstrip().startswith("#"):
                     yield number, line
                     continue
                 undecoded = _UNDECODED.search(line)
                 if undecoded:
                     byte = ord(undecoded.group()) - 0xDC00
-                    raise CampaignError(f"{name} line {number}: not UTF-8 text (byte 0x{byte:02x}); save the file "
-                                        "as UTF-8 (only comment lines may use another encoding)",
-                                        file=name, line=number)
+                    raise CampaignError(
+                        f"{name} line {number}: not UTF-8 text (byte 0x{byte:02x}); save the file "
+                        "as UTF-8 (only comment lines may use another encoding)",
+                        file=name,
+                        line=number,
+                    )
                 control = _CONTROL.search(line)
                 if control:
-                    raise CampaignError(f"{name} line {number}: control character {_q(control.group())}: not a "
-                                        "plain-text CSV file (a binary file, or terminal escape codes?)",
-                                        file=name, line=number)
+                    raise CampaignError(
+                        f"{name} line {number}: control character {_q(control.group())}: not a "
+                        "plain-text CSV file (a binary file, or terminal escape codes?)",
+                        file=name,
+                        line=number,
+                    )
                 yield number, line
         except OSError as exc:
             raise CampaignError(f"{name}: cannot be read ({_reason(exc)})", file=name) from None
@@ -956,8 +1004,9 @@ def _read_rows(path: Path, name: str, delimiter: str) -> _Rows:
         try:
             fields = _split(line, delimiter)
         except csv.Error as exc:
-            raise CampaignError(f"{name} line {number}: cannot be split into fields ({exc})",
-                                file=name, line=number) from None
+            raise CampaignError(
+                f"{name} line {number}: cannot be split into fields ({exc})", file=name, line=number
+            ) from None
         if table is None:
             table = _Rows(name, [f.lower() for f in fields], number, line)
         else:
@@ -967,8 +1016,9 @@ def _read_rows(path: Path, name: str, delimiter: str) -> _Rows:
     if table is None:
         raise CampaignError(f"{name}: empty file (no header row)", file=name)
     if not table.rows:
-        raise CampaignError(f"{name} line {table.header_line}: empty file (header but no data rows)",
-                            file=name, line=table.header_line)
+        raise CampaignError(
+            f"{name} line {table.header_line}: empty file (header but no data rows)", file=name, line=table.header_line
+        )
     return table
 
 
@@ -1000,12 +1050,21 @@ def _delimiter_hint(table: _Rows, found: str, tracker: bool) -> str:
     sample = _split(table.first_row_text, found) if table.first_row_text else []
     comma = found != "," and any(re.fullmatch(r"[+-]?\d*,\d+(?:[eE][+-]?\d+)?", f) for f in sample)
     decimal = "," if comma else "."
-    return (f"looks like {what}-delimited: set tracker_export: "
-            f"{{delimiter: {_yaml_char(found)}, decimal: {_yaml_char(decimal)}}} in {CONFIG_FILE}")
+    return (
+        f"looks like {what}-delimited: set tracker_export: "
+        f"{{delimiter: {_yaml_char(found)}, decimal: {_yaml_char(decimal)}}} in {CONFIG_FILE}"
+    )
 
 
-def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str], problems: _Problems,
-                  *, delimiter: str = ",", tracker: bool = True) -> None:
+def _check_header(
+    table: _Rows,
+    required: Iterable[str],
+    optional: Iterable[str],
+    problems: _Problems,
+    *,
+    delimiter: str = ",",
+    tracker: bool = True,
+) -> None:
     required, optional = tuple(required), tuple(optional)
     header, line = table.header, table.header_line
     missing = [c for c in required if c not in header]
@@ -1014,22 +1073,30 @@ def _check_header(table: _Rows, required: Iterable[str], optional: Iterable[str]
         if found is not None:
             # The whole header is one or a few unknown "columns": only the hint helps.
             word = "column" if len(missing) == 1 else "columns"
-            problems.add(table.name, line, f"missing {word} {', '.join(map(_q, missing))} "
-                                           f"(header: {excerpt(', '.join(header))}): "
-                                           f"{_delimiter_hint(table, found, tracker)}")
+            problems.add(
+                table.name,
+                line,
+                f"missing {word} {', '.join(map(_q, missing))} "
+                f"(header: {excerpt(', '.join(header))}): "
+                f"{_delimiter_hint(table, found, tracker)}",
+            )
             problems.raise_if_any()
     repeated = sorted({c for c in header if header.count(c) > 1})
     if repeated:
         problems.add(table.name, line, f"column {', '.join(map(_q, repeated))} appears more than once")
     if missing:
         word = "column" if len(missing) == 1 else "columns"
-        problems.add(table.name, line,
-                     f"missing {word} {', '.join(map(_q, missing))} (header: {excerpt(', '.join(header))})")
+        problems.add(
+            table.name, line, f"missing {word} {', '.join(map(_q, missing))} (header: {excerpt(', '.join(header))})"
+        )
     unknown = [c for c in header if c not in required and c not in optional]
     if unknown:
         word = "column" if len(unknown) == 1 else "columns"
-        problems.add(table.name, line, f"unknown {word} {', '.join(map(_q, unknown))} "
-                                       f"(expected {', '.join(required + optional)})")
+        problems.add(
+            table.name,
+            line,
+            f"unknown {word} {', '.join(map(_q, unknown))} (expected {', '.join(required + optional)})",
+        )
     problems.raise_if_any()
 
 
@@ -1088,8 +1155,9 @@ class _Columns:
             number = _number_text(text, self.decimal)
             value = None if number is None else float(number)
             if value is None:
-                self._bad(k, f"column {_q(column)}: not a number: {_q(text)}" if text
-                          else f"column {_q(column)} is empty")
+                self._bad(
+                    k, f"column {_q(column)}: not a number: {_q(text)}" if text else f"column {_q(column)} is empty"
+                )
             elif not math.isfinite(value):  # 1e999 overflows to inf
                 self._bad(k, f"column {_q(column)}: not a finite number: {_q(text)}")
             elif minimum is not None and value < minimum:
@@ -1098,8 +1166,15 @@ class _Columns:
                 out[k] = value
         return out
 
-    def ints(self, column: str, *, minimum: int | None = None, blank: np.ndarray | None = None,
-             blank_value: int = 0, empty_hint: str = "") -> np.ndarray:
+    def ints(
+        self,
+        column: str,
+        *,
+        minimum: int | None = None,
+        blank: np.ndarray | None = None,
+        blank_value: int = 0,
+        empty_hint: str = "",
+    ) -> np.ndarray:
         """Integer cells; rows where ``blank`` is True are empty by design and get ``blank_value``.
 
         ``empty_hint`` says, in the problem of any other empty cell, why it may not be empty.
@@ -1126,8 +1201,9 @@ class _Columns:
             return out
         for k, text in self._cells(column):
             if pattern is not None and not pattern.fullmatch(text):
-                self._bad(k, f"column {_q(column)}: {_q(text)} is not {what}" if text
-                          else f"column {_q(column)} is empty")
+                self._bad(
+                    k, f"column {_q(column)}: {_q(text)} is not {what}" if text else f"column {_q(column)} is empty"
+                )
             else:
                 out[k] = text
         return out
@@ -1156,15 +1232,19 @@ def _reference_mask(ref: SessionRef, cols: _Columns, config: Mapping[str, Any]) 
     if ref.kind == "nests":  # the session that defines the world frame has none
         return np.zeros(len(cols.lines), dtype=bool)
     world = set(config["targets"]["world"])
-    return np.array([pose == "" and target in world
-                     for pose, target in zip(cols.strings("pose"), cols.strings("target"))], dtype=bool)
+    return np.array(
+        [pose == "" and target in world for pose, target in zip(cols.strings("pose"), cols.strings("target"))],
+        dtype=bool,
+    )
 
 
 def _empty_pose_hint(ref: SessionRef, config: Mapping[str, Any]) -> str:
     """Why ``pose`` may not be empty on a row that is not a reference shot."""
     if ref.kind == "nests":
-        return ("world/nests shots need a pose counter: this session defines the world frame; "
-                "reference shots belong to the other sessions")
+        return (
+            "world/nests shots need a pose counter: this session defines the world frame; "
+            "reference shots belong to the other sessions"
+        )
     return f"only reference shots of the world nests {', '.join(config['targets']['world'])} may leave it empty"
 
 
@@ -1177,16 +1257,19 @@ def _read_tracker(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     _check_header(table, _TRACKER_REQUIRED, _TRACKER_OPTIONAL, problems, delimiter=export["delimiter"])
     cols = _Columns(table, problems, export["decimal"])
     reference = _reference_mask(ref, cols, config)
-    shots = pd.DataFrame({
-        "pose": cols.ints("pose", blank=reference, blank_value=_REFERENCE_POSE,
-                          empty_hint=_empty_pose_hint(ref, config)),
-        "target": cols.strings("target", pattern=re.compile(r"\S+"), what="a target name"),
-        **{axis: cols.floats(axis) * mm for axis in ("x", "y", "z")},
-        "sigma": cols.floats("sigma", optional=True, minimum=0.0) * mm,
-        "time": cols.times("time"),
-        "line": np.asarray(cols.lines, dtype=np.int64),
-        "reference": reference,
-    })
+    shots = pd.DataFrame(
+        {
+            "pose": cols.ints(
+                "pose", blank=reference, blank_value=_REFERENCE_POSE, empty_hint=_empty_pose_hint(ref, config)
+            ),
+            "target": cols.strings("target", pattern=re.compile(r"\S+"), what="a target name"),
+            **{axis: cols.floats(axis) * mm for axis in ("x", "y", "z")},
+            "sigma": cols.floats("sigma", optional=True, minimum=0.0) * mm,
+            "time": cols.times("time"),
+            "line": np.asarray(cols.lines, dtype=np.int64),
+            "reference": reference,
+        }
+    )
     problems.raise_if_any()
     return shots
 
@@ -1201,8 +1284,7 @@ def _read_robot(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     if ref.robot_path is None:
         raise CampaignError([f"{ref.robot_name}: missing ({_a(ref.kind)} session needs its controller log)"])
     table = _read_rows(ref.robot_path, ref.robot_name, ",")
-    _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems,
-                  delimiter=",", tracker=False)
+    _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems, delimiter=",", tracker=False)
     cols = _Columns(table, problems, hint="controller logs use ',' between fields and '.' as decimal mark")
     log: dict[str, Any] = {"pose": cols.ints("pose"), "q1": cols.floats("q1") * mm}
     log.update({q: cols.floats(q) * deg for q in JOINTS[1:]})
@@ -1255,8 +1337,11 @@ def _check_shots(ref: SessionRef, shots: pd.DataFrame, config: Mapping[str, Any]
             problems.add(ref.tracker_name, int(line), f"unknown target {_q(target)} ({description}{hint})")
         key = (int(pose), target)
         if key in first:
-            problems.add(ref.tracker_name, int(line),
-                         f"duplicate shot of target {_q(target)} at pose {pose} (lines {first[key]} and {line})")
+            problems.add(
+                ref.tracker_name,
+                int(line),
+                f"duplicate shot of target {_q(target)} at pose {pose} (lines {first[key]} and {line})",
+            )
         else:
             first[key] = int(line)
     if ref.kind == "nests":
@@ -1297,8 +1382,11 @@ def _join(ref: SessionRef, shots: pd.DataFrame, log: pd.DataFrame) -> pd.DataFra
             missing.setdefault(pose, []).append(k)
     lines = shots["line"].to_numpy()
     for pose, rows in missing.items():
-        problems.add(ref.tracker_name, int(lines[rows[0]]),
-                     f"pose {pose}{_shot_lines(lines[rows], rows)} is not in {ref.robot_name}")
+        problems.add(
+            ref.tracker_name,
+            int(lines[rows[0]]),
+            f"pose {pose}{_shot_lines(lines[rows], rows)} is not in {ref.robot_name}",
+        )
     for pose, line in first.items():
         if pose not in shot_poses:
             problems.add(ref.robot_name, line, f"pose {pose} was never shot (not in {ref.tracker_name})")
@@ -1361,8 +1449,9 @@ def read_session(ref: SessionRef, config: Mapping[str, Any]) -> pd.DataFrame:
     columns = list(ISO_COLUMNS if ref.kind == "iso" else COLUMNS)
     # False sorts first: the pose rows keep the order (and index) they had before reference shots.
     table = table.sort_values(["reference", "pose", "line"], kind="stable", ignore_index=True)[columns]
-    return table.astype({**{c: "int64" for c in ("pose", "line", "log_line", "cycle") if c in columns},
-                         "reference": bool})
+    return table.astype(
+        {**{c: "int64" for c in ("pose", "line", "log_line", "cycle") if c in columns}, "reference": bool}
+    )
 
 
 def _reference_flags(table: pd.DataFrame) -> pd.Series:

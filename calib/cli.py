@@ -53,14 +53,23 @@ Outputs (results/, reports/, logs/) go to the working directory; the campaign fo
 # run
 # --------------------------------------------------------------------------------------
 
+
 def snakemake_command(workdir: Path, campaign: str | None, cores: str, extra: list[str]) -> list[str]:
     """The ``python -m snakemake`` command line that processes ``campaign`` (None: every
     campaign under raw/ of ``workdir``) with outputs in ``workdir``."""
-    cmd = [sys.executable, "-m", "snakemake",
-           "--snakefile", str(_workflow.snakefile()),
-           "--directory", str(workdir),
-           "--workflow-profile", str(_workflow.workflow_profile()),
-           "--cores", str(cores)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "--snakefile",
+        str(_workflow.snakefile()),
+        "--directory",
+        str(workdir),
+        "--workflow-profile",
+        str(_workflow.workflow_profile()),
+        "--cores",
+        str(cores),
+    ]
     # The Snakefile reads config/config.yaml of the working directory; a folder without one
     # (anywhere but the repository) gets the workflow's own defaults.
     if not (workdir / "config" / "config.yaml").is_file():
@@ -109,6 +118,7 @@ def cmd_run(args: argparse.Namespace, extra: list[str]) -> int:
 # check
 # --------------------------------------------------------------------------------------
 
+
 def _shown_folder(folder: str) -> str:
     """``folder`` as the workflow names it: relative to the working directory if below it."""
     absolute = Path(os.path.abspath(folder))
@@ -151,15 +161,20 @@ def cmd_check(args: argparse.Namespace) -> int:
 # simulate
 # --------------------------------------------------------------------------------------
 
+
 def cmd_simulate(argv: list[str]) -> int:
     from calib.simulate import __main__ as simulate
 
     argv = list(argv)
     # The simulator's default nominal model is raw/nominal.yaml of the source tree; an
     # installed package has its copy next to the workflow.
-    if (argv and argv[0] in ("campaign", "truth") and not any(a == "--nominal" or a.startswith("--nominal=")
-                                                              for a in argv)
-            and not simulate.NOMINAL.is_file() and _workflow.nominal_model().is_file()):
+    if (
+        argv
+        and argv[0] in ("campaign", "truth")
+        and not any(a == "--nominal" or a.startswith("--nominal=") for a in argv)
+        and not simulate.NOMINAL.is_file()
+        and _workflow.nominal_model().is_file()
+    ):
         argv += ["--nominal", str(_workflow.nominal_model())]
     try:
         return simulate.main(argv)
@@ -171,6 +186,7 @@ def cmd_simulate(argv: list[str]) -> int:
 # --------------------------------------------------------------------------------------
 # provenance
 # --------------------------------------------------------------------------------------
+
 
 def cmd_provenance(args: argparse.Namespace) -> int:
     from calib.artifact import read_provenance
@@ -195,48 +211,63 @@ def cmd_provenance(args: argparse.Namespace) -> int:
 # the command line
 # --------------------------------------------------------------------------------------
 
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter, epilog=_EPILOG,
+        prog=PROG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=_EPILOG,
         description="Kinematic calibration of the MedRUE robot from laser-tracker campaigns "
-                    f"(the Snakemake workflow in {_workflow.workflow_dir()}).")
+        f"(the Snakemake workflow in {_workflow.workflow_dir()}).",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser(
-        "run", help="calibrate campaign folders (runs the Snakemake workflow)",
+        "run",
+        help="calibrate campaign folders (runs the Snakemake workflow)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         usage=f"{PROG} run [-h] [--cores N] [CAMPAIGN ...] [-- SNAKEMAKE_ARGS ...]",
         description="Run the calibration workflow (snakemake) with this folder as its working directory: "
-                    "results/<campaign>/, reports/<campaign>/ and logs/ land here. Only what is out of "
-                    "date runs again.",
+        "results/<campaign>/, reports/<campaign>/ and logs/ land here. Only what is out of "
+        "date runs again.",
         epilog="Everything after -- goes to snakemake unchanged, e.g.\n"
-               f"  {PROG} run raw/fixture -- -n            dry run: what would run, and why\n"
-               f"  {PROG} run raw/fixture -- all_results   results/ only, no report\n"
-               "Exit status: snakemake's (with several campaigns, that of the first that fails).")
-    run.add_argument("campaigns", nargs="*", metavar="CAMPAIGN",
-                     help="campaign folder (one with a campaign.yaml, anywhere on disk); several are run one "
-                          "after the other; none: every campaign under raw/ of the working directory")
-    run.add_argument("--cores", "-c", default="all", metavar="N",
-                     help="CPU cores snakemake may use (default: all)")
+        f"  {PROG} run raw/fixture -- -n            dry run: what would run, and why\n"
+        f"  {PROG} run raw/fixture -- all_results   results/ only, no report\n"
+        "Exit status: snakemake's (with several campaigns, that of the first that fails).",
+    )
+    run.add_argument(
+        "campaigns",
+        nargs="*",
+        metavar="CAMPAIGN",
+        help="campaign folder (one with a campaign.yaml, anywhere on disk); several are run one "
+        "after the other; none: every campaign under raw/ of the working directory",
+    )
+    run.add_argument("--cores", "-c", default="all", metavar="N", help="CPU cores snakemake may use (default: all)")
 
     check = sub.add_parser(
-        "check", help="list every problem of a campaign folder, without running anything",
+        "check",
+        help="list every problem of a campaign folder, without running anything",
         description="Read a campaign folder as the workflow does (campaign.yaml, the file layout, every "
-                    "session's data) and print every problem at once, one per line as "
-                    "<folder>/<file>[ line <n>]: <what is wrong>. Writes nothing. "
-                    "Exit status 0: no problems, 1: problems.")
+        "session's data) and print every problem at once, one per line as "
+        "<folder>/<file>[ line <n>]: <what is wrong>. Writes nothing. "
+        "Exit status 0: no problems, 1: problems.",
+    )
     check.add_argument("campaign", metavar="CAMPAIGN", help="the campaign folder")
 
     # parsed by the simulator itself (see main): listed here for the help only
-    sub.add_parser("simulate", add_help=False,
-                   help="simulate campaigns and robots (python -m calib.simulate; "
-                        f"'{PROG} simulate --help' for its commands)")
+    sub.add_parser(
+        "simulate",
+        add_help=False,
+        help=f"simulate campaigns and robots (python -m calib.simulate; '{PROG} simulate --help' for its commands)",
+    )
 
     prov = sub.add_parser(
-        "provenance", help="print the provenance record of an artifact",
+        "provenance",
+        help="print the provenance record of an artifact",
         description="Print the medrue.provenance record of a Parquet artifact of the workflow (stage, "
-                    "inputs with their SHA-256, parameters, units, code version) as indented JSON. "
-                    "Exit status 1 for a file that is not an artifact.")
+        "inputs with their SHA-256, parameters, units, code version) as indented JSON. "
+        "Exit status 1 for a file that is not an artifact.",
+    )
     prov.add_argument("file", metavar="FILE", help="an artifact, e.g. results/fixture/world.parquet")
     return parser
 
@@ -249,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     extra: list[str] = []
     if argv and argv[0] == "run" and "--" in argv:
         cut = argv.index("--")
-        argv, extra = argv[:cut], argv[cut + 1:]
+        argv, extra = argv[:cut], argv[cut + 1 :]
     args = build_parser().parse_args(argv)
     if args.command == "run":
         return cmd_run(args, extra)

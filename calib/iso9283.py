@@ -207,8 +207,7 @@ def _prepare(df: pd.DataFrame, coords: Sequence[str]) -> pd.DataFrame:
     if bad.any():
         row = _first_bad(out, bad)
         raise ValueError(
-            f"non-finite coordinates in session {row['session']!r} pose {row['pose']}"
-            f" ({int(bad.sum())} row(s) in all)"
+            f"non-finite coordinates in session {row['session']!r} pose {row['pose']} ({int(bad.sum())} row(s) in all)"
         )
     out[list(coords)] = values
 

@@ -6,8 +6,8 @@ offsets are added inside. Points are in Φ_0 unless a name ends in ``_W``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,15 +46,16 @@ class Kinematics:
     p_S: Array
     q_DE1: Array
 
-    def in_world(self, model: Model) -> "Kinematics":
+    def in_world(self, model: Model) -> Kinematics:
         """The same poses with every point and the wrist orientation in Φ_W.
 
         (``R_0w`` then holds R_Ww = R_W0 R_0w.)
         """
         R_W0, o_W0 = world_transform(model)
         move = lambda p: p @ R_W0.T + o_W0  # noqa: E731
-        return Kinematics({k: move(p) for k, p in self.points.items()}, R_W0 @ self.R_0w, move(self.p_w),
-                          move(self.p_S), self.q_DE1)
+        return Kinematics(
+            {k: move(p) for k, p in self.points.items()}, R_W0 @ self.R_0w, move(self.p_w), move(self.p_S), self.q_DE1
+        )
 
 
 def world_transform(model: Model) -> tuple[Array, Array]:
@@ -112,7 +113,7 @@ def base_joints(model: Model, mech: str, x: ArrayLike) -> tuple[Array, Array]:
     x = np.asarray(x, dtype=float)
     th = np.radians(v[f"theta_{i}"])
     half = 0.5 * v[f"l_{i}0"] * np.array([0.0, -np.sin(th), np.cos(th)])
-    O = np.stack([x, np.full_like(x, v[f"y_O{i}"]), np.full_like(x, v[f"z_O{i}"])], axis=-1)
+    O = np.stack([x, np.full_like(x, v[f"y_O{i}"]), np.full_like(x, v[f"z_O{i}"])], axis=-1)  # noqa: E741
     return O + half, O - half
 
 
@@ -259,9 +260,7 @@ def _intersect(P: Array, r1: float, Q: Array, r2: float) -> tuple[Array, NDArray
     return X, bad
 
 
-def inverse(
-    model: Model, p_S_W: ArrayLike, gamma: float = 180.0, labels: Sequence[object] | None = None
-) -> Array:
+def inverse(model: Model, p_S_W: ArrayLike, gamma: float = 180.0, labels: Sequence[object] | None = None) -> Array:
     """Closed-form inverse kinematics for the wrist at ``Rx(γ)`` (α = β = 0).
 
     Parameters
@@ -301,8 +300,11 @@ def inverse(
         D, bad_d = _intersect(C, v[f"l_{i}3"], E, v[f"l_{i}4"])
         # the forward model's assembly mode puts E on the positive side of D→B
         bad_mode = _cross2(B - D, E - D) <= 0.0
-        for bad, why in ((bad_b, f"B{i} (legs l_{i}1, l_{i}2)"), (bad_d, f"D{i} (legs l_{i}3, l_{i}4)"),
-                         (bad_mode & ~bad_b & ~bad_d, f"mechanism {mech} outside the assembly mode")):
+        for bad, why in (
+            (bad_b, f"B{i} (legs l_{i}1, l_{i}2)"),
+            (bad_d, f"D{i} (legs l_{i}3, l_{i}4)"),
+            (bad_mode & ~bad_b & ~bad_d, f"mechanism {mech} outside the assembly mode"),
+        ):
             if bad.any():
                 k = int(np.flatnonzero(bad)[0])
                 raise UnreachableError(

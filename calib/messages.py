@@ -120,7 +120,7 @@ def _walk(value: Any, out: _Budget, depth: int) -> None:
     else:
         try:
             text = repr(value)
-        except Exception:  # noqa: BLE001 - a value that cannot even be shown
+        except Exception:
             text = f"<{type(value).__name__}>"
         out.add(_escape_all(_cap(text, out.limit), newline=True))
 

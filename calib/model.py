@@ -21,10 +21,11 @@ import errno
 import io
 import os
 import stat
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -169,14 +170,19 @@ class GuardedLoader(yaml.SafeLoader):
         event = self.peek_event()
         kind = "alias *" if isinstance(event, yaml.AliasEvent) else "anchor &"
         if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
-            raise _Refused(problem=f"{kind}{str(event.anchor)[:40]}: anchors and aliases are not allowed in "
-                                   f"{self.what}; write the value out in full", problem_mark=event.start_mark)
+            raise _Refused(
+                problem=f"{kind}{str(event.anchor)[:40]}: anchors and aliases are not allowed in "
+                f"{self.what}; write the value out in full",
+                problem_mark=event.start_mark,
+            )
         if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             self._depth += 1
             try:
                 if self._depth > MAX_YAML_DEPTH:
-                    raise _Refused(problem=f"nested more than {MAX_YAML_DEPTH} levels deep "
-                                           f"(no {self.what} needs that many)", problem_mark=event.start_mark)
+                    raise _Refused(
+                        problem=f"nested more than {MAX_YAML_DEPTH} levels deep (no {self.what} needs that many)",
+                        problem_mark=event.start_mark,
+                    )
                 return super().compose_node(parent, index)
             finally:
                 self._depth -= 1
@@ -186,8 +192,9 @@ class GuardedLoader(yaml.SafeLoader):
         seen: dict[Any, int] = {}
         for key_node, _ in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
-                raise _Refused(problem=f"merge keys (<<) are not allowed in {self.what}",
-                               problem_mark=key_node.start_mark)
+                raise _Refused(
+                    problem=f"merge keys (<<) are not allowed in {self.what}", problem_mark=key_node.start_mark
+                )
             key = self.construct_object(key_node, deep=True)
             line = key_node.start_mark.line + 1
             try:
@@ -195,8 +202,9 @@ class GuardedLoader(yaml.SafeLoader):
             except TypeError:  # a list or mapping as a key
                 raise _Refused(problem="a key must be text or a number", problem_mark=key_node.start_mark) from None
             if first is not None:
-                raise _Refused(problem=f"duplicate key {quote(key)} (first on line {first})",
-                               problem_mark=key_node.start_mark)
+                raise _Refused(
+                    problem=f"duplicate key {quote(key)} (first on line {first})", problem_mark=key_node.start_mark
+                )
             seen[key] = line
         return super().construct_mapping(node, deep=deep)
 
@@ -224,8 +232,10 @@ def parse_yaml(text: str, what: str) -> Any:
         raise FileProblem(str(exc.problem), mark.line + 1 if mark is not None else None) from None
     except yaml.reader.ReaderError as exc:  # a control character: no mark, a position
         line = text.count("\n", 0, exc.position) + 1
-        raise FileProblem(f"not valid YAML: control character #x{exc.character:04x} "
-                          "(a binary file, or a text editor's stray byte)", line) from None
+        raise FileProblem(
+            f"not valid YAML: control character #x{exc.character:04x} (a binary file, or a text editor's stray byte)",
+            line,
+        ) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         problem = getattr(exc, "problem", None) or type(exc).__name__
@@ -266,14 +276,14 @@ class Model:
     def __getitem__(self, name: str) -> float:
         return self.values[name]
 
-    def replace(self, **updates: float) -> "Model":
+    def replace(self, **updates: float) -> Model:
         """A copy with some flat parameters changed; unknown names are an error."""
         bad = [n for n in updates if n not in BY_NAME]
         if bad:
             raise ModelError(f"unknown parameter(s) {bad}")
         return Model({**self.values, **updates}, self.home, self.robot)
 
-    def home_vector(self) -> "list[float]":
+    def home_vector(self) -> list[float]:
         """Home joint values in the order q1 … q6."""
         return [self.home[q] for q in JOINTS]
 
@@ -295,7 +305,7 @@ class Model:
         return out
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "model") -> "Model":
+    def from_dict(cls, data: Any, source: str = "model") -> Model:
         """Build from the nested layout, refusing missing and unknown keys by name."""
         data = _with_optional(data)
         _check_layout(data, _LAYOUT, source, "")

@@ -23,8 +23,14 @@ class ParamSpec:
     path: tuple[str | int, ...]
 
 
-GROUP_NAMES = {1: "world", 2: "joint offsets", 3: "assembly", 4: "link lengths", 5: "tool and carriage",
-               6: "joint backlash"}
+GROUP_NAMES = {
+    1: "world",
+    2: "joint offsets",
+    3: "assembly",
+    4: "link lengths",
+    5: "tool and carriage",
+    6: "joint backlash",
+}
 #: groups the direct method measures; 5 and 6 come from the end-effector sessions
 DIRECT_GROUPS = (1, 2, 3, 4)
 END_EFFECTOR_GROUPS = (5, 6)

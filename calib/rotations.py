@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 def _elementary(angle: ArrayLike, axis: int) -> NDArray[np.float64]:
     a = np.asarray(angle, dtype=float)
     c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
+    R = np.zeros((*a.shape, 3, 3))
     i, j = (axis + 1) % 3, (axis + 2) % 3  # cyclic order keeps Ry's sign right
     R[..., axis, axis] = 1.0
     R[..., i, i] = c
@@ -56,7 +56,7 @@ def transform(R: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
     """Homogeneous ``(..., 4, 4)`` from ``R : (..., 3, 3)`` and ``t : (..., 3)``."""
     R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
-    T = np.zeros(np.broadcast_shapes(R.shape[:-2], t.shape[:-1]) + (4, 4))
+    T = np.zeros((*np.broadcast_shapes(R.shape[:-2], t.shape[:-1]), 4, 4))
     T[..., :3, :3] = R
     T[..., :3, 3] = t
     T[..., 3, 3] = 1.0

@@ -39,15 +39,29 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import pandas as pd
 
 from calib import artifact
 
-__all__ = ["assembly", "axes", "endeffector", "ingest", "iso", "iso_program", "joints", "lengths", "model",
-           "offsets", "recording", "report", "world"]
+__all__ = [
+    "assembly",
+    "axes",
+    "endeffector",
+    "ingest",
+    "iso",
+    "iso_program",
+    "joints",
+    "lengths",
+    "model",
+    "offsets",
+    "recording",
+    "report",
+    "world",
+]
 
 PathLike = str | os.PathLike[str]
 log = logging.getLogger("calib.stages")
@@ -77,15 +91,15 @@ def _stage(name: str) -> Callable:
             try:
                 logging.getLogger("calib.stages").info("stage %s, calib %s", name, artifact.code_version())
                 result = func(*args, **kwargs)
-                logging.getLogger("calib.stages").info("stage %s done in %.2f s", name,
-                                                       time.perf_counter() - start)
+                logging.getLogger("calib.stages").info("stage %s done in %.2f s", name, time.perf_counter() - start)
                 return result
             except (ValueError, OSError) as exc:  # a problem with the input (or a file): say what, where
                 from calib.messages import clean  # the one place that makes file content safe to print
 
                 message = clean(str(exc) or type(exc).__name__)
-                logging.getLogger("calib.stages").error("stage %s failed:\n%s\n\n%s", name, message,
-                                                        clean(traceback.format_exc()))
+                logging.getLogger("calib.stages").error(
+                    "stage %s failed:\n%s\n\n%s", name, message, clean(traceback.format_exc())
+                )
                 print(f"Error in stage {name}:\n{message}", file=sys.stderr)
                 raise SystemExit(1) from None
             except BaseException:
@@ -132,9 +146,26 @@ def _outliers_path(out: PathLike) -> Path:
 
 
 def _axes_units(column: str) -> str | None:
-    fixed = {"session": "", "joint": "", "nest": "", "frame": "", "n_points": "", "rms": "mm", "arc_deg": "deg",
-             "radius": "mm", "cx": "mm", "cy": "mm", "cz": "mm", "nx": "", "ny": "", "nz": "", "home_sigma": "mm",
-             "pose": "", "radial": "mm", "axial": "mm"}
+    fixed = {
+        "session": "",
+        "joint": "",
+        "nest": "",
+        "frame": "",
+        "n_points": "",
+        "rms": "mm",
+        "arc_deg": "deg",
+        "radius": "mm",
+        "cx": "mm",
+        "cy": "mm",
+        "cz": "mm",
+        "nx": "",
+        "ny": "",
+        "nz": "",
+        "home_sigma": "mm",
+        "pose": "",
+        "radial": "mm",
+        "axial": "mm",
+    }
     if column in fixed:
         return fixed[column]
     if column.startswith("cov_") and len(column) == 6:  # over (centre mm, normal 1)
@@ -146,9 +177,26 @@ def _axes_units(column: str) -> str | None:
 
 
 def _joints_units(column: str) -> str | None:
-    fixed = {"mechanism": "", "quantity": "", "value": "mm", "std": "mm", "x_plane": "mm", "joint": "",
-             "session": "", "nest": "", "frame": "", "y": "mm", "z": "mm", "std_y": "mm", "std_z": "mm",
-             "weight": "", "chi2": "", "arc_deg": "deg", "rms": "mm", "n_points": ""}
+    fixed = {
+        "mechanism": "",
+        "quantity": "",
+        "value": "mm",
+        "std": "mm",
+        "x_plane": "mm",
+        "joint": "",
+        "session": "",
+        "nest": "",
+        "frame": "",
+        "y": "mm",
+        "z": "mm",
+        "std_y": "mm",
+        "std_z": "mm",
+        "weight": "",
+        "chi2": "",
+        "arc_deg": "deg",
+        "rms": "mm",
+        "n_points": "",
+    }
     if column in fixed:
         return fixed[column]
     if column.startswith("cov_"):
@@ -161,17 +209,37 @@ def _joints_units(column: str) -> str | None:
 
 
 def _parameter_units(column: str) -> str | None:
-    return {"parameter": "", "group": "", "unit": "", "method": "", "nominal": ROW, "identified": ROW,
-            "std": ROW}.get(column)
+    return {"parameter": "", "group": "", "unit": "", "method": "", "nominal": ROW, "identified": ROW, "std": ROW}.get(
+        column
+    )
 
 
 def _endeffector_units(column: str) -> str | None:
     from calib.params import BY_NAME
 
-    fixed = {"session": "", "pose": "", "line": "", "s": "", "outlier": "", "gamma": "deg", "q1": "mm",
-             "problem": "", "index": "", "singular_value": "", "relative": "", "status": "", "direction": "",
-             "note": "", "condition": "", "combination": "", "unit": "", "value": ROW, "std": ROW,
-             "direct": ROW, "direct_std": ROW}
+    fixed = {
+        "session": "",
+        "pose": "",
+        "line": "",
+        "s": "",
+        "outlier": "",
+        "gamma": "deg",
+        "q1": "mm",
+        "problem": "",
+        "index": "",
+        "singular_value": "",
+        "relative": "",
+        "status": "",
+        "direction": "",
+        "note": "",
+        "condition": "",
+        "combination": "",
+        "unit": "",
+        "value": ROW,
+        "std": ROW,
+        "direct": ROW,
+        "direct_std": ROW,
+    }
     if column in fixed:
         return fixed[column]
     if column in ("x", "y", "z", "px", "py", "pz", "rx", "ry", "rz", "r"):
@@ -278,8 +346,9 @@ def _atomic_file(path: PathLike, write: Callable[[Path], Any]) -> Path:
 
 
 @_stage("ingest")
-def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLike, *,
-           nests: PathLike | None = None) -> Path:
+def ingest(
+    campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLike, *, nests: PathLike | None = None
+) -> Path:
     """One session of the campaign whose ``campaign.yaml`` is given, validated, in mm and deg.
 
     Reads the session's tracker export and controller log, campaign.yaml and the nominal
@@ -298,15 +367,17 @@ def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLi
         load_nominal(folder, config)
         refs = {ref.key: ref for ref in discover_sessions(folder)}
         if key not in refs:
-            raise CampaignError(f"{key}.tracker.csv: no such session (sessions: {', '.join(refs)})",
-                                file=f"{key}.tracker.csv")
+            raise CampaignError(
+                f"{key}.tracker.csv: no such session (sessions: {', '.join(refs)})", file=f"{key}.tracker.csv"
+            )
         ref = refs[key]
         df = read_session(ref, config)
     except CampaignError as exc:
         # calib names files relative to the campaign folder; name them as the user sees them
         prefix = artifact.input_name(folder)
-        raise CampaignError([f"{prefix}/{p}" for p in exc.problems],
-                            file=exc.file and f"{prefix}/{exc.file}", line=exc.line) from None
+        raise CampaignError(
+            [f"{prefix}/{p}" for p in exc.problems], file=exc.file and f"{prefix}/{exc.file}", line=exc.line
+        ) from None
     try:
         if ref.kind == "guide":
             check_guide_travel(df, config["units"]["length"])
@@ -318,27 +389,58 @@ def ingest(campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLi
     except (PlausibilityError, StationError) as exc:
         # they name the session's file relative to the campaign folder, like the reader
         raise type(exc)(f"{artifact.input_name(folder)}/{exc}") from None
-    inputs = [ref.tracker_path, *([ref.robot_path] if ref.robot_path else []), Path(campaign_yaml),
-              folder / config["model"], *([nests] if nests is not None else [])]
-    params = {"campaign": config["name"], "session": key, "kind": ref.kind, "units": config["units"],
-              "tracker_export": config["tracker_export"], "station": station.status}
-    log.info("%s: %d shots, %d poses, kind %s; station %s (%d reference shots)", key, len(df),
-             df["pose"].nunique(), ref.kind, station.status, station.n_reference)
+    inputs = [
+        ref.tracker_path,
+        *([ref.robot_path] if ref.robot_path else []),
+        Path(campaign_yaml),
+        folder / config["model"],
+        *([nests] if nests is not None else []),
+    ]
+    params = {
+        "campaign": config["name"],
+        "session": key,
+        "kind": ref.kind,
+        "units": config["units"],
+        "tracker_export": config["tracker_export"],
+        "station": station.status,
+    }
+    log.info(
+        "%s: %d shots, %d poses, kind %s; station %s (%d reference shots)",
+        key,
+        len(df),
+        df["pose"].nunique(),
+        ref.kind,
+        station.status,
+        station.n_reference,
+    )
     if station.drift:
         log.info("reference shots start vs end: %s mm", ", ".join(f"{k} {v:.4f}" for k, v in station.drift.items()))
     for line, target, distance in station.rejected:
-        log.warning("outlier left out: %s.tracker.csv line %d (%s): reference shot %.3f mm from the nest's other "
-                    "shots", key, line, target, distance)
+        log.warning(
+            "outlier left out: %s.tracker.csv line %d (%s): reference shot %.3f mm from the nest's other shots",
+            key,
+            line,
+            target,
+            distance,
+        )
     stable = station.to_table()
-    artifact.write_table(stable, out_station, stage="ingest", inputs=inputs, params=params,
-                         units=_units(stable, _station_units))
-    return artifact.write_table(df, out, stage="ingest", inputs=inputs, params=params,
-                                units=_units(df, UNITS.get))
+    artifact.write_table(
+        stable, out_station, stage="ingest", inputs=inputs, params=params, units=_units(stable, _station_units)
+    )
+    return artifact.write_table(df, out, stage="ingest", inputs=inputs, params=params, units=_units(df, UNITS.get))
 
 
 def _station_units(column: str) -> str | None:
-    fixed = {"session": "", "status": "", "sigma": "mm", "offset": "mm", "layout_rms": "mm", "n_reference": "",
-             "drift": "mm", "rejected": "mm"}
+    fixed = {
+        "session": "",
+        "status": "",
+        "sigma": "mm",
+        "offset": "mm",
+        "layout_rms": "mm",
+        "n_reference": "",
+        "drift": "mm",
+        "rejected": "mm",
+    }
     if column in fixed:
         return fixed[column]
     if column.startswith("T_"):  # T_L0_Ls: translation column in mm, rotation part unitless
@@ -350,9 +452,17 @@ def _station_units(column: str) -> str | None:
 
 
 @_stage("world")
-def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, Any], smr_radius: float,
-          out_outliers: PathLike | None = None, nominal: PathLike | None = None,
-          plausible: Mapping[str, float] | None = None, stations: Sequence[PathLike] = ()) -> tuple[Path, Path]:
+def world(
+    sessions: Sequence[PathLike],
+    out: PathLike,
+    *,
+    targets: Mapping[str, Any],
+    smr_radius: float,
+    out_outliers: PathLike | None = None,
+    nominal: PathLike | None = None,
+    plausible: Mapping[str, float] | None = None,
+    stations: Sequence[PathLike] = (),
+) -> tuple[Path, Path]:
     """Group 1 (world frame and Φ_0) from the ingested world/* sessions.
 
     With ``nominal``, the world parameters are checked against it first
@@ -381,18 +491,27 @@ def world(sessions: Sequence[PathLike], out: PathLike, *, targets: Mapping[str, 
     outliers = frame.outliers.reset_index(drop=True)
     log.info("world: %d shot(s) left out as outliers", len(outliers))
     inputs = [*sessions, *stations, *([nominal] if nominal is not None else [])]
-    written = artifact.write_table(table, out, stage="world", inputs=inputs, params=params,
-                                   units=_world_units(table))
+    written = artifact.write_table(table, out, stage="world", inputs=inputs, params=params, units=_world_units(table))
     out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
-    artifact.write_table(outliers, out_outliers, stage="world", inputs=inputs, params=params,
-                         units=_units(outliers, _outlier_units))
+    artifact.write_table(
+        outliers, out_outliers, stage="world", inputs=inputs, params=params, units=_units(outliers, _outlier_units)
+    )
     return Path(written), Path(out_outliers)
 
 
 @_stage("axes")
-def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
-         nests: Mapping[str, Mapping[str, list[str]]], nominal: PathLike, min_arc_deg: float,
-         max_fit_rms: float, out_outliers: PathLike | None = None) -> tuple[Path, Path, Path]:
+def axes(
+    session: PathLike,
+    out: PathLike,
+    out_residuals: PathLike,
+    *,
+    key: str,
+    nests: Mapping[str, Mapping[str, list[str]]],
+    nominal: PathLike,
+    min_arc_deg: float,
+    max_fit_rms: float,
+    out_outliers: PathLike | None = None,
+) -> tuple[Path, Path, Path]:
     """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate).
 
     Also writes the shots the fits left out (``<key>.outliers.parquet`` beside ``out`` unless
@@ -406,25 +525,44 @@ def axes(session: PathLike, out: PathLike, out_residuals: PathLike, *, key: str,
     result = session_axes(df, key, nests, _load_model(nominal), limits)
     table, residuals = result.to_table(), result.residuals.reset_index(drop=True)
     for e in result.estimates:
-        log.info("%s nest %s (frame %s): %d points, rms %.4f mm, arc %.1f deg", e.joint, e.nest, e.frame,
-                 e.n_points, e.rms, e.arc_deg)
+        log.info(
+            "%s nest %s (frame %s): %d points, rms %.4f mm, arc %.1f deg",
+            e.joint,
+            e.nest,
+            e.frame,
+            e.n_points,
+            e.rms,
+            e.arc_deg,
+        )
     params = {"session": key, "nests": nests, "min_arc_deg": limits.min_arc_deg, "max_fit_rms": limits.max_rms}
     inputs = [session, nominal]
     artifact.write_table(table, out, stage="axes", inputs=inputs, params=params, units=_units(table, _axes_units))
-    artifact.write_table(residuals, out_residuals, stage="axes", inputs=inputs, params=params,
-                         units=_units(residuals, _axes_units))
+    artifact.write_table(
+        residuals, out_residuals, stage="axes", inputs=inputs, params=params, units=_units(residuals, _axes_units)
+    )
     outliers = result.outliers.reset_index(drop=True)
     log.info("%s: %d shot(s) left out as outliers", key, len(outliers))
     out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
-    artifact.write_table(outliers, out_outliers, stage="axes", inputs=inputs, params=params,
-                         units=_units(outliers, _axes_units))
+    artifact.write_table(
+        outliers, out_outliers, stage="axes", inputs=inputs, params=params, units=_units(outliers, _axes_units)
+    )
     return Path(out), Path(out_residuals), Path(out_outliers)
 
 
 @_stage("joints")
-def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLike], out: PathLike,
-           out_estimates: PathLike, *, mechanism: str, nominal: PathLike, max_chi2: float,
-           stations: Sequence[PathLike] = (), nests: Mapping[str, Sequence[str]] | None = None) -> tuple[Path, Path]:
+def joints(
+    world: PathLike,
+    axes: Sequence[PathLike],
+    residuals: Sequence[PathLike],
+    out: PathLike,
+    out_estimates: PathLike,
+    *,
+    mechanism: str,
+    nominal: PathLike,
+    max_chi2: float,
+    stations: Sequence[PathLike] = (),
+    nests: Mapping[str, Sequence[str]] | None = None,
+) -> tuple[Path, Path]:
     """Joint points A…E of ``mechanism`` from the world frame and all its sessions' axes.
 
     ``stations`` are the sessions' registrations (``ingest/<key>.station.parquet``), whose
@@ -442,27 +580,36 @@ def joints(world: PathLike, axes: Sequence[PathLike], residuals: Sequence[PathLi
     estimates = [e for s in sessions for e in s.estimates]
     if nests is not None:  # the mechanism's nests as campaign.yaml lists them
         check_nests_shot(estimates, nests, mechanism)
-    jp = joint_points(_read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2),
-                      _read_stations(stations))
+    jp = joint_points(
+        _read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2), _read_stations(stations)
+    )
     table, est = jp.to_table(), jp.estimates.reset_index(drop=True)
     for name, value, std in zip(table["quantity"], table["value"], table["std"]):
         log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
     inputs = [world, *axes, *stations, nominal]
     params = {"mechanism": mechanism, "sessions": [s.session for s in sessions], "max_chi2": float(max_chi2)}
     artifact.write_table(table, out, stage="joints", inputs=inputs, params=params, units=_units(table, _joints_units))
-    artifact.write_table(est, out_estimates, stage="joints", inputs=inputs, params=params,
-                         units=_units(est, _joints_units))
+    artifact.write_table(
+        est, out_estimates, stage="joints", inputs=inputs, params=params, units=_units(est, _joints_units)
+    )
     return Path(out), Path(out_estimates)
 
 
-def _group(stage: str, function: Callable, joints_table: PathLike, estimates: PathLike, out: PathLike,
-           nominal: PathLike) -> Path:
+def _group(
+    stage: str, function: Callable, joints_table: PathLike, estimates: PathLike, out: PathLike, nominal: PathLike
+) -> Path:
     jp = _read_joints(joints_table, estimates)
     table = function(jp, _load_model(nominal)).reset_index(drop=True)
     for r in table.itertuples(index=False):
         log.info("%s = %.6g ± %.2g %s (nominal %.6g)", r.parameter, r.identified, r.std, r.unit, r.nominal)
-    return artifact.write_table(table, out, stage=stage, inputs=[joints_table, estimates, nominal],
-                                params={"mechanism": jp.mechanism}, units=_units(table, _parameter_units))
+    return artifact.write_table(
+        table,
+        out,
+        stage=stage,
+        inputs=[joints_table, estimates, nominal],
+        params={"mechanism": jp.mechanism},
+        units=_units(table, _parameter_units),
+    )
 
 
 @_stage("offsets")
@@ -490,9 +637,17 @@ def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
 
 
 @_stage("endeffector")
-def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence[PathLike],
-                sessions: Sequence[PathLike], out: Mapping[str, PathLike], *, nominal: PathLike,
-                tool_target: str, stations: Sequence[PathLike] = ()) -> dict[str, Path]:
+def endeffector(
+    world: PathLike,
+    joints: Sequence[PathLike],
+    estimates: Sequence[PathLike],
+    sessions: Sequence[PathLike],
+    out: Mapping[str, PathLike],
+    *,
+    nominal: PathLike,
+    tool_target: str,
+    stations: Sequence[PathLike] = (),
+) -> dict[str, Path]:
     """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 held at their direct values.
 
     ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
@@ -508,33 +663,57 @@ def endeffector(world: PathLike, joints: Sequence[PathLike], estimates: Sequence
         jps[jp.mechanism] = jp
     tables = _read_keyed(sessions)
     shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
-    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model, _read_stations(stations)),
-                                shots)
+    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model, _read_stations(stations)), shots)
     params_table = fit.parameter_rows(nominal_model)
     outliers = fit.residuals[fit.residuals["outlier"]]
     for r in outliers.itertuples(index=False):
-        log.warning("outlier left out: %s.tracker.csv line %d (pose %d), residual %.3f mm", r.session, r.line,
-                    r.pose, r.r)
+        log.warning(
+            "outlier left out: %s.tracker.csv line %d (pose %d), residual %.3f mm", r.session, r.line, r.pose, r.r
+        )
     for r in fit.combinations().itertuples(index=False):
         log.info("%s = %.6g ± %.2g %s", r.combination, r.value, r.std, r.unit)
-    log.info("tool fit: %d shots, rms %.4f mm, %d outlier(s), condition %.3g", len(fit.residuals), fit.rms,
-             len(outliers), fit.reduced.condition)
+    log.info(
+        "tool fit: %d shots, rms %.4f mm, %d outlier(s), condition %.3g",
+        len(fit.residuals),
+        fit.rms,
+        len(outliers),
+        fit.reduced.condition,
+    )
     inputs = [world, *joints, *estimates, *sessions, *stations, nominal]
-    params = {"sessions": list(fit.sessions), "tool_target": tool_target, "free": list(FREE),
-              "refined": sorted(fit.refined),
-              "rms": fit.rms, "sigma": fit.sigma, "robust_scale": fit.scale, "condition": fit.reduced.condition}
+    params = {
+        "sessions": list(fit.sessions),
+        "tool_target": tool_target,
+        "free": list(FREE),
+        "refined": sorted(fit.refined),
+        "rms": fit.rms,
+        "sigma": fit.sigma,
+        "robust_scale": fit.scale,
+        "condition": fit.reduced.condition,
+    }
     written = {}
-    for kind, table in (("parameters", params_table), ("residuals", fit.residuals),
-                        ("identifiability", fit.identifiability_table()), ("combinations", fit.combinations())):
+    for kind, table in (
+        ("parameters", params_table),
+        ("residuals", fit.residuals),
+        ("identifiability", fit.identifiability_table()),
+        ("combinations", fit.combinations()),
+    ):
         table = table.reset_index(drop=True)
-        written[kind] = artifact.write_table(table, out[kind], stage="endeffector", inputs=inputs, params=params,
-                                             units=_units(table, _endeffector_units))
+        written[kind] = artifact.write_table(
+            table, out[kind], stage="endeffector", inputs=inputs, params=params, units=_units(table, _endeffector_units)
+        )
     return written
 
 
 @_stage("model")
-def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, out_parameters: PathLike, *,
-          nominal: PathLike, plausible: Mapping[str, float] | None = None) -> tuple[Path, Path]:
+def model(
+    world: PathLike,
+    parameters: Sequence[PathLike],
+    out_model: PathLike,
+    out_parameters: PathLike,
+    *,
+    nominal: PathLike,
+    plausible: Mapping[str, float] | None = None,
+) -> tuple[Path, Path]:
     """The parameter table (every parameter, CAMPAIGN.md) and the calibrated model file.
 
     ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
@@ -556,16 +735,20 @@ def model(world: PathLike, parameters: Sequence[PathLike], out_model: PathLike, 
     calibrated = calibrated_model(nominal_model, table)
     inputs = [world, *parameters, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
-    header = "\n".join([
-        "Calibrated MedRUE model, written by the calibration workflow (stage model).",
-        f"code version: {record['code_version']}, created {record['created']}",
-        "from:", *(f"  {name}  sha256 {digest}" for name, digest in record["inputs"].items()),
-    ])
+    header = "\n".join(
+        [
+            "Calibrated MedRUE model, written by the calibration workflow (stage model).",
+            f"code version: {record['code_version']}, created {record['created']}",
+            "from:",
+            *(f"  {name}  sha256 {digest}" for name, digest in record["inputs"].items()),
+        ]
+    )
     artifact.write_text(dump_model(calibrated, header), out_model)
     identified = table[table["std"].notna()]
     log.info("%d of %d parameters identified", len(identified), len(table))
-    artifact.write_table(table, out_parameters, stage="model", inputs=inputs, params={},
-                         units=_units(table, _parameter_units))
+    artifact.write_table(
+        table, out_parameters, stage="model", inputs=inputs, params={}, units=_units(table, _parameter_units)
+    )
     return Path(out_model), Path(out_parameters)
 
 
@@ -590,8 +773,14 @@ def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: 
     tables = _read_keyed(sessions)
     table = assess(_read_world(world), tables, model).reset_index(drop=True)
     log.info("%s: %s", model, ", ".join(f"{k} {v:.4f} mm" for k, v in summary(table).items()))
-    return artifact.write_table(table, out, stage="iso", inputs=[world, *sessions],
-                                params={"model": model, "sessions": list(tables)}, units=_units(table, _iso_units))
+    return artifact.write_table(
+        table,
+        out,
+        stage="iso",
+        inputs=[world, *sessions],
+        params={"model": model, "sessions": list(tables)},
+        units=_units(table, _iso_units),
+    )
 
 
 def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:

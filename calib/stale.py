@@ -14,17 +14,19 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from calib import artifact
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
-_FOLLOWERS = {"model/calibrated.yaml": "model/parameters.parquet",
-              "model/iso_program_calibrated.csv": "model/parameters.parquet"}
+_FOLLOWERS = {
+    "model/calibrated.yaml": "model/parameters.parquet",
+    "model/iso_program_calibrated.csv": "model/parameters.parquet",
+}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _digest(path: str) -> str | None:
     try:
         return artifact.file_sha256(path)
@@ -97,13 +99,16 @@ def describe(removed: Iterable[Path], project: Path | str = ".") -> str:
     if not names:
         return ""
     shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
-    return (f"removed {len(names)} output(s) made from data that has changed since, which this run did not get to "
-            f"remake: {shown}")
+    return (
+        f"removed {len(names)} output(s) made from data that has changed since, which this run did not get to "
+        f"remake: {shown}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m calib.stale", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m calib.stale", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("project", nargs="?", default=".", help="the project folder (default: .)")
     parser.add_argument("--dry-run", action="store_true", help="list them, remove nothing")
     args = parser.parse_args(argv)

@@ -70,7 +70,7 @@ def identify_folder(folder: Path, truth: Model) -> Simulated:
     return Simulated(truth, campaign, ident)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def simulated_seed(seed: int, root: str) -> Simulated:
     """A campaign with a random true robot (deviations as large as the paper's) for ``seed``."""
     nominal = load_model(NOMINAL_PATH)
@@ -81,7 +81,7 @@ def simulated_seed(seed: int, root: str) -> Simulated:
     return identify_folder(folder, truth)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def old_format_seed(seed: int, root: str) -> Simulated:
     """A campaign as they were before end-effector sessions: no tool/, no reference shots,
     a nominal model file without tool.q1_backlash."""
@@ -90,8 +90,9 @@ def old_format_seed(seed: int, root: str) -> Simulated:
     scenario = make_scenario(truth, seed, reference_shots=False)
     folder = Path(root) / f"old{seed}"
     model_file = Path(root) / f"old{seed}-nominal.yaml"
-    model_file.write_text("".join(line for line in NOMINAL_PATH.read_text().splitlines(keepends=True)
-                                  if "q1_backlash" not in line))
+    model_file.write_text(
+        "".join(line for line in NOMINAL_PATH.read_text().splitlines(keepends=True) if "q1_backlash" not in line)
+    )
     write_campaign(folder, scenario, simulate_campaign(scenario, nominal, iso_sessions=0, tool_sessions=0), model_file)
     return identify_folder(folder, truth)
 

@@ -32,11 +32,13 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
 def quaternion_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation (3, 3) of a unit quaternion (w, x, y, z)."""
     w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def null_space_residuals(jac: np.ndarray, rng: np.random.Generator, sigma: float) -> np.ndarray:
@@ -56,14 +58,15 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PlaneRef:
-    points: np.ndarray     # (n, 3)
-    point: np.ndarray      # (3,) centroid, on the plane
-    normal: np.ndarray     # (3,)
+    points: np.ndarray  # (n, 3)
+    point: np.ndarray  # (3,) centroid, on the plane
+    normal: np.ndarray  # (3,)
     residuals: np.ndarray  # (n,) signed along normal
 
 
-def plane_reference(rng, *, n: int, half_size=(200.0, 100.0), sigma: float = 0.05,
-                    rotation=None, offset=(0.0, 0.0, 0.0)) -> PlaneRef:
+def plane_reference(
+    rng, *, n: int, half_size=(200.0, 100.0), sigma: float = 0.05, rotation=None, offset=(0.0, 0.0, 0.0)
+) -> PlaneRef:
     """Noisy plane points whose least-squares plane is z = 0 of the rotated, offset frame."""
     R = np.eye(3) if rotation is None else rotation
     offset = np.asarray(offset, float)
@@ -74,20 +77,20 @@ def plane_reference(rng, *, n: int, half_size=(200.0, 100.0), sigma: float = 0.0
     # residual (p − q)·n' − d with n' tilted about u (n − α v) and v (n + β u)
     jac = np.column_stack([-np.ones(n), -(y @ v), y @ u])
     res = null_space_residuals(jac, rng, sigma)
-    return PlaneRef(points=exact + res[:, None] * normal, point=exact.mean(axis=0),
-                    normal=normal, residuals=res)
+    return PlaneRef(points=exact + res[:, None] * normal, point=exact.mean(axis=0), normal=normal, residuals=res)
 
 
 @dataclass(frozen=True)
 class LineRef:
-    points: np.ndarray     # (n, 3), in order of increasing position along direction
-    point: np.ndarray      # (3,) centroid, on the line
+    points: np.ndarray  # (n, 3), in order of increasing position along direction
+    point: np.ndarray  # (3,) centroid, on the line
     direction: np.ndarray  # (3,)
     residuals: np.ndarray  # (n, 3) perpendicular offsets
 
 
-def line_reference(rng, *, n: int, length: float = 500.0, sigma: float = 0.05,
-                   rotation=None, offset=(0.0, 0.0, 0.0)) -> LineRef:
+def line_reference(
+    rng, *, n: int, length: float = 500.0, sigma: float = 0.05, rotation=None, offset=(0.0, 0.0, 0.0)
+) -> LineRef:
     """Noisy line points whose least-squares line is the z axis of the rotated, offset frame."""
     R = np.eye(3) if rotation is None else rotation
     offset = np.asarray(offset, float)
@@ -96,22 +99,20 @@ def line_reference(rng, *, n: int, length: float = 500.0, sigma: float = 0.05,
     exact = offset + t[:, None] * d
     zero, one = np.zeros(n), np.ones(n)
     # offsets (a1, a2) along e1, e2; tilts b1 about e1 (d − b1 e2), b2 about e2 (d + b2 e1)
-    jac = np.vstack([np.column_stack([-one, zero, zero, -t]),
-                     np.column_stack([zero, -one, t, zero])])
+    jac = np.vstack([np.column_stack([-one, zero, zero, -t]), np.column_stack([zero, -one, t, zero])])
     res = null_space_residuals(jac, rng, sigma)
     offsets = res[:n, None] * e1 + res[n:, None] * e2
-    return LineRef(points=exact + offsets, point=exact.mean(axis=0), direction=d,
-                   residuals=offsets)
+    return LineRef(points=exact + offsets, point=exact.mean(axis=0), direction=d, residuals=offsets)
 
 
 @dataclass(frozen=True)
 class CircleRef:
-    points: np.ndarray     # (n, 3), traced counter-clockwise about normal
-    centre: np.ndarray     # (3,)
-    normal: np.ndarray     # (3,)
+    points: np.ndarray  # (n, 3), traced counter-clockwise about normal
+    centre: np.ndarray  # (3,)
+    normal: np.ndarray  # (3,)
     radius: float
     residuals: np.ndarray  # (n, 2) (radial, axial)
-    arc_deg: float         # span of the points about the centre
+    arc_deg: float  # span of the points about the centre
 
 
 def circle_angles(n: int, arc_deg: float, start_deg: float = 0.0) -> np.ndarray:
@@ -121,8 +122,17 @@ def circle_angles(n: int, arc_deg: float, start_deg: float = 0.0) -> np.ndarray:
     return np.radians(start_deg + np.linspace(0.0, arc_deg, n))
 
 
-def circle_reference(rng, *, n: int, radius: float, arc_deg: float, sigma: float = 0.05,
-                     rotation=None, offset=(0.0, 0.0, 0.0), start_deg: float = 0.0) -> CircleRef:
+def circle_reference(
+    rng,
+    *,
+    n: int,
+    radius: float,
+    arc_deg: float,
+    sigma: float = 0.05,
+    rotation=None,
+    offset=(0.0, 0.0, 0.0),
+    start_deg: float = 0.0,
+) -> CircleRef:
     """Noisy arc whose least-squares circle is (offset, R e_z, radius)."""
     R = np.eye(3) if rotation is None else rotation
     offset = np.asarray(offset, float)
@@ -131,31 +141,37 @@ def circle_reference(rng, *, n: int, radius: float, arc_deg: float, sigma: float
     e_rho = np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2
     exact = offset + radius * e_rho
     jac = np.zeros((n, 2, 6))
-    jac[:, 0, :3] = -e_rho            # radial: ∂/∂c
-    jac[:, 0, 5] = -1.0               # radial: ∂/∂r
-    jac[:, 1, :3] = -normal           # axial: ∂/∂c
+    jac[:, 0, :3] = -e_rho  # radial: ∂/∂c
+    jac[:, 0, 5] = -1.0  # radial: ∂/∂r
+    jac[:, 1, :3] = -normal  # axial: ∂/∂c
     jac[:, 1, 3] = radius * (e_rho @ e1)  # axial: ∂/∂(tilt toward e1) = y·e1
     jac[:, 1, 4] = radius * (e_rho @ e2)
     res = null_space_residuals(jac.reshape(2 * n, 6), rng, sigma).reshape(n, 2)
     points = exact + res[:, :1] * e_rho + res[:, 1:] * normal
     # the span is 360° minus the largest gap: the closing gap, or a step if that is larger
     span = 360.0 - (360.0 / n if arc_deg >= 360.0 else max(arc_deg / (n - 1), 360.0 - arc_deg))
-    return CircleRef(points=points, centre=offset, normal=normal, radius=float(radius),
-                     residuals=res, arc_deg=span)
+    return CircleRef(points=points, centre=offset, normal=normal, radius=float(radius), residuals=res, arc_deg=span)
 
 
 @dataclass(frozen=True)
 class RigidRef:
-    src: np.ndarray        # (n, 3)
-    dst: np.ndarray        # (n, 3)
-    R: np.ndarray          # (3, 3)
-    t: np.ndarray          # (3,)
+    src: np.ndarray  # (n, 3)
+    dst: np.ndarray  # (n, 3)
+    R: np.ndarray  # (3, 3)
+    t: np.ndarray  # (3,)
     residuals: np.ndarray  # (n, 3) dst − (R src + t)
 
 
-def rigid_reference(rng, *, n: int, sigma: float = 0.05, rotation=None,
-                    translation=(0.0, 0.0, 0.0), spread: float = 300.0,
-                    src_offset=(0.0, 0.0, 0.0)) -> RigidRef:
+def rigid_reference(
+    rng,
+    *,
+    n: int,
+    sigma: float = 0.05,
+    rotation=None,
+    translation=(0.0, 0.0, 0.0),
+    spread: float = 300.0,
+    src_offset=(0.0, 0.0, 0.0),
+) -> RigidRef:
     """Noisy matched sets whose least-squares rigid transform is (rotation, translation)."""
     R = random_rotation(rng) if rotation is None else rotation
     t = np.asarray(translation, float)

@@ -19,12 +19,14 @@ from calib import artifact
 
 @pytest.fixture
 def table() -> pd.DataFrame:
-    return pd.DataFrame({
-        "session": ["joints/m2_q4", "joints/m2_q4", "joints/m2_q4"],
-        "pose": np.array([1, 2, 3], dtype=np.int64),
-        "x": [1.5, -2.25, 1e-9],
-        "sigma": [0.01, np.nan, 0.02],
-    })
+    return pd.DataFrame(
+        {
+            "session": ["joints/m2_q4", "joints/m2_q4", "joints/m2_q4"],
+            "pose": np.array([1, 2, 3], dtype=np.int64),
+            "x": [1.5, -2.25, 1e-9],
+            "sigma": [0.01, np.nan, 0.02],
+        }
+    )
 
 
 UNITS = {"session": "", "pose": "", "x": "mm", "sigma": "mm"}
@@ -43,8 +45,12 @@ def inputs(tmp_path: Path) -> list[Path]:
 def test_round_trip_pandas_and_pyarrow(tmp_path, table, inputs, monkeypatch):
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "results" / "c" / "t.parquet"
-    params = {"min_arc_deg": np.float64(20.0), "nests": {"m2": {"L21": ["N1", "N2"]}}, "keys": ("a", "b"),
-              "missing": float("nan")}
+    params = {
+        "min_arc_deg": np.float64(20.0),
+        "nests": {"m2": {"L21": ["N1", "N2"]}},
+        "keys": ("a", "b"),
+        "missing": float("nan"),
+    }
     artifact.write_table(table, out, stage="test", inputs=inputs, params=params, units=UNITS)
 
     back = artifact.read_table(out)
@@ -66,8 +72,12 @@ def test_round_trip_pandas_and_pyarrow(tmp_path, table, inputs, monkeypatch):
     assert record["stage"] == "test"
     assert record["code_version"].startswith(calib.__version__ + "+")
     assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", record["created"])
-    assert record["params"] == {"min_arc_deg": 20.0, "nests": {"m2": {"L21": ["N1", "N2"]}}, "keys": ["a", "b"],
-                                "missing": None}
+    assert record["params"] == {
+        "min_arc_deg": 20.0,
+        "nests": {"m2": {"L21": ["N1", "N2"]}},
+        "keys": ["a", "b"],
+        "missing": None,
+    }
     assert record["units"] == UNITS
 
     # the inputs, named relative to the working directory, with their SHA-256
@@ -87,10 +97,13 @@ def test_input_outside_working_directory_is_absolute(tmp_path, table, inputs, mo
     assert names == {Path(os.path.abspath(p)).as_posix() for p in inputs}
 
 
-@pytest.mark.parametrize("units, message", [
-    ({"session": "", "pose": "", "x": "mm"}, r"no unit for \['sigma'\]"),
-    ({**UNITS, "y": "mm"}, r"unit for unknown column\(s\) \['y'\]"),
-])
+@pytest.mark.parametrize(
+    "units, message",
+    [
+        ({"session": "", "pose": "", "x": "mm"}, r"no unit for \['sigma'\]"),
+        ({**UNITS, "y": "mm"}, r"unit for unknown column\(s\) \['y'\]"),
+    ],
+)
 def test_units_must_name_every_column(tmp_path, table, units, message):
     out = tmp_path / "t.parquet"
     with pytest.raises(artifact.ArtifactError, match=message):
@@ -126,7 +139,7 @@ def test_failed_write_of_new_artifact_leaves_nothing(tmp_path, table):
 def test_read_provenance_of_a_foreign_parquet_file(tmp_path, table):
     out = tmp_path / "plain.parquet"
     table.to_parquet(out)
-    with pytest.raises(artifact.ArtifactError, match="no medrue.provenance metadata"):
+    with pytest.raises(artifact.ArtifactError, match=r"no medrue\.provenance metadata"):
         artifact.read_provenance(out)
 
 

@@ -69,8 +69,10 @@ def test_forward_sees_the_lag_along_x() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-300, 300, allow_nan=False).map(lambda v: round(v, 1)), min_size=1, max_size=40),
-       st.floats(0.0, 0.2))
+@given(
+    st.lists(st.floats(-300, 300, allow_nan=False).map(lambda v: round(v, 1)), min_size=1, max_size=40),
+    st.floats(0.0, 0.2),
+)
 def test_compensation_puts_the_carriage_on_target(targets: list[float], b: float) -> None:
     """Commands of :func:`compensate_backlash` executed with the lag land on the targets.
 

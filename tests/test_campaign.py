@@ -40,11 +40,20 @@ CONFIG = {
     "smr_diameter": 38.1,
     "tracker": {"make": "FARO", "model": "ION", "serial": "IO-1234"},
     "tracker_export": {"delimiter": ",", "decimal": "."},
-    "targets": {"world": ["PW1", "PW2", "PW3"], "plate": "PLATE*", "origin": "ORIGIN",
-                "base": "SMR_BASE", "tool": "SMR_TOOL"},
+    "targets": {
+        "world": ["PW1", "PW2", "PW3"],
+        "plate": "PLATE*",
+        "origin": "ORIGIN",
+        "base": "SMR_BASE",
+        "tool": "SMR_TOOL",
+    },
     "nests": {
-        "m1": {"L11": ["M1N1", "M1N2", "M1N3"], "L12": ["M1N4"], "L13": ["M1N5", "M1N6", "M1N7"],
-               "L14": ["M1N8", "M1N9", "M1N10"]},
+        "m1": {
+            "L11": ["M1N1", "M1N2", "M1N3"],
+            "L12": ["M1N4"],
+            "L13": ["M1N5", "M1N6", "M1N7"],
+            "L14": ["M1N8", "M1N9", "M1N10"],
+        },
         "m2": {"L21": ["N1", "N2", "N3"], "L22": ["N4"], "L23": ["N5", "N6", "N7"], "L24": ["N8", "N9", "N10"]},
     },
     "iso": {"centre": [15.0, -3.7, 106.6], "half_size": [150.0, 60.0, 40.0]},
@@ -64,9 +73,17 @@ def _shots(targets_per_pose: list[list[str]], seed: int) -> list[dict]:
     for pose, targets in enumerate(targets_per_pose, start=1):
         for target in targets:
             x, y, z = np.round(rng.uniform(-900.0, 900.0, 3), 6)
-            rows.append({"pose": pose, "target": target, "x": x, "y": y, "z": z,
-                         "sigma": round(float(rng.uniform(0.005, 0.02)), 6),
-                         "time": f"2025-03-01T10:{len(rows) // 60:02d}:{len(rows) % 60:02d}"})
+            rows.append(
+                {
+                    "pose": pose,
+                    "target": target,
+                    "x": x,
+                    "y": y,
+                    "z": z,
+                    "sigma": round(float(rng.uniform(0.005, 0.02)), 6),
+                    "time": f"2025-03-01T10:{len(rows) // 60:02d}:{len(rows) % 60:02d}",
+                }
+            )
     return rows
 
 
@@ -86,14 +103,18 @@ def _iso_log() -> list[dict]:
 SESSIONS = {
     # 3 world nests × 5 shots, numbered by a plain counter (static session)
     "world/nests": ([{**r, "pose": i} for i, r in enumerate(_shots([["PW1", "PW2", "PW3"]] * 5, 1), start=1)], None),
-    "world/plate": ([{**r, "pose": i} for i, r in
-                     enumerate(_shots([[f"PLATE{k:02d}"] for k in range(1, 9)], 2), start=1)], None),
+    "world/plate": (
+        [{**r, "pose": i} for i, r in enumerate(_shots([[f"PLATE{k:02d}"] for k in range(1, 9)], 2), start=1)],
+        None,
+    ),
     "world/origin": (_shots([["ORIGIN"]] * 5, 3), None),
     "world/guide": (_shots([["SMR_BASE"]] * 5, 4), _log(5, q1=lambda p: -300.0 + 150.0 * (p - 1))),
     # 5 poses × 3 nests: the data rows are lines 4 … 18; line 17 is pose 5, target N2
     "joints/m2_q4": (_shots([["N1", "N2", "N8"]] * 5, 5), _log(5, q4=lambda p: -20.0 + 2.0 * (p - 1))),
-    "links/m1": (_shots([["M1N1", "M1N4", "M1N8"]] * 3, 6),
-                 _log(3, q2=lambda p: -20.0 + 10.0 * (p - 1), q3=lambda p: -45.0 - 10.0 * (p - 1))),
+    "links/m1": (
+        _shots([["M1N1", "M1N4", "M1N8"]] * 3, 6),
+        _log(3, q2=lambda p: -20.0 + 10.0 * (p - 1), q3=lambda p: -45.0 - 10.0 * (p - 1)),
+    ),
     "iso/nominal/s01": (_shots([["SMR_TOOL"]] * 4, 7), _iso_log()),
 }
 
@@ -110,9 +131,18 @@ def _format(value, column: str, length: str, angle: str, decimal: str, digits: i
     return text.replace(".", decimal)
 
 
-def _write_csv(path: Path, header: list[str], rows: list[dict], *, comments: list[str], delimiter: str = ",",
-               units: tuple[str, str] = ("mm", "deg"), decimal: str = ".", mid_comment_after: int | None = None,
-               digits: int | None = None) -> None:
+def _write_csv(
+    path: Path,
+    header: list[str],
+    rows: list[dict],
+    *,
+    comments: list[str],
+    delimiter: str = ",",
+    units: tuple[str, str] = ("mm", "deg"),
+    decimal: str = ".",
+    mid_comment_after: int | None = None,
+    digits: int | None = None,
+) -> None:
     lines = [f"# {c}" for c in comments] + [delimiter.join(header)]
     for k, row in enumerate(rows):
         if k == mid_comment_after:
@@ -122,26 +152,43 @@ def _write_csv(path: Path, header: list[str], rows: list[dict], *, comments: lis
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def make_campaign(root: Path, *, length: str = "mm", angle: str = "deg", delimiter: str = ",",
-                  decimal: str = ".", digits: int | None = None) -> Path:
+def make_campaign(
+    root: Path,
+    *,
+    length: str = "mm",
+    angle: str = "deg",
+    delimiter: str = ",",
+    decimal: str = ".",
+    digits: int | None = None,
+) -> Path:
     """Write a minimal valid campaign folder holding :data:`SESSIONS` in the given units.
 
     ``digits``: decimals of every number in the files (default: full ``repr`` precision).
     """
     root.mkdir(parents=True, exist_ok=True)
-    config = {**CONFIG, "units": {"length": length, "angle": angle},
-              "tracker_export": {"delimiter": delimiter, "decimal": decimal},
-              "smr_diameter": 38.1 / cp.LENGTH_TO_MM[length]}
+    config = {
+        **CONFIG,
+        "units": {"length": length, "angle": angle},
+        "tracker_export": {"delimiter": delimiter, "decimal": decimal},
+        "smr_diameter": 38.1 / cp.LENGTH_TO_MM[length],
+    }
     (root / "campaign.yaml").write_text(yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
     (root / "nominal.yaml").write_text(NOMINAL_YAML, encoding="utf-8")
     for key, (shots, log) in SESSIONS.items():
         header = SWEEP_HEADER if key.startswith("joints/") else TRACKER_HEADER
-        _write_csv(root / f"{key}.tracker.csv", header, shots, comments=["FARO ION IO-1234", "T = 20.1 °C"],
-                   delimiter=delimiter, units=(length, angle), decimal=decimal,
-                   mid_comment_after=2 if key.startswith("iso/") else None, digits=digits)
+        _write_csv(
+            root / f"{key}.tracker.csv",
+            header,
+            shots,
+            comments=["FARO ION IO-1234", "T = 20.1 °C"],
+            delimiter=delimiter,
+            units=(length, angle),
+            decimal=decimal,
+            mid_comment_after=2 if key.startswith("iso/") else None,
+            digits=digits,
+        )
         if log is not None:
-            _write_csv(root / f"{key}.robot.csv", list(log[0]), log, comments=[], units=(length, angle),
-                       digits=digits)
+            _write_csv(root / f"{key}.robot.csv", list(log[0]), log, comments=[], units=(length, angle), digits=digits)
     return root
 
 
@@ -172,10 +219,19 @@ def test_reads_every_session_with_the_contract_columns(folder: Path) -> None:
         assert table["reference"].dtype == bool and not table["reference"].any()  # no reference shots here
         for column in ("x", "y", "z", "sigma", *cp.JOINTS):
             assert table[column].dtype == np.float64, (key, column)
-        assert table[["pose", "line"]].equals(table.sort_values(["pose", "line"])[["pose", "line"]].reset_index(drop=True))
+        assert table[["pose", "line"]].equals(
+            table.sort_values(["pose", "line"])[["pose", "line"]].reset_index(drop=True)
+        )
     kinds = {key: ref.kind for key, ref in campaign.refs.items()}
-    assert kinds == {"world/nests": "nests", "world/plate": "plate", "world/origin": "origin",
-                     "world/guide": "guide", "joints/m2_q4": "sweep", "links/m1": "link", "iso/nominal/s01": "iso"}
+    assert kinds == {
+        "world/nests": "nests",
+        "world/plate": "plate",
+        "world/origin": "origin",
+        "world/guide": "guide",
+        "joints/m2_q4": "sweep",
+        "links/m1": "link",
+        "iso/nominal/s01": "iso",
+    }
     sweep = campaign.refs["joints/m2_q4"]
     assert (sweep.mechanism, sweep.joint, sweep.model) == ("m2", "q4", None)
     assert campaign.refs["links/m1"].mechanism == "m1"
@@ -185,9 +241,26 @@ def test_reads_every_session_with_the_contract_columns(folder: Path) -> None:
 
 
 def test_column_layout() -> None:
-    assert cp.COLUMNS == ("session", "kind", "pose", "target", "x", "y", "z", "sigma", "time", "line", "reference",
-                          "log_line",
-                          "q1", "q2", "q3", "q4", "q5", "q6")
+    assert cp.COLUMNS == (
+        "session",
+        "kind",
+        "pose",
+        "target",
+        "x",
+        "y",
+        "z",
+        "sigma",
+        "time",
+        "line",
+        "reference",
+        "log_line",
+        "q1",
+        "q2",
+        "q3",
+        "q4",
+        "q5",
+        "q6",
+    )
     assert cp.ISO_COLUMNS == (*cp.COLUMNS, "cycle", "point", "cmd_x", "cmd_y", "cmd_z")
     assert set(cp.UNITS) == set(cp.ISO_COLUMNS)
     assert cp.KINDS == ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
@@ -218,13 +291,19 @@ def test_values_match_the_files(folder: Path) -> None:
 
 @pytest.mark.parametrize(
     ("length", "angle", "delimiter", "decimal"),
-    [("m", "rad", ",", "."), ("in", "deg", ",", "."), ("mm", "deg", ";", ","), ("m", "rad", ";", ","),
-     ("mm", "deg", "\t", ",")],
+    [
+        ("m", "rad", ",", "."),
+        ("in", "deg", ",", "."),
+        ("mm", "deg", ";", ","),
+        ("m", "rad", ";", ","),
+        ("mm", "deg", "\t", ","),
+    ],
 )
 def test_units_and_export_format_give_the_same_tables(tmp_path: Path, length, angle, delimiter, decimal) -> None:
     reference = cp.read_campaign(make_campaign(tmp_path / "fixture"))
-    other = cp.read_campaign(make_campaign(tmp_path / "other" / "fixture", length=length, angle=angle,
-                                           delimiter=delimiter, decimal=decimal))
+    other = cp.read_campaign(
+        make_campaign(tmp_path / "other" / "fixture", length=length, angle=angle, delimiter=delimiter, decimal=decimal)
+    )
     assert other.smr_radius == pytest.approx(reference.smr_radius, rel=1e-12)
     assert list(other.sessions) == list(reference.sessions)
     for key, table in reference.sessions.items():
@@ -246,8 +325,10 @@ def test_rad_and_m_at_controller_precision_agree_to_the_logged_precision(tmp_pat
     assert list(other.sessions) == list(reference.sessions)
     for key, table in reference.sessions.items():
         got = other.sessions[key]
-        pd.testing.assert_frame_equal(got.drop(columns=[*LENGTH_COLUMNS & set(got), *ANGLE_COLUMNS]),
-                                      table.drop(columns=[*LENGTH_COLUMNS & set(table), *ANGLE_COLUMNS]))
+        pd.testing.assert_frame_equal(
+            got.drop(columns=[*LENGTH_COLUMNS & set(got), *ANGLE_COLUMNS]),
+            table.drop(columns=[*LENGTH_COLUMNS & set(table), *ANGLE_COLUMNS]),
+        )
         for column in sorted((LENGTH_COLUMNS | ANGLE_COLUMNS) & set(table)):
             want, have = table[column].to_numpy(), got[column].to_numpy()
             if np.isnan(want).all():  # joints of tracker-only sessions
@@ -322,7 +403,8 @@ def test_repeated_sessions_are_found(folder: Path) -> None:
         (folder / f"joints/m2_q4_b.{suffix}.csv").write_bytes((folder / f"joints/m2_q4.{suffix}.csv").read_bytes())
         (folder / f"iso/calibrated/s02.{suffix}.csv").parent.mkdir(exist_ok=True)
         (folder / f"iso/calibrated/s02.{suffix}.csv").write_bytes(
-            (folder / f"iso/nominal/s01.{suffix}.csv").read_bytes())
+            (folder / f"iso/nominal/s01.{suffix}.csv").read_bytes()
+        )
     refs = {ref.key: ref for ref in cp.discover_sessions(folder)}
     assert refs["joints/m2_q4_b"].joint == "q4" and refs["joints/m2_q4_b"].kind == "sweep"
     assert refs["iso/calibrated/s02"].model == "calibrated"
@@ -332,8 +414,11 @@ def test_repeated_sessions_are_found(folder: Path) -> None:
 
 def test_read_campaign_does_not_touch_the_folder(folder: Path) -> None:
     def snapshot() -> dict[str, str]:
-        return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-                for p in sorted(folder.rglob("*")) if p.is_file()}
+        return {
+            str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*"))
+            if p.is_file()
+        }
 
     before = snapshot()
     dirs_before = sorted(p for p in folder.rglob("*") if p.is_dir())
@@ -357,8 +442,9 @@ def test_decimal_comma_numbers_round_trip(value: float) -> None:
     assert cp._parse_float(repr(value), ".") == value
 
 
-@pytest.mark.parametrize("text", ["nan", "inf", "-Infinity", "1_000", "1.2.3", "", "12,5", "0x10", "1e",
-                                  "1e999", "-1e400", "1e309"])
+@pytest.mark.parametrize(
+    "text", ["nan", "inf", "-Infinity", "1_000", "1.2.3", "", "12,5", "0x10", "1e", "1e999", "-1e400", "1e309"]
+)
 def test_not_numbers(text: str) -> None:
     assert cp._parse_float(text, ".") is None
 
@@ -437,174 +523,227 @@ SWEEP_LOG = "joints/m2_q4.robot.csv"
 BAD_INPUTS = {
     "missing column": (
         lambda f: _rewrite_columns(f / SWEEP, drop=("z",)),
-        r"joints/m2_q4\.tracker\.csv line 3: missing column 'z'"),
+        r"joints/m2_q4\.tracker\.csv line 3: missing column 'z'",
+    ),
     "unknown column": (
         lambda f: _rewrite_columns(f / SWEEP, add={"temp": "20.1"}),
-        r"joints/m2_q4\.tracker\.csv line 3: unknown column 'temp'"),
+        r"joints/m2_q4\.tracker\.csv line 3: unknown column 'temp'",
+    ),
     "missing log column": (
         lambda f: _rewrite_columns(f / "links/m1.robot.csv", drop=("q6",)),
-        r"links/m1\.robot\.csv line 1: missing column 'q6'"),
+        r"links/m1\.robot\.csv line 1: missing column 'q6'",
+    ),
     "non-number": (
         lambda f: _set_field(f / SWEEP, 17, "x", "12.5abc"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a number: '12\.5abc'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a number: '12\.5abc'",
+    ),
     "non-number in log": (
         lambda f: _set_field(f / SWEEP_LOG, 4, "q4", '"-16,0"'),
-        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a number: '-16,0'"),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a number: '-16,0'",
+    ),
     "decimal comma in log": (
         lambda f: _set_field(f / SWEEP_LOG, 4, "q4", "-16,0"),
         r"joints/m2_q4\.robot\.csv line 4: 8 fields, the header on line 1 has 7 \(controller logs use ',' "
-        r"between fields and '\.' as decimal mark\)"),
+        r"between fields and '\.' as decimal mark\)",
+    ),
     "overflowing number": (
         lambda f: _set_field(f / SWEEP, 17, "x", "1e999"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a finite number: '1e999'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'x': not a finite number: '1e999'",
+    ),
     "overflowing negative number": (
         lambda f: _set_field(f / SWEEP, 17, "z", "-1e400"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'z': not a finite number: '-1e400'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'z': not a finite number: '-1e400'",
+    ),
     "overflowing number in log": (
         lambda f: _set_field(f / SWEEP_LOG, 4, "q4", "1e999"),
-        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a finite number: '1e999'"),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q4': not a finite number: '1e999'",
+    ),
     "overflowing negative number in log": (
         lambda f: _set_field(f / SWEEP_LOG, 4, "q1", "-1e400"),
-        r"joints/m2_q4\.robot\.csv line 4: column 'q1': not a finite number: '-1e400'"),
+        r"joints/m2_q4\.robot\.csv line 4: column 'q1': not a finite number: '-1e400'",
+    ),
     "empty coordinate": (
         lambda f: _set_field(f / SWEEP, 17, "y", ""),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'y' is empty"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'y' is empty",
+    ),
     "non-integer pose": (
         lambda f: _set_field(f / SWEEP, 17, "pose", "5.0"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': not an integer: '5\.0'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': not an integer: '5\.0'",
+    ),
     "huge pose": (
         lambda f: _set_field(f / SWEEP, 17, "pose", "99999999999999999999"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': integer too large: '99999999999999999999'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'pose': integer too large: '99999999999999999999'",
+    ),
     "huge iso cycle": (
         lambda f: _set_field(f / "iso/nominal/s01.robot.csv", 2, "cycle", "-99999999999999999999"),
-        r"iso/nominal/s01\.robot\.csv line 2: column 'cycle': integer too large: '-99999999999999999999'"),
+        r"iso/nominal/s01\.robot\.csv line 2: column 'cycle': integer too large: '-99999999999999999999'",
+    ),
     "bad time": (
         lambda f: _set_field(f / SWEEP, 17, "time", "yesterday"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'time': not an ISO 8601 time: 'yesterday'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'time': not an ISO 8601 time: 'yesterday'",
+    ),
     "negative sigma": (
         lambda f: _set_field(f / SWEEP, 17, "sigma", "-0.01"),
-        r"joints/m2_q4\.tracker\.csv line 17: column 'sigma': must be ≥ 0, got '-0\.01'"),
+        r"joints/m2_q4\.tracker\.csv line 17: column 'sigma': must be ≥ 0, got '-0\.01'",
+    ),
     "field count": (
         lambda f: _set_field(f / SWEEP, 17, "x", "1.0,2.0"),
-        r"joints/m2_q4\.tracker\.csv line 17: 8 fields, the header on line 3 has 7"),
+        r"joints/m2_q4\.tracker\.csv line 17: 8 fields, the header on line 3 has 7",
+    ),
     "pose in tracker not in log": (
         lambda f: _set_field(f / SWEEP, 17, "pose", "99"),
-        r"joints/m2_q4\.tracker\.csv line 17: pose 99 is not in joints/m2_q4\.robot\.csv"),
+        r"joints/m2_q4\.tracker\.csv line 17: pose 99 is not in joints/m2_q4\.robot\.csv",
+    ),
     "log pose never shot": (
         lambda f: _append(f / SWEEP_LOG, "6,0.0,-20.0,-45.0,-10.0,-45.0,0.0"),
-        r"joints/m2_q4\.robot\.csv line 7: pose 6 was never shot \(not in joints/m2_q4\.tracker\.csv\)"),
+        r"joints/m2_q4\.robot\.csv line 7: pose 6 was never shot \(not in joints/m2_q4\.tracker\.csv\)",
+    ),
     "duplicate shot": (
         lambda f: _copy_line(f / SWEEP, 17),
-        r"joints/m2_q4\.tracker\.csv line 19: duplicate shot of target 'N2' at pose 5 \(lines 17 and 19\)"),
+        r"joints/m2_q4\.tracker\.csv line 19: duplicate shot of target 'N2' at pose 5 \(lines 17 and 19\)",
+    ),
     "duplicate log pose": (
         lambda f: _copy_line(f / SWEEP_LOG, 3),
-        r"joints/m2_q4\.robot\.csv line 7: duplicate pose 2 \(also on line 3\)"),
+        r"joints/m2_q4\.robot\.csv line 7: duplicate pose 2 \(also on line 3\)",
+    ),
     "unknown target": (
         lambda f: _set_field(f / SWEEP, 17, "target", "N11"),
-        r"joints/m2_q4\.tracker\.csv line 17: unknown target 'N11' \(nests of m2: N1, N2, N3, N4,"),
+        r"joints/m2_q4\.tracker\.csv line 17: unknown target 'N11' \(nests of m2: N1, N2, N3, N4,",
+    ),
     "nest of the other mechanism": (
         lambda f: _set_field(f / "links/m1.tracker.csv", 5, "target", "N1"),
-        r"links/m1\.tracker\.csv line 5: unknown target 'N1' \(nests of m1: M1N1,"),
+        r"links/m1\.tracker\.csv line 5: unknown target 'N1' \(nests of m1: M1N1,",
+    ),
     "unknown world nest": (
         lambda f: _set_field(f / "world/nests.tracker.csv", 5, "target", "PW4"),
-        r"world/nests\.tracker\.csv line 5: unknown target 'PW4' \(world nests are PW1, PW2, PW3\)"),
+        r"world/nests\.tracker\.csv line 5: unknown target 'PW4' \(world nests are PW1, PW2, PW3\)",
+    ),
     "plate spot not matching the glob": (
         lambda f: _set_field(f / "world/plate.tracker.csv", 6, "target", "PLAT03"),
-        r"world/plate\.tracker\.csv line 6: unknown target 'PLAT03' \(plate spots match 'PLATE\*'\)"),
+        r"world/plate\.tracker\.csv line 6: unknown target 'PLAT03' \(plate spots match 'PLATE\*'\)",
+    ),
     "iso shot of the wrong SMR": (
         lambda f: _set_field(f / "iso/nominal/s01.tracker.csv", 7, "target", "SMR_BASE"),
-        r"iso/nominal/s01\.tracker\.csv line 7: unknown target 'SMR_BASE' \(.*targets\.tool = 'SMR_TOOL'\)"),
+        r"iso/nominal/s01\.tracker\.csv line 7: unknown target 'SMR_BASE' \(.*targets\.tool = 'SMR_TOOL'\)",
+    ),
     "world nest never shot": (
         lambda f: [_set_field(f / "world/nests.tracker.csv", n, "target", "PW1") for n in (5, 8, 11, 14, 17)],
-        r"world/nests\.tracker\.csv: no shot of world nest 'PW2'"),
+        r"world/nests\.tracker\.csv: no shot of world nest 'PW2'",
+    ),
     "bad iso point": (
         lambda f: _set_field(f / "iso/nominal/s01.robot.csv", 2, "point", "P10"),
-        r"iso/nominal/s01\.robot\.csv line 2: column 'point': 'P10' is not an ISO point"),
+        r"iso/nominal/s01\.robot\.csv line 2: column 'point': 'P10' is not an ISO point",
+    ),
     "empty file": (
         lambda f: (f / "world/origin.tracker.csv").write_text("# FARO ION\n# nothing measured\n"),
-        r"world/origin\.tracker\.csv: empty file \(no header row\)"),
+        r"world/origin\.tracker\.csv: empty file \(no header row\)",
+    ),
     "header only": (
         lambda f: (f / "world/origin.tracker.csv").write_text("# FARO ION\npose,target,x,y,z\n"),
-        r"world/origin\.tracker\.csv line 2: empty file \(header but no data rows\)"),
+        r"world/origin\.tracker\.csv line 2: empty file \(header but no data rows\)",
+    ),
     "unknown campaign.yaml key": (
         lambda f: _edit_config(f, lambda c: c.update(trackr={"make": "Leica"})),
-        r"campaign\.yaml: unknown key 'trackr' at top level \(did you mean 'tracker'\?\)"),
+        r"campaign\.yaml: unknown key 'trackr' at top level \(did you mean 'tracker'\?\)",
+    ),
     "unknown nested key": (
         lambda f: _edit_config(f, lambda c: c["tracker_export"].update(delim=";")),
-        r"campaign\.yaml: unknown key 'delim' in tracker_export \(did you mean 'delimiter'\?\)"),
+        r"campaign\.yaml: unknown key 'delim' in tracker_export \(did you mean 'delimiter'\?\)",
+    ),
     "unknown link": (
         lambda f: _edit_config(f, lambda c: c["nests"]["m2"].update(L15=["N11"])),
-        r"campaign\.yaml: unknown key 'L15' in nests\.m2"),
+        r"campaign\.yaml: unknown key 'L15' in nests\.m2",
+    ),
     "missing campaign.yaml key": (
         lambda f: _edit_config(f, lambda c: c.pop("smr_diameter")),
-        r"campaign\.yaml: missing key 'smr_diameter' at top level"),
+        r"campaign\.yaml: missing key 'smr_diameter' at top level",
+    ),
     "missing nested key": (
         lambda f: _edit_config(f, lambda c: c["targets"].pop("tool")),
-        r"campaign\.yaml: missing key 'tool' in targets"),
+        r"campaign\.yaml: missing key 'tool' in targets",
+    ),
     "wrong type": (
         lambda f: _edit_config(f, lambda c: c.update(smr_diameter="1.5 inch")),
-        r"campaign\.yaml: smr_diameter: expected a number, got '1\.5 inch'"),
+        r"campaign\.yaml: smr_diameter: expected a number, got '1\.5 inch'",
+    ),
     "numeric serial": (
         lambda f: _edit_config(f, lambda c: c["tracker"].update(serial=1234)),
-        r"campaign\.yaml: tracker\.serial: expected text, got 1234 \(quote it to keep it as text\)"),
+        r"campaign\.yaml: tracker\.serial: expected text, got 1234 \(quote it to keep it as text\)",
+    ),
     "bad unit": (
         lambda f: _edit_config(f, lambda c: c["units"].update(length="cm")),
-        r"campaign\.yaml: units\.length: 'cm' is not one of mm, m, in"),
+        r"campaign\.yaml: units\.length: 'cm' is not one of mm, m, in",
+    ),
     "two world nests": (
         lambda f: _edit_config(f, lambda c: c["targets"].update(world=["PW1", "PW2"])),
-        r"campaign\.yaml: targets\.world: expected exactly 3 items, got 2"),
+        r"campaign\.yaml: targets\.world: expected exactly 3 items, got 2",
+    ),
     "nest on two links": (
         lambda f: _edit_config(f, lambda c: c["nests"]["m2"]["L24"].append("N1")),
-        r"campaign\.yaml: nests\.m2\.L24: nest 'N1' is already listed under nests\.m2\.L21"),
+        r"campaign\.yaml: nests\.m2\.L24: nest 'N1' is already listed under nests\.m2\.L21",
+    ),
     "same delimiter and decimal": (
         lambda f: _edit_config(f, lambda c: c.update(tracker_export={"delimiter": ",", "decimal": ","})),
-        r"campaign\.yaml: tracker_export: delimiter and decimal mark are both ','"),
+        r"campaign\.yaml: tracker_export: delimiter and decimal mark are both ','",
+    ),
     "duplicate campaign.yaml key": (
         lambda f: _append(f / "campaign.yaml", "robot: MedRUE"),
-        r"campaign\.yaml line \d+: duplicate key 'robot' \(first on line 1\)"),
+        r"campaign\.yaml line \d+: duplicate key 'robot' \(first on line 1\)",
+    ),
     "missing model file": (
         lambda f: (f / "nominal.yaml").unlink(),
-        r"campaign\.yaml: model: file 'nominal\.yaml' not found"),
+        r"campaign\.yaml: model: file 'nominal\.yaml' not found",
+    ),
     "invalid model file": (
         lambda f: (f / "nominal.yaml").write_text(NOMINAL_YAML.replace("robot: MedRUE\n", "")),
-        r"campaign\.yaml: model 'nominal\.yaml': .*missing key 'robot'"),
+        r"campaign\.yaml: model 'nominal\.yaml': .*missing key 'robot'",
+    ),
     "bad joint name in a sweep file name": (
         lambda f: _rename(f, "joints/m2_q4", "joints/m2_q2"),
         r"joints/m2_q2\.tracker\.csv and joints/m2_q2\.robot\.csv: 'q2' is not a proximal joint of m2 "
-        r"\(expected joints/m2_<q>\[_<tag>\], q = q4 or q5\)"),
+        r"\(expected joints/m2_<q>\[_<tag>\], q = q4 or q5\)",
+    ),
     "unknown mechanism in a sweep file name": (
         lambda f: _rename(f, "joints/m2_q4", "joints/m3_q4"),
-        r"joints/m3_q4\.tracker\.csv and joints/m3_q4\.robot\.csv: unknown mechanism 'm3'"),
+        r"joints/m3_q4\.tracker\.csv and joints/m3_q4\.robot\.csv: unknown mechanism 'm3'",
+    ),
     "unknown mechanism in a link file name": (
         lambda f: _rename(f, "links/m1", "links/mech1"),
-        r"links/mech1\.tracker\.csv and links/mech1\.robot\.csv: unknown mechanism 'mech1'"),
-    "missing world file": (
-        lambda f: (f / "world/plate.tracker.csv").unlink(),
-        r"world/plate\.tracker\.csv: missing"),
+        r"links/mech1\.tracker\.csv and links/mech1\.robot\.csv: unknown mechanism 'mech1'",
+    ),
+    "missing world file": (lambda f: (f / "world/plate.tracker.csv").unlink(), r"world/plate\.tracker\.csv: missing"),
     "missing guide log": (
         lambda f: (f / "world/guide.robot.csv").unlink(),
-        r"world/guide\.tracker\.csv: no matching world/guide\.robot\.csv"),
+        r"world/guide\.tracker\.csv: no matching world/guide\.robot\.csv",
+    ),
     "tracker file without its log": (
         lambda f: (f / "links/m1.robot.csv").unlink(),
-        r"links/m1\.tracker\.csv: no matching links/m1\.robot\.csv"),
+        r"links/m1\.tracker\.csv: no matching links/m1\.robot\.csv",
+    ),
     "log without its tracker file": (
         lambda f: (f / "iso/nominal/s01.tracker.csv").unlink(),
-        r"iso/nominal/s01\.robot\.csv: no matching iso/nominal/s01\.tracker\.csv"),
+        r"iso/nominal/s01\.robot\.csv: no matching iso/nominal/s01\.tracker\.csv",
+    ),
     "robot log for a tracker-only session": (
         lambda f: (f / "world/origin.robot.csv").write_text("pose,q1\n"),
-        r"world/origin\.robot\.csv: unexpected file: world/origin is tracker only"),
+        r"world/origin\.robot\.csv: unexpected file: world/origin is tracker only",
+    ),
     "stray file": (
         lambda f: (f / "joints/notes.txt").write_text("q4 sweep redone\n"),
-        r"joints/notes\.txt: unknown file in joints/"),
+        r"joints/notes\.txt: unknown file in joints/",
+    ),
     "stray csv in world": (
         lambda f: (f / "world/extra.tracker.csv").write_text("pose,target,x,y,z\n"),
-        r"world/extra\.tracker\.csv: unknown file in world/"),
+        r"world/extra\.tracker\.csv: unknown file in world/",
+    ),
     "unknown iso model folder": (
         lambda f: (f / "iso/nominal").rename(f / "iso/before"),
-        r"iso/before: unknown folder in iso/ \(expected folders nominal and calibrated\)"),
+        r"iso/before: unknown folder in iso/ \(expected folders nominal and calibrated\)",
+    ),
     "file directly in iso": (
         lambda f: (f / "iso/s02.tracker.csv").write_text("pose,target,x,y,z\n"),
-        r"iso/s02\.tracker\.csv: unknown file in iso/"),
+        r"iso/s02\.tracker\.csv: unknown file in iso/",
+    ),
 }
 
 
@@ -638,10 +777,12 @@ SWEEP_MISSING = "missing columns 'pose', 'target', 'x', 'y', 'z'"
 
 @pytest.mark.parametrize(
     ("written", "read", "snippet"),
-    [((";", ","), (",", "."), "{delimiter: ';', decimal: ','}"),
-     ((";", "."), (",", "."), "{delimiter: ';', decimal: '.'}"),
-     (("\t", ","), (",", "."), '{delimiter: "\\t", decimal: \',\'}'),
-     ((",", "."), (";", ","), "{delimiter: ',', decimal: '.'}")],
+    [
+        ((";", ","), (",", "."), "{delimiter: ';', decimal: ','}"),
+        ((";", "."), (",", "."), "{delimiter: ';', decimal: '.'}"),
+        (("\t", ","), (",", "."), "{delimiter: \"\\t\", decimal: ','}"),
+        ((",", "."), (";", ","), "{delimiter: ',', decimal: '.'}"),
+    ],
     ids=["semicolon-comma", "semicolon-point", "tab-comma", "comma-point"],
 )
 def test_wrong_delimiter_says_which_one_the_file_uses(tmp_path: Path, written, read, snippet: str) -> None:
@@ -655,8 +796,11 @@ def test_wrong_delimiter_says_which_one_the_file_uses(tmp_path: Path, written, r
     # one line per tracker file, and no "unknown column 'target;time;…'" besides
     assert len(info.value.problems) == 7
     assert [p for p in info.value.problems if p.startswith(SWEEP)] == [
-        (f"joints/m2_q4.tracker.csv line 3: {SWEEP_MISSING} (header: {header}): "
-         f"looks like {name}-delimited: set tracker_export: {snippet} in campaign.yaml")]
+        (
+            f"joints/m2_q4.tracker.csv line 3: {SWEEP_MISSING} (header: {header}): "
+            f"looks like {name}-delimited: set tracker_export: {snippet} in campaign.yaml"
+        )
+    ]
     assert all("looks like" in p and "unknown column" not in p for p in info.value.problems)
     # the advice is valid YAML, and following it reads the campaign
     advice = yaml.safe_load(snippet)
@@ -671,9 +815,12 @@ def test_wrong_delimiter_in_a_controller_log_says_so(folder: Path) -> None:
     with pytest.raises(CampaignError) as info:
         cp.read_campaign(folder)
     assert info.value.problems == [
-        ("joints/m2_q4.robot.csv line 1: missing columns 'pose', 'q1', 'q2', 'q3', 'q4', 'q5', 'q6' "
-         "(header: pose;q1;q2;q3;q4;q5;q6): looks like ';'-delimited: controller logs use ',' between fields "
-         "and '.' as decimal mark")]
+        (
+            "joints/m2_q4.robot.csv line 1: missing columns 'pose', 'q1', 'q2', 'q3', 'q4', 'q5', 'q6' "
+            "(header: pose;q1;q2;q3;q4;q5;q6): looks like ';'-delimited: controller logs use ',' between fields "
+            "and '.' as decimal mark"
+        )
+    ]
 
 
 def test_no_delimiter_hint_when_the_other_split_lacks_columns_too(folder: Path) -> None:
@@ -684,10 +831,15 @@ def test_no_delimiter_hint_when_the_other_split_lacks_columns_too(folder: Path) 
     with pytest.raises(CampaignError) as info:
         cp.read_campaign(folder)
     assert info.value.problems == [
-        ("world/origin.tracker.csv line 3: missing columns 'pose', 'target', 'x', 'y', 'z' "
-         "(header: pose;target;x;y;sigma;time)"),
-        ("world/origin.tracker.csv line 3: unknown column 'pose;target;x;y;sigma;time' "
-         "(expected pose, target, x, y, z, time, sigma)")]
+        (
+            "world/origin.tracker.csv line 3: missing columns 'pose', 'target', 'x', 'y', 'z' "
+            "(header: pose;target;x;y;sigma;time)"
+        ),
+        (
+            "world/origin.tracker.csv line 3: unknown column 'pose;target;x;y;sigma;time' "
+            "(expected pose, target, x, y, z, time, sigma)"
+        ),
+    ]
 
 
 def _set_pose(path: Path, lines: Iterable[int], pose: int) -> None:
@@ -701,7 +853,8 @@ def test_pose_missing_from_the_log_is_reported_once_per_pose(folder: Path) -> No
         cp.read_campaign(folder)
     assert info.value.problems == [
         "joints/m2_q4.tracker.csv line 16: pose 12 (3 shots, lines 16–18) is not in joints/m2_q4.robot.csv",
-        "joints/m2_q4.robot.csv line 6: pose 5 was never shot (not in joints/m2_q4.tracker.csv)"]
+        "joints/m2_q4.robot.csv line 6: pose 5 was never shot (not in joints/m2_q4.tracker.csv)",
+    ]
     assert (info.value.file, info.value.line) == (SWEEP, 16)
 
 
@@ -712,7 +865,8 @@ def test_pose_missing_from_the_log_with_shots_across_the_file(folder: Path) -> N
         cp.read_campaign(folder)
     assert info.value.problems == [
         "joints/m2_q4.tracker.csv line 4: pose 99 (3 shots, lines 4, 11, 15) is not in joints/m2_q4.robot.csv",
-        "joints/m2_q4.tracker.csv line 5: pose 98 is not in joints/m2_q4.robot.csv"]
+        "joints/m2_q4.tracker.csv line 5: pose 98 is not in joints/m2_q4.robot.csv",
+    ]
 
 
 def test_shot_lines_across_a_comment_are_still_a_range(folder: Path) -> None:
@@ -723,7 +877,8 @@ def test_shot_lines_across_a_comment_are_still_a_range(folder: Path) -> None:
     with pytest.raises(CampaignError) as info:
         cp.read_campaign(folder)
     assert info.value.problems[0] == (
-        "joints/m2_q4.tracker.csv line 16: pose 12 (3 shots, lines 16–19) is not in joints/m2_q4.robot.csv")
+        "joints/m2_q4.tracker.csv line 16: pose 12 (3 shots, lines 16–19) is not in joints/m2_q4.robot.csv"
+    )
 
 
 def test_many_poses_missing_from_the_log_keep_the_problem_cap(folder: Path) -> None:
@@ -741,8 +896,14 @@ def test_many_poses_missing_from_the_log_keep_the_problem_cap(folder: Path) -> N
         cp.read_campaign(folder)
     problems = info.value.problems
     assert len(problems) == 30  # one per pose, not 90
-    assert problems[0] == "joints/m2_q4.tracker.csv line 19: pose 101 (3 shots, lines 19–21) is not in joints/m2_q4.robot.csv"
-    assert problems[-1] == "joints/m2_q4.tracker.csv line 106: pose 130 (3 shots, lines 106–108) is not in joints/m2_q4.robot.csv"
+    assert (
+        problems[0]
+        == "joints/m2_q4.tracker.csv line 19: pose 101 (3 shots, lines 19–21) is not in joints/m2_q4.robot.csv"
+    )
+    assert (
+        problems[-1]
+        == "joints/m2_q4.tracker.csv line 106: pose 130 (3 shots, lines 106–108) is not in joints/m2_q4.robot.csv"
+    )
     shown = str(info.value).split("\n")
     assert len(shown) == 21 and shown[:20] == problems[:20]
     assert shown[-1] == "… and 10 more problems"

@@ -41,8 +41,12 @@ def _add_tool_session(folder: Path, stem: str = "ee1") -> Path:
     Two comment lines, the header on line 3: the shot of pose p is on line 3 + p.
     """
     shots = _shots([["SMR_TOOL"]] * TOOL_POSES, 8)
-    log = _log(TOOL_POSES, q1=lambda p: 0.0 if p == 1 else 120.0 * (-1) ** p,
-               q2=lambda p: -20.0 + 1.5 * (p - 1), q6=lambda p: 0.0 if p == 1 else 140.0 + 20.0 * p)
+    log = _log(
+        TOOL_POSES,
+        q1=lambda p: 0.0 if p == 1 else 120.0 * (-1) ** p,
+        q2=lambda p: -20.0 + 1.5 * (p - 1),
+        q6=lambda p: 0.0 if p == 1 else 140.0 + 20.0 * p,
+    )
     _write_csv(folder / f"tool/{stem}.tracker.csv", TRACKER_HEADER, shots, comments=["FARO ION IO-1234", "ee"])
     _write_csv(folder / f"tool/{stem}.robot.csv", list(log[0]), log, comments=[])
     return folder
@@ -51,8 +55,12 @@ def _add_tool_session(folder: Path, stem: str = "ee1") -> Path:
 def _reference_shot(target: str, k: int, header: list[str], delimiter: str, decimal: str) -> str:
     """One reference-shot row (empty pose) in the file's column order."""
     numbers = {"x": 1000.0 + k, "y": -500.0 - k, "z": 25.0 + 0.5 * k, "sigma": 0.008}
-    cells = {"pose": "", "target": target, "time": f"2025-03-01T09:00:{k:02d}",
-             **{c: repr(v).replace(".", decimal) for c, v in numbers.items()}}
+    cells = {
+        "pose": "",
+        "target": target,
+        "time": f"2025-03-01T09:00:{k:02d}",
+        **{c: repr(v).replace(".", decimal) for c, v in numbers.items()},
+    }
     return delimiter.join(cells[c] for c in header)
 
 
@@ -69,10 +77,13 @@ def _add_reference_shots(path: Path, delimiter: str = ",", decimal: str = ".") -
     nests = sorted(WORLD * 2)
     start = [_reference_shot(t, k, header, delimiter, decimal) for k, t in enumerate(nests)]
     end = [_reference_shot(t, 6 + k, header, delimiter, decimal) for k, t in enumerate(nests)]
-    lines = lines[: at + 1] + start + lines[at + 1:] + end
+    lines = lines[: at + 1] + start + lines[at + 1 :] + end
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return [n for n, text in enumerate(lines, start=1)
-            if not text.startswith("#") and text.split(delimiter)[header.index("pose")] == ""]
+    return [
+        n
+        for n, text in enumerate(lines, start=1)
+        if not text.startswith("#") and text.split(delimiter)[header.index("pose")] == ""
+    ]
 
 
 @pytest.fixture
@@ -129,36 +140,47 @@ def test_a_campaign_without_tool_folder_has_no_tool_session(tmp_path: Path) -> N
 BAD_TOOL = {
     "wrong target": (
         lambda f: _set_field(f / TOOL, 5, "target", "SMR_BASE"),
-        ["tool/ee1.tracker.csv line 5: unknown target 'SMR_BASE' (a tool session shoots targets.tool = 'SMR_TOOL')"]),
+        ["tool/ee1.tracker.csv line 5: unknown target 'SMR_BASE' (a tool session shoots targets.tool = 'SMR_TOOL')"],
+    ),
     "nest in a tool session": (
         lambda f: _set_field(f / TOOL, 6, "target", "N1"),
-        ["tool/ee1.tracker.csv line 6: unknown target 'N1' (a tool session shoots targets.tool = 'SMR_TOOL')"]),
+        ["tool/ee1.tracker.csv line 6: unknown target 'N1' (a tool session shoots targets.tool = 'SMR_TOOL')"],
+    ),
     "world nest shot at a pose": (
         lambda f: _set_field(f / TOOL, 6, "target", "PW2"),
-        ["tool/ee1.tracker.csv line 6: unknown target 'PW2' (a tool session shoots targets.tool = 'SMR_TOOL'; "
-         "a reference shot of a world nest leaves 'pose' empty)"]),
+        [
+            "tool/ee1.tracker.csv line 6: unknown target 'PW2' (a tool session shoots targets.tool = 'SMR_TOOL'; "
+            "a reference shot of a world nest leaves 'pose' empty)"
+        ],
+    ),
     "tracker file without its log": (
         lambda f: (f / TOOL_LOG).unlink(),
-        ["tool/ee1.tracker.csv: no matching tool/ee1.robot.csv (both are needed)"]),
+        ["tool/ee1.tracker.csv: no matching tool/ee1.robot.csv (both are needed)"],
+    ),
     "log without its tracker file": (
         lambda f: (f / TOOL).unlink(),
-        ["tool/ee1.robot.csv: no matching tool/ee1.tracker.csv (both are needed)"]),
-    "sub-folder": (
-        lambda f: (f / "tool/old").mkdir(),
-        ["tool/old: unexpected folder in tool/"]),
+        ["tool/ee1.robot.csv: no matching tool/ee1.tracker.csv (both are needed)"],
+    ),
+    "sub-folder": (lambda f: (f / "tool/old").mkdir(), ["tool/old: unexpected folder in tool/"]),
     "unknown file": (
         lambda f: (f / "tool/ee1.csv").write_text("pose,target,x,y,z\n"),
-        ["tool/ee1.csv: unknown file in tool/ (expected <name>.tracker.csv / <name>.robot.csv)"]),
+        ["tool/ee1.csv: unknown file in tool/ (expected <name>.tracker.csv / <name>.robot.csv)"],
+    ),
     "tool/ is a file": (
         lambda f: [p.unlink() for p in (f / TOOL, f / TOOL_LOG)] + [(f / "tool").rmdir(), (f / "tool").write_text("")],
-        ["tool: expected a folder, found a file"]),
+        ["tool: expected a folder, found a file"],
+    ),
     "pose missing from the log": (
         lambda f: _set_field(f / TOOL, 7, "pose", "9"),
-        ["tool/ee1.tracker.csv line 7: pose 9 is not in tool/ee1.robot.csv",
-         "tool/ee1.robot.csv line 5: pose 4 was never shot (not in tool/ee1.tracker.csv)"]),
+        [
+            "tool/ee1.tracker.csv line 7: pose 9 is not in tool/ee1.robot.csv",
+            "tool/ee1.robot.csv line 5: pose 4 was never shot (not in tool/ee1.tracker.csv)",
+        ],
+    ),
     "tool log with the ISO columns": (
         lambda f: (f / TOOL_LOG).write_text("pose,q1,q2,q3,q4,q5,q6,cycle,point\n1,0,-20,-45,-20,-45,0,1,P1\n"),
-        ["tool/ee1.robot.csv line 1: unknown columns 'cycle', 'point' (expected pose, q1, q2, q3, q4, q5, q6)"]),
+        ["tool/ee1.robot.csv line 1: unknown columns 'cycle', 'point' (expected pose, q1, q2, q3, q4, q5, q6)"],
+    ),
 }
 
 
@@ -176,18 +198,26 @@ def test_bad_tool_session_is_an_error_naming_file_and_line(folder: Path, mutate,
 BAD_TOP_LEVEL = {
     "unknown folder": (
         lambda f: (f / "extra").mkdir(),
-        ["extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"]),
+        ["extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"],
+    ),
     "misspelt session folder": (
         lambda f: (f / "joints").rename(f / "joint"),
-        ["joint: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"]),
+        ["joint: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"],
+    ),
     "tracker file at the top level": (
         lambda f: (f / "stray.tracker.csv").write_text("pose,target,x,y,z\n"),
-        ["stray.tracker.csv: data file outside the session folders "
-         "(session files belong in world/, joints/, links/, tool/ or iso/)"]),
+        [
+            "stray.tracker.csv: data file outside the session folders "
+            "(session files belong in world/, joints/, links/, tool/ or iso/)"
+        ],
+    ),
     "any csv at the top level": (
         lambda f: (f / "Export.CSV").write_text("x\n"),
-        ["Export.CSV: data file outside the session folders "
-         "(session files belong in world/, joints/, links/, tool/ or iso/)"]),
+        [
+            "Export.CSV: data file outside the session folders "
+            "(session files belong in world/, joints/, links/, tool/ or iso/)"
+        ],
+    ),
 }
 
 
@@ -216,8 +246,15 @@ def test_notes_hidden_entries_and_readme_at_the_top_level_are_fine(folder: Path)
 # --------------------------------------------------------------------------------------
 
 
-REFERENCE_SESSIONS = ["joints/m2_q4", "links/m1", "world/guide", "world/plate", "world/origin", "tool/ee1",
-                      "iso/nominal/s01"]
+REFERENCE_SESSIONS = [
+    "joints/m2_q4",
+    "links/m1",
+    "world/guide",
+    "world/plate",
+    "world/origin",
+    "tool/ee1",
+    "iso/nominal/s01",
+]
 
 
 @pytest.mark.parametrize("key", REFERENCE_SESSIONS)
@@ -295,46 +332,70 @@ def test_reference_shots_are_read_by_read_campaign_everywhere(folder: Path) -> N
 BAD_REFERENCE = {
     "empty pose of a nest": (
         lambda f: _set_field(f / SWEEP, 17, "pose", ""),
-        ["joints/m2_q4.tracker.csv line 17: column 'pose' is empty "
-         "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"]),
+        [
+            "joints/m2_q4.tracker.csv line 17: column 'pose' is empty "
+            "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"
+        ],
+    ),
     "empty pose of the tool SMR": (
         lambda f: _set_field(f / TOOL, 5, "pose", ""),
-        ["tool/ee1.tracker.csv line 5: column 'pose' is empty "
-         "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"]),
+        [
+            "tool/ee1.tracker.csv line 5: column 'pose' is empty "
+            "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"
+        ],
+    ),
     "empty pose of a plate spot": (
         lambda f: _set_field(f / "world/plate.tracker.csv", 6, "pose", ""),
-        ["world/plate.tracker.csv line 6: column 'pose' is empty "
-         "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"]),
+        [
+            "world/plate.tracker.csv line 6: column 'pose' is empty "
+            "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"
+        ],
+    ),
     "empty pose in world/nests": (
         lambda f: _set_field(f / "world/nests.tracker.csv", 5, "pose", ""),
-        ["world/nests.tracker.csv line 5: column 'pose' is empty (world/nests shots need a pose counter: "
-         "this session defines the world frame; reference shots belong to the other sessions)"]),
+        [
+            "world/nests.tracker.csv line 5: column 'pose' is empty (world/nests shots need a pose counter: "
+            "this session defines the world frame; reference shots belong to the other sessions)"
+        ],
+    ),
     "reference shot of an unknown nest": (
         lambda f: [_add_reference_shots(f / SWEEP), _set_field(f / SWEEP, 5, "target", "PW4")],
-        ["joints/m2_q4.tracker.csv line 5: column 'pose' is empty "
-         "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"]),
+        [
+            "joints/m2_q4.tracker.csv line 5: column 'pose' is empty "
+            "(only reference shots of the world nests PW1, PW2, PW3 may leave it empty)"
+        ],
+    ),
     "bad coordinate in a reference shot": (
         lambda f: [_add_reference_shots(f / SWEEP), _set_field(f / SWEEP, 6, "x", "1.0.0")],
-        ["joints/m2_q4.tracker.csv line 6: column 'x': not a number: '1.0.0'"]),
+        ["joints/m2_q4.tracker.csv line 6: column 'x': not a number: '1.0.0'"],
+    ),
     "empty coordinate in a reference shot": (
         lambda f: [_add_reference_shots(f / SWEEP), _set_field(f / SWEEP, 25, "z", "")],
-        ["joints/m2_q4.tracker.csv line 25: column 'z' is empty"]),
+        ["joints/m2_q4.tracker.csv line 25: column 'z' is empty"],
+    ),
     "negative sigma in a reference shot": (
         lambda f: [_add_reference_shots(f / SWEEP), _set_field(f / SWEEP, 4, "sigma", "-0.01")],
-        ["joints/m2_q4.tracker.csv line 4: column 'sigma': must be ≥ 0, got '-0.01'"]),
+        ["joints/m2_q4.tracker.csv line 4: column 'sigma': must be ≥ 0, got '-0.01'"],
+    ),
     "bad time in a reference shot": (
         lambda f: [_add_reference_shots(f / SWEEP), _set_field(f / SWEEP, 29, "time", "noon")],
-        ["joints/m2_q4.tracker.csv line 29: column 'time': not an ISO 8601 time: 'noon'"]),
+        ["joints/m2_q4.tracker.csv line 29: column 'time': not an ISO 8601 time: 'noon'"],
+    ),
     "only reference shots in a sweep": (
         lambda f: _only_reference_shots(f / SWEEP),
-        [f"joints/m2_q4.tracker.csv: no shots besides reference shots (nests of m2: {NESTS})"]),
+        [f"joints/m2_q4.tracker.csv: no shots besides reference shots (nests of m2: {NESTS})"],
+    ),
     "only reference shots in a tracker-only session": (
         lambda f: _only_reference_shots(f / "world/origin.tracker.csv"),
-        ["world/origin.tracker.csv: no shots besides reference shots "
-         "(an origin session shoots targets.origin = 'ORIGIN')"]),
+        [
+            "world/origin.tracker.csv: no shots besides reference shots "
+            "(an origin session shoots targets.origin = 'ORIGIN')"
+        ],
+    ),
     "only reference shots in a tool session": (
         lambda f: _only_reference_shots(f / TOOL),
-        ["tool/ee1.tracker.csv: no shots besides reference shots (a tool session shoots targets.tool = 'SMR_TOOL')"]),
+        ["tool/ee1.tracker.csv: no shots besides reference shots (a tool session shoots targets.tool = 'SMR_TOOL')"],
+    ),
 }
 
 
@@ -374,10 +435,12 @@ def test_robot_serial_is_optional_text(folder: Path) -> None:
 
 @pytest.mark.parametrize(
     ("value", "problem"),
-    [(1234, "robot_serial: expected text, got 1234 (quote it to keep it as text)"),
-     (12.5, "robot_serial: expected text, got 12.5 (quote it to keep it as text)"),
-     ("", "robot_serial: must not be empty"),
-     (None, "robot_serial: expected text, got None (quote it to keep it as text)")],
+    [
+        (1234, "robot_serial: expected text, got 1234 (quote it to keep it as text)"),
+        (12.5, "robot_serial: expected text, got 12.5 (quote it to keep it as text)"),
+        ("", "robot_serial: must not be empty"),
+        (None, "robot_serial: expected text, got None (quote it to keep it as text)"),
+    ],
 )
 def test_robot_serial_must_be_text(folder: Path, value, problem: str) -> None:
     _edit_config(folder, lambda c: c.update(robot_serial=value))

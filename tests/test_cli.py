@@ -25,8 +25,11 @@ FIXTURE = ROOT / "raw" / "fixture"
 
 
 def _checksums(folder: Path) -> dict[str, str]:
-    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture
@@ -80,13 +83,19 @@ def test_check_not_a_campaign(tmp_path, monkeypatch, capsys):
 def test_provenance_of_an_artifact(tmp_path, capsys):
     source = tmp_path / "in.csv"
     source.write_text("a\n1\n", encoding="utf-8")
-    path = write_table(pd.DataFrame({"x": [1.0, 2.0]}), tmp_path / "t.parquet", stage="unit-test",
-                       inputs=[source], params={"k": 1}, units={"x": "mm"})
+    path = write_table(
+        pd.DataFrame({"x": [1.0, 2.0]}),
+        tmp_path / "t.parquet",
+        stage="unit-test",
+        inputs=[source],
+        params={"k": 1},
+        units={"x": "mm"},
+    )
     assert cli.main(["provenance", str(path)]) == 0
     record = json.loads(capsys.readouterr().out)
     assert record["stage"] == "unit-test"
     assert len(record["inputs"]) == 1
-    (name, digest), = record["inputs"].items()
+    ((name, digest),) = record["inputs"].items()
     assert name.endswith("in.csv")
     assert digest == hashlib.sha256(source.read_bytes()).hexdigest()
 
@@ -156,7 +165,8 @@ def test_help(capsys):
 
 @pytest.mark.skipif(shutil.which("medrue") is None, reason="the console script is not installed")
 def test_console_script(tmp_path):
-    done = subprocess.run(["medrue", "check", str(FIXTURE)], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=120, check=False)
+    done = subprocess.run(
+        ["medrue", "check", str(FIXTURE)], cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("no problems found")

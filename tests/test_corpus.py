@@ -34,8 +34,8 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "corpus"))
-from make_corpus import CASES, FIXTURE, Case, make_corpus  # noqa: E402
-from test_workflow import make_project  # noqa: E402
+from make_corpus import CASES, FIXTURE, Case, make_corpus
+from test_workflow import make_project
 
 WORKERS = 2
 TIMEOUT = 600
@@ -92,15 +92,33 @@ def _run(case: Case, folder: Path, projects: queue.Queue) -> Run:
         cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *case.target, "--config", f"campaign={folder}"]
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         start = time.perf_counter()
-        done = subprocess.run(cmd, cwd=project, capture_output=True, text=True, errors="backslashreplace",
-                              timeout=TIMEOUT, env=env)
+        done = subprocess.run(
+            cmd, cwd=project, capture_output=True, text=True, errors="backslashreplace", timeout=TIMEOUT, env=env
+        )
         seconds = time.perf_counter() - start
-        written = [p.relative_to(project).as_posix() for sub in ("results", "reports")
-                   for p in sorted((project / sub / case.id).rglob("*")) if p.is_file()]
-        temporary = [p.relative_to(project).as_posix() for sub in ("results", "reports")
-                     for p in (project / sub).rglob("*") if ".tmp" in p.name]
-        return Run(case, folder, done.returncode, done.stdout + done.stderr, seconds, before, tree_hashes(folder),
-                   written, temporary)
+        written = [
+            p.relative_to(project).as_posix()
+            for sub in ("results", "reports")
+            for p in sorted((project / sub / case.id).rglob("*"))
+            if p.is_file()
+        ]
+        temporary = [
+            p.relative_to(project).as_posix()
+            for sub in ("results", "reports")
+            for p in (project / sub).rglob("*")
+            if ".tmp" in p.name
+        ]
+        return Run(
+            case,
+            folder,
+            done.returncode,
+            done.stdout + done.stderr,
+            seconds,
+            before,
+            tree_hashes(folder),
+            written,
+            temporary,
+        )
     finally:
         projects.put(project)
 
@@ -173,6 +191,7 @@ def test_share_of_cases_stopped_with_file_and_line_or_key(runs: dict[str, Run], 
     cases = [runs[c.id] for c in CASES]
     stopped = [r for r in cases if r.stopped_with_message()]
     share = len(stopped) / len(cases)
+
     def outcome(r: Run) -> str:
         if r.stopped_with_message():
             return "stopped with its message"
@@ -182,8 +201,10 @@ def test_share_of_cases_stopped_with_file_and_line_or_key(runs: dict[str, Run], 
     by_where = {where: sum(r.case.where == where for r in stopped) for where in ("line", "key", "entry")}
     with capsys.disabled():
         print("\n" + "\n".join(rows))
-        print(f"corpus: {len(stopped)} of {len(cases)} cases ({share:.0%}) stop with a message naming the file and "
-              f"the line ({by_where['line']}), the key ({by_where['key']}) or the entry itself ({by_where['entry']}); "
-              f"{sum(bool(c.xfail) for c in CASES)} semantic fault(s) not detected yet; "
-              f"wall time {WALL.get('seconds', 0.0):.0f} s")
+        print(
+            f"corpus: {len(stopped)} of {len(cases)} cases ({share:.0%}) stop with a message naming the file and "
+            f"the line ({by_where['line']}), the key ({by_where['key']}) or the entry itself ({by_where['entry']}); "
+            f"{sum(bool(c.xfail) for c in CASES)} semantic fault(s) not detected yet; "
+            f"wall time {WALL.get('seconds', 0.0):.0f} s"
+        )
     assert share >= TARGET_SHARE

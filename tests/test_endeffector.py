@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SEEDS, Simulated, old_format_seed, simulated_seed
 
 from calib.assess import assess, summary
 from calib.campaign import read_campaign
@@ -27,7 +28,6 @@ from calib.program import iso_program
 from calib.simulate import make_scenario, simulate_program
 from calib.simulate.sessions import START, tool_program
 from calib.simulate.writer import write_session
-from conftest import FIXTURE, SEEDS, Simulated, old_format_seed, simulated_seed
 
 #: acceptance limits
 MAX_APA = MAX_RPA = 0.03
@@ -42,7 +42,7 @@ def _table(before: pd.DataFrame, after: pd.DataFrame) -> str:
     return both.to_string(index=False, float_format=lambda v: f"{v:.4f}")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def closed_loop(seed: int, root: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The seed's campaign, its calibrated ISO program run on the true robot: (before, after)."""
     sim = simulated_seed(seed, root)
@@ -51,8 +51,9 @@ def closed_loop(seed: int, root: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     write_session(folder, simulate_program(make_scenario(sim.truth, seed), program, "iso/calibrated/s01"))
     sessions = read_campaign(folder).sessions
     before = assess(sim.ident.world, {k: v for k, v in sessions.items() if k.startswith("iso/nominal/")}, "nominal")
-    after = assess(sim.ident.world, {k: v for k, v in sessions.items() if k.startswith("iso/calibrated/")},
-                   "calibrated")
+    after = assess(
+        sim.ident.world, {k: v for k, v in sessions.items() if k.startswith("iso/calibrated/")}, "calibrated"
+    )
     return before, after
 
 
@@ -62,10 +63,13 @@ def test_fixture_closes_the_loop(fixture_result: Simulated) -> None:
     program = iso_program(ident.calibrated, c.iso or {})
     logged = c.sessions["iso/calibrated/s01"]
     logged = logged[~logged["reference"]].drop_duplicates("pose").sort_values("pose")
-    np.testing.assert_allclose(logged[list(JOINTS)].to_numpy(float), program[list(JOINTS)].to_numpy(float),
-                               atol=1e-6)  # the controller logs 6 decimals
-    iso = {m: assess(ident.world, {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{m}/")}, m)
-           for m in ("nominal", "calibrated")}
+    np.testing.assert_allclose(
+        logged[list(JOINTS)].to_numpy(float), program[list(JOINTS)].to_numpy(float), atol=1e-6
+    )  # the controller logs 6 decimals
+    iso = {
+        m: assess(ident.world, {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{m}/")}, m)
+        for m in ("nominal", "calibrated")
+    }
     print(_table(iso["nominal"], iso["calibrated"]))
     after = summary(iso["calibrated"])
     assert after["max_APA"] <= MAX_APA and after["max_RPA"] <= MAX_RPA, after
@@ -114,8 +118,10 @@ def test_refined_groups_1_to_4_are_honest_and_no_worse(campaigns_dir: str) -> No
     refined = pd.concat([s.errors() for s in sims])
     direct = pd.concat([s.direct_errors() for s in sims])
     share = float((refined["z"].abs() > 2).mean())
-    print(f"refined: share beyond 2σ {share:.3f}; rms error refined "
-          f"{np.sqrt(np.mean(refined['error'] ** 2)):.4f} vs direct {np.sqrt(np.mean(direct['error'] ** 2)):.4f}")
+    print(
+        f"refined: share beyond 2σ {share:.3f}; rms error refined "
+        f"{np.sqrt(np.mean(refined['error'] ** 2)):.4f} vs direct {np.sqrt(np.mean(direct['error'] ** 2)):.4f}"
+    )
     assert 0.01 <= share <= 0.12
     assert (refined["std"].to_numpy() <= direct["std"].to_numpy() * (1 + 1e-6)).all()
     assert np.sqrt(np.mean(refined["error"] ** 2)) < np.sqrt(np.mean(direct["error"] ** 2))
@@ -160,8 +166,10 @@ def test_without_tool_sessions_groups_1_to_4_are_todays(campaigns_dir: str) -> N
     t = old.ident.parameters
     rest = t[t["group"] >= 5]
     assert (rest["identified"] == rest["nominal"]).all() and rest["std"].isna().all()
-    assert (rest["method"] == "nominal: the campaign has no tool/ session, which the end-effector "
-                              "identification of groups 5 and 6 needs").all()
+    assert (
+        rest["method"] == "nominal: the campaign has no tool/ session, which the end-effector "
+        "identification of groups 5 and 6 needs"
+    ).all()
 
 
 # --------------------------------------------------------------------------------------
@@ -177,8 +185,12 @@ def _with_tool_program(sim: Simulated, dest: Path, q: np.ndarray) -> Simulated:
     program = pd.DataFrame(q, columns=list(JOINTS))
     program.insert(0, "pose", np.arange(1, len(q) + 1))
     seed = int(sim.campaign.root.name.removeprefix("seed"))
-    write_session(dest, simulate_program(make_scenario(sim.truth, seed), program, "tool/ee1", start=START,
-                                         q1_start=sim.truth.home["q1"]))
+    write_session(
+        dest,
+        simulate_program(
+            make_scenario(sim.truth, seed), program, "tool/ee1", start=START, q1_start=sim.truth.home["q1"]
+        ),
+    )
     return Simulated(sim.truth, read_campaign(dest), sim.ident)
 
 
@@ -200,9 +212,12 @@ def test_one_orientation_fails_with_the_message(campaigns_dir: str, tmp_path: Pa
         _identify(bad)
     message = str(err.value)
     # commanded at one γ; the model that computes γ is not the one that commanded it
-    assert re.match(r"the tool sessions cannot determine groups 5 and 6:\ntool/ee1: the wrist roll γ spans only "
-                    r"[0-4]\.\d° \(needs ≥ 20°, the reference design 140°–220°\): with one orientation the SMR "
-                    r"offset, dq6 and d_f1 cannot be told apart$", message), message
+    assert re.match(
+        r"the tool sessions cannot determine groups 5 and 6:\ntool/ee1: the wrist roll γ spans only "
+        r"[0-4]\.\d° \(needs ≥ 20°, the reference design 140°–220°\): with one orientation the SMR "
+        r"offset, dq6 and d_f1 cannot be told apart$",
+        message,
+    ), message
 
 
 def test_one_sided_q1_fails_with_the_message(campaigns_dir: str, tmp_path: Path) -> None:
@@ -212,9 +227,12 @@ def test_one_sided_q1_fails_with_the_message(campaigns_dir: str, tmp_path: Path)
     s = backlash_direction(q[:, 0], sim.truth.home["q1"])
     assert (s < 0).sum() <= 1
     bad = _with_tool_program(sim, tmp_path / "one-side", q)
-    with pytest.raises(EndEffectorError, match=r"tool/ee1: q1 is approached from one side only \(79 pose\(s\) after "
-                                               r"a move in \+x, 1 after a move in −x\): the guide's backlash b_q1 "
-                                               r"cannot be told from d_f1"):
+    with pytest.raises(
+        EndEffectorError,
+        match=r"tool/ee1: q1 is approached from one side only \(79 pose\(s\) after "
+        r"a move in \+x, 1 after a move in −x\): the guide's backlash b_q1 "
+        r"cannot be told from d_f1",
+    ):
         _identify(bad)
 
 

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from reference_fits import circle_angles, random_rotation
 from scipy.spatial.transform import Rotation
 
 from calib.fit import fit_circle, fit_line, fit_plane, fit_rigid
-from reference_fits import circle_angles, random_rotation
 
 N_RUNS = 300
 SIGMA = 0.01  # mm
@@ -37,7 +37,7 @@ def test_circle(arc_deg):
     R = random_rotation(rng)
     radius, n = 100.0, 25
     th = circle_angles(n, arc_deg)
-    e1, e2, normal = R.T
+    e1, e2, _normal = R.T
     exact = FAR + radius * (np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2)
     tangent = np.column_stack([e1, e2])
     samples, covs = [], []
@@ -83,8 +83,7 @@ def test_line():
     for _ in range(N_RUNS):
         fit = fit_line(noisy(rng, exact))
         # offsets of the point along u, v; tilt b_u about u moves d by −b_u v, b_v by +b_v u
-        samples.append([(fit.point - FAR) @ u, (fit.point - FAR) @ v,
-                        -(fit.direction @ v), fit.direction @ u])
+        samples.append([(fit.point - FAR) @ u, (fit.point - FAR) @ v, -(fit.direction @ v), fit.direction @ u])
         s = np.sign([fit.u @ u, fit.v @ v])
         sign = np.r_[s, s]
         covs.append(sign[:, None] * fit.cov * sign)

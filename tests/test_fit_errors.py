@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from reference_fits import circle_reference
 
 from calib.fit import FitError, fit_circle, fit_line, fit_plane, fit_rigid, frame_from_points
-from reference_fits import circle_reference
 
 RNG = np.random.default_rng(0)
 GOOD = RNG.uniform(-100, 100, (6, 3)) + 5000
@@ -14,8 +14,9 @@ NAN = GOOD.copy()
 NAN[2, 1] = np.nan
 INF = GOOD.copy()
 INF[4, 0] = np.inf
-ARC_10 = circle_reference(np.random.default_rng(1), n=10, radius=100.0, arc_deg=10.0,
-                          sigma=0.001, offset=(5000, 0, 0)).points
+ARC_10 = circle_reference(
+    np.random.default_rng(1), n=10, radius=100.0, arc_deg=10.0, sigma=0.001, offset=(5000, 0, 0)
+).points
 
 
 @pytest.mark.parametrize(
@@ -41,22 +42,28 @@ ARC_10 = circle_reference(np.random.default_rng(1), n=10, radius=100.0, arc_deg=
         (fit_line, (GOOD[:1],), r"need at least 2 points for a line, got 1"),
         (fit_line, (NAN,), r"finite"),
         (fit_line, (SAME,), r"all 5 points coincide; a line needs points that are spread out"),
-        (fit_rigid, (GOOD, GOOD[:5]), r"src and dst must have the same shape \(n, 3\), "
-                                      r"got \(6, 3\) and \(5, 3\)"),
+        (
+            fit_rigid,
+            (GOOD, GOOD[:5]),
+            r"src and dst must have the same shape \(n, 3\), "
+            r"got \(6, 3\) and \(5, 3\)",
+        ),
         (fit_rigid, (GOOD[:2], GOOD[:2]), r"need at least 3 point pairs for a rigid fit, got 2"),
-        (fit_rigid, (LINE, GOOD), r"src points are collinear; a rigid fit needs at least 3 "
-                                  r"non-collinear points"),
+        (
+            fit_rigid,
+            (LINE, GOOD),
+            r"src points are collinear; a rigid fit needs at least 3 "
+            r"non-collinear points",
+        ),
         (fit_rigid, (GOOD, LINE), r"dst points are collinear"),
         (fit_rigid, (SAME, SAME[::-1]), r"all 5 src points coincide"),
         (fit_rigid, (GOOD, NAN), r"dst must be finite"),
         (frame_from_points, (GOOD[0], GOOD[0], GOOD[1]), r"b coincides with a"),
         (frame_from_points, (LINE[0], LINE[1], LINE[3]), r"a, b, c are collinear"),
         (frame_from_points, (GOOD[0], GOOD[1], GOOD[0]), r"collinear"),  # c on a
-        (frame_from_points, (GOOD[:3], GOOD[3:], GOOD[[0, 2, 0]]),
-         r"collinear \(items \[0\]\)"),
+        (frame_from_points, (GOOD[:3], GOOD[3:], GOOD[[0, 2, 0]]), r"collinear \(items \[0\]\)"),
         (frame_from_points, (NAN[2], GOOD[0], GOOD[1]), r"frame points must be finite"),
-        (frame_from_points, (GOOD[:2, :2], GOOD[2:4, :2], GOOD[4:, :2]),
-         r"shape \(\.\.\., 3\), got \(2, 2\)"),
+        (frame_from_points, (GOOD[:2, :2], GOOD[2:4, :2], GOOD[4:, :2]), r"shape \(\.\.\., 3\), got \(2, 2\)"),
         (frame_from_points, (GOOD[:2], GOOD[:3], GOOD[:2]), r"must broadcast"),
     ],
 )

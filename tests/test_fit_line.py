@@ -2,21 +2,25 @@
 
 import numpy as np
 import pytest
+from reference_fits import angle_between, line_reference, random_rotation
 
 from calib.fit import fit_line
-from reference_fits import angle_between, line_reference, random_rotation
 
 
 @pytest.mark.parametrize(
     "seed, n, length, sigma, far",
-    [(1, 2, 100.0, 0.0, False), (2, 3, 200.0, 0.05, False), (3, 30, 500.0, 0.05, True),
-     (4, 300, 800.0, 0.2, True), (5, 6, 50.0, 0.01, True)],
+    [
+        (1, 2, 100.0, 0.0, False),
+        (2, 3, 200.0, 0.05, False),
+        (3, 30, 500.0, 0.05, True),
+        (4, 300, 800.0, 0.2, True),
+        (5, 6, 50.0, 0.01, True),
+    ],
 )
 def test_null_space_reference(seed, n, length, sigma, far):
     rng = np.random.default_rng(seed)
     offset = rng.uniform(-1, 1, 3) * (5000.0 if far else 10.0)
-    ref = line_reference(rng, n=n, length=length, sigma=sigma, rotation=random_rotation(rng),
-                         offset=offset)
+    ref = line_reference(rng, n=n, length=length, sigma=sigma, rotation=random_rotation(rng), offset=offset)
     fit = fit_line(ref.points)
     assert angle_between(fit.direction, ref.direction) < 1e-8  # also checks the sign
     assert np.max(np.abs(fit.point - ref.point)) < 1e-6

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from reference_fits import angle_between, plane_reference, random_rotation
 
 from calib.fit import fit_plane
-from reference_fits import angle_between, plane_reference, random_rotation
 
 
 def aligned(fit, normal):
@@ -13,8 +13,7 @@ def aligned(fit, normal):
 
 @pytest.mark.parametrize(
     "seed, n, sigma, far",
-    [(1, 3, 0.0, False), (2, 4, 0.05, False), (3, 30, 0.05, True), (4, 200, 0.2, True),
-     (5, 10, 0.01, True)],
+    [(1, 3, 0.0, False), (2, 4, 0.05, False), (3, 30, 0.05, True), (4, 200, 0.2, True), (5, 10, 0.01, True)],
 )
 def test_null_space_reference(seed, n, sigma, far):
     rng = np.random.default_rng(seed)

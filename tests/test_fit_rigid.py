@@ -2,14 +2,19 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from reference_fits import quaternion_matrix, random_rotation, rigid_reference
 from scipy.spatial.transform import Rotation
 
 from calib.fit import fit_rigid
-from reference_fits import quaternion_matrix, random_rotation, rigid_reference
 
-quaternion = (st.tuples(*[st.floats(-1.0, 1.0)] * 4).map(np.array)
-              .filter(lambda q: np.linalg.norm(q) > 0.1).map(lambda q: q / np.linalg.norm(q)))
+quaternion = (
+    st.tuples(*[st.floats(-1.0, 1.0)] * 4)
+    .map(np.array)
+    .filter(lambda q: np.linalg.norm(q) > 0.1)
+    .map(lambda q: q / np.linalg.norm(q))
+)
 translation = st.tuples(*[st.floats(-6000.0, 6000.0)] * 3).map(np.array)
 
 
@@ -17,7 +22,7 @@ translation = st.tuples(*[st.floats(-6000.0, 6000.0)] * 3).map(np.array)
 @given(q=quaternion, t=translation, seed=st.integers(0, 2**32 - 1))
 def test_recovers_exact_transform(q, t, seed):
     R = quaternion_matrix(q)
-    src = np.random.default_rng(seed).uniform(-300, 300, (6, 3)) + [5000, 0, 0]
+    src = [*np.random.default_rng(seed).uniform(-300, 300, (6, 3)), 5000, 0, 0]
     fit = fit_rigid(src, src @ R.T + t)
     np.testing.assert_allclose(fit.R, R, atol=1e-12)
     np.testing.assert_allclose(fit.t, t, atol=1e-8)
@@ -58,8 +63,7 @@ def test_mirrored_points_give_the_best_proper_rotation():
     assert fit.rms > 1.0
 
 
-@pytest.mark.parametrize("seed, n, sigma, far", [(1, 3, 0.05, True), (2, 10, 0.05, True),
-                                                 (3, 50, 0.2, False)])
+@pytest.mark.parametrize("seed, n, sigma, far", [(1, 3, 0.05, True), (2, 10, 0.05, True), (3, 50, 0.2, False)])
 def test_null_space_reference(seed, n, sigma, far):
     rng = np.random.default_rng(seed)
     shift = rng.uniform(-1, 1, 3) * (5000.0 if far else 10.0)

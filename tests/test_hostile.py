@@ -121,15 +121,19 @@ def test_alias_bomb_in_campaign_yaml_is_refused_at_once(folder: Path) -> None:
     finally:
         tracemalloc.stop()
     assert peak < 20_000_000
-    assert re.fullmatch(r"campaign\.yaml line 18: anchor &a: anchors and aliases are not allowed in campaign\.yaml; "
-                        r"write the value out in full", str(error)), str(error)
+    assert re.fullmatch(
+        r"campaign\.yaml line 18: anchor &a: anchors and aliases are not allowed in campaign\.yaml; "
+        r"write the value out in full",
+        str(error),
+    ), str(error)
     assert error.file == "campaign.yaml" and error.line == 18
 
 
 def test_a_single_alias_is_refused_naming_its_line(folder: Path) -> None:
     _append(folder / "campaign.yaml", "robot_serial: *serial\n")
     assert "campaign.yaml line 17: alias *serial: anchors and aliases are not allowed in campaign.yaml" in str(
-        _error(folder))
+        _error(folder)
+    )
 
 
 @pytest.mark.parametrize("style", ["flow", "block"])
@@ -165,12 +169,14 @@ def test_duplicate_and_unhashable_keys(folder: Path) -> None:
 def test_non_finite_numbers_in_campaign_yaml(folder: Path) -> None:
     _edit(folder / "campaign.yaml", "smr_diameter: 38.1", "smr_diameter: .inf")
     _edit(folder / "campaign.yaml", "centre: [15.0, -3.7, 106.6]", "centre: [15.0, .nan, 106.6]")
-    assert str(_error(folder)).split("\n") == ["campaign.yaml: smr_diameter: must be a finite number, got inf",
-                                               "campaign.yaml: iso.centre[1]: must be a finite number, got nan"]
+    assert str(_error(folder)).split("\n") == [
+        "campaign.yaml: smr_diameter: must be a finite number, got inf",
+        "campaign.yaml: iso.centre[1]: must be a finite number, got nan",
+    ]
 
 
 def test_control_characters_in_campaign_yaml(folder: Path) -> None:
-    _edit(folder / "campaign.yaml", "serial: \"SIM-0001\"", "serial: \"SIM\x1b[2J-0001\"")
+    _edit(folder / "campaign.yaml", 'serial: "SIM-0001"', 'serial: "SIM\x1b[2J-0001"')
     assert "campaign.yaml line 6: not valid YAML: control character #x001b" in str(_error(folder))
 
 
@@ -206,8 +212,15 @@ def test_model_file_yaml_errors_name_the_line(folder: Path) -> None:
 def test_parse_yaml_never_raises_anything_but_file_problems() -> None:
     from calib.model import FileProblem
 
-    for text in ["a: !!python/object:os.system x\n", "a: b: c\n", "\x00", "[" * 10**6, "? {a: 1}\n: 2\n",
-                 "a: 1\n<<: {b: 2}\n", "&x a: 1\n"]:
+    for text in [
+        "a: !!python/object:os.system x\n",
+        "a: b: c\n",
+        "\x00",
+        "[" * 10**6,
+        "? {a: 1}\n: 2\n",
+        "a: 1\n<<: {b: 2}\n",
+        "&x a: 1\n",
+    ]:
         with pytest.raises(FileProblem):
             parse_yaml(text, "campaign.yaml")
 
@@ -228,8 +241,17 @@ def _link(path: Path, target: Path | str) -> None:
     os.symlink(target, path)
 
 
-@pytest.mark.parametrize("entry", ["campaign.yaml", "nominal.yaml", ORIGIN, "joints/m1_q2.robot.csv",
-                                   "iso/nominal/s01.tracker.csv", "tool/ee1.tracker.csv"])
+@pytest.mark.parametrize(
+    "entry",
+    [
+        "campaign.yaml",
+        "nominal.yaml",
+        ORIGIN,
+        "joints/m1_q2.robot.csv",
+        "iso/nominal/s01.tracker.csv",
+        "tool/ee1.tracker.csv",
+    ],
+)
 def test_symbolic_links_are_refused(folder: Path, tmp_path: Path, entry: str) -> None:
     outside = tmp_path / "outside"
     outside.mkdir()
@@ -261,13 +283,16 @@ def test_symbolic_link_among_the_notes_is_refused_and_hidden_ones_are_ignored(fo
     assert str(_error(folder)) == f"notes.txt: {LINK}"
 
 
-@pytest.mark.parametrize(("model", "why"), [
-    ("/etc/passwd", "is an absolute path"),
-    ("../fixture/nominal.yaml", "leaves the campaign folder ('..')"),
-    ("models/../../nominal.yaml", "leaves the campaign folder ('..')"),
-    ("C:/robots/nominal.yaml", "is an absolute path"),
-    ("~/nominal.yaml", "is an absolute path"),
-])
+@pytest.mark.parametrize(
+    ("model", "why"),
+    [
+        ("/etc/passwd", "is an absolute path"),
+        ("../fixture/nominal.yaml", "leaves the campaign folder ('..')"),
+        ("models/../../nominal.yaml", "leaves the campaign folder ('..')"),
+        ("C:/robots/nominal.yaml", "is an absolute path"),
+        ("~/nominal.yaml", "is an absolute path"),
+    ],
+)
 def test_model_paths_outside_the_campaign_folder_are_refused(folder: Path, model: str, why: str) -> None:
     _edit(folder / "campaign.yaml", "model: nominal.yaml", f"model: {model!r}")
     message = str(_error(folder))
@@ -291,7 +316,8 @@ def test_model_file_in_a_sub_folder_is_allowed(folder: Path) -> None:
         "extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso "
         "and models/, the model file's)",
         "models/m2_q4.tracker.csv: data file outside the session folders (session files belong in world/, "
-        "joints/, links/, tool/ or iso/)"]
+        "joints/, links/, tool/ or iso/)",
+    ]
 
 
 def test_model_file_inside_a_session_folder_is_refused(folder: Path) -> None:
@@ -444,7 +470,7 @@ def test_fifo_read_directly_never_blocks(folder: Path) -> None:
 def test_unreadable_file(folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     real_open = os.open
 
-    def refusing_open(path, flags, *args, **kwargs):  # noqa: ANN001 - os.open's signature
+    def refusing_open(path, flags, *args, **kwargs):
         if str(path).endswith("origin.tracker.csv"):
             raise PermissionError(errno.EACCES, "Permission denied", str(path))
         return real_open(path, flags, *args, **kwargs)
@@ -468,8 +494,9 @@ def test_unreadable_file_and_folder_for_real(folder: Path) -> None:
 def test_file_name_with_control_characters(folder: Path) -> None:
     (folder / "joints" / "m2_q4_\x1b[31m.tracker.csv").write_text("pose,target,x,y,z\n")
     message = str(_error(folder))
-    assert message == ("joints/m2_q4_\\x1b[31m.tracker.csv: the name has a control character or undecodable bytes; "
-                       "rename it")
+    assert message == (
+        "joints/m2_q4_\\x1b[31m.tracker.csv: the name has a control character or undecodable bytes; rename it"
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -485,8 +512,14 @@ def test_stage_runner_prints_a_clean_message(tmp_path: Path) -> None:
         "    raise ValueError('bad \\x1b[2J header \\x07' + 'x' * 5000)\n"
         f"demo(log={str(tmp_path / 'demo.log')!r})\n"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=120,
+    )
     assert done.returncode == 1
     assert "Traceback" not in done.stderr
     assert done.stderr.startswith("Error in stage demo:\nbad \\x1b[2J header \\x07xxx")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SEEDS, Simulated, simulated_seed
 
 from calib.identify import Bounds, identify
 from calib.params import NAMES, names_in_group
-from conftest import SEEDS, Simulated, simulated_seed
 
 DISTAL = {"l_12", "l_14", "l_22", "l_24"}
 
@@ -116,10 +116,16 @@ def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
     scenario = make_scenario(truth, 2026)
     c = fixture_result.campaign
     extra = {
-        "links/m1_b": _nest_session(scenario, "links/m1_b", link_program(np.array(truth.home_vector()), "m1"),
-                                    [n for link in scenario.layout["m1"].values() for n in link], START),
-        "joints/m2_q4_b": _nest_session(scenario, "joints/m2_q4_b", sweep_program(truth, "m2", "q4"),
-                                        sweep_nests(scenario, "m2", "q4"), START),
+        "links/m1_b": _nest_session(
+            scenario,
+            "links/m1_b",
+            link_program(np.array(truth.home_vector()), "m1"),
+            [n for link in scenario.layout["m1"].values() for n in link],
+            START,
+        ),
+        "joints/m2_q4_b": _nest_session(
+            scenario, "joints/m2_q4_b", sweep_program(truth, "m2", "q4"), sweep_nests(scenario, "m2", "q4"), START
+        ),
     }
     sessions = dict(c.sessions)
     for key, s in extra.items():

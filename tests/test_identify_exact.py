@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -23,8 +22,11 @@ def _sessions(truth, nominal, **overrides) -> dict[str, pd.DataFrame]:
     sc = make_scenario(truth, 11, reference_shots=False, **overrides)
     out = {}
     for s in simulate_campaign(sc, nominal, iso_sessions=0):
-        df = s.tracker.merge(s.robot, on="pose") if s.robot is not None else s.tracker.assign(
-            **{f"q{k}": np.nan for k in range(1, 7)})
+        df = (
+            s.tracker.merge(s.robot, on="pose")
+            if s.robot is not None
+            else s.tracker.assign(**{f"q{k}": np.nan for k in range(1, 7)})
+        )
         out[s.key] = df.assign(line=np.arange(len(df)) + 2)
     return out
 
@@ -75,8 +77,11 @@ def test_sweep_log_keeps_the_other_joints_at_home(quiet) -> None:
     _, sessions = quiet
     df = sessions["joints/m2_q4"].copy()
     df.loc[df["pose"] >= 10, "q5"] += 5.0
-    with pytest.raises(AxisError, match=r"joints/m2_q4.robot.csv pose 10: q5 = -40, but a sweep of q4 keeps every "
-                                        r"other joint at home \(q5 = -45\); 57 pose\(s\) affected"):
+    with pytest.raises(
+        AxisError,
+        match=r"joints/m2_q4.robot.csv pose 10: q5 = -40, but a sweep of q4 keeps every "
+        r"other joint at home \(q5 = -45\); 57 pose\(s\) affected",
+    ):
         sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
 
 
@@ -124,10 +129,15 @@ def test_a_nest_that_traces_no_circle_stops_the_fit(quiet) -> None:
     df = sessions["joints/m2_q4"].copy()
     wobble = df["target"] == "N1"
     df.loc[wobble, ["x", "y", "z"]] += np.random.default_rng(0).normal(0, 0.5, (int(wobble.sum()), 3))
-    with pytest.raises(AxisError, match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): RMS .* mm "
-                                        r"exceeds 0.25 mm \(max_fit_rms\): is N1 fixed to L21"):
+    with pytest.raises(
+        AxisError,
+        match=r"joints/m2_q4: circle of nest N1 about A2 \(tracker frame\): RMS .* mm "
+        r"exceeds 0.25 mm \(max_fit_rms\): is N1 fixed to L21",
+    ):
         sweep_axes(df, "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME)
-    assert len(sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME).estimates) == 6
+    assert (
+        len(sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", DEFAULT_NESTS["m2"], HOME).estimates) == 6
+    )
 
 
 def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
@@ -138,8 +148,11 @@ def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
     sweep = sweep_axes(sessions["joints/m2_q4"], "joints/m2_q4", "m2", "q4", wrong, HOME)
     assert any(e.joint == "D2" and e.nest == "N3" for e in sweep.estimates)
     others = [e for k, a in ident.axes.items() if k.startswith(("joints/m2_q5", "links/m2")) for e in a.estimates]
-    with pytest.raises(JointError, match=r"(?s)disagree.*D2 from joints/m2_q4 nest N3 \(frame L\) is .* mm from "
-                                         r"the combined point"):
+    with pytest.raises(
+        JointError,
+        match=r"(?s)disagree.*D2 from joints/m2_q4 nest N3 \(frame L\) is .* mm from "
+        r"the combined point",
+    ):
         joint_points(ident.world, [*sweep.estimates, *others], nominal, "m2")
     # in a link session the same mistake gives no circle at all
     layout = {**DEFAULT_NESTS, "m2": wrong}

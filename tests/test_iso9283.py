@@ -36,9 +36,7 @@ def session(cycles: int, name: str = "s01", offset: Offset | None = None) -> pd.
     off = np.zeros((len(t), 3))
     if offset is not None:
         off = np.array([offset(p, c) for p, c in zip(t["point"], t["cycle"])], dtype=float)
-    return t.assign(
-        session=name, x=t["cmd_x"] + off[:, 0], y=t["cmd_y"] + off[:, 1], z=t["cmd_z"] + off[:, 2]
-    )
+    return t.assign(session=name, x=t["cmd_x"] + off[:, 0], y=t["cmd_y"] + off[:, 1], z=t["cmd_z"] + off[:, 2])
 
 
 def row(metrics: pd.DataFrame, point: str) -> pd.Series:
@@ -228,9 +226,7 @@ def test_metrics_by_hand(point: str, column: str, expected: float) -> None:
 def test_metrics_table_layout() -> None:
     m = iso_metrics(session(4, offset=hand_offsets), "calibrated")
     assert tuple(m.columns) == METRIC_COLUMNS
-    assert list(m.columns) == (
-        "model point n APA APAx APAy APAz RP RPx RPy RPz RPA RPAx RPAy RPAz".split()
-    )
+    assert list(m.columns) == ("model point n APA APAx APAy APAz RP RPx RPy RPz RPA RPAx RPAy RPAz".split())
     assert m["point"].tolist() == list(POINTS)
     assert (m["model"] == "calibrated").all()
     assert m["n"].dtype == np.int64 and m["n"].tolist() == [32] + [4] * 8
@@ -381,7 +377,7 @@ def test_error_missing_columns_named() -> None:
 def test_error_bad_point_label() -> None:
     df = session(2)
     df["point"] = df["point"].where(df["pose"] != 5, "P10")
-    with pytest.raises(ValueError, match="outside P1..P9: P10"):
+    with pytest.raises(ValueError, match=r"outside P1\.\.P9: P10"):
         iso_metrics(df, "nominal")
 
 

@@ -28,12 +28,37 @@ NOMINAL_PATH = Path(__file__).resolve().parents[1] / "raw" / "nominal.yaml"  # t
 NOMINAL: Model = load_model(NOMINAL_PATH)
 # the paper's Table 4 "identified" column, plus nonzero tool offsets
 PERTURBED: Model = NOMINAL.replace(
-    l_10=151.580, l_11=400.510, l_12=518.605, l_13=400.656, l_14=523.003,
-    l_20=151.007, l_21=400.401, l_22=523.075, l_23=400.926, l_24=526.285,
-    y_O1=-153.714, z_O1=305.442, y_O2=-156.169, z_O2=309.001, theta_1=148.906, theta_2=150.583,
-    dq2=1.445, dq3=-0.730, dq4=1.521, dq5=-0.093,
-    x_W=-115.587, y_W=-140.868, z_W=27.452, gamma_W=0.292, beta_W=-0.057, alpha_W=0.286,
-    dq6=0.2, d_f1=60.3, smr_x=0.2, smr_y=-0.1, smr_z=60.3,
+    l_10=151.580,
+    l_11=400.510,
+    l_12=518.605,
+    l_13=400.656,
+    l_14=523.003,
+    l_20=151.007,
+    l_21=400.401,
+    l_22=523.075,
+    l_23=400.926,
+    l_24=526.285,
+    y_O1=-153.714,
+    z_O1=305.442,
+    y_O2=-156.169,
+    z_O2=309.001,
+    theta_1=148.906,
+    theta_2=150.583,
+    dq2=1.445,
+    dq3=-0.730,
+    dq4=1.521,
+    dq5=-0.093,
+    x_W=-115.587,
+    y_W=-140.868,
+    z_W=27.452,
+    gamma_W=0.292,
+    beta_W=-0.057,
+    alpha_W=0.286,
+    dq6=0.2,
+    d_f1=60.3,
+    smr_x=0.2,
+    smr_y=-0.1,
+    smr_z=60.3,
 )
 MODELS = {"nominal": NOMINAL, "perturbed": PERTURBED}
 
@@ -112,8 +137,11 @@ def test_forward_home_by_hand() -> None:
     u = (B - D) / n
     E = D + (n / 2) * u + np.sqrt(520**2 - (n / 2) ** 2) * np.array([0.0, -u[2], u[1]])
     hand = {
-        "A": [-195.5, 243.048095], "B": [-58.691943, 618.925143], "C": [-120.5, 372.951905],
-        "D": [162.342712, 655.794618], "E": [135.371749, 136.494543],
+        "A": [-195.5, 243.048095],
+        "B": [-58.691943, 618.925143],
+        "C": [-120.5, 372.951905],
+        "D": [162.342712, 655.794618],
+        "E": [135.371749, 136.494543],
     }
     exact = {"A": A, "B": B, "C": C, "D": D, "E": E}
     for i, x in ((1, 0.0), (2, 250.0)):
@@ -152,7 +180,7 @@ def test_forward_invariants(name: str) -> None:
         x = v[f"d_e{i}"] + q[:, 0] + v["dq1"]
         for pt in "ABCDE":
             np.testing.assert_allclose(P[f"{pt}{i}"][:, 0], x, atol=1e-12)
-        dist = lambda a, b: np.linalg.norm(P[f"{a}{i}"] - P[f"{b}{i}"], axis=1)  # noqa: E731
+        dist = lambda a, b, i=i: np.linalg.norm(P[f"{a}{i}"] - P[f"{b}{i}"], axis=1)  # noqa: E731
         np.testing.assert_allclose(dist("A", "C"), v[f"l_{i}0"], atol=1e-9)
         np.testing.assert_allclose(dist("A", "B"), v[f"l_{i}1"], atol=1e-9)
         np.testing.assert_allclose(dist("B", "E"), v[f"l_{i}2"], atol=1e-9)
@@ -162,14 +190,17 @@ def test_forward_invariants(name: str) -> None:
         np.testing.assert_allclose(mid[:, 1:], np.tile([v[f"y_O{i}"], v[f"z_O{i}"]], (len(q), 1)), atol=1e-9)
         ja, jc = (2 * i - 1, 2 * i)  # columns of q_a, q_c
         np.testing.assert_allclose(
-            _angle_diff(angle_of(P[f"B{i}"] - P[f"A{i}"]), q[:, ja] + v[f"dq{ja + 1}"]), 0.0, atol=1e-9)
+            _angle_diff(angle_of(P[f"B{i}"] - P[f"A{i}"]), q[:, ja] + v[f"dq{ja + 1}"]), 0.0, atol=1e-9
+        )
         np.testing.assert_allclose(
-            _angle_diff(angle_of(P[f"D{i}"] - P[f"C{i}"]), q[:, jc] + v[f"dq{jc + 1}"]), 0.0, atol=1e-9)
+            _angle_diff(angle_of(P[f"D{i}"] - P[f"C{i}"]), q[:, jc] + v[f"dq{jc + 1}"]), 0.0, atol=1e-9
+        )
         # assembly mode: E on the positive (+90° about x_0) side of D→B
         BD, ED = P[f"B{i}"] - P[f"D{i}"], P[f"E{i}"] - P[f"D{i}"]
         assert (BD[:, 1] * ED[:, 2] - BD[:, 2] * ED[:, 1] > 0).all()
-        np.testing.assert_allclose(P[f"F{i}"] - P[f"E{i}"], np.tile([v[f"d_f{i}"] - v[f"d_e{i}"], 0, 0], (len(q), 1)),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            P[f"F{i}"] - P[f"E{i}"], np.tile([v[f"d_f{i}"] - v[f"d_e{i}"], 0, 0], (len(q), 1)), atol=1e-12
+        )
     dF = P["F2"] - P["F1"]
     uF = dF / np.linalg.norm(dF, axis=1, keepdims=True)
     R = k.R_0w
@@ -303,8 +334,10 @@ def test_inverse_of_home_is_home() -> None:
 
 
 def test_inverse_iso_points_probe_down() -> None:
-    signs = np.array([[0, 0, 0], [-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
-                      [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], dtype=float)
+    signs = np.array(
+        [[0, 0, 0], [-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]],
+        dtype=float,
+    )
     points = ISO_CENTRE + 0.8 * signs * ISO_HALF
     for m in MODELS.values():
         _check_round_trip(m, points, 180.0)
@@ -327,8 +360,9 @@ def test_inverse_unreachable_names_label(name: str) -> None:
 
 
 def test_in_world_moves_every_point_and_the_wrist() -> None:
-    model = load_model(NOMINAL_PATH).replace(x_W=-115.587, y_W=-140.868, z_W=27.452, gamma_W=0.292,
-                                             beta_W=-0.057, alpha_W=0.286)
+    model = load_model(NOMINAL_PATH).replace(
+        x_W=-115.587, y_W=-140.868, z_W=27.452, gamma_W=0.292, beta_W=-0.057, alpha_W=0.286
+    )
     q = np.array(model.home_vector())[None] + np.array([[10.0, 3.0, -2.0, 3.0, -2.0, 1.0]])
     kin = forward(model, q)
     world = kin.in_world(model)

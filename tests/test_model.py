@@ -230,18 +230,26 @@ MODEL_MD_GROUPS = {
 }
 DEG = {"gamma_W", "beta_W", "alpha_W", "dq2", "dq3", "dq4", "dq5", "theta_1", "theta_2", "dq6"}
 PATHS = {  # MODEL.md's "Mapping" paragraph
-    **{f"{a}_W": ("world", w) for a, w in
-       (("x", "x"), ("y", "y"), ("z", "z"), ("gamma", "gamma"), ("beta", "beta"), ("alpha", "alpha"))},
-    "dq2": ("mechanisms", "m1", "qa_offset"), "dq3": ("mechanisms", "m1", "qc_offset"),
-    "dq4": ("mechanisms", "m2", "qa_offset"), "dq5": ("mechanisms", "m2", "qc_offset"),
+    **{
+        f"{a}_W": ("world", w)
+        for a, w in (("x", "x"), ("y", "y"), ("z", "z"), ("gamma", "gamma"), ("beta", "beta"), ("alpha", "alpha"))
+    },
+    "dq2": ("mechanisms", "m1", "qa_offset"),
+    "dq3": ("mechanisms", "m1", "qc_offset"),
+    "dq4": ("mechanisms", "m2", "qa_offset"),
+    "dq5": ("mechanisms", "m2", "qc_offset"),
     **{f"y_O{i}": ("mechanisms", f"m{i}", "y_O") for i in (1, 2)},
     **{f"z_O{i}": ("mechanisms", f"m{i}", "z_O") for i in (1, 2)},
     **{f"theta_{i}": ("mechanisms", f"m{i}", "theta") for i in (1, 2)},
     **{f"l_{i}{j}": ("mechanisms", f"m{i}", f"l{j}") for i in (1, 2) for j in range(5)},
     **{f"d_e{i}": ("mechanisms", f"m{i}", "d_e") for i in (1, 2)},
     **{f"d_f{i}": ("mechanisms", f"m{i}", "d_f") for i in (1, 2)},
-    "dq1": ("tool", "q1_offset"), "dq6": ("tool", "q6_offset"), "d_fw": ("tool", "d_fw"),
-    "smr_x": ("tool", "smr", 0), "smr_y": ("tool", "smr", 1), "smr_z": ("tool", "smr", 2),
+    "dq1": ("tool", "q1_offset"),
+    "dq6": ("tool", "q6_offset"),
+    "d_fw": ("tool", "d_fw"),
+    "smr_x": ("tool", "smr", 0),
+    "smr_y": ("tool", "smr", 1),
+    "smr_z": ("tool", "smr", 2),
     "b_q1": ("tool", "q1_backlash"),
 }
 
@@ -273,8 +281,11 @@ def test_a_model_without_backlash_still_loads(tmp_path: Path) -> None:
 def test_negative_backlash_is_refused(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(NOMINAL.read_text().replace("q1_backlash: 0.0", "q1_backlash: -0.05"))
-    with pytest.raises(ModelError, match=r"bad.yaml: tool.q1_backlash is a lost motion and cannot be negative, "
-                                         r"got -0.05"):
+    with pytest.raises(
+        ModelError,
+        match=r"bad.yaml: tool.q1_backlash is a lost motion and cannot be negative, "
+        r"got -0.05",
+    ):
         load_model(bad)
 
 

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SEEDS, simulated_seed
 
 from calib.campaign import read_campaign
 from calib.identify import PlausibilityError, identify
 from calib.identify.plausibility import DEFAULT_BOUNDS, Bounds, check_guide_travel, check_parameters
-from conftest import SEEDS, simulated_seed
 
 
 def _yaml(old: str, new: str) -> Callable[[Path], None]:
@@ -22,6 +22,7 @@ def _yaml(old: str, new: str) -> Callable[[Path], None]:
         text = path.read_text()
         assert old in text
         path.write_text(text.replace(old, new))
+
     return edit
 
 
@@ -47,20 +48,26 @@ def _tracker_in_metres(folder: Path) -> None:
 CASES = {
     "two world nests swapped": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW2, PW1, PW3]"),
-        r"gamma_W = 179\.\d+ deg, nominal 0\.0000: \+179\.\d+ deg off \(bound ±10\)(.|\n)*Likely cause: the world frame "
-        r"is turned by 180° against the nominal one: are the world nests listed in targets\.world of campaign\.yaml in the order PW1, PW2, "
-        r"PW3"),
+        r"gamma_W = 179\.\d+ deg, nominal 0\.0000: \+179\.\d+ deg off \(bound ±10\)(.|\n)*"
+        r"Likely cause: the world frame "
+        r"is turned by 180° against the nominal one: are the world nests listed in targets\.world of campaign\.yaml "
+        r"in the order PW1, PW2, "
+        r"PW3",
+    ),
     "world nests rotated": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW3, PW1, PW2]"),
-        r"Likely cause: the world frame is turned by \d+° against the nominal one"),
+        r"Likely cause: the world frame is turned by \d+° against the nominal one",
+    ),
     "tracker in metres": (
         _tracker_in_metres,
         r"^world/guide\.tracker\.csv: the SMR on the carriage moved 0\.6 while q1 moved 600 \(in units\.length = mm, "
-        r"both converted to mm\): a ratio of 0\.001, not 1 \(a factor of 0\.001: metres read as millimetres\?\)"),
+        r"both converted to mm\): a ratio of 0\.001, not 1 \(a factor of 0\.001: metres read as millimetres\?\)",
+    ),
     "units declared inches": (
         _yaml("units: {length: mm", "units: {length: in"),
         r"x_W = -\d+\.\d+ mm, nominal -110\.0000(.|\n)*\(a factor of 25\.4: millimetres read as inches\?\): check "
-        r"units\.length"),
+        r"units\.length",
+    ),
 }
 
 
@@ -95,6 +102,9 @@ def test_guide_in_the_same_unit_passes() -> None:
     q1 = np.linspace(-300, 300, 25)
     table = pd.DataFrame({"q1": q1, "x": q1 * 0.999, "y": 0.02 * q1, "z": 5.0, "reference": False})
     check_guide_travel(table, "mm")
-    with pytest.raises(PlausibilityError, match=r"a ratio of 0\.03937, not 1 \(a factor of 0\.0393701: inches read "
-                                                 r"as millimetres\?\)"):
+    with pytest.raises(
+        PlausibilityError,
+        match=r"a ratio of 0\.03937, not 1 \(a factor of 0\.0393701: inches read "
+        r"as millimetres\?\)",
+    ):
         check_guide_travel(table.assign(x=q1 / 25.4, y=0.0), "mm")

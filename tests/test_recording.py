@@ -75,8 +75,14 @@ def test_rerun_rrd_verify_accepts_it(recording):
     cli = rerun_cli()
     if cli is None:
         pytest.skip("the rerun CLI is not installed")
-    done = subprocess.run([cli, "rrd", "verify", str(recording)], check=False, capture_output=True, text=True,
-                          timeout=120, stdin=subprocess.DEVNULL)
+    done = subprocess.run(
+        [cli, "rrd", "verify", str(recording)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        stdin=subprocess.DEVNULL,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "verified without error" in done.stdout + done.stderr
     assert [p.name for p in recording.parent.iterdir()] == ["campaign.rrd"]  # no temporary file left
@@ -144,8 +150,11 @@ def test_circles_pass_through_the_shots(recording, fixture_result):
     # a link session's circle, fitted in L24's frame and carried by the home pose: N4's home shot lies on it
     (circle,) = strips(recording, "/world/fits/links/m2/E2_N4/circle")
     link = c.sessions["links/m2"]
-    home = link[np.all(np.abs(link[["q1", "q2", "q3", "q4", "q5", "q6"]].to_numpy(float)
-                              - c.nominal.home_vector()) < 1e-6, axis=1)]
+    home = link[
+        np.all(
+            np.abs(link[["q1", "q2", "q3", "q4", "q5", "q6"]].to_numpy(float) - c.nominal.home_vector()) < 1e-6, axis=1
+        )
+    ]
     n4 = apply(T, home.loc[home["target"] == "N4", ["x", "y", "z"]].to_numpy(float))[0]
     assert distance_to_polyline(n4, circle) < 0.2
 
@@ -180,6 +189,7 @@ def test_entity_names_are_escaped_and_the_write_is_atomic(tmp_path, fixture_resu
     text = next(c for c in RrdReader(out).store().stream().to_chunks() if c.entity_path == "/campaign")
     assert EVIL in text.to_record_batch().column("TextDocument:text").to_pylist()[0][0]  # plain text, not HTML
     before = out.read_bytes()
+
     def boom(*args):
         raise RuntimeError("boom")
 
@@ -191,7 +201,9 @@ def test_entity_names_are_escaped_and_the_write_is_atomic(tmp_path, fixture_resu
 
 def test_positions_column_type(recording):
     """read_entities counts positions from a list column; guard the layout it relies on."""
-    chunk = next(c for c in RrdReader(recording).store().stream().to_chunks() if c.entity_path == "/world/iso/commanded")
+    chunk = next(
+        c for c in RrdReader(recording).store().stream().to_chunks() if c.entity_path == "/world/iso/commanded"
+    )
     col = chunk.to_record_batch().column("Points3D:positions")
     assert isinstance(col.type, (pa.ListType, pa.LargeListType))
 
@@ -239,6 +251,12 @@ def test_tool_outliers_in_their_own_colour(tmp_path, fixture_result):
     assert colours != shots.to_record_batch().column("Points3D:colors").to_pylist()[0]
     cli = rerun_cli()
     if cli is not None:
-        done = subprocess.run([cli, "rrd", "verify", str(out)], check=False, capture_output=True, text=True,
-                              timeout=120, stdin=subprocess.DEVNULL)
+        done = subprocess.run(
+            [cli, "rrd", "verify", str(out)],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            stdin=subprocess.DEVNULL,
+        )
         assert done.returncode == 0, done.stdout + done.stderr

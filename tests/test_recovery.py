@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from test_workflow import CAMPAIGN, NAME, ROOT, TIMEOUT, clone, make_project, ok, output_of, results, snakemake
 
 from calib import artifact
 from calib.stale import stale_outputs
-from test_workflow import CAMPAIGN, NAME, ROOT, TIMEOUT, clone, make_project, ok, output_of, results, snakemake
 
 
 @pytest.fixture(scope="module")
@@ -27,8 +27,12 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _outputs(project: Path) -> set[str]:
-    return {p.relative_to(project).as_posix() for d in ("results", "reports") for p in (project / d).rglob("*")
-            if p.is_file()}
+    return {
+        p.relative_to(project).as_posix()
+        for d in ("results", "reports")
+        for p in (project / d).rglob("*")
+        if p.is_file()
+    }
 
 
 def test_a_finished_run_has_nothing_stale(finished: Path) -> None:
@@ -54,15 +58,25 @@ def test_failed_rerun_removes_what_the_change_made_stale(finished: Path, tmp_pat
     after = _outputs(work)
     gone = before - after
     # everything downstream of the sweep of q4: its axes, m2's points and groups, the model, the report
-    for name in (f"results/{NAME}/axes/joints/m2_q4.parquet", f"results/{NAME}/joints/m2.parquet",
-                 f"results/{NAME}/lengths/m2.parquet", f"results/{NAME}/model/calibrated.yaml",
-                 f"results/{NAME}/model/parameters.parquet", f"results/{NAME}/model/iso_program_calibrated.csv",
-                 f"results/{NAME}/endeffector/parameters.parquet", f"reports/{NAME}/report.html",
-                 f"reports/{NAME}/campaign.rrd"):
+    for name in (
+        f"results/{NAME}/axes/joints/m2_q4.parquet",
+        f"results/{NAME}/joints/m2.parquet",
+        f"results/{NAME}/lengths/m2.parquet",
+        f"results/{NAME}/model/calibrated.yaml",
+        f"results/{NAME}/model/parameters.parquet",
+        f"results/{NAME}/model/iso_program_calibrated.csv",
+        f"results/{NAME}/endeffector/parameters.parquet",
+        f"reports/{NAME}/report.html",
+        f"reports/{NAME}/campaign.rrd",
+    ):
         assert name in gone, name
     # and nothing that does not depend on it
-    for name in (f"results/{NAME}/world.parquet", f"results/{NAME}/joints/m1.parquet",
-                 f"results/{NAME}/iso/nominal.parquet", f"results/{NAME}/ingest/links/m2.parquet"):
+    for name in (
+        f"results/{NAME}/world.parquet",
+        f"results/{NAME}/joints/m1.parquet",
+        f"results/{NAME}/iso/nominal.parquet",
+        f"results/{NAME}/ingest/links/m2.parquet",
+    ):
         assert name in after, name
     assert stale_outputs(work) == []
 
@@ -83,8 +97,9 @@ def test_a_broken_campaign_yaml_removes_its_outputs_but_a_dry_run_does_not(finis
 def _start(project: Path) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "snakemake", "--cores", "2", "--config", f"campaign={(project / CAMPAIGN).resolve()}"]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    return subprocess.Popen(cmd, cwd=project, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
-                            start_new_session=True)
+    return subprocess.Popen(
+        cmd, cwd=project, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True
+    )
 
 
 def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Path) -> None:
@@ -107,15 +122,24 @@ def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Pat
     assert plain.returncode != 0 and "--unlock" in output_of(plain)  # what a user meets, and what it says
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    done = subprocess.run(["bash", "scripts/recover.sh", "--config", f"campaign={(project / CAMPAIGN).resolve()}"],
-                          cwd=project, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+    done = subprocess.run(
+        ["bash", "scripts/recover.sh", "--config", f"campaign={(project / CAMPAIGN).resolve()}"],
+        cwd=project,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        env=env,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     # identical results to the uninterrupted run
-    for name in ("model/parameters.parquet", "endeffector/parameters.parquet", "iso/nominal.parquet",
-                 "world.parquet"):
-        pd.testing.assert_frame_equal(artifact.read_table(results(project) / name),
-                                      artifact.read_table(results(finished) / name), check_exact=True)
-    assert (results(project) / "model" / "iso_program_calibrated.csv").read_text() == \
-        (results(finished) / "model" / "iso_program_calibrated.csv").read_text()
+    for name in ("model/parameters.parquet", "endeffector/parameters.parquet", "iso/nominal.parquet", "world.parquet"):
+        pd.testing.assert_frame_equal(
+            artifact.read_table(results(project) / name),
+            artifact.read_table(results(finished) / name),
+            check_exact=True,
+        )
+    assert (results(project) / "model" / "iso_program_calibrated.csv").read_text() == (
+        results(finished) / "model" / "iso_program_calibrated.csv"
+    ).read_text()
     assert (project / "reports" / NAME / "report.html").exists()
     assert stale_outputs(project) == []

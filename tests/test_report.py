@@ -29,8 +29,20 @@ from calib.report.html import (
     write_report,
 )
 
-KINDS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model", "endeffector",
-         "stations", "outliers")
+KINDS = (
+    "ingest",
+    "world",
+    "axes",
+    "residuals",
+    "joints",
+    "estimates",
+    "parameters",
+    "iso",
+    "model",
+    "endeffector",
+    "stations",
+    "outliers",
+)
 EVIL = "<script>alert(1)</script>"
 EVIL_NEST = "<script>alert(2)</script>"
 
@@ -66,8 +78,12 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
         put(axes.outliers.reset_index(drop=True), f"axes/{key}.outliers.parquet", "outliers")
     fit = ident.end_effector
     if fit is not None:  # the end-effector stage's four tables, as calib.stages.endeffector writes them
-        for kind, table in (("parameters", fit.parameter_rows(c.nominal)), ("residuals", fit.residuals),
-                            ("identifiability", fit.identifiability_table()), ("combinations", fit.combinations())):
+        for kind, table in (
+            ("parameters", fit.parameter_rows(c.nominal)),
+            ("residuals", fit.residuals),
+            ("identifiability", fit.identifiability_table()),
+            ("combinations", fit.combinations()),
+        ):
             put(table.reset_index(drop=True), f"endeffector/{kind}.parquet", "endeffector")
     for model in models:
         sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
@@ -175,16 +191,22 @@ def test_campaign_facts_and_sessions(report, fixture_result):
     assert set(rows) == set(c.sessions)
     for key, df in c.sessions.items():
         at_poses = pose_rows(df)  # reference shots (pose -1) are not a pose
-        assert rows[key][2:6] == [str(len(df)), str(at_poses["pose"].nunique()), str(at_poses["target"].nunique()),
-                                  str(len(df) - len(at_poses))]
+        assert rows[key][2:6] == [
+            str(len(df)),
+            str(at_poses["pose"].nunique()),
+            str(at_poses["target"].nunique()),
+            str(len(df) - len(at_poses)),
+        ]
     assert rows["joints/m2_q4"][1:6] == ["sweep", "408", "66", "6", "12"]
     assert rows["tool/ee1"][1:6] == ["tool", "92", "80", "1", "12"]
 
 
 def test_dates_with_utc_offsets_and_missing_times():
-    sessions = {"world/nests": pd.DataFrame({"pose": [1, 2], "time": ["2026-11-02T08:00:00+01:00", ""]}),
-                "world/plate": pd.DataFrame({"pose": [1], "time": ["2026-11-02T09:30:00Z"]}),
-                "world/origin": pd.DataFrame({"pose": [1]})}
+    sessions = {
+        "world/nests": pd.DataFrame({"pose": [1, 2], "time": ["2026-11-02T08:00:00+01:00", ""]}),
+        "world/plate": pd.DataFrame({"pose": [1], "time": ["2026-11-02T09:30:00Z"]}),
+        "world/origin": pd.DataFrame({"pose": [1]}),
+    }
     text = facts_section(CampaignResults(Path("."), {}, "x", sessions=sessions))
     assert "2026-11-02 07:00:00 UTC → 2026-11-02 09:30:00 UTC" in text
     origin = next(_cells(r) for r in _rows(text, "session-row") if "world/origin" in r)
@@ -197,15 +219,30 @@ def test_parameter_table_like_table_4(report, fixture_result):
     direct = fixture_result.ident.end_effector.direct
     direct_std = fixture_result.ident.end_effector.direct_std
     head = _cells(re.search(r'<table class="parameters">.*?</thead>', text, flags=re.DOTALL).group(0))
-    assert head == ["Parameter", "Unit", "Nominal", "Direct ± u", "Calibrated ± u", "Calibrated − nominal",
-                    "Calibrated − direct", "Method"]
+    assert head == [
+        "Parameter",
+        "Unit",
+        "Nominal",
+        "Direct ± u",
+        "Calibrated ± u",
+        "Calibrated − nominal",
+        "Calibrated − direct",
+        "Method",
+    ]
     rows = {cells[0]: cells for cells in map(_cells, _rows(text, "param-row"))}
     assert len(rows) == 37
     l21 = p.loc["l_21"]
     # groups 1–4 refined: the direct value beside the refined one; the shared method is in the group's header
-    assert rows["l_21"] == ["l_21", "mm", f"{l21.nominal:.3f}", f"{direct['l_21']:.3f} ± {direct_std['l_21']:.3f}",
-                            f"{l21.identified:.3f} ± {l21['std']:.3f}", f"{l21.identified - l21.nominal:+.3f}",
-                            "0.000", ""]
+    assert rows["l_21"] == [
+        "l_21",
+        "mm",
+        f"{l21.nominal:.3f}",
+        f"{direct['l_21']:.3f} ± {direct_std['l_21']:.3f}",
+        f"{l21.identified:.3f} ± {l21['std']:.3f}",
+        f"{l21.identified - l21.nominal:+.3f}",
+        "0.000",
+        "",
+    ]
     assert rows["l_21"][4] == "400.402 ± 0.002"  # the fixture's value, as shown
     l12 = p.loc["l_12"]
     assert rows["l_12"][3] == f"{direct['l_12']:.3f} ± {direct_std['l_12']:.3f}" == "518.603 ± 0.027"
@@ -266,8 +303,16 @@ def test_fit_quality_table(report, fixture_result):
     assert _fit_summary(text).startswith("30 axis estimates from 6 sessions: no warnings, 6 notes.")
     first = _cells(rows[0])
     a = axes.iloc[0]
-    assert first[:8] == [a.session, a.joint, a.nest, "Φ_L", str(a.n_points), f"{1000 * a.rms:.1f}",
-                         f"{a.arc_deg:.1f}", f"{a.radius:.3f}"]
+    assert first[:8] == [
+        a.session,
+        a.joint,
+        a.nest,
+        "Φ_L",
+        str(a.n_points),
+        f"{1000 * a.rms:.1f}",
+        f"{a.arc_deg:.1f}",
+        f"{a.radius:.3f}",
+    ]
     est = fixture_result.ident.joints["m1"].estimates
     w = est[(est["session"] == a.session) & (est["nest"] == a.nest)]["weight"].iloc[0]
     assert first[8] == f"{100 * w:.1f}"
@@ -335,7 +380,8 @@ def test_short_arc_with_a_large_weight_is_a_warning(results, fixture_result):
     q = fit_quality(res).set_index(["session", "nest"])
     d = q.loc[("joints/m1_q2", "M1N9")]
     assert d.notes == [] and d.warnings == [
-        f"short arc (22.2° < {MIN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"]
+        f"short arc (22.2° < {MIN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"
+    ]
     b = q.loc[(key, "M1N4")]
     assert b.notes == [] and len(b.warnings) == 1 and b.warnings[0].startswith("short arc (20.0° < 30°) with weight 97")
     text = fits_section(res)
@@ -348,9 +394,14 @@ def test_iso_tables_and_summary(report, results, fixture_result):
     _, text = report
     iso = {m: pd.read_parquet(p) for m, p in zip(("nominal", "calibrated"), results["iso"])}
     c = fixture_result.campaign
-    vap = {m: vap_p1(iso_shots_world(fixture_result.ident.world,
-                                     {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{m}/")}))
-           for m in iso}
+    vap = {
+        m: vap_p1(
+            iso_shots_world(
+                fixture_result.ident.world, {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{m}/")}
+            )
+        )
+        for m in iso
+    }
     assert all(0 < v < 1 for v in vap.values())
     before, after = iso["nominal"], iso["calibrated"]
     apa_b, apa_a = before["APA"].max(), after["APA"].max()
@@ -370,15 +421,31 @@ def test_iso_tables_and_summary(report, results, fixture_result):
         assert rows["RPAy"][0] == "—" and rows["RPAy"][1:] == [f"{v:.3f}" for v in df["RPAy"][1:]]
         assert rows["n (shots)"] == ["240"] + ["30"] * 8
         assert rows["vAP at P1"] == [f"{vap[model]:.3f}"] + ["—"] * 8
-        assert list(rows) == ["n (shots)", "APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA",
-                              "RPAx", "RPAy", "RPAz", "vAP at P1"]
+        assert list(rows) == [
+            "n (shots)",
+            "APA",
+            "APAx",
+            "APAy",
+            "APAz",
+            "RP",
+            "RPx",
+            "RPy",
+            "RPz",
+            "RPA",
+            "RPAx",
+            "RPAy",
+            "RPAz",
+            "vAP at P1",
+        ]
 
 
 def test_figures_are_embedded(report, results):
     _, text = report
     ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
-    assert ids == ([f"fig-residuals-{k}" for k in range(6)]
-                   + ["fig-ee-residuals", "fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"])
+    assert ids == (
+        [f"fig-residuals-{k}" for k in range(6)]
+        + ["fig-ee-residuals", "fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
+    )
     bars, layout = _plot(text, "fig-iso-bars")
     assert [t["type"] for t in bars] == ["bar"] * 4  # APA and RPA, before and after
     assert layout["yaxis"]["type"] == layout["yaxis2"]["type"] == "log"

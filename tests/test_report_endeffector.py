@@ -85,8 +85,7 @@ def test_section_is_in_the_nav_after_the_fits(text):
 
 def test_observable_combinations_are_the_artifact_values(text, tables, fixture_result):
     comb = tables["combinations"]
-    assert list(comb["combination"]) == ["d_f1 + dq1", "d_f2 − d_f1", "d_fw + smr_x", "smr_y", "smr_z", "dq6",
-                                         "b_q1"]
+    assert list(comb["combination"]) == ["d_f1 + dq1", "d_f2 − d_f1", "d_fw + smr_x", "smr_y", "smr_z", "dq6", "b_q1"]
     rows = [_cells(r) for r in _rows(_section(text, "endeffector"), "comb-row")]
     expected = []
     for r in comb.itertuples(index=False):
@@ -108,8 +107,7 @@ def test_identifiability_rows(text, tables):
     rows = [_cells(r) for r in _rows(section, "svd-row")]
     assert len(rows) == len(ident) == 11 + 7
     for r, cells in zip(ident.itertuples(index=False), rows):
-        assert cells[:5] == [str(r.index), f"{r.singular_value:.3g}", f"{r.relative:.3g}", r.status,
-                             r.direction]
+        assert cells[:5] == [str(r.index), f"{r.singular_value:.3g}", f"{r.relative:.3g}", r.status, r.direction]
     null = ident[ident["status"] == "null"]
     assert list(null["problem"]) == ["all groups 5-6"] * 4
     conv = {cells[4]: unescape(cells[5]) for cells in rows if cells[3] == "null"}
@@ -124,7 +122,8 @@ def test_identifiability_rows(text, tables):
     assert 1 < after < 1e4 and np.isinf(ident.loc[ident["problem"] == "all groups 5-6", "condition"].iloc[0])
     assert _group_heads(section, "identifiability") == [
         "All of groups 5–6 (11 parameters) — condition number ∞, 4 null directions",
-        f"After the convention (7 parameters) — condition number {after:.3g}, 0 null directions"]
+        f"After the convention (7 parameters) — condition number {after:.3g}, 0 null directions",
+    ]
     summary = _text(re.search(r'<p class="summary ee-summary">(.*?)</p>', section).group(1))
     assert f"condition number after the convention {after:.3g}" in summary
 
@@ -135,8 +134,9 @@ def test_tool_residuals_plot_rms_and_no_outliers(text, tables):
     rms = float(np.sqrt(np.mean(resid["r"] ** 2)))
     section = _section(text, "endeffector")
     summary = _text(re.search(r'<p class="summary ee-summary">(.*?)</p>', section).group(1))
-    assert (f"the tool SMR's shots of tool/ee1: 80 shots, 0 outliers left out; RMS of the residuals "
-            f"{1000 * rms:.1f} µm") in summary
+    assert (
+        f"the tool SMR's shots of tool/ee1: 80 shots, 0 outliers left out; RMS of the residuals {1000 * rms:.1f} µm"
+    ) in summary
     assert "Groups 1–4 were fitted again with them" in summary
     data, layout = _plot(text, "fig-ee-residuals")
     assert [t["name"] for t in data] == ["tool/ee1", f"RMS {1000 * rms:.1f} µm", "r_x", "r_y", "r_z"]
@@ -158,8 +158,18 @@ def test_outliers_are_listed_by_file_and_line(results, fixture_result):
     res.endeffector["residuals"] = resid
     section = endeffector_section(res)
     rows = [_cells(r) for r in _rows(section, "outlier-row")]
-    expected = [[f"{r.session}.tracker.csv", str(r.line), str(r.pose), f"{r.r:.3f}", f"{r.rx:.3f}", f"{r.ry:.3f}",
-                 f"{r.rz:.3f}"] for r in resid.loc[bad].sort_values("line").itertuples(index=False)]
+    expected = [
+        [
+            f"{r.session}.tracker.csv",
+            str(r.line),
+            str(r.pose),
+            f"{r.r:.3f}",
+            f"{r.rx:.3f}",
+            f"{r.ry:.3f}",
+            f"{r.rz:.3f}",
+        ]
+        for r in resid.loc[bad].sort_values("line").itertuples(index=False)
+    ]
     assert rows == expected
     assert rows[0][0] == "tool/ee1.tracker.csv" and rows[0][3] == "1.200" and rows[1][3] == "0.400"
     assert "2 outliers left out of the fit:" in _text(section) and "No outliers" not in section
@@ -193,8 +203,9 @@ def test_iso_summary_says_the_program_is_compensated(text, fixture_result):
     b_q1 = fixture_result.ident.calibrated["b_q1"]
     assert b_q1 > 0
     summary = _text(re.search(r'<p class="summary iso-summary">(.*?)</p>', text, flags=re.DOTALL).group(1))
-    assert (f"The after-calibration ISO program is compensated for the guide's backlash (calibrated b_q1 = "
-            f"{b_q1:.3f} mm)") in summary
+    assert (
+        f"The after-calibration ISO program is compensated for the guide's backlash (calibrated b_q1 = {b_q1:.3f} mm)"
+    ) in summary
 
 
 def test_the_report_names_no_file_the_reader_does_not_have(text, no_tool):
@@ -228,8 +239,10 @@ def test_no_tool_session_groups_5_and_6_stay_nominal(no_tool):
     section = _section(page, "parameters")
     sentence = _text(re.search(r'<p class="summary params-nominal">(.*?)</p>', section).group(1))
     reason = why.removeprefix("nominal: ")
-    assert sentence == (f"Groups 5 (tool and carriage) and 6 (joint backlash) stay at their nominal values: {reason}. "
-                        "This report therefore has no end-effector section.")
+    assert sentence == (
+        f"Groups 5 (tool and carriage) and 6 (joint backlash) stay at their nominal values: {reason}. "
+        "This report therefore has no end-effector section."
+    )
     head = _cells(re.search(r'<table class="parameters">.*?</thead>', section, flags=re.DOTALL).group(0))
     assert head == ["Parameter", "Unit", "Nominal", "Identified ± u", "Identified − nominal", "Method"]
     rows = {c[0]: c for c in map(_cells, _rows(section, "param-row"))}

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pandas as pd
 import pytest
+from test_report import write_results
 
 from calib.identify.stations import Station
 from calib.report import load_results
-from calib.report.html import outliers_section, facts_section, rejected_shots
-from test_report import write_results
+from calib.report.html import facts_section, outliers_section, rejected_shots
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +30,10 @@ def test_every_station_is_shown(res, fixture_result) -> None:
 
 
 def test_sessions_without_reference_shots_say_the_tracker_was_assumed_still(res) -> None:
-    assumed = {k: Station(k, "assumed", st.T_L0_Ls, st.cov, st.sigma, st.offset, {}, st.layout_rms, 0)
-               for k, st in res.stations.items()}
+    assumed = {
+        k: Station(k, "assumed", st.T_L0_Ls, st.cov, st.sigma, st.offset, {}, st.layout_rms, 0)
+        for k, st in res.stations.items()
+    }
     old = type(res)(**{**res.__dict__, "stations": assumed})
     html = facts_section(old)
     assert f"{len(assumed)} session(s) have no reference shots" in html
@@ -43,8 +44,17 @@ def test_rejected_shots_are_named_with_file_and_line(res, fixture_result) -> Non
     table = rejected_shots(res)
     direct = pd.concat([fixture_result.ident.world.outliers, *(a.outliers for a in fixture_result.ident.axes.values())])
     assert len(table) == len(direct) + int(fixture_result.ident.end_effector.residuals["outlier"].sum())
-    planted = pd.DataFrame({"session": ["world/plate"], "line": [14], "pose": [3], "target": ["PLATE03"],
-                            "fit": ["plate plane"], "residual": [1.995], "threshold": [0.03]})
+    planted = pd.DataFrame(
+        {
+            "session": ["world/plate"],
+            "line": [14],
+            "pose": [3],
+            "target": ["PLATE03"],
+            "fit": ["plate plane"],
+            "residual": [1.995],
+            "threshold": [0.03],
+        }
+    )
     res2 = type(res)(**{**res.__dict__, "outliers": pd.concat([res.outliers, planted], ignore_index=True)})
     html = outliers_section(res2)
     row = re.search(r"<tr><td class=\"code\">world/plate\.tracker\.csv</td>(.*?)</tr>", html)
@@ -56,7 +66,11 @@ def test_rejected_shots_are_named_with_file_and_line(res, fixture_result) -> Non
 
 def test_no_rejection_says_so(res) -> None:
     empty = res.outliers.iloc[:0]
-    clean = type(res)(**{**res.__dict__, "outliers": empty,
-                         "endeffector": {**res.endeffector,
-                                         "residuals": res.endeffector["residuals"].assign(outlier=False)}})
+    clean = type(res)(
+        **{
+            **res.__dict__,
+            "outliers": empty,
+            "endeffector": {**res.endeffector, "residuals": res.endeffector["residuals"].assign(outlier=False)},
+        }
+    )
     assert "No shot was left out: every fit kept all of its shots." in outliers_section(clean)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import FIXTURE, FIXTURE_TRUTH, SEEDS, simulated_seed
 
 from calib import artifact, stages
 from calib.campaign import pose_rows, read_campaign
@@ -27,7 +28,6 @@ from calib.identify.axes import home_pose, link_axes
 from calib.identify.world import identify_world, world_shots
 from calib.model import load_model
 from calib.simulate.scenario import DEFAULT_NESTS
-from conftest import FIXTURE, FIXTURE_TRUTH, SEEDS, simulated_seed
 
 DIRECT = ("world/", "joints/", "links/")
 DISTAL = {"l_12", "l_14", "l_22", "l_24"}
@@ -63,8 +63,9 @@ def line_of(campaign, key: str, pose: int, target: str) -> int:
     return int(row["line"].iloc[0])
 
 
-def contaminate(folder: Path, rng: np.random.Generator, share: float = 0.02, low: float = 0.5,
-                high: float = 5.0) -> pd.DataFrame:
+def contaminate(
+    folder: Path, rng: np.random.Generator, share: float = 0.02, low: float = 0.5, high: float = 5.0
+) -> pd.DataFrame:
     """``ceil(share · n)`` of the pose shots of every direct-method session moved by ``low``–``high`` mm
     in a random direction; returns what was planted (session, line, pose, target, magnitude)."""
     planted = []
@@ -83,8 +84,15 @@ def contaminate(folder: Path, rng: np.random.Generator, share: float = 0.02, low
             d = rng.normal(size=3)
             magnitude = rng.uniform(low, high)
             shifts[n] = magnitude * d / np.linalg.norm(d)
-            planted.append({"session": key, "line": n, "pose": int(fields[header.index("pose")]),
-                            "target": fields[header.index("target")], "magnitude": magnitude})
+            planted.append(
+                {
+                    "session": key,
+                    "line": n,
+                    "pose": int(fields[header.index("pose")]),
+                    "target": fields[header.index("target")],
+                    "magnitude": magnitude,
+                }
+            )
         shift_lines(path, shifts)
     return pd.DataFrame(planted)
 
@@ -132,8 +140,9 @@ def test_reject_leaves_out_the_gross_errors_only() -> None:
     pts = rng.normal(0.0, 0.008, (40, 3))
     pts[7] += [0.0, 0.6, 0.0]
     pts[30] += [2.0, 0.0, 1.0]
-    rej = robust.reject(lambda keep: pts[keep].mean(axis=0), lambda m: pts - m, 40, dof=3, floor=0.008,
-                        n_params=3, min_keep=2)
+    rej = robust.reject(
+        lambda keep: pts[keep].mean(axis=0), lambda m: pts - m, 40, dof=3, floor=0.008, n_params=3, min_keep=2
+    )
     assert rej.complete and list(rej.rejected) == [30, 7]
     assert rej.norm[30] == pytest.approx(np.sqrt(5.0), abs=0.01)
     assert np.all(rej.threshold < 0.06) and np.all(rej.threshold > 0.02)
@@ -145,15 +154,20 @@ def test_reject_leaves_out_the_gross_errors_only() -> None:
 # --------------------------------------------------------------------------------------
 
 
-def test_two_percent_gross_errors_leave_the_direct_values_within_tolerance(campaigns_dir: str,
-                                                                           tmp_path: Path) -> None:
+def test_two_percent_gross_errors_leave_the_direct_values_within_tolerance(campaigns_dir: str, tmp_path: Path) -> None:
     seed = SEEDS[4]
     sim = simulated_seed(seed, campaigns_dir)
     folder = tmp_path / "dirty"
     shutil.copytree(sim.campaign.root, folder)
     planted = contaminate(folder, np.random.default_rng(seed))
-    assert len(planted) == 54 and set(planted["session"]) >= {"world/nests", "world/plate", "world/origin",
-                                                               "world/guide", "joints/m2_q4", "links/m1"}
+    assert len(planted) == 54 and set(planted["session"]) >= {
+        "world/nests",
+        "world/plate",
+        "world/origin",
+        "world/guide",
+        "joints/m2_q4",
+        "links/m1",
+    }
     c = read_campaign(folder)
     ident = identify(c.sessions, c.config, c.nominal, c.smr_radius, refine=False)
 
@@ -196,11 +210,18 @@ def test_a_plate_spot_2_mm_high_is_rejected_and_named(fixture_copy: Path, caplog
         after = identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
     out = after.outliers
     assert out[["session", "line", "pose", "target", "fit"]].values.tolist() == [
-        ["world/plate", line, 3, "PLATE03", "plate plane"]]
+        ["world/plate", line, 3, "PLATE03", "plate plane"]
+    ]
     assert out["residual"].iloc[0] == pytest.approx(2.0, abs=0.01) and out["threshold"].iloc[0] < 0.05
     warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
-    assert any(re.search(rf"world/plate\.tracker\.csv line {line} \(pose 3, PLATE03\): plate plane, residual "
-                         r"(1\.99|2\.00)\d mm", w) for w in warned), warned
+    assert any(
+        re.search(
+            rf"world/plate\.tracker\.csv line {line} \(pose 3, PLATE03\): plate plane, residual "
+            r"(1\.99|2\.00)\d mm",
+            w,
+        )
+        for w in warned
+    ), warned
     # the frame is the one without that spot, not the one tilted by it
     std = np.sqrt(np.diag(after.cov))
     for k, name in enumerate(after.params):
@@ -221,10 +242,17 @@ def test_nest_and_origin_beam_breaks_are_left_out(fixture_copy: Path) -> None:
     out = after.outliers.set_index("fit")
     assert sorted(out.index) == ["mean of PW2", "mean of the origin SMR"]
     assert out.loc["mean of PW2", ["session", "line", "pose", "target"]].tolist() == [
-        "world/nests", int(pw2["line"]), int(pw2["pose"]), "PW2"]
+        "world/nests",
+        int(pw2["line"]),
+        int(pw2["pose"]),
+        "PW2",
+    ]
     assert out.loc["mean of PW2", "residual"] == pytest.approx(0.6, abs=0.02)
-    assert out.loc["mean of the origin SMR", ["session", "line", "target"]].tolist() == ["world/origin", origin,
-                                                                                       "ORIGIN"]
+    assert out.loc["mean of the origin SMR", ["session", "line", "target"]].tolist() == [
+        "world/origin",
+        origin,
+        "ORIGIN",
+    ]
     std = np.sqrt(np.diag(after.cov))
     for k, name in enumerate(after.params):
         assert abs(after.params[name] - before.params[name]) < std[k], name
@@ -249,14 +277,19 @@ def test_a_guide_that_is_off_everywhere_stops_naming_the_worst_lines(fixture_cop
     clean = read_campaign(fixture_copy)
     guide = pose_rows(clean.sessions["world/guide"])
     lines = guide["line"].to_numpy()[[3, 8, 14, 20]]
-    shift_lines(fixture_copy / "world" / "guide.tracker.csv",
-                {int(n): np.array([0.0, 0.0, 1.0 + 0.5 * k]) for k, n in enumerate(lines)})
+    shift_lines(
+        fixture_copy / "world" / "guide.tracker.csv",
+        {int(n): np.array([0.0, 0.0, 1.0 + 0.5 * k]) for k, n in enumerate(lines)},
+    )
     c = read_campaign(fixture_copy)
     from calib.identify import WorldError
 
-    with pytest.raises(WorldError, match=r"^world/guide\.tracker\.csv: 4 of 25 shots of the guide SMR are far off "
-                                         r"the guide's line \(robust σ 0\.0\d\d\d mm; at most 2 may be left out\).*"
-                                         rf"Worst: line {lines[3]} \(pose \d+\) 2\.\d{{3}} mm, line {lines[2]} "):
+    with pytest.raises(
+        WorldError,
+        match=r"^world/guide\.tracker\.csv: 4 of 25 shots of the guide SMR are far off "
+        r"the guide's line \(robust σ 0\.0\d\d\d mm; at most 2 may be left out\).*"
+        rf"Worst: line {lines[3]} \(pose \d+\) 2\.\d{{3}} mm, line {lines[2]} ",
+    ):
         identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
 
 
@@ -276,7 +309,8 @@ def test_a_beam_break_in_a_sweep_is_rejected_and_named(fixture_copy: Path, fixtu
     assert len(before) <= 1
     out = out[~out["line"].isin(before["line"]) | ~out["session"].isin(before["session"])]
     assert out[["session", "line", "pose", "target", "fit"]].values.tolist() == [
-        ["joints/m2_q4", line, 17, "N2", "circle of N2 about A2 (tracker frame)"]]
+        ["joints/m2_q4", line, 17, "N2", "circle of N2 about A2 (tracker frame)"]
+    ]
     assert 0.5 < out["residual"].iloc[0] <= np.linalg.norm([1.2, -1.0, 1.3]) + 0.01
     assert out["threshold"].iloc[0] < 0.05
     res = ident.axes["joints/m2_q4"].residuals
@@ -295,16 +329,20 @@ def test_too_many_bad_shots_in_one_circle_stop_with_the_worst_lines(fixture_copy
     poses = [5, 12, 19, 26, 33, 40, 47, 54, 61]
     sizes = np.linspace(1.0, 2.0, len(poses))
     lines = [line_of(clean, "joints/m2_q4", p, "N2") for p in poses]
-    shift_lines(fixture_copy / "joints" / "m2_q4.tracker.csv",
-                {n: s * np.array([0.6, 0.0, 0.8]) for n, s in zip(lines, sizes)})
+    shift_lines(
+        fixture_copy / "joints" / "m2_q4.tracker.csv", {n: s * np.array([0.6, 0.0, 0.8]) for n, s in zip(lines, sizes)}
+    )
     c = read_campaign(fixture_copy)
     with pytest.raises(AxisError) as err:
         session_axes(c.sessions["joints/m2_q4"], "joints/m2_q4", c.config["nests"], c.nominal)
     message = str(err.value)
-    assert re.match(r"joints/m2_q4\.tracker\.csv: 9 of 66 shots of nest N2 are far off their circle about A2 "
-                    r"\(robust σ 0\.0\d\d mm; at most 6 may be left out\): a loose nest, or a nest listed under the "
-                    rf"wrong link\? Worst: line {lines[-1]} \(pose 61\) [12]\.\d{{3}} mm, "
-                    rf"line {lines[-2]} \(pose 54\) ", message), message
+    assert re.match(
+        r"joints/m2_q4\.tracker\.csv: 9 of 66 shots of nest N2 are far off their circle about A2 "
+        r"\(robust σ 0\.0\d\d mm; at most 6 may be left out\): a loose nest, or a nest listed under the "
+        rf"wrong link\? Worst: line {lines[-1]} \(pose 61\) [12]\.\d{{3}} mm, "
+        rf"line {lines[-2]} \(pose 54\) ",
+        message,
+    ), message
 
 
 def test_a_bad_frame_shot_leaves_its_pose_out_of_the_frame_s_views(fixture_copy: Path, fixture_result) -> None:
@@ -315,7 +353,8 @@ def test_a_bad_frame_shot_leaves_its_pose_out_of_the_frame_s_views(fixture_copy:
     c = read_campaign(fixture_copy)
     got = session_axes(c.sessions["links/m2"], "links/m2", c.config["nests"], c.nominal)
     assert got.outliers[["session", "line", "pose", "target", "fit"]].values.tolist() == [
-        ["links/m2", line, 20, "N1", "rigid shape of L21 (N1, N2, N3)"]]
+        ["links/m2", line, 20, "N1", "rigid shape of L21 (N1, N2, N3)"]
+    ]
     res = got.residuals
     assert 20 not in set(res.loc[res["joint"] == "B2", "pose"])
     assert 20 in set(res.loc[res["joint"] == "D2", "pose"])  # another frame's view keeps it
@@ -347,8 +386,11 @@ def test_a_nest_on_the_wrong_link_still_stops_with_the_rms_message(fixture_resul
     """Robust rejection does not make a nest that traces no circle pass: N3 (L21) listed under L24."""
     c = fixture_result.campaign
     wrong = {**DEFAULT_NESTS["m2"], "L21": ["N1", "N2"], "L24": ["N8", "N9", "N10", "N3"]}
-    with pytest.raises(AxisError, match=r"links/m2: circle of nest N3 about D2 \(frame of L23\): RMS .* mm exceeds "
-                                        r"0.25 mm \(max_fit_rms\)"):
+    with pytest.raises(
+        AxisError,
+        match=r"links/m2: circle of nest N3 about D2 \(frame of L23\): RMS .* mm exceeds "
+        r"0.25 mm \(max_fit_rms\)",
+    ):
         link_axes(c.sessions["links/m2"], "links/m2", "m2", wrong, c.nominal.home_vector())
 
 
@@ -362,8 +404,14 @@ def _write_sessions(campaign, keys, folder: Path) -> list[Path]:
     for key in keys:
         path = folder / "ingest" / f"{key}.parquet"
         path.parent.mkdir(parents=True, exist_ok=True)
-        artifact.write_table(campaign.sessions[key], path, stage="ingest", inputs=[], params={},
-                             units={str(col): "" for col in campaign.sessions[key].columns})
+        artifact.write_table(
+            campaign.sessions[key],
+            path,
+            stage="ingest",
+            inputs=[],
+            params={},
+            units={str(col): "" for col in campaign.sessions[key].columns},
+        )
         paths.append(path)
     return paths
 
@@ -382,9 +430,16 @@ def test_stages_write_the_outlier_tables(fixture_copy: Path, tmp_path: Path) -> 
 
     (links,) = _write_sessions(c, ["links/m2"], results)
     axes_dir = results / "axes" / "links"
-    out = stages.axes(links, axes_dir / "m2.parquet", axes_dir / "m2.residuals.parquet", key="links/m2",
-                      nests=c.config["nests"], nominal=fixture_copy / "nominal.yaml", min_arc_deg=20.0,
-                      max_fit_rms=0.25)
+    out = stages.axes(
+        links,
+        axes_dir / "m2.parquet",
+        axes_dir / "m2.residuals.parquet",
+        key="links/m2",
+        nests=c.config["nests"],
+        nominal=fixture_copy / "nominal.yaml",
+        min_arc_deg=20.0,
+        max_fit_rms=0.25,
+    )
     assert out[2] == axes_dir / "m2.outliers.parquet"
     table = artifact.read_table(out[2])
     # N4 is traced in two frames (L21 about B2, L24 about E2): both circles leave it out

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 
 from calib.kinematics import forward
 from calib.model import load_model
@@ -20,12 +21,14 @@ from calib.simulate.robot import execute
 from calib.simulate.scenario import TrackerNoise
 from calib.simulate.sessions import SessionData, link_program, shoot, sweep_program
 from calib.simulate.writer import format_table, write_campaign
-from conftest import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 
 
 def _digest(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_fixture_regenerates_byte_for_byte(tmp_path: Path) -> None:
@@ -97,8 +100,20 @@ def _joined(session: SessionData) -> pd.DataFrame:
 def test_reference_design(nominal) -> None:
     sc = make_scenario(load_model(FIXTURE_TRUTH), FIXTURE_SEED)
     s = {x.key: _joined(x) for x in simulate_campaign(sc, nominal)}
-    assert list(s) == ["world/nests", "world/plate", "world/origin", "world/guide", "joints/m1_q2", "joints/m1_q3",
-                       "links/m1", "joints/m2_q4", "joints/m2_q5", "links/m2", "tool/ee1", "iso/nominal/s01"]
+    assert list(s) == [
+        "world/nests",
+        "world/plate",
+        "world/origin",
+        "world/guide",
+        "joints/m1_q2",
+        "joints/m1_q3",
+        "links/m1",
+        "joints/m2_q4",
+        "joints/m2_q5",
+        "links/m2",
+        "tool/ee1",
+        "iso/nominal/s01",
+    ]
     assert s["world/nests"].groupby("target").size().to_dict() == {"PW1": 5, "PW2": 5, "PW3": 5}
     assert 12 <= len(s["world/plate"]) <= 20 and len(s["world/origin"]) == 5
     guide = s["world/guide"].sort_values("pose")
@@ -132,8 +147,19 @@ def test_cli_runs_any_controller_program(tmp_path: Path, nominal) -> None:
 
     program = tmp_path / "program.csv"
     program.write_text(format_table(iso_program(nominal, make_scenario(nominal, 0).iso)))
-    args = ["run", "--truth", str(FIXTURE_TRUTH), "--seed", "2026", "--program", str(program),
-            "--campaign", str(tmp_path / "c"), "--session", "iso/nominal/s01"]
+    args = [
+        "run",
+        "--truth",
+        str(FIXTURE_TRUTH),
+        "--seed",
+        "2026",
+        "--program",
+        str(program),
+        "--campaign",
+        str(tmp_path / "c"),
+        "--session",
+        "iso/nominal/s01",
+    ]
     assert simulate_main(args) == 0
     written = (tmp_path / "c/iso/nominal/s01.tracker.csv").read_text()
     sc = make_scenario(load_model(FIXTURE_TRUTH), 2026)
@@ -143,8 +169,9 @@ def test_cli_runs_any_controller_program(tmp_path: Path, nominal) -> None:
     # the campaign's ISO session runs the same log on the same stream: the same shots (another clock)
     in_campaign = simulate_campaign(sc, nominal)[-1]
     assert in_campaign.key == "iso/nominal/s01"
-    pd.testing.assert_frame_equal(in_campaign.tracker.drop(columns="time"), direct.tracker.drop(columns="time"),
-                                  atol=1e-9, rtol=0)
+    pd.testing.assert_frame_equal(
+        in_campaign.tracker.drop(columns="time"), direct.tracker.drop(columns="time"), atol=1e-9, rtol=0
+    )
 
 
 def _sessions_in(folder: Path) -> list[str]:
@@ -158,8 +185,15 @@ def test_cli_campaign_writes_every_session(tmp_path: Path) -> None:
     assert len(keys) == 12 and "tool/ee1" in keys and "iso/nominal/s01" in keys
     assert (out / "tool/ee1.robot.csv").read_text().count("\n") == 81
     assert (out / "links/m1.tracker.csv").read_text().count("\n,PW") == 12
-    assert sorted(p.name for p in out.iterdir()) == ["campaign.yaml", "iso", "joints", "links", "nominal.yaml",
-                                                      "tool", "world"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "campaign.yaml",
+        "iso",
+        "joints",
+        "links",
+        "nominal.yaml",
+        "tool",
+        "world",
+    ]
 
 
 def test_cli_campaign_old_format_and_more_tool_sessions(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import NOMINAL_PATH
 
 from calib.kinematics import backlash_direction, forward, to_world, with_backlash
 from calib.model import Model
@@ -31,7 +32,6 @@ from calib.simulate.sessions import (
     tool_program,
 )
 from calib.simulate.writer import format_table, write_campaign
-from conftest import NOMINAL_PATH
 
 SEED = 7
 WORLD = ["PW1", "PW1", "PW2", "PW2", "PW3", "PW3"]
@@ -166,8 +166,9 @@ def test_reference_shots_open_and_close_every_session_but_world_nests(truth: Mod
         ref = t["pose"].isna().to_numpy()
         assert ref.sum() == 12 and ref[:6].all() and ref[-6:].all() and not ref[6:-6].any(), session.key
         assert t["target"][ref].tolist() == WORLD + WORLD
-        np.testing.assert_allclose(t.loc[ref, ["x", "y", "z"]].to_numpy(), np.vstack([nests_L, nests_L]),
-                                   rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            t.loc[ref, ["x", "y", "z"]].to_numpy(), np.vstack([nests_L, nests_L]), rtol=0, atol=1e-9
+        )
         # the written export leaves the pose cell empty
         lines = format_table(t).splitlines()
         assert sum(line.startswith(",PW") for line in lines) == 12 and lines[1].startswith(",PW1,")
@@ -184,8 +185,7 @@ def test_reference_shots_change_no_other_shot(truth: Model, nominal: Model) -> N
         pd.testing.assert_frame_equal(rows.drop(columns="time"), b.tracker.drop(columns="time"))
         # the session's own shots come after the six opening reference shots
         offset = 0 if a.key == "world/nests" else 24
-        assert (pd.to_datetime(rows["time"]) - pd.to_datetime(b.tracker["time"])).eq(
-            pd.Timedelta(seconds=offset)).all()
+        assert (pd.to_datetime(rows["time"]) - pd.to_datetime(b.tracker["time"])).eq(pd.Timedelta(seconds=offset)).all()
 
 
 def test_tool_sessions_have_their_own_streams(truth: Model, nominal: Model) -> None:
@@ -220,8 +220,11 @@ def test_fixture_truth_has_the_manufacturers_backlash(nominal: Model) -> None:
 
 
 def _digest(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_campaign_written_twice_is_byte_identical(tmp_path: Path, truth: Model, nominal: Model) -> None:

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import NOMINAL_PATH, SEEDS, Simulated, simulated_seed
+from test_identify import tolerance
 
 from calib.campaign import read_campaign
 from calib.identify import StationError, identify
@@ -16,8 +18,6 @@ from calib.model import load_model
 from calib.rotations import apply, invert
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.writer import write_campaign
-from conftest import NOMINAL_PATH, SEEDS, Simulated, simulated_seed
-from test_identify import tolerance
 
 #: issue "robustness": groups 1–4 within these of the truth, re-stationed or not
 STRICT = {"mm": 0.03, "deg": 0.006}
@@ -28,7 +28,7 @@ def strict_tolerance(parameter: str, unit: str) -> float:
     return 0.08 if parameter in DISTAL else STRICT[unit]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def restationed(seed: int, root: str) -> Simulated:
     """The seed's campaign with the tracker at a new station for every session after world/nests."""
     nominal = load_model(NOMINAL_PATH)
@@ -37,8 +37,9 @@ def restationed(seed: int, root: str) -> Simulated:
     folder = Path(root) / f"restation{seed}"
     write_campaign(folder, scenario, simulate_campaign(scenario, nominal, iso_sessions=0), NOMINAL_PATH)
     campaign = read_campaign(folder)
-    return Simulated(truth, campaign, identify(campaign.sessions, campaign.config, campaign.nominal,
-                                               campaign.smr_radius))
+    return Simulated(
+        truth, campaign, identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
+    )
 
 
 def _assert_strict(t: pd.DataFrame) -> None:
@@ -95,8 +96,10 @@ def test_a_bumped_tracker_stops_naming_the_session(tmp_path: Path) -> None:
     with pytest.raises(StationError) as err:
         identify(c.sessions, c.config, c.nominal, c.smr_radius)
     message = str(err.value)
-    assert message.startswith("links/m2.tracker.csv: the tracker moved during the session: the reference shots at "
-                              "its end differ from those at its start by PW1 ")
+    assert message.startswith(
+        "links/m2.tracker.csv: the tracker moved during the session: the reference shots at "
+        "its end differ from those at its start by PW1 "
+    )
     sizes = [float(v) for v in pd.Series(message.split(" mm")).str.extract(r"PW\d ([0-9.]+)$")[0].dropna()]
     assert len(sizes) == 3 and all(0.1 < v < 1.5 for v in sizes)
 
@@ -119,12 +122,29 @@ def test_registration_is_exact_on_noise_free_shots() -> None:
     names = [n for n in nests for _ in range(4)]
     ref_Ls = apply(invert(T_L0_Ls), np.stack([nests[n] for n in names])) + rng.normal(0, 1e-9, (12, 3))
     line = list(range(1, 7)) + list(range(20, 26))
-    session = pd.DataFrame({"session": "joints/m1_q2", "pose": -1, "target": names, "x": ref_Ls[:, 0],
-                            "y": ref_Ls[:, 1], "z": ref_Ls[:, 2], "line": line, "reference": True})
+    session = pd.DataFrame(
+        {
+            "session": "joints/m1_q2",
+            "pose": -1,
+            "target": names,
+            "x": ref_Ls[:, 0],
+            "y": ref_Ls[:, 1],
+            "z": ref_Ls[:, 2],
+            "line": line,
+            "reference": True,
+        }
+    )
     pose_row = session.iloc[:1].assign(pose=1, target="M1N1", line=10, reference=False)
     session = pd.concat([session, pose_row], ignore_index=True)
-    nest_table = pd.DataFrame({"pose": range(3), "target": list(nests), "x": [p[0] for p in nests.values()],
-                               "y": [p[1] for p in nests.values()], "z": [p[2] for p in nests.values()]})
+    nest_table = pd.DataFrame(
+        {
+            "pose": range(3),
+            "target": list(nests),
+            "x": [p[0] for p in nests.values()],
+            "y": [p[1] for p in nests.values()],
+            "z": [p[2] for p in nests.values()],
+        }
+    )
     st = register_session(session, nest_table, ["PW1", "PW2", "PW3"])
     assert st.status == "registered"
     np.testing.assert_allclose(st.T_L0_Ls, T_L0_Ls, atol=1e-7)

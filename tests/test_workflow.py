@@ -191,8 +191,14 @@ def test_parameters_match_direct_identification(base):
     assert table["unit"].tolist() == expected["unit"].tolist()
     assert table["method"].tolist() == expected["method"].tolist()
     for column in ("nominal", "identified", "std"):
-        np.testing.assert_allclose(table[column].to_numpy(float), expected[column].to_numpy(float),
-                                   rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=column)
+        np.testing.assert_allclose(
+            table[column].to_numpy(float),
+            expected[column].to_numpy(float),
+            rtol=1e-12,
+            atol=1e-12,
+            equal_nan=True,
+            err_msg=column,
+        )
     # the run identified something: groups 1-4 have uncertainties and moved off nominal
     identified = table[table["group"] <= 4]
     assert identified["std"].notna().all() and (identified["std"] > 0).all()
@@ -204,11 +210,24 @@ def test_parameters_match_direct_identification(base):
 
     program = pd.read_csv(results(base) / "model" / "iso_program_calibrated.csv")
     direct = iso_program(ident.calibrated, campaign.config["iso"])
-    assert list(program.columns) == ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z",
-                                     "q1", "q2", "q3", "q4", "q5", "q6"]
+    assert list(program.columns) == [
+        "pose",
+        "cycle",
+        "point",
+        "cmd_x",
+        "cmd_y",
+        "cmd_z",
+        "q1",
+        "q2",
+        "q3",
+        "q4",
+        "q5",
+        "q6",
+    ]
     assert program[["pose", "cycle", "point"]].equals(direct[["pose", "cycle", "point"]].astype(program.dtypes[:3]))
-    np.testing.assert_allclose(program.iloc[:, 3:].to_numpy(float), direct.iloc[:, 3:].to_numpy(float),
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        program.iloc[:, 3:].to_numpy(float), direct.iloc[:, 3:].to_numpy(float), rtol=0, atol=1e-9
+    )
 
 
 def test_stage_artifacts_match_direct_identification(base):
@@ -224,8 +243,9 @@ def test_stage_artifacts_match_direct_identification(base):
         assert sorted(zip(est["session"], est["nest"])) == sorted(zip(jp.estimates["session"], jp.estimates["nest"]))
     for key, axes in ident.axes.items():
         table = artifact.read_table(results(base) / "axes" / f"{key}.parquet")
-        np.testing.assert_allclose(table[["cx", "cy", "cz"]].to_numpy(),
-                                   np.array([e.centre for e in axes.estimates]), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            table[["cx", "cy", "cz"]].to_numpy(), np.array([e.centre for e in axes.estimates]), rtol=0, atol=1e-10
+        )
         res = artifact.read_table(results(base) / "axes" / f"{key}.residuals.parquet")
         np.testing.assert_allclose(res["radial"].to_numpy(), axes.residuals["radial"].to_numpy(), atol=1e-12)
 
@@ -236,8 +256,23 @@ def test_iso_tables_match_direct_assessment(base):
     table = artifact.read_table(results(base) / "iso" / "nominal.parquet")
     sessions = {k: df for k, df in campaign.sessions.items() if k.startswith("iso/nominal/")}
     direct = assess(ident.world, sessions, "nominal")
-    assert list(table.columns) == ["model", "point", "n", "APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz",
-                                   "RPA", "RPAx", "RPAy", "RPAz"]
+    assert list(table.columns) == [
+        "model",
+        "point",
+        "n",
+        "APA",
+        "APAx",
+        "APAy",
+        "APAz",
+        "RP",
+        "RPx",
+        "RPy",
+        "RPz",
+        "RPA",
+        "RPAx",
+        "RPAy",
+        "RPAz",
+    ]
     assert table["point"].tolist() == [f"P{i}" for i in range(1, 10)]
     assert (table["model"] == "nominal").all()
     pd.testing.assert_frame_equal(table, direct.reset_index(drop=True), check_dtype=False, rtol=1e-12)
@@ -262,9 +297,10 @@ def test_every_artifact_reads_back_with_its_provenance(base):
             assert not Path(name).is_absolute(), name  # everything is inside the project here
             assert artifact.file_sha256(base / name) == digest, (path, name)
     ingest = artifact.read_provenance(results(base) / "ingest" / "joints" / "m2_q4.parquet")
-    assert set(ingest["inputs"]) == {f"{CAMPAIGN.as_posix()}/{n}" for n in
-                                     ("joints/m2_q4.tracker.csv", "joints/m2_q4.robot.csv", "campaign.yaml",
-                                      "nominal.yaml")} | {f"results/{NAME}/ingest/world/nests.parquet"}
+    assert set(ingest["inputs"]) == {
+        f"{CAMPAIGN.as_posix()}/{n}"
+        for n in ("joints/m2_q4.tracker.csv", "joints/m2_q4.robot.csv", "campaign.yaml", "nominal.yaml")
+    } | {f"results/{NAME}/ingest/world/nests.parquet"}
     assert ingest["params"]["station"] == "same"
     assert ingest["stage"] == "ingest" and ingest["params"]["session"] == "joints/m2_q4"
     assert ingest["units"] == {c: UNITS[c] for c in ingest["units"]}
@@ -285,8 +321,11 @@ def test_every_artifact_reads_back_with_its_provenance(base):
 def test_campaign_folder_is_only_read(base):
     folder = base / CAMPAIGN
     written = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
-    original = sorted(p.relative_to(FIXTURE).as_posix() for p in FIXTURE.rglob("*")
-                      if "calibrated" not in p.relative_to(FIXTURE).parts)
+    original = sorted(
+        p.relative_to(FIXTURE).as_posix()
+        for p in FIXTURE.rglob("*")
+        if "calibrated" not in p.relative_to(FIXTURE).parts
+    )
     assert written == original
     for name in original:
         if (FIXTURE / name).is_file():
@@ -297,8 +336,12 @@ def test_recording_verifies(base):
     rerun = Path(sys.executable).with_name("rerun")
     if not rerun.exists():
         pytest.skip("no rerun CLI next to this Python")
-    done = subprocess.run([str(rerun), "rrd", "verify", str(base / "reports" / NAME / "campaign.rrd")],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(rerun), "rrd", "verify", str(base / "reports" / NAME / "campaign.rrd")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
 
 
@@ -327,13 +370,15 @@ def test_lint_is_clean(base):
 def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
     shutil.copytree(FIXTURE / "iso" / "calibrated", work / CAMPAIGN / "iso" / "calibrated")
     jobs = planned(snakemake(work, "-n"))
-    assert jobs == Counter({
-        job("ingest", c=NAME, key="iso/calibrated/s01"): 1,
-        job("iso", c=NAME, model="calibrated"): 1,
-        job("report", c=NAME): 1,
-        job("rerun", c=NAME): 1,
-        job("all"): 1,
-    })
+    assert jobs == Counter(
+        {
+            job("ingest", c=NAME, key="iso/calibrated/s01"): 1,
+            job("iso", c=NAME, model="calibrated"): 1,
+            job("report", c=NAME): 1,
+            job("rerun", c=NAME): 1,
+            job("all"): 1,
+        }
+    )
 
     nominal_before = (results(work) / "iso" / "nominal.parquet").read_bytes()
     ok(snakemake(work))
@@ -341,51 +386,81 @@ def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
     campaign, ident = identify_copy(work)
     sessions = {k: df for k, df in campaign.sessions.items() if k.startswith("iso/calibrated/")}
     table = artifact.read_table(results(work) / "iso" / "calibrated.parquet")
-    pd.testing.assert_frame_equal(table, assess(ident.world, sessions, "calibrated").reset_index(drop=True),
-                                  check_dtype=False, rtol=1e-12)
+    pd.testing.assert_frame_equal(
+        table, assess(ident.world, sessions, "calibrated").reset_index(drop=True), check_dtype=False, rtol=1e-12
+    )
     # the calibrated robot is far more accurate than the nominal one
     nominal = artifact.read_table(results(work) / "iso" / "nominal.parquet")
     assert table["APA"].max() < nominal["APA"].max() / 5
     assert planned(snakemake(work, "-n")) == Counter()
     # and the numbers are the fixture's, to 1e-9: refactors change no result
-    assert fixture_numbers.differences(fixture_numbers.snapshot(results(work)),
-                                       json.loads(fixture_numbers.SNAPSHOT.read_text())) == []
+    assert (
+        fixture_numbers.differences(
+            fixture_numbers.snapshot(results(work)), json.loads(fixture_numbers.SNAPSHOT.read_text())
+        )
+        == []
+    )
 
 
 def test_second_sweep_reruns_that_mechanism_only(work, base):
     perturbed_sweep(work / CAMPAIGN / "joints" / "m2_q4.tracker.csv", work / CAMPAIGN / "joints")
     jobs = planned(snakemake(work, "-n"))
-    assert jobs == Counter({
-        job("ingest", c=NAME, key="joints/m2_q4_b"): 1,
-        job("axes", c=NAME, key="joints/m2_q4_b"): 1,
-        job("joints", c=NAME, m="m2"): 1,
-        job("offsets", c=NAME, m="m2"): 1,
-        job("assembly", c=NAME, m="m2"): 1,
-        job("lengths", c=NAME, m="m2"): 1,
-        job("endeffector", c=NAME): 1,
-        job("model", c=NAME): 1,
-        job("iso_program", c=NAME): 1,
-        job("report", c=NAME): 1,
-        job("rerun", c=NAME): 1,
-        job("all"): 1,
-    })
+    assert jobs == Counter(
+        {
+            job("ingest", c=NAME, key="joints/m2_q4_b"): 1,
+            job("axes", c=NAME, key="joints/m2_q4_b"): 1,
+            job("joints", c=NAME, m="m2"): 1,
+            job("offsets", c=NAME, m="m2"): 1,
+            job("assembly", c=NAME, m="m2"): 1,
+            job("lengths", c=NAME, m="m2"): 1,
+            job("endeffector", c=NAME): 1,
+            job("model", c=NAME): 1,
+            job("iso_program", c=NAME): 1,
+            job("report", c=NAME): 1,
+            job("rerun", c=NAME): 1,
+            job("all"): 1,
+        }
+    )
 
     ok(snakemake(work, "all_results"))
-    untouched = ["world.parquet", "iso/nominal.parquet", "joints/m1.parquet", "offsets/m1.parquet",
-                 "axes/joints/m2_q4.parquet", "ingest/joints/m2_q4.parquet"]
+    untouched = [
+        "world.parquet",
+        "iso/nominal.parquet",
+        "joints/m1.parquet",
+        "offsets/m1.parquet",
+        "axes/joints/m2_q4.parquet",
+        "ingest/joints/m2_q4.parquet",
+    ]
     for name in untouched:
         assert (results(work) / name).read_bytes() == (results(base) / name).read_bytes(), name
     _, ident = identify_copy(work)
     assert "joints/m2_q4_b" in ident.axes
     table = artifact.read_table(results(work) / "model" / "parameters.parquet")
-    np.testing.assert_allclose(table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float),
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float), rtol=1e-12, atol=1e-12
+    )
     # the direct method's values: m1's and the world's untouched, m2's moved
     ee = "endeffector/parameters.parquet"
     before = artifact.read_table(results(base) / ee).set_index("parameter")
     after = artifact.read_table(results(work) / ee).set_index("parameter")
-    m1_or_world = ["x_W", "y_W", "z_W", "gamma_W", "beta_W", "alpha_W", "dq2", "dq3", "y_O1", "z_O1", "theta_1",
-                   "l_10", "l_11", "l_12", "l_13", "l_14"]
+    m1_or_world = [
+        "x_W",
+        "y_W",
+        "z_W",
+        "gamma_W",
+        "beta_W",
+        "alpha_W",
+        "dq2",
+        "dq3",
+        "y_O1",
+        "z_O1",
+        "theta_1",
+        "l_10",
+        "l_11",
+        "l_12",
+        "l_13",
+        "l_14",
+    ]
     pd.testing.assert_series_equal(after.loc[m1_or_world, "direct"], before.loc[m1_or_world, "direct"])
     m2 = ["dq4", "dq5", "y_O2", "z_O2", "theta_2", "l_20", "l_21", "l_22", "l_23", "l_24"]
     assert (after.loc[m2, "direct"] != before.loc[m2, "direct"]).any()
@@ -411,26 +486,35 @@ def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
     tool = work / CAMPAIGN / "tool"
     renoised_copy(tool / "ee1.tracker.csv", tool / "ee2.tracker.csv", seed=11)
     jobs = planned(snakemake(work, "-n"))
-    assert jobs == Counter({
-        job("ingest", c=NAME, key="tool/ee2"): 1,
-        job("endeffector", c=NAME): 1,
-        job("model", c=NAME): 1,
-        job("iso_program", c=NAME): 1,
-        job("report", c=NAME): 1,
-        job("rerun", c=NAME): 1,
-        job("all"): 1,
-    })
+    assert jobs == Counter(
+        {
+            job("ingest", c=NAME, key="tool/ee2"): 1,
+            job("endeffector", c=NAME): 1,
+            job("model", c=NAME): 1,
+            job("iso_program", c=NAME): 1,
+            job("report", c=NAME): 1,
+            job("rerun", c=NAME): 1,
+            job("all"): 1,
+        }
+    )
     ok(snakemake(work, "all_results"))
-    untouched = ["world.parquet", "iso/nominal.parquet", "joints/m1.parquet", "joints/m2.parquet",
-                 "lengths/m2.parquet", "ingest/tool/ee1.parquet"]
+    untouched = [
+        "world.parquet",
+        "iso/nominal.parquet",
+        "joints/m1.parquet",
+        "joints/m2.parquet",
+        "lengths/m2.parquet",
+        "ingest/tool/ee1.parquet",
+    ]
     for name in untouched:
         assert (results(work) / name).read_bytes() == (results(base) / name).read_bytes(), name
     residuals = artifact.read_table(results(work) / "endeffector" / "residuals.parquet")
     assert Counter(residuals["session"]) == Counter({"tool/ee1": 80, "tool/ee2": 80})
     _, ident = identify_copy(work)
     table = artifact.read_table(results(work) / "model" / "parameters.parquet")
-    np.testing.assert_allclose(table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float),
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        table["identified"].to_numpy(float), ident.parameters["identified"].to_numpy(float), rtol=0, atol=1e-9
+    )
     # twice the shots: the tool group's σ shrink
     before = artifact.read_table(results(base) / "model" / "parameters.parquet").set_index("parameter")
     after = table.set_index("parameter")
@@ -459,8 +543,10 @@ def test_non_number_in_tracker_file_fails_naming_file_and_line(work):
     assert message in (work / "logs" / NAME / "ingest" / "joints" / "m2_q4.log").read_text()
     target = results(work) / "ingest" / "joints" / "m2_q4.parquet"
     assert not target.exists()
-    assert not (results(work) / "axes" / "joints" / "m2_q4.parquet").exists() or \
-        (results(work) / "axes" / "joints" / "m2_q4.parquet").stat().st_mtime < path.stat().st_mtime
+    assert (
+        not (results(work) / "axes" / "joints" / "m2_q4.parquet").exists()
+        or (results(work) / "axes" / "joints" / "m2_q4.parquet").stat().st_mtime < path.stat().st_mtime
+    )
     assert [p.name for p in results(work).rglob(".*")] == []  # no temporary files anywhere
     # fixing the file makes the run whole again
     lines[number - 1] = lines[number - 1].replace("12.5O", "12.50")
@@ -477,8 +563,10 @@ def test_typo_in_campaign_yaml_names_key_and_file(base, tmp_path):
     done = subprocess.run(cmd, cwd=base, capture_output=True, text=True, timeout=TIMEOUT)
     assert done.returncode != 0
     out = output_of(done)
-    assert f"{folder.as_posix()}/campaign.yaml: unknown key 'smr_diametre' at top level " \
-           "(did you mean 'smr_diameter'?)" in out
+    assert (
+        f"{folder.as_posix()}/campaign.yaml: unknown key 'smr_diametre' at top level "
+        "(did you mean 'smr_diameter'?)" in out
+    )
     assert f"{folder.as_posix()}/campaign.yaml: missing key 'smr_diameter' at top level" in out
 
 

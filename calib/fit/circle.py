@@ -129,8 +129,7 @@ def _chart_normal(n0, e1, e2, a, b):
     return n, dn
 
 
-def circle_residuals(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
-                     radius: float) -> np.ndarray:
+def circle_residuals(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray, radius: float) -> np.ndarray:
     """Residuals of points from a circle.
 
     Parameters
@@ -150,8 +149,7 @@ def circle_residuals(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray
     return np.column_stack([rho - radius, z])
 
 
-def circle_jacobian(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
-                    dnormal: np.ndarray) -> np.ndarray:
+def circle_jacobian(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray, dnormal: np.ndarray) -> np.ndarray:
     """Jacobian of `circle_residuals` (flattened per point) over (c, a, b, r).
 
     ``∂ρ/∂c = −e_ρ``, ``∂ρ/∂n = −z e_ρ``, ``∂z/∂c = −n``, ``∂z/∂n = y``, each
@@ -187,8 +185,7 @@ def circle_jacobian(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
     return jac.reshape(2 * n, 6)
 
 
-def point_angles(centred: np.ndarray, centre: np.ndarray, e1: np.ndarray,
-                 e2: np.ndarray) -> np.ndarray:
+def point_angles(centred: np.ndarray, centre: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
     """Angle of each point about the centre in the (e₁, e₂) plane, radians, (n,)."""
     y = centred - centre
     return np.arctan2(y @ e2, y @ e1)
@@ -219,8 +216,7 @@ def _levenberg_marquardt(centred, centre, normal, radius, e1, e2):
         return circle_jacobian(centred, x[:3], n, dn)
 
     x0 = np.concatenate([centre, [0.0, 0.0, radius]])
-    sol = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac",
-                        ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_TOL)
+    sol = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_TOL)
     if sol.status <= 0 or not np.all(np.isfinite(sol.x)):
         raise FitError(f"circle refinement did not converge: {sol.message}")
     n, _ = _chart_normal(normal, e1, e2, sol.x[3], sol.x[4])
@@ -241,13 +237,14 @@ def _gauss_newton_polish(centred, centre, normal, radius, e1):
         e1, e2 = tangent_basis(normal, e1)
         dn = np.column_stack([e1, e2])
         res = circle_residuals(centred, centre, normal, radius).ravel()
-        step = np.linalg.lstsq(circle_jacobian(centred, centre, normal, dn), -res,
-                               rcond=None)[0]
+        step = np.linalg.lstsq(circle_jacobian(centred, centre, normal, dn), -res, rcond=None)[0]
         centre = centre + step[:3]
         normal, _ = _chart_normal(normal, e1, e2, step[3], step[4])
         radius = radius + float(step[5])
-        if (max(np.abs(step[:3]).max(), abs(step[5])) <= _POLISH_RTOL * radius
-                and np.abs(step[3:5]).max() <= _POLISH_RTOL):
+        if (
+            max(np.abs(step[:3]).max(), abs(step[5])) <= _POLISH_RTOL * radius
+            and np.abs(step[3:5]).max() <= _POLISH_RTOL
+        ):
             break
     # GN has no step control: on a large-residual problem it could wander off, and
     # then LM's answer (a true local minimum to ~sqrt(eps)) is the better one.
@@ -266,8 +263,8 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
     Algebraic start (plane by SVD, then Taubin's circle in that plane), then
     Levenberg–Marquardt on the full 3D circle (6 parameters, 2 residuals per point,
     analytic Jacobian), then Gauss–Newton steps to converge the parameters to
-    rounding level (LM's cost-based stopping leaves ~1e-9 mm). All work is done on points centred at their centroid, so a
-    large offset from the origin costs no accuracy.
+    rounding level (LM's cost-based stopping leaves ~1e-9 mm). All work is done on points
+    centred at their centroid, so a large offset from the origin costs no accuracy.
 
     Parameters
     ----------
@@ -307,8 +304,7 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
         normal, e2, angles = -normal, -e2, -angles
     arc = arc_span_deg(angles)
     if arc < min_arc_deg:
-        raise FitError(f"arc of {arc:.1f}° covered by the points is shorter than "
-                       f"min_arc_deg = {min_arc_deg:.1f}°")
+        raise FitError(f"arc of {arc:.1f}° covered by the points is shorter than min_arc_deg = {min_arc_deg:.1f}°")
 
     res = circle_residuals(centred, centre, normal, radius)
     jac = circle_jacobian(centred, centre, normal, np.column_stack([e1, e2]))
@@ -318,9 +314,16 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
     tangent[3:6, 3:5] = np.column_stack([e1, e2])
     tangent[6, 5] = 1.0
     cov7 = tangent @ cov6 @ tangent.T
-    return CircleFit(centre=frozen(centre + centroid), normal=frozen(normal), radius=radius,
-                     residuals=frozen(res), rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
-                     cov=frozen(cov7), arc_deg=arc, n_points=len(pts))
+    return CircleFit(
+        centre=frozen(centre + centroid),
+        normal=frozen(normal),
+        radius=radius,
+        residuals=frozen(res),
+        rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
+        cov=frozen(cov7),
+        arc_deg=arc,
+        n_points=len(pts),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -343,8 +346,10 @@ def circumcircle(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = np.cross(u, v)
     n2 = np.sum(n**2, axis=-1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
-        p = (np.sum(u**2, axis=-1, keepdims=True) * np.cross(v, n)
-             + np.sum(v**2, axis=-1, keepdims=True) * np.cross(n, u)) / (2.0 * n2)
+        p = (
+            np.sum(u**2, axis=-1, keepdims=True) * np.cross(v, n)
+            + np.sum(v**2, axis=-1, keepdims=True) * np.cross(n, u)
+        ) / (2.0 * n2)
         normal = n / np.sqrt(n2)
     return a + p, normal, np.linalg.norm(p, axis=-1)
 
@@ -407,8 +412,9 @@ def robust_circle_start(points, floor: float, subsets: int = 500) -> Circumcircl
 
     p0 = np.concatenate([start.centre - centroid, [0.0, 0.0, start.radius]])
     try:
-        sol = least_squares(fun, p0, jac=jac, method="trf", loss="soft_l1", f_scale=f_scale, x_scale="jac",
-                            max_nfev=200)
+        sol = least_squares(
+            fun, p0, jac=jac, method="trf", loss="soft_l1", f_scale=f_scale, x_scale="jac", max_nfev=200
+        )
     except (ValueError, np.linalg.LinAlgError):
         return start
     if not np.all(np.isfinite(sol.x)) or not sol.x[5] > 0:

@@ -25,8 +25,7 @@ class FitError(ValueError):
     """Degenerate or invalid input to a geometric fit."""
 
 
-def as_points(points, *, min_points: int, feature: str, name: str = "points",
-              unit: str = "points") -> np.ndarray:
+def as_points(points, *, min_points: int, feature: str, name: str = "points", unit: str = "points") -> np.ndarray:
     """Validate and convert a point array.
 
     Parameters
@@ -56,8 +55,7 @@ def as_points(points, *, min_points: int, feature: str, name: str = "points",
         raise FitError(f"need at least {min_points} {unit} for {feature}, got {arr.shape[0]}")
     bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
     if bad.size:
-        raise FitError(f"{name} must be finite; NaN or inf in rows {bad[:10].tolist()}"
-                       f"{' …' if bad.size > 10 else ''}")
+        raise FitError(f"{name} must be finite; NaN or inf in rows {bad[:10].tolist()}{' …' if bad.size > 10 else ''}")
     return arr
 
 
@@ -89,8 +87,9 @@ def centred_svd(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     return centroid, centred, s, vt
 
 
-def check_spread(points: np.ndarray, s: np.ndarray, *, feature: str, name: str = "points",
-                 need_plane: bool = True) -> None:
+def check_spread(
+    points: np.ndarray, s: np.ndarray, *, feature: str, name: str = "points", need_plane: bool = True
+) -> None:
     """Refuse coincident (and, if `need_plane`, collinear) points.
 
     Parameters
@@ -132,8 +131,7 @@ def lsq_covariance(jac: np.ndarray, residuals: np.ndarray) -> np.ndarray:
     # (JᵀJ)⁻¹ = V S⁻² Vᵀ from the SVD of J avoids squaring J's condition number.
     _, sv, vt = np.linalg.svd(jac, full_matrices=False)
     if sv[-1] <= np.finfo(float).eps * max(m, p) * sv[0]:
-        raise FitError("the fit's Jacobian is rank-deficient: the parameters are not determined "
-                       "by the points")
+        raise FitError("the fit's Jacobian is rank-deficient: the parameters are not determined by the points")
     dof = m - p
     s0_sq = float(residuals @ residuals) / dof if dof > 0 else np.nan
     w = vt / sv[:, None]

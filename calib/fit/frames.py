@@ -58,19 +58,17 @@ def frame_from_points(a, b, c) -> np.ndarray:
     scale = np.maximum(np.abs(a).max(axis=-1), np.abs(b).max(axis=-1))
     coincident = n_ab <= COINCIDENT_RTOL * scale
     if coincident.any():
-        raise FitError(f"b coincides with a{_items(coincident)}; a frame needs a distinct "
-                       "point on its x axis")
+        raise FitError(f"b coincides with a{_items(coincident)}; a frame needs a distinct point on its x axis")
     zc = np.cross(ab, ac)
     n_z = np.linalg.norm(zc, axis=-1)
     # |ab × ac| = |ab| |ac| sin(angle): a relative test on the sine, so scale-free.
     collinear = n_z <= COLLINEAR_RTOL * n_ab * np.linalg.norm(ac, axis=-1)
     if collinear.any():
-        raise FitError(f"a, b, c are collinear{_items(collinear)}; a frame needs c off the "
-                       "line a→b")
+        raise FitError(f"a, b, c are collinear{_items(collinear)}; a frame needs c off the line a→b")
     x = ab / n_ab[..., None]
     z = zc / n_z[..., None]
     y = np.cross(z, x)
-    T = np.zeros(a.shape[:-1] + (4, 4))
+    T = np.zeros((*a.shape[:-1], 4, 4))
     T[..., :3, 0] = x
     T[..., :3, 1] = y
     T[..., :3, 2] = z

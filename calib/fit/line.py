@@ -50,13 +50,19 @@ class LineFit:
     cov: np.ndarray
     n_points: int
 
-    def flipped(self) -> "LineFit":
+    def flipped(self) -> LineFit:
         """The same line with the direction reversed (`v` reversed too, to stay right-handed)."""
         sign = np.array([1.0, -1.0, 1.0, -1.0])
-        return LineFit(point=self.point, direction=frozen(-self.direction), u=self.u,
-                       v=frozen(-self.v), residuals=self.residuals, rms=self.rms,
-                       cov=frozen(sign[:, None] * self.cov * sign[None, :]),
-                       n_points=self.n_points)
+        return LineFit(
+            point=self.point,
+            direction=frozen(-self.direction),
+            u=self.u,
+            v=frozen(-self.v),
+            residuals=self.residuals,
+            rms=self.rms,
+            cov=frozen(sign[:, None] * self.cov * sign[None, :]),
+            n_points=self.n_points,
+        )
 
 
 def line_jacobian(t: np.ndarray) -> np.ndarray:
@@ -112,7 +118,13 @@ def fit_line(points) -> LineFit:
     res = centred - t[:, None] * direction
     flat = np.concatenate([res @ u, res @ v])
     cov = lsq_covariance(line_jacobian(t), flat)
-    return LineFit(point=frozen(centroid), direction=frozen(direction), u=frozen(u),
-                   v=frozen(v), residuals=frozen(res),
-                   rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))), cov=frozen(cov),
-                   n_points=len(pts))
+    return LineFit(
+        point=frozen(centroid),
+        direction=frozen(direction),
+        u=frozen(u),
+        v=frozen(v),
+        residuals=frozen(res),
+        rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
+        cov=frozen(cov),
+        n_points=len(pts),
+    )

@@ -49,17 +49,23 @@ class PlaneFit:
     cov: np.ndarray
     n_points: int
 
-    def flipped(self) -> "PlaneFit":
+    def flipped(self) -> PlaneFit:
         """The same plane with the normal reversed.
 
         `v` is reversed too, to keep ``u × v = normal``; the offset and the tilt
         about `v` change sign, so their covariance terms do.
         """
         sign = np.array([-1.0, 1.0, -1.0])
-        return PlaneFit(point=self.point, normal=frozen(-self.normal), u=self.u,
-                        v=frozen(-self.v), residuals=frozen(-self.residuals), rms=self.rms,
-                        cov=frozen(sign[:, None] * self.cov * sign[None, :]),
-                        n_points=self.n_points)
+        return PlaneFit(
+            point=self.point,
+            normal=frozen(-self.normal),
+            u=self.u,
+            v=frozen(-self.v),
+            residuals=frozen(-self.residuals),
+            rms=self.rms,
+            cov=frozen(sign[:, None] * self.cov * sign[None, :]),
+            n_points=self.n_points,
+        )
 
 
 def plane_jacobian(centred: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -105,6 +111,13 @@ def fit_plane(points) -> PlaneFit:
     v = np.cross(normal, u)
     res = centred @ normal
     cov = lsq_covariance(plane_jacobian(centred, u, v), res)
-    return PlaneFit(point=frozen(centroid), normal=frozen(normal), u=frozen(u), v=frozen(v),
-                    residuals=frozen(res), rms=float(np.sqrt(np.mean(res**2))),
-                    cov=frozen(cov), n_points=len(pts))
+    return PlaneFit(
+        point=frozen(centroid),
+        normal=frozen(normal),
+        u=frozen(u),
+        v=frozen(v),
+        residuals=frozen(res),
+        rms=float(np.sqrt(np.mean(res**2))),
+        cov=frozen(cov),
+        n_points=len(pts),
+    )

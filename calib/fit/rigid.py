@@ -50,7 +50,7 @@ class RigidFit:
 
 def skew(q: np.ndarray) -> np.ndarray:
     """Cross-product matrices, ``skew(q) @ w = q × w``; (..., 3) -> (..., 3, 3)."""
-    out = np.zeros(q.shape[:-1] + (3, 3))
+    out = np.zeros((*q.shape[:-1], 3, 3))
     out[..., 0, 1], out[..., 0, 2] = -q[..., 2], q[..., 1]
     out[..., 1, 0], out[..., 1, 2] = q[..., 2], -q[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -q[..., 1], q[..., 0]
@@ -95,8 +95,7 @@ def fit_rigid(src, dst) -> RigidFit:
     """
     s_arr, d_arr = np.asarray(src), np.asarray(dst)
     if s_arr.shape != d_arr.shape:
-        raise FitError(f"src and dst must have the same shape (n, 3), got {s_arr.shape} "
-                       f"and {d_arr.shape}")
+        raise FitError(f"src and dst must have the same shape (n, 3), got {s_arr.shape} and {d_arr.shape}")
     feature = "a rigid fit"
     src = as_points(src, min_points=3, feature=feature, name="src", unit="point pairs")
     dst = as_points(dst, min_points=3, feature=feature, name="dst", unit="point pairs")
@@ -114,9 +113,15 @@ def fit_rigid(src, dst) -> RigidFit:
     cov = lsq_covariance(jac.reshape(3 * n, 6), res.ravel())
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t
-    return RigidFit(R=frozen(R), t=frozen(t), T=frozen(T), residuals=frozen(res),
-                    rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))), cov=frozen(cov),
-                    n_points=n)
+    return RigidFit(
+        R=frozen(R),
+        t=frozen(t),
+        T=frozen(T),
+        residuals=frozen(res),
+        rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
+        cov=frozen(cov),
+        n_points=n,
+    )
 
 
 def align_many(shape, pts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -25,17 +25,34 @@ Rejected shots are listed in a table with :data:`OUTLIER_COLUMNS` (:func:`outlie
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
 __all__ = [
-    "CHI2_QUANTILES", "MAD_TO_SIGMA", "MAX_OUTLIER_SHARE", "MIN_SCALE", "OUTLIER_CHI2", "OUTLIER_COLUMNS",
-    "OUTLIER_P", "OUTLIER_UNITS", "Rejection", "chi2_threshold", "max_rejections", "outlier_table", "reject",
-    "LMEDS_SUBSETS", "least_median", "robust_means", "log_outliers", "tracker_floor", "worst_lines",
+    "CHI2_QUANTILES",
+    "LMEDS_SUBSETS",
+    "MAD_TO_SIGMA",
+    "MAX_OUTLIER_SHARE",
+    "MIN_SCALE",
+    "OUTLIER_CHI2",
+    "OUTLIER_COLUMNS",
+    "OUTLIER_P",
+    "OUTLIER_UNITS",
+    "Rejection",
+    "chi2_threshold",
+    "least_median",
+    "log_outliers",
+    "max_rejections",
+    "outlier_table",
+    "reject",
+    "robust_means",
+    "tracker_floor",
+    "worst_lines",
 ]
 
 Array = NDArray[np.float64]
@@ -58,8 +75,15 @@ MAD_TO_SIGMA = 1.4826
 #: the rejected-shots table of a stage (``world.outliers.parquet``, ``axes/<key>.outliers.parquet``)
 OUTLIER_COLUMNS = ("session", "line", "pose", "target", "fit", "residual", "threshold")
 #: their units: residual and threshold in mm
-OUTLIER_UNITS: Mapping[str, str] = {"session": "", "line": "", "pose": "", "target": "", "fit": "",
-                                    "residual": "mm", "threshold": "mm"}
+OUTLIER_UNITS: Mapping[str, str] = {
+    "session": "",
+    "line": "",
+    "pose": "",
+    "target": "",
+    "fit": "",
+    "residual": "mm",
+    "threshold": "mm",
+}
 
 
 def chi2_threshold(dof: int) -> float:
@@ -154,10 +178,22 @@ def _scales(r: Array, floor: float, n_params: float, isotropic: bool, dof: int, 
     return np.maximum(floor, s)
 
 
-def reject(fit: Callable[[NDArray[np.bool_]], Any], residuals: Callable[[Any], Array], n: int, *, dof: int,
-           floor: float, n_params: float, min_keep: int, n_shots: int | None = None, limit: int | None = None,
-           isotropic: bool = False, start: Any = None, norms: Callable[[Any], Array] | None = None,
-           leverage: Callable[[Any, NDArray[np.bool_]], Array] | None = None) -> Rejection:
+def reject(
+    fit: Callable[[NDArray[np.bool_]], Any],
+    residuals: Callable[[Any], Array],
+    n: int,
+    *,
+    dof: int,
+    floor: float,
+    n_params: float,
+    min_keep: int,
+    n_shots: int | None = None,
+    limit: int | None = None,
+    isotropic: bool = False,
+    start: Any = None,
+    norms: Callable[[Any], Array] | None = None,
+    leverage: Callable[[Any, NDArray[np.bool_]], Array] | None = None,
+) -> Rejection:
     """Iterative outlier rejection with a χ² rule (see the module docstring).
 
     Parameters
@@ -217,7 +253,7 @@ def reject(fit: Callable[[NDArray[np.bool_]], Any], residuals: Callable[[Any], A
             model = fit(keep)
             r, scale, d2 = judge(model, keep, robust)
             keep = d2 <= chi2
-        except Exception:  # noqa: BLE001 - the fit on what is left may fail; the last one stands
+        except Exception:
             r, scale, d2 = judge(model, keep, robust)
         return result(model, keep, r, scale, d2, complete=False)
 
@@ -271,8 +307,17 @@ def reject(fit: Callable[[NDArray[np.bool_]], Any], residuals: Callable[[Any], A
 def outlier_table(rows: Iterable[Mapping[str, Any]] = ()) -> pd.DataFrame:
     """The rejected-shots table (:data:`OUTLIER_COLUMNS`), typed, empty when nothing was rejected."""
     df = pd.DataFrame(list(rows), columns=list(OUTLIER_COLUMNS))
-    return df.astype({"session": str, "line": np.int64, "pose": np.int64, "target": str, "fit": str,
-                      "residual": np.float64, "threshold": np.float64}).reset_index(drop=True)
+    return df.astype(
+        {
+            "session": str,
+            "line": np.int64,
+            "pose": np.int64,
+            "target": str,
+            "fit": str,
+            "residual": np.float64,
+            "threshold": np.float64,
+        }
+    ).reset_index(drop=True)
 
 
 def worst_lines(table: pd.DataFrame, k: int = 5, with_target: bool = False) -> str:
@@ -289,16 +334,29 @@ def worst_lines(table: pd.DataFrame, k: int = 5, with_target: bool = False) -> s
 def log_outliers(table: pd.DataFrame, logger: Any) -> None:
     """One warning per rejected shot: file, line, pose, target, fit, residual and threshold."""
     for r in table.itertuples(index=False):
-        logger.warning("outlier left out: %s.tracker.csv line %d (pose %d, %s): %s, residual %.3f mm "
-                       "(threshold %.3f mm)", r.session, r.line, r.pose, r.target, r.fit, r.residual, r.threshold)
+        logger.warning(
+            "outlier left out: %s.tracker.csv line %d (pose %d, %s): %s, residual %.3f mm (threshold %.3f mm)",
+            r.session,
+            r.line,
+            r.pose,
+            r.target,
+            r.fit,
+            r.residual,
+            r.threshold,
+        )
 
 
 #: subsets a least-median start tries at the most (all of them when there are fewer)
 LMEDS_SUBSETS = 500
 
 
-def least_median(fit: Callable[[NDArray[np.bool_]], Any], residuals: Callable[[Any], Array], n: int,
-                 size: int, subsets: int = LMEDS_SUBSETS) -> Any:
+def least_median(
+    fit: Callable[[NDArray[np.bool_]], Any],
+    residuals: Callable[[Any], Array],
+    n: int,
+    size: int,
+    subsets: int = LMEDS_SUBSETS,
+) -> Any:
     """A robust start for :func:`reject`: the fit through ``size`` items (a plane through 3
     points, a line through 2) whose median squared residual over all items is least.
 
@@ -352,10 +410,22 @@ def robust_means(points, groups, floor: float = MIN_SCALE) -> tuple[list[Any], R
     medians = np.stack([np.median(points[gid == k], axis=0) for k in range(len(names))])
 
     def means(keep: NDArray[np.bool_]) -> Array:
-        return np.stack([points[(gid == k) & keep].mean(axis=0) if ((gid == k) & keep).any() else medians[k]
-                         for k in range(len(names))])
+        return np.stack(
+            [
+                points[(gid == k) & keep].mean(axis=0) if ((gid == k) & keep).any() else medians[k]
+                for k in range(len(names))
+            ]
+        )
 
     sizes = [int((gid == k).sum()) for k in range(len(names))]
-    return names, reject(means, lambda m: points - m[gid], len(points), dof=3, floor=floor,
-                         n_params=3 * len(names), min_keep=len(names),
-                         limit=sum(max_rejections(n) for n in sizes), start=medians)
+    return names, reject(
+        means,
+        lambda m: points - m[gid],
+        len(points),
+        dof=3,
+        floor=floor,
+        n_params=3 * len(names),
+        min_keep=len(names),
+        limit=sum(max_rejections(n) for n in sizes),
+        start=medians,
+    )

@@ -7,11 +7,13 @@ Stages: :func:`identify_world` (group 1), :func:`session_axes` per sweep or link
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import pandas as pd
 
+from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
 from calib.identify.endeffector import (
     EndEffectorError,
     EndEffectorFit,
@@ -19,7 +21,6 @@ from calib.identify.endeffector import (
     identify_end_effector,
     tool_shots,
 )
-from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (
     WHY_NO_TOOL,
@@ -38,14 +39,43 @@ from calib.model import Model
 NESTS_KEY = "world/nests"
 
 __all__ = [
-    "AxisError", "Bounds", "EndEffectorError", "PlausibilityError", "Station", "StationError", "register", "EndEffectorFit", "FitLimits", "Identification", "JointError", "JointPoints", "SessionAxes", "WorldError", "WorldFrame",
-    "assembly", "calibrated_model", "identify", "identify_world", "joint_offsets", "joint_points",
-    "identify_end_effector", "link_lengths", "parameter_table", "session_axes", "world_parameters", "world_shots",
+    "AxisError",
+    "Bounds",
+    "EndEffectorError",
+    "EndEffectorFit",
+    "FitLimits",
+    "Identification",
+    "JointError",
+    "JointPoints",
+    "PlausibilityError",
+    "SessionAxes",
+    "Station",
+    "StationError",
+    "WorldError",
+    "WorldFrame",
+    "assembly",
+    "calibrated_model",
+    "identify",
+    "identify_end_effector",
+    "identify_world",
+    "joint_offsets",
+    "joint_points",
+    "link_lengths",
+    "parameter_table",
+    "register",
+    "session_axes",
+    "world_parameters",
+    "world_shots",
 ]
 
 
-def session_axes(df: pd.DataFrame, key: str, nests: Mapping[str, Mapping[str, list[str]]], nominal: Model,
-                 limits: FitLimits = FitLimits()) -> SessionAxes:
+def session_axes(
+    df: pd.DataFrame,
+    key: str,
+    nests: Mapping[str, Mapping[str, list[str]]],
+    nominal: Model,
+    limits: FitLimits = FitLimits(),
+) -> SessionAxes:
     """Axis estimates of one ``joints/…`` or ``links/…`` session, by its key."""
     kind, name = key.split("/", 1)
     mech = name.split("_")[0]
@@ -71,21 +101,30 @@ class Identification:
     stations: Mapping[str, Station] = field(default_factory=dict)
 
 
-def register(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> tuple[dict[str, pd.DataFrame],
-                                                                                     dict[str, Station]]:
+def register(
+    sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any]
+) -> tuple[dict[str, pd.DataFrame], dict[str, Station]]:
     """Every session but world/nests registered to its tracker frame, as the ingest stage does.
 
     Returns the registered tables and each session's :class:`~calib.identify.stations.Station`.
     """
     nests = sessions[NESTS_KEY]
-    stations = {k: register_session(df, nests, config["targets"]["world"], k) for k, df in sessions.items()
-                if k != NESTS_KEY}
+    stations = {
+        k: register_session(df, nests, config["targets"]["world"], k) for k, df in sessions.items() if k != NESTS_KEY
+    }
     return {k: registered(df, stations[k]) if k in stations else df for k, df in sessions.items()}, stations
 
 
-def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], nominal: Model,
-             smr_radius: float, limits: FitLimits = FitLimits(), max_chi2: float = MAX_CHI2,
-             refine: bool = True, bounds: Bounds = Bounds()) -> Identification:
+def identify(
+    sessions: Mapping[str, pd.DataFrame],
+    config: Mapping[str, Any],
+    nominal: Model,
+    smr_radius: float,
+    limits: FitLimits = FitLimits(),
+    max_chi2: float = MAX_CHI2,
+    refine: bool = True,
+    bounds: Bounds = Bounds(),
+) -> Identification:
     """Run every stage on read session tables (``calib.campaign`` layout), as the workflow does.
 
     Sessions are registered to the tracker frame of world/nests first (:func:`register`);
@@ -97,8 +136,11 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
     sessions, stations = register(sessions, config)
     world = identify_world(world_shots(sessions, config["targets"]), smr_radius, stations)
     check_parameters(world_parameters(world, nominal), nominal, bounds)
-    axes = {k: session_axes(df, k, config["nests"], nominal, limits)
-            for k, df in sessions.items() if k.startswith(("joints/", "links/"))}
+    axes = {
+        k: session_axes(df, k, config["nests"], nominal, limits)
+        for k, df in sessions.items()
+        if k.startswith(("joints/", "links/"))
+    }
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
         ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
@@ -110,8 +152,9 @@ def identify(sessions: Mapping[str, pd.DataFrame], config: Mapping[str, Any], no
     fit, refined = None, None
     if tool:
         shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
-        fit = identify_end_effector(direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}), shots,
-                                    refine)
+        fit = identify_end_effector(
+            direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}), shots, refine
+        )
         refined = fit.parameter_rows(nominal)
     table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
     check_parameters(table, nominal, bounds)

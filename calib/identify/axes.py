@@ -14,8 +14,8 @@ frame would be wrong, and with it every point seen in it). The shots left out ar
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -136,10 +136,23 @@ class SessionAxes:
         """One row per estimate; ``cov`` flattened into 36 columns."""
         rows = []
         for e in self.estimates:
-            row = {"session": e.session, "joint": e.joint, "nest": e.nest, "frame": e.frame,
-                   "n_points": e.n_points, "rms": e.rms, "arc_deg": e.arc_deg, "radius": e.radius,
-                   "cx": e.centre[0], "cy": e.centre[1], "cz": e.centre[2],
-                   "nx": e.normal[0], "ny": e.normal[1], "nz": e.normal[2], "home_sigma": e.home_sigma}
+            row = {
+                "session": e.session,
+                "joint": e.joint,
+                "nest": e.nest,
+                "frame": e.frame,
+                "n_points": e.n_points,
+                "rms": e.rms,
+                "arc_deg": e.arc_deg,
+                "radius": e.radius,
+                "cx": e.centre[0],
+                "cy": e.centre[1],
+                "cz": e.centre[2],
+                "nx": e.normal[0],
+                "ny": e.normal[1],
+                "nz": e.normal[2],
+                "home_sigma": e.home_sigma,
+            }
             row |= {f"cov_{i}{j}": e.cov[i, j] for i in range(6) for j in range(6)}
             home = np.full(9, np.nan) if e.home is None else e.home.ravel()
             row |= {f"home_{k}": home[k] for k in range(9)}
@@ -147,21 +160,39 @@ class SessionAxes:
         return pd.DataFrame(rows)
 
     @classmethod
-    def from_tables(cls, table: pd.DataFrame, residuals: pd.DataFrame,
-                    outliers: pd.DataFrame | None = None) -> "SessionAxes":
+    def from_tables(
+        cls, table: pd.DataFrame, residuals: pd.DataFrame, outliers: pd.DataFrame | None = None
+    ) -> SessionAxes:
         """Inverse of :meth:`to_table` (with the residual table and, optionally, the outliers)."""
         est = []
         for r in table.itertuples(index=False):
             d = r._asdict()
             cov = np.array([[d[f"cov_{i}{j}"] for j in range(6)] for i in range(6)])
             home = np.array([d[f"home_{k}"] for k in range(9)])
-            est.append(AxisEstimate(d["joint"], d["session"], d["nest"], d["frame"],
-                                    np.array([d["cx"], d["cy"], d["cz"]]), np.array([d["nx"], d["ny"], d["nz"]]),
-                                    cov, None if np.isnan(home).any() else home.reshape(3, 3),
-                                    float(d["home_sigma"]), d["radius"], d["rms"], d["arc_deg"], int(d["n_points"])))
+            est.append(
+                AxisEstimate(
+                    d["joint"],
+                    d["session"],
+                    d["nest"],
+                    d["frame"],
+                    np.array([d["cx"], d["cy"], d["cz"]]),
+                    np.array([d["nx"], d["ny"], d["nz"]]),
+                    cov,
+                    None if np.isnan(home).any() else home.reshape(3, 3),
+                    float(d["home_sigma"]),
+                    d["radius"],
+                    d["rms"],
+                    d["arc_deg"],
+                    int(d["n_points"]),
+                )
+            )
         session = str(table["session"].iloc[0]) if len(table) else ""
-        return cls(session, tuple(est), residuals, outlier_table() if outliers is None else outlier_table(
-            outliers.to_dict("records")))
+        return cls(
+            session,
+            tuple(est),
+            residuals,
+            outlier_table() if outliers is None else outlier_table(outliers.to_dict("records")),
+        )
 
 
 #: how far (mm, deg) a logged joint may be from the model's home and still be "at home":
@@ -179,8 +210,10 @@ def home_pose(df: pd.DataFrame, home: Sequence[float], session: str) -> int:
     poses = _poses(df)
     match = np.all(np.abs(poses.to_numpy(dtype=float) - np.asarray(home)) <= HOME_TOLERANCE, axis=1)
     if not match.any():
-        raise AxisError(f"{session}.robot.csv: no home pose (a pose with joints equal to the model's home "
-                        f"{dict(zip(JOINTS, home))})")
+        raise AxisError(
+            f"{session}.robot.csv: no home pose (a pose with joints equal to the model's home "
+            f"{dict(zip(JOINTS, home))})"
+        )
     return int(poses.index[np.flatnonzero(match)[0]])
 
 
@@ -193,13 +226,17 @@ def check_sweep_log(df: pd.DataFrame, session: str, joint: str, home: Sequence[f
     off[:, col] = False
     if off.any():
         k, j = np.argwhere(off)[0]
-        raise AxisError(f"{session}.robot.csv pose {poses.index[k]}: {JOINTS[j]} = {q[k, j]:g}, but a sweep of "
-                        f"{joint} keeps every other joint at home ({JOINTS[j]} = {home[j]:g}); "
-                        f"{int(off.any(axis=1).sum())} pose(s) affected")
+        raise AxisError(
+            f"{session}.robot.csv pose {poses.index[k]}: {JOINTS[j]} = {q[k, j]:g}, but a sweep of "
+            f"{joint} keeps every other joint at home ({JOINTS[j]} = {home[j]:g}); "
+            f"{int(off.any(axis=1).sum())} pose(s) affected"
+        )
     span = float(np.ptp(q[:, col])) if len(q) else 0.0
     if span < min_arc_deg:
-        raise AxisError(f"{session}.robot.csv: {joint} moves over {span:g}° only; a sweep needs at least "
-                        f"{min_arc_deg:g}° (min_arc_deg)")
+        raise AxisError(
+            f"{session}.robot.csv: {joint} moves over {span:g}° only; a sweep needs at least "
+            f"{min_arc_deg:g}° (min_arc_deg)"
+        )
 
 
 @dataclass(frozen=True)
@@ -216,7 +253,7 @@ class _Shots:
     def __len__(self) -> int:
         return len(self.poses)
 
-    def subset(self, keep: NDArray[np.bool_]) -> "_Shots":
+    def subset(self, keep: NDArray[np.bool_]) -> _Shots:
         return _Shots(self.names, self.poses[keep], self.pts[keep], self.lines[keep], self.sigma[keep])
 
 
@@ -226,10 +263,12 @@ def _shots(df: pd.DataFrame, names: Sequence[str]) -> _Shots:
     sub = df[df["target"].isin(list(names))]
     k = len(names)
     if set(names) - set(sub["target"]):
-        return _Shots(names, np.zeros(0, dtype=np.int64), np.zeros((0, k, 3)), np.zeros((0, k), dtype=np.int64),
-                      np.zeros((0, k)))
-    sub = sub.assign(line=sub["line"] if "line" in sub.columns else -1,
-                     sigma=sub["sigma"] if "sigma" in sub.columns else np.nan)
+        return _Shots(
+            names, np.zeros(0, dtype=np.int64), np.zeros((0, k, 3)), np.zeros((0, k), dtype=np.int64), np.zeros((0, k))
+        )
+    sub = sub.assign(
+        line=sub["line"] if "line" in sub.columns else -1, sigma=sub["sigma"] if "sigma" in sub.columns else np.nan
+    )
     wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z", "line", "sigma"])
     wide = wide.dropna(subset=[(c, n) for c in "xyz" for n in names])
     poses = wide.index.to_numpy().astype(np.int64)
@@ -243,10 +282,21 @@ def _where(view: View) -> str:
     return "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
 
 
-def _rows(session: str, poses: Array, lines: Array, targets: Sequence[str], idx: Sequence[int], fit: str,
-          rej: Rejection) -> list[dict]:
-    return [{"session": session, "line": int(lines[i]), "pose": int(poses[i]), "target": str(targets[i]),
-             "fit": fit, "residual": float(rej.norm[i]), "threshold": float(rej.threshold[i])} for i in idx]
+def _rows(
+    session: str, poses: Array, lines: Array, targets: Sequence[str], idx: Sequence[int], fit: str, rej: Rejection
+) -> list[dict]:
+    return [
+        {
+            "session": session,
+            "line": int(lines[i]),
+            "pose": int(poses[i]),
+            "target": str(targets[i]),
+            "fit": fit,
+            "residual": float(rej.norm[i]),
+            "threshold": float(rej.threshold[i]),
+        }
+        for i in idx
+    ]
 
 
 def frame_covariance(p_F: Array, shape_F: Array) -> Array:
@@ -279,8 +329,17 @@ def _whitened(points: Array, c: CircleFit, cov3: Array) -> Array:
     return np.linalg.solve(L, r[:, :, None])[:, :, 0]
 
 
-def _fit(points: Array, view: View, session: str, nest: str, limits: FitLimits, poses: Array, lines: Array,
-         floor: float, cov3: Array | None = None) -> tuple[CircleFit, NDArray[np.bool_], list[dict]]:
+def _fit(
+    points: Array,
+    view: View,
+    session: str,
+    nest: str,
+    limits: FitLimits,
+    poses: Array,
+    lines: Array,
+    floor: float,
+    cov3: Array | None = None,
+) -> tuple[CircleFit, NDArray[np.bool_], list[dict]]:
     """The nest's circle about ``view.joint``, robustly: (fit on the kept shots, kept, rejected rows).
 
     Residuals (radial, axial) at 2 dof. In the tracker frame the scale is per component, at
@@ -309,40 +368,82 @@ def _fit(points: Array, view: View, session: str, nest: str, limits: FitLimits, 
 
     start = robust_circle_start(points, floor)
     if cov3 is None:
-        rej = reject(circle, lambda c: circle_residuals(points, c.centre, c.normal, c.radius), len(points),
-                     dof=2, floor=floor, n_params=6, min_keep=3, start=start, leverage=leverage)
+        rej = reject(
+            circle,
+            lambda c: circle_residuals(points, c.centre, c.normal, c.radius),
+            len(points),
+            dof=2,
+            floor=floor,
+            n_params=6,
+            min_keep=3,
+            start=start,
+            leverage=leverage,
+        )
         sigma = rej.sigma
     else:
-        rej = reject(circle, lambda c: _whitened(points, c, floor**2 * cov3), len(points), dof=2, floor=1.0,
-                     n_params=6, min_keep=3, isotropic=True, norms=distances, start=start, leverage=leverage)
+        rej = reject(
+            circle,
+            lambda c: _whitened(points, c, floor**2 * cov3),
+            len(points),
+            dof=2,
+            floor=1.0,
+            n_params=6,
+            min_keep=3,
+            isotropic=True,
+            norms=distances,
+            start=start,
+            leverage=leverage,
+        )
         sigma = rej.sigma * floor  # the shots' σ the residuals say
     fit = rej.model
     if rej.complete and fit.arc_deg < limits.min_arc_deg:
-        raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): arc of {fit.arc_deg:.1f}° "
-                        f"covered by the points is shorter than min_arc_deg = {limits.min_arc_deg:.1f}°")
+        raise AxisError(
+            f"{session}: circle of nest {nest} about {view.joint} ({where}): arc of {fit.arc_deg:.1f}° "
+            f"covered by the points is shorter than min_arc_deg = {limits.min_arc_deg:.1f}°"
+        )
     name = f"circle of {nest} about {view.joint} ({where})"
     rows = _rows(session, poses, lines, [nest] * len(points), rej.rejected, name, rej)
     if rej.complete and fit.rms > limits.max_rms:
         left = f" ({rej.n_rejected} far-off shot(s) already left out)" if rej.n_rejected else ""
-        raise AxisError(f"{session}: circle of nest {nest} about {view.joint} ({where}): RMS {fit.rms:.3f} mm "
-                        f"exceeds {limits.max_rms} mm (max_fit_rms): is {nest} fixed to {view.traced} as "
-                        f"campaign.yaml says, and did the link not slip?{left}")
+        raise AxisError(
+            f"{session}: circle of nest {nest} about {view.joint} ({where}): RMS {fit.rms:.3f} mm "
+            f"exceeds {limits.max_rms} mm (max_fit_rms): is {nest} fixed to {view.traced} as "
+            f"campaign.yaml says, and did the link not slip?{left}"
+        )
     if not rej.complete or rej.n_rejected > max_rejections(len(points)):
         about = view.joint if view.frame == "L" else f"{view.joint} in the frame of {view.frame}"
-        raise AxisError(f"{session}.tracker.csv: {rej.n_rejected} of {len(points)} shots of nest {nest} are far off "
-                        f"their circle about {about} (robust σ {sigma:.3f} mm; at most "
-                        f"{max_rejections(len(points))} may be left out): a loose nest, or a nest listed under the "
-                        f"wrong link? Worst: {worst_lines(outlier_table(rows))}")
+        raise AxisError(
+            f"{session}.tracker.csv: {rej.n_rejected} of {len(points)} shots of nest {nest} are far off "
+            f"their circle about {about} (robust σ {sigma:.3f} mm; at most "
+            f"{max_rejections(len(points))} may be left out): a loose nest, or a nest listed under the "
+            f"wrong link? Worst: {worst_lines(outlier_table(rows))}"
+        )
     return fit, rej.keep, rows
 
 
 def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array) -> pd.DataFrame:
-    return pd.DataFrame({"session": session, "joint": view.joint, "nest": nest, "frame": view.frame,
-                         "pose": poses.astype(np.int64), "radial": res[:, 0], "axial": res[:, 1]})
+    return pd.DataFrame(
+        {
+            "session": session,
+            "joint": view.joint,
+            "nest": nest,
+            "frame": view.frame,
+            "pose": poses.astype(np.int64),
+            "radial": res[:, 0],
+            "axial": res[:, 1],
+        }
+    )
 
 
-def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Mapping[str, Sequence[str]],
-               home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
+def sweep_axes(
+    df: pd.DataFrame,
+    session: str,
+    mech: str,
+    joint: str,
+    layout: Mapping[str, Sequence[str]],
+    home: Sequence[float],
+    limits: FitLimits = FitLimits(),
+) -> SessionAxes:
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
     df = pose_rows(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
@@ -352,10 +453,26 @@ def sweep_axes(df: pd.DataFrame, session: str, mech: str, joint: str, layout: Ma
             sh = _shots(df, [nest])
             if len(sh) == 0:
                 continue
-            c, keep, rows = _fit(sh.pts[:, 0], view, session, nest, limits, sh.poses, sh.lines[:, 0],
-                                 tracker_floor(sh.sigma[:, 0]))
-            estimates.append(AxisEstimate(view.joint, session, nest, "L", c.centre, c.normal, c.cov[:6, :6],
-                                          None, float("nan"), c.radius, c.rms, c.arc_deg, c.n_points))
+            c, keep, rows = _fit(
+                sh.pts[:, 0], view, session, nest, limits, sh.poses, sh.lines[:, 0], tracker_floor(sh.sigma[:, 0])
+            )
+            estimates.append(
+                AxisEstimate(
+                    view.joint,
+                    session,
+                    nest,
+                    "L",
+                    c.centre,
+                    c.normal,
+                    c.cov[:6, :6],
+                    None,
+                    float("nan"),
+                    c.radius,
+                    c.rms,
+                    c.arc_deg,
+                    c.n_points,
+                )
+            )
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
     _require(estimates, session, [v.joint for v in sweep_views(mech, joint)])
@@ -426,18 +543,38 @@ def _rigid_check(sh: _Shots, session: str, link: str, h: int) -> _LinkFrame:
     fit_name = f"rigid shape of {link} ({', '.join(sh.names)})"
     if n < 3:
         raise AxisError(f"{session}: link {link} needs its nests shot in at least 3 poses, got {n}")
-    rej = reject(lambda keep: mean_shape(sh.pts[keep]), lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
-                 n, dof=3 * k - 6, floor=tracker_floor(sh.sigma), n_params=3 * k - 6, min_keep=3, n_shots=n * k,
-                 isotropic=True)
+    rej = reject(
+        lambda keep: mean_shape(sh.pts[keep]),
+        lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
+        n,
+        dof=3 * k - 6,
+        floor=tracker_floor(sh.sigma),
+        n_params=3 * k - 6,
+        min_keep=3,
+        n_shots=n * k,
+        isotropic=True,
+    )
     blamed = {int(i): _blame(rej.model, sh.pts[i], rej.sigma) for i in rej.rejected}
-    rows = [{"session": session, "line": int(sh.lines[i, j]), "pose": int(sh.poses[i]), "target": sh.names[j],
-             "fit": fit_name, "residual": float(rej.norm[i]), "threshold": float(rej.threshold[i])}
-            for i, js in blamed.items() for j in js]
+    rows = [
+        {
+            "session": session,
+            "line": int(sh.lines[i, j]),
+            "pose": int(sh.poses[i]),
+            "target": sh.names[j],
+            "fit": fit_name,
+            "residual": float(rej.norm[i]),
+            "threshold": float(rej.threshold[i]),
+        }
+        for i, js in blamed.items()
+        for j in js
+    ]
     if not rej.complete or len(rows) > max_rejections(n * k) or rej.keep.sum() < 3:
-        raise AxisError(f"{session}.tracker.csv: {rej.n_rejected} of {n} poses of link {link}'s nests "
-                        f"({', '.join(sh.names)}) break its rigid shape (robust σ {rej.sigma:.4f} mm; at most "
-                        f"{max_rejections(n * k)} may be left out): a loose nest, or a nest listed under the wrong "
-                        f"link? Worst: {worst_lines(outlier_table(rows), with_target=True)}")
+        raise AxisError(
+            f"{session}.tracker.csv: {rej.n_rejected} of {n} poses of link {link}'s nests "
+            f"({', '.join(sh.names)}) break its rigid shape (robust σ {rej.sigma:.4f} mm; at most "
+            f"{max_rejections(n * k)} may be left out): a loose nest, or a nest listed under the wrong "
+            f"link? Worst: {worst_lines(outlier_table(rows), with_target=True)}"
+        )
     s, dof = rigid_sigma(sh.pts[rej.keep])
     home = None
     at = np.flatnonzero(sh.poses == h)
@@ -447,14 +584,21 @@ def _rigid_check(sh: _Shots, session: str, link: str, h: int) -> _LinkFrame:
         if not rej.keep[i]:
             if len(blamed[i]) != 1:
                 lines = ", ".join(str(sh.lines[i, j]) for j in blamed[i])
-                raise AxisError(f"{session}.tracker.csv: at the home pose {h}, {len(blamed[i])} shots of link {link}'s "
-                                f"nests are off its rigid shape (lines {lines}): its frame at home, which carries the "
-                                "axes seen in it to the tracker frame, cannot be rebuilt; shoot the home pose again")
+                raise AxisError(
+                    f"{session}.tracker.csv: at the home pose {h}, {len(blamed[i])} shots of link {link}'s "
+                    f"nests are off its rigid shape (lines {lines}): its frame at home, which carries the "
+                    "axes seen in it to the tracker frame, cannot be rebuilt; shoot the home pose again"
+                )
             j = blamed[i][0]
             home = _planar_home(rej.model, sh.pts[rej.keep], home, j)
-            log.warning("%s: the home pose's shot of %s (line %d) is off the rigid shape of %s; the frame at home "
-                        "is rebuilt from the other two nests and the link's motion", session, sh.names[j],
-                        int(sh.lines[i, j]), link)
+            log.warning(
+                "%s: the home pose's shot of %s (line %d) is off the rigid shape of %s; the frame at home "
+                "is rebuilt from the other two nests and the link's motion",
+                session,
+                sh.names[j],
+                int(sh.lines[i, j]),
+                link,
+            )
     return _LinkFrame(sh.poses[~rej.keep], home, s**2 * dof, dof, rows)
 
 
@@ -486,8 +630,14 @@ def _planar_home(shape: Array, good: Array, home: Array, bad: int) -> Array:
     return out
 
 
-def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Sequence[str]],
-              home: Sequence[float], limits: FitLimits = FitLimits()) -> SessionAxes:
+def link_axes(
+    df: pd.DataFrame,
+    session: str,
+    mech: str,
+    layout: Mapping[str, Sequence[str]],
+    home: Sequence[float],
+    limits: FitLimits = FitLimits(),
+) -> SessionAxes:
     """Axes between moving links, each seen in the three-nest frame of its neighbour.
 
     Each frame's three nests are checked for their rigid shape first (:func:`_rigid_check`);
@@ -497,8 +647,10 @@ def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Se
     df = pose_rows(df)
     h = home_pose(df, home, session)
     views = link_views(mech, layout)
-    frames = {link: _rigid_check(_shots(df, list(layout[link])[:3]), session, link, h)
-              for link in sorted({v.frame for v in views})}
+    frames = {
+        link: _rigid_check(_shots(df, list(layout[link])[:3]), session, link, h)
+        for link in sorted({v.frame for v in views})
+    }
     sigma = float(np.sqrt(sum(f.sigma2_dof for f in frames.values()) / sum(f.dof for f in frames.values())))
     estimates, residuals = [], []
     outliers = [row for f in frames.values() for row in f.rows]
@@ -513,10 +665,34 @@ def link_axes(df: pd.DataFrame, session: str, mech: str, layout: Mapping[str, Se
             to_F = invert(frame_from_points(sh.pts[:, 0], sh.pts[:, 1], sh.pts[:, 2]))
             p_F = apply(to_F, sh.pts[:, 3])
             shape_F = np.stack([apply(to_F, sh.pts[:, j]) for j in range(3)], axis=1).mean(axis=0)
-            c, keep, rows = _fit(p_F, view, session, nest, limits, sh.poses, sh.lines[:, 3],
-                                 tracker_floor(sh.sigma), frame_covariance(p_F, shape_F))
-            estimates.append(AxisEstimate(view.joint, session, nest, view.frame, c.centre, c.normal, c.cov[:6, :6],
-                                          frame.home, sigma, c.radius, c.rms, c.arc_deg, c.n_points))
+            c, keep, rows = _fit(
+                p_F,
+                view,
+                session,
+                nest,
+                limits,
+                sh.poses,
+                sh.lines[:, 3],
+                tracker_floor(sh.sigma),
+                frame_covariance(p_F, shape_F),
+            )
+            estimates.append(
+                AxisEstimate(
+                    view.joint,
+                    session,
+                    nest,
+                    view.frame,
+                    c.centre,
+                    c.normal,
+                    c.cov[:6, :6],
+                    frame.home,
+                    sigma,
+                    c.radius,
+                    c.rms,
+                    c.arc_deg,
+                    c.n_points,
+                )
+            )
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
     _require(estimates, session, [v.joint for v in views])

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -107,9 +107,10 @@ class ToolShots:
     def __len__(self) -> int:
         return len(self.pose)
 
-    def subset(self, keep: NDArray[np.bool_]) -> "ToolShots":
-        return ToolShots(self.session[keep], self.pose[keep], self.line[keep], self.q[keep], self.s[keep],
-                         self.p_L[keep])
+    def subset(self, keep: NDArray[np.bool_]) -> ToolShots:
+        return ToolShots(
+            self.session[keep], self.pose[keep], self.line[keep], self.q[keep], self.s[keep], self.p_L[keep]
+        )
 
     def where(self, k: int) -> str:
         """``tool/ee1.tracker.csv line 57 (pose 12)``: how a message names shot ``k``."""
@@ -135,9 +136,16 @@ def tool_shots(sessions: Mapping[str, pd.DataFrame], target: str, home_q1: float
         if rows.empty:
             raise EndEffectorError(f"{key}.tracker.csv: no shot of the tool SMR {target!r}")
         q = rows[list(JOINTS)].to_numpy(dtype=float)
-        parts.append((np.full(len(rows), key, dtype=object), rows["pose"].to_numpy(dtype=np.int64),
-                      rows["line"].to_numpy(dtype=np.int64), q, backlash_direction(q[:, 0], home_q1),
-                      rows[["x", "y", "z"]].to_numpy(dtype=float)))
+        parts.append(
+            (
+                np.full(len(rows), key, dtype=object),
+                rows["pose"].to_numpy(dtype=np.int64),
+                rows["line"].to_numpy(dtype=np.int64),
+                q,
+                backlash_direction(q[:, 0], home_q1),
+                rows[["x", "y", "z"]].to_numpy(dtype=float),
+            )
+        )
     if not parts:
         raise EndEffectorError("no tool/ session: groups 5 and 6 need an end-effector session")
     return ToolShots(*(np.concatenate([p[k] for p in parts]) for k in range(6)))  # type: ignore[arg-type]
@@ -168,12 +176,12 @@ class DirectInputs:
 
     def split(self, u: Array) -> tuple[Array, dict[str, Array]]:
         w = u[: len(VECTOR)]
-        yz = {m: u[len(VECTOR) + 10 * k: len(VECTOR) + 10 * (k + 1)] for k, m in enumerate(sorted(self.joints))}
+        yz = {m: u[len(VECTOR) + 10 * k : len(VECTOR) + 10 * (k + 1)] for k, m in enumerate(sorted(self.joints))}
         return w, yz
 
     def registration(self, u: Array) -> dict[str, Array]:
         start = len(VECTOR) + 10 * len(self.joints)
-        return {key: u[start + 6 * k: start + 6 * (k + 1)] for k, key in enumerate(self.stations)}
+        return {key: u[start + 6 * k : start + 6 * (k + 1)] for k, key in enumerate(self.stations)}
 
     @functools.cached_property
     def _functions(self) -> dict[str, list]:
@@ -192,7 +200,7 @@ class DirectInputs:
     def T_0_L(self, u: Array | None = None) -> Array:
         return self.world.T_0_L(self.split(self.u if u is None else u)[0])
 
-    def measured_0(self, shots: "ToolShots", u: Array | None = None) -> Array:
+    def measured_0(self, shots: ToolShots, u: Array | None = None) -> Array:
         """(n, 3) the shots in Φ_0, for the world frame and the registrations in ``u``."""
         u = self.u if u is None else u
         p = shots.p_L
@@ -210,6 +218,7 @@ class DirectInputs:
 
     def direct_std(self) -> dict[str, float]:
         """Their standard uncertainties, from the joint covariance of ``u``."""
+
         def values(b: Sequence[Array]) -> Array:
             model = self.model(b[0])
             return np.array([model[n] for n in DIRECT_NAMES])
@@ -218,8 +227,9 @@ class DirectInputs:
         return dict(zip(DIRECT_NAMES, np.sqrt(np.diag(G @ self.cov @ G.T))))
 
 
-def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal: Model,
-                  stations: Mapping[str, Station] | None = None) -> DirectInputs:
+def direct_inputs(
+    world: WorldFrame, joints: Mapping[str, JointPoints], nominal: Model, stations: Mapping[str, Station] | None = None
+) -> DirectInputs:
     """Stack the world vector, the joint points and the tool sessions' registrations with
     their joint covariance (``stations``: session key -> station; only re-stationed ones count)."""
     mechs = sorted(joints)
@@ -238,7 +248,7 @@ def direct_inputs(world: WorldFrame, joints: Mapping[str, JointPoints], nominal:
             C[sa, sb] = joints[ma].cov if a == b else Ja @ world.cov @ joints[mb].d_world.T
     start = n_w + 10 * len(mechs)
     for k, st in enumerate(moved.values()):
-        C[start + 6 * k: start + 6 * (k + 1), start + 6 * k: start + 6 * (k + 1)] = st.cov
+        C[start + 6 * k : start + 6 * (k + 1), start + 6 * k : start + 6 * (k + 1)] = st.cov
     return DirectInputs(world, dict(joints), nominal, u, C, moved)
 
 
@@ -326,17 +336,32 @@ class EndEffectorFit:
         rows = []
         refined_std = dict(zip(DIRECT_NAMES, np.sqrt(np.diag(self.refined_cov)))) if self.refined else {}
         names, cov = self.estimated
-        for name in (DIRECT_NAMES if self.refined else ()):
-            rows.append({"parameter": name, "identified": self.refined[name], "std": refined_std[name],
-                         "method": f"refined by the end-effector fit ({where}), direct measurement as prior",
-                         "direct": self.direct[name], "direct_std": self.direct_std[name]})
+        for name in DIRECT_NAMES if self.refined else ():
+            rows.append(
+                {
+                    "parameter": name,
+                    "identified": self.refined[name],
+                    "std": refined_std[name],
+                    "method": f"refined by the end-effector fit ({where}), direct measurement as prior",
+                    "direct": self.direct[name],
+                    "direct_std": self.direct_std[name],
+                }
+            )
         for name in PARAMS:
             if name in CONVENTION:
                 method, sd = f"{CONVENTION[name]} (not observable from the tool SMR)", float("nan")
             else:
                 method, sd = f"end-effector fit ({where})", std[name]
-            rows.append({"parameter": name, "identified": self.values[name], "std": sd, "method": method,
-                         "direct": float("nan"), "direct_std": float("nan")})
+            rows.append(
+                {
+                    "parameter": name,
+                    "identified": self.values[name],
+                    "std": sd,
+                    "method": method,
+                    "direct": float("nan"),
+                    "direct_std": float("nan"),
+                }
+            )
         for row in rows:
             spec = BY_NAME[row["parameter"]]
             row.update(group=spec.group, unit=spec.unit, nominal=nominal[spec.name])
@@ -358,9 +383,18 @@ class EndEffectorFit:
                     direction, note = describe(j, report.names, normalise=False), CONVENTION[name]
                 else:
                     direction, note = describe(report.directions[k], report.names), ""
-                rows.append({"problem": problem, "index": k + 1, "singular_value": float(sv),
-                             "relative": float(rel), "status": "null" if mask[k] else "observable",
-                             "direction": direction, "note": note, "condition": report.condition})
+                rows.append(
+                    {
+                        "problem": problem,
+                        "index": k + 1,
+                        "singular_value": float(sv),
+                        "relative": float(rel),
+                        "status": "null" if mask[k] else "observable",
+                        "direction": direction,
+                        "note": note,
+                        "condition": report.condition,
+                    }
+                )
         return pd.DataFrame(rows)
 
 
@@ -370,20 +404,26 @@ def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
     sessions = ", ".join(dict.fromkeys(shots.session))
     n = len(np.unique(np.stack([shots.session.astype(str), shots.pose.astype(str)]), axis=1).T)
     if n < MIN_POSES:
-        problems.append(f"{sessions}: {n} tool pose(s); the end-effector fit needs at least {MIN_POSES} "
-                        "(the reference design has about 80 over the working volume)")
+        problems.append(
+            f"{sessions}: {n} tool pose(s); the end-effector fit needs at least {MIN_POSES} "
+            "(the reference design has about 80 over the working volume)"
+        )
     up, down = int((shots.s > 0).sum()), int((shots.s < 0).sum())
     if min(up, down) < MIN_PER_SIDE:
         side = "+x (increasing q1)" if down < up else "−x (decreasing q1)"
-        problems.append(f"{sessions}: q1 is approached from one side only ({up} pose(s) after a move in +x, "
-                        f"{down} after a move in −x): the guide's backlash b_q1 cannot be told from d_f1; "
-                        f"visit the poses in an order that also reaches at least {MIN_PER_SIDE} of them by a move "
-                        f"opposite to {side}")
+        problems.append(
+            f"{sessions}: q1 is approached from one side only ({up} pose(s) after a move in +x, "
+            f"{down} after a move in −x): the guide's backlash b_q1 cannot be told from d_f1; "
+            f"visit the poses in an order that also reaches at least {MIN_PER_SIDE} of them by a move "
+            f"opposite to {side}"
+        )
     span = float(np.ptp(gamma)) if len(gamma) else 0.0
     if span < MIN_GAMMA_SPAN:
-        problems.append(f"{sessions}: the wrist roll γ spans only {span:.1f}° (needs ≥ {MIN_GAMMA_SPAN:g}°, "
-                        "the reference design 140°–220°): with one orientation the SMR offset, dq6 and d_f1 "
-                        "cannot be told apart")
+        problems.append(
+            f"{sessions}: the wrist roll γ spans only {span:.1f}° (needs ≥ {MIN_GAMMA_SPAN:g}°, "
+            "the reference design 140°–220°): with one orientation the SMR offset, dq6 and d_f1 "
+            "cannot be told apart"
+        )
     return problems
 
 
@@ -398,8 +438,9 @@ def _residual_fn(inputs: DirectInputs, shots: ToolShots, names: Sequence[str], b
 
 
 def _fit(r, x0: Array, loss: str, f_scale: float) -> Array:
-    sol = optimize.least_squares(r, x0, loss=loss, f_scale=f_scale, method="trf",
-                                 xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
+    sol = optimize.least_squares(
+        r, x0, loss=loss, f_scale=f_scale, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200
+    )
     return np.asarray(sol.x, dtype=float)
 
 
@@ -415,9 +456,11 @@ def _gamma(model: Model, shots: ToolShots) -> Array:
 def _outlier_message(shots: ToolShots, d2: Array, scale: float, bad: NDArray[np.bool_]) -> str:
     worst = np.argsort(-d2)[: min(5, int(bad.sum()))]
     lines = [f"{shots.where(k)}: residual {np.sqrt(d2[k]):.3f} mm" for k in worst]
-    return (f"{int(bad.sum())} of {len(shots)} tool shots are far off the fit (robust σ {scale:.4f} mm per "
-            f"coordinate; more than {MAX_OUTLIER_SHARE:.0%} is not the odd beam break): a wrong target, "
-            "a tracker moved, or a log that does not match the shots? Worst:\n" + "\n".join(lines))
+    return (
+        f"{int(bad.sum())} of {len(shots)} tool shots are far off the fit (robust σ {scale:.4f} mm per "
+        f"coordinate; more than {MAX_OUTLIER_SHARE:.0%} is not the odd beam break): a wrong target, "
+        "a tracker moved, or a log that does not match the shots? Worst:\n" + "\n".join(lines)
+    )
 
 
 def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool = True) -> EndEffectorFit:
@@ -473,9 +516,23 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
     residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad)
     rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
     values = {n: solution.model[n] for n in PARAMS}
-    return EndEffectorFit(values, solution.cov, solution.cov_noise, svd, reduced, null, residuals, rms,
-                          solution.sigma, scale, tuple(dict.fromkeys(shots.session)), solution.refined,
-                          solution.refined_cov, inputs.direct_values(), inputs.direct_std())
+    return EndEffectorFit(
+        values,
+        solution.cov,
+        solution.cov_noise,
+        svd,
+        reduced,
+        null,
+        residuals,
+        rms,
+        solution.sigma,
+        scale,
+        tuple(dict.fromkeys(shots.session)),
+        solution.refined,
+        solution.refined_cov,
+        inputs.direct_values(),
+        inputs.direct_std(),
+    )
 
 
 @dataclass(frozen=True)
@@ -530,6 +587,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
     r_held = tool_residuals(z)
     sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(len(r_held) - len(FREE), 1))))
     for _ in range(2):
+
         def whitened(zz: Array, s: float = sigma) -> Array:
             return np.concatenate([tool_residuals(zz) / s, zz[:k]])
 
@@ -548,6 +606,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
     # what the shots alone would leave: the same fit without the prior's rows, groups 1–4 held
     J_x = J[: len(r_held), k:] * sigma
     cov_noise = sigma**2 * np.linalg.inv(J_x.T @ J_x)
+
     # groups 1–4 and 5–6 together, so that their correlations stay (the prediction needs them)
     def estimated(b: Sequence[Array]) -> Array:
         m = unpack(b[0])[1]
@@ -571,12 +630,14 @@ def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> t
             f"the tool sessions cannot determine groups 5 and 6: the combination {weakest} is (almost) not seen "
             f"(condition number {reduced.condition:.3g} > {MAX_CONDITION:g}); vary the wrist roll, the position "
             "and the direction of the q1 moves more widely (the reference design: about 80 poses over the working "
-            "volume, γ 140°–220°, random order)")
+            "volume, γ 140°–220°, random order)"
+        )
     try:
         null = null_basis(svd, list(CONVENTION), NULL_TOL)
     except ValueError as exc:
-        raise EndEffectorError(f"end-effector fit: the shots' null directions do not match the convention: {exc}") \
-            from None
+        raise EndEffectorError(
+            f"end-effector fit: the shots' null directions do not match the convention: {exc}"
+        ) from None
     return svd, reduced, null
 
 
@@ -591,16 +652,31 @@ def _input_jacobian(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> Ar
     return jacobian(r, [inputs.u], 0, 1e-6)
 
 
-def _residual_table(model: Model, measured_0: Array, shots: ToolShots, gamma: Array,
-                    outlier: NDArray[np.bool_]) -> pd.DataFrame:
+def _residual_table(
+    model: Model, measured_0: Array, shots: ToolShots, gamma: Array, outlier: NDArray[np.bool_]
+) -> pd.DataFrame:
     """Per shot, in Φ_W: measured, predicted, residual (measured − predicted)."""
     measured = to_world(model, measured_0)
     predicted = to_world(model, predict_0(model, shots))
     d = measured - predicted
-    return pd.DataFrame({
-        "session": shots.session.astype(str), "pose": shots.pose, "line": shots.line,
-        "x": measured[:, 0], "y": measured[:, 1], "z": measured[:, 2],
-        "px": predicted[:, 0], "py": predicted[:, 1], "pz": predicted[:, 2],
-        "rx": d[:, 0], "ry": d[:, 1], "rz": d[:, 2], "r": np.linalg.norm(d, axis=1),
-        "s": shots.s, "gamma": gamma, "q1": shots.q[:, 0], "outlier": outlier,
-    })
+    return pd.DataFrame(
+        {
+            "session": shots.session.astype(str),
+            "pose": shots.pose,
+            "line": shots.line,
+            "x": measured[:, 0],
+            "y": measured[:, 1],
+            "z": measured[:, 2],
+            "px": predicted[:, 0],
+            "py": predicted[:, 1],
+            "pz": predicted[:, 2],
+            "rx": d[:, 0],
+            "ry": d[:, 1],
+            "rz": d[:, 2],
+            "r": np.linalg.norm(d, axis=1),
+            "s": shots.s,
+            "gamma": gamma,
+            "q1": shots.q[:, 0],
+            "outlier": outlier,
+        }
+    )

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -61,8 +61,15 @@ class JointPoints:
     def to_table(self) -> pd.DataFrame:
         """One row per joint point with its covariance row (``cov_A_y`` …)."""
         labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
-        df = pd.DataFrame({"mechanism": self.mechanism, "quantity": labels, "value": self.yz.ravel(),
-                           "std": np.sqrt(np.diag(self.cov)), "x_plane": self.x_plane})
+        df = pd.DataFrame(
+            {
+                "mechanism": self.mechanism,
+                "quantity": labels,
+                "value": self.yz.ravel(),
+                "std": np.sqrt(np.diag(self.cov)),
+                "x_plane": self.x_plane,
+            }
+        )
         for j, name in enumerate(labels):
             df[f"cov_{name}"] = self.cov[:, j]
         for k, c in enumerate("xyz"):
@@ -72,17 +79,24 @@ class JointPoints:
         return df
 
     @classmethod
-    def from_tables(cls, table: pd.DataFrame, estimates: pd.DataFrame) -> "JointPoints":
+    def from_tables(cls, table: pd.DataFrame, estimates: pd.DataFrame) -> JointPoints:
         """Inverse of :meth:`to_table` (with the estimates table)."""
         labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
         t = table.set_index("quantity").loc[labels]
         normals = t[["normal_x", "normal_y", "normal_z"]].to_numpy(dtype=float)[::2]
         d_cols = [f"dworld_{n}" for n in VECTOR]
-        d_world = (t[d_cols].to_numpy(dtype=float) if all(c in t.columns for c in d_cols)
-                   else np.zeros((10, len(VECTOR))))
-        return cls(str(table["mechanism"].iloc[0]), float(t["x_plane"].iloc[0]),
-                   t["value"].to_numpy(dtype=float).reshape(5, 2),
-                   t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float), normals, estimates, d_world)
+        d_world = (
+            t[d_cols].to_numpy(dtype=float) if all(c in t.columns for c in d_cols) else np.zeros((10, len(VECTOR)))
+        )
+        return cls(
+            str(table["mechanism"].iloc[0]),
+            float(t["x_plane"].iloc[0]),
+            t["value"].to_numpy(dtype=float).reshape(5, 2),
+            t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float),
+            normals,
+            estimates,
+            d_world,
+        )
 
 
 def check_nests_shot(estimates: Sequence[AxisEstimate], layout: Mapping[str, Sequence[str]], mech: str) -> None:
@@ -94,8 +108,11 @@ def check_nests_shot(estimates: Sequence[AxisEstimate], layout: Mapping[str, Seq
     seen = {e.nest for e in estimates}  # every listed nest is traced in some sweep
     missing = [(link, n) for link, names in layout.items() for n in names if n not in seen]
     if missing:
-        lines = [f"campaign.yaml: nests.{mech}.{link}: nest {n!r} is never shot (in no sweep or link session of "
-                 f"{mech}): a typo in campaign.yaml, or a nest that came off?" for link, n in missing]
+        lines = [
+            f"campaign.yaml: nests.{mech}.{link}: nest {n!r} is never shot (in no sweep or link session of "
+            f"{mech}): a typo in campaign.yaml, or a nest that came off?"
+            for link, n in missing
+        ]
         raise JointError("\n".join(lines))
 
 
@@ -122,8 +139,14 @@ def _own_covariance(e: AxisEstimate, T_0_L: Array, x_plane: float) -> Array:
     return propagate(g, blocks, covs, [1e-4] * len(blocks))[1]
 
 
-def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: Model, mech: str,
-                 max_chi2: float = MAX_CHI2, stations: Mapping[str, Station] | None = None) -> JointPoints:
+def joint_points(
+    world: WorldFrame,
+    estimates: Sequence[AxisEstimate],
+    nominal: Model,
+    mech: str,
+    max_chi2: float = MAX_CHI2,
+    stations: Mapping[str, Station] | None = None,
+) -> JointPoints:
     """Combine every axis estimate of mechanism ``mech`` into A … E in Φ_0.
 
     Each estimate's (y, z) on the mechanism plane gets a 2×2 covariance from its own fit
@@ -140,8 +163,10 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     ests = [e for e in estimates if e.joint[-1] == i]
     missing = [p for p in POINTS if not any(e.joint == f"{p}{i}" for e in ests)]
     if missing:
-        raise JointError(f"mechanism {mech}: no estimate of {[p + i for p in missing]} "
-                         "(A, C need sweeps of both proximal joints; E a links/ session)")
+        raise JointError(
+            f"mechanism {mech}: no estimate of {[p + i for p in missing]} "
+            "(A, C need sweeps of both proximal joints; E a links/ session)"
+        )
     T0 = world.T_0_L()
     homes = {e.home_key: e for e in ests if e.home_key is not None}
     home_keys = list(homes)
@@ -157,8 +182,8 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
 
     def f(b: Sequence[Array]) -> Array:
         T = world.T_0_L(b[0])
-        frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1: 1 + n_h])}
-        registration = dict(zip(moved_keys, b[1 + n_h: 1 + n_h + n_s]))
+        frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1 : 1 + n_h])}
+        registration = dict(zip(moved_keys, b[1 + n_h : 1 + n_h + n_s]))
         out = np.zeros((5, 2))
         for k, e in enumerate(ests):
             axis = e.axis_in_tracker(b[1 + n_h + n_s + k], frames[e.home_key] if e.home_key else np.eye(4))
@@ -168,10 +193,18 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
             out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
 
-    blocks = ([world.vector] + [homes[h].home.ravel() for h in home_keys]  # type: ignore[union-attr]
-              + [np.zeros(6) for _ in moved_keys] + [np.concatenate([e.centre, e.normal]) for e in ests])
-    covs = ([world.cov] + [homes[h].home_sigma**2 * np.eye(9) for h in home_keys] + [moved[k].cov for k in moved_keys]
-            + [e.cov for e in ests])
+    blocks = (
+        [world.vector]
+        + [homes[h].home.ravel() for h in home_keys]  # type: ignore[union-attr]
+        + [np.zeros(6) for _ in moved_keys]
+        + [np.concatenate([e.centre, e.normal]) for e in ests]
+    )
+    covs = (
+        [world.cov]
+        + [homes[h].home_sigma ** 2 * np.eye(9) for h in home_keys]
+        + [moved[k].cov for k in moved_keys]
+        + [e.cov for e in ests]
+    )
     steps = [1e-5] + [1e-4] * n_h + [1e-7] * n_s + [1e-4] * len(ests)
     value, cov = propagate(f, blocks, covs, steps)
     d_world = jacobian(f, blocks, 0, steps[0])
@@ -181,19 +214,40 @@ def joint_points(world: WorldFrame, estimates: Sequence[AxisEstimate], nominal: 
     return JointPoints(mech, x_plane, yz, cov, _mean_normals(ests, groups, T0), table, d_world)
 
 
-def _estimate_table(mech: str, ests: Sequence[AxisEstimate], T0: Array, x_plane: float, yz: Array,
-                    single: Sequence[Array], W: Sequence[NDArray[np.floating]],
-                    info: Mapping[str, NDArray[np.floating]]) -> pd.DataFrame:
+def _estimate_table(
+    mech: str,
+    ests: Sequence[AxisEstimate],
+    T0: Array,
+    x_plane: float,
+    yz: Array,
+    single: Sequence[Array],
+    W: Sequence[NDArray[np.floating]],
+    info: Mapping[str, NDArray[np.floating]],
+) -> pd.DataFrame:
     """One row per estimate: where it puts its joint, its σ, weight share and χ² to the combination."""
     rows = []
     for k, e in enumerate(ests):
         axis = e.axis_in_tracker()
         p = _on_plane(T0, axis[:3], axis[3:], x_plane)
         d = p - yz[POINTS.index(e.joint[0])]
-        rows.append({"mechanism": mech, "joint": e.joint, "session": e.session, "nest": e.nest, "frame": e.frame,
-                     "y": p[0], "z": p[1], "std_y": np.sqrt(single[k][0, 0]), "std_z": np.sqrt(single[k][1, 1]),
-                     "weight": float(np.trace(W[k]) / np.trace(info[e.joint[0]])),
-                     "chi2": float(d @ W[k] @ d), "arc_deg": e.arc_deg, "rms": e.rms, "n_points": e.n_points})
+        rows.append(
+            {
+                "mechanism": mech,
+                "joint": e.joint,
+                "session": e.session,
+                "nest": e.nest,
+                "frame": e.frame,
+                "y": p[0],
+                "z": p[1],
+                "std_y": np.sqrt(single[k][0, 0]),
+                "std_z": np.sqrt(single[k][1, 1]),
+                "weight": float(np.trace(W[k]) / np.trace(info[e.joint[0]])),
+                "chi2": float(d @ W[k] @ d),
+                "arc_deg": e.arc_deg,
+                "rms": e.rms,
+                "n_points": e.n_points,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -212,8 +266,12 @@ def _check_consistency(rows: pd.DataFrame, yz: Array, max_chi2: float) -> None:
     lines = []
     for r in bad.itertuples(index=False):
         p = yz[POINTS.index(r.joint[0])]
-        lines.append(f"{r.joint} from {r.session} nest {r.nest} (frame {r.frame}) is "
-                     f"{np.hypot(r.y - p[0], r.z - p[1]):.3f} mm from the combined point (chi2 {r.chi2:.0f} "
-                     f"> {max_chi2:g})")
-    raise JointError("estimates of the same joint point disagree; is every nest listed under the link it is "
-                     "fixed to in campaign.yaml?\n" + "\n".join(lines))
+        lines.append(
+            f"{r.joint} from {r.session} nest {r.nest} (frame {r.frame}) is "
+            f"{np.hypot(r.y - p[0], r.z - p[1]):.3f} mm from the combined point (chi2 {r.chi2:.0f} "
+            f"> {max_chi2:g})"
+        )
+    raise JointError(
+        "estimates of the same joint point disagree; is every nest listed under the link it is "
+        "fixed to in campaign.yaml?\n" + "\n".join(lines)
+    )

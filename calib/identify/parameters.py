@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -18,8 +18,10 @@ from calib.params import BY_NAME, END_EFFECTOR_GROUPS, GROUP_NAMES, NAMES
 Array = NDArray[np.float64]
 COLUMNS = ["parameter", "group", "unit", "nominal", "identified", "std", "method"]
 #: why groups 5 and 6 stay nominal in a campaign without end-effector sessions
-WHY_NO_TOOL = dict.fromkeys(END_EFFECTOR_GROUPS, "nominal: the campaign has no tool/ session, which the "
-                            "end-effector identification of groups 5 and 6 needs")
+WHY_NO_TOOL = dict.fromkeys(
+    END_EFFECTOR_GROUPS,
+    "nominal: the campaign has no tool/ session, which the end-effector identification of groups 5 and 6 needs",
+)
 
 
 def _angle(v: Array) -> float:
@@ -31,12 +33,21 @@ def _angle(v: Array) -> float:
 GroupFunction = Callable[[Array], Array]
 
 
-def _table(jp: JointPoints, nominal: Model, names: Sequence[str], methods: Sequence[str],
-           h: GroupFunction) -> pd.DataFrame:
+def _table(
+    jp: JointPoints, nominal: Model, names: Sequence[str], methods: Sequence[str], h: GroupFunction
+) -> pd.DataFrame:
     value, cov = propagate(lambda b: h(b[0].reshape(5, 2)), [jp.yz.ravel()], [jp.cov], [1e-5])
-    return pd.DataFrame({"parameter": list(names), "group": [BY_NAME[n].group for n in names],
-                         "unit": [BY_NAME[n].unit for n in names], "nominal": [nominal[n] for n in names],
-                         "identified": value, "std": np.sqrt(np.diag(cov)), "method": list(methods)})
+    return pd.DataFrame(
+        {
+            "parameter": list(names),
+            "group": [BY_NAME[n].group for n in names],
+            "unit": [BY_NAME[n].unit for n in names],
+            "nominal": [nominal[n] for n in names],
+            "identified": value,
+            "std": np.sqrt(np.diag(cov)),
+            "method": list(methods),
+        }
+    )
 
 
 def _offsets(jp: JointPoints, nominal: Model) -> tuple[list[str], list[str], GroupFunction]:
@@ -49,8 +60,10 @@ def _offsets(jp: JointPoints, nominal: Model) -> tuple[list[str], list[str], Gro
         A, B, C, D = (p[POINTS.index(n)] for n in "ABCD")
         return np.array([wrap_deg(_angle(B - A) - nominal.home[qa]), wrap_deg(_angle(D - C) - nominal.home[qc])])
 
-    methods = [f"atan2(−(y_B{i} − y_A{i}), z_B{i} − z_A{i}) − home {qa}",
-               f"atan2(−(y_D{i} − y_C{i}), z_D{i} − z_C{i}) − home {qc}"]
+    methods = [
+        f"atan2(−(y_B{i} − y_A{i}), z_B{i} − z_A{i}) − home {qa}",
+        f"atan2(−(y_D{i} − y_C{i}), z_D{i} − z_C{i}) − home {qc}",
+    ]
     return [f"dq{ja + 1}", f"dq{jc + 1}"], methods, h
 
 
@@ -124,15 +137,25 @@ def mechanism_values(jp: JointPoints, nominal: Model, yz: Array | None = None) -
 def world_parameters(world: WorldFrame, nominal: Model) -> pd.DataFrame:
     """Group 1 rows from the world frame stage."""
     std = np.sqrt(np.diag(world.cov))[:6]
-    return pd.DataFrame({"parameter": WORLD_PARAMS, "group": 1, "unit": [BY_NAME[n].unit for n in WORLD_PARAMS],
-                         "nominal": [nominal[n] for n in WORLD_PARAMS],
-                         "identified": [world.params[n] for n in WORLD_PARAMS], "std": std,
-                         "method": "frame of PW1–3; plate plane −r; guide line; origin hole"})
+    return pd.DataFrame(
+        {
+            "parameter": WORLD_PARAMS,
+            "group": 1,
+            "unit": [BY_NAME[n].unit for n in WORLD_PARAMS],
+            "nominal": [nominal[n] for n in WORLD_PARAMS],
+            "identified": [world.params[n] for n in WORLD_PARAMS],
+            "std": std,
+            "method": "frame of PW1–3; plate plane −r; guide line; origin hole",
+        }
+    )
 
 
-def parameter_table(nominal: Model, identified: Sequence[pd.DataFrame],
-                    why_nominal: Mapping[int, str] | None = None,
-                    refined: pd.DataFrame | None = None) -> pd.DataFrame:
+def parameter_table(
+    nominal: Model,
+    identified: Sequence[pd.DataFrame],
+    why_nominal: Mapping[int, str] | None = None,
+    refined: pd.DataFrame | None = None,
+) -> pd.DataFrame:
     """All parameters in MODEL.md order; what was not identified keeps its nominal value (std NaN).
 
     ``identified`` are the direct stages' tables (each parameter at most once); ``refined``,
@@ -153,10 +176,18 @@ def parameter_table(nominal: Model, identified: Sequence[pd.DataFrame],
             rows.append({"parameter": name, **found.loc[name].to_dict()})
         else:
             spec = BY_NAME[name]
-            rows.append({"parameter": name, "group": spec.group, "unit": spec.unit, "nominal": nominal[name],
-                         "identified": nominal[name], "std": np.nan,
-                         "method": (why_nominal or {}).get(spec.group)
-                         or f"nominal ({GROUP_NAMES[spec.group]}: not identified by direct measurement)"})
+            rows.append(
+                {
+                    "parameter": name,
+                    "group": spec.group,
+                    "unit": spec.unit,
+                    "nominal": nominal[name],
+                    "identified": nominal[name],
+                    "std": np.nan,
+                    "method": (why_nominal or {}).get(spec.group)
+                    or f"nominal ({GROUP_NAMES[spec.group]}: not identified by direct measurement)",
+                }
+            )
     df = pd.DataFrame(rows, columns=COLUMNS)
     df["group"] = df["group"].astype(np.int64)
     return df

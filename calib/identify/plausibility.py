@@ -8,8 +8,8 @@ and say what the likely cause is.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -21,20 +21,28 @@ from calib.params import BY_NAME
 #: how far an identified value may be from nominal, per group and unit (mm, deg); the
 #: workflow's config `plausible:` overrides them
 DEFAULT_BOUNDS: dict[str, float] = {
-    "world_mm": 100.0, "world_deg": 10.0,  # where the robot stands against the world nests
+    "world_mm": 100.0,
+    "world_deg": 10.0,  # where the robot stands against the world nests
     "offsets_deg": 5.0,
-    "assembly_mm": 20.0, "assembly_deg": 5.0,
+    "assembly_mm": 20.0,
+    "assembly_deg": 5.0,
     "lengths_mm": 10.0,
-    "tool_mm": 10.0, "tool_deg": 5.0,
+    "tool_mm": 10.0,
+    "tool_deg": 5.0,
     "backlash_mm": 1.0,
 }
 _GROUP_KEY = {1: "world", 2: "offsets", 3: "assembly", 4: "lengths", 5: "tool", 6: "backlash"}
 #: the guide's tracker travel over its q1 travel must be 1 within this
 GUIDE_RATIO_TOLERANCE = 0.02
 #: measured over expected size, as a wrong unit makes it, and how it reads
-_FACTORS = {1e-3: "metres read as millimetres", 1000.0: "millimetres read as metres",
-            1 / 25.4: "inches read as millimetres", 25.4: "millimetres read as inches",
-            1 / 39.37: "inches read as metres", 39.37: "metres read as inches"}
+_FACTORS = {
+    1e-3: "metres read as millimetres",
+    1000.0: "millimetres read as metres",
+    1 / 25.4: "inches read as millimetres",
+    25.4: "millimetres read as inches",
+    1 / 39.37: "inches read as metres",
+    39.37: "metres read as inches",
+}
 
 
 class PlausibilityError(ValueError):
@@ -48,7 +56,7 @@ class Bounds:
     values: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_BOUNDS))
 
     @classmethod
-    def from_config(cls, config: Mapping[str, float] | None) -> "Bounds":
+    def from_config(cls, config: Mapping[str, float] | None) -> Bounds:
         unknown = sorted(set(config or {}) - set(DEFAULT_BOUNDS))
         if unknown:
             raise ValueError(f"plausible: unknown bound(s) {unknown} (known: {', '.join(DEFAULT_BOUNDS)})")
@@ -91,9 +99,11 @@ def check_guide_travel(table: pd.DataFrame, length_unit: str) -> None:
         travel, q_travel = float(ratio * np.ptp(q1)), float(np.ptp(q1))
         raise PlausibilityError(
             f"world/guide.tracker.csv: the SMR on the carriage moved {travel:.4g} while q1 moved {q_travel:.4g} "
-            f"(in units.length = {length_unit}, both converted to mm): a ratio of {ratio:.4g}, not 1{_factor_hint(ratio)}"
+            f"(in units.length = {length_unit}, both converted to mm): "
+            f"a ratio of {ratio:.4g}, not 1{_factor_hint(ratio)}"
             ". The tracker export and the controller log are not in the same unit: check the tracker software's "
-            "export unit against units.length in campaign.yaml")
+            "export unit against units.length in campaign.yaml"
+        )
 
 
 def _world_cause(table: pd.DataFrame, nominal: Model) -> str:
@@ -101,18 +111,22 @@ def _world_cause(table: pd.DataFrame, nominal: Model) -> str:
     v = table.set_index("parameter")["identified"]
     angles = [abs(((float(v[n]) + 180.0) % 360.0) - 180.0) for n in ("gamma_W", "beta_W", "alpha_W")]
     if max(angles) > 45.0:
-        return (f"the world frame is turned by {max(angles):.0f}° against the nominal one: are the world nests listed "
-                "in targets.world of campaign.yaml in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the "
-                "+y_W side)? "
-                "Two swapped nests also mirror the frame")
+        return (
+            f"the world frame is turned by {max(angles):.0f}° against the nominal one: are the world nests listed "
+            "in targets.world of campaign.yaml in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the "
+            "+y_W side)? "
+            "Two swapped nests also mirror the frame"
+        )
     o = np.array([float(v[n]) for n in ("x_W", "y_W", "z_W")])
     o_nom = np.array([nominal[n] for n in ("x_W", "y_W", "z_W")])
     if np.linalg.norm(o) > 0 and np.linalg.norm(o_nom) > 0:
         hint = _factor_hint(float(np.linalg.norm(o) / np.linalg.norm(o_nom)))
         if hint:
             return f"the robot's base is at {np.round(o, 3).tolist()} in Φ_W{hint}: check units.length"
-    return ("the robot stands elsewhere against the world nests than the nominal model says: are the world nests "
-            "where the nominal model expects them, and is the nominal model this robot's?")
+    return (
+        "the robot stands elsewhere against the world nests than the nominal model says: are the world nests "
+        "where the nominal model expects them, and is the nominal model this robot's?"
+    )
 
 
 def check_parameters(table: pd.DataFrame, nominal: Model, bounds: Bounds = Bounds()) -> None:
@@ -135,20 +149,30 @@ def check_parameters(table: pd.DataFrame, nominal: Model, bounds: Bounds = Bound
             off = ((off + 180.0) % 360.0) - 180.0
         if abs(off) > bound:
             groups.add(BY_NAME[name].group)
-            lines.append(f"{name} = {float(r.identified):.4f} {r.unit}, nominal {float(r.nominal):.4f}: "
-                         f"{off:+.4f} {r.unit} off (bound ±{bound:g})")
+            lines.append(
+                f"{name} = {float(r.identified):.4f} {r.unit}, nominal {float(r.nominal):.4f}: "
+                f"{off:+.4f} {r.unit} off (bound ±{bound:g})"
+            )
     if not lines:
         return
     if 1 in groups:
         cause = _world_cause(table, nominal)
     elif 4 in groups:
-        ratios = [float(r.identified) / float(r.nominal) for r in table.itertuples(index=False)
-                  if BY_NAME.get(str(r.parameter)) and BY_NAME[str(r.parameter)].group == 4 and float(r.nominal)]
+        ratios = [
+            float(r.identified) / float(r.nominal)
+            for r in table.itertuples(index=False)
+            if BY_NAME.get(str(r.parameter)) and BY_NAME[str(r.parameter)].group == 4 and float(r.nominal)
+        ]
         hint = _factor_hint(float(np.median(ratios))) if ratios else ""
-        cause = (f"link lengths far from nominal{hint}: check units.length, and that every nest is listed under the "
-                 "link it is fixed to" if hint else
-                 "is every nest listed under the link it is fixed to, and is the nominal model this robot's?")
+        cause = (
+            f"link lengths far from nominal{hint}: check units.length, and that every nest is listed under the "
+            "link it is fixed to"
+            if hint
+            else "is every nest listed under the link it is fixed to, and is the nominal model this robot's?"
+        )
     else:
         cause = "is every nest listed under the link it is fixed to, and is the nominal model this robot's?"
-    raise PlausibilityError("identified values that cannot be this robot's (bounds: `plausible:` in "
-                            "config/config.yaml):\n" + "\n".join(lines) + f"\nLikely cause: {cause}")
+    raise PlausibilityError(
+        "identified values that cannot be this robot's (bounds: `plausible:` in "
+        "config/config.yaml):\n" + "\n".join(lines) + f"\nLikely cause: {cause}"
+    )

@@ -20,8 +20,8 @@ have moved, and the station record says so.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -96,17 +96,22 @@ class Station:
 
     def to_table(self) -> pd.DataFrame:
         """One row: the station's figures, T as 16 columns, cov as 36 columns."""
-        row: dict[str, object] = {"session": self.session, "status": self.status, "sigma": self.sigma,
-                                  "offset": self.offset, "layout_rms": self.layout_rms,
-                                  "n_reference": self.n_reference,
-                                  "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items()),
-                                  "rejected": "; ".join(f"{line} {t} {d:.4f}" for line, t, d in self.rejected)}
+        row: dict[str, object] = {
+            "session": self.session,
+            "status": self.status,
+            "sigma": self.sigma,
+            "offset": self.offset,
+            "layout_rms": self.layout_rms,
+            "n_reference": self.n_reference,
+            "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items()),
+            "rejected": "; ".join(f"{line} {t} {d:.4f}" for line, t, d in self.rejected),
+        }
         row.update({f"T_{r}{c}": float(self.T_L0_Ls[r, c]) for r in range(4) for c in range(4)})
         row.update({f"cov_{r}{c}": float(self.cov[r, c]) for r in range(6) for c in range(6)})
         return pd.DataFrame([row])
 
     @classmethod
-    def from_table(cls, df: pd.DataFrame) -> "Station":
+    def from_table(cls, df: pd.DataFrame) -> Station:
         r = df.iloc[0]
         T = np.array([[r[f"T_{i}{j}"] for j in range(4)] for i in range(4)], dtype=float)
         cov = np.array([[r[f"cov_{i}{j}"] for j in range(6)] for i in range(6)], dtype=float)
@@ -120,8 +125,18 @@ class Station:
             if item:
                 line, target, d = item.split(" ")
                 rejected.append((int(line), target, float(d)))
-        return cls(str(r["session"]), str(r["status"]), T, cov, float(r["sigma"]), float(r["offset"]), drift,
-                   float(r["layout_rms"]), int(r["n_reference"]), tuple(rejected))
+        return cls(
+            str(r["session"]),
+            str(r["status"]),
+            T,
+            cov,
+            float(r["sigma"]),
+            float(r["offset"]),
+            drift,
+            float(r["layout_rms"]),
+            int(r["n_reference"]),
+            tuple(rejected),
+        )
 
 
 def _identity(session: str, status: str, n_reference: int = 0) -> Station:
@@ -150,8 +165,9 @@ def _pooled_sigma(points: Array, groups: Sequence[object]) -> float:
     return max(MIN_SIGMA, float(np.sqrt(ss / dof))) if dof else MIN_SIGMA
 
 
-def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], sigma: float
-                 ) -> tuple[dict[str, float], list[str]]:
+def _check_drift(
+    session: str, refs: pd.DataFrame, phase: NDArray[np.object_], sigma: float
+) -> tuple[dict[str, float], list[str]]:
     """Start against end per nest; raise when the tracker moved in between.
 
     Returns the distances, and the nest (if any) that alone disagrees while every other nest
@@ -177,7 +193,8 @@ def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], s
             f"{session}.tracker.csv: the tracker moved during the session: the reference shots at its end differ "
             f"from those at its start by {sizes} (noise {sigma:.4f} mm per coordinate). A bumped or drifting "
             "tracker makes the whole session untrustworthy: measure it again with the tracker undisturbed "
-            "(or split it where the tracker moved, with reference shots at both ends of each part)")
+            "(or split it where the tracker moved, with reference shots at both ends of each part)"
+        )
     return drift, []
 
 
@@ -186,8 +203,9 @@ def _check_drift(session: str, refs: pd.DataFrame, phase: NDArray[np.object_], s
 REFERENCE_SPREAD = 0.05
 
 
-def _reference_outliers(refs: pd.DataFrame, phase: NDArray[np.object_], means: dict[str, Array],
-                        sigma_floor: float) -> NDArray[np.bool_]:
+def _reference_outliers(
+    refs: pd.DataFrame, phase: NDArray[np.object_], means: dict[str, Array], sigma_floor: float
+) -> NDArray[np.bool_]:
     """Which reference shots are gross errors (True), judged within each nest's own shots."""
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     target = refs["target"].to_numpy()
@@ -219,7 +237,7 @@ def _check_scale(session: str, refs: pd.DataFrame, means: dict[str, Array]) -> N
     if len(names) < 2:
         return
     seen = {n: refs.loc[refs["target"] == n, ["x", "y", "z"]].to_numpy(dtype=float).mean(axis=0) for n in names}
-    pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
+    pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
     here = sum(float(np.linalg.norm(seen[a] - seen[b])) for a, b in pairs)
     there = sum(float(np.linalg.norm(means[a] - means[b])) for a, b in pairs)
     ratio = here / there if there > 0 else 1.0
@@ -230,11 +248,13 @@ def _check_scale(session: str, refs: pd.DataFrame, means: dict[str, Array]) -> N
             f"{session}.tracker.csv: the world nests are {ratio:.4g} times as far apart in this session's reference "
             f"shots as in world/nests{unit_hint(ratio)}: the two files were not exported in the same unit (check the "
             "tracker software's export unit against units.length in campaign.yaml), or the reference shots are not "
-            "of the world nests")
+            "of the world nests"
+        )
 
 
-def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Sequence[str],
-                     session: str | None = None) -> Station:
+def register_session(
+    table: pd.DataFrame, nests: pd.DataFrame, world_targets: Sequence[str], session: str | None = None
+) -> Station:
     """The station of one session from its reference shots (see the module docstring).
 
     Parameters
@@ -264,10 +284,24 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     if "sigma" in refs.columns and refs["sigma"].notna().any():
         floor = max(floor, float(np.nanmedian(refs["sigma"].to_numpy(dtype=float))))
     gross = _reference_outliers(refs, phase, means, floor)
-    rejected = tuple((int(line), str(t), float(np.linalg.norm(p - np.median(
-        refs.loc[(refs["target"] == t).to_numpy() & ~gross, ["x", "y", "z"]].to_numpy(dtype=float), axis=0))))
-        for line, t, p in zip(refs["line"][gross], refs["target"][gross],
-                              refs.loc[gross, ["x", "y", "z"]].to_numpy(dtype=float)))
+    rejected = tuple(
+        (
+            int(line),
+            str(t),
+            float(
+                np.linalg.norm(
+                    p
+                    - np.median(
+                        refs.loc[(refs["target"] == t).to_numpy() & ~gross, ["x", "y", "z"]].to_numpy(dtype=float),
+                        axis=0,
+                    )
+                )
+            ),
+        )
+        for line, t, p in zip(
+            refs["line"][gross], refs["target"][gross], refs.loc[gross, ["x", "y", "z"]].to_numpy(dtype=float)
+        )
+    )
     refs, phase = refs[~gross].reset_index(drop=True), phase[~gross]
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     _check_scale(session, refs, means)
@@ -289,9 +323,11 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     if offset <= same_limit:
         return Station(session, "same", np.eye(4), np.zeros((6, 6)), sigma, offset, drift, offset, len(refs), rejected)
     if n_nests < 3:
-        raise StationError(f"{session}.tracker.csv: the tracker is not where it was for world/nests (the reference "
-                           f"shots are {offset:.3f} mm off), and reference shots of {n_nests} nest(s) cannot register "
-                           "it: shoot all three world nests")
+        raise StationError(
+            f"{session}.tracker.csv: the tracker is not where it was for world/nests (the reference "
+            f"shots are {offset:.3f} mm off), and reference shots of {n_nests} nest(s) cannot register "
+            "it: shoot all three world nests"
+        )
     try:
         fit = fit_rigid(xyz, dst)
     except FitError as exc:
@@ -302,7 +338,8 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
         raise StationError(
             f"{session}.tracker.csv: the reference shots do not match the world nests' layout (RMS {fit.rms:.3f} mm "
             f"after registration; worst line {int(refs['line'].iloc[k])}, {target[k]}, {worst[k]:.3f} mm): "
-            "a nest moved since world/nests, or a reference shot names the wrong nest")
+            "a nest moved since world/nests, or a reference shot names the wrong nest"
+        )
     # the fit's covariance is scaled by its own residuals (3 dof of redundancy only): use the
     # noise of the repeated reference shots instead
     s0_sq = float(np.sum(fit.residuals**2)) / max(3 * len(xyz) - 6, 1)
@@ -310,7 +347,9 @@ def register_session(table: pd.DataFrame, nests: pd.DataFrame, world_targets: Se
     return Station(session, "registered", fit.T, cov, sigma, offset, drift, fit.rms, len(refs), rejected)
 
 
-def perturb(station: Station, points: Array, delta: Array, directions: Array | None = None) -> tuple[Array, Array | None]:
+def perturb(
+    station: Station, points: Array, delta: Array, directions: Array | None = None
+) -> tuple[Array, Array | None]:
     """Registered points ``(..., 3)`` (and directions) moved by a small error ``delta : (6,)`` of the
     registration (δt, δω, the parametrisation of :attr:`Station.cov`).
 

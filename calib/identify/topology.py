@@ -7,8 +7,8 @@ of each pair is the one nearer to the base. q_a turns A, q_c turns C.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 from calib.kinematics import PROXIMAL
 

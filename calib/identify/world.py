@@ -9,8 +9,9 @@ and stop when there are too many.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -43,8 +44,14 @@ VECTOR = [*WORLD_PARAMS, "dt_x", "dt_y", "dt_z", "dr_x", "dr_y", "dr_z"]
 #: the groups of repeated shots whose means the world frame uses, and their sessions
 REPEATED = ("PW1", "PW2", "PW3", "origin")
 #: which session each group of :class:`WorldShots` comes from (for messages without labels)
-GROUP_SESSION = {"PW1": "world/nests", "PW2": "world/nests", "PW3": "world/nests", "origin": "world/origin",
-                 "plate": "world/plate", "guide": "world/guide"}
+GROUP_SESSION = {
+    "PW1": "world/nests",
+    "PW2": "world/nests",
+    "PW3": "world/nests",
+    "origin": "world/origin",
+    "plate": "world/plate",
+    "guide": "world/guide",
+}
 #: fewest plate spots (CAMPAIGN.md), before and after leaving out outliers
 MIN_PLATE = 6
 #: fewest guide shots the line fit is judged on
@@ -89,22 +96,40 @@ class WorldShots:
         df = self.labels.get(group)
         if df is not None and len(df) == n:
             return df.reset_index(drop=True)
-        target = group if group in ("PW1", "PW2", "PW3") else {"origin": "origin SMR", "plate": "plate spot",
-                                                                "guide": "guide SMR"}[group]
-        return pd.DataFrame({"session": GROUP_SESSION[group], "line": np.full(n, -1, dtype=np.int64),
-                             "pose": np.arange(1, n + 1, dtype=np.int64), "target": target,
-                             "sigma": np.full(n, np.nan)})
+        target = (
+            group
+            if group in ("PW1", "PW2", "PW3")
+            else {"origin": "origin SMR", "plate": "plate spot", "guide": "guide SMR"}[group]
+        )
+        return pd.DataFrame(
+            {
+                "session": GROUP_SESSION[group],
+                "line": np.full(n, -1, dtype=np.int64),
+                "pose": np.arange(1, n + 1, dtype=np.int64),
+                "target": target,
+                "sigma": np.full(n, np.nan),
+            }
+        )
 
-    def subset(self, keep: Mapping[str, NDArray[np.bool_]]) -> "WorldShots":
+    def subset(self, keep: Mapping[str, NDArray[np.bool_]]) -> WorldShots:
         """The same shots without the ones ``keep`` (group -> mask) leaves out."""
+
         def pick(group: str) -> Array:
             return self.points(group)[keep[group]] if group in keep else self.points(group)
 
-        labels = {g: self.label(g)[keep[g]].reset_index(drop=True) if g in keep else self.label(g)
-                  for g in (*REPEATED, "plate", "guide")}
+        labels = {
+            g: self.label(g)[keep[g]].reset_index(drop=True) if g in keep else self.label(g)
+            for g in (*REPEATED, "plate", "guide")
+        }
         q1 = np.asarray(self.guide_q1, dtype=float)
-        return WorldShots({n: pick(n) for n in self.nests}, pick("plate"), pick("origin"), pick("guide"),
-                          q1[keep["guide"]] if "guide" in keep else q1, labels)
+        return WorldShots(
+            {n: pick(n) for n in self.nests},
+            pick("plate"),
+            pick("origin"),
+            pick("guide"),
+            q1[keep["guide"]] if "guide" in keep else q1,
+            labels,
+        )
 
 
 @dataclass(frozen=True)
@@ -145,14 +170,20 @@ class WorldFrame:
         rows = pd.DataFrame({"quantity": VECTOR, "value": self.vector, "std": np.sqrt(np.diag(self.cov))})
         for j, name in enumerate(VECTOR):
             rows[f"cov_{name}"] = self.cov[:, j]
-        T = pd.DataFrame({"quantity": [f"T_W_L_{r}{c}" for r in range(4) for c in range(4)],
-                          "value": self.T_W_L.ravel(), "std": np.nan})
-        S = pd.DataFrame({"quantity": [f"stat_{k}" for k in self.stats], "value": list(self.stats.values()),
-                          "std": np.nan})
+        T = pd.DataFrame(
+            {
+                "quantity": [f"T_W_L_{r}{c}" for r in range(4) for c in range(4)],
+                "value": self.T_W_L.ravel(),
+                "std": np.nan,
+            }
+        )
+        S = pd.DataFrame(
+            {"quantity": [f"stat_{k}" for k in self.stats], "value": list(self.stats.values()), "std": np.nan}
+        )
         return pd.concat([rows, T, S], ignore_index=True)
 
     @classmethod
-    def from_table(cls, df: pd.DataFrame) -> "WorldFrame":
+    def from_table(cls, df: pd.DataFrame) -> WorldFrame:
         """Inverse of :meth:`to_table`."""
         by = df.set_index("quantity")
         params = {n: float(by.loc[n, "value"]) for n in WORLD_PARAMS}
@@ -162,8 +193,15 @@ class WorldFrame:
         return cls(T.reshape(4, 4), params, cov, stats)
 
 
-def _frame_vector(T_W_L_ref: Array, nests: Sequence[Array], plate: Array, origin: Array, guide: Array,
-                  guide_q1: Array, smr_radius: float) -> Array:
+def _frame_vector(
+    T_W_L_ref: Array,
+    nests: Sequence[Array],
+    plate: Array,
+    origin: Array,
+    guide: Array,
+    guide_q1: Array,
+    smr_radius: float,
+) -> Array:
     """The world vector computed from (perturbed) shots; the reference T_W_L fixes the perturbation chart."""
     pw = [np.asarray(n).mean(axis=0) for n in nests]  # PW1, PW2, PW3
     T_L_W = frame_from_points(pw[2], pw[0], pw[1])
@@ -204,19 +242,29 @@ def _outlier_rows(labels: pd.DataFrame, idx: Sequence[int], fit: str, rej: Rejec
     rows = []
     for i in idx:
         lab = labels.iloc[int(i)]
-        rows.append({"session": str(lab["session"]), "line": int(lab["line"]), "pose": int(lab["pose"]),
-                     "target": str(lab["target"]), "fit": fit, "residual": float(rej.norm[i]),
-                     "threshold": float(rej.threshold[i])})
+        rows.append(
+            {
+                "session": str(lab["session"]),
+                "line": int(lab["line"]),
+                "pose": int(lab["pose"]),
+                "target": str(lab["target"]),
+                "fit": fit,
+                "residual": float(rej.norm[i]),
+                "threshold": float(rej.threshold[i]),
+            }
+        )
     return rows
 
 
 def _fitting(what: str, fit):
     """``fit`` with a FitError worded as a world frame problem."""
+
     def run(keep):
         try:
             return fit(keep)
         except FitError as exc:
             raise WorldError(f"world frame: {what}: {exc}") from None
+
     return run
 
 
@@ -238,7 +286,8 @@ def _repeated_outliers(shots: WorldShots) -> tuple[dict[str, NDArray[np.bool_]],
                 f"{session}.tracker.csv: {len(group_rows)} of {len(mine)} shots of {target} are far from their "
                 f"mean (robust σ {rej.sigma:.4f} mm per coordinate; at most {max_rejections(len(mine))} may be "
                 "left out): did the SMR move in its nest, or are shots of another target named after it? Worst: "
-                + worst_lines(outlier_table(group_rows)))
+                + worst_lines(outlier_table(group_rows))
+            )
         keep[g] = rej.keep[mine]
         rows += group_rows
     return keep, rows
@@ -256,8 +305,9 @@ def nest_means(nests: pd.DataFrame, names: Sequence[str]) -> dict[str, Array]:
     if rows.empty:
         return {}
     sigma = rows["sigma"] if "sigma" in rows.columns else None
-    found, rej = robust_means(rows[["x", "y", "z"]].to_numpy(dtype=float), rows["target"].to_numpy(dtype=object),
-                              tracker_floor(sigma))
+    found, rej = robust_means(
+        rows[["x", "y", "z"]].to_numpy(dtype=float), rows["target"].to_numpy(dtype=object), tracker_floor(sigma)
+    )
     return {str(n): rej.model[k] for k, n in enumerate(found)}
 
 
@@ -273,8 +323,17 @@ def _plate_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
         return np.einsum("ij,jk,ik->i", J, np.linalg.pinv(J[keep].T @ J[keep]), J)
 
     start = least_median(lambda keep: fit_plane(pts[keep]), heights, len(pts), 3)
-    rej = reject(fit, heights, len(pts), dof=1, floor=tracker_floor(labels["sigma"]), n_params=3,
-                 min_keep=MIN_PLATE, start=start, leverage=leverage)
+    rej = reject(
+        fit,
+        heights,
+        len(pts),
+        dof=1,
+        floor=tracker_floor(labels["sigma"]),
+        n_params=3,
+        min_keep=MIN_PLATE,
+        start=start,
+        leverage=leverage,
+    )
     rows = _outlier_rows(labels, rej.rejected, "plate plane", rej)
     left = int(rej.keep.sum())
     if not rej.complete or rej.n_rejected > max_rejections(len(pts)) or left < MIN_PLATE:
@@ -283,7 +342,8 @@ def _plate_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
             f"{session}.tracker.csv: {rej.n_rejected} of {len(pts)} plate spots are far off the plate's plane "
             f"(robust σ {rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out, and at least "
             f"{MIN_PLATE} spots must remain): an SMR not resting on the plate, or a plate that is not flat? "
-            "Worst: " + worst_lines(outlier_table(rows), with_target=True))
+            "Worst: " + worst_lines(outlier_table(rows), with_target=True)
+        )
     return rej.keep, rows
 
 
@@ -301,8 +361,17 @@ def _guide_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
         return 1.0 / keep.sum() + t**2 / max(float(np.sum(t[keep] ** 2)), 1e-300)
 
     start = least_median(lambda keep: fit_line(pts[keep]), offsets, len(pts), 2)
-    rej = reject(fit, offsets, len(pts), dof=2, floor=tracker_floor(labels["sigma"]), n_params=4,
-                 min_keep=MIN_GUIDE, start=start, leverage=leverage)
+    rej = reject(
+        fit,
+        offsets,
+        len(pts),
+        dof=2,
+        floor=tracker_floor(labels["sigma"]),
+        n_params=4,
+        min_keep=MIN_GUIDE,
+        start=start,
+        leverage=leverage,
+    )
     rows = _outlier_rows(labels, rej.rejected, "guide line", rej)
     if not rej.complete or rej.n_rejected > max_rejections(len(pts)):
         session = rows[0]["session"] if rows else "world/guide"
@@ -310,7 +379,8 @@ def _guide_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
             f"{session}.tracker.csv: {rej.n_rejected} of {len(pts)} shots of the guide SMR are far off the "
             f"guide's line (robust σ {rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out): "
             "an SMR that moved on the carriage, or a guide that is not straight? Worst: "
-            + worst_lines(outlier_table(rows)))
+            + worst_lines(outlier_table(rows))
+        )
     return rej.keep, rows
 
 
@@ -349,7 +419,9 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
     names = ("PW1", "PW2", "PW3")
     missing = [n for n in names if n not in shots.nests]
     if missing:
-        raise WorldError(f"world/nests: no shots of {missing} (targets.world in campaign.yaml, in the order PW1, PW2, PW3)")
+        raise WorldError(
+            f"world/nests: no shots of {missing} (targets.world in campaign.yaml, in the order PW1, PW2, PW3)"
+        )
     if len(shots.plate) < MIN_PLATE:
         raise WorldError(f"world/plate: need at least 6 spots on the plate (CAMPAIGN.md), got {len(shots.plate)}")
     if len(shots.origin) == 0:
@@ -375,26 +447,42 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
     def f(b: Sequence[Array]) -> Array:
         k = [len(n) for n in nests]
         flat = b[0].reshape(-1, 3)
-        ns = [flat[: k[0]], flat[k[0]: k[0] + k[1]], flat[k[0] + k[1]:]]
+        ns = [flat[: k[0]], flat[k[0] : k[0] + k[1]], flat[k[0] + k[1] :]]
         pts = {slot: b[slot].reshape(-1, 3) for slot in (1, 2, 3)}
         for j, (key, st) in enumerate(moved):
             pts[slots[key]] = perturb(st, pts[slots[key]], b[4 + j])[0]
         return _frame_vector(ref, ns, pts[1], pts[2], pts[3], shots.guide_q1, smr_radius)
 
-    blocks: list[Array] = [np.concatenate(nests).ravel(), shots.plate.ravel(), shots.origin.ravel(), shots.guide.ravel()]
-    covs: list[NDArray[np.floating]] = [np.kron(np.eye(sum(len(n) for n in nests)), S_rep), s2_plate * np.eye(shots.plate.size),
-            np.kron(np.eye(len(shots.origin)), S_rep), s2_guide * np.eye(shots.guide.size)]
+    blocks: list[Array] = [
+        np.concatenate(nests).ravel(),
+        shots.plate.ravel(),
+        shots.origin.ravel(),
+        shots.guide.ravel(),
+    ]
+    covs: list[NDArray[np.floating]] = [
+        np.kron(np.eye(sum(len(n) for n in nests)), S_rep),
+        s2_plate * np.eye(shots.plate.size),
+        np.kron(np.eye(len(shots.origin)), S_rep),
+        s2_guide * np.eye(shots.guide.size),
+    ]
     blocks += [np.zeros(6) for _ in moved]
     covs += [st.cov for _, st in moved]
     vec, cov = propagate(f, blocks, covs, steps=[1e-4] * 4 + [1e-7] * len(moved))
     params = dict(zip(WORLD_PARAMS, vec[:6]))
-    stats = {"plate_rms": plane.rms, "plate_points": plane.n_points, "guide_rms": line.rms,
-             "guide_points": line.n_points, "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)), "noise_dof": dof}
+    stats = {
+        "plate_rms": plane.rms,
+        "plate_points": plane.n_points,
+        "guide_rms": line.rms,
+        "guide_points": line.n_points,
+        "shot_sigma": float(np.sqrt(np.trace(S_rep) / 3)),
+        "noise_dof": dof,
+    }
     return WorldFrame(ref, params, cov, stats, outliers)
 
 
 def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, object]) -> WorldShots:
     """Pick the world sessions' shots out of the ingested session tables."""
+
     def xyz(df: pd.DataFrame) -> Array:
         return df[["x", "y", "z"]].to_numpy(dtype=float)
 
@@ -411,15 +499,29 @@ def world_shots(sessions: Mapping[str, pd.DataFrame], targets: Mapping[str, obje
     guide = sessions["world/guide"].sort_values("pose", kind="stable")
     tables = {**by_role, "origin": sessions["world/origin"], "plate": sessions["world/plate"], "guide": guide}
     labels = {group: _labels(df, GROUP_SESSION[group]) for group, df in tables.items()}
-    return WorldShots({role: xyz(df) for role, df in by_role.items()}, xyz(sessions["world/plate"]),
-                      xyz(sessions["world/origin"]), xyz(guide), guide["q1"].to_numpy(dtype=float), labels)
+    return WorldShots(
+        {role: xyz(df) for role, df in by_role.items()},
+        xyz(sessions["world/plate"]),
+        xyz(sessions["world/origin"]),
+        xyz(guide),
+        guide["q1"].to_numpy(dtype=float),
+        labels,
+    )
 
 
 def _labels(df: pd.DataFrame, session: str) -> pd.DataFrame:
     """:data:`LABEL_COLUMNS` of a session table's rows (in their order)."""
     n = len(df)
+
     def col(name: str, default: object) -> object:
         return df[name].to_numpy() if name in df.columns else np.full(n, default)
-    return pd.DataFrame({"session": col("session", session), "line": np.asarray(col("line", -1), dtype=np.int64),
-                         "pose": np.asarray(col("pose", -1), dtype=np.int64), "target": col("target", ""),
-                         "sigma": np.asarray(col("sigma", np.nan), dtype=float)})
+
+    return pd.DataFrame(
+        {
+            "session": col("session", session),
+            "line": np.asarray(col("line", -1), dtype=np.int64),
+            "pose": np.asarray(col("pose", -1), dtype=np.int64),
+            "target": col("target", ""),
+            "sigma": np.asarray(col("sigma", np.nan), dtype=float),
+        }
+    )

@@ -121,7 +121,7 @@ def _key_below(path: Path, folder: str, suffix: str = ".parquet") -> str | None:
     if folder not in parts[:-1]:
         return None
     i = len(parts) - 1 - parts[::-1].index(folder, 1)
-    rel = "/".join(parts[i + 1:])
+    rel = "/".join(parts[i + 1 :])
     return rel.removesuffix(suffix)
 
 
@@ -135,8 +135,9 @@ def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
     return want if want.is_file() else None
 
 
-def _with_companions(inputs: Mapping[str, Sequence[Path]], kind: str, tag: str,
-                     empty: pd.DataFrame) -> list[tuple[Path, pd.DataFrame, pd.DataFrame]]:
+def _with_companions(
+    inputs: Mapping[str, Sequence[Path]], kind: str, tag: str, empty: pd.DataFrame
+) -> list[tuple[Path, pd.DataFrame, pd.DataFrame]]:
     """``(path, table, companion)`` for every ``kind`` artifact and its ``x.<tag>.parquet``."""
     companions = _paths(inputs, tag)
     out = []

@@ -23,8 +23,7 @@ Array = NDArray[np.float64]
 
 MODEL_COLOURS = {"nominal": "#d62728", "calibrated": "#1f77b4"}
 OTHER_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
-PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-           "#bcbd22", "#17becf")
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 FONT = {"family": "system-ui, -apple-system, 'Segoe UI', Roboto, Helvetica, Arial, sans-serif", "size": 12}
 #: plotly.js config of every figure: no logo, no "Share chart" upload to Plotly Cloud
 CONFIG = {"displaylogo": False, "showSendToCloud": False, "responsive": True}
@@ -40,9 +39,14 @@ def model_colour(model: str, k: int = 0) -> str:
 
 
 def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
-    fig.update_layout(title={"text": title, "x": 0.0, "xanchor": "left", "font": {"size": 15}}, font=FONT,
-                      height=height, margin={"l": 60, "r": 20, "t": 60, "b": 50}, template="plotly_white",
-                      legend={"font": {"size": 11}})
+    fig.update_layout(
+        title={"text": title, "x": 0.0, "xanchor": "left", "font": {"size": 15}},
+        font=FONT,
+        height=height,
+        margin={"l": 60, "r": 20, "t": 60, "b": 50},
+        template="plotly_white",
+        legend={"font": {"size": 11}},
+    )
     return fig
 
 
@@ -51,8 +55,13 @@ def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
 
     ``residuals``: ``joint, nest, frame, pose, radial, axial`` (mm), as written by the axes stage.
     """
-    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.08,
-                        subplot_titles=("radial (in the circle's plane)", "axial (along the axis)"))
+    fig = make_subplots(
+        rows=2,
+        cols=1,
+        shared_xaxes=True,
+        vertical_spacing=0.08,
+        subplot_titles=("radial (in the circle's plane)", "axial (along the axis)"),
+    )
     groups = residuals.groupby(["joint", "nest", "frame"], sort=False)
     for k, ((joint, nest, frame), g) in enumerate(groups):
         g = g.sort_values("pose")
@@ -61,10 +70,21 @@ def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
         colour = PALETTE[k % len(PALETTE)]
         hover = escape(f"{joint} · {nest} ({where})") + "<br>pose %{x}<br>%{y:.1f} µm<extra></extra>"
         for row, col in ((1, "radial"), (2, "axial")):
-            fig.add_trace(go.Scatter(x=g["pose"].to_numpy(), y=1000.0 * g[col].to_numpy(dtype=float),
-                                     mode="lines+markers", marker={"size": 4, "color": colour},
-                                     line={"width": 1, "color": colour}, name=name, legendgroup=name,
-                                     showlegend=row == 1, hovertemplate=hover), row=row, col=1)
+            fig.add_trace(
+                go.Scatter(
+                    x=g["pose"].to_numpy(),
+                    y=1000.0 * g[col].to_numpy(dtype=float),
+                    mode="lines+markers",
+                    marker={"size": 4, "color": colour},
+                    line={"width": 1, "color": colour},
+                    name=name,
+                    legendgroup=name,
+                    showlegend=row == 1,
+                    hovertemplate=hover,
+                ),
+                row=row,
+                col=1,
+            )
     fig.update_yaxes(title_text="radial (µm)", row=1, col=1, zeroline=True)
     fig.update_yaxes(title_text="axial (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
@@ -83,42 +103,89 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
     df = residuals.copy()
     df["outlier"] = df["outlier"].astype(bool)
     df["session"] = df["session"].astype(str)
-    hover = ("%{customdata[0]} pose %{x}, line %{customdata[1]}<br>|r| %{customdata[2]:.1f} µm"
-             "<br>last q1 move %{customdata[3]}, γ %{customdata[4]:.1f}°<extra></extra>")
+    hover = (
+        "%{customdata[0]} pose %{x}, line %{customdata[1]}<br>|r| %{customdata[2]:.1f} µm"
+        "<br>last q1 move %{customdata[3]}, γ %{customdata[4]:.1f}°<extra></extra>"
+    )
 
     def custom(g: pd.DataFrame) -> np.ndarray:
         s = np.where(g["s"].to_numpy(dtype=float) > 0, "+x", "−x") if "s" in g.columns else np.full(len(g), "—")
         gamma = g["gamma"].to_numpy(dtype=float) if "gamma" in g.columns else np.full(len(g), np.nan)
-        return np.stack([[escape(v) for v in g["session"]], g["line"].astype(int).astype(str),
-                         1000.0 * g["r"].to_numpy(dtype=float), s, gamma], axis=1).astype(object)
+        return np.stack(
+            [
+                [escape(v) for v in g["session"]],
+                g["line"].astype(int).astype(str),
+                1000.0 * g["r"].to_numpy(dtype=float),
+                s,
+                gamma,
+            ],
+            axis=1,
+        ).astype(object)
 
     for k, (session, g) in enumerate(df.groupby("session", sort=True)):
         g = g[~g["outlier"]].sort_values("pose")
         if g.empty:
             continue
         colour = PALETTE[k % len(PALETTE)]
-        fig.add_trace(go.Scatter(x=g["pose"].to_numpy(), y=1000.0 * g["r"].to_numpy(dtype=float), mode="markers",
-                                 marker={"size": 6, "color": colour}, name=escape(session), legendgroup=escape(session),
-                                 customdata=custom(g), hovertemplate=hover), row=1, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=g["pose"].to_numpy(),
+                y=1000.0 * g["r"].to_numpy(dtype=float),
+                mode="markers",
+                marker={"size": 6, "color": colour},
+                name=escape(session),
+                legendgroup=escape(session),
+                customdata=custom(g),
+                hovertemplate=hover,
+            ),
+            row=1,
+            col=1,
+        )
     bad = df[df["outlier"]]
     if len(bad):
-        fig.add_trace(go.Scatter(x=bad["pose"].to_numpy(), y=1000.0 * bad["r"].to_numpy(dtype=float), mode="markers",
-                                 marker={"size": 11, "color": "#b00020", "symbol": "x"},
-                                 name=f"outliers ({len(bad)}, left out)", customdata=custom(bad),
-                                 hovertemplate="outlier: " + hover), row=1, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=bad["pose"].to_numpy(),
+                y=1000.0 * bad["r"].to_numpy(dtype=float),
+                mode="markers",
+                marker={"size": 11, "color": "#b00020", "symbol": "x"},
+                name=f"outliers ({len(bad)}, left out)",
+                customdata=custom(bad),
+                hovertemplate="outlier: " + hover,
+            ),
+            row=1,
+            col=1,
+        )
     if np.isfinite(rms) and len(df):
         x = [float(df["pose"].min()), float(df["pose"].max())]
-        fig.add_trace(go.Scatter(x=x, y=[1000.0 * rms] * 2, mode="lines", line={"color": "#444", "dash": "dash",
-                                                                                 "width": 1},
-                                 name=f"RMS {1000.0 * rms:.1f} µm", hoverinfo="skip"), row=1, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=x,
+                y=[1000.0 * rms] * 2,
+                mode="lines",
+                line={"color": "#444", "dash": "dash", "width": 1},
+                name=f"RMS {1000.0 * rms:.1f} µm",
+                hoverinfo="skip",
+            ),
+            row=1,
+            col=1,
+        )
     good = df[~df["outlier"]].sort_values(["session", "pose"])
     for col, colour in (("rx", "#1f77b4"), ("ry", "#2ca02c"), ("rz", "#ff7f0e")):
         name = f"r_{col[1]}"
-        fig.add_trace(go.Scatter(x=good["pose"].to_numpy(), y=1000.0 * good[col].to_numpy(dtype=float),
-                                 mode="markers", marker={"size": 5, "color": colour, "opacity": 0.8}, name=name,
-                                 customdata=[escape(v) for v in good["session"]],
-                                 hovertemplate=f"{name} %{{y:.1f}} µm<br>%{{customdata}} pose %{{x}}<extra></extra>"),
-                      row=2, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=good["pose"].to_numpy(),
+                y=1000.0 * good[col].to_numpy(dtype=float),
+                mode="markers",
+                marker={"size": 5, "color": colour, "opacity": 0.8},
+                name=name,
+                customdata=[escape(v) for v in good["session"]],
+                hovertemplate=f"{name} %{{y:.1f}} µm<br>%{{customdata}} pose %{{x}}<extra></extra>",
+            ),
+            row=2,
+            col=1,
+        )
     fig.update_yaxes(type="log", title_text="|r| (µm)", row=1, col=1)
     fig.update_yaxes(title_text="r (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
@@ -144,10 +211,20 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
         name = "first shot (no predecessor)" if label is None else f"from {escape(label)}"
         colour = "#7f7f7f" if label is None else PALETTE[k % len(PALETTE)]
         for col, (a, b) in ((1, (0, 1)), (2, (0, 2))):
-            fig.add_trace(go.Scatter(x=d[mask, a], y=d[mask, b], mode="markers", name=name, legendgroup=name,
-                                     showlegend=col == 1, marker={"size": 6, "color": colour, "opacity": 0.8},
-                                     hovertemplate=name + "<br>Δ %{x:.1f}, %{y:.1f} µm<extra></extra>"),
-                          row=1, col=col)
+            fig.add_trace(
+                go.Scatter(
+                    x=d[mask, a],
+                    y=d[mask, b],
+                    mode="markers",
+                    name=name,
+                    legendgroup=name,
+                    showlegend=col == 1,
+                    marker={"size": 6, "color": colour, "opacity": 0.8},
+                    hovertemplate=name + "<br>Δ %{x:.1f}, %{y:.1f} µm<extra></extra>",
+                ),
+                row=1,
+                col=col,
+            )
     fig.update_xaxes(title_text="Δx (µm)", row=1, col=1)
     fig.update_yaxes(title_text="Δy (µm)", row=1, col=1, scaleanchor="x", scaleratio=1)
     fig.update_xaxes(title_text="Δx (µm)", row=1, col=2)
@@ -158,19 +235,34 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
 
 def iso_bars_figure(iso: Mapping[str, pd.DataFrame]) -> go.Figure:
     """APA (P1 … P9) and RPA (P2 … P9) per point, one bar per model, log scale (mm)."""
-    fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.08,
-                        subplot_titles=("APA: pose accuracy (mm)", "RPA: relative pose accuracy (mm)"))
+    fig = make_subplots(
+        rows=1,
+        cols=2,
+        horizontal_spacing=0.08,
+        subplot_titles=("APA: pose accuracy (mm)", "RPA: relative pose accuracy (mm)"),
+    )
     for k, (model, df) in enumerate(iso.items()):
         t = df.set_index("point").reindex(list(POINTS))
         colour = model_colour(model, k)
         name = escape(model_label(model))
         for col, metric, points in ((1, "APA", POINTS), (2, "RPA", POINTS[1:])):
             y = t.loc[list(points), metric].to_numpy(dtype=float)
-            fig.add_trace(go.Bar(x=list(points), y=y, name=name, legendgroup=name, showlegend=col == 1,
-                                 marker_color=colour, text=[f"{v:.3f}" if np.isfinite(v) else "" for v in y],
-                                 textposition="outside", textfont={"size": 9},
-                                 hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} mm<extra></extra>"),
-                          row=1, col=col)
+            fig.add_trace(
+                go.Bar(
+                    x=list(points),
+                    y=y,
+                    name=name,
+                    legendgroup=name,
+                    showlegend=col == 1,
+                    marker_color=colour,
+                    text=[f"{v:.3f}" if np.isfinite(v) else "" for v in y],
+                    textposition="outside",
+                    textfont={"size": 9},
+                    hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} mm<extra></extra>",
+                ),
+                row=1,
+                col=col,
+            )
     fig.update_layout(barmode="group", bargap=0.25)
     fig.update_yaxes(type="log", title_text="mm (log scale)", row=1, col=1)
     fig.update_yaxes(type="log", row=1, col=2)
@@ -203,28 +295,71 @@ def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Fig
     for e in edges:
         for axis, out in enumerate((ex, ey, ez)):
             out.extend([e[0, axis], e[1, axis], None])
-    fig.add_trace(go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", line={"color": "#999", "width": 2},
-                               name="ISO box (corners C1…C8)", hoverinfo="skip"))
-    fig.add_trace(go.Scatter3d(x=commanded[:, 0], y=commanded[:, 1], z=commanded[:, 2], mode="markers+text",
-                               text=list(POINTS), textposition="top center", name="commanded P1…P9",
-                               marker={"size": 6, "color": "#222", "symbol": "diamond-open"},
-                               hovertemplate="commanded %{text}<br>%{x:.3f}, %{y:.3f}, %{z:.3f} mm<extra></extra>"))
+    fig.add_trace(
+        go.Scatter3d(
+            x=ex,
+            y=ey,
+            z=ez,
+            mode="lines",
+            line={"color": "#999", "width": 2},
+            name="ISO box (corners C1…C8)",
+            hoverinfo="skip",
+        )
+    )
+    fig.add_trace(
+        go.Scatter3d(
+            x=commanded[:, 0],
+            y=commanded[:, 1],
+            z=commanded[:, 2],
+            mode="markers+text",
+            text=list(POINTS),
+            textposition="top center",
+            name="commanded P1…P9",
+            marker={"size": 6, "color": "#222", "symbol": "diamond-open"},
+            hovertemplate="commanded %{text}<br>%{x:.3f}, %{y:.3f}, %{z:.3f} mm<extra></extra>",
+        )
+    )
     for k, (model, bary) in enumerate(barycentres.items()):
         name = escape(f"barycentres, {model_label(model)}")
         err = np.linalg.norm(bary - commanded, axis=1)
-        fig.add_trace(go.Scatter3d(x=bary[:, 0], y=bary[:, 1], z=bary[:, 2], mode="markers", name=name,
-                                   marker={"size": 5, "color": model_colour(model, k)}, text=list(POINTS),
-                                   customdata=err,
-                                   hovertemplate=name + "<br>%{text}: %{x:.3f}, %{y:.3f}, %{z:.3f} mm"
-                                   "<br>APA %{customdata:.3f} mm<extra></extra>"))
+        fig.add_trace(
+            go.Scatter3d(
+                x=bary[:, 0],
+                y=bary[:, 1],
+                z=bary[:, 2],
+                mode="markers",
+                name=name,
+                marker={"size": 5, "color": model_colour(model, k)},
+                text=list(POINTS),
+                customdata=err,
+                hovertemplate=name + "<br>%{text}: %{x:.3f}, %{y:.3f}, %{z:.3f} mm"
+                "<br>APA %{customdata:.3f} mm<extra></extra>",
+            )
+        )
         lx: list[float | None] = []
         ly: list[float | None] = []
         lz: list[float | None] = []
         for a, b in zip(commanded, bary):
             for axis, out in enumerate((lx, ly, lz)):
                 out.extend([a[axis], b[axis], None])
-        fig.add_trace(go.Scatter3d(x=lx, y=ly, z=lz, mode="lines", showlegend=False, hoverinfo="skip",
-                                   line={"color": model_colour(model, k), "width": 2, "dash": "dot"}))
-    fig.update_layout(scene={"xaxis_title": "x_W (mm)", "yaxis_title": "y_W (mm)", "zaxis_title": "z_W (mm)",
-                             "aspectmode": "data", "camera": {"eye": {"x": 1.3, "y": -1.9, "z": 1.2}}})
+        fig.add_trace(
+            go.Scatter3d(
+                x=lx,
+                y=ly,
+                z=lz,
+                mode="lines",
+                showlegend=False,
+                hoverinfo="skip",
+                line={"color": model_colour(model, k), "width": 2, "dash": "dot"},
+            )
+        )
+    fig.update_layout(
+        scene={
+            "xaxis_title": "x_W (mm)",
+            "yaxis_title": "y_W (mm)",
+            "zaxis_title": "z_W (mm)",
+            "aspectmode": "data",
+            "camera": {"eye": {"x": 1.3, "y": -1.9, "z": 1.2}},
+        }
+    )
     return _layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)

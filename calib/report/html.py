@@ -133,8 +133,7 @@ def _table(head: Sequence[tuple[str, bool]], rows: Iterable[str], cls: str = "")
 
 
 def _figure(fig: go.Figure, div_id: str) -> str:
-    body = fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id,
-                       config=F.CONFIG)
+    body = fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id, config=F.CONFIG)
     return f'<div class="figure">{body}</div>'
 
 
@@ -167,13 +166,16 @@ def _when(t: pd.Series) -> tuple[str, str]:
     if t.empty:
         return "—", "—"
     zone = " UTC" if getattr(t.dt, "tz", None) is not None else ""
-    return (escape(t.min().strftime("%Y-%m-%d %H:%M:%S") + zone),
-            escape(t.max().strftime("%Y-%m-%d %H:%M:%S") + zone))
+    return (escape(t.min().strftime("%Y-%m-%d %H:%M:%S") + zone), escape(t.max().strftime("%Y-%m-%d %H:%M:%S") + zone))
 
 
 #: how a session's tracker station reads in the report
-STATION_WORDS = {"defines": "defines the world frame", "same": "same station", "registered": "registered",
-                 "assumed": "assumed unmoved"}
+STATION_WORDS = {
+    "defines": "defines the world frame",
+    "same": "same station",
+    "registered": "registered",
+    "assumed": "assumed unmoved",
+}
 
 
 def facts_section(res: CampaignResults) -> str:
@@ -206,8 +208,12 @@ def facts_section(res: CampaignResults) -> str:
         ("Campaign folder", f'<span class="code">{escape(str(res.root))}</span>'),
     ]
     rows = [f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in facts]
-    out = [(f'<h2 id="campaign">Campaign</h2><div class="scroll"><table class="facts"><tbody>{"".join(rows)}'
-           "</tbody></table></div>")]
+    out = [
+        (
+            f'<h2 id="campaign">Campaign</h2><div class="scroll"><table class="facts"><tbody>{"".join(rows)}'
+            "</tbody></table></div>"
+        )
+    ]
     srows = []
     for key, df in res.sessions.items():
         kind = str(df["kind"].iloc[0]) if "kind" in df.columns and len(df) else key.split("/")[0]
@@ -218,27 +224,47 @@ def facts_section(res: CampaignResults) -> str:
         station = res.stations.get(key)
         status = STATION_WORDS.get(station.status, station.status) if station is not None else "—"
         moved = fmt(station.offset, 3) if station is not None and station.registered else "—"
-        srows.append(f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
-                     f'<td class="num">{len(df)}</td><td class="num">{poses}</td><td class="num">{targets}</td>'
-                     f'<td class="num">{len(df) - len(at_poses)}</td>{_td(escape(status), "station")}'
-                     f'<td class="num">{moved}</td>{_td(t0)}{_td(t1)}</tr>')
+        srows.append(
+            f'<tr class="session-row">{_td(escape(key), "code")}{_td(escape(kind))}'
+            f'<td class="num">{len(df)}</td><td class="num">{poses}</td><td class="num">{targets}</td>'
+            f'<td class="num">{len(df) - len(at_poses)}</td>{_td(escape(status), "station")}'
+            f'<td class="num">{moved}</td>{_td(t0)}{_td(t1)}</tr>'
+        )
     out.append("<h3>Sessions</h3>")
     if srows:
-        out.append(_table([("Session", False), ("Kind", False), ("Shots", True), ("Poses", True),
-                           ("Targets", True), ("Reference shots", True), ("Tracker station", False),
-                           ("Station moved by (mm)", True), ("First shot", False), ("Last shot", False)],
-                          srows, "sessions"))
-        out.append('<p class="note">Shots: every shot of the session; poses and targets: those of the shots at '
-                   "robot poses; reference shots: the world nests shot without a robot pose, which tie the "
-                   "session to the world frame. Tracker station: how the session was tied to the frame of "
-                   "world/nests — the same station (its reference shots agree with the nests where they were), "
-                   "registered (the tracker had moved; the session was carried back by its reference shots, and "
-                   "the registration's uncertainty is in every σ below), or assumed (no reference shots).</p>")
+        out.append(
+            _table(
+                [
+                    ("Session", False),
+                    ("Kind", False),
+                    ("Shots", True),
+                    ("Poses", True),
+                    ("Targets", True),
+                    ("Reference shots", True),
+                    ("Tracker station", False),
+                    ("Station moved by (mm)", True),
+                    ("First shot", False),
+                    ("Last shot", False),
+                ],
+                srows,
+                "sessions",
+            )
+        )
+        out.append(
+            '<p class="note">Shots: every shot of the session; poses and targets: those of the shots at '
+            "robot poses; reference shots: the world nests shot without a robot pose, which tie the "
+            "session to the world frame. Tracker station: how the session was tied to the frame of "
+            "world/nests — the same station (its reference shots agree with the nests where they were), "
+            "registered (the tracker had moved; the session was carried back by its reference shots, and "
+            "the registration's uncertainty is in every σ below), or assumed (no reference shots).</p>"
+        )
         assumed = [k for k, st in res.stations.items() if st.status == "assumed"]
         if assumed:
-            out.append(f'<p class="warn-note">{len(assumed)} session(s) have no reference shots '
-                       f'({escape(", ".join(assumed))}): for them the tracker was <b>assumed not to have moved</b> '
-                       "since world/nests. Nothing in the data checks that assumption.</p>")
+            out.append(
+                f'<p class="warn-note">{len(assumed)} session(s) have no reference shots '
+                f"({escape(', '.join(assumed))}): for them the tracker was <b>assumed not to have moved</b> "
+                "since world/nests. Nothing in the data checks that assumption.</p>"
+            )
     else:
         out.append('<p class="muted">No ingested sessions were given.</p>')
     return "\n".join(out)
@@ -249,8 +275,11 @@ def _direct_values(res: CampaignResults) -> dict[str, tuple[float, float]]:
     ee = res.endeffector.get("parameters")
     if ee is None or ee.empty or not {"direct", "direct_std"} <= set(ee.columns):
         return {}
-    return {str(r.parameter): (float(r.direct), float(r.direct_std)) for r in ee.itertuples(index=False)
-            if _finite(r.direct)}
+    return {
+        str(r.parameter): (float(r.direct), float(r.direct_std))
+        for r in ee.itertuples(index=False)
+        if _finite(r.direct)
+    }
 
 
 def _shared_method(methods: Sequence[str]) -> str | None:
@@ -301,13 +330,27 @@ def parameters_section(res: CampaignResults) -> str:
             "column is that value refined by the end-effector fit, which fits the tool SMR's shots with the direct "
             "values and their covariance as a prior. The calibrated model uses the refined value. Groups "
             f"{_groups_text(END_EFFECTOR_GROUPS)} have no direct measurement: their "
-            "values come from the end-effector fit alone.</p>")
-        head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Direct ± u", True),
-                ("Calibrated ± u", True), ("Calibrated − nominal", True), ("Calibrated − direct", True),
-                ("Method", False)]
+            "values come from the end-effector fit alone.</p>"
+        )
+        head = [
+            ("Parameter", False),
+            ("Unit", False),
+            ("Nominal", True),
+            ("Direct ± u", True),
+            ("Calibrated ± u", True),
+            ("Calibrated − nominal", True),
+            ("Calibrated − direct", True),
+            ("Method", False),
+        ]
     else:
-        head = [("Parameter", False), ("Unit", False), ("Nominal", True), ("Identified ± u", True),
-                ("Identified − nominal", True), ("Method", False)]
+        head = [
+            ("Parameter", False),
+            ("Unit", False),
+            ("Nominal", True),
+            ("Identified ± u", True),
+            ("Identified − nominal", True),
+            ("Method", False),
+        ]
     rows = []
     for group, g in p.groupby("group", sort=True):
         gi = int(group)
@@ -343,9 +386,11 @@ def parameters_section(res: CampaignResults) -> str:
             cells.append(_td("" if method == shared else escape(method), "muted"))
             rows.append(f'<tr class="{cls}" id="param-{name}">{"".join(cells)}</tr>')
     out.append(_table(head, rows, "parameters"))
-    out.append('<p class="note">u is the standard uncertainty (1σ), propagated from the tracker shots through '
-               "every fit and the world frame. Lengths in mm, angles in degrees. A parameter shown as nominal "
-               "is not identified: its method says why.</p>")
+    out.append(
+        '<p class="note">u is the standard uncertainty (1σ), propagated from the tracker shots through '
+        "every fit and the world frame. Lengths in mm, angles in degrees. A parameter shown as nominal "
+        "is not identified: its method says why.</p>"
+    )
     return "\n".join(out)
 
 
@@ -364,11 +409,22 @@ def fit_quality(res: CampaignResults) -> pd.DataFrame:
     rows = []
     for key, t in res.axes_tables.items():
         for r in t.itertuples(index=False):
-            rows.append({"kind": key.split("/")[0], "session": str(r.session), "joint": str(r.joint),
-                         "nest": str(r.nest), "frame": str(r.frame), "n_points": int(r.n_points),
-                         "rms": float(r.rms), "arc_deg": float(r.arc_deg), "radius": float(r.radius)})
-    df = pd.DataFrame(rows, columns=["kind", "session", "joint", "nest", "frame", "n_points", "rms", "arc_deg",
-                                     "radius"])
+            rows.append(
+                {
+                    "kind": key.split("/")[0],
+                    "session": str(r.session),
+                    "joint": str(r.joint),
+                    "nest": str(r.nest),
+                    "frame": str(r.frame),
+                    "n_points": int(r.n_points),
+                    "rms": float(r.rms),
+                    "arc_deg": float(r.arc_deg),
+                    "radius": float(r.radius),
+                }
+            )
+    df = pd.DataFrame(
+        rows, columns=["kind", "session", "joint", "nest", "frame", "n_points", "rms", "arc_deg", "radius"]
+    )
     est = [jp.estimates for jp in res.joints.values() if jp.estimates is not None and not jp.estimates.empty]
     if est and not df.empty:
         e = pd.concat(est, ignore_index=True)[["session", "joint", "nest", "frame", "weight", "chi2"]]
@@ -385,8 +441,10 @@ def fit_quality(res: CampaignResults) -> pd.DataFrame:
             if not _finite(r.weight):
                 w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°)")
             elif r.weight >= SHORT_ARC_WEIGHT:
-                w.append(f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°) with weight {100 * r.weight:.1f} % "
-                         f"≥ {100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information")
+                w.append(
+                    f"short arc ({r.arc_deg:.1f}° < {MIN_ARC_DEG:.0f}°) with weight {100 * r.weight:.1f} % "
+                    f"≥ {100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information"
+                )
             else:
                 n.append(f"short arc, down-weighted (weight {100 * r.weight:.1f} %)")
         m = float(median.iloc[k])
@@ -407,13 +465,20 @@ def fits_section(res: CampaignResults) -> str:
     if res.world is not None:
         s = res.world.stats
         rows = [
-            (f'<tr class="world-row"><td>bottom plate: plane</td><td class="num">{int(s.get("plate_points", 0))}</td>'
-            f'{_num(1000 * s.get("plate_rms", np.nan), 1)}<td>normal signed towards the guide SMR</td></tr>'),
-            (f'<tr class="world-row"><td>linear guide: line</td><td class="num">{int(s.get("guide_points", 0))}</td>'
-            f'{_num(1000 * s.get("guide_rms", np.nan), 1)}<td>direction signed by increasing q1</td></tr>'),
-            (f'<tr class="world-row"><td>repeated shots (PW1–3, origin)</td>'
-            f'<td class="num">{int(s.get("noise_dof", 0))} dof</td>{_num(1000 * s.get("shot_sigma", np.nan), 1)}'
-            "<td>σ per coordinate, pooled</td></tr>"),
+            (
+                '<tr class="world-row"><td>bottom plate: plane</td>'
+                f'<td class="num">{int(s.get("plate_points", 0))}</td>'
+                f"{_num(1000 * s.get('plate_rms', np.nan), 1)}<td>normal signed towards the guide SMR</td></tr>"
+            ),
+            (
+                f'<tr class="world-row"><td>linear guide: line</td><td class="num">{int(s.get("guide_points", 0))}</td>'
+                f"{_num(1000 * s.get('guide_rms', np.nan), 1)}<td>direction signed by increasing q1</td></tr>"
+            ),
+            (
+                f'<tr class="world-row"><td>repeated shots (PW1–3, origin)</td>'
+                f'<td class="num">{int(s.get("noise_dof", 0))} dof</td>{_num(1000 * s.get("shot_sigma", np.nan), 1)}'
+                "<td>σ per coordinate, pooled</td></tr>"
+            ),
         ]
         out.append("<h3>World frame (group 1)</h3>")
         out.append(_table([("Fit", False), ("Points", True), ("RMS (µm)", True), ("Note", False)], rows, "world"))
@@ -424,21 +489,35 @@ def fits_section(res: CampaignResults) -> str:
         n_warn = int(sum(bool(w) for w in q["warnings"]))
         n_note = int(sum(bool(n) for n in q["notes"]))
         sessions = q["session"].nunique()
-        flag = (f'<span class="warn">{n_warn} WARNING{"S" if n_warn != 1 else ""}</span>' if n_warn
-                else '<span class="ok">no warnings</span>')
-        flag += (f', <span class="fit-note">{n_note} note{"s" if n_note != 1 else ""}</span>' if n_note
-                 else ", no notes")
+        flag = (
+            f'<span class="warn">{n_warn} WARNING{"S" if n_warn != 1 else ""}</span>'
+            if n_warn
+            else '<span class="ok">no warnings</span>'
+        )
+        flag += f', <span class="fit-note">{n_note} note{"s" if n_note != 1 else ""}</span>' if n_note else ", no notes"
         out.append("<h3>Circle fits: one joint-axis estimate per nest</h3>")
-        out.append(f'<p class="summary fit-summary">{len(q)} axis estimates from {sessions} sessions: {flag}. '
-                   f"A fit gets a WARNING when its arc is under {MIN_ARC_DEG:.0f}° and it carries at least "
-                   f"{100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information, its RMS is over "
-                   f"{RMS_FACTOR:.0f}× the median RMS of its kind (sweeps, link sessions), or its χ² against the "
-                   f"combined joint point is over {MAX_CHI2:.0f}. A short arc with a smaller weight only gets a "
-                   "note: the covariance weighting already discounts it (as the ~22° arcs of D_i in the q_a "
-                   "sweeps, where L_i4 turns little about D_i).</p>")
-        head = [("Session", False), ("Joint", False), ("Nest", False), ("Frame", False), ("Points", True),
-                ("RMS (µm)", True), ("Arc (°)", True), ("Radius (mm)", True), ("Weight (%)", True), ("χ²", True),
-                ("Quality", False)]
+        out.append(
+            f'<p class="summary fit-summary">{len(q)} axis estimates from {sessions} sessions: {flag}. '
+            f"A fit gets a WARNING when its arc is under {MIN_ARC_DEG:.0f}° and it carries at least "
+            f"{100 * SHORT_ARC_WEIGHT:.0f} % of its joint point's information, its RMS is over "
+            f"{RMS_FACTOR:.0f}× the median RMS of its kind (sweeps, link sessions), or its χ² against the "
+            f"combined joint point is over {MAX_CHI2:.0f}. A short arc with a smaller weight only gets a "
+            "note: the covariance weighting already discounts it (as the ~22° arcs of D_i in the q_a "
+            "sweeps, where L_i4 turns little about D_i).</p>"
+        )
+        head = [
+            ("Session", False),
+            ("Joint", False),
+            ("Nest", False),
+            ("Frame", False),
+            ("Points", True),
+            ("RMS (µm)", True),
+            ("Arc (°)", True),
+            ("Radius (mm)", True),
+            ("Weight (%)", True),
+            ("χ²", True),
+            ("Quality", False),
+        ]
         rows = []
         for r in q.itertuples(index=False):
             frame = "Φ_L" if r.frame == "L" else escape(r.frame)
@@ -449,29 +528,43 @@ def fits_section(res: CampaignResults) -> str:
                 parts.append('<span class="fit-note">note: ' + escape("; ".join(r.notes)) + "</span>")
             status = "; ".join(parts) if parts else '<span class="ok">ok</span>'
             cls = "fit-row warn-row" if r.warnings else "fit-row note-row" if r.notes else "fit-row"
-            rows.append(f'<tr class="{cls}">{_td(escape(r.session), "code")}{_td(escape(r.joint))}'
-                        f'{_td(escape(r.nest), "code")}{_td(frame)}<td class="num">{r.n_points}</td>'
-                        f"{_num(1000 * r.rms, 1)}{_num(r.arc_deg, 1)}{_num(r.radius, 3)}"
-                        f"{_num(100 * r.weight if _finite(r.weight) else np.nan, 1)}{_num(r.chi2, 2)}"
-                        f"{_td(status)}</tr>")
+            rows.append(
+                f'<tr class="{cls}">{_td(escape(r.session), "code")}{_td(escape(r.joint))}'
+                f'{_td(escape(r.nest), "code")}{_td(frame)}<td class="num">{r.n_points}</td>'
+                f"{_num(1000 * r.rms, 1)}{_num(r.arc_deg, 1)}{_num(r.radius, 3)}"
+                f"{_num(100 * r.weight if _finite(r.weight) else np.nan, 1)}{_num(r.chi2, 2)}"
+                f"{_td(status)}</tr>"
+            )
         out.append(_table(head, rows, "fits"))
-        out.append('<p class="note">Weight: the estimate\'s share of the information on its joint point when the '
-                   "estimates of one point are combined by their covariances; a short arc counts for little. "
-                   "Frame Φ_L: fitted in the tracker frame (sweeps); otherwise in the frame of the named "
-                   "link's three nests (link sessions).</p>")
+        out.append(
+            '<p class="note">Weight: the estimate\'s share of the information on its joint point when the '
+            "estimates of one point are combined by their covariances; a short arc counts for little. "
+            "Frame Φ_L: fitted in the tracker frame (sweeps); otherwise in the frame of the named "
+            "link's three nests (link sessions).</p>"
+        )
     if res.joints:
         out.append("<h3>Combined joint points at home (Φ_0, mechanism plane)</h3>")
-        head = [("Mechanism", False), ("Point", False), ("x_0 plane (mm)", True), ("y_0 (mm)", True),
-                ("z_0 (mm)", True), ("u(y) (mm)", True), ("u(z) (mm)", True), ("Estimates", True)]
+        head = [
+            ("Mechanism", False),
+            ("Point", False),
+            ("x_0 plane (mm)", True),
+            ("y_0 (mm)", True),
+            ("z_0 (mm)", True),
+            ("u(y) (mm)", True),
+            ("u(z) (mm)", True),
+            ("Estimates", True),
+        ]
         rows = []
         for m, jp in res.joints.items():
             sd = np.sqrt(np.diag(jp.cov)).reshape(5, 2)
             for k, p in enumerate(JOINT_POINTS):
                 label = f"{p}{m[1:]}"
                 n = int((jp.estimates["joint"] == label).sum()) if "joint" in jp.estimates else 0
-                rows.append(f'<tr class="joint-row">{_td(escape(m))}{_td(escape(label))}{_num(jp.x_plane, 3)}'
-                            f"{_num(jp.yz[k, 0], 3)}{_num(jp.yz[k, 1], 3)}<td class=\"num\">{fmt_std(sd[k, 0], 3)}"
-                            f'</td><td class="num">{fmt_std(sd[k, 1], 3)}</td><td class="num">{n}</td></tr>')
+                rows.append(
+                    f'<tr class="joint-row">{_td(escape(m))}{_td(escape(label))}{_num(jp.x_plane, 3)}'
+                    f'{_num(jp.yz[k, 0], 3)}{_num(jp.yz[k, 1], 3)}<td class="num">{fmt_std(sd[k, 0], 3)}'
+                    f'</td><td class="num">{fmt_std(sd[k, 1], 3)}</td><td class="num">{n}</td></tr>'
+                )
         out.append(_table(head, rows, "joints"))
     figs = []
     for k, (key, axes) in enumerate(res.axes.items()):
@@ -480,8 +573,10 @@ def fits_section(res: CampaignResults) -> str:
             figs.append(_figure(F.residual_figure(key, r), f"fig-residuals-{k}"))
     if figs:
         out.append("<h3>Circle-fit residuals per nest</h3>")
-        out.append('<p class="note">Radial: distance from the fitted circle in its plane; axial: distance from '
-                   "that plane. Click a legend entry to hide a nest, double-click to isolate it.</p>")
+        out.append(
+            '<p class="note">Radial: distance from the fitted circle in its plane; axial: distance from '
+            "that plane. Click a legend entry to hide a nest, double-click to isolate it.</p>"
+        )
         out.extend(figs)
     return "\n".join(out)
 
@@ -540,19 +635,28 @@ def endeffector_section(res: CampaignResults) -> str:
         sessions = list(dict.fromkeys(resid["session"].astype(str)))
         rms = tool_rms(resid)
         n_out = int(outlier.sum())
-        facts.append(f"the tool SMR's shots of {escape(', '.join(sessions))}: {len(resid)} shots, "
-                     f"{n_out} outlier{'s' if n_out != 1 else ''} left out; RMS of the residuals "
-                     f'<span class="ee-rms">{fmt(1000 * rms, 1)} µm</span>')
+        facts.append(
+            f"the tool SMR's shots of {escape(', '.join(sessions))}: {len(resid)} shots, "
+            f"{n_out} outlier{'s' if n_out != 1 else ''} left out; RMS of the residuals "
+            f'<span class="ee-rms">{fmt(1000 * rms, 1)} µm</span>'
+        )
     if ident is not None and len(ident):
         after = ident[ident["problem"] == "after the convention"]
         if len(after):
-            facts.append(f'condition number after the convention <span class="ee-condition">'
-                         f'{_g(after["condition"].iloc[0])}</span>')
+            facts.append(
+                f'condition number after the convention <span class="ee-condition">'
+                f"{_g(after['condition'].iloc[0])}</span>"
+            )
     refined = params is not None and "direct" in params.columns and params["direct"].map(_finite).any()
-    lead = ("Groups 5 (tool and carriage) and 6 (the guide's backlash b_q1) fitted by forward kinematics with "
-            "the backlash law to ")
-    tail = (". Groups 1–4 were fitted again with them, their direct values as a prior (see the parameter table)."
-            if refined else ", groups 1–4 held at their direct values.")
+    lead = (
+        "Groups 5 (tool and carriage) and 6 (the guide's backlash b_q1) fitted by forward kinematics with "
+        "the backlash law to "
+    )
+    tail = (
+        ". Groups 1–4 were fitted again with them, their direct values as a prior (see the parameter table)."
+        if refined
+        else ", groups 1–4 held at their direct values."
+    )
     out.append(f'<p class="summary ee-summary">{lead}{"; ".join(facts) or "the tool sessions"}{tail}</p>')
 
     out.append("<h3>Observable combinations</h3>")
@@ -562,44 +666,60 @@ def endeffector_section(res: CampaignResults) -> str:
         rows = []
         for r in comb.itertuples(index=False):
             dec = DECIMALS.get(str(r.unit), 4)
-            rows.append(f'<tr class="comb-row">{_td(escape(str(r.combination)), "code")}{_td(escape(str(r.unit)))}'
-                        f'<td class="num">{fmt(r.value, dec)} ± {fmt_std(r.std, dec)}</td></tr>')
+            rows.append(
+                f'<tr class="comb-row">{_td(escape(str(r.combination)), "code")}{_td(escape(str(r.unit)))}'
+                f'<td class="num">{fmt(r.value, dec)} ± {fmt_std(r.std, dec)}</td></tr>'
+            )
         out.append(_table([("Combination", False), ("Unit", False), ("Value ± u", True)], rows, "combinations"))
-        out.append('<p class="note">What the tool SMR\'s shots determine, whatever the convention below: the '
-                   "individual parameters of the table above follow from these and the parameters the convention "
-                   "holds. u: standard uncertainty (1σ), the shots' noise and groups 1–4's uncertainty propagated "
-                   "through the fit.</p>")
+        out.append(
+            '<p class="note">What the tool SMR\'s shots determine, whatever the convention below: the '
+            "individual parameters of the table above follow from these and the parameters the convention "
+            "holds. u: standard uncertainty (1σ), the shots' noise and groups 1–4's uncertainty propagated "
+            "through the fit.</p>"
+        )
 
     out.append("<h3>Identifiability</h3>")
     if ident is None or ident.empty:
         out.append('<p class="muted">No identifiability table (endeffector/identifiability.parquet) was given.</p>')
     else:
-        head = [("#", True), ("Singular value", True), ("Relative", True), ("Status", False),
-                ("Direction", False), ("Held by the convention", False)]
+        head = [
+            ("#", True),
+            ("Singular value", True),
+            ("Relative", True),
+            ("Status", False),
+            ("Direction", False),
+            ("Held by the convention", False),
+        ]
         rows = []
         titles = {"all groups 5-6": "All of groups 5–6", "after the convention": "After the convention"}
         for problem, g in ident.groupby("problem", sort=False):
             n_null = int((g["status"] == "null").sum())
             title = titles.get(str(problem), str(problem))
-            rows.append(f'<tr class="group"><th colspan="{len(head)}">{escape(title)} ({len(g)} parameters)'
-                        f'<span class="group-method"> — condition number {_g(g["condition"].iloc[0])}, '
-                        f"{n_null} null direction{'s' if n_null != 1 else ''}</span></th></tr>")
+            rows.append(
+                f'<tr class="group"><th colspan="{len(head)}">{escape(title)} ({len(g)} parameters)'
+                f'<span class="group-method"> — condition number {_g(g["condition"].iloc[0])}, '
+                f"{n_null} null direction{'s' if n_null != 1 else ''}</span></th></tr>"
+            )
             for r in g.itertuples(index=False):
                 null = str(r.status) == "null"
                 note = str(r.note) if isinstance(r.note, str) else ""
                 held = _held_parameter(note, params)
                 conv = ((f'<span class="code">{escape(held)}</span>: ' if held else "") + escape(note)) if note else ""
                 status = f'<span class="muted">{escape(str(r.status))}</span>' if null else escape(str(r.status))
-                rows.append(f'<tr class="svd-row{" null" if null else ""}" data-problem="{escape(str(problem))}">'
-                            f'<td class="num">{int(r.index)}</td><td class="num">{_g(r.singular_value)}</td>'
-                            f'<td class="num">{_g(r.relative)}</td>{_td(status)}'
-                            f'{_td(escape(str(r.direction)), "code")}{_td(conv)}</tr>')
+                rows.append(
+                    f'<tr class="svd-row{" null" if null else ""}" data-problem="{escape(str(problem))}">'
+                    f'<td class="num">{int(r.index)}</td><td class="num">{_g(r.singular_value)}</td>'
+                    f'<td class="num">{_g(r.relative)}</td>{_td(status)}'
+                    f"{_td(escape(str(r.direction)), 'code')}{_td(conv)}</tr>"
+                )
         out.append(_table(head, rows, "identifiability"))
-        out.append('<p class="note">Singular values of the tool residuals\' Jacobian with its columns scaled to '
-                   "unit norm; relative: divided by the largest. A null direction is a combination of parameters "
-                   "the tool SMR cannot see: the convention fixes each by holding one parameter (its value in the "
-                   "parameter table, its reason in the last column). What is left must have a condition number "
-                   f"under {MAX_CONDITION:g}, or the fit stops.</p>")
+        out.append(
+            '<p class="note">Singular values of the tool residuals\' Jacobian with its columns scaled to '
+            "unit norm; relative: divided by the largest. A null direction is a combination of parameters "
+            "the tool SMR cannot see: the convention fixes each by holding one parameter (its value in the "
+            "parameter table, its reason in the last column). What is left must have a condition number "
+            f"under {MAX_CONDITION:g}, or the fit stops.</p>"
+        )
 
     out.append("<h3>Tool fit residuals</h3>")
     if resid is None or resid.empty:
@@ -610,21 +730,41 @@ def endeffector_section(res: CampaignResults) -> str:
         if bad.empty:
             out.append('<p class="ok ee-outliers">No outliers: every tool shot is in the fit.</p>')
         else:
-            rows = [f'<tr class="outlier-row">{_td(escape(f"{r.session}.tracker.csv"), "code")}'
-                    f'<td class="num">{int(r.line)}</td><td class="num">{int(r.pose)}</td>{_num(r.r, 3)}'
-                    f"{_num(r.rx, 3)}{_num(r.ry, 3)}{_num(r.rz, 3)}</tr>" for r in bad.itertuples(index=False)]
-            out.append(f'<p class="ee-outliers"><span class="warn">{len(bad)} outlier{"s" if len(bad) != 1 else ""}'
-                       "</span> left out of the fit:</p>")
-            out.append(_table([("File", False), ("Line", True), ("Pose", True), ("|r| (mm)", True),
-                               ("r_x (mm)", True), ("r_y (mm)", True), ("r_z (mm)", True)], rows, "outliers"))
-        out.append('<p class="note">Residual: measured − predicted position of the tool SMR in Φ_W. A shot is an '
-                   f"outlier, left out of the fit, when |r|²/σ² > {OUTLIER_CHI2:.1f} (χ², 3 degrees of freedom, "
-                   "p = 10⁻⁴) with σ the robust scale of a first fit; the RMS is over the shots in the fit.</p>")
+            rows = [
+                f'<tr class="outlier-row">{_td(escape(f"{r.session}.tracker.csv"), "code")}'
+                f'<td class="num">{int(r.line)}</td><td class="num">{int(r.pose)}</td>{_num(r.r, 3)}'
+                f"{_num(r.rx, 3)}{_num(r.ry, 3)}{_num(r.rz, 3)}</tr>"
+                for r in bad.itertuples(index=False)
+            ]
+            out.append(
+                f'<p class="ee-outliers"><span class="warn">{len(bad)} outlier{"s" if len(bad) != 1 else ""}'
+                "</span> left out of the fit:</p>"
+            )
+            out.append(
+                _table(
+                    [
+                        ("File", False),
+                        ("Line", True),
+                        ("Pose", True),
+                        ("|r| (mm)", True),
+                        ("r_x (mm)", True),
+                        ("r_y (mm)", True),
+                        ("r_z (mm)", True),
+                    ],
+                    rows,
+                    "outliers",
+                )
+            )
+        out.append(
+            '<p class="note">Residual: measured − predicted position of the tool SMR in Φ_W. A shot is an '
+            f"outlier, left out of the fit, when |r|²/σ² > {OUTLIER_CHI2:.1f} (χ², 3 degrees of freedom, "
+            "p = 10⁻⁴) with σ the robust scale of a first fit; the RMS is over the shots in the fit.</p>"
+        )
     return "\n".join(out)
 
 
 def _factor(before: float, after: float) -> str:
-    """"12.3× better", "2.0× worse" or "unchanged" (within 5 %)."""
+    """ "12.3× better", "2.0× worse" or "unchanged" (within 5 %)."""
     if not (_finite(before) and _finite(after)) or before <= 0 or after <= 0:
         return "—"
     f = before / after
@@ -666,13 +806,16 @@ def _backlash_text(b_q1: float | None) -> str:
     if b_q1 is None or not _finite(b_q1):
         return ""
     if b_q1 > 0:
-        return (f" The after-calibration ISO program is compensated for the guide's backlash (calibrated "
-                f"b_q1 = {fmt(b_q1, 3)} mm): each q1 command overshoots by b_q1/2 in the direction of its move.")
+        return (
+            f" The after-calibration ISO program is compensated for the guide's backlash (calibrated "
+            f"b_q1 = {fmt(b_q1, 3)} mm): each q1 command overshoots by b_q1/2 in the direction of its move."
+        )
     return " The after-calibration ISO program has no backlash compensation: the calibrated model's b_q1 is 0."
 
 
-def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | None = None,
-                  b_q1: float | None = None) -> str:
+def _summary_line(
+    iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | None = None, b_q1: float | None = None
+) -> str:
     """The before → after line; ``b_q1``: the calibrated model's backlash (mm), None if unknown."""
     vap = vap or {}
     backlash = _backlash_text(b_q1) if "calibrated" in iso else ""
@@ -686,38 +829,53 @@ def _summary_line(iso: Mapping[str, pd.DataFrame], vap: Mapping[str, float] | No
         for metric in ("APA", "RPA", "RP"):
             b, a = mx(iso["nominal"], metric), mx(iso["calibrated"], metric)
             factor = _factor(b, a)
-            parts.append(f'<span class="iso-{metric.lower()}">max {metric} {fmt(b)} mm → {fmt(a)} mm '
-                         f"({factor})</span>")
+            parts.append(f'<span class="iso-{metric.lower()}">max {metric} {fmt(b)} mm → {fmt(a)} mm ({factor})</span>')
         b, a = vap.get("nominal", float("nan")), vap.get("calibrated", float("nan"))
         parts.append(f'<span class="iso-vap">vAP at P1 {fmt(b)} mm → {fmt(a)} mm ({_factor(b, a)})</span>')
         paper = ", ".join(f"max {m} {b:.3f} → {a:.3f} mm" for m, (b, a) in PAPER.items())
-        return (f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.'
-                f'<span class="iso-backlash">{escape(backlash)}</span></p>'
-                f'<p class="note">The paper reports {paper}. Its "before" figures depend on geometry it does not '
-                "give (see the project's docs): compare the after-calibration figures.</p>")
+        return (
+            f'<p class="summary iso-summary">Before → after calibration: {"; ".join(parts)}.'
+            f'<span class="iso-backlash">{escape(backlash)}</span></p>'
+            f'<p class="note">The paper reports {paper}. Its "before" figures depend on geometry it does not '
+            "give (see the project's docs): compare the after-calibration figures.</p>"
+        )
     parts = []
     for model, df in iso.items():
-        parts.append(f"{escape(F.model_label(model))}: max APA {fmt(mx(df, 'APA'))} mm, "
-                     f"max RPA {fmt(mx(df, 'RPA'))} mm, max RP {fmt(mx(df, 'RP'))} mm, "
-                     f"vAP at P1 {fmt(vap.get(model, float('nan')))} mm")
+        parts.append(
+            f"{escape(F.model_label(model))}: max APA {fmt(mx(df, 'APA'))} mm, "
+            f"max RPA {fmt(mx(df, 'RPA'))} mm, max RP {fmt(mx(df, 'RP'))} mm, "
+            f"vAP at P1 {fmt(vap.get(model, float('nan')))} mm"
+        )
     missing = [m for m in ("nominal", "calibrated") if m not in iso]
     note = f" (no {' and no '.join(missing)} ISO assessment, so no improvement factor)" if missing else ""
-    return (f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.'
-            f'<span class="iso-backlash">{escape(backlash)}</span></p>')
+    return (
+        f'<p class="summary iso-summary">{"; ".join(parts)}{escape(note)}.'
+        f'<span class="iso-backlash">{escape(backlash)}</span></p>'
+    )
 
 
 def _iso_table(model: str, df: pd.DataFrame, vap: float = float("nan")) -> str:
     t = df.set_index("point").reindex(list(POINTS))
     head = [("mm", False), *[(p, True) for p in POINTS]]
-    rows = ['<tr class="iso-n"><th>n (shots)</th>' + "".join(
-        f'<td class="num">{int(v) if _finite(v) else "—"}</td>' for v in t["n"]) + "</tr>"]
+    rows = [
+        '<tr class="iso-n"><th>n (shots)</th>'
+        + "".join(f'<td class="num">{int(v) if _finite(v) else "—"}</td>' for v in t["n"])
+        + "</tr>"
+    ]
     for metric in ISO_ROWS:
         cls = "iso-row" + (" main" if metric in ("APA", "RP", "RPA") else "")
         label = f"<b>{metric}</b>" if metric in ("APA", "RP", "RPA") else metric
-        rows.append(f'<tr class="{cls}" data-metric="{metric}"><th>{label}</th>'
-                    + "".join(_num(v, 3) for v in t[metric]) + "</tr>")
-    rows.append('<tr class="iso-row iso-vap" data-metric="vAP"><th>vAP at P1</th>' + _num(vap, 3)
-                + "".join(_num(np.nan) for _ in POINTS[1:]) + "</tr>")
+        rows.append(
+            f'<tr class="{cls}" data-metric="{metric}"><th>{label}</th>'
+            + "".join(_num(v, 3) for v in t[metric])
+            + "</tr>"
+        )
+    rows.append(
+        '<tr class="iso-row iso-vap" data-metric="vAP"><th>vAP at P1</th>'
+        + _num(vap, 3)
+        + "".join(_num(np.nan) for _ in POINTS[1:])
+        + "</tr>"
+    )
     return _table(head, rows, f"iso iso-{escape(model)}")
 
 
@@ -737,11 +895,13 @@ def iso_section(res: CampaignResults) -> str:
             src = f" — sessions {', '.join(escape(s) for s in sessions)}" if sessions else ""
             out.append(f"<h3>{escape(F.model_label(model).capitalize())}{src}</h3>")
             out.append(_iso_table(model, df, vap.get(model, float("nan"))))
-        out.append('<p class="note">APA: distance of the barycentre from the commanded point; RP: repeatability '
-                   "(mean + 3 std of the distances to the barycentre); RPA: relative accuracy of the step from "
-                   "P1 (none for P1 itself); vAP at P1: multidirectional pose accuracy variation, the largest "
-                   "distance between the barycentres of P1's shots grouped by the point they were approached "
-                   "from. Per-axis columns use the absolute coordinate differences.</p>")
+        out.append(
+            '<p class="note">APA: distance of the barycentre from the commanded point; RP: repeatability '
+            "(mean + 3 std of the distances to the barycentre); RPA: relative accuracy of the step from "
+            "P1 (none for P1 itself); vAP at P1: multidirectional pose accuracy variation, the largest "
+            "distance between the barycentres of P1's shots grouped by the point they were approached "
+            "from. Per-axis columns use the absolute coordinate differences.</p>"
+        )
         out.append(_figure(F.iso_bars_figure(iso), "fig-iso-bars"))
 
     for k, (model, df) in enumerate(shots.items()):
@@ -775,22 +935,52 @@ def rejected_shots(res: CampaignResults) -> pd.DataFrame:
     parts = []
     if res.outliers is not None and len(res.outliers):
         o = res.outliers
-        parts.append(pd.DataFrame({"file": o["session"].astype(str) + ".tracker.csv", "line": o["line"],
-                                   "pose": o["pose"], "target": o["target"], "fit": o["fit"],
-                                   "residual": o["residual"], "threshold": o["threshold"]}))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "file": o["session"].astype(str) + ".tracker.csv",
+                    "line": o["line"],
+                    "pose": o["pose"],
+                    "target": o["target"],
+                    "fit": o["fit"],
+                    "residual": o["residual"],
+                    "threshold": o["threshold"],
+                }
+            )
+        )
     refs = [(key, line, target, d) for key, st in res.stations.items() for line, target, d in st.rejected]
     if refs:
-        parts.append(pd.DataFrame({"file": [f"{k}.tracker.csv" for k, *_ in refs], "line": [r[1] for r in refs],
-                                   "pose": -1, "target": [r[2] for r in refs], "fit": "reference shots",
-                                   "residual": [r[3] for r in refs], "threshold": float("nan")}))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "file": [f"{k}.tracker.csv" for k, *_ in refs],
+                    "line": [r[1] for r in refs],
+                    "pose": -1,
+                    "target": [r[2] for r in refs],
+                    "fit": "reference shots",
+                    "residual": [r[3] for r in refs],
+                    "threshold": float("nan"),
+                }
+            )
+        )
     r = res.endeffector.get("residuals")
     if r is not None and len(r) and "outlier" in r.columns:
         bad = r[r["outlier"].astype(bool)]
         if len(bad):
             target = str((res.config.get("targets") or {}).get("tool", "tool SMR"))
-            parts.append(pd.DataFrame({"file": bad["session"].astype(str) + ".tracker.csv", "line": bad["line"],
-                                       "pose": bad["pose"], "target": target, "fit": "end-effector fit",
-                                       "residual": bad["r"], "threshold": float("nan")}))
+            parts.append(
+                pd.DataFrame(
+                    {
+                        "file": bad["session"].astype(str) + ".tracker.csv",
+                        "line": bad["line"],
+                        "pose": bad["pose"],
+                        "target": target,
+                        "fit": "end-effector fit",
+                        "residual": bad["r"],
+                        "threshold": float("nan"),
+                    }
+                )
+            )
     if not parts:
         return pd.DataFrame(columns=["file", "line", "pose", "target", "fit", "residual", "threshold"])
     return pd.concat(parts, ignore_index=True).sort_values(["file", "line"], kind="stable", ignore_index=True)
@@ -805,17 +995,34 @@ def outliers_section(res: CampaignResults) -> str:
     if table.empty:
         out.append('<p class="ok">No shot was left out: every fit kept all of its shots.</p>')
         return "\n".join(out)
-    out.append(f"<p>{len(table)} shot(s) were left out as gross errors (a beam break, a wrong target): each lay far "
-               "beyond the noise of its fit, which was then repeated without it. The file and line say where to look."
-               "</p>")
+    out.append(
+        f"<p>{len(table)} shot(s) were left out as gross errors (a beam break, a wrong target): each lay far "
+        "beyond the noise of its fit, which was then repeated without it. The file and line say where to look."
+        "</p>"
+    )
     rows = []
     for r in table.itertuples(index=False):
         pose = "" if int(r.pose) < 0 else str(int(r.pose))
-        rows.append(f"<tr>{_td(escape(str(r.file)), 'code')}<td class=\"num\">{int(r.line)}</td>"
-                    f"<td class=\"num\">{pose}</td>{_td(escape(str(r.target)))}{_td(escape(str(r.fit)))}"
-                    f"{_num(r.residual, 3)}{_num(r.threshold, 3)}</tr>")
-    out.append(_table([("File", False), ("Line", True), ("Pose", True), ("Target", False), ("Fit", False),
-                       ("Residual (mm)", True), ("Threshold (mm)", True)], rows, "outliers"))
+        rows.append(
+            f'<tr>{_td(escape(str(r.file)), "code")}<td class="num">{int(r.line)}</td>'
+            f'<td class="num">{pose}</td>{_td(escape(str(r.target)))}{_td(escape(str(r.fit)))}'
+            f"{_num(r.residual, 3)}{_num(r.threshold, 3)}</tr>"
+        )
+    out.append(
+        _table(
+            [
+                ("File", False),
+                ("Line", True),
+                ("Pose", True),
+                ("Target", False),
+                ("Fit", False),
+                ("Residual (mm)", True),
+                ("Threshold (mm)", True),
+            ],
+            rows,
+            "outliers",
+        )
+    )
     return "\n".join(out)
 
 
@@ -823,8 +1030,14 @@ def render_report(res: CampaignResults) -> str:
     """The whole page."""
     created = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     rejected = outliers_section(res)
-    sections = [facts_section(res), parameters_section(res), fits_section(res), rejected, endeffector_section(res),
-                iso_section(res)]
+    sections = [
+        facts_section(res),
+        parameters_section(res),
+        fits_section(res),
+        rejected,
+        endeffector_section(res),
+        iso_section(res),
+    ]
     links = [("campaign", "Campaign"), ("parameters", "Parameters"), ("fits", "Fit quality")]
     if rejected:
         links.append(("outliers", "Rejected shots"))

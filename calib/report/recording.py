@@ -65,8 +65,17 @@ OUTLIER_COLOUR = (176, 0, 32)
 #: the tool fit's residuals (µm) are drawn this many times longer than they are
 RESIDUAL_SCALE = 1000
 RESIDUAL_ENTITY = f"world/tool/residuals_x{RESIDUAL_SCALE}"
-POINT_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
-                 (227, 119, 194), (127, 127, 127), (23, 190, 207)]
+POINT_COLOURS = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (23, 190, 207),
+]
 
 
 def entity(*parts: str) -> str:
@@ -94,35 +103,44 @@ def _T_W0(params: Mapping[str, float]) -> Array:
 
 
 def _frame(rec: rr.RecordingStream, path: str, T: Array, label: str) -> None:
-    rec.log(path, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), rr.TransformAxes3D(AXIS_LENGTH),
-            static=True)
-    rec.log(f"{path}/origin", rr.Points3D([[0.0, 0.0, 0.0]], labels=[label], radii=3.0, show_labels=True),
-            static=True)
+    rec.log(path, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), rr.TransformAxes3D(AXIS_LENGTH), static=True)
+    rec.log(f"{path}/origin", rr.Points3D([[0.0, 0.0, 0.0]], labels=[label], radii=3.0, show_labels=True), static=True)
 
 
 def _facts(res: CampaignResults) -> str:
     cfg = res.config
     tr = cfg.get("tracker", {}) or {}
-    lines = [f"Campaign: {res.name}", f"Robot: {cfg.get('robot', '')}",
-             f"Tracker: {tr.get('make', '')} {tr.get('model', '')}, serial {tr.get('serial', '')}",
-             f"SMR diameter: {cfg.get('smr_diameter')} {cfg.get('units', {}).get('length', 'mm')}",
-             "Everything in the world frame Φ_W, mm.", "", "Sessions (shots, poses):"]
+    lines = [
+        f"Campaign: {res.name}",
+        f"Robot: {cfg.get('robot', '')}",
+        f"Tracker: {tr.get('make', '')} {tr.get('model', '')}, serial {tr.get('serial', '')}",
+        f"SMR diameter: {cfg.get('smr_diameter')} {cfg.get('units', {}).get('length', 'mm')}",
+        "Everything in the world frame Φ_W, mm.",
+        "",
+        "Sessions (shots, poses):",
+    ]
     for k, df in res.sessions.items():
         poses = pose_rows(df)
         ref = len(df) - len(poses)
-        lines.append(f"  {k}: {len(df)} shots, {poses['pose'].nunique()} poses"
-                     + (f", {ref} reference shots" if ref else ""))
+        lines.append(
+            f"  {k}: {len(df)} shots, {poses['pose'].nunique()} poses" + (f", {ref} reference shots" if ref else "")
+        )
     tool = res.endeffector.get("residuals")
     if tool is not None and len(tool):
         out = tool["outlier"].astype(bool)
         rms = float(np.sqrt(np.mean(tool.loc[~out, "r"].to_numpy(float) ** 2))) if (~out).any() else float("nan")
-        lines += ["", f"End-effector fit: {len(tool)} tool shots of {', '.join(dict.fromkeys(tool['session']))}, "
-                      f"{int(out.sum())} outlier(s) left out (world/tool/outliers), RMS {1000 * rms:.1f} µm.",
-                  f"  {RESIDUAL_ENTITY}: residual arrows, predicted -> measured, drawn x{RESIDUAL_SCALE} "
-                  f"(1 µm of residual = {RESIDUAL_SCALE / 1000:g} mm in the view)."]
+        lines += [
+            "",
+            f"End-effector fit: {len(tool)} tool shots of {', '.join(dict.fromkeys(tool['session']))}, "
+            f"{int(out.sum())} outlier(s) left out (world/tool/outliers), RMS {1000 * rms:.1f} µm.",
+            f"  {RESIDUAL_ENTITY}: residual arrows, predicted -> measured, drawn x{RESIDUAL_SCALE} "
+            f"(1 µm of residual = {RESIDUAL_SCALE / 1000:g} mm in the view).",
+        ]
     for model, df in res.iso.items():
-        lines.append(f"ISO {model}: max APA {np.nanmax(df['APA'].to_numpy(float)):.3f} mm, "
-                     f"max RPA {np.nanmax(df['RPA'].to_numpy(float)):.3f} mm")
+        lines.append(
+            f"ISO {model}: max APA {np.nanmax(df['APA'].to_numpy(float)):.3f} mm, "
+            f"max RPA {np.nanmax(df['RPA'].to_numpy(float)):.3f} mm"
+        )
     return "\n".join(lines)
 
 
@@ -135,9 +153,11 @@ def log_tracker(rec: rr.RecordingStream, res: CampaignResults) -> None:
             continue
         p = apply(res.world.T_W_L, df[["x", "y", "z"]].to_numpy(dtype=float))
         colour = KIND_COLOURS.get(key.split("/")[0], OTHER)
-        rec.log(entity("world", "tracker", key),
-                rr.Points3D(p, radii=1.5, colors=colour, labels=df["target"].astype(str).tolist(), show_labels=False),
-                static=True)
+        rec.log(
+            entity("world", "tracker", key),
+            rr.Points3D(p, radii=1.5, colors=colour, labels=df["target"].astype(str).tolist(), show_labels=False),
+            static=True,
+        )
 
 
 def log_fits(rec: rr.RecordingStream, res: CampaignResults) -> None:
@@ -156,10 +176,16 @@ def log_fits(rec: rr.RecordingStream, res: CampaignResults) -> None:
             normal = normal / np.linalg.norm(normal)
             colour = KIND_COLOURS.get(key.split("/")[0], OTHER)
             base = entity("world", "fits", key, f"{e.joint}_{e.nest}")
-            rec.log(f"{base}/circle", rr.LineStrips3D([pts], radii=0.4, colors=colour,
-                                                       labels=[f"{e.joint} from {e.nest}"]), static=True)
-            rec.log(f"{base}/axis", rr.Arrows3D(origins=[centre - 40.0 * normal], vectors=[80.0 * normal],
-                                                colors=colour, radii=0.6), static=True)
+            rec.log(
+                f"{base}/circle",
+                rr.LineStrips3D([pts], radii=0.4, colors=colour, labels=[f"{e.joint} from {e.nest}"]),
+                static=True,
+            )
+            rec.log(
+                f"{base}/axis",
+                rr.Arrows3D(origins=[centre - 40.0 * normal], vectors=[80.0 * normal], colors=colour, radii=0.6),
+                static=True,
+            )
 
 
 def log_joints(rec: rr.RecordingStream, res: CampaignResults) -> None:
@@ -172,11 +198,12 @@ def log_joints(rec: rr.RecordingStream, res: CampaignResults) -> None:
         pW = apply(T_W0, p0)
         nW = jp.normals @ T_W0[:3, :3].T
         labels = [f"{p}{m[1:]}" for p in JOINT_POINTS]
-        rec.log(entity("world", "joints", m), rr.Points3D(pW, radii=4.0, labels=labels, colors=(0, 0, 0)),
-                static=True)
-        rec.log(entity("world", "joints", m, "axes"),
-                rr.Arrows3D(origins=pW - 70.0 * nW, vectors=140.0 * nW, labels=labels, colors=(60, 60, 60),
-                            radii=1.0), static=True)
+        rec.log(entity("world", "joints", m), rr.Points3D(pW, radii=4.0, labels=labels, colors=(0, 0, 0)), static=True)
+        rec.log(
+            entity("world", "joints", m, "axes"),
+            rr.Arrows3D(origins=pW - 70.0 * nW, vectors=140.0 * nW, labels=labels, colors=(60, 60, 60), radii=1.0),
+            static=True,
+        )
 
 
 def robot_strips(model: Model) -> tuple[list[Array], list[str], Array, list[str], Array]:
@@ -209,8 +236,9 @@ def log_robot(rec: rr.RecordingStream, res: CampaignResults, models: Mapping[str
         base = entity("world", "robot", name)
         rec.log(f"{base}/links", rr.LineStrips3D(strips, radii=2.0, colors=colour, labels=labels), static=True)
         rec.log(f"{base}/joints", rr.Points3D(pts, radii=4.0, colors=colour, labels=names), static=True)
-        rec.log(f"{base}/smr", rr.Points3D([p_S], radii=smr_radius, colors=colour, labels=[f"SMR ({name})"]),
-                static=True)
+        rec.log(
+            f"{base}/smr", rr.Points3D([p_S], radii=smr_radius, colors=colour, labels=[f"SMR ({name})"]), static=True
+        )
 
 
 def log_iso(rec: rr.RecordingStream, res: CampaignResults) -> None:
@@ -231,19 +259,32 @@ def log_iso(rec: rr.RecordingStream, res: CampaignResults) -> None:
         if not commanded_done and {"cmd_x", "cmd_y", "cmd_z"} <= set(df.columns):
             cmd = df.groupby("point")[["cmd_x", "cmd_y", "cmd_z"]].first().reindex(list(POINTS)).to_numpy(float)
             if np.isfinite(cmd).all():
-                rec.log("world/iso/commanded", rr.Points3D(cmd, radii=3.0, colors=(20, 20, 20), labels=list(POINTS),
-                                                           show_labels=True), static=True)
-                rec.log("world/iso/box", rr.LineStrips3D(box_edges(box_corners(cmd)), radii=0.5,
-                                                         colors=(150, 150, 150)), static=True)
+                rec.log(
+                    "world/iso/commanded",
+                    rr.Points3D(cmd, radii=3.0, colors=(20, 20, 20), labels=list(POINTS), show_labels=True),
+                    static=True,
+                )
+                rec.log(
+                    "world/iso/box",
+                    rr.LineStrips3D(box_edges(box_corners(cmd)), radii=0.5, colors=(150, 150, 150)),
+                    static=True,
+                )
                 commanded_done = True
         base = entity("world", "iso", name)
         bary = df.groupby("point")[["x", "y", "z"]].mean().reindex(list(POINTS)).dropna()
-        rec.log(f"{base}/barycentres", rr.Points3D(bary.to_numpy(float), radii=2.5, colors=colour,
-                                                   labels=[f"{p} ({name})" for p in bary.index]), static=True)
+        rec.log(
+            f"{base}/barycentres",
+            rr.Points3D(bary.to_numpy(float), radii=2.5, colors=colour, labels=[f"{p} ({name})" for p in bary.index]),
+            static=True,
+        )
         time = [rr.TimeColumn(TIMELINE, sequence=seq)]
-        rec.send_columns(f"{base}/shot", indexes=time,
-                         columns=rr.Points3D.columns(positions=xyz, labels=points,
-                                                     colors=np.tile(np.array(colour, np.uint8), (len(xyz), 1))))
+        rec.send_columns(
+            f"{base}/shot",
+            indexes=time,
+            columns=rr.Points3D.columns(
+                positions=xyz, labels=points, colors=np.tile(np.array(colour, np.uint8), (len(xyz), 1))
+            ),
+        )
         for j, p in enumerate(POINTS):
             mask = points == p
             if not mask.any():
@@ -253,10 +294,13 @@ def log_iso(rec: rr.RecordingStream, res: CampaignResults) -> None:
             cum = np.concatenate([pts[: k + 1] for k in range(m)])
             lengths = np.arange(1, m + 1)
             c = np.tile(np.array(POINT_COLOURS[j], np.uint8), (len(cum), 1))
-            rec.send_columns(f"{base}/clusters/{p}", indexes=[rr.TimeColumn(TIMELINE, sequence=seq[mask])],
-                             columns=rr.Points3D.columns(positions=cum, colors=c, radii=np.full(len(cum), 0.6,
-                                                                                                  np.float32))
-                             .partition(lengths))
+            rec.send_columns(
+                f"{base}/clusters/{p}",
+                indexes=[rr.TimeColumn(TIMELINE, sequence=seq[mask])],
+                columns=rr.Points3D.columns(
+                    positions=cum, colors=c, radii=np.full(len(cum), 0.6, np.float32)
+                ).partition(lengths),
+            )
         if {"cmd_x", "cmd_y", "cmd_z"} <= set(df.columns):
             err = np.linalg.norm(xyz - df[["cmd_x", "cmd_y", "cmd_z"]].to_numpy(float), axis=1)
             rec.send_columns(entity("iso_error", name), indexes=time, columns=rr.Scalars.columns(scalars=err))
@@ -274,26 +318,46 @@ def log_tool(rec: rr.RecordingStream, res: CampaignResults) -> None:
     labels = [f"{s} pose {int(p)}: |r| {r:.1f} µm" for s, p, r in zip(df["session"].astype(str), df["pose"], r_um)]
     keep = ~out
     if keep.any():
-        rec.log("world/tool/shots", rr.Points3D(measured[keep], radii=2.0, colors=TOOL_COLOUR,
-                                                labels=[lb for lb, k in zip(labels, keep) if k], show_labels=False),
-                static=True)
-        rec.log(RESIDUAL_ENTITY,
-                rr.Arrows3D(origins=predicted[keep], vectors=RESIDUAL_SCALE * (measured[keep] - predicted[keep]),
-                            radii=0.4, colors=TOOL_COLOUR,
-                            labels=[f"{lb} (drawn x{RESIDUAL_SCALE})" for lb, k in zip(labels, keep) if k],
-                            show_labels=False), static=True)
+        rec.log(
+            "world/tool/shots",
+            rr.Points3D(
+                measured[keep],
+                radii=2.0,
+                colors=TOOL_COLOUR,
+                labels=[lb for lb, k in zip(labels, keep) if k],
+                show_labels=False,
+            ),
+            static=True,
+        )
+        rec.log(
+            RESIDUAL_ENTITY,
+            rr.Arrows3D(
+                origins=predicted[keep],
+                vectors=RESIDUAL_SCALE * (measured[keep] - predicted[keep]),
+                radii=0.4,
+                colors=TOOL_COLOUR,
+                labels=[f"{lb} (drawn x{RESIDUAL_SCALE})" for lb, k in zip(labels, keep) if k],
+                show_labels=False,
+            ),
+            static=True,
+        )
     if out.any():
         bad = [f"outlier, left out: {lb}" for lb, o in zip(labels, out) if o]
-        rec.log("world/tool/outliers", rr.Points3D(measured[out], radii=4.0, colors=OUTLIER_COLOUR, labels=bad,
-                                                   show_labels=True), static=True)
+        rec.log(
+            "world/tool/outliers",
+            rr.Points3D(measured[out], radii=4.0, colors=OUTLIER_COLOUR, labels=bad, show_labels=True),
+            static=True,
+        )
 
 
 def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="/world", name="Φ_W (mm)"),
-            rrb.Vertical(rrb.TextDocumentView(origin="/campaign", name="Campaign"),
-                         rrb.TimeSeriesView(origin="/iso_error", name="ISO |measured − commanded| (mm)")),
+            rrb.Vertical(
+                rrb.TextDocumentView(origin="/campaign", name="Campaign"),
+                rrb.TimeSeriesView(origin="/iso_error", name="ISO |measured − commanded| (mm)"),
+            ),
             column_shares=[3, 1],
         ),
         collapse_panels=True,
@@ -352,14 +416,17 @@ def read_entities(path: Path) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for chunk in RrdReader(Path(path)).store().stream().to_chunks():
         rb = chunk.to_record_batch()
-        e = out.setdefault(chunk.entity_path, {"rows": 0, "static": chunk.is_static, "timelines": set(),
-                                               "columns": set(), "positions": 0})
+        e = out.setdefault(
+            chunk.entity_path,
+            {"rows": 0, "static": chunk.is_static, "timelines": set(), "columns": set(), "positions": 0},
+        )
         e["rows"] += chunk.num_rows
         e["timelines"] |= set(chunk.timeline_names)
         e["columns"] |= set(rb.schema.names)
         if "Points3D:positions" in rb.schema.names:
             col = rb.column("Points3D:positions")
             lengths = pc.list_value_length(col)
-            e["positions"] += int(pc.sum(lengths).as_py() or 0) if isinstance(col.type, (pa.ListType,
-                                                                                          pa.LargeListType)) else 0
+            e["positions"] += (
+                int(pc.sum(lengths).as_py() or 0) if isinstance(col.type, (pa.ListType, pa.LargeListType)) else 0
+            )
     return out

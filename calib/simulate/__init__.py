@@ -3,8 +3,8 @@
 The truth never goes into a campaign folder; it lives with the caller (``tests/``).
 """
 
-from calib.simulate.scenario import NestSpec, Scenario, TrackerNoise, make_scenario, noise_free, random_truth
 from calib.simulate.robot import execute
+from calib.simulate.scenario import NestSpec, Scenario, TrackerNoise, make_scenario, noise_free, random_truth
 from calib.simulate.sessions import SessionData, simulate_campaign, simulate_program, simulate_tool_session
 
 __all__ = [

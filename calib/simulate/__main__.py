@@ -26,8 +26,17 @@ NOMINAL = ROOT / "raw" / "nominal.yaml"
 FIXTURE_TRUTH = ROOT / "tests" / "data" / "fixture_truth.yaml"
 FIXTURE_SEED = 2026
 #: the tool group's deviations in the fixture's true robot: what the paper's method cannot see
-FIXTURE_TOOL = {"d_e1": 0.30, "d_e2": -0.20, "d_f1": 0.25, "d_f2": -0.30, "d_fw": 0.20, "dq6": 0.15,
-                "smr_x": 0.20, "smr_y": -0.15, "smr_z": 0.30}
+FIXTURE_TOOL = {
+    "d_e1": 0.30,
+    "d_e2": -0.20,
+    "d_f1": 0.25,
+    "d_f2": -0.30,
+    "d_fw": 0.20,
+    "dq6": 0.15,
+    "smr_x": 0.20,
+    "smr_y": -0.15,
+    "smr_z": 0.30,
+}
 
 
 #: the guide manufacturer's lost motion (mm): the fixture's true b_q1
@@ -55,8 +64,9 @@ def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/ca
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m calib.simulate", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m calib.simulate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("campaign", help="write a campaign folder from a true model and a seed")
     c.add_argument("--truth", type=Path, required=True)
@@ -64,18 +74,28 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--out", type=Path, required=True)
     c.add_argument("--nominal", type=Path, default=NOMINAL)
     c.add_argument("--iso-sessions", type=int, default=1)
-    c.add_argument("--tool-sessions", type=int, default=1,
-                   help="end-effector sessions tool/ee1 … (0: an old-format campaign without tool/)")
-    c.add_argument("--no-reference-shots", action="store_true",
-                   help="no reference shots of the world nests (an old-format campaign)")
+    c.add_argument(
+        "--tool-sessions",
+        type=int,
+        default=1,
+        help="end-effector sessions tool/ee1 … (0: an old-format campaign without tool/)",
+    )
+    c.add_argument(
+        "--no-reference-shots",
+        action="store_true",
+        help="no reference shots of the world nests (an old-format campaign)",
+    )
     r = sub.add_parser("run", help="run a controller program (ISO log CSV) on the true robot")
     r.add_argument("--truth", type=Path, required=True)
     r.add_argument("--seed", type=int, required=True)
     r.add_argument("--program", type=Path, required=True)
     r.add_argument("--campaign", type=Path, required=True)
     r.add_argument("--session", default="iso/calibrated/s01")
-    r.add_argument("--no-reference-shots", action="store_true",
-                   help="no reference shots of the world nests (for an old-format campaign)")
+    r.add_argument(
+        "--no-reference-shots",
+        action="store_true",
+        help="no reference shots of the world nests (for an old-format campaign)",
+    )
     f = sub.add_parser("fixture", help="regenerate raw/fixture (and its truth file) byte for byte")
     f.add_argument("--out", type=Path, default=ROOT / "raw" / "fixture")
     f.add_argument("--truth-out", type=Path, default=FIXTURE_TRUTH)
@@ -97,15 +117,22 @@ def main(argv: list[str] | None = None) -> int:
     elif args.command == "fixture":
         nominal = load_model(NOMINAL)
         truth = fixture_truth(nominal)
-        save_model(truth, args.truth_out, header="True robot of raw/fixture (never inside the campaign folder).\n"
-                   "Written by: python -m calib.simulate fixture")
+        save_model(
+            truth,
+            args.truth_out,
+            header="True robot of raw/fixture (never inside the campaign folder).\n"
+            "Written by: python -m calib.simulate fixture",
+        )
         truth = load_model(args.truth_out)
         scenario = make_scenario(truth, FIXTURE_SEED)
         write_campaign(args.out, scenario, simulate_campaign(scenario, nominal), NOMINAL, name="fixture")
         run_calibrated(args.out, truth, FIXTURE_SEED)
     elif args.command == "truth":
-        save_model(random_truth(load_model(args.nominal), np.random.default_rng(args.seed)), args.out,
-                   header=f"random true robot, seed {args.seed}")
+        save_model(
+            random_truth(load_model(args.nominal), np.random.default_rng(args.seed)),
+            args.out,
+            header=f"random true robot, seed {args.seed}",
+        )
     print(f"{args.command}: done", file=sys.stderr)
     return 0
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,12 +17,21 @@ Array = NDArray[np.float64]
 
 #: The nest layout of CAMPAIGN.md's example campaign.yaml.
 DEFAULT_NESTS: dict[str, dict[str, list[str]]] = {
-    "m1": {"L11": ["M1N1", "M1N2", "M1N3"], "L12": ["M1N4"], "L13": ["M1N5", "M1N6", "M1N7"],
-           "L14": ["M1N8", "M1N9", "M1N10"]},
+    "m1": {
+        "L11": ["M1N1", "M1N2", "M1N3"],
+        "L12": ["M1N4"],
+        "L13": ["M1N5", "M1N6", "M1N7"],
+        "L14": ["M1N8", "M1N9", "M1N10"],
+    },
     "m2": {"L21": ["N1", "N2", "N3"], "L22": ["N4"], "L23": ["N5", "N6", "N7"], "L24": ["N8", "N9", "N10"]},
 }
-DEFAULT_TARGETS = {"world": ["PW1", "PW2", "PW3"], "plate": "PLATE*", "origin": "ORIGIN",
-                   "base": "SMR_BASE", "tool": "SMR_TOOL"}
+DEFAULT_TARGETS = {
+    "world": ["PW1", "PW2", "PW3"],
+    "plate": "PLATE*",
+    "origin": "ORIGIN",
+    "base": "SMR_BASE",
+    "tool": "SMR_TOOL",
+}
 DEFAULT_ISO = {"centre": [15.0, -3.7, 106.6], "half_size": [150.0, 60.0, 40.0], "cycles": 30, "gamma": 180.0}
 
 
@@ -171,8 +180,17 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
     origin = np.array([0.0, 0.0, np.sqrt(smr_r**2 - (hole / 2) ** 2)])
     base = np.array([-150.0, -250.0, 60.0]) + rng.uniform(-20, 20, 3)
     kwargs = dict(overrides)
-    return Scenario(truth=truth, seed=seed, T_L_W=T_L_W, world_nests=world_nests, plate_spots=plate,
-                    origin_smr=origin, base_smr=base, nests=_nests(rng, layout), **kwargs)  # type: ignore[arg-type]
+    return Scenario(
+        truth=truth,
+        seed=seed,
+        T_L_W=T_L_W,
+        world_nests=world_nests,
+        plate_spots=plate,
+        origin_smr=origin,
+        base_smr=base,
+        nests=_nests(rng, layout),
+        **kwargs,
+    )  # type: ignore[arg-type]
 
 
 #: what :func:`noise_free` switches off: the tracker, the encoders and the guide's jitter
@@ -190,12 +208,32 @@ def noise_free(truth: Model, seed: int, **overrides: object) -> Scenario:
 
 #: Paper Table 4, identified column: the reference true robot for groups 1–4.
 PAPER_IDENTIFIED = {
-    "l_10": 151.580, "l_11": 400.510, "l_12": 518.605, "l_13": 400.656, "l_14": 523.003,
-    "l_20": 151.007, "l_21": 400.401, "l_22": 523.075, "l_23": 400.926, "l_24": 526.285,
-    "y_O1": -153.714, "z_O1": 305.442, "y_O2": -156.169, "z_O2": 309.001,
-    "theta_1": 148.906, "theta_2": 150.583,
-    "dq2": 1.445, "dq3": -0.730, "dq4": 1.521, "dq5": -0.093,
-    "x_W": -115.587, "y_W": -140.868, "z_W": 27.452, "gamma_W": 0.292, "beta_W": -0.057, "alpha_W": 0.286,
+    "l_10": 151.580,
+    "l_11": 400.510,
+    "l_12": 518.605,
+    "l_13": 400.656,
+    "l_14": 523.003,
+    "l_20": 151.007,
+    "l_21": 400.401,
+    "l_22": 523.075,
+    "l_23": 400.926,
+    "l_24": 526.285,
+    "y_O1": -153.714,
+    "z_O1": 305.442,
+    "y_O2": -156.169,
+    "z_O2": 309.001,
+    "theta_1": 148.906,
+    "theta_2": 150.583,
+    "dq2": 1.445,
+    "dq3": -0.730,
+    "dq4": 1.521,
+    "dq5": -0.093,
+    "x_W": -115.587,
+    "y_W": -140.868,
+    "z_W": 27.452,
+    "gamma_W": 0.292,
+    "beta_W": -0.057,
+    "alpha_W": 0.286,
 }
 
 
@@ -203,8 +241,9 @@ PAPER_IDENTIFIED = {
 BACKLASH_RANGE = (0.02, 0.12)
 
 
-def random_truth(nominal: Model, rng: np.random.Generator, tool_scale: float = 0.3,
-                 backlash: tuple[float, float] = BACKLASH_RANGE) -> Model:
+def random_truth(
+    nominal: Model, rng: np.random.Generator, tool_scale: float = 0.3, backlash: tuple[float, float] = BACKLASH_RANGE
+) -> Model:
     """A random true robot with deviations from ``nominal`` as large as the paper's.
 
     Groups 1–4 deviate like paper Table 4 (identified − nominal: up to ~6 mm, ~1.5°);

@@ -51,8 +51,7 @@ class SessionData:
     robot: pd.DataFrame | None
 
 
-def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator,
-          T_L_W: Array | None = None) -> tuple[Array, Array]:
+def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator, T_L_W: Array | None = None) -> tuple[Array, Array]:
     """Tracker measurements of SMR centres ``p_W : (n, 3)``: ``(p_L (n, 3), sigma (n,))``.
 
     Noise is drawn in the tracker's spherical coordinates (range, two transverse directions).
@@ -82,8 +81,15 @@ def has_reference_shots(scenario: Scenario, key: str) -> bool:
     return scenario.reference_shots and key not in NO_REFERENCE
 
 
-def _tracker_table(scenario: Scenario, key: str, pose: NDArray[np.integer], target: list[str], p_W: Array,
-                   rng: np.random.Generator, start: datetime) -> pd.DataFrame:
+def _tracker_table(
+    scenario: Scenario,
+    key: str,
+    pose: NDArray[np.integer],
+    target: list[str],
+    p_W: Array,
+    rng: np.random.Generator,
+    start: datetime,
+) -> pd.DataFrame:
     """The tracker export of a session: its shots of ``p_W`` (Φ_W), framed by the reference shots.
 
     Reference shots draw their noise from their own stream (``<key>#reference``), so switching
@@ -107,8 +113,17 @@ def _tracker_table(scenario: Scenario, key: str, pose: NDArray[np.integer], targ
         none = [pd.NA] * len(names)
         pose_col = pd.array(none + [int(v) for v in np.asarray(pose)] + none, dtype="Int64")
         target = names + list(target) + names
-    return pd.DataFrame({"pose": pose_col, "target": target, "x": p_L[:, 0], "y": p_L[:, 1], "z": p_L[:, 2],
-                         "time": _shot_times(start, len(p_L)), "sigma": sigma})
+    return pd.DataFrame(
+        {
+            "pose": pose_col,
+            "target": target,
+            "x": p_L[:, 0],
+            "y": p_L[:, 1],
+            "z": p_L[:, 2],
+            "time": _shot_times(start, len(p_L)),
+            "sigma": sigma,
+        }
+    )
 
 
 def _robot_table(q: Array, extra: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -119,8 +134,9 @@ def _robot_table(q: Array, extra: pd.DataFrame | None = None) -> pd.DataFrame:
     return df
 
 
-def _static(scenario: Scenario, key: str, names: list[str], p_0_or_W: Array, repeats: int,
-            start: datetime, in_world: bool) -> SessionData:
+def _static(
+    scenario: Scenario, key: str, names: list[str], p_0_or_W: Array, repeats: int, start: datetime, in_world: bool
+) -> SessionData:
     p = np.repeat(p_0_or_W, repeats, axis=0)
     p_W = p if in_world else to_world(scenario.truth, p)
     target = [n for n in names for _ in range(repeats)]
@@ -228,10 +244,17 @@ class ToolPoses(NamedTuple):
     target_W: Array
 
 
-def tool_program(truth: Model, nominal: Model, centre_W: ArrayLike, rng: np.random.Generator,
-                 n: int = TOOL_POSES, half_box: tuple[float, float, float] = TOOL_HALF_BOX,
-                 gamma: tuple[float, float] = TOOL_GAMMA, wiggle: float = TOOL_WIGGLE,
-                 max_tries: int = 100) -> ToolPoses:
+def tool_program(
+    truth: Model,
+    nominal: Model,
+    centre_W: ArrayLike,
+    rng: np.random.Generator,
+    n: int = TOOL_POSES,
+    half_box: tuple[float, float, float] = TOOL_HALF_BOX,
+    gamma: tuple[float, float] = TOOL_GAMMA,
+    wiggle: float = TOOL_WIGGLE,
+    max_tries: int = 100,
+) -> ToolPoses:
     """Commanded poses of an end-effector session (:class:`ToolPoses`).
 
     Each pose: an SMR target uniform in ``centre_W ± half_box`` (Φ_W) and a roll γ uniform in
@@ -267,8 +290,9 @@ def tool_program(truth: Model, nominal: Model, centre_W: ArrayLike, rng: np.rand
     return ToolPoses(np.stack(qs), np.array(gs), np.stack(ts))
 
 
-def simulate_tool_session(scenario: Scenario, nominal: Model, key: str, start: datetime = START,
-                          n: int = TOOL_POSES) -> SessionData:
+def simulate_tool_session(
+    scenario: Scenario, nominal: Model, key: str, start: datetime = START, n: int = TOOL_POSES
+) -> SessionData:
     """An end-effector session (``tool/ee<k>``): ``n`` poses from home, one shot of the tool SMR each."""
     rng = scenario.rng(key)
     q = tool_program(scenario.truth, nominal, scenario.iso["centre"], rng, n).q  # type: ignore[arg-type]
@@ -287,8 +311,9 @@ def program_q1_start(program: pd.DataFrame, home_q1: float) -> float:
     return float(home_q1)
 
 
-def simulate_program(scenario: Scenario, program: pd.DataFrame, key: str, start: datetime = START,
-                     q1_start: float | None = None) -> SessionData:
+def simulate_program(
+    scenario: Scenario, program: pd.DataFrame, key: str, start: datetime = START, q1_start: float | None = None
+) -> SessionData:
     """Run a controller program (an ISO log: ``pose, cycle, point, cmd_*, q1 … q6``) and shoot the tool SMR.
 
     The carriage comes from ``q1_start``; by default :func:`program_q1_start` (P1 for an ISO
@@ -305,8 +330,9 @@ def simulate_program(scenario: Scenario, program: pd.DataFrame, key: str, start:
     return SessionData(key, tracker, program.reset_index(drop=True))
 
 
-def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1,
-                      tool_sessions: int = 1) -> list[SessionData]:
+def simulate_campaign(
+    scenario: Scenario, nominal: Model, iso_sessions: int = 1, tool_sessions: int = 1
+) -> list[SessionData]:
     """Every session of the reference design, with the tool and ISO poses commanded by ``nominal``.
 
     ``tool_sessions`` end-effector sessions ``tool/ee1`` … (0: an old-format campaign without
@@ -318,25 +344,60 @@ def simulate_campaign(scenario: Scenario, nominal: Model, iso_sessions: int = 1,
     starts = (START + timedelta(hours=h) for h in range(1000))
     world = list(scenario.targets["world"])  # type: ignore[call-overload]
     sessions = [
-        _static(scenario, "world/nests", world, np.stack([scenario.world_nests[n] for n in world]), 5,
-                next(starts), in_world=True),
-        _static(scenario, "world/plate", [f"PLATE{j + 1:02d}" for j in range(k)], scenario.plate_spots, 1,
-                next(starts), in_world=False),
-        _static(scenario, "world/origin", [str(scenario.targets["origin"])], scenario.origin_smr[None], 5,
-                next(starts), in_world=False),
+        _static(
+            scenario,
+            "world/nests",
+            world,
+            np.stack([scenario.world_nests[n] for n in world]),
+            5,
+            next(starts),
+            in_world=True,
+        ),
+        _static(
+            scenario,
+            "world/plate",
+            [f"PLATE{j + 1:02d}" for j in range(k)],
+            scenario.plate_spots,
+            1,
+            next(starts),
+            in_world=False,
+        ),
+        _static(
+            scenario,
+            "world/origin",
+            [str(scenario.targets["origin"])],
+            scenario.origin_smr[None],
+            5,
+            next(starts),
+            in_world=False,
+        ),
     ]
     q = guide_program(home)
     rng = scenario.rng("world/guide")
     run = execute(scenario, q, rng, _home_q1(scenario))
     base = scenario.base_smr + np.column_stack([run.q_true[:, 0] + truth["dq1"], np.zeros((len(q), 2))])
-    tracker = _tracker_table(scenario, "world/guide", np.arange(1, len(q) + 1),
-                             [str(scenario.targets["base"])] * len(q), to_world(truth, base), rng, next(starts))
+    tracker = _tracker_table(
+        scenario,
+        "world/guide",
+        np.arange(1, len(q) + 1),
+        [str(scenario.targets["base"])] * len(q),
+        to_world(truth, base),
+        rng,
+        next(starts),
+    )
     sessions.append(SessionData("world/guide", tracker, _robot_table(q)))
     for mech in ("m1", "m2"):
         for col in PROXIMAL[mech]:
             joint = f"q{col + 1}"
-            sessions.append(_nest_session(scenario, f"joints/{mech}_{joint}", sweep_program(truth, mech, joint),
-                                          sweep_nests(scenario, mech, joint), next(starts)))
+            sessions.append(
+                _nest_session(
+                    scenario,
+                    f"joints/{mech}_{joint}",
+                    sweep_program(truth, mech, joint),
+                    sweep_nests(scenario, mech, joint),
+                    next(starts),
+                )
+            )
         names = [n for link in scenario.layout[mech].values() for n in link]
         sessions.append(_nest_session(scenario, f"links/{mech}", link_program(home, mech), names, next(starts)))
     for t in range(tool_sessions):

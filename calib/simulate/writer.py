@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Iterable, Mapping
 
 import pandas as pd
 
@@ -13,10 +13,20 @@ from calib.simulate.scenario import Scenario
 from calib.simulate.sessions import SessionData
 
 #: decimals per column in the exports (0.1 μm for positions, 1e-6 deg/mm for joints)
-DECIMALS = {"x": 4, "y": 4, "z": 4, "sigma": 4, "cmd_x": 4, "cmd_y": 4, "cmd_z": 4,
-            **{f"q{k}": LOG_DECIMALS for k in range(1, 7)}}
-TRACKER_HEADER = ("# Laser tracker export (simulated campaign)\n"
-                  "# instrument: FARO ION\n# units: mm\n# air temperature 20.0 C, pressure 1013 hPa\n")
+DECIMALS = {
+    "x": 4,
+    "y": 4,
+    "z": 4,
+    "sigma": 4,
+    "cmd_x": 4,
+    "cmd_y": 4,
+    "cmd_z": 4,
+    **{f"q{k}": LOG_DECIMALS for k in range(1, 7)},
+}
+TRACKER_HEADER = (
+    "# Laser tracker export (simulated campaign)\n"
+    "# instrument: FARO ION\n# units: mm\n# air temperature 20.0 C, pressure 1013 hPa\n"
+)
 
 
 def format_table(df: pd.DataFrame) -> str:
@@ -51,12 +61,14 @@ def write_session(folder: Path, session: SessionData) -> list[Path]:
 
 def campaign_yaml(scenario: Scenario, name: str) -> str:
     """campaign.yaml text for a simulated campaign (CAMPAIGN.md layout)."""
+
     def seq(values: Iterable[object]) -> str:
         return "[" + ", ".join(str(v) for v in values) + "]"
 
     nests = "\n".join(
         f"  {m}: {{" + ", ".join(f"{link}: {seq(names)}" for link, names in links.items()) + "}"
-        for m, links in scenario.layout.items())
+        for m, links in scenario.layout.items()
+    )
     t: Mapping[str, object] = scenario.targets
     iso: Mapping[str, object] = scenario.iso
     return (
@@ -64,7 +76,7 @@ def campaign_yaml(scenario: Scenario, name: str) -> str:
         f"smr_diameter: {scenario.smr_diameter}\n"
         'tracker: {make: FARO, model: ION, serial: "SIM-0001"}\n'
         'tracker_export: {delimiter: ",", decimal: "."}\n'
-        f"targets: {{world: {seq(t['world'])}, plate: \"{t['plate']}\", origin: {t['origin']}, "  # type: ignore[arg-type]
+        f'targets: {{world: {seq(t["world"])}, plate: "{t["plate"]}", origin: {t["origin"]}, '  # type: ignore[arg-type]
         f"base: {t['base']}, tool: {t['tool']}}}\n"
         f"nests:\n{nests}\n"
         f"iso:\n  centre: {seq(iso['centre'])}\n  half_size: {seq(iso['half_size'])}\n"  # type: ignore[arg-type]
@@ -72,8 +84,9 @@ def campaign_yaml(scenario: Scenario, name: str) -> str:
     )
 
 
-def write_campaign(folder: Path, scenario: Scenario, sessions: Iterable[SessionData], nominal_path: Path,
-                   name: str | None = None) -> None:
+def write_campaign(
+    folder: Path, scenario: Scenario, sessions: Iterable[SessionData], nominal_path: Path, name: str | None = None
+) -> None:
     """Write a whole campaign folder: campaign.yaml, a copy of the nominal model, the sessions."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,5 @@
 """Stage assembly of one mechanism -> results/<c>/assembly/<m>.parquet."""
+
 from calib import stages
 
 stages.assembly(

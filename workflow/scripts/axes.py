@@ -1,4 +1,5 @@
 """Stage axes: circle fits of one sweep or link session -> results/<c>/axes/<key>{,.residuals}.parquet."""
+
 from calib import stages
 
 stages.axes(

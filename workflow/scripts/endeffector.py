@@ -1,4 +1,5 @@
 """Stage endeffector: groups 5 and 6 -> results/<c>/endeffector/*.parquet."""
+
 from calib import stages
 
 stages.endeffector(

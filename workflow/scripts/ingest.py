@@ -1,4 +1,5 @@
 """Stage ingest: one session of a campaign -> results/<c>/ingest/<key>.parquet."""
+
 from calib import stages
 
 stages.ingest(

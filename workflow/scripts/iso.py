@@ -1,4 +1,5 @@
 """Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>.parquet."""
+
 from calib import stages
 
 stages.iso(

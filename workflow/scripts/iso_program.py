@@ -1,4 +1,5 @@
 """Stage iso_program: results/<c>/model/iso_program_calibrated.csv from the calibrated model."""
+
 from calib import stages
 
 stages.iso_program(

@@ -1,4 +1,5 @@
 """Stage joints: joint points of one mechanism -> results/<c>/joints/<m>{,.estimates}.parquet."""
+
 from calib import stages
 
 stages.joints(

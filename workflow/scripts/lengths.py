@@ -1,4 +1,5 @@
 """Stage lengths of one mechanism -> results/<c>/lengths/<m>.parquet."""
+
 from calib import stages
 
 stages.lengths(

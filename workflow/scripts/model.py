@@ -1,4 +1,5 @@
 """Stage model: results/<c>/model/calibrated.yaml and parameters.parquet."""
+
 from calib import stages
 
 stages.model(

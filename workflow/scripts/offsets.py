@@ -1,4 +1,5 @@
 """Stage offsets of one mechanism -> results/<c>/offsets/<m>.parquet."""
+
 from calib import stages
 
 stages.offsets(

@@ -1,4 +1,5 @@
 """Stage report: reports/<c>/report.html."""
+
 from calib import stages
 
 stages.report(

@@ -1,4 +1,5 @@
 """Stage rerun: the Rerun recording reports/<c>/campaign.rrd."""
+
 from calib import stages
 
 stages.recording(

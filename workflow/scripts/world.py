@@ -1,4 +1,5 @@
 """Stage world: the world frame -> results/<c>/world.parquet."""
+
 from calib import stages
 
 stages.world(
