@@ -622,6 +622,29 @@ class SessionRef:
         return f"{self.key}.robot.csv"
 
 
+def key_folder(key: str) -> str:
+    """The top-level folder of a session key: ``"joints/m2_q4_b"`` → ``"joints"``.
+
+    Session keys are ``<folder>/<stem>`` (``iso/<model>/<stem>`` for ISO runs); this and
+    :func:`key_mechanism` and :func:`key_iso_model` are the only code that takes them apart.
+    """
+    return key.partition("/")[0]
+
+
+def key_mechanism(key: str) -> str | None:
+    """``m1``/``m2`` for a sweep or link session key (``joints/m1_q2``, ``links/m2``), else None."""
+    folder, _, stem = key.partition("/")
+    if folder not in ("joints", "links"):
+        return None
+    return stem.partition("_")[0] or None
+
+
+def key_iso_model(key: str) -> str | None:
+    """``nominal``/``calibrated`` for an ISO session key (``iso/calibrated/s01``), else None."""
+    parts = key.split("/")
+    return parts[1] if parts[0] == "iso" and len(parts) >= 3 else None
+
+
 _SUFFIXES = {".tracker.csv": "tracker", ".robot.csv": "robot"}
 _MECHANISMS = " or ".join(PROXIMAL_JOINTS)
 _WORLD_TRACKER_ONLY = ("nests", "plate", "origin")

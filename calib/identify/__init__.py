@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from calib.campaign import key_mechanism
 from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
 from calib.identify.endeffector import (
     EndEffectorError,
@@ -143,7 +144,7 @@ def identify(
     }
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
-        ests = [e for k, a in axes.items() if k.split("/")[1].split("_")[0] == mech for e in a.estimates]
+        ests = [e for k, a in axes.items() if key_mechanism(k) == mech for e in a.estimates]
         check_nests_shot(ests, config["nests"][mech], mech)
         jp = joint_points(world, ests, nominal, mech, max_chi2, stations)
         joints[mech] = jp
