@@ -20,9 +20,9 @@ from calib.iso9283 import vap_p1
 from calib.model import save_model
 from calib.report import CampaignResults, load_results
 from calib.report.html import (
-    MAX_CHI2,
-    MIN_ARC_DEG,
     SHORT_ARC_WEIGHT,
+    WARN_ARC_DEG,
+    WARN_CHI2,
     facts_section,
     fit_quality,
     fits_section,
@@ -45,6 +45,8 @@ KINDS = (
 )
 EVIL = "<script>alert(1)</script>"
 EVIL_NEST = "<script>alert(2)</script>"
+#: a session file name that is markup; its "/" makes "<script>alert(3)<" a folder of the key
+EVIL_STEM = "<script>alert(3)</script>"
 
 
 def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest: dict | None = None) -> dict:
@@ -330,13 +332,13 @@ def test_fit_quality_flags_rms_and_chi2(results, fixture_result):
     res.axes_tables[key] = t
     jp = res.joints["m2"]
     e = jp.estimates.copy()
-    e.loc[(e["session"] == "joints/m2_q4") & (e["nest"] == "N1"), "chi2"] = MAX_CHI2 + 1
+    e.loc[(e["session"] == "joints/m2_q4") & (e["nest"] == "N1"), "chi2"] = WARN_CHI2 + 1
     object.__setattr__(jp, "estimates", e)
     q = fit_quality(res)
     bad = q[(q["session"] == key) & (q["nest"] == t.loc[0, "nest"]) & (q["joint"] == t.loc[0, "joint"])]
     assert any(w.startswith("RMS") for w in bad["warnings"].iloc[0])
     chi = q[(q["session"] == "joints/m2_q4") & (q["nest"] == "N1")]["warnings"].iloc[0]
-    assert chi == [f"χ² {MAX_CHI2 + 1:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point"]
+    assert chi == [f"χ² {WARN_CHI2 + 1:.1f} > {WARN_CHI2:.0f}: disagrees with the combined point"]
     ok = q[(q["session"] == "joints/m2_q4") & (q["nest"] == "N2")]["warnings"].iloc[0]
     assert ok == []
 
@@ -350,12 +352,12 @@ def test_rms_and_chi2_outliers_warn_on_down_weighted_short_arcs(results, fixture
     res.axes_tables[key] = t
     jp = res.joints["m2"]
     e = jp.estimates.copy()
-    e.loc[(e["session"] == key) & (e["nest"] == "N9"), "chi2"] = MAX_CHI2 + 1
+    e.loc[(e["session"] == key) & (e["nest"] == "N9"), "chi2"] = WARN_CHI2 + 1
     object.__setattr__(jp, "estimates", e)
     q = fit_quality(res).set_index(["session", "nest"])
     n8, n9, n10 = (q.loc[(key, n)] for n in ("N8", "N9", "N10"))
     assert len(n8.warnings) == 1 and n8.warnings[0].startswith("RMS")
-    assert n9.warnings == [f"χ² {MAX_CHI2 + 1:.1f} > {MAX_CHI2:.0f}: disagrees with the combined point"]
+    assert n9.warnings == [f"χ² {WARN_CHI2 + 1:.1f} > {WARN_CHI2:.0f}: disagrees with the combined point"]
     assert n10.warnings == []
     assert all(len(r.notes) == 1 and r.notes[0].startswith("short arc, down-weighted") for r in (n8, n9, n10))
     text = fits_section(res)
@@ -380,7 +382,7 @@ def test_short_arc_with_a_large_weight_is_a_warning(results, fixture_result):
     q = fit_quality(res).set_index(["session", "nest"])
     d = q.loc[("joints/m1_q2", "M1N9")]
     assert d.notes == [] and d.warnings == [
-        f"short arc (22.2° < {MIN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"
+        f"short arc (22.2° < {WARN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"
     ]
     b = q.loc[(key, "M1N4")]
     assert b.notes == [] and len(b.warnings) == 1 and b.warnings[0].startswith("short arc (20.0° < 30°) with weight 97")
@@ -473,8 +475,44 @@ def test_campaign_names_are_escaped(tmp_path, fixture_result):
     assert "<script>alert" not in text and '"&" <b>' not in text
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text  # name and serial, shown as text
     assert "&lt;script&gt;alert(2)&lt;/script&gt;" in text  # the nest, in the fit table and the plot
-    assert "FARO &quot;&amp;&quot; &lt;b&gt;" in text
+    table = re.search(r'<table class="facts">.*?</table>', text, flags=re.DOTALL).group(0)
+    facts = {cells[0]: cells[1] for cells in map(_cells, re.findall(r"<tr>.*?</tr>", table, flags=re.DOTALL))}
+    assert unescape(facts["Laser tracker"]) == 'FARO "&" <b> ION'  # a tag left raw would be stripped here
     assert text.count("<script") == text.count("</script>") == 2 + 11
+
+
+def test_session_keys_are_escaped(tmp_path, fixture_result, results):
+    """A tool session and an ISO session whose file names are markup: every place the report
+    names them (sessions table, end-effector summary, rejected shots, ISO heading) shows text."""
+    src = Path(results["world"][0]).parent
+    root = tmp_path / "results"
+    shutil.copytree(src, root)
+    inputs = {k: [root / Path(p).relative_to(src) for p in v] for k, v in results.items()}
+    renamed = {"tool/ee1": f"tool/{EVIL_STEM}", "iso/nominal/s01": f"iso/nominal/{EVIL_STEM}"}
+    for old, new in renamed.items():
+        path, to = root / "ingest" / f"{old}.parquet", root / "ingest" / f"{new}.parquet"
+        to.parent.mkdir(parents=True, exist_ok=True)
+        pd.read_parquet(path).assign(session=new).to_parquet(to)
+        path.unlink()
+        inputs["ingest"][inputs["ingest"].index(path)] = to
+    resid_path = next(p for p in inputs["endeffector"] if p.stem == "residuals")
+    resid = pd.read_parquet(resid_path).assign(session=renamed["tool/ee1"])
+    resid.loc[resid.index[3], "outlier"] = True  # so that the key is also named as a file
+    resid.to_parquet(resid_path)
+    out = tmp_path / "report.html"
+    write_report(out, fixture_result.campaign.root, inputs)
+    text = out.read_text(encoding="utf-8")
+    assert "<script>alert(3)" not in text and "alert(3)</script>" not in text
+    assert text.count("<script") == text.count("</script>") == 2 + 11  # plotly.js, its config, the figures
+    sessions = {unescape(c[0]) for c in map(_cells, _rows(text, "session-row"))}
+    assert set(renamed.values()) <= sessions
+    summary = unescape(re.sub(r"<[^>]+>", "", re.search(r'<p class="summary ee-summary">(.*?)</p>', text).group(1)))
+    assert f"the tool SMR's shots of tool/{EVIL_STEM}: 80 shots, 1 outlier left out" in summary
+    files = [unescape(_cells(r)[0]) for r in _rows(text, "outlier-row")]
+    assert files == [f"tool/{EVIL_STEM}.tracker.csv"]
+    heads = [unescape(re.sub(r"<[^>]+>", "", h)) for h in re.findall(r"<h3>(.*?)</h3>", text)]
+    assert f"Before (nominal model) — sessions iso/nominal/{EVIL_STEM}" in heads
+    assert "&lt;script&gt;alert(3)&lt;/script&gt;" in _without_scripts(text)
 
 
 def test_partial_inputs(tmp_path, fixture_result):

@@ -214,9 +214,16 @@ def test_the_report_names_no_file_the_reader_does_not_have(text, no_tool):
         scripts = re.findall(r"<script\b[^>]*>.*?</script>", page, flags=re.DOTALL)
         lib = next(s for s in scripts if "* plotly.js v" in s)
         rest = page.replace(lib, "")
-        for word in ("MODEL.md", "CAMPAIGN.md", "shared"):
+        for word in ("MODEL.md", "CAMPAIGN.md", "shared", "docs/"):
             assert word not in rest, word
-    assert "see the project's docs" in _without_scripts(text)
+        assert not re.search(r"\bspec(?:ification)?s?\b", rest, flags=re.IGNORECASE)
+    # the fact itself, where the report used to point to the docs
+    said = " ".join(_text(_without_scripts(text)).split())
+    assert "see the project's docs" not in said
+    assert (
+        'Its "before" figures rest on geometry the paper does not give (the tool and carriage dimensions d_e, d_f, '
+        "d_fw, the SMR offset, the home pose, where the test box sits)"
+    ) in said
 
 
 def test_partial_inputs_without_the_end_effector_tables(results, fixture_result):

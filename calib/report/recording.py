@@ -43,7 +43,7 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from calib.assess import iso_shots_world
-from calib.campaign import LENGTH_TO_MM, pose_rows
+from calib.campaign import key_folder, pose_rows, smr_radius_mm
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS
@@ -152,7 +152,7 @@ def log_tracker(rec: rr.RecordingStream, res: CampaignResults) -> None:
         if df.empty:
             continue
         p = apply(res.world.T_W_L, df[["x", "y", "z"]].to_numpy(dtype=float))
-        colour = KIND_COLOURS.get(key.split("/")[0], OTHER)
+        colour = KIND_COLOURS.get(key_folder(key), OTHER)
         rec.log(
             entity("world", "tracker", key),
             rr.Points3D(p, radii=1.5, colors=colour, labels=df["target"].astype(str).tolist(), show_labels=False),
@@ -174,7 +174,7 @@ def log_fits(rec: rr.RecordingStream, res: CampaignResults) -> None:
                 pts, centre, normal = apply(T, pts), apply(T, centre), T[:3, :3] @ normal
             pts, centre, normal = apply(T_W_L, pts), apply(T_W_L, centre), T_W_L[:3, :3] @ normal
             normal = normal / np.linalg.norm(normal)
-            colour = KIND_COLOURS.get(key.split("/")[0], OTHER)
+            colour = KIND_COLOURS.get(key_folder(key), OTHER)
             base = entity("world", "fits", key, f"{e.joint}_{e.nest}")
             rec.log(
                 f"{base}/circle",
@@ -228,8 +228,7 @@ def robot_strips(model: Model) -> tuple[list[Array], list[str], Array, list[str]
 
 def log_robot(rec: rr.RecordingStream, res: CampaignResults, models: Mapping[str, Model]) -> None:
     """The robot at home under each model."""
-    length_unit = res.config.get("units", {}).get("length", "mm")
-    smr_radius = 0.5 * float(res.config.get("smr_diameter", 38.1)) * LENGTH_TO_MM[length_unit]
+    smr_radius = smr_radius_mm(res.config)
     for name, model in models.items():
         colour = MODEL_COLOURS.get(name, OTHER)
         strips, labels, pts, names, p_S = robot_strips(model)

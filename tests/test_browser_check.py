@@ -1,0 +1,225 @@
+"""scripts/browser_check.py: it passes a good page and fails each defect with its message.
+
+The browser cases run Debian's Chromium (``bash scripts/browser_check.sh`` installs it) and
+are skipped only when it is absent.
+"""
+
+import importlib.util
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import plotly.graph_objects as go
+import plotly.io as pio
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "browser_check.py"
+
+
+def _load_checker():
+    spec = importlib.util.spec_from_file_location("browser_check", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the class is made
+    spec.loader.exec_module(module)
+    return module
+
+
+bc = _load_checker()
+
+SUMMARY = '<section id="summary"><h2>Certificate of calibration</h2><p class="verdict">PASS</p></section>'
+# Taller than one A4 page, so that the good page prints to MIN_PDF_PAGES pages.
+FILLER = '<div style="height:1500px">filler</div>'
+ISO = '<h2 id="iso">ISO 9283 pose accuracy and repeatability</h2>'
+
+
+def page(body: str, head: str = "") -> str:
+    return f'<!DOCTYPE html><html><head><meta charset="utf-8">{head}</head><body>{body}</body></html>'
+
+
+@pytest.fixture(scope="module")
+def figure_html() -> str:
+    """A plotly figure with plotly.js inlined, as the report embeds them."""
+    figure = go.Figure(go.Scatter(x=[0, 1, 2], y=[1, 3, 2]))
+    return pio.to_html(figure, include_plotlyjs=True, full_html=False, div_id="fig-test")
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator:
+    if not CHROMIUM.is_file():
+        pytest.skip(f"no {CHROMIUM} (bash scripts/browser_check.sh installs it)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        launched = bc.launch(playwright, str(CHROMIUM))
+        yield launched
+        launched.close()
+
+
+def check(browser, tmp_path: Path, html: str, **kwargs):
+    report = tmp_path / "report.html"
+    report.write_text(html, encoding="utf-8")
+    return bc.check_report(browser, report, tmp_path, **kwargs)
+
+
+def test_a_good_page_passes_and_leaves_its_pdf_and_screenshots(browser, tmp_path, figure_html):
+    outcome = check(browser, tmp_path, page(SUMMARY + figure_html + FILLER + ISO + FILLER))
+    assert outcome.failures == []
+    assert (outcome.figures, outcome.figures_drawn) == (1, 1)
+    assert outcome.blocked == [] and outcome.console_errors == []
+    assert bc.MIN_PDF_PAGES <= outcome.pdf_pages <= bc.MAX_PDF_PAGES
+    assert outcome.pdf == tmp_path / "report.pdf" and outcome.pdf.read_bytes().startswith(b"%PDF")
+    assert outcome.screenshots == [tmp_path / "screenshots" / "top.png", tmp_path / "screenshots" / "iso.png"]
+    for png in outcome.screenshots:
+        assert png.read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize(
+    ("body", "head", "expected"),
+    [
+        pytest.param(
+            FILLER + ISO,
+            "",
+            'no element matches #summary: the report must open with <section id="summary"> '
+            '(its title in an <h2>, the verdict in class "verdict")',
+            id="no-summary",
+        ),
+        pytest.param(
+            '<section id="summary"><h2>Certificate of calibration</h2><p>PASS</p></section>' + FILLER + ISO,
+            "",
+            "no element matches #summary .verdict: the summary must state its verdict",
+            id="no-verdict",
+        ),
+        pytest.param(
+            '<section id="summary" style="display:none">' + SUMMARY + "</section>" + FILLER + ISO,
+            "",
+            "2 elements match #summary; ids are unique",
+            id="two-summaries",
+        ),
+        pytest.param(
+            SUMMARY.replace('class="verdict"', 'class="verdict" style="visibility:hidden"') + FILLER + ISO,
+            "",
+            "#summary .verdict is not visible",
+            id="hidden-verdict",
+        ),
+        pytest.param(
+            '<div style="height:1000px"></div>' + SUMMARY + FILLER + ISO,
+            "",
+            "#summary must lie entirely on the first screen (top >= 0, bottom <= 900 px at 1400×900); it spans 10",
+            id="summary-below-the-first-screen",
+        ),
+        pytest.param(
+            SUMMARY + FILLER,
+            "",
+            "no element matches #iso (the ISO 9283 section) to take iso.png of",
+            id="no-iso-section",
+        ),
+        pytest.param(
+            SUMMARY + ISO,
+            "",
+            "the PDF has 1 pages; expected 2..40",
+            id="one-page-pdf",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            "<style>@media print { #summary { display: none } }</style>",
+            "the PDF's first page does not show the summary's title 'Certificate of calibration'",
+            id="summary-not-printed",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            '<script src="https://example.com/x.js"></script>',
+            "requests outside the report were attempted (1, blocked; the report must open offline): "
+            "https://example.com/x.js",
+            id="external-script",
+        ),
+        pytest.param(
+            SUMMARY + '<img src="beside.png">' + FILLER + ISO,
+            "",
+            "requests outside the report were attempted (1, blocked; the report must open offline): file://",
+            id="file-beside-the-report",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            '<script>console.error("boom")</script>',
+            "console or page errors (1): console.error at file://",
+            id="console-error",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            '<script>throw new Error("kaboom")</script>',
+            "console or page errors (1): uncaught Error: kaboom",
+            id="uncaught-error",
+        ),
+    ],
+)
+def test_a_defect_fails_with_its_message(browser, tmp_path, body, head, expected):
+    (tmp_path / "beside.png").write_bytes(b"")  # exists: a file beside the report is still outside it
+    outcome = check(browser, tmp_path, page(body, head))
+    assert not outcome.passed
+    assert [failure for failure in outcome.failures if failure.startswith(expected)] != [], outcome.failures
+
+
+def test_the_messages_name_what_they_found(browser, tmp_path):
+    outcome = check(browser, tmp_path, page(SUMMARY + FILLER + ISO, '<script>console.error("boom")</script>'))
+    assert outcome.console_errors == [f"console.error at {(tmp_path / 'report.html').as_uri()}:0: boom"]
+    outcome = check(browser, tmp_path, page(SUMMARY + FILLER + ISO, '<script src="https://example.com/x.js"></script>'))
+    assert outcome.blocked == ["https://example.com/x.js"]
+    # Aborted by the route, not merely seen failing (this machine has no network anyway).
+    assert [error for error in outcome.console_errors if "net::ERR_BLOCKED_BY_CLIENT" in error] != [], (
+        outcome.console_errors
+    )
+
+
+def test_an_undrawn_figure_is_named(browser, tmp_path, figure_html):
+    html = page(SUMMARY + figure_html + '<div class="plotly-graph-div" id="fig-broken"></div>' + FILLER + ISO)
+    outcome = check(browser, tmp_path, html, figure_timeout_ms=500)
+    assert (outcome.figures, outcome.figures_drawn) == (2, 1)
+    assert outcome.failures == ["1 of 2 plotly figures not drawn (no svg.main-svg after 0.5 s): fig-broken"]
+
+
+@pytest.mark.parametrize(
+    ("url", "allowed"),
+    [
+        ("file:///r/report.html", True),
+        ("file:///r/report.html#iso", True),
+        ("data:image/png;base64,AAAA", True),
+        ("blob:file:///0c1d", True),
+        ("file:///r/other.html", False),
+        ("https://cdn.plot.ly/plotly.min.js", False),
+    ],
+)
+def test_only_the_report_and_inlined_data_are_allowed(url, allowed):
+    assert bc.is_allowed(url, "file:///r/report.html") is allowed
+
+
+@pytest.mark.parametrize(
+    ("y", "height", "failures"),
+    [
+        (10.0, 200.0, 0),
+        (0.0, 900.0, 0),
+        (-1.0, 200.0, 1),
+        (800.0, 101.0, 1),
+    ],
+)
+def test_the_summary_box_must_be_on_the_first_screen(y, height, failures):
+    box = {"x": 0.0, "y": y, "width": 100.0, "height": height}
+    assert len(bc.summary_box_failures(box, 900)) == failures
+
+
+@pytest.mark.parametrize(
+    ("n_pages", "text", "expected"),
+    [
+        (9, "Certificate of\ncalibration PASS", []),
+        (1, "Certificate of calibration", ["the PDF has 1 pages; expected 2..40"]),
+        (41, "Certificate of calibration", ["the PDF has 41 pages; expected 2..40"]),
+        (
+            9,
+            "Calibration report",
+            ["the PDF's first page does not show the summary's title 'Certificate of calibration'"],
+        ),
+    ],
+)
+def test_pdf_page_count_and_first_page(n_pages, text, expected):
+    assert bc.pdf_failures(n_pages, text, "Certificate of calibration", 2, 40) == expected
