@@ -73,7 +73,8 @@ class _Budget:
     """Pieces of a bounded representation; takes no more once ``limit`` characters are in."""
 
     def __init__(self, limit: int) -> None:
-        self.limit, self.size, self.parts, self.cut = limit, 0, [], False
+        self.limit, self.size, self.cut = limit, 0, False
+        self.parts: list[str] = []
 
     def room(self) -> bool:
         """Whether more may be added (records that something was left out otherwise)."""

@@ -107,7 +107,7 @@ def null_basis(report: SVDReport, fixed: Sequence[str], tol: float = NULL_TOL) -
     block = N[:, idx]
     if np.linalg.matrix_rank(block, tol=1e-6) < len(fixed):
         raise ValueError(f"fixing {list(fixed)} does not remove every null direction")
-    basis = np.linalg.solve(block, N)
+    basis = np.asarray(np.linalg.solve(block, N), dtype=np.float64)
     basis[np.abs(basis) < 1e-9] = 0.0
     return basis
 

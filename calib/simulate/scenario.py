@@ -5,6 +5,7 @@ from __future__ import annotations
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -113,7 +114,7 @@ class Scenario:
         """(4, 4) world to tracker for session ``key``: :attr:`T_L_W`, or a station of its own."""
         if not self.restation or key == "world/nests":
             return self.T_L_W
-        centre = np.asarray(self.iso["centre"], dtype=np.float64)  # type: ignore[index]
+        centre = np.asarray(self.iso["centre"], dtype=np.float64)
         return _tracker_pose(self.rng(f"{key}#station"), centre)
 
     def bump(self, key: str) -> Array:
@@ -165,10 +166,10 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
     The tracker stands 2–4 m from the ISO box at an arbitrary yaw and a small tilt.
     """
     rng = np.random.default_rng([seed, 0])
-    iso = overrides.get("iso", DEFAULT_ISO)
-    layout = overrides.get("layout", DEFAULT_NESTS)
-    T_L_W = _tracker_pose(rng, np.asarray(iso["centre"], dtype=np.float64))  # type: ignore[index]
-    smr_r = float(overrides.get("smr_diameter", 38.1)) / 2  # type: ignore[arg-type]
+    iso = cast(Mapping[str, Any], overrides.get("iso", DEFAULT_ISO))
+    layout = cast(Mapping[str, Mapping[str, list[str]]], overrides.get("layout", DEFAULT_NESTS))
+    T_L_W = _tracker_pose(rng, np.asarray(iso["centre"], dtype=np.float64))
+    smr_r = float(cast(float, overrides.get("smr_diameter", 38.1))) / 2
     world_nests = {
         "PW3": np.zeros(3),
         "PW1": np.array([rng.uniform(700, 900), 0.0, 0.0]),
@@ -179,7 +180,7 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
     hole = 12.0  # mm diameter of the front centre hole
     origin = np.array([0.0, 0.0, np.sqrt(smr_r**2 - (hole / 2) ** 2)])
     base = np.array([-150.0, -250.0, 60.0]) + rng.uniform(-20, 20, 3)
-    kwargs = dict(overrides)
+    kwargs: dict[str, Any] = dict(overrides)
     return Scenario(
         truth=truth,
         seed=seed,
@@ -190,7 +191,7 @@ def make_scenario(truth: Model, seed: int, **overrides: object) -> Scenario:
         base_smr=base,
         nests=_nests(rng, layout),
         **kwargs,
-    )  # type: ignore[arg-type]
+    )
 
 
 #: what :func:`noise_free` switches off: the tracker, the encoders and the guide's jitter
