@@ -1,42 +1,50 @@
-"""Parquet artifacts with their provenance (ARCHITECTURE.md, "Artifacts").
+"""Parquet artifacts with their schema and provenance (ARCHITECTURE.md, "Artifacts").
 
-Every table the workflow writes under ``results/`` is a Parquet file whose schema metadata
-holds exactly one key, :data:`KEY` (``medrue.provenance``), a JSON object::
+Every table the workflow writes under ``results/`` is a Parquet file of one declared kind
+(:mod:`calib.schemas`: columns, arrow types, the unit of each field in its field metadata)
+whose schema metadata holds exactly one key, :data:`KEY` (``medrue.provenance``), a JSON
+object::
 
     {"schema": 1,                      # version of this layout
+     "kind": "world",                  # the artifact kind (calib.schemas) ...
+     "kind_version": 1,                # ... and the version of its schema
      "stage": "world",                 # the stage that wrote it
      "code_version": "0.1.0+bbb51fa",  # calib.__version__ + git describe (or +unknown)
      "created": "2026-05-04T09:12:33Z",
      "inputs": {"results/fixture/ingest/world/nests.parquet": "<sha256>", ...},
      "params": {...},                  # what the stage was told besides its inputs
-     "units": {"x": "mm", "pose": "", ...}}   # one entry for every column
+     "units": {"value": "[unit]", "quantity": "", ...}}   # one entry per column, from the schema
 
-Writes are atomic: the table is written to a temporary file next to the target, then
-renamed over it (``os.replace``), so a failed or interrupted stage never leaves a
-half-written artifact behind.
+Writes are atomic (:func:`atomic_path`, the one helper for every file the workflow writes):
+the file is written to a hidden temporary file next to the target, synced, then renamed over
+it (``os.replace``), so a failed or interrupted stage never leaves a half-written file behind.
 
-Unit strings: ``"mm"``, ``"deg"``, ``"rad"``, ``"mm2"`` …, ``""`` for dimensionless
-columns and text. Tables whose rows carry values of different units (the parameter
-table, the world frame) have a ``unit`` column; their value columns are marked
-``"[unit]"`` (the row's unit) and covariance columns ``"[unit]*mm"`` and so on.
+Unit strings are those of :mod:`calib.schemas`: ``"mm"``, ``"deg"``, ``"rad"``, ``"mm2"`` …,
+``""`` for dimensionless columns and text, ``"[unit]"`` for the row's ``unit`` column, a JSON
+array for a list column whose elements have different units.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import functools
 import hashlib
 import json
 import math
 import os
+import secrets
 import subprocess
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from calib import schemas
+from calib.schemas import array_to_list, list_to_array
 
 #: anything open() takes as a file name
 StrPath = str | os.PathLike[str]
@@ -45,9 +53,13 @@ __all__ = [
     "KEY",
     "SCHEMA_VERSION",
     "ArtifactError",
+    "array_to_list",
+    "atomic_path",
+    "atomic_write",
     "code_version",
     "file_sha256",
     "input_name",
+    "list_to_array",
     "read_provenance",
     "read_table",
     "write_table",
@@ -119,24 +131,57 @@ def _jsonable(value: Any) -> Any:
     raise ArtifactError(f"params: {value!r} ({type(value).__name__}) is not JSON-serialisable")
 
 
-def _temporary(path: Path) -> Path:
-    # Same folder (so os.replace is a rename on one file system), hidden, unique per process,
-    # keeping the suffix last so that tools which look at it still recognise the file.
-    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+@contextlib.contextmanager
+def atomic_path(path: StrPath, suffix: str | None = None) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; renamed onto ``path`` if the block succeeds.
+
+    The one way every file of the workflow is written (artifacts, model files, the controller
+    program, the report and the recording). The temporary file is hidden, in the same folder
+    (so ``os.replace`` is a rename on one file system) and ends in ``suffix`` (default: the
+    path's own), so that tools which look at it (Rerun's ``.rrd``) still recognise it. It is
+    synced before the rename, and removed if the block raises: a failed write leaves no
+    partial file, and any earlier file untouched. The folder is created if needed.
+
+    Raises
+    ------
+    ArtifactError
+        If the block wrote nothing to the path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    end = path.suffix if suffix is None else suffix
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}-{secrets.token_hex(4)}{end}")
+    try:
+        yield tmp
+        if not tmp.is_file():
+            raise ArtifactError(f"{path}: the writer produced no file")
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
-def _replace(tmp: Path, path: Path) -> None:
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+def atomic_write(path: StrPath, write: Callable[[Path], Any]) -> Path:
+    """Let ``write(tmp)`` produce ``path`` through :func:`atomic_path`; returns ``path``."""
+    with atomic_path(path) as tmp:
+        write(tmp)
+    return Path(path)
 
 
 def provenance(
-    *, stage: str, inputs: Iterable[StrPath], params: Mapping[str, Any], units: Mapping[str, str]
+    *,
+    stage: str,
+    inputs: Iterable[StrPath],
+    params: Mapping[str, Any],
+    units: Mapping[str, str],
+    kind: schemas.Kind | None = None,
 ) -> dict[str, Any]:
     """The provenance record of an artifact (the inputs are hashed now)."""
-    return {
-        "schema": SCHEMA_VERSION,
+    record: dict[str, Any] = {"schema": SCHEMA_VERSION}
+    if kind is not None:
+        record |= {"kind": kind.name, "kind_version": kind.version}
+    return record | {
         "stage": str(stage),
         "code_version": code_version(),
         "created": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z"),
@@ -146,44 +191,8 @@ def provenance(
     }
 
 
-def write_table(
-    df: pd.DataFrame,
-    path: StrPath,
-    *,
-    stage: str,
-    inputs: Iterable[StrPath],
-    params: Mapping[str, Any],
-    units: Mapping[str, str],
-) -> Path:
-    """Write ``df`` as a Parquet artifact with its provenance, atomically.
-
-    Parameters
-    ----------
-    df : DataFrame
-        The table; its index is not written (reset it first if it means something).
-    path : str or Path
-        Target file; its folder is created if needed.
-    stage : str
-        Name of the stage writing it.
-    inputs : iterable of path
-        Every file the stage read; each is hashed (SHA-256) into the metadata.
-    params : mapping
-        The stage's parameters (JSON-serialisable: numbers, text, lists, mappings).
-    units : mapping
-        Unit of every column of ``df`` (``""`` when dimensionless); exactly the columns.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    ArtifactError
-        If ``units`` misses a column or names one that is not there, or if a column name is
-        not text, or a parameter cannot be written as JSON.
-    """
-    path = Path(path)
+def _untyped(df: pd.DataFrame, path: Path, units: Mapping[str, str]) -> pa.Table:
+    """A table of no declared kind (a test's or a tool's), with its units given column by column."""
     columns = [str(c) for c in df.columns]
     if len(set(columns)) != len(columns) or any(not isinstance(c, str) for c in df.columns):
         raise ArtifactError(f"{path}: column names must be unique text, got {list(df.columns)!r}")
@@ -195,35 +204,114 @@ def write_table(
             + (f"; no unit for {missing}" if missing else "")
             + (f"; unit for unknown column(s) {extra}" if extra else "")
         )
-    record = provenance(stage=stage, inputs=inputs, params=params, units={c: units[c] for c in columns})
-    table = pa.Table.from_pandas(df, preserve_index=False)
+    return pa.Table.from_pandas(df, preserve_index=False)
+
+
+def write_table(
+    df: pd.DataFrame,
+    path: StrPath,
+    *,
+    kind: str | schemas.Kind | None = None,
+    stage: str,
+    inputs: Iterable[StrPath],
+    params: Mapping[str, Any],
+    units: Mapping[str, str] | None = None,
+) -> Path:
+    """Write ``df`` as a Parquet artifact of its kind, with its provenance, atomically.
+
+    Parameters
+    ----------
+    df : DataFrame
+        The table: exactly the kind's columns (in any order; written in the schema's), list
+        columns as cells of n numbers (None for a null cell). Its index is not written.
+    path : str or Path
+        Target file; its folder is created if needed.
+    kind : str or Kind, optional
+        The artifact kind (:data:`calib.schemas.KIND_NAMES`); by default the one whose path
+        pattern matches ``path``.
+    stage : str
+        Name of the stage writing it.
+    inputs : iterable of path
+        Every file the stage read; each is hashed (SHA-256) into the metadata.
+    params : mapping
+        The stage's parameters (JSON-serialisable: numbers, text, lists, mappings).
+    units : mapping, optional
+        Only for a table of no declared kind (then ``kind`` must be None): the unit of every
+        column, exactly the columns. A declared kind's units come from its schema.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ArtifactError
+        If the table does not match the kind's schema (the message names the column and
+        what was expected), no kind is given or known for ``path`` and no ``units`` either,
+        ``units`` do not name the columns exactly, or a parameter cannot be written as JSON.
+    """
+    path = Path(path)
+    if kind is None and units is None:
+        kind = schemas.kind_for_path(path)
+        if kind is None:
+            raise ArtifactError(f"{path}: no artifact kind has this path; name the kind")
+    if kind is not None:
+        if units is not None:
+            raise ArtifactError(f"{path}: units come from the {schemas.kind(kind).name} schema, not from the caller")
+        k = schemas.kind(kind)
+        table = schemas.to_arrow(df, k, where=str(path))
+        record = provenance(stage=stage, inputs=inputs, params=params, units=k.units, kind=k)
+    else:
+        assert units is not None
+        table = _untyped(df, path, units)
+        record = provenance(stage=stage, inputs=inputs, params=params, units={str(c): units[c] for c in df.columns})
     table = table.replace_schema_metadata({KEY: json.dumps(record, ensure_ascii=False, sort_keys=True)})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temporary(path)
-    try:
+    with atomic_path(path) as tmp:
         pq.write_table(table, tmp)
-        _replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 
 def write_text(text: str, path: StrPath) -> Path:
-    """Write a text file (model YAML, controller program CSV) atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temporary(path)
-    try:
+    """Write a text file (model YAML, controller program CSV) atomically, UTF-8."""
+    with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
-        _replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return Path(path)
 
 
-def read_table(path: StrPath) -> pd.DataFrame:
-    """An artifact as a DataFrame (pyarrow reader, default index)."""
-    return pq.read_table(path).to_pandas()
+def read_table(path: StrPath, kind: str | schemas.Kind | None = None) -> pd.DataFrame:
+    """An artifact as a DataFrame, checked against its kind's schema.
+
+    The kind is ``kind``, else the one the file's provenance names, else the one whose path
+    pattern matches ``path``; a file of none of them is read as it is. List columns are 1-D
+    float64 arrays per cell (None for a null cell): :func:`list_to_array` stacks them.
+
+    Raises
+    ------
+    ArtifactError
+        If the file's provenance names another kind or another version of its schema, or its
+        columns or types do not match the schema (a file written before the schema changed,
+        or not by this workflow).
+    """
+    table = pq.read_table(path)
+    raw = (table.schema.metadata or {}).get(KEY.encode())
+    record = json.loads(raw) if raw is not None else {}
+    written = record.get("kind")
+    k = schemas.kind(kind) if kind is not None else None
+    if k is None and written is not None:
+        k = schemas.kind(written)
+    if k is None:
+        k = schemas.kind_for_path(path)
+    if k is None:
+        return table.to_pandas()
+    if written is not None and written != k.name:
+        raise ArtifactError(f"{path}: a {written} artifact, expected {k.name}")
+    if written is not None and record.get("kind_version") != k.version:
+        raise ArtifactError(
+            f"{path}: written with schema {written} v{record.get('kind_version')}, this code reads {k.label}; "
+            "run the workflow again to rewrite it"
+        )
+    return schemas.to_pandas(schemas.conform(table, k, where=str(path)))
 
 
 def read_provenance(path: StrPath) -> dict[str, Any]:

@@ -29,6 +29,7 @@ from typing import Any
 
 import yaml
 
+from calib.artifact import write_text
 from calib.messages import quote
 from calib.params import BY_NAME, NAMES, PARAMETERS
 
@@ -181,7 +182,7 @@ class GuardedLoader(yaml.SafeLoader):
                 if self._depth > MAX_YAML_DEPTH:
                     raise _Refused(
                         problem=f"nested more than {MAX_YAML_DEPTH} levels deep (no {self.what} needs that many)",
-                        problem_mark=event.start_mark,
+                        problem_mark=event.start_mark,  # type: ignore[arg-type]  # libyaml's Mark
                     )
                 return super().compose_node(parent, index)
             finally:
@@ -209,7 +210,9 @@ class GuardedLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-GuardedLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, GuardedLoader.construct_yaml_map)
+GuardedLoader.add_constructor(  # type: ignore[type-var]  # the stubs do not know SafeConstructor subclasses
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, GuardedLoader.construct_yaml_map
+)
 
 
 def parse_yaml(text: str, what: str) -> Any:
@@ -412,9 +415,5 @@ def _fmt(value: Any) -> str:
 
 
 def save_model(model: Model, path: str | os.PathLike[str], header: str = "") -> None:
-    """Write a model file atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(dump_model(model, header))
-    tmp.replace(path)
+    """Write a model file atomically (:func:`calib.artifact.write_text`)."""
+    write_text(dump_model(model, header), path)

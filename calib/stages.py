@@ -115,28 +115,8 @@ def _stage(name: str) -> Callable:
 
 
 # --------------------------------------------------------------------------------------
-# Units of every column of every artifact
+# Helpers
 # --------------------------------------------------------------------------------------
-
-ROW = "[unit]"  # the row's unit, in the table's `unit` column
-
-
-def _units(df: pd.DataFrame, rule: Callable[[str], str | None]) -> dict[str, str]:
-    """``{column: unit}`` for every column; a column the rule does not know is a bug here."""
-    out = {}
-    for column in df.columns:
-        unit = rule(str(column))
-        if unit is None:
-            raise RuntimeError(f"calib.stages: no unit known for column {column!r}")
-        out[str(column)] = unit
-    return out
-
-
-def _outlier_units(column: str) -> str | None:
-    """The rejected-shots tables (``world.outliers.parquet``, ``axes/<key>.outliers.parquet``)."""
-    from calib.fit.robust import OUTLIER_UNITS
-
-    return OUTLIER_UNITS.get(column)
 
 
 def _outliers_path(out: PathLike) -> Path:
@@ -145,150 +125,11 @@ def _outliers_path(out: PathLike) -> Path:
     return out.with_name(f"{out.name.removesuffix('.parquet')}.outliers.parquet")
 
 
-def _axes_units(column: str) -> str | None:
-    fixed = {
-        "session": "",
-        "joint": "",
-        "nest": "",
-        "frame": "",
-        "n_points": "",
-        "rms": "mm",
-        "arc_deg": "deg",
-        "radius": "mm",
-        "cx": "mm",
-        "cy": "mm",
-        "cz": "mm",
-        "nx": "",
-        "ny": "",
-        "nz": "",
-        "home_sigma": "mm",
-        "pose": "",
-        "radial": "mm",
-        "axial": "mm",
-    }
-    if column in fixed:
-        return fixed[column]
-    if column.startswith("cov_") and len(column) == 6:  # over (centre mm, normal 1)
-        i, j = int(column[4]), int(column[5])
-        return {0: "", 1: "mm", 2: "mm2"}[(i < 3) + (j < 3)]
-    if column.startswith("home_"):
-        return "mm"
-    return _outlier_units(column)  # the outliers table: line, target, fit, residual, threshold
-
-
-def _joints_units(column: str) -> str | None:
-    fixed = {
-        "mechanism": "",
-        "quantity": "",
-        "value": "mm",
-        "std": "mm",
-        "x_plane": "mm",
-        "joint": "",
-        "session": "",
-        "nest": "",
-        "frame": "",
-        "y": "mm",
-        "z": "mm",
-        "std_y": "mm",
-        "std_z": "mm",
-        "weight": "",
-        "chi2": "",
-        "arc_deg": "deg",
-        "rms": "mm",
-        "n_points": "",
-    }
-    if column in fixed:
-        return fixed[column]
-    if column.startswith("cov_"):
-        return "mm2"
-    if column.startswith("normal_"):
-        return ""
-    if column.startswith("dworld_"):  # ∂(point, mm)/∂(world-vector component, its own unit)
-        return "mm/[world unit]"
-    return None
-
-
-def _parameter_units(column: str) -> str | None:
-    return {"parameter": "", "group": "", "unit": "", "method": "", "nominal": ROW, "identified": ROW, "std": ROW}.get(
-        column
-    )
-
-
-def _endeffector_units(column: str) -> str | None:
-    from calib.params import BY_NAME
-
-    fixed = {
-        "session": "",
-        "pose": "",
-        "line": "",
-        "s": "",
-        "outlier": "",
-        "gamma": "deg",
-        "q1": "mm",
-        "problem": "",
-        "index": "",
-        "singular_value": "",
-        "relative": "",
-        "status": "",
-        "direction": "",
-        "note": "",
-        "condition": "",
-        "combination": "",
-        "unit": "",
-        "value": ROW,
-        "std": ROW,
-        "direct": ROW,
-        "direct_std": ROW,
-    }
-    if column in fixed:
-        return fixed[column]
-    if column in ("x", "y", "z", "px", "py", "pz", "rx", "ry", "rz", "r"):
-        return "mm"
-    if column.startswith("cov_") and column[4:] in BY_NAME:
-        return f"{ROW}*{BY_NAME[column[4:]].unit}"
-    return _parameter_units(column)
-
-
-def _iso_units(column: str) -> str | None:
-    if column in ("model", "point", "n"):
-        return ""
-    return "mm" if column.startswith(("APA", "RP")) else None
-
-
-def _world_row_unit(quantity: str) -> str:
-    from calib.params import BY_NAME
-
-    if quantity in BY_NAME:  # x_W … alpha_W
-        return BY_NAME[quantity].unit
-    if quantity.startswith("dt_"):  # the perturbation of T_W_L: translation, rotation vector
-        return "mm"
-    if quantity.startswith("dr_"):
-        return "rad"
-    if quantity.startswith("T_W_L_"):
-        r, c = int(quantity[-2]), int(quantity[-1])
-        return "mm" if (c == 3 and r < 3) else ""
-    if quantity.startswith("stat_"):
-        return "mm" if quantity.endswith(("_rms", "_sigma")) else ""
-    raise RuntimeError(f"calib.stages: no unit known for world quantity {quantity!r}")
-
-
-def _world_units(table: pd.DataFrame) -> dict[str, str]:
-    from calib.identify.world import VECTOR
-
-    cov = {f"cov_{name}": f"{ROW}*{_world_row_unit(name)}".rstrip("*") for name in VECTOR}
-    return _units(table, lambda c: {"quantity": "", "unit": "", "value": ROW, "std": ROW, **cov}.get(c))
-
-
-# --------------------------------------------------------------------------------------
-# Helpers
-# --------------------------------------------------------------------------------------
-
-
 def _read_keyed(paths: Iterable[PathLike]) -> dict[str, pd.DataFrame]:
     """Ingested session tables by their session key (the ``session`` column)."""
     out = {}
     for path in paths:
-        df = artifact.read_table(path)
+        df = artifact.read_table(path)  # a session or ISO session table, by its provenance
         if df.empty:
             raise ValueError(f"{path}: empty session table")
         out[str(df["session"].iloc[0])] = df
@@ -304,40 +145,23 @@ def _load_model(path: PathLike):
 def _read_world(path: PathLike):
     from calib.identify import WorldFrame
 
-    return WorldFrame.from_table(artifact.read_table(path))
+    return WorldFrame.from_table(artifact.read_table(path, "world"))
 
 
 def _read_joints(table: PathLike, estimates: PathLike):
     from calib.identify import JointPoints
 
-    return JointPoints.from_tables(artifact.read_table(table), artifact.read_table(estimates))
+    return JointPoints.from_tables(
+        artifact.read_table(table, "joints"), artifact.read_table(estimates, "joint_estimates")
+    )
 
 
 def _read_stations(paths: Iterable[PathLike]):
     """Session key -> :class:`calib.identify.stations.Station`."""
     from calib.identify.stations import Station
 
-    stations = [Station.from_table(artifact.read_table(p)) for p in paths]
+    stations = [Station.from_table(artifact.read_table(p, "station")) for p in paths]
     return {st.session: st for st in stations}
-
-
-def _tmp_for(path: Path) -> Path:
-    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-
-
-def _atomic_file(path: PathLike, write: Callable[[Path], Any]) -> Path:
-    """Let ``write`` produce ``path`` through a temporary file, then rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp_for(path)
-    try:
-        write(tmp)
-        if not tmp.exists():
-            raise RuntimeError(f"{path}: the writer produced no file")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
 
 
 # --------------------------------------------------------------------------------------
@@ -357,7 +181,7 @@ def ingest(
     its reference shots (``calib.identify.stations``; ``nests`` is that session's ingested
     table, None for world/nests itself). ``out_station`` records the registration.
     """
-    from calib.campaign import UNITS, CampaignError, discover_sessions, load_config, load_nominal, read_session
+    from calib.campaign import CampaignError, discover_sessions, load_config, load_nominal, read_session
     from calib.identify.plausibility import PlausibilityError, check_guide_travel
     from calib.identify.stations import StationError, _identity, register_session, registered
 
@@ -384,7 +208,7 @@ def ingest(
         if nests is None:
             station = _identity(key, "defines")
         else:
-            station = register_session(df, artifact.read_table(nests), config["targets"]["world"], key)
+            station = register_session(df, artifact.read_table(nests, "session"), config["targets"]["world"], key)
             df = registered(df, station)
     except (PlausibilityError, StationError) as exc:
         # they name the session's file relative to the campaign folder, like the reader
@@ -423,32 +247,9 @@ def ingest(
             target,
             distance,
         )
-    stable = station.to_table()
-    artifact.write_table(
-        stable, out_station, stage="ingest", inputs=inputs, params=params, units=_units(stable, _station_units)
-    )
-    return artifact.write_table(df, out, stage="ingest", inputs=inputs, params=params, units=_units(df, UNITS.get))
-
-
-def _station_units(column: str) -> str | None:
-    fixed = {
-        "session": "",
-        "status": "",
-        "sigma": "mm",
-        "offset": "mm",
-        "layout_rms": "mm",
-        "n_reference": "",
-        "drift": "mm",
-        "rejected": "mm",
-    }
-    if column in fixed:
-        return fixed[column]
-    if column.startswith("T_"):  # T_L0_Ls: translation column in mm, rotation part unitless
-        return "mm" if column[3] == "3" and column[2] != "3" else ""
-    if column.startswith("cov_"):  # over (δt mm, δω rad)
-        i, j = int(column[4]), int(column[5])
-        return {0: "mm2", 1: "mm*rad", 2: "rad2"}[(i >= 3) + (j >= 3)]
-    return None
+    artifact.write_table(station.to_table(), out_station, kind="station", stage="ingest", inputs=inputs, params=params)
+    kind = "iso_session" if ref.kind == "iso" else "session"
+    return artifact.write_table(df, out, kind=kind, stage="ingest", inputs=inputs, params=params)
 
 
 @_stage("world")
@@ -484,18 +285,15 @@ def world(
         nominal_model = _load_model(nominal)
         check_parameters(world_parameters(frame, nominal_model), nominal_model, Bounds.from_config(plausible))
     table = frame.to_table()
-    table.insert(1, "unit", [_world_row_unit(q) for q in table["quantity"]])
     for name, value in frame.params.items():
         log.info("%s = %.6g", name, value)
     params = {"targets": targets, "smr_radius": float(smr_radius)}
     outliers = frame.outliers.reset_index(drop=True)
     log.info("world: %d shot(s) left out as outliers", len(outliers))
     inputs = [*sessions, *stations, *([nominal] if nominal is not None else [])]
-    written = artifact.write_table(table, out, stage="world", inputs=inputs, params=params, units=_world_units(table))
+    written = artifact.write_table(table, out, kind="world", stage="world", inputs=inputs, params=params)
     out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
-    artifact.write_table(
-        outliers, out_outliers, stage="world", inputs=inputs, params=params, units=_units(outliers, _outlier_units)
-    )
+    artifact.write_table(outliers, out_outliers, kind="outliers", stage="world", inputs=inputs, params=params)
     return Path(written), Path(out_outliers)
 
 
@@ -520,7 +318,7 @@ def axes(
     """
     from calib.identify import FitLimits, session_axes
 
-    df = artifact.read_table(session)
+    df = artifact.read_table(session, "session")
     limits = FitLimits(float(min_arc_deg), float(max_fit_rms))
     result = session_axes(df, key, nests, _load_model(nominal), limits)
     table, residuals = result.to_table(), result.residuals.reset_index(drop=True)
@@ -536,16 +334,12 @@ def axes(
         )
     params = {"session": key, "nests": nests, "min_arc_deg": limits.min_arc_deg, "max_fit_rms": limits.max_rms}
     inputs = [session, nominal]
-    artifact.write_table(table, out, stage="axes", inputs=inputs, params=params, units=_units(table, _axes_units))
-    artifact.write_table(
-        residuals, out_residuals, stage="axes", inputs=inputs, params=params, units=_units(residuals, _axes_units)
-    )
+    artifact.write_table(table, out, kind="axes", stage="axes", inputs=inputs, params=params)
+    artifact.write_table(residuals, out_residuals, kind="axes_residuals", stage="axes", inputs=inputs, params=params)
     outliers = result.outliers.reset_index(drop=True)
     log.info("%s: %d shot(s) left out as outliers", key, len(outliers))
     out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
-    artifact.write_table(
-        outliers, out_outliers, stage="axes", inputs=inputs, params=params, units=_units(outliers, _axes_units)
-    )
+    artifact.write_table(outliers, out_outliers, kind="outliers", stage="axes", inputs=inputs, params=params)
     return Path(out), Path(out_residuals), Path(out_outliers)
 
 
@@ -575,7 +369,11 @@ def joints(
         raise ValueError(f"joints {mechanism}: {len(axes)} axes tables but {len(residuals)} residual tables")
     sessions = []
     for table_path, res_path in zip(axes, residuals):
-        sessions.append(SessionAxes.from_tables(artifact.read_table(table_path), artifact.read_table(res_path)))
+        sessions.append(
+            SessionAxes.from_tables(
+                artifact.read_table(table_path, "axes"), artifact.read_table(res_path, "axes_residuals")
+            )
+        )
     sessions.sort(key=lambda s: s.session)  # the order calib.identify.identify uses
     estimates = [e for s in sessions for e in s.estimates]
     if nests is not None:  # the mechanism's nests as campaign.yaml lists them
@@ -588,10 +386,8 @@ def joints(
         log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
     inputs = [world, *axes, *stations, nominal]
     params = {"mechanism": mechanism, "sessions": [s.session for s in sessions], "max_chi2": float(max_chi2)}
-    artifact.write_table(table, out, stage="joints", inputs=inputs, params=params, units=_units(table, _joints_units))
-    artifact.write_table(
-        est, out_estimates, stage="joints", inputs=inputs, params=params, units=_units(est, _joints_units)
-    )
+    artifact.write_table(table, out, kind="joints", stage="joints", inputs=inputs, params=params)
+    artifact.write_table(est, out_estimates, kind="joint_estimates", stage="joints", inputs=inputs, params=params)
     return Path(out), Path(out_estimates)
 
 
@@ -605,10 +401,10 @@ def _group(
     return artifact.write_table(
         table,
         out,
+        kind="parameters",
         stage=stage,
         inputs=[joints_table, estimates, nominal],
         params={"mechanism": jp.mechanism},
-        units=_units(table, _parameter_units),
     )
 
 
@@ -653,13 +449,12 @@ def endeffector(
     ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
     their paths (``results/<c>/endeffector/<kind>.parquet``).
     """
-    from calib.identify import JointPoints
     from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector, tool_shots
 
     nominal_model = _load_model(nominal)
     jps = {}
     for table_path, est_path in zip(joints, estimates):
-        jp = JointPoints.from_tables(artifact.read_table(table_path), artifact.read_table(est_path))
+        jp = _read_joints(table_path, est_path)
         jps[jp.mechanism] = jp
     tables = _read_keyed(sessions)
     shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
@@ -691,15 +486,19 @@ def endeffector(
         "condition": fit.reduced.condition,
     }
     written = {}
-    for kind, table in (
+    for name, table in (
         ("parameters", params_table),
         ("residuals", fit.residuals),
         ("identifiability", fit.identifiability_table()),
         ("combinations", fit.combinations()),
     ):
-        table = table.reset_index(drop=True)
-        written[kind] = artifact.write_table(
-            table, out[kind], stage="endeffector", inputs=inputs, params=params, units=_units(table, _endeffector_units)
+        written[name] = artifact.write_table(
+            table.reset_index(drop=True),
+            out[name],
+            kind=f"endeffector_{name}",
+            stage="endeffector",
+            inputs=inputs,
+            params=params,
         )
     return written
 
@@ -727,8 +526,10 @@ def model(
     nominal_model = _load_model(nominal)
     tables = [world_parameters(_read_world(world), nominal_model)]
     direct = [p for p in parameters if Path(p).parent.name != "endeffector"]
-    tables += [artifact.read_table(p) for p in direct]
-    refined = [artifact.read_table(p) for p in parameters if Path(p).parent.name == "endeffector"]
+    tables += [artifact.read_table(p, "parameters") for p in direct]
+    refined = [
+        artifact.read_table(p, "endeffector_parameters") for p in parameters if Path(p).parent.name == "endeffector"
+    ]
     table = parameter_table(nominal_model, tables, {} if refined else WHY_NO_TOOL, refined[0] if refined else None)
     # nothing is written for a model that cannot be this robot's
     check_parameters(table, nominal_model, Bounds.from_config(plausible))
@@ -746,9 +547,7 @@ def model(
     artifact.write_text(dump_model(calibrated, header), out_model)
     identified = table[table["std"].notna()]
     log.info("%d of %d parameters identified", len(identified), len(table))
-    artifact.write_table(
-        table, out_parameters, stage="model", inputs=inputs, params={}, units=_units(table, _parameter_units)
-    )
+    artifact.write_table(table, out_parameters, kind="parameters", stage="model", inputs=inputs, params={})
     return Path(out_model), Path(out_parameters)
 
 
@@ -776,10 +575,10 @@ def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: 
     return artifact.write_table(
         table,
         out,
+        kind="iso",
         stage="iso",
         inputs=[world, *sessions],
         params={"model": model, "sessions": list(tables)},
-        units=_units(table, _iso_units),
     )
 
 
@@ -795,7 +594,7 @@ def report(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[Path
 
     folder = Path(campaign)
     folder = folder.parent if folder.is_file() else folder
-    return _atomic_file(out, lambda tmp: write_report(tmp, folder, _inputs(inputs)))
+    return artifact.atomic_write(out, lambda tmp: write_report(tmp, folder, _inputs(inputs)))
 
 
 @_stage("rerun")
@@ -805,4 +604,4 @@ def recording(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[P
 
     folder = Path(campaign)
     folder = folder.parent if folder.is_file() else folder
-    return _atomic_file(out, lambda tmp: write_recording(tmp, folder, _inputs(inputs)))
+    return artifact.atomic_write(out, lambda tmp: write_recording(tmp, folder, _inputs(inputs)))

@@ -18,6 +18,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from calib import artifact
+from calib._workflow import CAMPAIGN_RECORD
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
 _FOLLOWERS = {
@@ -74,7 +75,8 @@ def stale_outputs(project: Path | str = ".") -> list[Path]:
                 out.add(f)
         reports = project / "reports" / campaign.name
         if reports.is_dir():
-            made = [p for p in campaign.rglob("*") if p.is_file()]
+            # (the record of the campaign folder is written once, not made from data)
+            made = [p for p in campaign.rglob("*") if p.is_file() and p.name != CAMPAIGN_RECORD]
             bad = any(p in out for p in made) or not made
             for report in (p for p in reports.iterdir() if p.is_file()):
                 if bad or any(p.stat().st_mtime > report.stat().st_mtime + 1 for p in made):

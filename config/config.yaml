@@ -8,16 +8,29 @@ raw_dir: raw
 #   snakemake --cores all --config campaign=/path/to/folder
 campaign: ""
 
-# Shortest arc (degrees) a nest must trace for its circle fit to be accepted.
-min_arc_deg: 20.0
+# results/<name>/ holds what one campaign folder made. A run of another folder with the same
+# `name:` (or of the same folder moved elsewhere) stops before any job, naming both; to make
+# the results of that name again from the folder of this run (removing results/<name>/,
+# reports/<name>/ and logs/<name>/), name it here or for one run:
+#   snakemake --cores all --config campaign=/path/to/folder replace_results=<name>
+replace_results: ""
+
+# The fit limits below are left out on purpose: their defaults live in one place, the
+# `default:` of each key in workflow/schemas/config.schema.yaml, which the Snakefile's
+# validate() fills in (and calib.settings reads for the library's own defaults). To change
+# one for every run, uncomment it with the value wanted; for one run, e.g.
+#   snakemake --cores all --config max_fit_rms=0.3
+
+# Shortest arc (degrees) a nest must trace for its circle fit to be accepted, e.g.
+# min_arc_deg: 30.0
 
 # Largest RMS (mm) of a circle fit: above it the nest does not trace a circle about its joint
-# (listed under the wrong link? a link that slipped?) and the run stops.
-max_fit_rms: 0.25
+# (listed under the wrong link? a link that slipped?) and the run stops, e.g.
+# max_fit_rms: 0.3
 
 # Largest squared Mahalanobis distance (2 dof) of one estimate of a joint point from the
-# combined point: above it the estimates disagree far beyond their uncertainties.
-max_chi2: 40.0
+# combined point: above it the estimates disagree far beyond their uncertainties, e.g.
+# max_chi2: 60.0
 
 # How far an identified parameter may be from the nominal model before the run stops as
 # implausible, per group and unit (defaults: world 100 mm / 10 deg, joint offsets 5 deg,

@@ -1,6 +1,8 @@
 # Sourced by setup_and_run.sh and test.sh: make .venv (Python >= 3.11) with the locked
 # environment (requirements.lock: every package, transitive ones too, pinned exactly; the
-# direct dependencies are requirements.txt), unless it is already there with exactly that lock.
+# direct dependencies are requirements.txt), unless it is already there with exactly that lock;
+# then install the project itself into it, editable (the `medrue` command, calib imported from
+# this checkout), unless it is already, from this checkout and with this packaging.
 # Afterwards: $VENV_PY is the environment's python, and .venv/bin is first on PATH.
 set -euo pipefail
 
@@ -10,6 +12,7 @@ PYTHON="${PYTHON:-python3}"
 VENV="$ROOT/.venv"
 VENV_PY="$VENV/bin/python"
 STAMP="$VENV/.requirements.sha256"
+PROJECT_STAMP="$VENV/.project.sha256"
 
 if ! command -v "$PYTHON" >/dev/null 2>&1; then
     echo "error: $PYTHON not found; install Python 3.11 or newer (or set PYTHON=/path/to/python3)" >&2
@@ -46,5 +49,22 @@ else
     echo "installing $REQUIREMENTS into $VENV (first time: a few minutes)" >&2
     "$VENV_PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS"
     echo "$want" > "$STAMP"
+fi
+
+# The project (its dependencies are all in the lock), built with the lock's setuptools and
+# wheel; an editable install finds the workflow in this checkout (setup.py copies it into
+# wheels only). A copy of the scripts without pyproject.toml has no project to install.
+if [ -f pyproject.toml ]; then
+    want_project="$("$PYTHON" -c '
+import hashlib, sys
+digest = hashlib.sha256(sys.argv[1].encode())
+for name in sys.argv[2:]:
+    digest.update(open(name, "rb").read())
+print(digest.hexdigest())' "$ROOT" pyproject.toml setup.py)"
+    if [ ! -f "$PROJECT_STAMP" ] || [ "$(cat "$PROJECT_STAMP")" != "$want_project" ]; then
+        echo "installing the project (editable) into $VENV" >&2
+        "$VENV_PY" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e "$ROOT"
+        echo "$want_project" > "$PROJECT_STAMP"
+    fi
 fi
 export PATH="$VENV/bin:$PATH"

@@ -19,7 +19,12 @@ import numpy as np
 from calib.artifact import read_table
 
 SNAPSHOT = Path(__file__).parent / "data" / "fixture_numbers.json"
+#: what a refactor may change: nothing beyond rounding, on the machine that made the snapshot
 TOLERANCE = 1e-9
+#: the end-effector refinement lands within ~4e-10 (mm, deg) of its minimum whatever the CPU's
+#: BLAS kernels (measured with OPENBLAS_CORETYPE Haswell / Sandybridge / Prescott), so the
+#: parameters of another machine's run are compared to this; the ISO tables do not depend on it
+CROSS_CPU_TOLERANCE = 1e-8
 ISO_MODELS = ("nominal", "calibrated")
 
 
@@ -37,8 +42,11 @@ def snapshot(results: Path) -> dict[str, Any]:
     return out
 
 
-def differences(got: dict[str, Any], want: dict[str, Any], tolerance: float = TOLERANCE) -> list[str]:
-    """Every number of ``want`` that ``got`` lacks or differs from by more than ``tolerance``."""
+def differences(
+    got: dict[str, Any], want: dict[str, Any], tolerance: float = TOLERANCE, parameters: float | None = None
+) -> list[str]:
+    """Every number of ``want`` that ``got`` lacks or differs from by more than ``tolerance``
+    (``parameters`` instead, if given, for the identified parameters and their σ)."""
     problems: list[str] = []
 
     def walk(g: Any, w: Any, where: str) -> None:
@@ -51,8 +59,11 @@ def differences(got: dict[str, Any], want: dict[str, Any], tolerance: float = TO
         elif isinstance(w, list):
             for i, (a, b) in enumerate(zip(g, w, strict=True)):
                 walk(a, b, f"{where}[{i}]")
-        elif not (np.isnan(w) and np.isnan(g)) and abs(g - w) > tolerance:
+        elif not (np.isnan(w) and np.isnan(g)) and not abs(g - w) <= limit(where):
             problems.append(f"{where}: {g!r} != {w!r}")
+
+    def limit(where: str) -> float:
+        return parameters if parameters is not None and where.startswith("/parameters/") else tolerance
 
     walk(got, want, "")
     return problems

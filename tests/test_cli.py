@@ -1,13 +1,15 @@
 """The ``medrue`` command line (calib.cli) and the workflow locator (calib._workflow).
 
-In-process (``calib.cli.main([...])`` with capsys); the console script only if it is installed.
-No full workflow run here (tests/test_workflow.py runs the workflow).
+In-process (``calib.cli.main([...])`` with capsys), and the console script that scripts/env.sh
+installs. No full workflow run here (tests/test_workflow.py runs the workflow): only the runs
+that `medrue check` is compared with, which stop before any job or after one ingest job.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -20,8 +22,14 @@ from calib import _workflow, cli
 from calib.artifact import write_table
 from calib.model import load_model
 
+sys.path.insert(0, str(Path(__file__).resolve().parent / "corpus"))
+from make_corpus import BY_ID, make_case
+from test_workflow import make_project
+
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
+#: the console script scripts/env.sh installs (next to this python, or on PATH)
+MEDRUE = shutil.which("medrue", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
 
 
 def _checksums(folder: Path) -> dict[str, str]:
@@ -163,10 +171,63 @@ def test_help(capsys):
         assert command in out
 
 
-@pytest.mark.skipif(shutil.which("medrue") is None, reason="the console script is not installed")
 def test_console_script(tmp_path):
+    assert MEDRUE is not None, "no medrue command: scripts/env.sh installs it (pip install --no-deps -e .)"
     done = subprocess.run(
-        ["medrue", "check", str(FIXTURE)], cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False
+        [MEDRUE, "check", str(FIXTURE)], cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().endswith("no problems found")
+    assert done.stdout == f"{FIXTURE.as_posix()}: no problems found\n"
+
+
+# --------------------------------------------------------------------------------------
+# medrue check says what a run says
+# --------------------------------------------------------------------------------------
+
+#: bad folders of the corpus (tests/corpus/make_corpus.py), one of each kind of problem
+CHECK_CASES = [
+    "yaml-unknown-key",  # a typo in campaign.yaml
+    "layout-tracker-without-robot",  # a missing robot file
+    "layout-unknown-folder",
+    "csv-non-number",  # a non-number in a tracker file (found by the ingest job)
+    "csv-wrong-delimiter",  # (ingest job too)
+    "model-outside",  # a model path outside the folder
+]
+
+
+def problem_lines(text: str, folder: Path) -> list[str]:
+    """The lines of ``text`` that give a problem of ``folder`` (``<folder>/<file>…: …`` or
+    ``<folder>: …``), without surrounding blanks, each once, in order."""
+    prefix = folder.as_posix()
+    lines = (line.strip() for line in text.splitlines())
+    return list(dict.fromkeys(line for line in lines if line.startswith((f"{prefix}/", f"{prefix}:"))))
+
+
+@pytest.fixture(scope="module")
+def check_project(tmp_path_factory) -> Path:
+    """A project to run the workflow on the bad folders in (outputs land there)."""
+    return make_project(tmp_path_factory.mktemp("check") / "project")
+
+
+@pytest.mark.parametrize("case_id", [*CHECK_CASES, "no-campaign-yaml"])
+def test_check_prints_the_problems_a_run_prints(case_id, check_project, tmp_path, monkeypatch, capsys):
+    if case_id == "no-campaign-yaml":
+        folder = tmp_path / case_id
+        folder.mkdir()
+        (folder / "notes.txt").write_text("not a campaign\n", encoding="utf-8")
+        target: list[str] = []
+    else:
+        case = BY_ID[case_id]
+        folder = make_case(case, tmp_path / "cases")
+        target = case.target  # the session's ingest job, or nothing beyond the DAG
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    cmd = [sys.executable, "-m", "snakemake", "--cores", "1", *target, "--config", f"campaign={folder}"]
+    done = subprocess.run(cmd, cwd=check_project, capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode != 0
+    ran = problem_lines(done.stdout + done.stderr, folder)
+    assert ran, done.stdout[-3000:] + done.stderr[-3000:]
+
+    monkeypatch.chdir(check_project)  # the folder is outside it: both name it by its absolute path
+    assert cli.main(["check", str(folder)]) == 1
+    out = capsys.readouterr().out
+    assert problem_lines(out, folder) == out.splitlines() == ran

@@ -11,9 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from calib import artifact
 from calib.assess import assess, iso_shots_world
 from calib.campaign import pose_rows
 from calib.iso9283 import vap_p1
@@ -23,9 +25,14 @@ from calib.report.html import (
     SHORT_ARC_WEIGHT,
     WARN_ARC_DEG,
     WARN_CHI2,
+    artifact_paths,
+    certificate_data,
     facts_section,
     fit_quality,
     fits_section,
+    provenance_records,
+    render_report,
+    report_id,
     write_report,
 )
 
@@ -163,9 +170,9 @@ def test_one_self_contained_file_that_loads_nothing(report):
     assert [p.name for p in path.parent.iterdir()] == ["report.html"]  # no temporary file left
     # plotly.js inlined exactly once; one drawing script per figure; no MathJax
     assert text.count("* plotly.js v") == 1
-    # 6 circle-fit residual plots, the tool fit's residuals, 2 P1 plots, the bars, the box
-    assert text.count("Plotly.newPlot(") == 11
-    assert text.count('"showSendToCloud": false') == 11  # no "Share chart" upload button
+    # the circle-fit residuals (small multiples), the tool fit's residuals, the ISO points, 2 P1 plots, the box
+    assert text.count("Plotly.newPlot(") == 6
+    assert text.count('"showSendToCloud": false') == 6  # no "Share chart" upload button
     assert not re.search(r"<script\b[^>]*\bsrc\s*=", text, flags=re.IGNORECASE)
     assert not re.search(r"<link\b", text, flags=re.IGNORECASE)
     outside = _without_scripts(text)
@@ -227,6 +234,7 @@ def test_parameter_table_like_table_4(report, fixture_result):
         "Nominal",
         "Direct ± u",
         "Calibrated ± u",
+        "U (k = 2)",
         "Calibrated − nominal",
         "Calibrated − direct",
         "Method",
@@ -241,6 +249,7 @@ def test_parameter_table_like_table_4(report, fixture_result):
         f"{l21.nominal:.3f}",
         f"{direct['l_21']:.3f} ± {direct_std['l_21']:.3f}",
         f"{l21.identified:.3f} ± {l21['std']:.3f}",
+        f"{2 * l21['std']:.3f}",
         f"{l21.identified - l21.nominal:+.3f}",
         "0.000",
         "",
@@ -249,7 +258,8 @@ def test_parameter_table_like_table_4(report, fixture_result):
     l12 = p.loc["l_12"]
     assert rows["l_12"][3] == f"{direct['l_12']:.3f} ± {direct_std['l_12']:.3f}" == "518.603 ± 0.027"
     assert rows["l_12"][4] == f"{l12.identified:.3f} ± {l12['std']:.3f}" == "518.610 ± 0.005"
-    assert rows["l_12"][6] == f"{l12.identified - direct['l_12']:+.3f}"
+    assert rows["l_12"][5] == f"{2 * l12['std']:.3f}" == "0.011"  # U = 2u of the unrounded u
+    assert rows["l_12"][7] == f"{l12.identified - direct['l_12']:+.3f}"
     dq4 = p.loc["dq4"]
     assert rows["dq4"][4] == f"{dq4.identified:.4f} ± {dq4['std']:.4f}"
     # groups 5 and 6: the end-effector fit's value ± u; four held at nominal by the convention, saying why
@@ -260,13 +270,14 @@ def test_parameter_table_like_table_4(report, fixture_result):
     for n in group56:
         r = p.loc[n]
         if n in held:
-            assert rows[n][4:7] == ["nominal", "—", "—"] and unescape(rows[n][7]) == r.method
-            assert "not observable from the tool SMR" in rows[n][7]
+            assert rows[n][4:8] == ["nominal", "—", "—", "—"] and unescape(rows[n][8]) == r.method
+            assert "not observable from the tool SMR" in rows[n][8]
         else:
             dec = 4 if r.unit == "deg" else 3
-            assert rows[n][4] == f"{r.identified:.{dec}f} ± {r['std']:.{dec}f}" and rows[n][7] == ""
+            assert rows[n][4] == f"{r.identified:.{dec}f} ± {r['std']:.{dec}f}" and rows[n][8] == ""
+            assert rows[n][5] == f"{2 * r['std']:.{dec}f}"
     assert rows["b_q1"][4] == "0.075 ± 0.002"
-    heads = re.findall(r'<tr class="group"><th colspan="8">(.*?)</th>', text)
+    heads = re.findall(r'<tr class="group"><th colspan="9">(.*?)</th>', text)
     heads = [re.sub(r"<[^>]+>", "", h) for h in heads]
     assert [h.split(":")[0] for h in heads] == [f"Group {g}" for g in range(1, 7)]
     assert "world" in heads[0] and "link lengths" in heads[3] and "joint backlash" in heads[5]
@@ -444,23 +455,38 @@ def test_iso_tables_and_summary(report, results, fixture_result):
 def test_figures_are_embedded(report, results):
     _, text = report
     ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
-    assert ids == (
-        [f"fig-residuals-{k}" for k in range(6)]
-        + ["fig-ee-residuals", "fig-iso-bars", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
-    )
-    bars, layout = _plot(text, "fig-iso-bars")
-    assert [t["type"] for t in bars] == ["bar"] * 4  # APA and RPA, before and after
-    assert layout["yaxis"]["type"] == layout["yaxis2"]["type"] == "log"
-    apa = [t for t in bars if t["xaxis"] == "x"]
-    assert [t["name"] for t in apa] == ["before (nominal model)", "after (calibrated model)"]
-    calibrated = pd.read_parquet(next(p for p in results["iso"] if p.stem == "calibrated"))
-    assert apa[1]["x"] == [f"P{i}" for i in range(1, 10)]
-    np.testing.assert_allclose(_values(apa[1]["y"]), calibrated["APA"].to_numpy(float), rtol=1e-9)
+    assert ids == ["fig-residuals", "fig-ee-residuals", "fig-iso-points", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
+    points, layout = _plot(text, "fig-iso-points")
+    # before and after ~10⁴× apart: before in mm on the left (x, x3), after in µm on the right (x2, x4)
+    assert [(t["type"], t["xaxis"]) for t in points] == [("scatter", x) for x in ("x", "x2", "x3", "x4")]
+    assert all(layout[f"yaxis{k}"].get("type", "linear") == "linear" for k in ("", "2", "3", "4"))
+    assert layout["yaxis"]["title"]["text"] == "APA (mm)" and layout["yaxis2"]["title"]["text"] == "APA (µm)"
+    assert layout["yaxis4"]["title"]["text"] == "RPA (µm)"
+    assert [t["name"] for t in points[:2]] == ["before (nominal model)", "after (calibrated model)"]
+    iso = {p.stem: pd.read_parquet(p) for p in results["iso"]}
+    assert points[1]["x"] == [f"P{i}" for i in range(1, 10)] and points[3]["x"] == [f"P{i}" for i in range(2, 10)]
+    np.testing.assert_allclose(_values(points[0]["y"]), iso["nominal"]["APA"].to_numpy(float), rtol=1e-9)
+    np.testing.assert_allclose(_values(points[1]["y"]), 1000 * iso["calibrated"]["APA"].to_numpy(float), rtol=1e-9)
+    np.testing.assert_allclose(_values(points[3]["y"]), 1000 * iso["calibrated"]["RPA"].to_numpy(float)[1:], rtol=1e-9)
+    # the 50 µm limit is far above the after values (≤ 6 µm): named, not drawn
+    limits = [a["text"] for a in layout["annotations"] if "limit" in a["text"]]
+    assert limits == ["acceptance limit 50 µm (above)"] * 2
+    # the values beside the plot
+    table = {c[0]: c[1:] for c in map(_cells, _rows(text, "per-point-row"))}
+    assert list(table) == [f"P{i}" for i in range(1, 10)]
+    b, a = (iso[m].set_index("point") for m in ("nominal", "calibrated"))
+    assert table["P5"] == [f"{t.loc['P5', m]:.3f}" for m in ("APA", "RPA", "RP") for t in (b, a)]
+    assert table["P1"][2:4] == ["—", "—"]
     box, _ = _plot(text, "fig-iso-box")
     assert [t["type"] for t in box] == ["scatter3d"] * 6  # box, commanded, 2 × (barycentres, APA lines)
     assert box[1]["text"] == [f"P{i}" for i in range(1, 10)]
-    residuals, _ = _plot(text, "fig-residuals-0")
-    assert len(residuals) == 2 * 6  # joints/m1_q2: six nests, radial and axial
+    residuals, layout = _plot(text, "fig-residuals")
+    assert len(residuals) == 2 * 30  # 30 nest estimates over 6 sessions, radial and axial
+    # 3 columns × 2 blocks: every radial panel on the first radial axis, every axial on the first axial
+    assert [layout[f"yaxis{k}"].get("matches") for k in (2, 3, 7, 8, 9)] == ["y"] * 5
+    assert [layout[f"yaxis{k}"].get("matches") for k in (5, 6, 10, 11, 12)] == ["y4"] * 5
+    first = [t for t in residuals if t["xaxis"] == "x"]  # joints/m1_q2, radial: six nests
+    assert len(first) == 6 and all(t["yaxis"] == "y" for t in first)
 
 
 # --------------------------------------------------------------------------- escaping, partial inputs
@@ -478,7 +504,7 @@ def test_campaign_names_are_escaped(tmp_path, fixture_result):
     table = re.search(r'<table class="facts">.*?</table>', text, flags=re.DOTALL).group(0)
     facts = {cells[0]: cells[1] for cells in map(_cells, re.findall(r"<tr>.*?</tr>", table, flags=re.DOTALL))}
     assert unescape(facts["Laser tracker"]) == 'FARO "&" <b> ION'  # a tag left raw would be stripped here
-    assert text.count("<script") == text.count("</script>") == 2 + 11
+    assert text.count("<script") == text.count("</script>") == 3 + 6
 
 
 def test_session_keys_are_escaped(tmp_path, fixture_result, results):
@@ -503,7 +529,8 @@ def test_session_keys_are_escaped(tmp_path, fixture_result, results):
     write_report(out, fixture_result.campaign.root, inputs)
     text = out.read_text(encoding="utf-8")
     assert "<script>alert(3)" not in text and "alert(3)</script>" not in text
-    assert text.count("<script") == text.count("</script>") == 2 + 11  # plotly.js, its config, the figures
+    # plotly.js, its config, the print handler, the figures
+    assert text.count("<script") == text.count("</script>") == 3 + 6
     sessions = {unescape(c[0]) for c in map(_cells, _rows(text, "session-row"))}
     assert set(renamed.values()) <= sessions
     summary = unescape(re.sub(r"<[^>]+>", "", re.search(r'<p class="summary ee-summary">(.*?)</p>', text).group(1)))
@@ -528,7 +555,15 @@ def test_partial_inputs(tmp_path, fixture_result):
     vap = vap_p1(iso_shots_world(fixture_result.ident.world, sessions))
     assert f"vAP at P1 {vap:.3f} mm (no calibrated" in text
     assert "No circle fits" in text and len(_rows(text, "param-row")) == 37
-    assert text.count("Plotly.newPlot(") == 4  # the tool fit's residuals, bars, one P1 plot, the box
+    assert text.count("Plotly.newPlot(") == 4  # the tool fit's residuals, ISO points, one P1 plot, the box
+    summary = _summary(text)
+    verdict = re.search(r'<p class="verdict verdict-pending">(.*?)</p>', summary, flags=re.DOTALL).group(1)
+    assert _plain(verdict) == "PENDING the after-calibration ISO 9283 run is still to be measured"
+    assert all(
+        values.endswith("→ to be measured") and state == "pending" for state, values, _ in _figures(summary).values()
+    )
+    warnings = [_plain(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
+    assert warnings[0] == "no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending"
 
 
 def test_failed_write_keeps_the_old_report(tmp_path, fixture_result, results):
@@ -538,3 +573,144 @@ def test_failed_write_keeps_the_old_report(tmp_path, fixture_result, results):
     with pytest.raises(FileNotFoundError):
         write_report(out, fixture_result.campaign.root, broken)
     assert out.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["report.html"]
+
+
+# --------------------------------------------------------------------------- the certificate summary
+
+
+def _summary(text: str) -> str:
+    return re.search(r'<section id="summary".*?</section>', text, flags=re.DOTALL).group(0)
+
+
+def _plain(html: str) -> str:
+    return " ".join(unescape(re.sub(r"<[^>]+>", " ", html)).split())
+
+
+def _figures(summary: str) -> dict[str, tuple[str, str, str]]:
+    """metric -> (its state class, "before → after mm", the limit line) of the summary's large figures."""
+    found = re.findall(
+        r'<div class="cert-figure state-(\w+)" data-metric="(\w+)">.*?<div class="cert-values">(.*?)</div>\s*'
+        r'<div class="cert-limit">(.*?)</div>',
+        summary,
+        flags=re.DOTALL,
+    )
+    return {metric: (state, _plain(values), _plain(limit)) for state, metric, values, limit in found}
+
+
+def _with_acceptance(src: Path, dst: Path, acceptance: dict) -> Path:
+    """A copy of the fixture's campaign.yaml (and model) with ``acceptance`` limits."""
+    dst.mkdir(parents=True, exist_ok=True)
+    cfg = yaml.safe_load((src / "campaign.yaml").read_text())
+    cfg["acceptance"] = acceptance
+    (dst / "campaign.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    shutil.copy(src / cfg["model"], dst / cfg["model"])
+    return dst
+
+
+def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_result):
+    _, text = report
+    summary = _summary(text)
+    assert text.index('<section id="summary"') < text.index('<h2 id="method"') < text.index('<h2 id="campaign"')
+    assert re.search(r"<h2>MedRUE: calibration summary, campaign fixture</h2>", summary)
+    verdict = re.search(r'<p class="verdict verdict-pass">(.*?)</p>', summary, flags=re.DOTALL).group(1)
+    assert _plain(verdict) == "PASS every after-calibration ISO 9283 figure is within its acceptance limit"
+    iso = {p.stem: pd.read_parquet(p) for p in results["iso"]}
+    before, after = ({m: np.nanmax(iso[k][m]) for m in ("APA", "RPA", "RP")} for k in ("nominal", "calibrated"))
+    figures = _figures(summary)
+    assert list(figures) == ["APA", "RPA", "RP"]
+    for m, (state, values, limit) in figures.items():
+        assert state == "ok" and values == f"{before[m]:.3f} → {after[m]:.3f} mm"
+        assert limit == f"limit 0.05 mm ✓ within · {before[m] / after[m]:.1f}× better"
+    assert figures["APA"][1] == "40.795 → 0.004 mm"  # the fixture's numbers, as shown
+    facts = dict(re.findall(r"<dt>(.*?)</dt><dd[^>]*>(.*?)</dd>", summary))
+    c = fixture_result.campaign
+    times = pd.concat([pd.to_datetime(df["time"]) for df in c.sessions.values()])
+    assert {k: unescape(v) for k, v in facts.items() if k not in ("Report ID", "Code version")} == {
+        "Robot": "MedRUE",
+        "Robot serial": "—",  # the fixture gives none
+        "Campaign": "fixture",
+        "Measured": f"{times.min():%Y-%m-%d %H:%M:%S} → {times.max():%Y-%m-%d %H:%M:%S}",
+        "Laser tracker": "FARO ION, serial SIM-0001",
+    }
+    assert re.fullmatch(r"[0-9a-f]{12}", facts["Report ID"])
+    n_shots = sum(len(df) for df in c.sessions.values())
+    counts = _plain(re.search(r'<p class="cert-counts">(.*?)</p>', summary).group(1))
+    assert counts == f"{n_shots} shots · {len(c.sessions)} sessions · 1 rejected outlier"
+    warnings = [_plain(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
+    n_tables = sum(1 for paths in results.values() for p in paths if Path(p).suffix == ".parquet")
+    assert warnings[:2] == [
+        "1 shot rejected as outlier (Rejected shots)",  # the circle fit's, joints/m1_q2 line 73
+        f"{n_tables} of {n_tables} results tables carry no provenance: their input files are not listed and "
+        "not in the report ID",  # the tests write their tables without it
+    ]
+
+
+def test_a_tiny_limit_in_campaign_yaml_fails(tmp_path, fixture_result, results):
+    campaign = _with_acceptance(fixture_result.campaign.root, tmp_path / "c", {"max_APA": 0.003})
+    out = tmp_path / "report.html"
+    write_report(out, campaign, results)
+    text = out.read_text(encoding="utf-8")
+    summary = _summary(text)
+    apa = np.nanmax(pd.read_parquet(next(p for p in results["iso"] if p.stem == "calibrated"))["APA"])
+    assert 0.003 < apa < 0.004
+    verdict = re.search(r'<p class="verdict verdict-fail">(.*?)</p>', summary, flags=re.DOTALL).group(1)
+    assert _plain(verdict) == f"FAIL max APA {apa:.3f} mm is over its limit 0.003 mm"
+    figures = _figures(summary)
+    assert figures["APA"][0] == "over" and figures["APA"][2].startswith("limit 0.003 mm ✗ over")
+    assert figures["RPA"][0] == figures["RP"][0] == "ok" and figures["RP"][2].startswith("limit 0.05 mm ✓ within")
+    assert "Limits: campaign.yaml and the defaults" in _plain(summary)
+    # a limit near the after values is drawn on the after panel
+    _, layout = _plot(text, "fig-iso-points")
+    assert [a["text"] for a in layout["annotations"] if "limit" in a["text"]] == [
+        "acceptance limit 3 µm",
+        "acceptance limit 50 µm (above)",
+    ]
+
+
+def _stamp(path: Path, inputs: list[Path], params: dict, created: str = "2026-11-04T10:00:00Z") -> dict:
+    """Give a test's table the provenance record the workflow writes (calib.artifact.provenance)."""
+    record = artifact.provenance(stage="ingest", inputs=inputs, params=params, units={}) | {"created": created}
+    table = pq.read_table(path)
+    pq.write_table(table.replace_schema_metadata({artifact.KEY: json.dumps(record)}), path)
+    return record
+
+
+def test_report_id_and_input_files_from_the_provenance(tmp_path, fixture_result, results):
+    root = fixture_result.campaign.root
+    src = Path(results["world"][0]).parent
+    shutil.copytree(src, tmp_path / "results")
+    inputs = {k: [tmp_path / "results" / Path(p).relative_to(src) for p in v] for k, v in results.items()}
+    ingest = list(inputs["ingest"])
+    raw: dict[Path, list[Path]] = {}
+    for p in ingest:
+        key = p.relative_to(tmp_path / "results" / "ingest").as_posix().removesuffix(".parquet")
+        raw[p] = [*sorted(root.glob(f"{key}.*.csv")), root / "campaign.yaml", root / "nominal.yaml"]
+        _stamp(p, raw[p], {"session": key})
+    res = load_results(root, inputs)
+    cert = certificate_data(res, artifact_paths(inputs))
+    expected = sorted({(f.relative_to(root).as_posix(), artifact.file_sha256(f)) for fs in raw.values() for f in fs})
+    assert [(f["path"], f["sha256"]) for f in cert["files"]] == expected
+    assert len(expected) == 2 * 10 + 3 + 2  # 10 sessions with a log, world/nests, plate, origin without; yaml, model
+    assert "world/nests.tracker.csv" in {f for f, _ in expected} and "campaign.yaml" in {f for f, _ in expected}
+    text = render_report(res, artifact_paths(inputs))
+    rows = [_cells(r) for r in _rows(text, "input-row")]
+    assert rows == [list(e) for e in expected]
+    assert f'<dt>Report ID</dt><dd class="code">{cert["id"]}</dd>' in text
+    records, missing = provenance_records(artifact_paths(inputs))
+    assert len(records) == len(ingest) and len(missing) == sum(
+        1 for p in artifact_paths(inputs) if p.suffix == ".parquet" and p not in ingest
+    )
+    code = artifact.code_version()
+    assert cert["id"] == report_id(expected, records, code)
+    # not changed by a re-run (a new created time), nor by the order of the artifacts
+    again = [dict(r, created="2027-01-01T00:00:00Z") for r in reversed(records)]
+    assert report_id(list(reversed(expected)), again, code) == cert["id"]
+    _stamp(ingest[0], raw[ingest[0]], {"session": records[0]["params"]["session"]}, created="2027-01-01T00:00:00Z")
+    assert certificate_data(res, artifact_paths(inputs))["id"] == cert["id"]
+    # changed by one input's checksum, by a setting, by the code version
+    name = next(n for n in records[3]["inputs"] if n.endswith(".tracker.csv"))
+    changed = [dict(r, inputs=dict(r["inputs"], **{name: "0" * 64})) if k == 3 else r for k, r in enumerate(records)]
+    moved = [(f, "0" * 64 if name.endswith(f) else sha) for f, sha in expected]
+    assert report_id(moved, changed, code) != cert["id"]
+    assert report_id(expected, [dict(records[0], params={"session": "x"}), *records[1:]], code) != cert["id"]
+    assert report_id(expected, records, code + "x") != cert["id"]

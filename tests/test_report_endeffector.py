@@ -77,9 +77,9 @@ def _group_heads(text: str, table: str) -> list[str]:
 
 def test_section_is_in_the_nav_after_the_fits(text):
     nav = re.search(r"<nav>(.*?)</nav>", text).group(1)
-    order = ["campaign", "parameters", "fits", "outliers", "endeffector", "iso"]
+    order = ["summary", "method", "campaign", "parameters", "fits", "outliers", "endeffector", "iso"]
     assert re.findall(r'href="#([^"]+)"', nav) == order
-    assert re.findall(r'<h2 id="([^"]+)"', text) == order
+    assert re.findall(r'<(?:section|h2) id="([^"]+)"', text) == ["summary", *order[1:]]  # the summary's is a section
     assert "End-effector identification</h2>" in text
 
 
@@ -196,7 +196,7 @@ def test_groups_5_and_6_and_the_refined_groups(text, tables):
         elif np.isfinite(r["std"]):
             assert rows[name][3] == "—" and rows[name][4] == f"{r.identified:.{dec}f} ± {r['std']:.{dec}f}"
         else:
-            assert rows[name][4] == "nominal" and unescape(rows[name][7]).startswith(CONVENTION[name])
+            assert rows[name][4] == "nominal" and unescape(rows[name][8]).startswith(CONVENTION[name])
 
 
 def test_iso_summary_says_the_program_is_compensated(text, fixture_result):
@@ -251,16 +251,20 @@ def test_no_tool_session_groups_5_and_6_stay_nominal(no_tool):
         "This report therefore has no end-effector section."
     )
     head = _cells(re.search(r'<table class="parameters">.*?</thead>', section, flags=re.DOTALL).group(0))
-    assert head == ["Parameter", "Unit", "Nominal", "Identified ± u", "Identified − nominal", "Method"]
+    assert head == ["Parameter", "Unit", "Nominal", "Identified ± u", "U (k = 2)", "Identified − nominal", "Method"]
     rows = {c[0]: c for c in map(_cells, _rows(section, "param-row"))}
     nominal = {c[0] for c in map(_cells, _rows(section, "param-row nominal"))}
     assert len(rows) == 37 and len(nominal) == 11
-    assert all(rows[n][3:] == ["nominal", "—", ""] for n in nominal)  # the method once, in the header
+    assert all(rows[n][3:] == ["nominal", "—", "—", ""] for n in nominal)  # the method once, in the header
     heads = _group_heads(section, "parameters")
     assert heads[4] == f"Group 5: tool and carriage — {why}"
     assert heads[5] == f"Group 6: joint backlash — {why}"
-    assert _without_scripts(page).count("the campaign has no tool/ session") == 3  # the sentence, 2 headers
+    # the sentence, 2 headers, and the summary's warning
+    assert _without_scripts(page).count("the campaign has no tool/ session") == 4
+    summary = re.search(r'<section id="summary".*?</section>', page, flags=re.DOTALL).group(0)
+    warnings = [_text(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
+    assert sentence.removesuffix(" This report therefore has no end-effector section.") in warnings
     assert "direct measurement as prior" not in page
     summary = _text(re.search(r'<p class="summary iso-summary">(.*?)</p>', page, flags=re.DOTALL).group(1))
     assert "no backlash compensation: the calibrated model's b_q1 is 0" in summary
-    assert page.count("Plotly.newPlot(") == 10
+    assert page.count("Plotly.newPlot(") == 5

@@ -31,10 +31,37 @@ def _digest(folder: Path) -> dict[str, str]:
     }
 
 
+#: files that depend on the identification: the after-calibration run is the program computed
+#: from the identified model, which another CPU's rounding moves by ~1e-9, enough to flip a
+#: last digit here and there; they are compared to a few units of their last decimal instead
+_IDENTIFIED = "iso/calibrated/"
+#: last decimal written: controller joints 1e-6 deg, tracker coordinates 1e-4 mm
+_LAST_DIGIT = {".robot.csv": 1e-6, ".tracker.csv": 1e-4}
+
+
+def _numbers_close(a: Path, b: Path, unit: float) -> None:
+    lines_a, lines_b = a.read_text().splitlines(), b.read_text().splitlines()
+    assert len(lines_a) == len(lines_b), a.name
+    for k, (la, lb) in enumerate(zip(lines_a, lines_b), start=1):
+        if la == lb:
+            continue
+        for fa, fb in zip(la.split(","), lb.split(","), strict=True):
+            if fa != fb:
+                assert abs(float(fa) - float(fb)) <= 3 * unit, f"{a.name} line {k}: {fa} != {fb}"
+
+
 def test_fixture_regenerates_byte_for_byte(tmp_path: Path) -> None:
     out, truth = tmp_path / "fixture", tmp_path / "truth.yaml"
     assert simulate_main(["fixture", "--out", str(out), "--truth-out", str(truth)]) == 0
-    assert _digest(out) == _digest(FIXTURE), "raw/fixture is stale: run python -m calib.simulate fixture"
+    got, want = _digest(out), _digest(FIXTURE)
+    assert sorted(got) == sorted(want)
+    stale = "raw/fixture is stale: run python -m calib.simulate fixture"
+    assert {k: v for k, v in got.items() if not k.startswith(_IDENTIFIED)} == {
+        k: v for k, v in want.items() if not k.startswith(_IDENTIFIED)
+    }, stale
+    for name in (k for k in want if k.startswith(_IDENTIFIED)):
+        unit = next(u for suffix, u in _LAST_DIGIT.items() if name.endswith(suffix))
+        _numbers_close(out / name, FIXTURE / name, unit)
     assert filecmp.cmp(truth, FIXTURE_TRUTH, shallow=False)
 
 

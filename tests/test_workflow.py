@@ -244,7 +244,7 @@ def test_stage_artifacts_match_direct_identification(base):
     for key, axes in ident.axes.items():
         table = artifact.read_table(results(base) / "axes" / f"{key}.parquet")
         np.testing.assert_allclose(
-            table[["cx", "cy", "cz"]].to_numpy(), np.array([e.centre for e in axes.estimates]), rtol=0, atol=1e-10
+            artifact.list_to_array(table["centre"], 3), np.array([e.centre for e in axes.estimates]), rtol=0, atol=1e-10
         )
         res = artifact.read_table(results(base) / "axes" / f"{key}.residuals.parquet")
         np.testing.assert_allclose(res["radial"].to_numpy(), axes.residuals["radial"].to_numpy(), atol=1e-12)
@@ -280,6 +280,9 @@ def test_iso_tables_match_direct_assessment(base):
 
 
 def test_every_artifact_reads_back_with_its_provenance(base):
+    from calib import schemas
+    from calib.identify.endeffector import COV_NAMES
+
     files = sorted(results(base).rglob("*.parquet"))
     # ingest (+station), world (+outliers), axes (+res, +outliers), joints (+est), groups, end-effector, params, iso
     assert len(files) == 24 + 2 + 18 + 4 + 6 + 4 + 1 + 1
@@ -290,6 +293,10 @@ def test_every_artifact_reads_back_with_its_provenance(base):
         assert len(via_pandas) > 0 or path.name.endswith(".outliers.parquet"), path
         record = artifact.read_provenance(path)
         assert record["schema"] == 1
+        kind = schemas.kind_for_path(path.relative_to(results(base)))
+        assert (record["kind"], record["kind_version"]) == (kind.name, kind.version), path
+        assert list(artifact.read_table(path).columns) == kind.columns == via_arrow.column_names, path
+        assert record["units"] == kind.units, path
         assert record["code_version"].startswith(f"{calib.__version__}+")
         assert set(record["units"]) == set(via_pandas.columns), path
         assert record["inputs"], path
@@ -313,7 +320,8 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     ee = artifact.read_provenance(results(base) / "endeffector" / "parameters.parquet")
     assert ee["stage"] == "endeffector" and ee["params"]["sessions"] == ["tool/ee1"]
     assert f"results/{NAME}/ingest/tool/ee1.parquet" in ee["inputs"]
-    assert ee["units"]["identified"] == "[unit]" and ee["units"]["cov_b_q1"] == "[unit]*mm"
+    assert ee["units"]["identified"] == "[unit]"
+    assert json.loads(ee["units"]["cov"])[COV_NAMES.index("b_q1")] == "[unit]*mm"
     res = artifact.read_provenance(results(base) / "endeffector" / "residuals.parquet")
     assert res["units"]["r"] == "mm" and res["units"]["gamma"] == "deg"
 
@@ -393,13 +401,11 @@ def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
     nominal = artifact.read_table(results(work) / "iso" / "nominal.parquet")
     assert table["APA"].max() < nominal["APA"].max() / 5
     assert planned(snakemake(work, "-n")) == Counter()
-    # and the numbers are the fixture's, to 1e-9: refactors change no result
-    assert (
-        fixture_numbers.differences(
-            fixture_numbers.snapshot(results(work)), json.loads(fixture_numbers.SNAPSHOT.read_text())
-        )
-        == []
-    )
+    # and the numbers are the fixture's: refactors change no result (the ISO tables to 1e-9; the
+    # parameters to what another CPU's rounding may move the end-effector refinement)
+    got = fixture_numbers.snapshot(results(work))
+    want = json.loads(fixture_numbers.SNAPSHOT.read_text())
+    assert fixture_numbers.differences(got, want, parameters=fixture_numbers.CROSS_CPU_TOLERANCE) == []
 
 
 def test_second_sweep_reruns_that_mechanism_only(work, base):
@@ -470,12 +476,14 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
 
 
 def test_a_report_code_edit_reruns_only_the_report(work):
-    html = work / "calib" / "report" / "html.py"
+    # the report's stylesheet (in html.py until it has templates): not the recording's code
+    css = work / "calib" / "report" / "templates" / "report.css"
+    html = css if css.is_file() else work / "calib" / "report" / "html.py"
     text = html.read_text()
     assert "h1{font-size:1.65rem" in text
     html.write_text(text.replace("h1{font-size:1.65rem", "h1{font-size:1.70rem"))
     jobs = planned(snakemake(work, "-n"))
-    assert jobs == Counter({job("report", c=NAME): 1, job("rerun", c=NAME): 1, job("all"): 1})
+    assert jobs == Counter({job("report", c=NAME): 1, job("all"): 1})
     # and a change to the numerical code re-runs the stages that use it
     model = work / "calib" / "identify" / "parameters.py"
     model.write_text(model.read_text() + "\n# an edit\n")

@@ -40,6 +40,8 @@ from calib.fit.robust import (
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
 from calib.rotations import apply, invert
+from calib.schemas import array_to_list, list_to_array
+from calib.settings import DEFAULTS
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -61,8 +63,9 @@ class FitLimits:
         than yield numbers. Tracker noise gives about 0.01 mm, link-frame views 0.02–0.05 mm.
     """
 
-    min_arc_deg: float = 20.0
-    max_rms: float = 0.25
+    # (the workflow's min_arc_deg and max_fit_rms: their defaults are the settings schema's)
+    min_arc_deg: float = DEFAULTS.min_arc_deg
+    max_rms: float = DEFAULTS.max_fit_rms
 
 
 @dataclass(frozen=True)
@@ -133,57 +136,53 @@ class SessionAxes:
     outliers: pd.DataFrame = field(default_factory=outlier_table, compare=False)
 
     def to_table(self) -> pd.DataFrame:
-        """One row per estimate; ``cov`` flattened into 36 columns."""
-        rows = []
-        for e in self.estimates:
-            row = {
-                "session": e.session,
-                "joint": e.joint,
-                "nest": e.nest,
-                "frame": e.frame,
-                "n_points": e.n_points,
-                "rms": e.rms,
-                "arc_deg": e.arc_deg,
-                "radius": e.radius,
-                "cx": e.centre[0],
-                "cy": e.centre[1],
-                "cz": e.centre[2],
-                "nx": e.normal[0],
-                "ny": e.normal[1],
-                "nz": e.normal[2],
-                "home_sigma": e.home_sigma,
+        """The ``axes`` artifact (:mod:`calib.schemas`): one row per estimate, ``centre``,
+        ``normal``, ``cov`` (6×6 row-major) and ``home`` (3×3 row-major, None without) as lists."""
+        e = self.estimates
+        return pd.DataFrame(
+            {
+                "session": [x.session for x in e],
+                "joint": [x.joint for x in e],
+                "nest": [x.nest for x in e],
+                "frame": [x.frame for x in e],
+                "n_points": np.array([x.n_points for x in e], dtype=np.int64),
+                "rms": np.array([x.rms for x in e], dtype=float),
+                "arc_deg": np.array([x.arc_deg for x in e], dtype=float),
+                "radius": np.array([x.radius for x in e], dtype=float),
+                "centre": array_to_list(np.array([x.centre for x in e]).reshape(-1, 3)),
+                "normal": array_to_list(np.array([x.normal for x in e]).reshape(-1, 3)),
+                "home_sigma": np.array([x.home_sigma for x in e], dtype=float),
+                "cov": array_to_list(np.array([x.cov for x in e]).reshape(-1, 36)),
+                "home": [None if x.home is None else np.ravel(x.home).astype(float) for x in e],
             }
-            row |= {f"cov_{i}{j}": e.cov[i, j] for i in range(6) for j in range(6)}
-            home = np.full(9, np.nan) if e.home is None else e.home.ravel()
-            row |= {f"home_{k}": home[k] for k in range(9)}
-            rows.append(row)
-        return pd.DataFrame(rows)
+        )
 
     @classmethod
     def from_tables(
         cls, table: pd.DataFrame, residuals: pd.DataFrame, outliers: pd.DataFrame | None = None
     ) -> SessionAxes:
         """Inverse of :meth:`to_table` (with the residual table and, optionally, the outliers)."""
+        centre = list_to_array(table["centre"], 3)
+        normal = list_to_array(table["normal"], 3)
+        cov = list_to_array(table["cov"], 36).reshape(-1, 6, 6)
+        home = list_to_array(table["home"], 9).reshape(-1, 3, 3)
         est = []
-        for r in table.itertuples(index=False):
-            d = r._asdict()
-            cov = np.array([[d[f"cov_{i}{j}"] for j in range(6)] for i in range(6)])
-            home = np.array([d[f"home_{k}"] for k in range(9)])
+        for k, r in enumerate(table.itertuples(index=False)):
             est.append(
                 AxisEstimate(
-                    d["joint"],
-                    d["session"],
-                    d["nest"],
-                    d["frame"],
-                    np.array([d["cx"], d["cy"], d["cz"]]),
-                    np.array([d["nx"], d["ny"], d["nz"]]),
-                    cov,
-                    None if np.isnan(home).any() else home.reshape(3, 3),
-                    float(d["home_sigma"]),
-                    d["radius"],
-                    d["rms"],
-                    d["arc_deg"],
-                    int(d["n_points"]),
+                    r.joint,
+                    r.session,
+                    r.nest,
+                    r.frame,
+                    centre[k],
+                    normal[k],
+                    cov[k],
+                    None if np.isnan(home[k]).any() else home[k],
+                    float(r.home_sigma),
+                    r.radius,
+                    r.rms,
+                    r.arc_deg,
+                    int(r.n_points),
                 )
             )
         session = str(table["session"].iloc[0]) if len(table) else ""

@@ -55,6 +55,9 @@ CONVENTION: dict[str, str] = {
 FREE: tuple[str, ...] = tuple(n for n in PARAMS if n not in CONVENTION)
 #: groups 1–4, which the refinement fits again with their direct estimate as a prior
 DIRECT_NAMES: tuple[str, ...] = tuple(n for g in DIRECT_GROUPS for n in names_in_group(g))
+#: what the covariance row of the end-effector parameter table runs over, whether groups 1–4
+#: were refined or held (NaN where not estimated): one fixed layout for every campaign
+COV_NAMES: tuple[str, ...] = (*DIRECT_NAMES, *PARAMS)
 #: the observable combinations, as coefficients over PARAMS, and how they read
 COMBINATIONS: dict[str, dict[str, float]] = {
     "d_f1 + dq1": {"d_f1": 1.0, "dq1": 1.0},
@@ -329,7 +332,8 @@ class EndEffectorFit:
 
         Groups 5 and 6, preceded by groups 1–4 when they were refined. Columns:
         ``calib.identify.parameters.COLUMNS`` plus ``direct`` and ``direct_std``, the direct
-        method's value and σ (NaN for groups 5 and 6).
+        method's value and σ (NaN for groups 5 and 6), and ``cov``, the row's covariance over
+        :data:`COV_NAMES` (None for a parameter the fit did not estimate).
         """
         where = f"{', '.join(self.sessions)}: {int((~self.residuals['outlier']).sum())} shots"
         std = self.std
@@ -365,9 +369,8 @@ class EndEffectorFit:
         for row in rows:
             spec = BY_NAME[row["parameter"]]
             row.update(group=spec.group, unit=spec.unit, nominal=nominal[spec.name])
-            k = names.index(spec.name) if spec.name in names else None
-            row.update({f"cov_{n}": (cov[k, j] if k is not None else float("nan")) for j, n in enumerate(names)})
-        return pd.DataFrame(rows, columns=[*COLUMNS, "direct", "direct_std", *(f"cov_{n}" for n in names)])
+            row["cov"] = _cov_row(spec.name, names, cov)
+        return pd.DataFrame(rows, columns=[*COLUMNS, "direct", "direct_std", "cov"])
 
     def identifiability_table(self) -> pd.DataFrame:
         """One row per singular direction, of the full problem and of the free parameters."""
@@ -396,6 +399,16 @@ class EndEffectorFit:
                     }
                 )
         return pd.DataFrame(rows)
+
+
+def _cov_row(name: str, names: Sequence[str], cov: Array) -> Array | None:
+    """Parameter ``name``'s row of ``cov : (len(names), len(names))`` laid out over
+    :data:`COV_NAMES` (NaN for the parameters not in ``names``); None if ``name`` is not."""
+    if name not in names:
+        return None
+    row = np.full(len(COV_NAMES), np.nan)
+    row[[COV_NAMES.index(n) for n in names]] = cov[list(names).index(name)]
+    return row
 
 
 def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
@@ -437,15 +450,60 @@ def _residual_fn(inputs: DirectInputs, shots: ToolShots, names: Sequence[str], b
     return r
 
 
-def _fit(r, x0: Array, loss: str, f_scale: float) -> Array:
+#: central-difference step (mm, deg, prior σ units): the residuals carry ~1e-10 of rounding
+#: (coordinates of ~500 mm over a σ of 5 µm), so 1e-6 gave Jacobians wrong by ~1e-4 and the
+#: solution a CPU-dependent jitter; the kinematics' third derivatives are far below 1/h² here
+JAC_STEP = 1e-4
+#: the step for the prior's coordinates ξ (units of the prior's σ): the residuals are linear in
+#: ξ to ~1e-4 over a unit step, so a step this long costs nothing in truncation and divides
+#: the rounding noise of the Jacobian by 100 (the refinement's solution is then the same to
+#: ~1e-9 mm whatever the CPU)
+PRIOR_STEP = 1e-2
+#: Gauss–Newton polish of a plain fit: at most this many steps, until no parameter moves by
+#: more than POLISH_TOL (mm, deg, or prior σ units) or the steps stop shrinking (the residuals'
+#: rounding floor)
+POLISH_STEPS = 8
+POLISH_TOL = 1e-10
+
+
+def _fit(r, x0: Array, loss: str, f_scale: float, steps: Array | float = JAC_STEP) -> Array:
     sol = optimize.least_squares(
         r, x0, loss=loss, f_scale=f_scale, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200
     )
-    return np.asarray(sol.x, dtype=float)
+    x = np.asarray(sol.x, dtype=float)
+    return _polish(r, x, steps) if loss == "linear" else x
 
 
-def _jac(r, x: Array) -> Array:
-    return jacobian(lambda b: r(b[0]), [x], 0, 1e-6)
+def _polish(r, x: Array, steps: Array | float = JAC_STEP) -> Array:
+    """Gauss–Newton steps with a central-difference Jacobian from a least-squares solution.
+
+    trf with its forward-difference Jacobian stops on its cost tolerance while the gradient
+    of the refinement is still ~0.04: along the prior's weak directions that leaves the
+    solution ~1e-4 mm from the minimum, and *where* it stops depends on the CPU's rounding
+    (different BLAS kernels gave different fixtures). These steps go to the minimum itself.
+    """
+    last = np.inf
+    for _ in range(POLISH_STEPS):
+        step = np.linalg.lstsq(_jac(r, x, steps), -r(x), rcond=None)[0]
+        size = float(np.max(np.abs(step)))
+        if size >= 0.5 * last:  # no longer converging: at the rounding floor, keep the better point
+            break
+        x = x + step
+        if size < POLISH_TOL:
+            break
+        last = size
+    return x
+
+
+def _jac(r, x: Array, steps: Array | float = JAC_STEP) -> Array:
+    """∂r/∂x : (m, n) by central differences, ``steps`` per column (or one for all)."""
+    h = np.broadcast_to(np.asarray(steps, dtype=float), x.shape)
+    cols = []
+    for j in range(x.size):
+        e = np.zeros_like(x)
+        e[j] = h[j]
+        cols.append((r(x + e) - r(x - e)) / (2.0 * h[j]))
+    return np.stack(cols, axis=-1)
 
 
 def _gamma(model: Model, shots: ToolShots) -> Array:
@@ -584,6 +642,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
         return (inputs.measured_0(inliers, u) - predict_0(model, inliers)).ravel()
 
     z = np.concatenate([np.zeros(k), x_held])
+    steps = np.concatenate([np.full(k, PRIOR_STEP), np.full(len(x_held), JAC_STEP)])
     r_held = tool_residuals(z)
     sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(len(r_held) - len(FREE), 1))))
     for _ in range(2):
@@ -591,15 +650,15 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
         def whitened(zz: Array, s: float = sigma) -> Array:
             return np.concatenate([tool_residuals(zz) / s, zz[:k]])
 
-        z = _fit(whitened, z, "linear", 1.0)
-        J = _jac(whitened, z)
+        z = _fit(whitened, z, "linear", 1.0, steps)
+        J = _jac(whitened, z, steps)
         cov_z = np.linalg.inv(J.T @ J)
         n_tool = len(r_held)
         hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
         r_tool = tool_residuals(z)
         sigma = max(MIN_SCALE, float(np.sqrt(r_tool @ r_tool / max(n_tool - hat, 1.0))))
     whitened_final = lambda zz: np.concatenate([tool_residuals(zz) / sigma, zz[:k]])  # noqa: E731
-    J = _jac(whitened_final, z)
+    J = _jac(whitened_final, z, steps)
     cov_z = np.linalg.inv(J.T @ J)
     u, model = unpack(z)
     cov_x = cov_z[k:, k:]

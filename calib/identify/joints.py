@@ -15,12 +15,15 @@ from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WorldFrame
 from calib.model import Model
 from calib.rotations import apply
+from calib.schemas import array_to_list, list_to_array
+from calib.settings import DEFAULTS
 
 Array = NDArray[np.float64]
 POINTS = ("A", "B", "C", "D", "E")
 #: an estimate this far (squared Mahalanobis distance, 2 dof) from its joint's combined point
-#: is not noise (p ≈ 2e-9): a nest listed under the wrong link, or a session from another set-up
-MAX_CHI2 = 40.0
+#: is not noise (p ≈ 2e-9 at the default 40): a nest listed under the wrong link, or a session
+#: from another set-up. The workflow's max_chi2; its default is the settings schema's.
+MAX_CHI2 = DEFAULTS.max_chi2
 
 
 class JointError(ValueError):
@@ -59,43 +62,35 @@ class JointPoints:
         return self.yz[POINTS.index(name)]
 
     def to_table(self) -> pd.DataFrame:
-        """One row per joint point with its covariance row (``cov_A_y`` …)."""
+        """The ``joints`` artifact (:mod:`calib.schemas`): one row per coordinate ``A_y`` … ``E_z``
+        with its covariance row, its joint's mean normal and its ∂/∂(world vector) as lists."""
         labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
-        df = pd.DataFrame(
+        return pd.DataFrame(
             {
                 "mechanism": self.mechanism,
                 "quantity": labels,
                 "value": self.yz.ravel(),
                 "std": np.sqrt(np.diag(self.cov)),
                 "x_plane": self.x_plane,
+                "cov": array_to_list(self.cov),
+                "normal": array_to_list(np.repeat(self.normals, 2, axis=0)),
+                "dworld": array_to_list(self.d_world),
             }
         )
-        for j, name in enumerate(labels):
-            df[f"cov_{name}"] = self.cov[:, j]
-        for k, c in enumerate("xyz"):
-            df[f"normal_{c}"] = np.repeat(self.normals[:, k], 2)
-        for j, name in enumerate(VECTOR):
-            df[f"dworld_{name}"] = self.d_world[:, j]
-        return df
 
     @classmethod
     def from_tables(cls, table: pd.DataFrame, estimates: pd.DataFrame) -> JointPoints:
         """Inverse of :meth:`to_table` (with the estimates table)."""
         labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
         t = table.set_index("quantity").loc[labels]
-        normals = t[["normal_x", "normal_y", "normal_z"]].to_numpy(dtype=float)[::2]
-        d_cols = [f"dworld_{n}" for n in VECTOR]
-        d_world = (
-            t[d_cols].to_numpy(dtype=float) if all(c in t.columns for c in d_cols) else np.zeros((10, len(VECTOR)))
-        )
         return cls(
             str(table["mechanism"].iloc[0]),
             float(t["x_plane"].iloc[0]),
             t["value"].to_numpy(dtype=float).reshape(5, 2),
-            t[[f"cov_{n}" for n in labels]].to_numpy(dtype=float),
-            normals,
+            list_to_array(t["cov"], len(labels)),
+            list_to_array(t["normal"], 3)[::2],
             estimates,
-            d_world,
+            list_to_array(t["dworld"], len(VECTOR)),
         )
 
 

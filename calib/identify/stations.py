@@ -33,6 +33,7 @@ from calib.fit.errors import FitError
 from calib.fit.robust import MIN_SCALE
 from calib.identify.world import nest_means
 from calib.rotations import apply
+from calib.schemas import list_to_array
 
 Array = NDArray[np.float64]
 
@@ -95,7 +96,8 @@ class Station:
         return self.status == "registered"
 
     def to_table(self) -> pd.DataFrame:
-        """One row: the station's figures, T as 16 columns, cov as 36 columns."""
+        """The ``station`` artifact (:mod:`calib.schemas`): one row, ``T_L0_Ls`` (16 values,
+        row-major) and ``cov`` (36, row-major) as lists."""
         row: dict[str, object] = {
             "session": self.session,
             "status": self.status,
@@ -105,16 +107,17 @@ class Station:
             "n_reference": self.n_reference,
             "drift": ", ".join(f"{k} {v:.4f}" for k, v in self.drift.items()),
             "rejected": "; ".join(f"{line} {t} {d:.4f}" for line, t, d in self.rejected),
+            "T_L0_Ls": np.ravel(self.T_L0_Ls).astype(float),
+            "cov": np.ravel(self.cov).astype(float),
         }
-        row.update({f"T_{r}{c}": float(self.T_L0_Ls[r, c]) for r in range(4) for c in range(4)})
-        row.update({f"cov_{r}{c}": float(self.cov[r, c]) for r in range(6) for c in range(6)})
         return pd.DataFrame([row])
 
     @classmethod
     def from_table(cls, df: pd.DataFrame) -> Station:
+        """Inverse of :meth:`to_table`."""
         r = df.iloc[0]
-        T = np.array([[r[f"T_{i}{j}"] for j in range(4)] for i in range(4)], dtype=float)
-        cov = np.array([[r[f"cov_{i}{j}"] for j in range(6)] for i in range(6)], dtype=float)
+        T = list_to_array(df["T_L0_Ls"].iloc[:1], 16).reshape(4, 4)
+        cov = list_to_array(df["cov"].iloc[:1], 36).reshape(6, 6)
         drift = {}
         for item in str(r["drift"]).split(", "):
             if item:

@@ -34,8 +34,9 @@ from calib.fit.robust import (
     worst_lines,
 )
 from calib.identify.propagate import propagate
-from calib.params import names_in_group
+from calib.params import BY_NAME, names_in_group
 from calib.rotations import euler_xyz_to_matrix, invert, matrix_to_euler_xyz, transform
+from calib.schemas import array_to_list, list_to_array
 
 Array = NDArray[np.float64]
 WORLD_PARAMS = names_in_group(1)
@@ -166,31 +167,49 @@ class WorldFrame:
         return invert(T_W0) @ T_W_L
 
     def to_table(self) -> pd.DataFrame:
-        """One row per vector component: value, std, and the covariance row; T_W_L as 16 extra rows."""
-        rows = pd.DataFrame({"quantity": VECTOR, "value": self.vector, "std": np.sqrt(np.diag(self.cov))})
-        for j, name in enumerate(VECTOR):
-            rows[f"cov_{name}"] = self.cov[:, j]
-        T = pd.DataFrame(
+        """The ``world`` artifact (:mod:`calib.schemas`): one row per vector component with its
+        unit, value, std and covariance row; T_W_L as 16 more rows (row-major), then the stats."""
+        T_rows = [f"T_W_L_{r}{c}" for r in range(4) for c in range(4)]
+        stat_rows = [f"stat_{k}" for k in self.stats]
+        quantity = [*VECTOR, *T_rows, *stat_rows]
+        n_other = len(T_rows) + len(stat_rows)
+        return pd.DataFrame(
             {
-                "quantity": [f"T_W_L_{r}{c}" for r in range(4) for c in range(4)],
-                "value": self.T_W_L.ravel(),
-                "std": np.nan,
+                "quantity": quantity,
+                "unit": [row_unit(q) for q in quantity],
+                "value": [*self.vector, *self.T_W_L.ravel(), *self.stats.values()],
+                "std": [*np.sqrt(np.diag(self.cov)), *np.full(n_other, np.nan)],
+                "cov": [*array_to_list(self.cov), *[None] * n_other],
             }
         )
-        S = pd.DataFrame(
-            {"quantity": [f"stat_{k}" for k in self.stats], "value": list(self.stats.values()), "std": np.nan}
-        )
-        return pd.concat([rows, T, S], ignore_index=True)
 
     @classmethod
     def from_table(cls, df: pd.DataFrame) -> WorldFrame:
         """Inverse of :meth:`to_table`."""
         by = df.set_index("quantity")
         params = {n: float(by.loc[n, "value"]) for n in WORLD_PARAMS}
-        cov = by.loc[VECTOR, [f"cov_{n}" for n in VECTOR]].to_numpy(dtype=float)
+        cov = list_to_array(by.loc[VECTOR, "cov"], len(VECTOR))
         T = by.loc[[f"T_W_L_{r}{c}" for r in range(4) for c in range(4)], "value"].to_numpy(dtype=float)
         stats = {q[5:]: float(v) for q, v in by["value"].items() if str(q).startswith("stat_")}
         return cls(T.reshape(4, 4), params, cov, stats)
+
+
+def vector_unit(name: str) -> str:
+    """The unit of a component of :data:`VECTOR`: the group-1 parameters', mm for the
+    perturbation's translation ``dt_*``, rad for its rotation vector ``dr_*``."""
+    if name in BY_NAME:
+        return BY_NAME[name].unit
+    return {"dt": "mm", "dr": "rad"}[name[:2]]
+
+
+def row_unit(quantity: str) -> str:
+    """The unit of a row of the world table (:meth:`WorldFrame.to_table`)."""
+    if quantity.startswith("T_W_L_"):  # the rotation part is a plain number, the translation mm
+        r, c = int(quantity[-2]), int(quantity[-1])
+        return "mm" if (c == 3 and r < 3) else ""
+    if quantity.startswith("stat_"):
+        return "mm" if quantity.endswith(("_rms", "_sigma")) else ""
+    return vector_unit(quantity)
 
 
 def _frame_vector(

@@ -33,8 +33,6 @@ Every kind is optional: what is missing is left out of the report (and said so).
 from __future__ import annotations
 
 import contextlib
-import os
-import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +40,7 @@ from typing import Any
 
 import pandas as pd
 
+from calib import artifact, schemas
 from calib.campaign import load_config, load_nominal
 from calib.identify.axes import SessionAxes
 from calib.identify.joints import JointPoints
@@ -136,17 +135,24 @@ def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
 
 
 def _with_companions(
-    inputs: Mapping[str, Sequence[Path]], kind: str, tag: str, empty: pd.DataFrame
+    inputs: Mapping[str, Sequence[Path]], kind: str, tag: str, schema: tuple[str, str]
 ) -> list[tuple[Path, pd.DataFrame, pd.DataFrame]]:
-    """``(path, table, companion)`` for every ``kind`` artifact and its ``x.<tag>.parquet``."""
+    """``(path, table, companion)`` for every ``kind`` artifact and its ``x.<tag>.parquet``;
+    ``schema`` names the two artifact kinds (a missing companion is an empty table of its kind)."""
     companions = _paths(inputs, tag)
     out = []
     for p in _paths(inputs, kind):
         if p.name.endswith(f".{tag}.parquet"):
             continue
         c = _companion(p, tag, companions)
-        out.append((p, pd.read_parquet(p), pd.read_parquet(c) if c is not None else empty))
+        companion = artifact.read_table(c, schema[1]) if c is not None else _empty(schema[1])
+        out.append((p, artifact.read_table(p, schema[0]), companion))
     return out
+
+
+def _empty(kind: str) -> pd.DataFrame:
+    """An empty table with the columns and types of an artifact kind."""
+    return schemas.to_pandas(schemas.kind(kind).schema.empty_table())
 
 
 def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> CampaignResults:
@@ -158,7 +164,7 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res = CampaignResults(root, config, str(config["name"]))
 
     for p in _paths(inputs, "ingest"):
-        df = pd.read_parquet(p)
+        df = artifact.read_table(p, "iso_session" if (_key_below(p, "ingest") or "").startswith("iso/") else "session")
         key = _key_below(p, "ingest")
         if key is None:
             key = str(df["session"].iloc[0]) if "session" in df.columns and len(df) else p.stem
@@ -167,10 +173,9 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
 
     world = _paths(inputs, "world")
     if world:
-        res.world = WorldFrame.from_table(pd.read_parquet(world[0]))
+        res.world = WorldFrame.from_table(artifact.read_table(world[0], "world"))
 
-    no_residuals = pd.DataFrame(columns=["session", "joint", "nest", "frame", "pose", "radial", "axial"])
-    for p, table, resid in _with_companions(inputs, "axes", "residuals", no_residuals):
+    for p, table, resid in _with_companions(inputs, "axes", "residuals", ("axes", "axes_residuals")):
         key = _key_below(p, "axes")
         if key is None or "/" not in key:
             key = str(table["session"].iloc[0]) if len(table) else p.stem
@@ -179,17 +184,17 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res.axes = dict(sorted(res.axes.items(), key=lambda kv: session_order(kv[0])))
     res.axes_tables = {k: res.axes_tables[k] for k in res.axes}
 
-    for _, table, est in _with_companions(inputs, "joints", "estimates", pd.DataFrame()):
+    for _, table, est in _with_companions(inputs, "joints", "estimates", ("joints", "joint_estimates")):
         jp = JointPoints.from_tables(table, est)
         res.joints[jp.mechanism] = jp
     res.joints = dict(sorted(res.joints.items()))
 
     params = _paths(inputs, "parameters")
     if params:
-        res.parameters = pd.read_parquet(params[0])
+        res.parameters = artifact.read_table(params[0], "parameters")
 
     for p in _paths(inputs, "iso"):
-        df = pd.read_parquet(p)
+        df = artifact.read_table(p, "iso")
         model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
         res.iso[model] = df
 
@@ -199,13 +204,14 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         res.calibrated = load_model(model_files[0])
 
     for p in _paths(inputs, "endeffector"):
-        res.endeffector[p.name.removesuffix(".parquet")] = pd.read_parquet(p)
+        name = p.name.removesuffix(".parquet")
+        res.endeffector[name] = artifact.read_table(p, f"endeffector_{name}")
 
     for p in _paths(inputs, "stations"):
-        station = Station.from_table(pd.read_parquet(p))
+        station = Station.from_table(artifact.read_table(p, "station"))
         res.stations[station.session] = station
 
-    tables = [pd.read_parquet(p) for p in _paths(inputs, "outliers")]
+    tables = [artifact.read_table(p, "outliers") for p in _paths(inputs, "outliers")]
     if tables:
         res.outliers = pd.concat(tables, ignore_index=True)
     return res
@@ -215,18 +221,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
 def atomic_output(out_path: Path, suffix: str = "") -> Iterator[Path]:
     """A temporary path beside ``out_path``, renamed onto it if the block succeeds.
 
-    The temporary file is removed if the block raises, so a failed run leaves no partial
-    output behind (and any earlier output untouched).
+    :func:`calib.artifact.atomic_path`, the one atomic writer: the temporary file is removed
+    if the block raises, so a failed run leaves no partial output behind (and any earlier
+    output untouched). It ends in ``suffix`` when given (Rerun wants ``.rrd``), else in
+    ``out_path``'s own.
     """
-    out_path = Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=f".tmp{suffix}", dir=out_path.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        yield tmp_path
-        os.chmod(tmp_path, 0o644)  # mkstemp makes it private; a report is for reading
-        os.replace(tmp_path, out_path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
+    with artifact.atomic_path(Path(out_path), suffix or None) as tmp:
+        yield tmp

@@ -50,45 +50,87 @@ def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
     return fig
 
 
-def residual_figure(session: str, residuals: pd.DataFrame) -> go.Figure:
-    """Circle-fit residuals of one session: radial and axial (µm) against pose, one trace per nest.
+#: columns of the circle-fit residuals' small multiples; each session takes a radial and an
+#: axial panel, one above the other
+RESIDUAL_COLUMNS = 3
 
-    ``residuals``: ``joint, nest, frame, pose, radial, axial`` (mm), as written by the axes stage.
+
+def residual_grid_figure(residuals: Mapping[str, pd.DataFrame]) -> go.Figure:
+    """Circle-fit residuals of every session as small multiples: per session, radial (top) and
+    axial (below) residual (µm) against pose, one trace per nest; every radial panel shares
+    one y range and every axial panel another, so sessions compare at a glance.
+
+    ``residuals``: session key -> ``joint, nest, frame, pose, radial, axial`` (mm), as the axes
+    stage writes them.
     """
+    keys = list(residuals)
+    cols = min(RESIDUAL_COLUMNS, max(len(keys), 1))
+    blocks = -(-len(keys) // cols) if keys else 1
+    titles = []
+    for b in range(blocks):
+        for part in ("radial", "axial"):
+            for c in range(cols):
+                k = b * cols + c
+                titles.append(f"{escape(keys[k])}: {part}" if k < len(keys) else "")
     fig = make_subplots(
-        rows=2,
-        cols=1,
-        shared_xaxes=True,
-        vertical_spacing=0.08,
-        subplot_titles=("radial (in the circle's plane)", "axial (along the axis)"),
+        rows=2 * blocks,
+        cols=cols,
+        vertical_spacing=0.1 / blocks,
+        horizontal_spacing=0.05,
+        subplot_titles=titles,
     )
-    groups = residuals.groupby(["joint", "nest", "frame"], sort=False)
-    for k, ((joint, nest, frame), g) in enumerate(groups):
-        g = g.sort_values("pose")
-        where = "Φ_L" if str(frame) == "L" else f"frame of {frame}"
-        name = escape(f"{joint} · {nest}")
-        colour = PALETTE[k % len(PALETTE)]
-        hover = escape(f"{joint} · {nest} ({where})") + "<br>pose %{x}<br>%{y:.1f} µm<extra></extra>"
-        for row, col in ((1, "radial"), (2, "axial")):
-            fig.add_trace(
-                go.Scatter(
-                    x=g["pose"].to_numpy(),
-                    y=1000.0 * g[col].to_numpy(dtype=float),
-                    mode="lines+markers",
-                    marker={"size": 4, "color": colour},
-                    line={"width": 1, "color": colour},
-                    name=name,
-                    legendgroup=name,
-                    showlegend=row == 1,
-                    hovertemplate=hover,
-                ),
-                row=row,
-                col=1,
-            )
-    fig.update_yaxes(title_text="radial (µm)", row=1, col=1, zeroline=True)
-    fig.update_yaxes(title_text="axial (µm)", row=2, col=1, zeroline=True)
-    fig.update_xaxes(title_text="pose", row=2, col=1)
-    return _layout(fig, f"Circle-fit residuals: {escape(session)}", height=460)
+    for k, key in enumerate(keys):
+        b, c = divmod(k, cols)
+        groups = residuals[key].groupby(["joint", "nest", "frame"], sort=False)
+        for j, ((joint, nest, frame), g) in enumerate(groups):
+            g = g.sort_values("pose")
+            where = "Φ_L" if str(frame) == "L" else f"frame of {frame}"
+            name = escape(f"{joint} · {nest}")
+            hover = escape(f"{key}: {joint} · {nest} ({where})") + "<br>pose %{x}<br>%{y:.1f} µm<extra></extra>"
+            colour = PALETTE[j % len(PALETTE)]
+            for r, col in ((0, "radial"), (1, "axial")):
+                fig.add_trace(
+                    go.Scatter(
+                        x=g["pose"].to_numpy(),
+                        y=1000.0 * g[col].to_numpy(dtype=float),
+                        mode="lines+markers",
+                        marker={"size": 3, "color": colour},
+                        line={"width": 1, "color": colour},
+                        name=name,
+                        showlegend=False,
+                        hovertemplate=hover,
+                    ),
+                    row=2 * b + r + 1,
+                    col=c + 1,
+                )
+    # shared ranges: every radial panel matches the first radial axis, every axial the first axial
+    for b in range(blocks):
+        for c in range(cols):
+            for r, ref in ((0, "y"), (1, f"y{cols + 1}")):
+                row = 2 * b + r + 1
+                n = (row - 1) * cols + c + 1
+                if n != (1 if r == 0 else cols + 1):
+                    fig.update_yaxes(matches=ref, row=row, col=c + 1)
+                fig.update_yaxes(zeroline=True, row=row, col=c + 1)
+            # a session's two panels share their pose axis, labelled below the axial one
+            radial_x = "x" if b == 0 and c == 0 else f"x{2 * b * cols + c + 1}"
+            fig.update_xaxes(showticklabels=False, row=2 * b + 1, col=c + 1)
+            fig.update_xaxes(matches=radial_x, row=2 * b + 2, col=c + 1)
+        fig.update_yaxes(title_text="radial (µm)", row=2 * b + 1, col=1)
+        fig.update_yaxes(title_text="axial (µm)", row=2 * b + 2, col=1)
+    for c in range(cols):
+        fig.update_xaxes(title_text="pose", row=2 * blocks, col=c + 1)
+    fig.update_annotations(font={"size": 11})
+    return _layout(fig, "Circle-fit residuals per session and nest", height=150 + 300 * blocks)
+
+
+def log_ticks(values: Array) -> list[float]:
+    """Tick values 1, 2, 5, 10, 20 … spanning ``values`` (> 0), for a log axis: plotly labels
+    every minor tick of a short log range with its leading digit only (40 reads "4")."""
+    if not len(values):
+        return [1.0, 10.0, 100.0]
+    lo, hi = np.floor(np.log10(np.min(values))), np.ceil(np.log10(np.max(values)))
+    return [float(m * 10.0**e) for e in np.arange(lo, hi + 1) for m in (1, 2, 5) if m * 10.0**e <= 10.0**hi]
 
 
 def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
@@ -186,7 +228,11 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
             row=2,
             col=1,
         )
-    fig.update_yaxes(type="log", title_text="|r| (µm)", row=1, col=1)
+    r_um = 1000.0 * df["r"].to_numpy(dtype=float)
+    ticks = log_ticks(r_um[np.isfinite(r_um) & (r_um > 0)])
+    fig.update_yaxes(
+        type="log", title_text="|r| (µm)", tickvals=ticks, ticktext=[f"{v:g}" for v in ticks], row=1, col=1
+    )
     fig.update_yaxes(title_text="r (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
     return _layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {1000.0 * rms:.1f} µm)", height=520)
@@ -233,40 +279,81 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
     return _layout(fig, title, height=440)
 
 
-def iso_bars_figure(iso: Mapping[str, pd.DataFrame]) -> go.Figure:
-    """APA (P1 … P9) and RPA (P2 … P9) per point, one bar per model, log scale (mm)."""
-    fig = make_subplots(
-        rows=1,
-        cols=2,
-        horizontal_spacing=0.08,
-        subplot_titles=("APA: pose accuracy (mm)", "RPA: relative pose accuracy (mm)"),
-    )
-    for k, (model, df) in enumerate(iso.items()):
-        t = df.set_index("point").reindex(list(POINTS))
-        colour = model_colour(model, k)
-        name = escape(model_label(model))
-        for col, metric, points in ((1, "APA", POINTS), (2, "RPA", POINTS[1:])):
-            y = t.loc[list(points), metric].to_numpy(dtype=float)
-            fig.add_trace(
-                go.Bar(
-                    x=list(points),
-                    y=y,
-                    name=name,
-                    legendgroup=name,
-                    showlegend=col == 1,
-                    marker_color=colour,
-                    text=[f"{v:.3f}" if np.isfinite(v) else "" for v in y],
-                    textposition="outside",
-                    textfont={"size": 9},
-                    hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} mm<extra></extra>",
-                ),
-                row=1,
-                col=col,
-            )
-    fig.update_layout(barmode="group", bargap=0.25)
-    fig.update_yaxes(type="log", title_text="mm (log scale)", row=1, col=1)
-    fig.update_yaxes(type="log", row=1, col=2)
-    return _layout(fig, "ISO 9283 accuracy per point, before vs after calibration", height=440)
+#: before and after are drawn on one axis when their largest values differ by less than this
+#: factor; otherwise each on its own panel, the after values in µm
+SPLIT_FACTOR = 20.0
+#: the acceptance limit is drawn as a line when at most this many times the largest after
+#: value, else only named (a line far above would press the dots onto the axis)
+LIMIT_IN_VIEW = 3.0
+
+
+def split_before_after(before: float, after: float) -> bool:
+    """Whether before and after need panels of their own (their maxima, mm, differ by
+    :data:`SPLIT_FACTOR` or more): on one linear axis the after values would lie on zero."""
+    return bool(np.isfinite(before) and np.isfinite(after) and after > 0 and before / after >= SPLIT_FACTOR)
+
+
+def iso_points_figure(iso: Mapping[str, pd.DataFrame], limits: Mapping[str, float] | None = None) -> go.Figure:
+    """APA (P1 … P9) and RPA (P2 … P9) per point as dots on linear axes, before and after.
+
+    A row per metric. When ``iso`` has both the nominal and the calibrated model and their
+    values differ by :data:`SPLIT_FACTOR` or more (:func:`split_before_after`), each model has
+    a panel of its own: before in mm on the left, after in µm on the right, with the
+    acceptance limit (``limits``: ``max_APA``, ``max_RPA`` in mm) as a dashed line; otherwise
+    every model is on one panel in mm. ``iso``: model -> its ISO table (a row per point).
+    """
+    metrics = (("APA", POINTS), ("RPA", POINTS[1:]))
+    tables = {m: df.set_index("point").reindex(list(POINTS)) for m, df in iso.items()}
+    peak = {m: float(np.nanmax(t[["APA", "RPA"]].to_numpy(dtype=float))) for m, t in tables.items()}
+    split = "nominal" in tables and "calibrated" in tables
+    split = split and split_before_after(peak["nominal"], peak["calibrated"])
+    # a panel: (its models, the scale from mm, its unit)
+    if split:
+        panels = [(["nominal"], 1.0, "mm"), (["calibrated"], 1000.0, "µm")]
+        titles = [f"{metric}, {model_label(ms[0])} ({u})" for metric, _ in metrics for ms, _, u in panels]
+    else:
+        panels = [(list(tables), 1.0, "mm")]
+        titles = [f"{metric} per point (mm)" for metric, _ in metrics]
+    fig = make_subplots(rows=2, cols=len(panels), horizontal_spacing=0.1, vertical_spacing=0.16, subplot_titles=titles)
+    for r, (metric, points) in enumerate(metrics, start=1):
+        for c, (models, scale, unit) in enumerate(panels, start=1):
+            for k, model in enumerate(models):
+                y = scale * tables[model].loc[list(points), metric].to_numpy(dtype=float)
+                name = escape(model_label(model))
+                fig.add_trace(
+                    go.Scatter(
+                        x=list(points),
+                        y=y,
+                        mode="markers+lines",
+                        line={"width": 1, "color": model_colour(model, k), "dash": "dot"},
+                        marker={"size": 9, "color": model_colour(model, k)},
+                        name=name,
+                        legendgroup=name,
+                        showlegend=r == 1,
+                        hovertemplate=name + f"<br>{metric} %{{x}}: %{{y:.3f}} {unit}<extra></extra>",
+                    ),
+                    row=r,
+                    col=c,
+                )
+            limit = (limits or {}).get(f"max_{metric}")
+            if limit is not None and "calibrated" in models:
+                # drawn where it does not squash the dots; else said in words at the top
+                y_max = scale * float(np.nanmax(tables["calibrated"].loc[list(points), metric].to_numpy(dtype=float)))
+                shown = scale * float(limit) <= LIMIT_IN_VIEW * y_max
+                fig.add_hline(
+                    y=scale * float(limit) if shown else y_max,
+                    line={"color": "#b00020", "dash": "dash", "width": 1 if shown else 0},
+                    annotation_text=f"acceptance limit {scale * float(limit):g} {unit}" + ("" if shown else " (above)"),
+                    annotation_position="top left",
+                    annotation_font={"size": 10, "color": "#b00020"},
+                    row=r,
+                    col=c,
+                )
+            fig.update_yaxes(title_text=f"{metric} ({unit})", rangemode="tozero", row=r, col=c)
+    title = "ISO 9283 accuracy per point, before and after calibration"
+    if split:
+        title += " (before in mm, after in µm: about " + f"{peak['nominal'] / peak['calibrated']:.0f}× apart)"
+    return _layout(fig, title, height=560)
 
 
 def box_corners(commanded: Array) -> Array:

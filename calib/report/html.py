@@ -13,8 +13,11 @@ plotly.js is inlined once in the head. Nothing is fetched: no ``<script src>``, 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterable, Mapping, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -26,6 +29,8 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 from plotly.offline import get_plotlyjs
 
+from calib import artifact
+from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict, worst
 from calib.assess import iso_shots_world
 from calib.campaign import LENGTH_TO_MM, key_folder, pose_rows
 from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
@@ -59,6 +64,8 @@ PAPER = {"APA": (5.770, 0.764), "RPA": (3.018, 0.489)}
 #: the page's sections in order, by anchor (the templates' ``id``), and their nav titles; a
 #: section whose data is None (no rejected shots given, no tool/ session) is left out
 NAV = (
+    ("summary", "Summary"),
+    ("method", "Method"),
     ("campaign", "Campaign"),
     ("parameters", "Parameters"),
     ("fits", "Fit quality"),
@@ -66,6 +73,10 @@ NAV = (
     ("endeffector", "End-effector"),
     ("iso", "ISO 9283"),
 )
+#: the coverage factor of the expanded uncertainties U = k·u shown beside u
+COVERAGE_K = 2
+#: hex digits of the report ID (a SHA-256 prefix: 48 bits, no collision between one lab's reports)
+REPORT_ID_DIGITS = 12
 #: how a session's tracker station reads in the report
 STATION_WORDS = {
     "defines": "defines the world frame",
@@ -147,6 +158,249 @@ def _figure(fig: go.Figure, div_id: str) -> Markup:
     return Markup(
         fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id, config=F.CONFIG)
     )
+
+
+# --------------------------------------------------------------------------- certificate
+
+
+def artifact_paths(inputs: Mapping[str, Sequence[Path]]) -> list[Path]:
+    """Every file the report was given (``inputs`` of :func:`write_report`), once each, sorted."""
+    return sorted({Path(p) for paths in inputs.values() for p in paths or ()})
+
+
+def provenance_records(paths: Iterable[Path]) -> tuple[list[dict[str, Any]], list[Path]]:
+    """The provenance records of the Parquet artifacts among ``paths``, and the Parquet
+    artifacts that have none (written by a test or a tool, not by the workflow).
+
+    Text artifacts (the calibrated model's YAML, the controller program) carry their
+    provenance in a comment header and are left out: their inputs are the Parquet artifacts'.
+    """
+    records, missing = [], []
+    for p in paths:
+        if p.suffix != ".parquet":
+            continue
+        try:
+            records.append(artifact.read_provenance(p))
+        except artifact.ArtifactError:
+            missing.append(p)
+    return records, missing
+
+
+def _as_path(name: str) -> Path:
+    """A provenance ``inputs`` name as a path: relative names are relative to the working
+    directory of the run that wrote it (the project root, as for the report's own run)."""
+    path = Path(name)
+    return path if path.is_absolute() else Path.cwd() / path
+
+
+def campaign_inputs(records: Iterable[Mapping[str, Any]], root: Path) -> list[tuple[str, str]]:
+    """The raw campaign files that went into the results: ``(path relative to the campaign
+    folder, SHA-256)`` of every provenance input under ``root`` (campaign.yaml, the nominal
+    model, the tracker exports and controller logs), sorted. A file recorded with two
+    checksums (changed between two stages' runs) is listed twice."""
+    top = Path(os.path.abspath(root))
+    found = set()
+    for record in records:
+        for name, sha in (record.get("inputs") or {}).items():
+            path = Path(os.path.abspath(_as_path(str(name))))
+            if path.is_relative_to(top):
+                found.add((path.relative_to(top).as_posix(), str(sha)))
+    return sorted(found)
+
+
+def report_id(files: Iterable[tuple[str, str]], records: Iterable[Mapping[str, Any]], code_version: str) -> str:
+    """The report's ID: the first :data:`REPORT_ID_DIGITS` hex digits of a SHA-256 over the
+    sorted SHA-256s of the raw input files, every artifact's stage settings (``params``) and
+    code version, and the report's own code version.
+
+    Two reports have the same ID when they rest on the same measurement files, processed by
+    the same code with the same settings; a re-run of a stage (a new ``created`` time, a new
+    checksum of an intermediate artifact) does not change it.
+    """
+    recs = list(records)
+    digest = hashlib.sha256()
+    payload = {
+        "inputs": sorted({sha for _, sha in files}),
+        "params": sorted({json.dumps(r.get("params", {}), sort_keys=True) for r in recs}),
+        "code": sorted({str(r.get("code_version", "")) for r in recs} | {code_version}),
+    }
+    digest.update(json.dumps(payload, sort_keys=True).encode())
+    return digest.hexdigest()[:REPORT_ID_DIGITS]
+
+
+def certificate_data(res: CampaignResults, paths: Sequence[Path]) -> dict[str, Any]:
+    """The report's ID, its code version, the raw input files with their SHA-256, and what
+    weakens them (artifacts without provenance, several code versions, uncommitted code)."""
+    records, missing = provenance_records(paths)
+    files = campaign_inputs(records, res.root)
+    code = artifact.code_version()
+    versions = sorted({str(r.get("code_version", "")) for r in records} - {code})
+    warnings = []
+    if missing:
+        warnings.append(
+            f"{len(missing)} of {len(records) + len(missing)} results tables carry no provenance: "
+            "their input files are not listed and not in the report ID"
+        )
+    if versions:
+        warnings.append(f"the results were written by other code versions ({', '.join(versions)}) than this report")
+    if any(v.endswith("-dirty") for v in [code, *versions]):
+        warnings.append("code with uncommitted changes (a code version ending in -dirty): it cannot be rebuilt exactly")
+    changed = sorted({f for f, _ in files if sum(g == f for g, _ in files) > 1})
+    if changed:
+        warnings.append(f"input files changed between stages (two checksums): {', '.join(changed)}")
+    return {
+        "id": report_id(files, records, code),
+        "code_version": code,
+        "other_versions": versions,
+        "files": [{"path": f, "sha256": sha} for f, sha in files],
+        "warnings": warnings,
+    }
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def _limit_text(value: float) -> str:
+    return f"{value:.3f}".rstrip("0").rstrip(".") if value >= 0.001 else f"{value:g}"
+
+
+def verdict_text(v: Verdict) -> str:
+    """The verdict in one sentence."""
+    if v.status == "PASS":
+        return "every after-calibration ISO 9283 figure is within its acceptance limit"
+    over = [c for c in v.checks if c.ok is False]
+    if over:
+        return "; ".join(f"max {c.metric} {fmt(c.value)} mm is over its limit {_limit_text(c.limit)} mm" for c in over)
+    if not v.checks:
+        return "the after-calibration ISO 9283 run is still to be measured"
+    return "not measured: " + ", ".join(c.metric for c in v.checks if c.ok is None)
+
+
+def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping[str, float]) -> list[dict[str, str]]:
+    """One large figure per metric: before and after (mm, "—" if not assessed), the limit, ok."""
+    before = worst(iso["nominal"]) if "nominal" in iso else {}
+    after = worst(iso["calibrated"]) if "calibrated" in iso else {}
+    checks = {c.metric: c for c in v.checks}
+    out = []
+    for metric in METRICS:
+        b, a = before.get(metric, float("nan")), after.get(metric, float("nan"))
+        c = checks.get(metric)
+        state = "pending" if c is None or c.ok is None else ("ok" if c.ok else "over")
+        out.append(
+            {
+                "metric": metric,
+                "before": fmt(b),
+                "after": fmt(a) if "calibrated" in iso else "to be measured",
+                "factor": _factor(b, a),
+                "limit": _limit_text(limits[f"max_{metric}"]),
+                "state": state,
+            }
+        )
+    return out
+
+
+def summary_warnings(
+    res: CampaignResults, sections: Mapping[str, Any], v: Verdict, certificate: Mapping[str, Any]
+) -> list[str]:
+    """Everything the report flags, one line each, for the summary."""
+    out = []
+    if v.status == "PENDING" and not v.checks:
+        out.append("no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending")
+    if "nominal" not in res.iso:
+        out.append("no before-calibration ISO 9283 run (iso/nominal/): no improvement factor")
+    circles = (sections.get("fits") or {}).get("circles")
+    if circles and circles["n_warnings"]:
+        n = circles["n_warnings"]
+        out.append(f"{n} circle fit{'s' if n != 1 else ''} flagged WARNING (Fit quality)")
+    assumed = (sections.get("campaign") or {}).get("assumed") or []
+    if assumed:
+        out.append(
+            f"{len(assumed)} session{'s' if len(assumed) != 1 else ''} without reference shots, the tracker "
+            f"assumed unmoved: {', '.join(assumed)}"
+        )
+    rejected = sections.get("outliers")
+    if rejected:
+        n = len(rejected)
+        out.append(f"{n} shot{'s' if n != 1 else ''} rejected as outlier{'s' if n != 1 else ''} (Rejected shots)")
+    params = sections.get("parameters") or {}
+    if not params.get("given"):
+        out.append("no parameter table: the identified parameters are not shown")
+    elif params.get("why_nominal"):
+        out.append(params["why_nominal"])
+    return out + list(certificate["warnings"])
+
+
+def _tracker_text(cfg: Mapping[str, Any]) -> str:
+    tracker = cfg.get("tracker") or {}
+    name = " ".join(str(tracker.get(k) or "") for k in ("make", "model")).split()
+    serial = str(tracker.get("serial") or "")
+    return (" ".join(name) or "—") + (f", serial {serial}" if serial else "")
+
+
+def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate: Mapping[str, Any]) -> dict[str, Any]:
+    """What ``summary.html.j2`` shows: who, what and when, before → after, the verdict, the
+    counts, the warnings, the report ID."""
+    cfg = res.config
+    iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
+    limits = acceptance_limits(cfg.get("acceptance"))
+    v = verdict(iso.get("calibrated"), limits)
+    given = {k for k in (cfg.get("acceptance") or {})}
+    times = [t for t in _session_times(res).values() if not t.empty]
+    first, last = _when(pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]"))
+    facts = [
+        ("Robot", str(cfg.get("robot", "")) or "—"),
+        ("Robot serial", str(cfg.get("robot_serial") or "—")),
+        ("Campaign", res.name),
+        ("Measured", f"{first} → {last}" if times else "—"),
+        ("Laser tracker", _tracker_text(cfg)),
+        ("Report ID", certificate["id"]),
+        ("Code version", certificate["code_version"]),
+    ]
+    return {
+        "title": " ".join(
+            [str(cfg.get("robot") or "Robot"), *([str(cfg["robot_serial"])] if cfg.get("robot_serial") else [])]
+        )
+        + f": calibration summary, campaign {res.name}",
+        "facts": facts,
+        "status": v.status,
+        "verdict": verdict_text(v),
+        "figures": summary_figures(iso, v, limits),
+        "limits_from": "campaign.yaml"
+        if given == {f"max_{m}" for m in METRICS}
+        else ("campaign.yaml and the defaults" if given else "the defaults"),
+        "counts": [
+            (sum(len(df) for df in res.sessions.values()), "shot", "shots"),
+            (len(res.sessions), "session", "sessions"),
+            (len(sections.get("outliers") or []), "rejected outlier", "rejected outliers"),
+        ],
+        "warnings": summary_warnings(res, sections, v, certificate),
+    }
+
+
+def method_data(res: CampaignResults, certificate: Mapping[str, Any]) -> dict[str, Any]:
+    """What ``method.html.j2`` states: the ISO box and cycles, the tracker noise, the
+    uncertainty and the decision rule, the input files."""
+    box = res.config.get("iso") or {}
+    length = str((res.config.get("units") or {}).get("length", "mm"))
+    to_mm = LENGTH_TO_MM.get(length, 1.0)
+    size = [2 * float(h) * to_mm for h in box.get("half_size", [])]
+    centre = [float(c) * to_mm for c in box.get("centre", [])]
+    n = {}
+    for model in ("nominal", "calibrated"):
+        df = res.iso.get(model)
+        if df is not None and len(df):
+            at = df.set_index("point")["n"]
+            n[model] = (int(at.get("P1", 0)), int(at.drop("P1", errors="ignore").min()) if len(at) > 1 else 0)
+    sigma = res.world.stats.get("shot_sigma", np.nan) if res.world is not None else np.nan
+    return {
+        "box": " × ".join(fmt(s, 0) for s in size) if len(size) == 3 else None,
+        "centre": ", ".join(fmt(c, 1) for c in centre) if len(centre) == 3 else None,
+        "cycles": {F.model_label(m): v for m, v in n.items()},
+        "sigma": fmt(1000 * sigma, 1) if _finite(sigma) else None,
+        "k": COVERAGE_K,
+        "files": certificate["files"],
+        "other_versions": certificate["other_versions"],
+    }
 
 
 # --------------------------------------------------------------------------- campaign
@@ -310,6 +564,7 @@ def parameter_groups(p: pd.DataFrame, direct: Mapping[str, tuple[float, float]])
                     "nominal": fmt(r.nominal, dec),
                     "direct": f"{fmt(d[0], dec)} ± {fmt_std(d[1], dec)}" if d else "—",
                     "identified": f"{fmt(r.identified, dec)} ± {fmt_std(r.std, dec)}" if identified else None,
+                    "expanded": fmt_std(COVERAGE_K * float(r.std), dec) if identified else "—",
                     "difference": fmt(float(r.identified) - float(r.nominal), dec, signed=True) if identified else "—",
                     "from_direct": fmt_diff(float(r.identified) - d[0], dec) if d and identified else "—",
                     "method": "" if method == shared else method,
@@ -507,11 +762,10 @@ def fits_data(res: CampaignResults) -> dict[str, Any]:
             "n_warnings": int(sum(bool(w) for w in q["warnings"])),
             "n_notes": int(sum(bool(n) for n in q["notes"])),
         }
-    figures = [
-        _figure(F.residual_figure(key, axes.residuals), f"fig-residuals-{k}")
-        for k, (key, axes) in enumerate(res.axes.items())
-        if axes.residuals is not None and not axes.residuals.empty
-    ]
+    residuals = {
+        key: axes.residuals for key, axes in res.axes.items() if axes.residuals is not None and not axes.residuals.empty
+    }
+    figures = [_figure(F.residual_grid_figure(residuals), "fig-residuals")] if residuals else []
     return {
         "world": world_rows(res),
         "circles": circles,
@@ -859,6 +1113,21 @@ def iso_table(model: str, df: pd.DataFrame, vap: float = float("nan")) -> dict[s
     }
 
 
+def before_after_rows(iso: Mapping[str, pd.DataFrame]) -> dict[str, Any] | None:
+    """The before → after table per point: APA, RPA, RP (mm) of the nominal and the
+    calibrated model side by side; None unless both were assessed."""
+    if not ("nominal" in iso and "calibrated" in iso):
+        return None
+    b = iso["nominal"].set_index("point").reindex(list(POINTS))
+    a = iso["calibrated"].set_index("point").reindex(list(POINTS))
+    return {
+        "head": [("Point", False), *[(f"{m} {when} (mm)", True) for m in METRICS for when in ("before", "after")]],
+        "rows": [
+            {"point": point, "cells": [fmt(t.loc[point, m], 3) for m in METRICS for t in (b, a)]} for point in POINTS
+        ],
+    }
+
+
 def _commanded_and_barycentres(shots: Mapping[str, pd.DataFrame]) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
     """The commanded P1…P9 (9, 3), None if not in the shots, and each model's barycentres (9, 3)."""
     commanded = None
@@ -876,7 +1145,14 @@ def iso_data(res: CampaignResults) -> dict[str, Any]:
     iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
     shots = iso_shots(res)
     vap = iso_vap(shots)
-    out: dict[str, Any] = {"tables": [], "summary": None, "bars": None, "p1_figures": [], "box": None}
+    out: dict[str, Any] = {
+        "tables": [],
+        "summary": None,
+        "points": None,
+        "per_point": None,
+        "p1_figures": [],
+        "box": None,
+    }
     if iso:
         b_q1 = float(res.calibrated["b_q1"]) if res.calibrated is not None else None
         out["summary"] = iso_summary(iso, vap, b_q1)
@@ -885,7 +1161,10 @@ def iso_data(res: CampaignResults) -> dict[str, Any]:
             table["title"] = F.model_label(model).capitalize()
             table["sessions"] = sorted(res.iso_sessions(model))
             out["tables"].append(table)
-        out["bars"] = _figure(F.iso_bars_figure(iso), "fig-iso-bars")
+        out["points"] = _figure(
+            F.iso_points_figure(iso, acceptance_limits(res.config.get("acceptance"))), "fig-iso-points"
+        )
+        out["per_point"] = before_after_rows(iso)
     for k, (model, df) in enumerate(shots.items()):
         try:
             clusters = p1_approach_clusters(df)
@@ -908,15 +1187,25 @@ def iso_section(res: CampaignResults) -> Markup:
 # --------------------------------------------------------------------------- the page
 
 
-def render_report(res: CampaignResults) -> str:
-    """The whole page: ``report.html.j2`` with every section's data."""
-    sections = {
+def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
+    """The whole page: ``report.html.j2`` with every section's data.
+
+    ``paths``: every file the report was given (:func:`artifact_paths`), for the report ID
+    and the list of input files (from the artifacts' provenance).
+    """
+    certificate = certificate_data(res, paths)
+    sections: dict[str, Any] = {
         "campaign": campaign_data(res),
         "parameters": parameters_data(res),
         "fits": fits_data(res),
         "outliers": outliers_data(res),
         "endeffector": endeffector_data(res),
         "iso": iso_data(res),
+    }
+    sections = {
+        "summary": summary_data(res, sections, certificate),
+        "method": method_data(res, certificate),
+        **sections,
     }
     return render(
         "report.html.j2",
@@ -939,6 +1228,6 @@ def write_report(out_path: Path, campaign_dir: Path, inputs: Mapping[str, Sequen
     campaign_dir : the campaign folder (for campaign.yaml).
     inputs : artifact kind -> paths (see :mod:`calib.report`).
     """
-    text = render_report(load_results(Path(campaign_dir), inputs))
+    text = render_report(load_results(Path(campaign_dir), inputs), artifact_paths(inputs))
     with atomic_output(Path(out_path)) as tmp:
         tmp.write_text(text, encoding="utf-8")

@@ -9,7 +9,7 @@ rule assembly:
     output:
         "results/{c}/assembly/{m}.parquet",
     params:
-        code=CODE,
+        code=stage_code("assembly"),
     log:
         "logs/{c}/assembly/{m}.log",
     conda:

@@ -11,7 +11,7 @@ rule axes:
         residuals="results/{c}/axes/{key}.residuals.parquet",
         outliers="results/{c}/axes/{key}.outliers.parquet",
     params:
-        code=CODE,
+        code=stage_code("axes"),
         nests=lambda w: campaign(w).config["nests"],
         min_arc_deg=config["min_arc_deg"],
         max_fit_rms=config["max_fit_rms"],

@@ -8,9 +8,9 @@
 # re-runs only the jobs whose inputs they are.
 
 import copy
-import hashlib
 import os
 import re
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +27,8 @@ os.environ.update(
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
+from calib._codehash import code_version
+from calib._workflow import campaign_key, record_campaign, recorded_campaign
 from calib.campaign import (
     CONFIG_FILE,
     SCHEMA_PATH,
@@ -39,29 +41,14 @@ from calib.campaign import (
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.messages import clean, quote
 
-def _code_version(parts, exclude=()):
-    """SHA-256 of the sources of the calib package the jobs import (a checkout's or an installed
-    one), below ``parts`` of it and not below ``exclude``. Every rule has the hash of the code
-    it uses as a param, so a change to that code re-runs the stage (snakemake's params trigger)
-    instead of leaving results made by older code, and a change to other code does not."""
-    import calib
 
-    root = Path(calib.__file__).resolve().parent
-    digest = hashlib.sha256()
-    for part in parts:
-        for path in sorted((root / part).rglob("*") if (root / part).is_dir() else [root / part]):
-            rel = path.relative_to(root)
-            if (path.suffix in (".py", ".yaml", ".html", ".css", ".j2") and "__pycache__" not in rel.parts
-                    and not any(rel.parts[: len(Path(e).parts)] == Path(e).parts for e in exclude)):
-                digest.update(rel.as_posix().encode())
-                digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
+def stage_code(rule):
+    """The version of the code ``rule``'s script (workflow/scripts/<rule>.py) uses: the calib
+    definitions its imports lead to, transitively, and the data files they read
+    (calib._codehash). Every rule has it as a param, so editing that code re-runs the rule
+    (snakemake's params trigger) and editing code the rule does not use re-runs nothing."""
+    return code_version(PROJECT / "workflow" / "scripts" / f"{rule}.py")
 
-
-#: the code of the numerical stages: everything but the report's
-CODE = _code_version(["."], exclude=["report", "cli.py"])
-#: the report and the recording also use calib/report: editing it re-runs only them
-REPORT_CODE = _code_version(["."], exclude=["cli.py"])
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
@@ -125,7 +112,7 @@ def load_campaign(folder):
     # (a campaign.yaml that is a symbolic link or a folder is there: load_config says what is wrong)
     if not os.path.lexists(Path(folder, CONFIG_FILE)):
         raise WorkflowError(f"{clean(folder, newlines=False)}: not a campaign folder (no {CONFIG_FILE}; "
-                            "see CAMPAIGN.md)")
+                            "see docs/CAMPAIGN.md)")
     try:
         # load_config validates against workflow/schemas/campaign.schema.yaml and words every
         # problem as "campaign.yaml: unknown key 'nams' at top level (did you mean 'name'?)".
@@ -180,10 +167,58 @@ def find_campaigns():
                     print(message, file=sys.stderr)
             raise
         if info.name in found:
-            raise WorkflowError(f"campaigns {found[info.name].folder} and {info.folder} are both named "
-                                f"{info.name!r}; set a different `name:` in one campaign.yaml")
+            first, second = (clean(f, newlines=False) for f in (found[info.name].folder, info.folder))
+            raise WorkflowError(f"campaigns {first} and {second} are both named {info.name!r}, and "
+                                f"results/{info.name}/ can hold one of them: set a different `name:` in "
+                                f"{first}/{CONFIG_FILE} or {second}/{CONFIG_FILE}")
         found[info.name] = info
+    for info in found.values():
+        check_results_folder(info)
     return found
+
+
+def _identity_error(name, recorded, folder):
+    old, new = clean(recorded, newlines=False), clean(folder, newlines=False)
+    if Path(recorded).is_dir():
+        what = f"results/{name}/ was made from the campaign folder {old}, and {new} is another folder named {name!r}"
+    else:
+        what = (f"results/{name}/ was made from the campaign folder {old}, which is not there any more, and {new} is "
+                f"also named {name!r}: if it is that folder moved, this is the same situation (its results were "
+                "made at the old place)")
+    return WorkflowError(
+        f"{what}. Results of two folders must not mix. Either\n"
+        f"  - give {new} its own name: set `name:` in {new}/{CONFIG_FILE}, or\n"
+        f"  - replace the old results: run with --config replace_results={name}, which removes results/{name}/, "
+        f"reports/{name}/ and logs/{name}/ and makes them again from {new}"
+    )
+
+
+def check_results_folder(info):
+    """Stop before any job if results/<name>/ was made from another campaign folder (or from this
+    one at another path), unless config["replace_results"] names it: then remove the old results,
+    reports and logs of that name. Record the folder in results/<name>/ the first time
+    (calib._workflow.campaign_key: relative to the project when inside it, so that a project
+    copied whole keeps it; not on a dry run, which writes nothing). README, "When something goes
+    wrong"."""
+    results, folder = Path("results", info.name), campaign_key(info.folder)
+    recorded = recorded_campaign(results)
+    # (a record relative to the project resolves against the working directory, as when written)
+    if recorded is not None and Path(recorded).resolve() != Path(folder).resolve():
+        if config["replace_results"] != info.name:
+            raise _identity_error(info.name, recorded, info.folder)
+        old = [Path(top, info.name) for top in ("results", "reports", "logs") if Path(top, info.name).exists()]
+        shown = ", ".join(f"{p.as_posix()}/" for p in old)
+        if _dry_run():
+            print(f"replace_results={info.name}: a run would remove {shown} (made from "
+                  f"{clean(recorded, newlines=False)}) and make everything again; this dry run lists "
+                  "the jobs as the files are now", file=sys.stderr)
+            return
+        for path in old:
+            shutil.rmtree(path)
+        print(f"replace_results={info.name}: removed {shown} (made from {clean(recorded, newlines=False)}); "
+              f"making them again from {clean(info.folder, newlines=False)}", file=sys.stderr)
+    if recorded != folder and not _dry_run():
+        record_campaign(results, folder)
 
 
 CAMPAIGNS = find_campaigns()

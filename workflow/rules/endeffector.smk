@@ -9,7 +9,7 @@ rule endeffector:
     output:
         **endeffector_paths("{c}"),
     params:
-        code=CODE,
+        code=stage_code("endeffector"),
         tool_target=lambda w: campaign(w).config["targets"]["tool"],
     log:
         "logs/{c}/endeffector.log",

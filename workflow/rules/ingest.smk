@@ -10,7 +10,7 @@ rule ingest:
         table="results/{c}/ingest/{key}.parquet",
         station="results/{c}/ingest/{key}.station.parquet",
     params:
-        code=CODE,
+        code=stage_code("ingest"),
     log:
         "logs/{c}/ingest/{key}.log",
     conda:

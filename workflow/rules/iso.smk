@@ -9,7 +9,7 @@ rule iso:
     output:
         "results/{c}/iso/{model}.parquet",
     params:
-        code=CODE,
+        code=stage_code("iso"),
     log:
         "logs/{c}/iso/{model}.log",
     conda:

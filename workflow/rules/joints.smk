@@ -8,7 +8,7 @@ rule joints:
         table="results/{c}/joints/{m}.parquet",
         estimates="results/{c}/joints/{m}.estimates.parquet",
     params:
-        code=CODE,
+        code=stage_code("joints"),
         max_chi2=config["max_chi2"],
         nests=lambda w: campaign(w).config["nests"][w.m],
     log:

@@ -9,7 +9,7 @@ rule lengths:
     output:
         "results/{c}/lengths/{m}.parquet",
     params:
-        code=CODE,
+        code=stage_code("lengths"),
     log:
         "logs/{c}/lengths/{m}.log",
     conda:

@@ -9,7 +9,7 @@ rule model:
         model="results/{c}/model/calibrated.yaml",
         parameters="results/{c}/model/parameters.parquet",
     params:
-        code=CODE,
+        code=stage_code("model"),
         plausible=config["plausible"],
     log:
         "logs/{c}/model.log",
@@ -25,7 +25,7 @@ rule iso_program:
     output:
         "results/{c}/model/iso_program_calibrated.csv",
     params:
-        code=CODE,
+        code=stage_code("iso_program"),
         iso=iso_settings,
     log:
         "logs/{c}/iso_program.log",

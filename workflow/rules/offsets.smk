@@ -9,7 +9,7 @@ rule offsets:
     output:
         "results/{c}/offsets/{m}.parquet",
     params:
-        code=CODE,
+        code=stage_code("offsets"),
     log:
         "logs/{c}/offsets/{m}.log",
     conda:

@@ -14,7 +14,7 @@ rule report:
     output:
         "reports/{c}/report.html",
     params:
-        code=REPORT_CODE,
+        code=stage_code("report"),
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/report.log",
@@ -30,7 +30,7 @@ rule rerun:
     output:
         "reports/{c}/campaign.rrd",
     params:
-        code=REPORT_CODE,
+        code=stage_code("rerun"),
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/rerun.log",

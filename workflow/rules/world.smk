@@ -11,7 +11,7 @@ rule world:
         table="results/{c}/world.parquet",
         outliers="results/{c}/world.outliers.parquet",
     params:
-        code=CODE,
+        code=stage_code("world"),
         targets=lambda w: campaign(w).config["targets"],
         smr_radius=smr_radius,
         plausible=config["plausible"],

@@ -120,6 +120,18 @@ properties:
         description: Tool roll of the ISO path, degrees (whatever units.angle says).
         type: number
         default: 180.0
+  acceptance:
+    description: >-
+      Acceptance limits of the after-calibration ISO 9283 figures, in mm (whatever
+      units.length says): the largest APA, RPA and RP over P1 … P9. A limit not given is
+      calib.acceptance.DEFAULT_LIMITS' (0.05 mm each).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      max_APA: {type: number, exclusiveMinimum: 0}
+      max_RPA: {type: number, exclusiveMinimum: 0}
+      max_RP: {type: number, exclusiveMinimum: 0}
 $defs:
   target:
     type: string

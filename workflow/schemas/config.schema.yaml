@@ -2,7 +2,10 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: MedRUE workflow configuration (config/config.yaml)
 description: >
   Settings of the workflow itself. Everything about a measurement campaign is in its
-  campaign.yaml (workflow/schemas/campaign.schema.yaml).
+  campaign.yaml (workflow/schemas/campaign.schema.yaml). Each `default:` here is the one
+  owner of that default: the Snakefile's validate() fills a key config/config.yaml leaves
+  out, and calib.settings reads min_arc_deg, max_fit_rms and max_chi2 from this file for the
+  library's own defaults (calib.identify).
 type: object
 additionalProperties: false
 properties:
@@ -16,6 +19,15 @@ properties:
       One campaign folder to process instead of everything under raw_dir (empty: all).
       Relative paths are relative to the working directory.
     type: string
+    default: ""
+  replace_results:
+    description: >
+      The name of a campaign whose results/<name>/ were made from another campaign folder with
+      the same `name:` (or from this one before it was moved): the run removes results/<name>/,
+      reports/<name>/ and logs/<name>/ and makes them again from its own folder (empty: none;
+      without it such a run stops before any job). Does nothing while the folders agree.
+    type: string
+    pattern: "^([A-Za-z0-9][A-Za-z0-9._-]*)?$"
     default: ""
   min_arc_deg:
     description: Shortest arc (degrees) a nest must trace for its circle fit to be accepted.

@@ -1,0 +1,145 @@
+"""calib.acceptance: the verdict on the after-calibration ISO figures, and campaign.yaml's
+``acceptance`` limits as the campaign loader checks them."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pytest
+import yaml
+
+from calib.acceptance import DEFAULT_LIMITS, METRICS, MetricCheck, acceptance_limits, verdict, worst
+from calib.campaign import CampaignError, load_config
+
+FIXTURE = Path(__file__).resolve().parents[1] / "raw" / "fixture"
+NAN = float("nan")
+
+
+def iso_table(apa: list[float], rpa: list[float], rp: list[float]) -> pd.DataFrame:
+    """An ISO table of three points (RPA has no value at P1, as in iso/<model>.parquet)."""
+    points = [f"P{i + 1}" for i in range(len(apa))]
+    return pd.DataFrame({"point": points, "APA": apa, "RPA": rpa, "RP": rp}, dtype=object).astype(
+        {"APA": float, "RPA": float, "RP": float}
+    )
+
+
+def test_the_defaults_are_0_05_mm_each() -> None:
+    assert DEFAULT_LIMITS == {"max_APA": 0.05, "max_RPA": 0.05, "max_RP": 0.05}
+    assert acceptance_limits(None) == acceptance_limits({}) == DEFAULT_LIMITS
+    assert acceptance_limits({"max_RP": 0.02}) == {"max_APA": 0.05, "max_RPA": 0.05, "max_RP": 0.02}
+
+
+def test_worst_is_the_largest_finite_value_per_metric() -> None:
+    t = iso_table([0.010, 0.030, 0.020], [NAN, 0.004, 0.007], [0.011, 0.009, 0.012])
+    assert worst(t) == {"APA": 0.030, "RPA": 0.007, "RP": 0.012}
+    assert math.isnan(worst(iso_table([0.1] * 3, [NAN] * 3, [0.1] * 3))["RPA"])
+
+
+# (APA, RPA, RP of three points, limits) -> status and, per metric, (worst value, limit, ok)
+CASES: dict[str, tuple[tuple[list[float], list[float], list[float]], dict, str, list[tuple]]] = {
+    "every metric within the defaults": (
+        ([0.004, 0.002, 0.003], [NAN, 0.006, 0.001], [0.026, 0.032, 0.019]),
+        {},
+        "PASS",
+        [("APA", 0.004, 0.05, True), ("RPA", 0.006, 0.05, True), ("RP", 0.032, 0.05, True)],
+    ),
+    "a value equal to its limit passes (no guard band)": (
+        ([0.05, 0.01, 0.01], [NAN, 0.05, 0.01], [0.05, 0.01, 0.01]),
+        {},
+        "PASS",
+        [("APA", 0.05, 0.05, True), ("RPA", 0.05, 0.05, True), ("RP", 0.05, 0.05, True)],
+    ),
+    "the largest APA over its limit, the others within": (
+        ([0.004, 0.051, 0.003], [NAN, 0.006, 0.001], [0.026, 0.032, 0.019]),
+        {},
+        "FAIL",
+        [("APA", 0.051, 0.05, False), ("RPA", 0.006, 0.05, True), ("RP", 0.032, 0.05, True)],
+    ),
+    "a tiny RP limit from campaign.yaml": (
+        ([0.004, 0.002, 0.003], [NAN, 0.006, 0.001], [0.026, 0.032, 0.019]),
+        {"max_RP": 0.03},
+        "FAIL",
+        [("APA", 0.004, 0.05, True), ("RPA", 0.006, 0.05, True), ("RP", 0.032, 0.03, False)],
+    ),
+    "RPA not measured (one point only): pending": (
+        ([0.004, 0.002, 0.003], [NAN, NAN, NAN], [0.026, 0.032, 0.019]),
+        {"max_APA": 0.01},
+        "PENDING",
+        [("APA", 0.004, 0.01, True), ("RPA", NAN, 0.05, None), ("RP", 0.032, 0.05, True)],
+    ),
+    "a failure is a failure even with a metric not measured": (
+        ([0.004, 0.2, 0.003], [NAN, NAN, NAN], [0.026, 0.032, 0.019]),
+        {},
+        "FAIL",
+        [("APA", 0.2, 0.05, False), ("RPA", NAN, 0.05, None), ("RP", 0.032, 0.05, True)],
+    ),
+}
+
+
+@pytest.mark.parametrize(("columns", "limits", "status", "checks"), CASES.values(), ids=CASES.keys())
+def test_verdict_table(columns, limits: dict, status: str, checks: list[tuple]) -> None:
+    v = verdict(iso_table(*columns), limits)
+    assert v.status == status
+    assert [c.metric for c in v.checks] == list(METRICS)
+    for got, (metric, value, limit, ok) in zip(v.checks, checks):
+        assert isinstance(got, MetricCheck) and (got.metric, got.limit, got.ok) == (metric, limit, ok)
+        assert got.value == value or (math.isnan(value) and math.isnan(got.value))
+
+
+@pytest.mark.parametrize("iso_after", [None, iso_table([], [], [])], ids=["no run", "empty table"])
+def test_no_after_calibration_run_is_pending(iso_after) -> None:
+    v = verdict(iso_after, {"max_APA": 1.0})
+    assert (v.status, v.checks) == ("PENDING", ())
+
+
+# --------------------------------------------------------------------------- campaign.yaml
+
+
+def _campaign(tmp_path: Path, acceptance: Any) -> Path:
+    """raw/fixture's campaign.yaml (and model) with ``acceptance`` set (left out if None)."""
+    folder = tmp_path / "c"
+    folder.mkdir()
+    shutil.copy(FIXTURE / "nominal.yaml", folder / "nominal.yaml")
+    data = yaml.safe_load((FIXTURE / "campaign.yaml").read_text(encoding="utf-8"))
+    if acceptance is not None:
+        data["acceptance"] = acceptance
+    (folder / "campaign.yaml").write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("acceptance", "loaded"),
+    [
+        (None, {}),
+        ({}, {}),
+        ({"max_APA": 0.02}, {"max_APA": 0.02}),
+        ({"max_APA": 0.1, "max_RPA": 0.08, "max_RP": 1}, {"max_APA": 0.1, "max_RPA": 0.08, "max_RP": 1}),
+    ],
+)
+def test_the_schema_accepts_limits(tmp_path: Path, acceptance, loaded: dict) -> None:
+    config = load_config(_campaign(tmp_path, acceptance))
+    assert config["acceptance"] == loaded
+    assert acceptance_limits(config["acceptance"]) == {**DEFAULT_LIMITS, **loaded}
+
+
+@pytest.mark.parametrize(
+    ("acceptance", "problems"),
+    [
+        ({"max_APA": 0}, ["campaign.yaml: acceptance.max_APA: must be > 0, got 0"]),
+        ({"max_RP": -0.01}, ["campaign.yaml: acceptance.max_RP: must be > 0, got -0.01"]),
+        ({"max_RPA": "0.05"}, ["campaign.yaml: acceptance.max_RPA: expected a number, got '0.05'"]),
+        (
+            {"maxAPA": 0.05},
+            ["campaign.yaml: unknown key 'maxAPA' in acceptance (did you mean 'max_APA'?)"],
+        ),
+        (0.05, ["campaign.yaml: acceptance: expected a mapping, got 0.05"]),
+    ],
+)
+def test_the_schema_refuses_bad_limits_with_the_loaders_message(tmp_path: Path, acceptance, problems) -> None:
+    with pytest.raises(CampaignError) as info:
+        load_config(_campaign(tmp_path, acceptance))
+    assert info.value.problems == problems
