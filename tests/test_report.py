@@ -714,3 +714,19 @@ def test_report_id_and_input_files_from_the_provenance(tmp_path, fixture_result,
     assert report_id(moved, changed, code) != cert["id"]
     assert report_id(expected, [dict(records[0], params={"session": "x"}), *records[1:]], code) != cert["id"]
     assert report_id(expected, records, code + "x") != cert["id"]
+
+
+def test_uncertainty_map_is_the_propagated_parameter_covariance(report, fixture_result):
+    """The map's figures are calib.uncertainty's over the fit's own covariance, in µm."""
+    from calib.uncertainty import uncertainty_map
+
+    _, text = report
+    names, cov = fixture_result.ident.end_effector.estimated
+    box = uncertainty_map(fixture_result.ident.calibrated, names, cov, fixture_result.campaign.iso)
+    data, _ = _plot(text, "fig-uncertainty")
+    assert len(data) == 5  # one x–y map per z level of the 9 × 5 × 5 grid
+    shown = np.concatenate([np.ravel(_values(trace["z"])).astype(float) for trace in data])
+    np.testing.assert_allclose(np.sort(shown), np.sort(1000.0 * box["U"].to_numpy()), rtol=1e-6)
+    section = re.sub(r"<[^>]+>", "", text[text.index('id="uncertainty"') :])
+    lo, hi = 1000 * box["U"].min(), 1000 * box["U"].max()
+    assert f"Over the ISO box U is\n{lo:.1f}–{hi:.1f} µm" in section

@@ -450,3 +450,39 @@ def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Fig
         }
     )
     return _layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)
+
+
+def uncertainty_map_figure(box: pd.DataFrame) -> go.Figure:
+    """U (k = 2, µm) of the SMR over the ISO box: one x–y map per z level of the grid.
+
+    ``box``: ``calib.uncertainty.uncertainty_map`` (x, y, z, U in mm), a regular grid.
+    """
+    levels = sorted(box["z"].unique())
+    fig = make_subplots(
+        rows=1,
+        cols=len(levels),
+        shared_yaxes=True,
+        subplot_titles=[f"z = {z:.0f} mm" for z in levels],
+        horizontal_spacing=0.04,
+    )
+    top = float(box["U"].max()) * 1000.0
+    for k, z in enumerate(levels, start=1):
+        level = box[box["z"] == z].pivot_table(index="y", columns="x", values="U")
+        fig.add_trace(
+            go.Heatmap(
+                x=level.columns.to_numpy(),
+                y=level.index.to_numpy(),
+                z=1000.0 * level.to_numpy(),
+                zmin=0.0,
+                zmax=top,
+                colorscale="Viridis",
+                showscale=k == len(levels),
+                colorbar={"title": {"text": "U (µm)"}},
+                hovertemplate="x %{x:.0f} mm, y %{y:.0f} mm: U %{z:.1f} µm<extra></extra>",
+            ),
+            row=1,
+            col=k,
+        )
+        fig.update_xaxes(title_text="x_W (mm)", row=1, col=k)
+    fig.update_yaxes(title_text="y_W (mm)", row=1, col=1)
+    return _layout(fig, "Predicted SMR position uncertainty U (k = 2) over the ISO box", height=340)

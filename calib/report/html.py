@@ -32,13 +32,14 @@ from plotly.offline import get_plotlyjs
 from calib import artifact
 from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict, worst
 from calib.assess import iso_shots_world
-from calib.campaign import LENGTH_TO_MM, key_folder, pose_rows
-from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
+from calib.campaign import LENGTH_TO_MM, iso_settings, key_folder, pose_rows
+from calib.identify.endeffector import COV_NAMES, MAX_CONDITION, OUTLIER_CHI2
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS, p1_approach_clusters, vap_p1
 from calib.params import END_EFFECTOR_GROUPS, GROUP_NAMES
 from calib.report import CampaignResults, atomic_output, load_results
 from calib.report import figures as F
+from calib.uncertainty import parameter_covariance, uncertainty_map
 
 #: The fit-quality table's warning thresholds (issue #3). They only draw the reader's eye to
 #: a fit, and are stricter than the workflow's stopping limits of the same quantities
@@ -72,7 +73,12 @@ NAV = (
     ("outliers", "Rejected shots"),
     ("endeffector", "End-effector"),
     ("iso", "ISO 9283"),
+    ("uncertainty", "Uncertainty map"),
 )
+#: the uncertainty map: the grid over the ISO box (x, y, z points), and the volume around it
+#: (× the box's half sizes) that stands for the working volume the validation does not visit
+UNCERTAINTY_GRID = (9, 5, 5)
+UNCERTAINTY_VOLUME_SCALE = 2.0
 #: the coverage factor of the expanded uncertainties U = k·u shown beside u
 COVERAGE_K = 2
 #: hex digits of the report ID (a SHA-256 prefix: 48 bits, no collision between one lab's reports)
@@ -1187,6 +1193,33 @@ def iso_section(res: CampaignResults) -> Markup:
 # --------------------------------------------------------------------------- the page
 
 
+def uncertainty_data(res: CampaignResults) -> dict[str, Any] | None:
+    """What ``uncertainty.html.j2`` shows: U (k = 2) of the SMR over the ISO box and a volume
+    twice its size, from the end-effector fit's joint parameter covariance; None without one."""
+    table = res.endeffector.get("parameters")
+    iso = iso_settings(res.config)
+    if table is None or "cov" not in table.columns or res.calibrated is None or iso is None:
+        return None
+    names, cov = parameter_covariance(table, COV_NAMES)
+    if not names:
+        return None
+    box = uncertainty_map(res.calibrated, names, cov, iso, counts=UNCERTAINTY_GRID)
+    wide = uncertainty_map(res.calibrated, names, cov, iso, scale=UNCERTAINTY_VOLUME_SCALE, counts=UNCERTAINTY_GRID)
+    um = lambda v: f"{1000.0 * float(v):.1f}"  # noqa: E731
+    return {
+        "figure": _figure(F.uncertainty_map_figure(box), "fig-uncertainty"),
+        "box_range": (um(box["U"].min()), um(box["U"].max())),
+        "wide_range": (um(wide["U"].min()), um(wide["U"].max())) if len(wide) else None,
+        "wide_points": (len(wide), int(np.prod(UNCERTAINTY_GRID))),
+        "scale": f"{UNCERTAINTY_VOLUME_SCALE:g}",
+        "n_parameters": len(names),
+        "k": COVERAGE_K,
+        "b_q1_half": um(0.5 * float(res.parameters.set_index("parameter").loc["b_q1", "std"]))
+        if res.parameters is not None and "b_q1" in set(res.parameters["parameter"])
+        else None,
+    }
+
+
 def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
     """The whole page: ``report.html.j2`` with every section's data.
 
@@ -1201,6 +1234,7 @@ def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
         "outliers": outliers_data(res),
         "endeffector": endeffector_data(res),
         "iso": iso_data(res),
+        "uncertainty": uncertainty_data(res),
     }
     sections = {
         "summary": summary_data(res, sections, certificate),
