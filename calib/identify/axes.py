@@ -14,8 +14,9 @@ frame would be wrong, and with it every point seen in it). The shots left out ar
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -282,7 +283,13 @@ def _where(view: View) -> str:
 
 
 def _rows(
-    session: str, poses: Array, lines: Array, targets: Sequence[str], idx: Sequence[int], fit: str, rej: Rejection
+    session: str,
+    poses: NDArray[Any],
+    lines: NDArray[Any],
+    targets: Sequence[str],
+    idx: Iterable[int],
+    fit: str,
+    rej: Rejection,
 ) -> list[dict]:
     return [
         {
@@ -334,8 +341,8 @@ def _fit(
     session: str,
     nest: str,
     limits: FitLimits,
-    poses: Array,
-    lines: Array,
+    poses: NDArray[Any],
+    lines: NDArray[Any],
     floor: float,
     cov3: Array | None = None,
 ) -> tuple[CircleFit, NDArray[np.bool_], list[dict]]:
@@ -420,7 +427,7 @@ def _fit(
     return fit, rej.keep, rows
 
 
-def _residual_rows(session: str, view: View, nest: str, poses: Array, res: Array) -> pd.DataFrame:
+def _residual_rows(session: str, view: View, nest: str, poses: NDArray[Any], res: Array) -> pd.DataFrame:
     return pd.DataFrame(
         {
             "session": session,

@@ -151,7 +151,7 @@ def tool_shots(sessions: Mapping[str, pd.DataFrame], target: str, home_q1: float
         )
     if not parts:
         raise EndEffectorError("no tool/ session: groups 5 and 6 need an end-effector session")
-    return ToolShots(*(np.concatenate([p[k] for p in parts]) for k in range(6)))  # type: ignore[arg-type]
+    return ToolShots(*(np.concatenate([p[k] for p in parts]) for k in range(6)))
 
 
 # --------------------------------------------------------------------------------------
@@ -613,8 +613,8 @@ def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> 
     N_inv = np.linalg.inv(J.T @ J)
     A = N_inv @ J.T  # δx = −A δr
     J_u = _input_jacobian(inputs, inliers, model)
-    cov_noise = sigma2 * N_inv
-    cov = cov_noise + A @ J_u @ inputs.cov @ J_u.T @ A.T
+    cov_noise = np.asarray(sigma2 * N_inv, dtype=np.float64)
+    cov = np.asarray(cov_noise + A @ J_u @ inputs.cov @ J_u.T @ A.T, dtype=np.float64)
     return _Solution(model, inputs.u, cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
 
 
@@ -661,10 +661,10 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
     J = _jac(whitened_final, z, steps)
     cov_z = np.linalg.inv(J.T @ J)
     u, model = unpack(z)
-    cov_x = cov_z[k:, k:]
+    cov_x = np.asarray(cov_z[k:, k:], dtype=np.float64)
     # what the shots alone would leave: the same fit without the prior's rows, groups 1–4 held
     J_x = J[: len(r_held), k:] * sigma
-    cov_noise = sigma**2 * np.linalg.inv(J_x.T @ J_x)
+    cov_noise = np.asarray(sigma**2 * np.linalg.inv(J_x.T @ J_x), dtype=np.float64)
 
     # groups 1–4 and 5–6 together, so that their correlations stay (the prediction needs them)
     def estimated(b: Sequence[Array]) -> Array:
@@ -672,7 +672,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
         return np.array([m[n] for n in (*DIRECT_NAMES, *FREE)])
 
     G = jacobian(estimated, [z], 0, 1e-6)
-    refined_cov = G @ cov_z @ G.T
+    refined_cov = np.asarray(G @ cov_z @ G.T, dtype=np.float64)
     refined = {n: model[n] for n in DIRECT_NAMES}
     return _Solution(model, u, cov_x, cov_noise, sigma, refined, refined_cov)
 

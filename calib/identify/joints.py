@@ -184,7 +184,7 @@ def joint_points(
             axis = e.axis_in_tracker(b[1 + n_h + n_s + k], frames[e.home_key] if e.home_key else np.eye(4))
             if e.session in registration:
                 c, n = perturb(moved[e.session], axis[:3], registration[e.session], axis[3:])
-                axis = np.concatenate([c, n])  # type: ignore[list-item]
+                axis = np.concatenate([c, n])
             out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
 

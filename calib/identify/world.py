@@ -9,7 +9,7 @@ and stop when there are too many.
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -257,7 +257,7 @@ def _pooled_cov(groups: Sequence[Array]) -> tuple[Array, int]:
     return dev.T @ dev / dof, dof
 
 
-def _outlier_rows(labels: pd.DataFrame, idx: Sequence[int], fit: str, rej: Rejection) -> list[dict]:
+def _outlier_rows(labels: pd.DataFrame, idx: Iterable[int], fit: str, rej: Rejection) -> list[dict]:
     rows = []
     for i in idx:
         lab = labels.iloc[int(i)]
