@@ -69,6 +69,9 @@ def snakemake_command(workdir: Path, campaign: str | None, cores: str, extra: li
         str(_workflow.workflow_profile()),
         "--cores",
         str(cores),
+        # one line per stage, errors in full (snakemake_logger_plugin_medrue, installed with calib)
+        "--logger",
+        "medrue",
     ]
     # The Snakefile reads config/config.yaml of the working directory; a folder without one
     # (anywhere but the repository) gets the workflow's own defaults.

@@ -117,7 +117,12 @@ def base_joints(model: Model, mech: str, x: ArrayLike) -> tuple[Array, Array]:
     return O + half, O - half
 
 
-def _mechanism_fk(model: Model, mech: str, q: Array, labels: Sequence[object]) -> dict[str, Array]:
+def _label(labels: Sequence[object] | None, k: int) -> object:
+    """How an error message names pose ``k``: its label, else its row index."""
+    return k if labels is None else labels[k]
+
+
+def _mechanism_fk(model: Model, mech: str, q: Array, labels: Sequence[object] | None) -> dict[str, Array]:
     v = model.values
     i = mech[1]
     ja, jc = PROXIMAL[mech]
@@ -137,7 +142,7 @@ def _mechanism_fk(model: Model, mech: str, q: Array, labels: Sequence[object]) -
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise UnreachableError(
-            f"pose {labels[k]}: mechanism {mech} cannot be assembled: |B{i}D{i}| = {n[k]:.3f} mm "
+            f"pose {_label(labels, k)}: mechanism {mech} cannot be assembled: |B{i}D{i}| = {n[k]:.3f} mm "
             f"with l_{i}2 = {l2:.3f}, l_{i}4 = {l4:.3f} mm ({int(bad.sum())} pose(s) affected)"
         )
     E = D + h[:, None] * u + np.sqrt(s2)[:, None] * perp(u)
@@ -162,7 +167,7 @@ def forward(model: Model, q: ArrayLike, labels: Sequence[object] | None = None) 
     q = np.atleast_2d(np.asarray(q, dtype=float))
     if q.shape[-1] != 6:
         raise ValueError(f"q must have 6 columns (q1 … q6), got shape {q.shape}")
-    labels = list(range(len(q))) if labels is None else list(labels)
+    labels = None if labels is None else list(labels)
     v = model.values
     pts = _mechanism_fk(model, "m1", q, labels) | _mechanism_fk(model, "m2", q, labels)
     dF = pts["F2"] - pts["F1"]
@@ -175,12 +180,201 @@ def forward(model: Model, q: ArrayLike, labels: Sequence[object] | None = None) 
     beta = np.arcsin(np.clip(sb, -1.0, 1.0))
     if (u[:, 0] <= 0.0).any():
         k = int(np.flatnonzero(u[:, 0] <= 0.0)[0])
-        raise UnreachableError(f"pose {labels[k]}: F2 is not ahead of F1 along x_0")
+        raise UnreachableError(f"pose {_label(labels, k)}: F2 is not ahead of F1 along x_0")
     R = rot_x(gamma) @ rot_y(beta) @ rot_z(alpha)
     p_w = pts["F1"] + R[:, :, 0] * v["d_fw"]
     t_S = np.array([v["smr_x"], v["smr_y"], v["smr_z"]])
     p_S = p_w + R @ t_S
     return Kinematics(pts, R, p_w, p_S, q_de1)
+
+
+#: poses per block of :func:`smr_positions`: its (5, b) and (2, b) work arrays then stay in
+#: a core's L2 cache instead of streaming through memory, and numpy's per-call overhead is
+#: spread over enough poses not to count
+SMR_BLOCK = 8192
+
+
+@dataclass(frozen=True)
+class _SmrConstants:
+    """A model's parameters as :func:`smr_positions` uses them; (2, 1) columns are per mechanism (m1, m2).
+
+    The five-bar of mechanism i in its plane x = x_i: ``A − C = l_i0 Ψ(θ_i)`` about ``O_i``,
+    ``B = A + l_i1 Ψ(qa)``, ``D = C + l_i3 Ψ(qc)``, and ``E − D = f (B − D) + g ⊥(B − D)`` with
+    ``f = h/|BD| = ½ + ½ (l_i4² − l_i2²) / |BD|²`` and ``g = s/|BD| = sqrt(l_i4² / |BD|² − f²)``.
+    """
+
+    offsets: Array  # (5, 1) dq2 … dq6 (deg), to the rows q2 … q6
+    A_y: Array
+    A_z: Array
+    C_y: Array
+    C_z: Array
+    l_1: Array  # B − A
+    l_3: Array  # D − C
+    half_k: Array  # ½ (l_i4² − l_i2²)
+    l_4_sq: Array
+    inv_l_14: float  # 1 / |E1 − D1|, which l_14 is by construction
+    x_F1: float  # F1_x − q1 = d_f1 + dq1
+    dF_x: float  # F2_x − F1_x = d_f2 − d_f1
+    t: tuple[float, float, float]  # the SMR in the wrist frame, d_fw along its x added
+
+
+def _smr_constants(model: Model) -> _SmrConstants:
+    v = model.values
+    col = lambda a, b: np.array([[a], [b]])  # noqa: E731
+    theta = np.radians([v["theta_1"], v["theta_2"]])
+    half_y = -0.5 * np.array([v["l_10"], v["l_20"]]) * np.sin(theta)
+    half_z = 0.5 * np.array([v["l_10"], v["l_20"]]) * np.cos(theta)
+    y_O, z_O = np.array([v["y_O1"], v["y_O2"]]), np.array([v["z_O1"], v["z_O2"]])
+    l2_sq, l4_sq = np.array([v["l_12"], v["l_22"]]) ** 2, np.array([v["l_14"], v["l_24"]]) ** 2
+    return _SmrConstants(
+        offsets=np.array([[v["dq2"]], [v["dq3"]], [v["dq4"]], [v["dq5"]], [v["dq6"]]]),
+        A_y=(y_O + half_y)[:, None],
+        A_z=(z_O + half_z)[:, None],
+        C_y=(y_O - half_y)[:, None],
+        C_z=(z_O - half_z)[:, None],
+        l_1=col(v["l_11"], v["l_21"]),
+        l_3=col(v["l_13"], v["l_23"]),
+        half_k=(0.5 * (l4_sq - l2_sq))[:, None],
+        l_4_sq=l4_sq[:, None],
+        inv_l_14=1.0 / v["l_14"],
+        x_F1=v["d_f1"] + v["dq1"],
+        dF_x=v["d_f2"] - v["d_f1"],
+        t=(v["smr_x"] + v["d_fw"], v["smr_y"], v["smr_z"]),
+    )
+
+
+def _smr_block(k: _SmrConstants, q: Array, out: Array) -> None:
+    """:func:`smr_positions` of one block: ``q : (b, 6)`` into ``out : (b, 3)``, in Φ_0.
+
+    Every intermediate is one (5, b), (2, b) or (b,) array, updated in place where it can be.
+    The wrist angles are never formed: with ``E1 − D1 = l_14 [0, −sin φ, cos φ]`` (φ the angle
+    of L14), ``γ = φ + q6`` by the angle sum, ``sin α = u·[0, cos γ, sin γ]`` and
+    ``cos α = sqrt(1 − sin² α)`` (α, β are in (−90°, 90°)), and the same for β.
+    """
+    # (5, b), one row per joint; a copy always (ascontiguousarray would hand back q itself
+    # for one pose, and the caller's q would be changed in place)
+    angle = np.array(q[:, 1:6].T, order="C")
+    angle += k.offsets
+    angle *= np.pi / 180.0
+    sin, cos = np.sin(angle), np.cos(angle)  # rows qa1, qc1, qa2, qc2, q6
+    # the five-bars, rows m1 and m2
+    D_y = k.l_3 * sin[1:4:2]
+    np.subtract(k.C_y, D_y, out=D_y)
+    D_z = k.l_3 * cos[1:4:2]
+    D_z += k.C_z
+    BD_y = k.l_1 * sin[0:4:2]
+    np.subtract(k.A_y, BD_y, out=BD_y)
+    BD_y -= D_y
+    BD_z = k.l_1 * cos[0:4:2]
+    BD_z += k.A_z
+    BD_z -= D_z
+    inv_sq = BD_y * BD_y
+    inv_sq += BD_z * BD_z
+    np.divide(1.0, inv_sq, out=inv_sq)  # 1 / |BD|²
+    f = k.half_k * inv_sq
+    f += 0.5
+    g = k.l_4_sq * inv_sq
+    g -= f * f
+    np.sqrt(g, out=g)  # NaN where the five-bar cannot be assembled
+    DE_y = f * BD_y
+    DE_y -= g * BD_z
+    DE_z = f * BD_z
+    DE_z += g * BD_y
+    E_y, E_z = D_y, D_z
+    E_y += DE_y
+    E_z += DE_z
+    # u ∝ F2 − F1; its norm 1/|F2 − F1| is kept aside
+    u_y = E_y[1] - E_y[0]
+    u_z = E_z[1] - E_z[0]
+    inv_F = u_y * u_y
+    inv_F += u_z * u_z
+    inv_F += k.dF_x**2
+    np.sqrt(inv_F, out=inv_F)
+    np.divide(1.0, inv_F, out=inv_F)
+    # cos γ, sin γ from φ (of E1 − D1) and q6
+    c6, s6 = cos[4], sin[4]
+    cos_g = DE_z[0] * c6
+    cos_g += DE_y[0] * s6
+    cos_g *= k.inv_l_14
+    sin_g = DE_z[0] * s6
+    sin_g -= DE_y[0] * c6
+    sin_g *= k.inv_l_14
+    sin_a = u_y * cos_g
+    sin_a += u_z * sin_g
+    sin_a *= inv_F
+    sin_b = u_y * sin_g
+    sin_b -= u_z * cos_g
+    sin_b *= inv_F
+    cos_a = sin_a * sin_a
+    np.subtract(1.0, cos_a, out=cos_a)
+    np.sqrt(cos_a, out=cos_a)
+    sin_b /= cos_a  # |sin β| ≤ 1 but for rounding: where not, NaN, and forward() takes the block
+    cos_b = sin_b * sin_b
+    np.subtract(1.0, cos_b, out=cos_b)
+    np.sqrt(cos_b, out=cos_b)
+    # p_S = F1 + Rx(γ) Ry(β) Rz(α) t, inside out
+    t_x, t_y, t_z = k.t
+    w_x = cos_a * t_x
+    w_x -= sin_a * t_y
+    w_y = sin_a * t_x
+    w_y += cos_a * t_y
+    v_x = cos_b * w_x
+    v_x += sin_b * t_z
+    v_z = cos_b * t_z
+    v_z -= sin_b * w_x
+    v_x += q[:, 0]
+    v_x += k.x_F1
+    out[:, 0] = v_x
+    p_y = cos_g * w_y
+    p_y -= sin_g * v_z
+    p_y += E_y[0]
+    out[:, 1] = p_y
+    p_z = sin_g * w_y
+    p_z += cos_g * v_z
+    p_z += E_z[0]
+    out[:, 2] = p_z
+
+
+def smr_positions(model: Model, q: ArrayLike, labels: Sequence[object] | None = None, world: bool = False) -> Array:
+    """The SMR centre p_S alone: ``forward(model, q, labels).p_S``, about seven times faster.
+
+    For the hot loops (a least-squares residual over thousands of shots): blocks of
+    :data:`SMR_BLOCK` poses, in place, the wrist's rotation applied without its angles
+    (:func:`_smr_block`). Equal to :func:`forward` to rounding (≤ 1e-12 mm, tested). A block
+    with a pose the lean path cannot compute (a five-bar that cannot be assembled, NaN) is
+    handed to :func:`forward`, so the errors are its errors, word for word.
+
+    Parameters
+    ----------
+    model : the kinematic parameters.
+    q : (n, 6) or (6,) commanded joint values (q1 mm, q2 … q6 deg).
+    labels : (n,) pose names used in error messages (default: row index).
+    world : p_S in Φ_W instead of Φ_0.
+
+    Returns
+    -------
+    p_S : (n, 3) in Φ_0 (or Φ_W), mm.
+
+    Raises
+    ------
+    UnreachableError
+        As :func:`forward`.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    if q.ndim != 2 or q.shape[-1] != 6:
+        raise ValueError(f"q must have 6 columns (q1 … q6), got shape {q.shape}")
+    k = _smr_constants(model)
+    p_S = np.empty((len(q), 3))
+    for start in range(0, len(q), SMR_BLOCK):
+        block = slice(start, start + SMR_BLOCK)
+        if k.dF_x > 0.0:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                _smr_block(k, q[block], p_S[block])
+            if np.isfinite(p_S[block]).all():
+                continue
+        names = range(len(q))[block] if labels is None else list(labels)[block]
+        p_S[block] = forward(model, q[block], labels=names).p_S
+    return to_world(model, p_S) if world else p_S
 
 
 def backlash_direction(q1_cmd: ArrayLike, q1_start: float, initial: float = 1.0) -> Array:

@@ -46,8 +46,19 @@ else
             "$PYTHON" -m pip --python "$VENV_PY" install --quiet pip
         fi
     fi
-    echo "installing $REQUIREMENTS into $VENV (first time: a few minutes)" >&2
-    "$VENV_PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS"
+    # One line per package as pip takes it, instead of minutes of silence; pip's own output goes
+    # to a log, shown (its end) if it fails.
+    n="$(grep -cvE '^[[:space:]]*(#|$)' "$REQUIREMENTS")"
+    log="$VENV/pip-install.log"
+    echo "installing the $n pinned packages of $REQUIREMENTS into $VENV (first time: a few minutes)" >&2
+    if ! "$VENV_PY" -m pip install --disable-pip-version-check --progress-bar off -r "$REQUIREMENTS" 2>&1 \
+            | tee "$log" \
+            | awk -v n="$n" '/^Collecting /{k++; printf "  [%d/%d] %s\n", k, n, $2 > "/dev/stderr"; fflush("/dev/stderr")}
+                             /^Installing collected/{print "  unpacking and installing them ..." > "/dev/stderr"}'; then
+        echo "error: pip could not install $REQUIREMENTS; the end of its output ($log):" >&2
+        tail -n 20 "$log" >&2
+        exit 1
+    fi
     echo "$want" > "$STAMP"
 fi
 
@@ -63,7 +74,10 @@ for name in sys.argv[2:]:
 print(digest.hexdigest())' "$ROOT" pyproject.toml setup.py)"
     if [ ! -f "$PROJECT_STAMP" ] || [ "$(cat "$PROJECT_STAMP")" != "$want_project" ]; then
         echo "installing the project (editable) into $VENV" >&2
-        "$VENV_PY" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e "$ROOT"
+        # compat mode: the checkout's root on sys.path, so that Snakemake finds the logger plugin
+        # (snakemake_logger_plugin_medrue, looked up by module name) from any folder
+        "$VENV_PY" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+            --config-settings editable_mode=compat -e "$ROOT"
         echo "$want_project" > "$PROJECT_STAMP"
     fi
 fi

@@ -145,6 +145,7 @@ def test_snakemake_command(tmp_path):
     assert cmd[cmd.index("--snakefile") + 1] == str(ROOT / "Snakefile")
     assert cmd[cmd.index("--directory") + 1] == str(tmp_path)
     assert cmd[cmd.index("--workflow-profile") + 1] == str(ROOT / "profiles" / "default")
+    assert cmd[cmd.index("--logger") + 1] == "medrue"
     assert cmd[cmd.index("--configfile") + 1] == str(ROOT / "config" / "config.yaml")  # none in tmp_path
     assert cmd[cmd.index("--config") + 1] == "campaign=raw/x"
     assert cmd[-1] == "-n"

@@ -57,3 +57,15 @@ def test_round_trip_through_a_dict() -> None:
     c = Conditions(20.0, None, 33.0)
     assert Conditions.from_dict(c.as_dict()) == c
     assert not Conditions() and c
+
+
+def test_the_report_states_the_conditions_over_the_sessions() -> None:
+    from calib.report.html import conditions_text
+
+    def ingest(**c):
+        return {"stage": "ingest", "params": {"conditions": Conditions(**c).as_dict()}}
+
+    records = [ingest(temperature_C=20.0, pressure_hPa=1013.0), ingest(temperature_C=20.4, humidity_pct=45.0)]
+    assert conditions_text(records) == "20.0–20.4 °C, 1013 hPa, 45 % RH"
+    assert conditions_text([ingest(temperature_C=20.0, pressure_hPa=1013.0)] * 3) == "20.0 °C, 1013 hPa"
+    assert conditions_text([ingest(), {"stage": "world", "params": {}}]) is None

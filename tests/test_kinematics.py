@@ -10,12 +10,14 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from calib.kinematics import (
+    SMR_BLOCK,
     UnreachableError,
     angle_of,
     forward,
     inverse,
     perp,
     psi,
+    smr_positions,
     to_base,
     to_world,
     world_transform,
@@ -270,6 +272,78 @@ def test_forward_unassemblable_names_pose_label() -> None:
 def test_forward_shape_check() -> None:
     with pytest.raises(ValueError, match="6 columns"):
         forward(NOMINAL, np.zeros((3, 5)))
+    with pytest.raises(ValueError, match="6 columns"):
+        smr_positions(NOMINAL, np.zeros((3, 5)))
+
+
+# --------------------------------------------------------------------------- the lean SMR path
+
+#: the whole workspace the tests reach without a five-bar coming apart: home ± this
+WIDE_SPREAD = np.array([400.0, 40.0, 35.0, 40.0, 35.0, 180.0])
+SMR_TOL = 1e-12  # mm: smr_positions is forward's p_S to rounding
+
+
+@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("n", [1, 7, SMR_BLOCK, 2 * SMR_BLOCK + 3])
+def test_smr_positions_equal_forward(name: str, n: int) -> None:
+    m = MODELS[name]
+    rng = np.random.default_rng(16)
+    q = np.array(m.home_vector()) + rng.uniform(-1.0, 1.0, (n, 6)) * WIDE_SPREAD
+    p_S = forward(m, q).p_S
+    q_before = q.copy()
+    fast = smr_positions(m, q)
+    np.testing.assert_array_equal(q, q_before)  # its work arrays are its own
+    assert fast.shape == (n, 3)
+    np.testing.assert_allclose(fast, p_S, atol=SMR_TOL, rtol=0)
+    np.testing.assert_allclose(smr_positions(m, q, world=True), to_world(m, p_S), atol=SMR_TOL, rtol=0)
+    if n == 1:
+        np.testing.assert_allclose(smr_positions(m, q[0]), p_S, atol=SMR_TOL, rtol=0)  # a (6,) vector
+
+
+@pytest.mark.parametrize("name", MODELS)
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(s=st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=6, max_size=6))
+def test_smr_positions_equal_forward_anywhere(name: str, s: list[float]) -> None:
+    m = MODELS[name]
+    q = np.array(m.home_vector()) + np.array(s) * WIDE_SPREAD
+    try:
+        p_S = forward(m, q).p_S
+    except UnreachableError:
+        assume(False)
+    np.testing.assert_allclose(smr_positions(m, q), p_S, atol=SMR_TOL, rtol=0)
+
+
+def test_smr_positions_errors_are_forwards() -> None:
+    # the pose forward cannot assemble in the second block: the same message, the same label
+    short = NOMINAL.replace(l_12=300.0, l_14=300.0)
+    home = np.array(short.home_vector())
+    q = np.repeat(home[None], SMR_BLOCK + 10, axis=0)
+    q[SMR_BLOCK + 5, 1:3] = [-90.0, 90.0]
+    labels = [f"P{k}" for k in range(len(q))]
+    for given_labels, name in ((labels, f"P{SMR_BLOCK + 5}"), (None, str(SMR_BLOCK + 5))):
+        with pytest.raises(UnreachableError) as fast:
+            smr_positions(short, q, labels=given_labels)
+        with pytest.raises(UnreachableError) as ref:
+            forward(short, q, labels=given_labels)
+        assert str(fast.value) == str(ref.value)
+        assert str(fast.value).startswith(f"pose {name}: mechanism m1 cannot be assembled")
+    # a NaN carriage position is forward's error too
+    bad = home.copy()
+    bad[0] = np.nan
+    with pytest.raises(UnreachableError, match="pose nan-pose: mechanism m1"):
+        smr_positions(NOMINAL, bad, labels=["nan-pose"])
+    # F2 behind F1 at every pose
+    with pytest.raises(UnreachableError, match="pose 0: F2 is not ahead of F1 along x_0"):
+        smr_positions(NOMINAL.replace(d_f2=NOMINAL["d_f1"] - 1.0), np.vstack([home, home]))
+
+
+def test_smr_positions_nan_wrist_roll_is_forwards() -> None:
+    # forward does not refuse a NaN q6 (nothing in the five-bars depends on it): NaN p_S
+    q = np.repeat(np.array(NOMINAL.home_vector())[None], 3, axis=0)
+    q[1, 5] = np.nan
+    fast = smr_positions(NOMINAL, q)
+    assert np.isnan(fast[1]).all() and np.isfinite(fast[[0, 2]]).all()
+    np.testing.assert_allclose(fast[[0, 2]], forward(NOMINAL, q[[0, 2]]).p_S, atol=SMR_TOL, rtol=0)
 
 
 # --------------------------------------------------------------------------- inverse

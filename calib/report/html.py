@@ -33,6 +33,8 @@ from calib import artifact
 from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict, worst
 from calib.assess import iso_shots_world
 from calib.campaign import LENGTH_TO_MM, iso_settings, key_folder, pose_rows
+from calib.conditions import Conditions
+from calib.conditions import combine as combine_conditions
 from calib.identify.endeffector import COV_NAMES, MAX_CONDITION, OUTLIER_CHI2
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso9283 import POINTS, p1_approach_clusters, vap_p1
@@ -256,11 +258,31 @@ def certificate_data(res: CampaignResults, paths: Sequence[Path]) -> dict[str, A
         warnings.append(f"input files changed between stages (two checksums): {', '.join(changed)}")
     return {
         "id": report_id(files, records, code),
+        "conditions": conditions_text(records),
         "code_version": code,
         "other_versions": versions,
         "files": [{"path": f, "sha256": sha} for f, sha in files],
         "warnings": warnings,
     }
+
+
+def conditions_text(records: Iterable[Mapping[str, Any]]) -> str | None:
+    """The air's temperature, pressure and humidity over the sessions, from the tracker
+    exports' headers as the ingest stage recorded them (``params.conditions``):
+    ``"20.0 °C, 1013 hPa, 45 % RH"``, a range where sessions differ; None if no export gives any."""
+    found = [
+        Conditions.from_dict(r["params"]["conditions"])
+        for r in records
+        if r.get("stage") == "ingest" and isinstance((r.get("params") or {}).get("conditions"), dict)
+    ]
+    ranges = combine_conditions(found)
+    parts = []
+    for key, unit, digits in (("temperature_C", "°C", 1), ("pressure_hPa", "hPa", 0), ("humidity_pct", "% RH", 0)):
+        r = ranges[key]
+        if r is not None:
+            lo, hi = (f"{v:.{digits}f}" for v in r)
+            parts.append(f"{lo} {unit}" if lo == hi else f"{lo}–{hi} {unit}")
+    return ", ".join(parts) or None
 
 
 # --------------------------------------------------------------------------- summary
@@ -359,6 +381,7 @@ def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate:
         ("Campaign", res.name),
         ("Measured", f"{first} → {last}" if times else "—"),
         ("Laser tracker", _tracker_text(cfg)),
+        *([("Air (tracker)", certificate["conditions"])] if certificate.get("conditions") else []),
         ("Report ID", certificate["id"]),
         ("Code version", certificate["code_version"]),
     ]
