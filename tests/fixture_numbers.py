@@ -21,10 +21,12 @@ from calib.artifact import read_table
 SNAPSHOT = Path(__file__).parent / "data" / "fixture_numbers.json"
 #: what a refactor may change: nothing beyond rounding, on the machine that made the snapshot
 TOLERANCE = 1e-9
-#: the end-effector refinement lands within ~4e-10 (mm, deg) of its minimum whatever the CPU's
-#: BLAS kernels (measured with OPENBLAS_CORETYPE Haswell / Sandybridge / Prescott), so the
-#: parameters of another machine's run are compared to this; the ISO tables do not depend on it
+#: another CPU's rounding (BLAS kernels; measured with OPENBLAS_CORETYPE Haswell / Sandybridge /
+#: Prescott) moves the identified values by ~4e-10 (mm, deg): compared to this
 CROSS_CPU_TOLERANCE = 1e-8
+#: ... and their σ by up to ~5e-5 of themselves (finite differences through iterative fits):
+#: compared relative to this; the ISO tables do not depend on either
+CROSS_CPU_STD = 1e-3
 ISO_MODELS = ("nominal", "calibrated")
 
 
@@ -43,10 +45,15 @@ def snapshot(results: Path) -> dict[str, Any]:
 
 
 def differences(
-    got: dict[str, Any], want: dict[str, Any], tolerance: float = TOLERANCE, parameters: float | None = None
+    got: dict[str, Any],
+    want: dict[str, Any],
+    tolerance: float = TOLERANCE,
+    parameters: float | None = None,
+    std_relative: float | None = None,
 ) -> list[str]:
     """Every number of ``want`` that ``got`` lacks or differs from by more than ``tolerance``
-    (``parameters`` instead, if given, for the identified parameters and their σ)."""
+    (``parameters`` instead, if given, for the identified values; ``std_relative`` times the
+    value, if given, for their σ)."""
     problems: list[str] = []
 
     def walk(g: Any, w: Any, where: str) -> None:
@@ -59,11 +66,16 @@ def differences(
         elif isinstance(w, list):
             for i, (a, b) in enumerate(zip(g, w, strict=True)):
                 walk(a, b, f"{where}[{i}]")
-        elif not (np.isnan(w) and np.isnan(g)) and not abs(g - w) <= limit(where):
+        elif not (np.isnan(w) and np.isnan(g)) and not abs(g - w) <= limit(where, w):
             problems.append(f"{where}: {g!r} != {w!r}")
 
-    def limit(where: str) -> float:
-        return parameters if parameters is not None and where.startswith("/parameters/") else tolerance
+    def limit(where: str, w: float) -> float:
+        if where.startswith("/parameters/"):
+            if where.endswith("[1]") and std_relative is not None:
+                return std_relative * abs(w)
+            if where.endswith("[0]") and parameters is not None:
+                return parameters
+        return tolerance
 
     walk(got, want, "")
     return problems

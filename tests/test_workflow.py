@@ -405,7 +405,12 @@ def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
     # parameters to what another CPU's rounding may move the end-effector refinement)
     got = fixture_numbers.snapshot(results(work))
     want = json.loads(fixture_numbers.SNAPSHOT.read_text())
-    assert fixture_numbers.differences(got, want, parameters=fixture_numbers.CROSS_CPU_TOLERANCE) == []
+    assert (
+        fixture_numbers.differences(
+            got, want, parameters=fixture_numbers.CROSS_CPU_TOLERANCE, std_relative=fixture_numbers.CROSS_CPU_STD
+        )
+        == []
+    )
 
 
 def test_second_sweep_reruns_that_mechanism_only(work, base):

@@ -18,18 +18,31 @@ back (net sweep ~0) has an ill-defined sign.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.optimize import least_squares
 
 from .errors import FitError, as_points, centred_svd, check_spread, frozen, lsq_covariance
 
 __all__ = ["CircleFit", "Circumcircle", "circumcircle", "fit_circle", "least_median_circle", "robust_circle_start"]
 
-_LM_TOL = 1e-12
+#: the LM stops when no parameter moves by more than this (relative to the radius for the
+#: centre and radius, radians for the tilts): about where the cost stops seeing a step
+_LM_XTOL = 1e-9
+_LM_STEPS = 200
+#: the Marquardt damping first tried after a step that raised the cost, and the most
+_MIN_DAMPING = 1e-4
+_MAX_DAMPING = 1e12
 _POLISH_STEPS = 50
 _POLISH_RTOL = 1e-12
+_DIAG = np.diag_indices(6)
+#: ``M`` of `CircleFit.cov` but for its normal block, [e₁ e₂]
+_TANGENT = np.zeros((7, 6))
+_TANGENT[:3, :3] = np.eye(3)
+_TANGENT[6, 5] = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,15 +94,26 @@ def tangent_basis(normal: np.ndarray, hint: np.ndarray | None = None) -> tuple[n
         Preferred direction of e₁ (projected onto the tangent plane); keeps the
         chart continuous across re-centring.
     """
-    if hint is None or np.linalg.norm(hint - (hint @ normal) * normal) < 0.5:
-        hint = np.eye(3)[np.argmin(np.abs(normal))]
-    e1 = hint - (hint @ normal) * normal
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(normal, e1)
+    # on Python floats: numpy's overhead is most of the cost on 3-vectors (np.cross alone ten times)
+    n = normal.tolist()
+    a, s = _projected(n, hint.tolist()) if hint is not None else ([0.0, 0.0, 0.0], 0.0)
+    if s < 0.5:
+        axis = min(range(3), key=lambda i: abs(n[i]))  # the first of the smallest, as np.argmin
+        a, s = _projected(n, [float(i == axis) for i in range(3)])
+    a0, a1, a2 = a[0] / s, a[1] / s, a[2] / s
+    n0, n1, n2 = n
+    return np.array([a0, a1, a2]), np.array([n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0])
+
+
+def _projected(n: list[float], h: list[float]) -> tuple[list[float], float]:
+    """``h − (h·n) n`` and its norm."""
+    d = h[0] * n[0] + h[1] * n[1] + h[2] * n[2]
+    a = [h[0] - d * n[0], h[1] - d * n[1], h[2] - d * n[2]]
+    return a, math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
 def taubin_circle_2d(xy: np.ndarray) -> tuple[np.ndarray, float]:
-    """Algebraic circle fit in 2D (Taubin, SVD form after Chernov).
+    """Algebraic circle fit in 2D (Taubin, after Chernov's SVD form).
 
     Taubin's normalisation makes it nearly unbiased on short arcs, where Kåsa's
     fit shrinks the radius.
@@ -104,13 +128,22 @@ def taubin_circle_2d(xy: np.ndarray) -> tuple[np.ndarray, float]:
     centre : (2,)
     radius : float
     """
-    mean = xy.mean(axis=0)
+    n = len(xy)
+    # np.add.reduce(…) / n is what .mean() computes, without its overhead
+    mean = np.add.reduce(xy, axis=0) / n
     x = xy - mean
-    z = np.sum(x**2, axis=1)
-    z_mean = z.mean()
-    z0 = (z - z_mean) / (2.0 * np.sqrt(z_mean))
-    _, _, vt = np.linalg.svd(np.column_stack([z0, x]), full_matrices=False)
-    a = vt[-1]
+    z = np.add.reduce(x * x, axis=1)
+    z_mean = np.add.reduce(z) / n
+    design = np.empty((n, 3))
+    np.divide(z - z_mean, 2.0 * np.sqrt(z_mean), out=design[:, 0])
+    design[:, 1:] = x
+    # the least right singular vector of the design, as the least eigenvector of its 3 × 3
+    # scatter: half the cost of the SVD, and the squared conditioning does not matter here,
+    # where the two other eigenvalues (the spread of the points) are far from it
+    _, vectors, info = lapack.dsyevd(design.T @ design)  # np.linalg.eigh costs three times more
+    if info != 0:
+        raise FitError("points are collinear; a circle needs at least 3 non-collinear points")
+    a = vectors[:, 0]
     a0 = a[0] / (2.0 * np.sqrt(z_mean))
     if abs(a0) <= 1e-300:
         raise FitError("points are collinear; a circle needs at least 3 non-collinear points")
@@ -168,21 +201,34 @@ def circle_jacobian(centred: np.ndarray, centre: np.ndarray, normal: np.ndarray,
     (2n, 6)
         Rows ``[radial_0, axial_0, radial_1, …]``.
     """
+    return np.ascontiguousarray(_circle_terms(centred, centre, normal, 0.0, dnormal)[:, :6])
+
+
+def _circle_terms(centred, centre, normal, radius, dnormal) -> np.ndarray:
+    """``[circle_jacobian | circle_residuals flattened]``, (2n, 7), in one pass.
+
+    One array, so that one product gives both JᵀJ and Jᵀr (and rᵀr).
+    """
     y = centred - centre
     z = y @ normal
     w = y - z[:, None] * normal
-    rho = np.linalg.norm(w, axis=1)
-    # A point on the axis has no radial direction; its radial residual is flat in c.
-    e_rho = np.divide(w, rho[:, None], out=np.zeros_like(w), where=rho[:, None] > 0)
+    rho = np.sqrt(np.add.reduce(w * w, axis=1))  # np.linalg.norm(w, axis=1), without its overhead
     n = len(y)
-    jac = np.empty((n, 2, 6))
-    jac[:, 0, :3] = -e_rho
-    jac[:, 0, 3:5] = -(z[:, None] * e_rho) @ dnormal
-    jac[:, 0, 5] = -1.0
-    jac[:, 1, :3] = -normal
-    jac[:, 1, 3:5] = y @ dnormal
-    jac[:, 1, 5] = 0.0
-    return jac.reshape(2 * n, 6)
+    terms = np.empty((n, 2, 7))  # per point: radial row, axial row; (c, a, b, r) then the residual
+    minus_e_rho = terms[:, 0, :3]
+    if rho.min() > 0.0:
+        np.divide(w, -rho[:, None], out=minus_e_rho)
+    else:  # a point on the axis has no radial direction; its radial residual is flat in c
+        minus_e_rho[...] = 0.0
+        np.divide(w, -rho[:, None], out=minus_e_rho, where=rho[:, None] > 0)
+    terms[:, 0, 3:5] = (z[:, None] * minus_e_rho) @ dnormal
+    terms[:, 0, 5] = -1.0
+    np.subtract(rho, radius, out=terms[:, 0, 6])
+    terms[:, 1, :3] = -normal
+    np.matmul(y, dnormal, out=terms[:, 1, 3:5])
+    terms[:, 1, 5] = 0.0
+    terms[:, 1, 6] = z
+    return terms.reshape(2 * n, 7)
 
 
 def point_angles(centred: np.ndarray, centre: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
@@ -194,67 +240,140 @@ def point_angles(centred: np.ndarray, centre: np.ndarray, e1: np.ndarray, e2: np
 def arc_span_deg(angles: np.ndarray) -> float:
     """Angular span covered by angles (radians, any order): 360° − the largest gap, degrees."""
     a = np.sort(np.mod(angles, 2.0 * np.pi))
-    gaps = np.append(np.diff(a), a[0] + 2.0 * np.pi - a[-1])
-    return float(np.degrees(2.0 * np.pi - gaps.max()))
+    largest = max(float((a[1:] - a[:-1]).max(initial=0.0)), float(a[0] + 2.0 * np.pi - a[-1]))
+    return math.degrees(2.0 * np.pi - largest)
 
 
 def net_sweep(angles: np.ndarray) -> float:
     """Net signed angle swept from point to point (steps wrapped to (−π, π]), radians."""
-    steps = np.diff(angles)
-    return float(np.sum(np.angle(np.exp(1j * steps))))
+    steps = angles[1:] - angles[:-1]
+    return float(np.angle(np.exp(1j * steps)).sum())
 
 
-def _levenberg_marquardt(centred, centre, normal, radius, e1, e2):
-    """LM on (c, a, b, r) in the chart about `normal`; returns (centre, normal, radius)."""
+@dataclass(frozen=True)
+class _Iterate:
+    """A point of the refinement, with its chart and what the next step needs."""
 
-    def fun(x):
-        n, _ = _chart_normal(normal, e1, e2, x[3], x[4])
-        return circle_residuals(centred, x[:3], n, x[5]).ravel()
-
-    def jac(x):
-        n, dn = _chart_normal(normal, e1, e2, x[3], x[4])
-        return circle_jacobian(centred, x[:3], n, dn)
-
-    x0 = np.concatenate([centre, [0.0, 0.0, radius]])
-    sol = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", ftol=_LM_TOL, xtol=_LM_TOL, gtol=_LM_TOL)
-    if sol.status <= 0 or not np.all(np.isfinite(sol.x)):
-        raise FitError(f"circle refinement did not converge: {sol.message}")
-    n, _ = _chart_normal(normal, e1, e2, sol.x[3], sol.x[4])
-    return sol.x[:3], n, float(sol.x[5])
+    centre: np.ndarray
+    normal: np.ndarray
+    radius: float
+    e1: np.ndarray
+    e2: np.ndarray
+    gram: np.ndarray  # (7, 7) [J r]ᵀ [J r]: JᵀJ, Jᵀr and rᵀr (the cost)
+    cost: float
 
 
-def _gauss_newton_polish(centred, centre, normal, radius, e1):
-    """Gauss–Newton steps, each in a chart re-centred on the current normal.
+def _iterate(centred, centre, normal, radius, hint) -> _Iterate:
+    e1, e2 = tangent_basis(normal, hint)
+    terms = _circle_terms(centred, centre, normal, radius, np.array([e1, e2]).T)
+    gram = terms.T @ terms
+    return _Iterate(centre, normal, radius, e1, e2, gram, float(gram[6, 6]))
+
+
+def _step(x: _Iterate, damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The (damped) Gauss–Newton step from ``x`` and where it leads: (step, centre, normal, radius)."""
+    hessian = x.gram[:6, :6].copy()
+    if damping:
+        hessian[_DIAG] *= 1.0 + damping
+    step = _solve(hessian, -x.gram[:6, 6])
+    return step, *_step_target(x, step)
+
+
+def _levenberg_marquardt(centred, centre, normal, radius, hint) -> tuple[_Iterate, np.ndarray | None]:
+    """Levenberg–Marquardt on (c, a, b, r), each step in a chart re-centred on the current normal.
+
+    Analytic Jacobian and 6 × 6 normal equations, damped as Marquardt's (scaled by their
+    diagonal): a step that raises the cost is retried with ten times the damping, one that
+    lowers it is taken and the damping relaxed, to none, so that close to the minimum the
+    steps are Gauss–Newton's. Stops before a step that moves no parameter by more than
+    `_LM_XTOL` (relative to the radius; radians for the tilts): the cost is flat below that
+    (~sqrt(eps)) and can no longer judge a step, which is `_gauss_newton_polish`'s part.
+
+    Returns
+    -------
+    The last iterate, and the step from it if that was Gauss–Newton's (undamped), else None.
+    """
+    x = _iterate(centred, centre, normal, radius, hint)
+    damping = 0.0
+    for _ in range(_LM_STEPS):
+        step, centre, normal, radius = _step(x, damping)
+        if _step_below(step, radius, _LM_XTOL):
+            return x, None if damping else step
+        new = _iterate(centred, centre, normal, radius, x.e1)
+        if new.cost <= x.cost:
+            x = new
+            damping = 0.0 if damping <= _MIN_DAMPING else 0.1 * damping
+        elif damping >= _MAX_DAMPING:
+            return x, None  # no step, however short, lowers the cost
+        else:
+            damping = _MIN_DAMPING if damping == 0.0 else 10.0 * damping
+    raise FitError(f"circle refinement did not converge in {_LM_STEPS} steps")
+
+
+def _gauss_newton_polish(centred, x: _Iterate, step: np.ndarray | None = None):
+    """Gauss–Newton steps from LM's answer ``x`` (``step``: the first one, if known), each in a
+    chart re-centred on the current normal.
 
     LM stops on cost-based criteria, which cannot see parameter errors below
     ~sqrt(eps) (the cost is flat at the minimum); the steps can. Near the minimum
     GN contracts the error by ~(residual / radius) per step, so two or three steps
     reach rounding level.
+
+    Returns
+    -------
+    centre (3,), normal (3,), radius, e1 (3,), e2 (3,)
     """
-    start = (centre, normal, radius, e1)
-    cost0 = _cost(centred, centre, normal, radius)
+    start = x
     for _ in range(_POLISH_STEPS):
-        e1, e2 = tangent_basis(normal, e1)
-        dn = np.column_stack([e1, e2])
-        res = circle_residuals(centred, centre, normal, radius).ravel()
-        step = np.linalg.lstsq(circle_jacobian(centred, centre, normal, dn), -res, rcond=None)[0]
-        centre = centre + step[:3]
-        normal, _ = _chart_normal(normal, e1, e2, step[3], step[4])
-        radius = radius + float(step[5])
-        if (
-            max(np.abs(step[:3]).max(), abs(step[5])) <= _POLISH_RTOL * radius
-            and np.abs(step[3:5]).max() <= _POLISH_RTOL
-        ):
+        step, centre, normal, radius = _step(x) if step is None else (step, *_step_target(x, step))
+        if _step_below(step, radius, _POLISH_RTOL):
             break
+        x, step = _iterate(centred, centre, normal, radius, x.e1), None
     # GN has no step control: on a large-residual problem it could wander off, and
-    # then LM's answer (a true local minimum to ~sqrt(eps)) is the better one.
-    if not _cost(centred, centre, normal, radius) <= cost0 * (1.0 + 1e-9) + 1e-300:
-        centre, normal, radius, e1 = start
-    return centre, normal, radius, *tangent_basis(normal, e1)
+    # then LM's answer (a true local minimum to ~sqrt(eps)) is the better one. (Unless
+    # its only step was already below rounding.)
+    if x is not start and not _cost(centred, centre, normal, radius) <= start.cost * (1.0 + 1e-9) + 1e-300:
+        return start.centre, start.normal, start.radius, start.e1, start.e2
+    return centre, normal, radius, *tangent_basis(normal, x.e1)
+
+
+def _step_target(x: _Iterate, step: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Centre, normal and radius a step from ``x`` leads to."""
+    return x.centre + step[:3], _tilted(x.normal, x.e1, x.e2, step[3], step[4]), x.radius + float(step[5])
+
+
+def _solve(hessian: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """The step of the normal equations ``hessian · step = rhs`` (6,)."""
+    # LAPACK's Cholesky solve directly: np.linalg.solve's wrapping costs five times the solve
+    _, step, info = lapack.dposv(hessian, rhs)
+    if info != 0:
+        raise FitError("circle refinement did not converge: singular normal equations")
+    if not math.isfinite(step.sum()):
+        raise FitError("circle refinement did not converge: non-finite step")
+    return step
+
+
+def _tilted(normal: np.ndarray, e1: np.ndarray, e2: np.ndarray, a: float, b: float) -> np.ndarray:
+    """The chart's normal at tilts (a, b): ``unit(n₀ + a e₁ + b e₂)``."""
+    m = [n + a * u + b * v for n, u, v in zip(normal.tolist(), e1.tolist(), e2.tolist())]
+    s = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+    return np.array([m[0] / s, m[1] / s, m[2] / s])
+
+
+def _step_below(step: np.ndarray, radius: float, rtol: float) -> bool:
+    """Whether a step moves the centre and radius by at most ``rtol · radius`` and the tilts by ``rtol``."""
+    cx, cy, cz, a, b, r = step.tolist()
+    return max(abs(cx), abs(cy), abs(cz), abs(r)) <= rtol * radius and max(abs(a), abs(b)) <= rtol
 
 
 def _cost(centred, centre, normal, radius) -> float:
-    return float(np.sum(circle_residuals(centred, centre, normal, radius) ** 2))
+    """Σ (radial² + axial²) of `circle_residuals`."""
+    y = centred - centre
+    z = y @ normal
+    w = y - z[:, None] * normal
+    radial = np.sqrt(np.add.reduce(w * w, axis=1))
+    radial -= radius
+    return float(radial @ radial + z @ z)
 
 
 def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
@@ -262,9 +381,10 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
 
     Algebraic start (plane by SVD, then Taubin's circle in that plane), then
     Levenberg–Marquardt on the full 3D circle (6 parameters, 2 residuals per point,
-    analytic Jacobian), then Gauss–Newton steps to converge the parameters to
-    rounding level (LM's cost-based stopping leaves ~1e-9 mm). All work is done on points
-    centred at their centroid, so a large offset from the origin costs no accuracy.
+    analytic Jacobian, 6 × 6 normal equations: no general-purpose solver's overhead on so
+    small a problem), then Gauss–Newton steps to converge the parameters to rounding level
+    (the LM's cost-based view stops at ~1e-9 mm). All work is done on points centred at
+    their centroid, so a large offset from the origin costs no accuracy.
 
     Parameters
     ----------
@@ -292,10 +412,11 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
     check_spread(pts, s, feature="a circle")
 
     u, v, normal = vt[0], vt[1], vt[2]
-    centre_2d, radius = taubin_circle_2d(np.column_stack([centred @ u, centred @ v]))
+    centre_2d, radius = taubin_circle_2d(centred @ vt[:2].T)
     centre = centre_2d[0] * u + centre_2d[1] * v
-    centre, normal, radius = _levenberg_marquardt(centred, centre, normal, radius, u, v)
-    centre, normal, radius, e1, e2 = _gauss_newton_polish(centred, centre, normal, radius, u)
+    centre, normal, radius, e1, e2 = _gauss_newton_polish(
+        centred, *_levenberg_marquardt(centred, centre, normal, radius, u)
+    )
     if not radius > 0.0:
         raise FitError(f"circle refinement gave a non-positive radius ({radius})")
 
@@ -306,20 +427,19 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
     if arc < min_arc_deg:
         raise FitError(f"arc of {arc:.1f}° covered by the points is shorter than min_arc_deg = {min_arc_deg:.1f}°")
 
-    res = circle_residuals(centred, centre, normal, radius)
-    jac = circle_jacobian(centred, centre, normal, np.column_stack([e1, e2]))
-    cov6 = lsq_covariance(jac, res.ravel())
-    tangent = np.zeros((7, 6))
-    tangent[:3, :3] = np.eye(3)
-    tangent[3:6, 3:5] = np.column_stack([e1, e2])
-    tangent[6, 5] = 1.0
+    dnormal = np.array([e1, e2]).T
+    terms = _circle_terms(centred, centre, normal, radius, dnormal)
+    res = terms[:, 6]
+    cov6 = lsq_covariance(terms[:, :6], res)
+    tangent = _TANGENT.copy()
+    tangent[3:6, 3:5] = dnormal
     cov7 = tangent @ cov6 @ tangent.T
     return CircleFit(
         centre=frozen(centre + centroid),
         normal=frozen(normal),
         radius=radius,
-        residuals=frozen(res),
-        rms=float(np.sqrt(np.mean(np.sum(res**2, axis=1)))),
+        residuals=frozen(res.reshape(-1, 2)),
+        rms=math.sqrt(float(res @ res) / len(pts)),
         cov=frozen(cov7),
         arc_deg=arc,
         n_points=len(pts),

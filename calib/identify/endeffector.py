@@ -35,7 +35,7 @@ from calib.identify.parameters import COLUMNS, mechanism_functions
 from calib.identify.propagate import jacobian
 from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WORLD_PARAMS, WorldFrame
-from calib.kinematics import UnreachableError, backlash_direction, backlash_lag, forward, to_world
+from calib.kinematics import UnreachableError, backlash_direction, backlash_lag, forward, smr_positions, to_world
 from calib.model import JOINTS, Model
 from calib.params import BY_NAME, DIRECT_GROUPS, names_in_group
 from calib.rotations import apply
@@ -118,6 +118,27 @@ class ToolShots:
     def where(self, k: int) -> str:
         """``tool/ee1.tracker.csv line 57 (pose 12)``: how a message names shot ``k``."""
         return f"{self.session[k]}.tracker.csv line {self.line[k]} (pose {self.pose[k]})"
+
+    @property
+    def labels(self) -> _ShotLabels:
+        """Every shot's :meth:`where`, made only when a message needs one."""
+        return _ShotLabels(self)
+
+
+class _ShotLabels(Sequence[str]):
+    """The shots' names for the kinematics' error messages, built on demand: the residual of
+    a fit calls the kinematics hundreds of times and names a shot only when one fails."""
+
+    def __init__(self, shots: ToolShots) -> None:
+        self._shots = shots
+
+    def __len__(self) -> int:
+        return len(self._shots)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self._shots.where(i) for i in range(len(self._shots))[k]]
+        return self._shots.where(int(k))
 
 
 def _visiting_order(rows: pd.DataFrame) -> pd.DataFrame:
@@ -264,7 +285,7 @@ def predict_0(model: Model, shots: ToolShots) -> Array:
     """(n, 3) the tool SMR in Φ_0 by forward kinematics with the backlash law."""
     q = shots.q.copy()
     q[:, 0] += backlash_lag(model["b_q1"], shots.s)
-    return forward(model, q, labels=[shots.where(k) for k in range(len(shots))]).p_S
+    return smr_positions(model, q, labels=shots.labels)
 
 
 @dataclass(frozen=True)
