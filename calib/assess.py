@@ -23,7 +23,7 @@ def iso_shots_world(world: WorldFrame, sessions: Mapping[str, pd.DataFrame]) -> 
 
 
 def assess(world: WorldFrame, sessions: Mapping[str, pd.DataFrame], model: str) -> pd.DataFrame:
-    """Per-point APA, RP, RPA (CAMPAIGN.md's ``iso/<model>.parquet``) of one model's ISO sessions."""
+    """Per-point APA, RP, RPA (docs/CAMPAIGN.md's ``iso/<model>.parquet``) of one model's ISO sessions."""
     return iso_metrics(iso_shots_world(world, sessions), model)
 
 

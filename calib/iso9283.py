@@ -1,4 +1,4 @@
-"""ISO 9283 pose accuracy and repeatability of the MedRUE (MODEL.md, "ISO 9283 assessment").
+"""ISO 9283 pose accuracy and repeatability of the MedRUE (docs/MODEL.md, "ISO 9283 assessment").
 
 The test box, its nine points and the cycle path that the controller runs, and the metrics
 computed from the measured SMR positions of one or more sessions: APA (accuracy), RP
@@ -55,7 +55,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "RP", "RPx", "RPy", "RPz",
     "RPA", "RPAx", "RPAy", "RPAz",
 )  # fmt: skip
-"""Columns of ``results/<campaign>/iso/<model>.parquet`` (CAMPAIGN.md)."""
+"""Columns of ``results/<campaign>/iso/<model>.parquet`` (docs/CAMPAIGN.md)."""
 
 CMD_TOL = 1e-6
 """mm; commanded positions of one point further apart than this are different points."""
@@ -306,7 +306,7 @@ def _pairs(shots: pd.DataFrame) -> pd.DataFrame:
 
 
 def iso_metrics(df: pd.DataFrame, model: str) -> pd.DataFrame:
-    """APA, RP and RPA of every ISO point (MODEL.md), pooling all sessions of ``df``.
+    """APA, RP and RPA of every ISO point (docs/MODEL.md), pooling all sessions of ``df``.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Forward and inverse kinematics of MedRUE (MODEL.md), batched over poses.
+"""Forward and inverse kinematics of MedRUE (docs/MODEL.md), batched over poses.
 
 Conventions: q : (n, 6) joint values (q1 mm, q2 … q6 deg) as commanded; the model's
 offsets are added inside. Points are in Φ_0 unless a name ends in ``_W``.
@@ -29,7 +29,7 @@ class UnreachableError(ValueError):
 
 @dataclass(frozen=True)
 class Kinematics:
-    """Every point of MODEL.md for n poses, in Φ_0.
+    """Every point of docs/MODEL.md for n poses, in Φ_0.
 
     Attributes
     ----------
@@ -151,7 +151,7 @@ def _mechanism_fk(model: Model, mech: str, q: Array, labels: Sequence[object] | 
 
 
 def forward(model: Model, q: ArrayLike, labels: Sequence[object] | None = None) -> Kinematics:
-    """Forward kinematics of MODEL.md.
+    """Forward kinematics of docs/MODEL.md.
 
     Parameters
     ----------
@@ -378,7 +378,7 @@ def smr_positions(model: Model, q: ArrayLike, labels: Sequence[object] | None = 
 
 
 def backlash_direction(q1_cmd: ArrayLike, q1_start: float, initial: float = 1.0) -> Array:
-    """Sign s of the last non-zero change of the commanded q1 at each pose (MODEL.md).
+    """Sign s of the last non-zero change of the commanded q1 at each pose (docs/MODEL.md).
 
     Parameters
     ----------
@@ -428,7 +428,7 @@ def with_backlash(model: Model, q: ArrayLike, q1_start: float) -> Array:
 
 
 def compensate_backlash(model: Model, q1_target: ArrayLike, q1_start: float) -> Array:
-    """Commands that put the carriage on ``q1_target : (n,)``: ``q1_IK + s·b_q1/2`` (MODEL.md).
+    """Commands that put the carriage on ``q1_target : (n,)``: ``q1_IK + s·b_q1/2`` (docs/MODEL.md).
 
     ``s`` is the direction of the move into each pose, from the targets themselves (the
     compensation is smaller than any move between distinct poses).

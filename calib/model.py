@@ -258,7 +258,7 @@ class Model:
 
     Attributes
     ----------
-    values : flat parameter name (MODEL.md) -> value.
+    values : flat parameter name (docs/MODEL.md) -> value.
     home : joint name ``q1`` … ``q6`` -> home value (q1 mm, others deg).
     robot : robot name from the file.
     """

@@ -1,4 +1,4 @@
-"""The flat parameter table of MODEL.md: names, groups, units and model-file paths."""
+"""The flat parameter table of docs/MODEL.md: names, groups, units and model-file paths."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def _mech(name: str, i: int, key: str, group: int, unit: str) -> ParamSpec:
 
 
 def _build() -> tuple[ParamSpec, ...]:
-    """The parameters in the order of MODEL.md's table."""
+    """The parameters in the order of docs/MODEL.md's table."""
     specs = [
         ParamSpec("x_W", 1, "mm", ("world", "x")),
         ParamSpec("y_W", 1, "mm", ("world", "y")),

@@ -12,7 +12,7 @@ from calib.kinematics import compensate_backlash, inverse
 from calib.model import JOINTS, Model
 
 PROGRAM_COLUMNS = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
-#: the ISO path starts with the robot at P1, so its first move is P1 → P9 (MODEL.md)
+#: the ISO path starts with the robot at P1, so its first move is P1 → P9 (docs/MODEL.md)
 START_POINT = "P1"
 
 

@@ -1,4 +1,4 @@
-"""Elementary rotations and MODEL.md's XYZ Euler convention, batched."""
+"""Elementary rotations and docs/MODEL.md's XYZ Euler convention, batched."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def rot_z(angle: ArrayLike) -> NDArray[np.float64]:
 
 
 def euler_xyz_to_matrix(gamma: ArrayLike, beta: ArrayLike, alpha: ArrayLike) -> NDArray[np.float64]:
-    """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (MODEL.md), shape ``(..., 3, 3)``."""
+    """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (docs/MODEL.md), shape ``(..., 3, 3)``."""
     g, b, a = (np.radians(np.asarray(v, dtype=float)) for v in (gamma, beta, alpha))
     return rot_x(g) @ rot_y(b) @ rot_z(a)
 

@@ -1,4 +1,4 @@
-"""Reading a measurement campaign folder (the campaign format, CAMPAIGN.md) into tables.
+"""Reading a measurement campaign folder (the campaign format, docs/CAMPAIGN.md) into tables.
 
 The campaign folder is written by the people who measure and only ever read here. Every
 problem found in it is reported as a :class:`CampaignError` whose message names the file

@@ -1,4 +1,4 @@
-"""Finding the sessions of a campaign folder from its file names (CAMPAIGN.md).
+"""Finding the sessions of a campaign folder from its file names (docs/CAMPAIGN.md).
 
 No data file is ever silently ignored: a file or folder the reader does not know, a file
 without its pair, a symbolic link, is a problem naming it. Session keys (``joints/m2_q4_b``)
@@ -298,7 +298,7 @@ def _configured_model(root: Path) -> str | None:
 
 
 def discover_sessions(folder: str | Path, model: str | None = None) -> list[SessionRef]:
-    """Find the sessions of a campaign folder from its file names (CAMPAIGN.md).
+    """Find the sessions of a campaign folder from its file names (docs/CAMPAIGN.md).
 
     Hidden files and ``README*`` are ignored; every other file under ``world/``,
     ``joints/``, ``links/``, ``tool/`` and ``iso/`` must be a session file. At the top level,

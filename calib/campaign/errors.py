@@ -16,7 +16,7 @@ _KEPT_PROBLEMS = 1000  # problems kept (the rest only counted): a file bad on ev
 
 
 class CampaignError(ValueError):
-    """A campaign folder that does not follow CAMPAIGN.md.
+    """A campaign folder that does not follow docs/CAMPAIGN.md.
 
     The message has one line per problem, each ``<file>[ line <n>]: <what is wrong>``.
 

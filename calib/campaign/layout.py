@@ -1,4 +1,4 @@
-"""The names of the campaign format (CAMPAIGN.md): its files, folders, session kinds, columns."""
+"""The names of the campaign format (docs/CAMPAIGN.md): its files, folders, session kinds, columns."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ PROXIMAL_JOINTS: dict[str, tuple[str, str]] = {
 ISO_MODELS = ("nominal", "calibrated")
 #: Session kinds, as in the ``kind`` column.
 KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
-# The top-level folders of a campaign, in the order CAMPAIGN.md lists them.
+# The top-level folders of a campaign, in the order docs/CAMPAIGN.md lists them.
 _SESSION_FOLDERS = ("world", "joints", "links", "tool", "iso")
 
 # The columns an ISO run's controller log has besides pose and q1 … q6.

@@ -1,4 +1,4 @@
-"""Three-point frames (MODEL.md, "Frames").
+"""Three-point frames (docs/MODEL.md, "Frames").
 
 For points a (origin), b (on the +x axis) and c (in the xy plane, y > 0):
 ``x = unit(b − a)``, ``z = unit((b − a) × (c − a))``, ``y = z × x``. The returned

@@ -1,4 +1,4 @@
-"""The paper's identification by direct measurement (MODEL.md), stage by stage.
+"""The paper's identification by direct measurement (docs/MODEL.md), stage by stage.
 
 Stages: :func:`identify_world` (group 1), :func:`session_axes` per sweep or link session,
 :func:`joint_points` per mechanism, then joint offsets, assembly and link lengths.

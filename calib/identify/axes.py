@@ -1,4 +1,4 @@
-"""Joint axes from one sweep or link session: circle fits per nest (MODEL.md §2, §4).
+"""Joint axes from one sweep or link session: circle fits per nest (docs/MODEL.md §2, §4).
 
 A sweep's circles are fitted in the tracker frame; a link session's in the three-nest
 frame of the neighbouring link, then carried to the tracker frame at the home pose. Each
@@ -206,7 +206,7 @@ def _poses(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def home_pose(df: pd.DataFrame, home: Sequence[float], session: str) -> int:
-    """The pose whose joints equal the model's home (CAMPAIGN.md), within :data:`HOME_TOLERANCE`."""
+    """The pose whose joints equal the model's home (docs/CAMPAIGN.md), within :data:`HOME_TOLERANCE`."""
     poses = _poses(df)
     match = np.all(np.abs(poses.to_numpy(dtype=float) - np.asarray(home)) <= HOME_TOLERANCE, axis=1)
     if not match.any():

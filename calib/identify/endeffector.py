@@ -44,7 +44,7 @@ Array = NDArray[np.float64]
 
 #: every parameter of groups 5 and 6, in table order: the columns of the identifiability SVD
 PARAMS: tuple[str, ...] = (*names_in_group(5), *names_in_group(6))
-#: the directions the tool SMR cannot see, held at nominal, and why (MODEL.md)
+#: the directions the tool SMR cannot see, held at nominal, and why (docs/MODEL.md)
 CONVENTION: dict[str, str] = {
     "d_e1": "held at nominal: d_e1 does not enter the tool SMR's position",
     "d_e2": "held at nominal: d_e2 does not enter the tool SMR's position",

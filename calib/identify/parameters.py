@@ -1,4 +1,4 @@
-"""Groups 2–4 from the joint points (MODEL.md §2–§4), each with a propagated uncertainty."""
+"""Groups 2–4 from the joint points (docs/MODEL.md §2–§4), each with a propagated uncertainty."""
 
 from __future__ import annotations
 
@@ -156,7 +156,7 @@ def parameter_table(
     why_nominal: Mapping[int, str] | None = None,
     refined: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
-    """All parameters in MODEL.md order; what was not identified keeps its nominal value (std NaN).
+    """All parameters in docs/MODEL.md order; what was not identified keeps its nominal value (std NaN).
 
     ``identified`` are the direct stages' tables (each parameter at most once); ``refined``,
     the end-effector stage's table, replaces the rows it has (groups 5 and 6, and groups 1–4

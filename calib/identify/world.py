@@ -1,4 +1,4 @@
-"""Group 1: the world frame Φ_W in the tracker frame, and Φ_0 in Φ_W (MODEL.md §1).
+"""Group 1: the world frame Φ_W in the tracker frame, and Φ_0 in Φ_W (docs/MODEL.md §1).
 
 Every fit of the world's shots is robust (:mod:`calib.fit.robust`): the means of the repeated
 shots of PW1, PW2, PW3 and of the origin SMR, the plate's plane and the guide's line each
@@ -53,7 +53,7 @@ GROUP_SESSION = {
     "plate": "world/plate",
     "guide": "world/guide",
 }
-#: fewest plate spots (CAMPAIGN.md), before and after leaving out outliers
+#: fewest plate spots (docs/CAMPAIGN.md), before and after leaving out outliers
 MIN_PLATE = 6
 #: fewest guide shots the line fit is judged on
 MIN_GUIDE = 3
@@ -442,7 +442,7 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
             f"world/nests: no shots of {missing} (targets.world in campaign.yaml, in the order PW1, PW2, PW3)"
         )
     if len(shots.plate) < MIN_PLATE:
-        raise WorldError(f"world/plate: need at least 6 spots on the plate (CAMPAIGN.md), got {len(shots.plate)}")
+        raise WorldError(f"world/plate: need at least 6 spots on the plate (docs/CAMPAIGN.md), got {len(shots.plate)}")
     if len(shots.origin) == 0:
         raise WorldError("world/origin: no shot of the origin SMR")
     shots, outliers = world_outliers(shots)

@@ -7,7 +7,7 @@ Both read the pipeline's results artifacts, never the raw campaign files (only
 - :func:`calib.report.recording.write_recording`
 
 each ``(out_path, campaign_dir, inputs)`` with ``inputs`` a mapping of input kinds to lists
-of paths (CAMPAIGN.md, "What the pipeline writes"):
+of paths (docs/CAMPAIGN.md, "What the pipeline writes"):
 
 ========== ==================================================================
 key        paths

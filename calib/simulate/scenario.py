@@ -16,7 +16,7 @@ from calib.rotations import invert, rot_x, rot_y, rot_z, transform
 
 Array = NDArray[np.float64]
 
-#: The nest layout of CAMPAIGN.md's example campaign.yaml.
+#: The nest layout of docs/CAMPAIGN.md's example campaign.yaml.
 DEFAULT_NESTS: dict[str, dict[str, list[str]]] = {
     "m1": {
         "L11": ["M1N1", "M1N2", "M1N3"],
@@ -143,7 +143,7 @@ def _tracker_pose(rng: np.random.Generator, centre_W: Array) -> Array:
 
 
 def _nests(rng: np.random.Generator, layout: Mapping[str, Mapping[str, list[str]]]) -> tuple[NestSpec, ...]:
-    """Nests per CAMPAIGN.md: two near the ends of a link, the third well off their line."""
+    """Nests per docs/CAMPAIGN.md: two near the ends of a link, the third well off their line."""
     lengths = {"1": 400.0, "2": 520.0, "3": 400.0, "4": 520.0}
     specs = []
     for mech, links in layout.items():
@@ -248,7 +248,7 @@ def random_truth(
     """A random true robot with deviations from ``nominal`` as large as the paper's.
 
     Groups 1–4 deviate like paper Table 4 (identified − nominal: up to ~6 mm, ~1.5°);
-    the tool group by a few tenths (``tool_scale`` mm or deg); dq1 stays 0 (MODEL.md).
+    the tool group by a few tenths (``tool_scale`` mm or deg); dq1 stays 0 (docs/MODEL.md).
     The guide's lost motion b_q1 (group 6) is drawn uniformly in ``backlash`` (mm, ≥ 0),
     whatever the nominal's. Draws follow the parameter table's order, b_q1 last.
     """

@@ -1,4 +1,4 @@
-"""Sessions of the reference campaign design (CAMPAIGN.md) shot on a simulated robot."""
+"""Sessions of the reference campaign design (docs/CAMPAIGN.md) shot on a simulated robot."""
 
 from __future__ import annotations
 

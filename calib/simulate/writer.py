@@ -1,4 +1,4 @@
-"""Write simulated sessions as a CAMPAIGN.md folder, byte-stable for a given input."""
+"""Write simulated sessions as a docs/CAMPAIGN.md folder, byte-stable for a given input."""
 
 from __future__ import annotations
 
@@ -60,7 +60,7 @@ def write_session(folder: Path, session: SessionData) -> list[Path]:
 
 
 def campaign_yaml(scenario: Scenario, name: str) -> str:
-    """campaign.yaml text for a simulated campaign (CAMPAIGN.md layout)."""
+    """campaign.yaml text for a simulated campaign (docs/CAMPAIGN.md layout)."""
 
     def seq(values: Iterable[object]) -> str:
         return "[" + ", ".join(str(v) for v in values) + "]"

@@ -1,4 +1,4 @@
-# campaign.yaml of a measurement campaign folder (the campaign format, CAMPAIGN.md).
+# campaign.yaml of a measurement campaign folder (the campaign format, docs/CAMPAIGN.md).
 # Defaults are given with `default:` so that snakemake's validate(..., set_default=True)
 # fills them the same way as calib.campaign.load_config does.
 $schema: "https://json-schema.org/draft/2020-12/schema"
@@ -63,7 +63,7 @@ properties:
     required: [world, plate, origin, base, tool]
     properties:
       world:
-        description: The three world nests, in the order PW1, PW2, PW3 of MODEL.md.
+        description: The three world nests, in the order PW1, PW2, PW3 of docs/MODEL.md.
         type: array
         items: {$ref: "#/$defs/target"}
         minItems: 3
