@@ -1,9 +1,25 @@
-"""Elementary rotations and docs/MODEL.md's XYZ Euler convention, batched."""
+"""Elementary rotations and docs/MODEL.md's XYZ Euler convention, batched.
+
+The Euler convention is scipy's intrinsic ``"XYZ"`` (``R = Rx(γ) Ry(β) Rz(α)``), so
+:func:`euler_xyz_to_matrix` and :func:`matrix_to_euler_xyz` are
+:class:`scipy.spatial.transform.Rotation` over any batch shape. The elementary rotations and
+the homogeneous transforms stay here: the kinematics call them on arbitrary batch shapes in
+its inner loops, where building ``Rotation`` objects (quaternions, one batch axis) costs
+several times the closed form.
+
+>>> np.allclose(euler_xyz_to_matrix(30.0, 0.0, 0.0), rot_x(np.radians(30.0)))
+True
+>>> np.round(matrix_to_euler_xyz(euler_xyz_to_matrix(10.0, -20.0, 30.0)), 12)
+array([ 10., -20.,  30.])
+"""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 
 def _elementary(angle: ArrayLike, axis: int) -> NDArray[np.float64]:
@@ -36,20 +52,21 @@ def rot_z(angle: ArrayLike) -> NDArray[np.float64]:
 
 def euler_xyz_to_matrix(gamma: ArrayLike, beta: ArrayLike, alpha: ArrayLike) -> NDArray[np.float64]:
     """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (docs/MODEL.md), shape ``(..., 3, 3)``."""
-    g, b, a = (np.radians(np.asarray(v, dtype=float)) for v in (gamma, beta, alpha))
-    return rot_x(g) @ rot_y(b) @ rot_z(a)
+    angles = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (gamma, beta, alpha))), axis=-1)
+    flat = Rotation.from_euler("XYZ", angles.reshape(-1, 3), degrees=True).as_matrix()
+    return flat.reshape((*angles.shape[:-1], 3, 3))
 
 
 def matrix_to_euler_xyz(R: ArrayLike) -> NDArray[np.float64]:
-    """Inverse of :func:`euler_xyz_to_matrix`: ``R : (..., 3, 3)`` to ``(..., 3)`` (γ, β, α) in degrees.
-
-    Uses β in [-90°, 90°]; R[0, 2] = sin β for ``Rx Ry Rz``.
-    """
+    """Inverse of :func:`euler_xyz_to_matrix`: ``R : (..., 3, 3)`` to ``(..., 3)`` (γ, β, α) in degrees,
+    with β in [-90°, 90°]."""
     R = np.asarray(R, dtype=float)
-    beta = np.arcsin(np.clip(R[..., 0, 2], -1.0, 1.0))
-    gamma = np.arctan2(-R[..., 1, 2], R[..., 2, 2])
-    alpha = np.arctan2(-R[..., 0, 1], R[..., 0, 0])
-    return np.degrees(np.stack([gamma, beta, alpha], axis=-1))
+    with warnings.catch_warnings():
+        # at β = ±90° only γ + α is defined: scipy sets α = 0 (and warns); the angles still
+        # give back the matrix, which is all a model file needs
+        warnings.filterwarnings("ignore", message="Gimbal lock detected")
+        flat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler("XYZ", degrees=True)
+    return flat.reshape((*R.shape[:-2], 3))
 
 
 def transform(R: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
