@@ -65,9 +65,11 @@ echo "   (wheel built, installed and run in $((SECONDS - start)) s)" >&2
 echo "== mypy" >&2
 "$VENV/bin/mypy"
 
-echo "== pytest" >&2
+# Two workers (pytest-xdist), each test file on one of them: a file's module fixtures (a
+# finished workflow run, a started SLURM cluster) are made once; about 1.6× faster on 2 cores.
+echo "== pytest (2 workers)" >&2
 status=0
-"$VENV_PY" -m pytest "$@" || status=$?
+"$VENV_PY" -m pytest -n 2 --dist loadfile "$@" || status=$?
 if [ "$status" -ne 0 ]; then
     [ "$status" -eq 5 ] && echo "error: pytest collected no tests" >&2
     exit "$status"
