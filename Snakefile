@@ -21,6 +21,7 @@ include: "workflow/rules/endeffector.smk"
 include: "workflow/rules/model.smk"
 include: "workflow/rules/iso.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/fleet.smk"
 
 
 # The default target: every campaign's report, recording and results/ artifacts.
@@ -31,13 +32,22 @@ rule all:
     input:
         [f for c in CAMPAIGNS for f in report_paths(c).values()],
         [f for c in CAMPAIGNS for f in all_results(c)],
+        fleet_paths(),
 
 
 # A failed run leaves the outputs it did not get to as they were; next to changed inputs they
-# would look current. Remove every output whose inputs have changed since it was made.
+# would look current. Remove every output whose inputs have changed since it was made. Then
+# the summary of every campaign: with --keep-going the others went on, and it says how each
+# ended (done, failed at which stage with which log, not run).
 onerror:
     from calib.stale import describe, remove_stale
 
     message = describe(remove_stale(Path.cwd()), Path.cwd())
     if message:
         print(message, file=sys.stderr)
+    print("\n".join(run_summary()), file=sys.stderr)
+
+
+# Every run that did something ends with its campaigns' figures, verdict and where to look.
+onsuccess:
+    print("\n".join(run_summary()))

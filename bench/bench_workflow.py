@@ -1,19 +1,22 @@
 """Benchmark of the workflow on the fixture campaign (a script, not a test).
 
-    .venv/bin/python bench/bench_workflow.py [--repeats 3] [--cores N]
+    .venv/bin/python bench/bench_workflow.py [--repeats 3] [--cores 2] [-- SNAKEMAKE_ARGS…]
 
-Each repeat makes a fresh copy of the project (Snakefile, workflow/, config/, calib/) and
-of raw/fixture *without* iso/calibrated in a temporary folder, then times three runs of
-``snakemake --cores N`` there, wall clock, start-up included:
+Each repeat makes a fresh copy of the project (Snakefile, workflow/, config/, calib/,
+profiles/) and of raw/fixture *without* iso/calibrated in a temporary folder, then times
+three runs of ``snakemake --cores N`` there, wall clock, start-up included:
 
 - cold:    everything from the raw files to the report and the recording;
 - no-op:   the same command again (nothing to do: DAG build and up-to-date checks only);
 - partial: after copying iso/calibrated/ in (its ingest, its ISO assessment, the report
            and the recording re-run; nothing else).
 
-Prints every sample and the median of each, then the time of each stage in the cold runs,
-side by side, as the stages log it ("stage <name> done in <t> s": the work inside the job,
-without the interpreter start-up), with the end-effector stage's target of 2 s.
+Prints every sample, then one table: the best (the least disturbed by other work on the
+machine) and the median of each kind, side by side with its target and PASS/FAIL (cold ≤ 10 s
+on 2 cores), and the load average before and after; then the time of each stage in the cold
+runs as the stages log it ("stage <name> done in <t> s (CPU <c> s)": the work inside the job,
+wall clock and the CPU of its thread), with the end-effector stage's target of 2 s.
+Arguments after ``--`` go to every snakemake run (e.g. ``-- --scheduler greedy``).
 """
 
 from __future__ import annotations
@@ -35,16 +38,24 @@ FIXTURE = ROOT / "raw" / "fixture"
 PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
 #: targets per stage (s, inside the job), where there is one
 STAGE_TARGETS = {"endeffector": 2.0}
-_DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s")
+#: targets per run (s, wall clock, best of the repeats), where there is one
+RUN_TARGETS = {"cold": 10.0}
+#: the stage's last log line (calib.stages._stage); logs of before the CPU figure lack it
+_DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s(?: \(CPU ([0-9.]+) s\))?")
 
 
-def stage_times(project: Path) -> dict[str, list[float]]:
-    """Per stage, the time of each of its jobs, from the jobs' logs."""
-    out: dict[str, list[float]] = collections.defaultdict(list)
+def stage_times(project: Path) -> dict[str, list[tuple[float, float]]]:
+    """Per stage, (wall, CPU) in s of each of its jobs, from the jobs' logs (CPU NaN if not logged)."""
+    out: dict[str, list[tuple[float, float]]] = collections.defaultdict(list)
     for log in (project / "logs").rglob("*.log"):
-        for name, seconds in _DONE.findall(log.read_text(encoding="utf-8", errors="replace")):
-            out[name].append(float(seconds))
+        for name, seconds, cpu in _DONE.findall(log.read_text(encoding="utf-8", errors="replace")):
+            out[name].append((float(seconds), float(cpu) if cpu else float("nan")))
     return dict(out)
+
+
+def load() -> str:
+    """The load averages over 1, 5 and 15 minutes, as uptime prints them."""
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def make_project(dest: Path) -> Path:
@@ -57,8 +68,8 @@ def make_project(dest: Path) -> Path:
     return dest
 
 
-def timed_run(project: Path, cores: str) -> float:
-    cmd = [sys.executable, "-m", "snakemake", "--cores", cores, "--quiet", "all"]
+def timed_run(project: Path, cores: str, extra: list[str]) -> float:
+    cmd = [sys.executable, "-m", "snakemake", "--cores", cores, "--quiet", *extra, "all"]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     start = time.perf_counter()
     done = subprocess.run(cmd, cwd=project, capture_output=True, text=True, env=env)
@@ -69,24 +80,28 @@ def timed_run(project: Path, cores: str) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
+    own = argv[: argv.index("--")] if "--" in argv else argv
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
-    parser.add_argument("--cores", default=str(os.cpu_count() or 1), help="snakemake --cores (default: all)")
+    parser.add_argument("--cores", default="2", help="snakemake --cores (default 2, as the targets are set for)")
     parser.add_argument("--keep", action="store_true", help="keep the temporary projects")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(own)
 
     samples: dict[str, list[float]] = {"cold": [], "no-op": [], "partial": []}
-    stages: dict[str, list[float]] = collections.defaultdict(list)
+    stages: dict[str, list[tuple[float, float]]] = collections.defaultdict(list)
+    load_before = load()
     tmp = Path(tempfile.mkdtemp(prefix="medrue-bench-"))
     try:
         for i in range(args.repeats):
             project = make_project(tmp / f"run{i}")
-            samples["cold"].append(timed_run(project, args.cores))
+            samples["cold"].append(timed_run(project, args.cores, extra))
             for name, values in stage_times(project).items():
                 stages[name].extend(values)
-            samples["no-op"].append(timed_run(project, args.cores))
+            samples["no-op"].append(timed_run(project, args.cores, extra))
             shutil.copytree(FIXTURE / "iso" / "calibrated", project / "raw" / "fixture" / "iso" / "calibrated")
-            samples["partial"].append(timed_run(project, args.cores))
+            samples["partial"].append(timed_run(project, args.cores, extra))
             print(
                 f"repeat {i + 1}/{args.repeats}: " + ", ".join(f"{k} {v[-1]:.1f} s" for k, v in samples.items()),
                 flush=True,
@@ -97,19 +112,27 @@ def main(argv: list[str] | None = None) -> int:
         else:
             shutil.rmtree(tmp, ignore_errors=True)
 
-    print(f"\nfixture workflow, --cores {args.cores}, {args.repeats} repeats (wall clock, s)")
-    print(f"{'run':<10}{'median':>9}{'min':>9}{'max':>9}")
-    for kind, values in samples.items():
-        print(f"{kind:<10}{statistics.median(values):>9.2f}{min(values):>9.2f}{max(values):>9.2f}")
+    flags = f" {' '.join(extra)}" if extra else ""
+    print(f"\nfixture workflow, --cores {args.cores}{flags}, {args.repeats} repeats (wall clock, s)")
+    print(f"load average (1, 5, 15 min): {load_before} before, {load()} after; {os.cpu_count()} CPUs")
+    print(f"{'run':<10}{'best':>8}{'median':>9}{'max':>8}{'target':>9}  verdict")
+    for kind, runs in samples.items():
+        best, limit = min(runs), RUN_TARGETS.get(kind)
+        verdict = "" if limit is None else ("PASS" if best <= limit else "FAIL")
+        print(
+            f"{kind:<10}{best:>8.2f}{statistics.median(runs):>9.2f}{max(runs):>8.2f}"
+            f"{'' if limit is None else f'≤ {limit:g}':>9}  {verdict}"
+        )
 
     print(f"\nstages of the cold runs (inside the job, s; {args.repeats} repeats)")
-    print(f"{'stage':<13}{'jobs':>6}{'median':>9}{'max':>9}{'target':>9}")
-    for name, values in sorted(stages.items(), key=lambda kv: -max(kv[1])):
+    print(f"{'stage':<13}{'jobs':>6}{'median':>9}{'max':>9}{'CPU':>9}{'target':>9}")
+    for name, jobs in sorted(stages.items(), key=lambda kv: -max(w for w, _ in kv[1])):
+        walls, cpus = [w for w, _ in jobs], [c for _, c in jobs]
         target = f"≤ {STAGE_TARGETS[name]:g}" if name in STAGE_TARGETS else ""
-        flag = "  over target" if name in STAGE_TARGETS and max(values) > STAGE_TARGETS[name] else ""
+        flag = "  over target" if name in STAGE_TARGETS and max(walls) > STAGE_TARGETS[name] else ""
         print(
-            f"{name:<13}{len(values) // args.repeats:>6}{statistics.median(values):>9.2f}{max(values):>9.2f}"
-            f"{target:>9}{flag}"
+            f"{name:<13}{len(jobs) // args.repeats:>6}{statistics.median(walls):>9.2f}{max(walls):>9.2f}"
+            f"{statistics.median(cpus):>9.2f}{target:>9}{flag}"
         )
     return 0
 

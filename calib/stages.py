@@ -9,8 +9,17 @@ from Python just as well.
 Every stage takes ``log=``: when given (as the workflow does), the stage's progress goes to
 that file, and a failure is written there with its traceback; a problem with the input
 (any ``ValueError``: a :class:`calib.campaign.CampaignError` naming file and line, a fit
-that cannot be made, …) is then printed to stderr as one clean message and the process
-exits with status 1 instead of raising. Without ``log``, exceptions propagate as usual.
+that cannot be made, …) then raises ``SystemExit`` with one clean message instead (a
+script run on its own prints it and exits with status 1). Without ``log``, exceptions
+propagate as usual. The log receives the records of the thread that runs the stage only,
+so that stages running at the same time in threads of one process (the workflow's jobs,
+:func:`run_script`) each keep their own log.
+
+The workflow runs its jobs in the Snakemake process itself (``run:`` rules, each job in a
+thread), so that Python and the libraries start once per run rather than once per job:
+:func:`run_script` executes the rule's ``workflow/scripts/<rule>.py`` there, with the job as
+its ``snakemake`` object, and turns a stage's clean failure into a :class:`StageError` for
+Snakemake to report (the message, no traceback).
 
 ==================  ==========================================================  =========================
 stage               writes                                                      from
@@ -36,11 +45,13 @@ from __future__ import annotations
 import functools
 import logging
 import os
-import sys
+import runpy
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pandas as pd
@@ -48,6 +59,7 @@ import pandas as pd
 from calib import artifact
 
 __all__ = [
+    "StageError",
     "assembly",
     "axes",
     "endeffector",
@@ -60,6 +72,7 @@ __all__ = [
     "offsets",
     "recording",
     "report",
+    "run_script",
     "world",
 ]
 
@@ -70,6 +83,22 @@ log = logging.getLogger("calib.stages")
 # --------------------------------------------------------------------------------------
 # Running as a workflow job
 # --------------------------------------------------------------------------------------
+
+
+class StageError(Exception):
+    """A stage of a workflow job stopped on a problem with its input; the message says what and
+    where (``Error in stage <name>:`` and the file, line or key), for Snakemake to print."""
+
+
+class _ThisThread(logging.Filter):
+    """Passes the records of the thread that created it, and none of Snakemake's own."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.thread = threading.get_ident()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.thread == self.thread and not record.name.startswith("snakemake")
 
 
 def _stage(name: str) -> Callable:
@@ -83,15 +112,19 @@ def _stage(name: str) -> Callable:
             Path(log).parent.mkdir(parents=True, exist_ok=True)
             handler = logging.FileHandler(log, mode="w", encoding="utf-8")
             handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
+            # other stages may be running in other threads of this process, each with its handler
+            handler.addFilter(_ThisThread())
             root = logging.getLogger()
             root.addHandler(handler)
             root.setLevel(logging.INFO)
             logging.captureWarnings(True)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             try:
                 logging.getLogger("calib.stages").info("stage %s, calib %s", name, artifact.code_version())
                 result = func(*args, **kwargs)
-                logging.getLogger("calib.stages").info("stage %s done in %.2f s", name, time.perf_counter() - start)
+                logging.getLogger("calib.stages").info(
+                    "stage %s done in %.2f s (CPU %.2f s)", name, time.perf_counter() - start, time.thread_time() - cpu
+                )
                 return result
             except (ValueError, OSError) as exc:  # a problem with the input (or a file): say what, where
                 from calib.messages import clean  # the one place that makes file content safe to print
@@ -100,8 +133,8 @@ def _stage(name: str) -> Callable:
                 logging.getLogger("calib.stages").error(
                     "stage %s failed:\n%s\n\n%s", name, message, clean(traceback.format_exc())
                 )
-                print(f"Error in stage {name}:\n{message}", file=sys.stderr)
-                raise SystemExit(1) from None
+                # a script run on its own prints this and exits with 1; run_script reports it
+                raise SystemExit(f"Error in stage {name}:\n{message}") from None
             except BaseException:
                 logging.getLogger("calib.stages").error("stage %s failed:\n%s", name, traceback.format_exc())
                 raise
@@ -112,6 +145,58 @@ def _stage(name: str) -> Callable:
         return run
 
     return decorate
+
+
+@functools.cache
+def _one_blas_thread() -> None:
+    # Jobs running in threads of one process share its cores; on matrices this small, BLAS's own
+    # threads spin and make a fit several times slower (the end-effector fit 3 s -> 10 s on 2
+    # busy cores). One thread each, for the whole process, as Snakemake gives a script: job
+    # (OPENBLAS_NUM_THREADS = its threads, 1); numpy was loaded before: too late for the variable.
+    # scipy has its own OpenBLAS, loaded with scipy.linalg: load it first, so that the limit
+    # reaches it too.
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
+def run_script(
+    script: PathLike,
+    input: Any = (),
+    output: Any = (),
+    params: Any = None,
+    wildcards: Any = None,
+    log: Any = (),
+) -> None:
+    """Run a workflow script in this process, as one job of its rule.
+
+    The script (``workflow/scripts/<rule>.py``: it unpacks ``snakemake.input``, ``.output``,
+    ``.params``, ``.wildcards`` and ``.log`` and calls one stage) runs with those as its
+    ``snakemake`` object, as Snakemake's ``script:`` would run it in a new process. It is the
+    unit the rule's code version is computed from (:mod:`calib._codehash`), and what runs.
+
+    Parameters
+    ----------
+    script : path-like
+        The script to run.
+    input, output, params, wildcards, log
+        The job's, as a ``run:`` block has them (Snakemake's named lists).
+
+    Raises
+    ------
+    StageError
+        When the stage stopped on a problem with its input (its ``SystemExit`` with a
+        message); other exceptions propagate, with their traceback.
+    """
+    _one_blas_thread()
+    job = SimpleNamespace(input=input, output=output, params=params, wildcards=wildcards, log=log)
+    try:
+        runpy.run_path(os.fspath(script), init_globals={"snakemake": job})
+    except SystemExit as exc:
+        if exc.code in (None, 0):
+            return
+        raise StageError(str(exc.code)) from None
 
 
 # --------------------------------------------------------------------------------------
@@ -513,7 +598,7 @@ def model(
     nominal: PathLike,
     plausible: Mapping[str, float] | None = None,
 ) -> tuple[Path, Path]:
-    """The parameter table (every parameter, CAMPAIGN.md) and the calibrated model file.
+    """The parameter table (every parameter, docs/CAMPAIGN.md) and the calibrated model file.
 
     ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
     end-effector stage's parameter table; without it groups 5 and 6 stay nominal.

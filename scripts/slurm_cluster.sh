@@ -17,7 +17,9 @@
 # executor's job step (snakemake-executor-plugin-slurm-jobstep) runs its srun with every
 # SLURM_* variable removed, SLURM_CONF too, so inside a job srun reads the default path. It
 # is written only where there is none or it is this script's own (its first line says so),
-# never over a site's, and `stop` leaves it (it removes nothing outside its folder).
+# never over a site's. `stop` removes it again (only if it is still this script's own): a
+# slurm.conf whose controller is not running makes every later Snakemake start wait ~9 s
+# (the SLURM executor plugin asks `scontrol show config` when it is loaded).
 #
 # The daemons (munged, slurmctld, slurmd) run directly, without systemd, as the user who
 # runs the script (root: slurmd starts jobs as their user). No accounting database: sacct
@@ -241,6 +243,9 @@ stop_daemons() {
 		fi
 		rm -f "$(pid_file "$d")"
 	done
+	if [[ -e $SYSTEM_CONF ]] && [[ $(head -n1 "$SYSTEM_CONF") == "$MARK"* ]]; then
+		rm -f "$SYSTEM_CONF"
+	fi
 	[[ -n $quiet ]] && return 0
 	if ((${#stopped[@]})); then say "stopped ${stopped[*]}"; else say "not running"; fi
 }

@@ -3,3 +3,7 @@
 # incomplete; re-running them is always safe (their outputs are written atomically, so a
 # half-written file never exists), and it is what a plain re-run should do.
 rerun-incomplete: true
+# The stages' `run:` blocks execute in threads of this process (calib.stages.run_script), so
+# pandas, pyarrow and scipy are imported once per run instead of once per job (~1.3 s each);
+# without this Snakemake starts a new `python -m snakemake` for every such job.
+force-use-threads: true

@@ -12,7 +12,5 @@ rule assembly:
         code=stage_code("assembly"),
     log:
         "logs/{c}/assembly/{m}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/assembly.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -19,7 +19,5 @@ rule axes:
         key=AXES_KEY,
     log:
         "logs/{c}/axes/{key}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/axes.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

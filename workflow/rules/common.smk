@@ -40,6 +40,14 @@ from calib.campaign import (
 )
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.messages import clean, quote
+from calib.stages import run_script
+
+
+def stage_script(rule):
+    """``rule``'s script, workflow/scripts/<rule>.py: what its jobs run (``run:
+    run_script(stage_script(rule), …)``, in this process: calib.stages.run_script) and what its
+    code version covers."""
+    return PROJECT / "workflow" / "scripts" / f"{rule}.py"
 
 
 def stage_code(rule):
@@ -47,7 +55,8 @@ def stage_code(rule):
     definitions its imports lead to, transitively, and the data files they read
     (calib._codehash). Every rule has it as a param, so editing that code re-runs the rule
     (snakemake's params trigger) and editing code the rule does not use re-runs nothing."""
-    return code_version(PROJECT / "workflow" / "scripts" / f"{rule}.py")
+    return code_version(stage_script(rule))
+
 
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -133,6 +142,115 @@ def load_campaign(folder):
     return CampaignInfo(name, folder, settings, model, sessions)
 
 
+# A campaign folder's validation and session discovery (load_campaign: YAML, two schema
+# checks, the model file, the file names) cost ~0.1 s each, which a fleet of 100 campaigns
+# pays at every parse, dry runs and no-op runs included. Their result depends only on the
+# folder's files, the model file and the code, so it is kept per folder, as JSON, in
+# .snakemake/medrue/campaigns/, keyed by the stat (size, mtime, inode) of every file and
+# folder below the campaign folder, of the model file and of the code (calib/, the
+# schemas, this file, snakemake's version). Any change to any of them loads the folder
+# afresh; a folder that does not load is never kept. docs/FLEET.md, "Scale".
+CAMPAIGN_CACHE = Path(".snakemake", "medrue", "campaigns")
+_CACHE_VERSION = 1
+
+
+def _stat_key(path):
+    """What a change to ``path`` changes: its kind, size, mtime and inode (None if absent)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        try:
+            st = os.lstat(path)
+        except OSError:
+            return None
+    return [st.st_mode, st.st_size, st.st_mtime_ns, st.st_ino]
+
+
+def _tree_key(folder):
+    """The stat key of ``folder`` and of every file and folder below it, by relative path."""
+    out = [[".", _stat_key(folder)]]
+    for root, dirs, files in os.walk(folder):
+        dirs.sort()
+        for name in dirs + sorted(files):
+            path = os.path.join(root, name)
+            out.append([os.path.relpath(path, folder), _stat_key(path)])
+    return out
+
+
+_CODE_KEY = None
+
+
+def _code_key():
+    """The stat keys of the code load_campaign runs, once per parse."""
+    global _CODE_KEY
+    if _CODE_KEY is None:
+        import snakemake
+
+        files = sorted((PROJECT / "calib").rglob("*.py")) + sorted((PROJECT / "workflow" / "schemas").glob("*"))
+        files.append(PROJECT / "workflow" / "rules" / "common.smk")
+        _CODE_KEY = [snakemake.__version__, [[str(f), _stat_key(f)] for f in files]]
+    return _CODE_KEY
+
+
+def _cache_file(folder):
+    import hashlib
+
+    where = f"{os.getcwd()}\0{os.path.abspath(folder)}"
+    return CAMPAIGN_CACHE / f"{hashlib.sha256(where.encode()).hexdigest()[:32]}.json"
+
+
+def _cache_record(info, tree):
+    from dataclasses import asdict
+
+    sessions = [{k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(ref).items()}
+                for ref in info.sessions.values()]
+    return {"version": _CACHE_VERSION, "cwd": os.getcwd(), "folder": os.path.abspath(info.folder), "tree": tree,
+            "model": _stat_key(info.model), "code": _code_key(),
+            "info": {"name": info.name, "folder": info.folder, "config": info.config, "model": info.model,
+                     "sessions": sessions}}
+
+
+def _from_record(record):
+    from calib.campaign import SessionRef
+
+    d = record["info"]
+    sessions = {}
+    for ref in d["sessions"]:
+        ref = dict(ref, tracker_path=Path(ref["tracker_path"]))
+        ref["robot_path"] = None if ref["robot_path"] is None else Path(ref["robot_path"])
+        sessions[ref["key"]] = SessionRef(**ref)
+    return CampaignInfo(d["name"], d["folder"], d["config"], d["model"], sessions)
+
+
+def load_campaign_cached(folder):
+    """:func:`load_campaign`, from the cache when nothing it depends on changed (above)."""
+    import json
+
+    from calib.artifact import atomic_path
+
+    tree, path = _tree_key(folder), _cache_file(folder)
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+        if (record["version"], record["cwd"], record["folder"], record["tree"], record["code"]) == (
+            _CACHE_VERSION, os.getcwd(), os.path.abspath(folder), tree, _code_key()
+        ) and record["model"] == _stat_key(record["info"]["model"]):
+            return _from_record(record)
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # no cache, or one of another layout: load afresh
+    info = load_campaign(folder)
+    record = _cache_record(info, tree)
+    text = json.dumps(record, ensure_ascii=False)
+    # kept only if JSON gives back exactly what was loaded (campaign.yaml is plain data)
+    if _from_record(json.loads(text)) == info:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(path) as tmp:
+                tmp.write_text(text, encoding="utf-8")
+        except OSError:
+            pass  # a read-only project: no cache, the same result
+    return info
+
+
 def _dry_run():
     """Whether this is `snakemake -n` (at parse time the workflow object does not know yet)."""
     for arg in sys.argv[1:]:
@@ -156,7 +274,7 @@ def find_campaigns():
     found = {}
     for folder in folders:
         try:
-            info = load_campaign(folder)
+            info = load_campaign_cached(folder)
         except WorkflowError:
             # the folder changed so that it cannot be read: what was made from it is stale
             if not _dry_run():
@@ -255,7 +373,7 @@ def session(wildcards):
 
 
 # ---------------------------------------------------------------------------------------
-# Paths of the artifacts (CAMPAIGN.md, "What the pipeline writes")
+# Paths of the artifacts (docs/CAMPAIGN.md, "What the pipeline writes")
 # ---------------------------------------------------------------------------------------
 
 WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
@@ -452,6 +570,128 @@ def all_results(c):
         files.append(program_path(c))
     files += [iso_path(c, model) for model in info.iso_models]
     return files
+
+
+
+# ---------------------------------------------------------------------------------------
+# The fleet: robot histories and the index (workflow/rules/fleet.smk, docs/FLEET.md)
+# ---------------------------------------------------------------------------------------
+
+from calib.history import serial_slug
+
+#: campaign names that would share a path with the fleet's outputs
+RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
+INDEX = "reports/index.html"
+
+
+def find_robots(campaigns):
+    """slug -> (robot_serial, [campaign names]) of the campaigns that give a serial.
+
+    Stops before any job if a campaign's name is reserved for the fleet's outputs, or if two
+    different serials would share a file name."""
+    robots = {}
+    for name, info in campaigns.items():
+        if name in RESERVED_NAMES:
+            raise WorkflowError(f"{clean(info.campaign_yaml, newlines=False)}: name {quote(name)} is reserved "
+                                f"(results/fleet/, reports/robots/, {INDEX} and logs/index.log belong to the fleet's outputs); set another `name:`")
+        serial = info.config.get("robot_serial")
+        if serial is None:
+            continue
+        slug = serial_slug(serial)
+        known, members = robots.setdefault(slug, (serial, []))
+        if known != serial:
+            raise WorkflowError(f"robot serials {quote(known)} and {quote(serial)} both give the file name "
+                                f"{slug!r}: change one of them")
+        members.append(name)
+    return dict(sorted(robots.items()))
+
+
+ROBOTS = find_robots(CAMPAIGNS)
+
+
+def fleet_templates():
+    """The version of the fleet pages' templates: history*.j2 and index*.j2 of
+    calib/report/templates and the files they include (macros.html.j2, report.css). The
+    stage_code of these rules does not cover them (calib._codehash gives the templates folder
+    to the campaign report's module only), so it is a param of its own."""
+    import hashlib
+
+    folder = PROJECT / "calib" / "report" / "templates"
+    files = sorted({*folder.glob("history*.j2"), *folder.glob("index*.j2"), folder / "macros.html.j2",
+                    folder / "report.css"})
+    digest = hashlib.sha256()
+    for f in files:
+        digest.update(b"\0".join([f.name.encode(), f.read_bytes(), b""]))
+    return digest.hexdigest()[:16]
+
+
+FLEET_TEMPLATES = fleet_templates()
+
+
+def history_paths(slug):
+    return {"drift": f"results/fleet/{slug}.drift.parquet",
+            "accuracy": f"results/fleet/{slug}.accuracy.parquet",
+            "html": f"reports/robots/{slug}.html"}
+
+
+def fleet_paths():
+    """The fleet's outputs: every robot's history and the index."""
+    return [INDEX] + [path for slug in ROBOTS for path in history_paths(slug).values()]
+
+
+def campaign_files(c):
+    """What a history or the index reads of campaign ``c`` (calib.report.history.CampaignFiles)."""
+    info = CAMPAIGNS[c]
+    return {"name": c, "serial": info.config.get("robot_serial"), "robot": info.config.get("robot", ""),
+            "parameters": model_paths(c)["parameters"],
+            "iso": {model: iso_path(c, model) for model in info.iso_models},
+            "sessions": [ingest_path(c, key) for key in info.sessions],
+            "acceptance": info.config.get("acceptance"), "report": report_paths(c)["html"]}
+
+
+def _files(c, with_parameters=True):
+    f = campaign_files(c)
+    return ([f["parameters"]] if with_parameters else []) + list(f["iso"].values()) + f["sessions"]
+
+
+def robot(wildcards):
+    if wildcards.serial not in ROBOTS:
+        raise WorkflowError(f"no campaign has the robot serial of {wildcards.serial!r}")
+    return ROBOTS[wildcards.serial]
+
+
+def history_inputs(wildcards):
+    """The parameter tables, ISO tables and session tables of the robot's campaigns."""
+    return [path for c in robot(wildcards)[1] for path in _files(c)]
+
+
+def index_inputs(wildcards):
+    """Every campaign's ISO and session tables, and every robot's history tables (not the
+    campaigns' reports: the index only links to them, and a report's edit changes nothing in it)."""
+    campaigns = [path for c in CAMPAIGNS for path in _files(c, with_parameters=False)]
+    robots = [history_paths(slug)[kind] for slug in ROBOTS for kind in ("drift", "accuracy", "html")]
+    return {"campaigns": campaigns, "robots": robots}
+
+
+def index_robots():
+    """slug -> the robot's serial, page and tables, as calib.report.history.write_index reads them."""
+    return {slug: {"serial": serial, "page": history_paths(slug)["html"], "robot": CAMPAIGNS[names[0]].config.get("robot", ""),
+                   "drift": history_paths(slug)["drift"], "accuracy": history_paths(slug)["accuracy"]}
+            for slug, (serial, names) in ROBOTS.items()}
+
+
+def run_summary():
+    """The lines a run ends with (calib.summary.fleet_summary): every campaign's outcome, the
+    failed jobs of this run named by stage and log file."""
+    from calib.summary import failures, fleet_summary
+
+    # the scheduler's record of the jobs that failed (an attribute of snakemake's scheduler:
+    # none found means none known, and every campaign is then done or not run)
+    failed = getattr(getattr(workflow, "scheduler", None), "failed", None) or ()
+    jobs = [(job.rule.name, dict(job.wildcards_dict), [str(p) for p in job.log]) for job in failed
+            if hasattr(job, "rule")]
+    acceptance = {name: info.config.get("acceptance") for name, info in CAMPAIGNS.items()}
+    return fleet_summary(acceptance, Path("results"), Path("reports"), failures(jobs))
 
 
 wildcard_constraints:

@@ -13,7 +13,5 @@ rule endeffector:
         tool_target=lambda w: campaign(w).config["targets"]["tool"],
     log:
         "logs/{c}/endeffector.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/endeffector.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

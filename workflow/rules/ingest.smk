@@ -13,7 +13,5 @@ rule ingest:
         code=stage_code("ingest"),
     log:
         "logs/{c}/ingest/{key}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/ingest.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

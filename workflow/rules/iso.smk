@@ -12,7 +12,5 @@ rule iso:
         code=stage_code("iso"),
     log:
         "logs/{c}/iso/{model}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/iso.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

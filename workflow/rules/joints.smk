@@ -13,7 +13,5 @@ rule joints:
         nests=lambda w: campaign(w).config["nests"][w.m],
     log:
         "logs/{c}/joints/{m}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/joints.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

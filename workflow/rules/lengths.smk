@@ -12,7 +12,5 @@ rule lengths:
         code=stage_code("lengths"),
     log:
         "logs/{c}/lengths/{m}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/lengths.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -13,10 +13,8 @@ rule model:
         plausible=config["plausible"],
     log:
         "logs/{c}/model.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/model.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
 rule iso_program:
@@ -29,7 +27,5 @@ rule iso_program:
         iso=iso_settings,
     log:
         "logs/{c}/iso_program.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/iso_program.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -12,7 +12,5 @@ rule offsets:
         code=stage_code("offsets"),
     log:
         "logs/{c}/offsets/{m}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/offsets.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -18,10 +18,8 @@ rule report:
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/report.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/report.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
 rule rerun:
@@ -34,7 +32,5 @@ rule rerun:
         kinds=REPORT_KEYS,
     log:
         "logs/{c}/rerun.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/rerun.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

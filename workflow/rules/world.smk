@@ -17,7 +17,5 @@ rule world:
         plausible=config["plausible"],
     log:
         "logs/{c}/world.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/world.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -1,0 +1,191 @@
+"""Fleet runs: many campaigns in one run, a broken one not stopping the others, the summary.
+
+The summary's wording is checked on hand-made folders (calib.summary), then the workflow runs
+a fleet of three simulated robots, one with a non-number in a tracker file, with --keep-going.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calib import artifact, schemas
+from calib.model import load_model
+from calib.simulate.history import write_history
+from calib.simulate.scenario import random_truth
+from calib.summary import Failure, failures, fleet_summary
+
+ROOT = Path(__file__).resolve().parents[1]
+NOMINAL = ROOT / "raw" / "nominal.yaml"
+PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
+TIMEOUT = 1500
+
+
+# --------------------------------------------------------------------------------------
+# calib.summary on hand-made folders
+# --------------------------------------------------------------------------------------
+
+
+def _iso(path: Path, apa: float) -> None:
+    """An ISO table of two points: APA ``apa`` then ``apa/2``, RPA ``apa`` at P2, RP 0.01, 0.02."""
+    columns = schemas.kind("iso").columns
+    table = pd.DataFrame({c: [0.0, 0.0] for c in columns})
+    table["model"], table["point"], table["n"] = path.stem, ["P1", "P2"], [10, 10]
+    table["APA"], table["RPA"], table["RP"] = [apa, apa / 2], [float("nan"), apa], [0.01, 0.02]
+    artifact.write_table(table, path, kind="iso", stage="test", inputs=[], params={})
+
+
+def test_failures_from_jobs() -> None:
+    jobs = [
+        ("model", {"c": "b"}, ["logs/b/model.log"]),
+        ("ingest", {"c": "b", "key": "joints/m1_q2"}, ["logs/b/ingest/joints/m1_q2.log"]),
+        ("history", {"serial": "MR-1"}, ["logs/robots/MR-1.log"]),  # of no campaign
+        ("all", {}, []),  # the default target: never the one to look at
+    ]
+    assert failures(jobs) == [
+        Failure("", "history", "MR-1", "logs/robots/MR-1.log"),
+        Failure("b", "ingest", "joints/m1_q2", "logs/b/ingest/joints/m1_q2.log"),
+        Failure("b", "model", "", "logs/b/model.log"),
+    ]
+
+
+def test_fleet_summary_names_each_outcome(tmp_path: Path) -> None:
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    _iso(results / "good" / "iso" / "nominal.parquet", 30.0)
+    _iso(results / "good" / "iso" / "calibrated.parquet", 0.02)
+    (reports / "good").mkdir(parents=True)
+    (reports / "good" / "report.html").write_text("<html></html>")
+    failed = [
+        Failure("bad", "ingest", "joints/m1_q2", "logs/bad/ingest/joints/m1_q2.log"),
+        Failure("", "history", "MR-1", "logs/robots/MR-1.log"),
+    ]
+    lines = fleet_summary({"good": None, "bad": None, "later": None}, results, reports, failed)
+    assert lines == [
+        "3 campaigns: 1 done, 1 failed, 1 not run",
+        "bad: FAILED at ingest (joints/m1_q2)",
+        "  log        logs/bad/ingest/joints/m1_q2.log",
+        "good: PASS  max APA 30.000 → 0.020 mm, RPA 30.000 → 0.020 mm, RP 0.020 → 0.020 mm",
+        f"  report     {(reports / 'good' / 'report.html').as_posix()}",
+        "later: not run (stopped before its report; run again to finish it)",
+        "history (MR-1): FAILED",
+        "  log        logs/robots/MR-1.log",
+    ]
+
+
+def test_one_done_campaign_has_no_count_line(tmp_path: Path) -> None:
+    (tmp_path / "reports" / "c").mkdir(parents=True)
+    (tmp_path / "reports" / "c" / "report.html").write_text("")
+    lines = fleet_summary({"c": None}, tmp_path / "results", tmp_path / "reports")
+    assert lines[0].startswith("c: PENDING  max APA — → — mm")
+
+
+# --------------------------------------------------------------------------------------
+# The workflow on a fleet of three robots, one campaign broken
+# --------------------------------------------------------------------------------------
+
+SERIALS = ("FL-A", "FL-B", "FL-C")
+BROKEN = "FL-B-c01"
+BROKEN_FILE = Path("joints") / "m1_q2.tracker.csv"
+
+
+def _break(path: Path) -> int:
+    """Put a non-number in the x of the first shot after the header; its line number (1-based)."""
+    lines = path.read_text().splitlines(keepends=True)
+    header = next(k for k, line in enumerate(lines) if line.startswith("pose,"))
+    cells = lines[header + 1].split(",")
+    cells[2] = "abc"
+    lines[header + 1] = ",".join(cells)
+    path.write_text("".join(lines))
+    return header + 2
+
+
+def _snakemake(project: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
+    return subprocess.run(cmd, cwd=project, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, int]:
+    """Three robots of one campaign each (ISO runs of 2 cycles, no calibrated run), one with
+    a broken tracker file, run with --keep-going."""
+    project = tmp_path_factory.mktemp("fleet")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for name in PROJECT_FILES:
+        src = ROOT / name
+        (shutil.copytree(src, project / name, ignore=ignore) if src.is_dir() else shutil.copy2(src, project / name))
+    nominal = load_model(NOMINAL)
+    for seed, serial in enumerate(SERIALS, start=21):
+        truth = random_truth(nominal, np.random.default_rng(seed))
+        write_history(project / "raw", serial, truth, nominal, NOMINAL, seed, 1, iso_cycles=2, calibrated=False)
+    line = _break(project / "raw" / BROKEN / BROKEN_FILE)
+    return project, _snakemake(project, "--keep-going"), line
+
+
+def test_a_broken_campaign_does_not_stop_the_others(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
+    project, run, _ = fleet
+    assert run.returncode != 0
+    for name in ("FL-A-c01", "FL-C-c01"):
+        assert (project / "reports" / name / "report.html").is_file(), name
+        assert (project / "reports" / "robots" / f"{name[:4]}.html").is_file(), name
+    assert not (project / "reports" / BROKEN / "report.html").exists()
+    assert not (project / "reports" / "robots" / "FL-B.html").exists()
+    assert not (project / "reports" / "index.html").exists()  # it lists every campaign
+
+
+def test_the_summary_names_the_broken_campaign_its_stage_and_log(
+    fleet: tuple[Path, subprocess.CompletedProcess, int],
+) -> None:
+    project, run, line = fleet
+    text = run.stdout + run.stderr
+    log = f"logs/{BROKEN}/ingest/joints/m1_q2.log"
+    assert "3 campaigns: 2 done, 1 failed" in text
+    assert f"{BROKEN}: FAILED at ingest (joints/m1_q2)\n  log        {log}\n" in text
+    for name in ("FL-A-c01", "FL-C-c01"):
+        assert re.search(rf"^{name}: PENDING  max APA \d+\.\d{{3}} → — mm", text, re.M), name
+        assert f"  report     reports/{name}/report.html" in text
+    logged = (project / log).read_text()
+    assert f"{BROKEN_FILE.as_posix()}" in logged and "line" in logged and "abc" in logged, logged
+    del line
+
+
+def test_the_fixed_campaign_completes_the_fleet(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
+    project, _, _ = fleet
+    nominal = load_model(NOMINAL)
+    truth = random_truth(nominal, np.random.default_rng(22))
+    shutil.rmtree(project / "raw" / BROKEN)
+    write_history(project / "raw", "FL-B", truth, nominal, NOMINAL, 22, 1, iso_cycles=2, calibrated=False)
+    run = _snakemake(project)
+    text = run.stdout + run.stderr
+    assert run.returncode == 0, text[-4000:]
+    assert "3 campaigns: 3 done" in text and "index       reports/index.html" in text
+    index = (project / "reports" / "index.html").read_text()
+    for serial in SERIALS:
+        assert f'<a href="{serial}-c01/report.html">{serial}-c01</a>' in index
+        assert f'<a href="robots/{serial}.html" class="ok">stable</a>' in index
+
+
+def test_the_parse_cache_sees_every_change(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
+    """Each campaign's discovery is kept in .snakemake/medrue/campaigns; a new session file or
+    an edited campaign.yaml is seen at the next parse, dry runs included."""
+    project, _, _ = fleet
+    assert len(list((project / ".snakemake" / "medrue" / "campaigns").glob("*.json"))) == 3
+    assert "Nothing to be done" in (_snakemake(project, "-n").stdout + _snakemake(project, "-n").stderr)
+    tool = project / "raw" / "FL-A-c01" / "tool"
+    for suffix in (".tracker.csv", ".robot.csv"):
+        shutil.copy2(tool / f"ee1{suffix}", tool / f"ee2{suffix}")
+    plan = _snakemake(project, "-n")
+    assert plan.returncode == 0 and "wildcards: c=FL-A-c01, key=tool/ee2" in plan.stdout + plan.stderr
+    config = project / "raw" / "FL-C-c01" / "campaign.yaml"
+    config.write_text(config.read_text() + "colour: blue\n")
+    plan = _snakemake(project, "-n")
+    assert plan.returncode != 0
+    assert "raw/FL-C-c01/campaign.yaml: unknown key 'colour' at top level" in plan.stdout + plan.stderr

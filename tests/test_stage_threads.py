@@ -1,0 +1,125 @@
+"""Stages as the workflow runs them: in threads of one process (calib.stages.run_script).
+
+Each job's log holds its own stage's lines only, however the threads interleave; a stage's
+clean failure becomes a StageError with its message and no traceback; a bug propagates.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import warnings
+from pathlib import Path
+
+import pytest
+
+from calib import stages
+from calib.stages import StageError, _stage, run_script
+
+LINES = 20
+
+
+def _interleaved(barrier: threading.Barrier, tag: str) -> str:
+    log = logging.getLogger(f"calib.test.{tag}")
+    for i in range(LINES):
+        barrier.wait(timeout=10)  # both stages are at line i together
+        log.info("%s line %d", tag, i)
+        if i == LINES // 2:
+            warnings.warn(f"{tag} warning", UserWarning, stacklevel=1)
+    return tag
+
+
+def test_stages_in_threads_each_write_only_their_own_lines(tmp_path: Path) -> None:
+    barrier = threading.Barrier(2)
+    logs = {tag: tmp_path / f"{tag}.log" for tag in ("alpha", "beta")}
+    stage = _stage("demo")(_interleaved)
+    results: dict[str, str] = {}
+
+    def job(tag: str) -> None:
+        results[tag] = stage(barrier, tag, log=logs[tag])
+
+    threads = [threading.Thread(target=job, args=(tag,)) for tag in logs]
+    for t in threads:
+        t.start()
+    # the scheduling thread's own records (Snakemake's, anything else) go to no stage's log
+    logging.getLogger("snakemake.logging").warning("snakemake line")
+    logging.getLogger("calib.other").warning("main thread line")
+    for t in threads:
+        t.join(timeout=30)
+    assert results == {"alpha": "alpha", "beta": "beta"}
+    for tag, other in (("alpha", "beta"), ("beta", "alpha")):
+        text = logs[tag].read_text(encoding="utf-8")
+        assert [line.split(" ", 2)[2] for line in text.splitlines() if " line " in line] == [
+            f"{tag} line {i}" for i in range(LINES)
+        ]
+        assert f"{tag} warning" in text
+        assert other not in text
+        assert "snakemake line" not in text and "main thread line" not in text
+        assert text.count("stage demo, calib ") == 1 and text.count("stage demo done in ") == 1
+
+
+def _script(tmp_path: Path, body: str) -> Path:
+    path = tmp_path / "job.py"
+    path.write_text(body, encoding="utf-8")
+    return path
+
+
+def test_run_script_gives_the_script_the_job_as_its_snakemake_object(tmp_path: Path) -> None:
+    out = tmp_path / "out.txt"
+    script = _script(
+        tmp_path,
+        "from pathlib import Path\n"
+        "Path(snakemake.output[0]).write_text(f'{snakemake.input[0]} {snakemake.params.x} {snakemake.wildcards.c}')\n",
+    )
+    params = type("Params", (), {"x": 7})()
+    wildcards = type("Wildcards", (), {"c": "fixture"})()
+    run_script(script, ["a.parquet"], [str(out)], params, wildcards, [])
+    assert out.read_text() == "a.parquet 7 fixture"
+
+
+@pytest.mark.parametrize("code", ["raise SystemExit(0)", "raise SystemExit(None)", "pass"])
+def test_run_script_takes_a_clean_exit_as_success(tmp_path: Path, code: str) -> None:
+    assert run_script(_script(tmp_path, code + "\n")) is None
+
+
+def test_a_stage_failure_becomes_a_stage_error_with_its_message_only(tmp_path: Path) -> None:
+    log = tmp_path / "demo.log"
+    script = _script(
+        tmp_path,
+        "from calib.stages import _stage\n"
+        "@_stage('demo')\n"
+        "def demo():\n"
+        "    raise ValueError('raw/x/joints/m1_q2.tracker.csv line 13: column \\'z\\': not a number')\n"
+        f"demo(log={str(log)!r})\n",
+    )
+    with pytest.raises(StageError) as raised:
+        run_script(script)
+    assert str(raised.value) == "Error in stage demo:\nraw/x/joints/m1_q2.tracker.csv line 13: column 'z': not a number"
+    assert raised.value.__cause__ is None and raised.value.__suppress_context__
+    text = log.read_text(encoding="utf-8")
+    assert "stage demo failed:" in text and "Traceback (most recent call last)" in text  # the log has it
+
+
+def test_a_bug_in_a_stage_propagates_with_its_traceback(tmp_path: Path) -> None:
+    log = tmp_path / "demo.log"
+    script = _script(
+        tmp_path,
+        "from calib.stages import _stage\n"
+        "@_stage('demo')\n"
+        "def demo():\n"
+        "    return {}['missing']\n"
+        f"demo(log={str(log)!r})\n",
+    )
+    with pytest.raises(KeyError, match="missing"):
+        run_script(script)
+    assert "KeyError: 'missing'" in log.read_text(encoding="utf-8")
+
+
+def test_jobs_run_with_one_blas_thread(tmp_path: Path) -> None:
+    from threadpoolctl import threadpool_info
+
+    run_script(_script(tmp_path, "pass\n"))
+    blas = [lib for lib in threadpool_info() if lib["user_api"] == "blas"]
+    assert len(blas) >= 2, blas  # numpy's and scipy's own OpenBLAS
+    assert {lib["num_threads"] for lib in blas} == {1}
+    assert stages._one_blas_thread.cache_info().currsize == 1
