@@ -267,6 +267,7 @@ def ingest(
     table, None for world/nests itself). ``out_station`` records the registration.
     """
     from calib.campaign import CampaignError, discover_sessions, load_config, load_nominal, read_session
+    from calib.conditions import read_conditions
     from calib.identify.plausibility import PlausibilityError, check_guide_travel
     from calib.identify.stations import StationError, _identity, register_session, registered
 
@@ -312,6 +313,9 @@ def ingest(
         "units": config["units"],
         "tracker_export": config["tracker_export"],
         "station": station.status,
+        # the air as the tracker's weather station read it (its export's header): the
+        # certificate states it (calib.report.html.conditions_text)
+        "conditions": read_conditions(ref.tracker_path).as_dict(),
     }
     log.info(
         "%s: %d shots, %d poses, kind %s; station %s (%d reference shots)",

@@ -37,15 +37,21 @@ def edit(path: Path, before: str | None = None) -> None:
 
 
 def report_template(project: Path) -> Path:
-    """A file of the report's templates (calib/report/html.py until there are templates)."""
-    templates = sorted((project / "calib" / "report" / "templates").glob("*.css"))
-    return templates[0] if templates else project / "calib" / "report" / "html.py"
+    """The campaign report's page template (the fleet pages do not include it)."""
+    return project / "calib" / "report" / "templates" / "report.html.j2"
 
 
 def test_a_report_template_edit_plans_the_report_only(work):
     assert planned(snakemake(work, "-n")) == Counter()
     edit(report_template(work))
     assert planned(snakemake(work, "-n")) == Counter({job("report", c=NAME): 1, job("all"): 1})
+
+
+def test_a_stylesheet_edit_plans_the_pages_that_inline_it(work):
+    # report.css is inlined by the campaign report and by the fleet pages (the index here:
+    # the fixture has no robot_serial, so no robot history)
+    edit(work / "calib" / "report" / "templates" / "report.css")
+    assert planned(snakemake(work, "-n")) == Counter({job("report", c=NAME): 1, job("index"): 1, job("all"): 1})
 
 
 def test_a_recording_edit_plans_the_recording_only(work):

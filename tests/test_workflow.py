@@ -384,6 +384,7 @@ def test_adding_iso_calibrated_plans_only_its_assessment_and_the_report(work):
             job("iso", c=NAME, model="calibrated"): 1,
             job("report", c=NAME): 1,
             job("rerun", c=NAME): 1,
+            job("index"): 1,  # the fleet index shows every campaign's figures
             job("all"): 1,
         }
     )
@@ -429,6 +430,7 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
             job("iso_program", c=NAME): 1,
             job("report", c=NAME): 1,
             job("rerun", c=NAME): 1,
+            job("index"): 1,  # the fleet index shows every campaign's figures
             job("all"): 1,
         }
     )
@@ -481,12 +483,11 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
 
 
 def test_a_report_code_edit_reruns_only_the_report(work):
-    # the report's stylesheet (in html.py until it has templates): not the recording's code
-    css = work / "calib" / "report" / "templates" / "report.css"
-    html = css if css.is_file() else work / "calib" / "report" / "html.py"
+    # the report's own code (not the recording's, not the stylesheet the fleet pages share)
+    html = work / "calib" / "report" / "html.py"
     text = html.read_text()
-    assert "h1{font-size:1.65rem" in text
-    html.write_text(text.replace("h1{font-size:1.65rem", "h1{font-size:1.70rem"))
+    assert "def render_report(" in text
+    html.write_text(text.replace("def render_report(", "# (an edit)\ndef render_report(", 1))
     jobs = planned(snakemake(work, "-n"))
     assert jobs == Counter({job("report", c=NAME): 1, job("all"): 1})
     # and a change to the numerical code re-runs the stages that use it
@@ -507,6 +508,7 @@ def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
             job("iso_program", c=NAME): 1,
             job("report", c=NAME): 1,
             job("rerun", c=NAME): 1,
+            job("index"): 1,  # the fleet index shows every campaign's figures
             job("all"): 1,
         }
     )
@@ -602,7 +604,7 @@ def test_every_campaign_under_raw_is_processed(work):
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: fixture", "name: other"))
     jobs = planned(snakemake(work, "-n", campaign=False))
     campaigns = Counter(dict(wc).get("c") for rule, wc in jobs.elements())
-    assert campaigns == Counter({"other": 33, None: 1})  # every stage of the new campaign, then `all`
+    assert campaigns == Counter({"other": 33, None: 2})  # every stage of the new campaign, the index, `all`
     assert planned(snakemake(work, "-n")) == Counter()  # the one-folder form still sees only the fixture
 
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: other", "name: fixture"))

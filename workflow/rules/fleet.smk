@@ -31,10 +31,8 @@ rule history:
         campaigns=lambda wildcards: [campaign_files(c) for c in robot(wildcards)[1]],
     log:
         "logs/robots/{serial}.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/history.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
 rule index:
@@ -49,7 +47,5 @@ rule index:
         robots=index_robots(),
     log:
         "logs/index.log",
-    conda:
-        "../envs/calib.yaml"
-    script:
-        "../scripts/index.py"
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
