@@ -16,6 +16,17 @@ clock, start-up included:
 - cold:          ``snakemake --cores N``: everything, raw files to reports, index and histories;
 - no-op:         the same command again (nothing to do: parse, DAG, up-to-date checks).
 
+Each run's CPU time (user + system of snakemake and its jobs) is printed too: on a machine
+where the slurm executor plugin's ``scontrol show config`` hangs until its timeout (slurm
+installed, no controller running), every snakemake invocation waits ~9 s of wall clock for
+it at start-up, which the CPU time does not count. So the runs are made with a ``scontrol``
+first on PATH that fails at once (the jobs run in the snakemake process and never need
+slurm); ``--keep-slurm-probe`` measures with the machine's own.
+
+Above ``--cold-max`` the no-op is estimated as that size's measured plan plus the mean
+(no-op − plan) of the measured sizes: a no-op does a plan's work and then the up-to-date
+checks of the outputs.
+
 Cold and no-op runs are made only for sizes up to ``--cold-max``; above it they are estimated
 by the straight line through the measured sizes and printed as such ("est."), since a cold run
 of 100 campaigns takes hours on a 2-core machine. Prints the table and writes
@@ -28,6 +39,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -60,6 +72,7 @@ def simulate(dest: Path, distinct: int, seed: int, iso_cycles: int | None) -> li
 
 def make_fleet(project: Path, sources: list[Path], n: int) -> None:
     """``n`` campaigns under project/raw: copies of ``sources`` named F001 …, four per serial."""
+    project.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     for name in PROJECT_FILES:
         src = ROOT / name
@@ -73,13 +86,27 @@ def make_fleet(project: Path, sources: list[Path], n: int) -> None:
         config.write_text(text)
 
 
-def timed(project: Path, *args: str) -> float:
+#: CPU seconds (user + system) of each timed run's snakemake process and its jobs, by kind and size
+CPU: dict[str, dict[int, float]] = {}
+
+
+#: a folder put first on PATH whose ``scontrol`` fails at once (:func:`main`), or None
+NO_PROBE: Path | None = None
+
+
+def timed(project: Path, kind: str, n: int, *args: str) -> float:
+    """Wall clock of ``snakemake *args`` in ``project``; its CPU time goes to :data:`CPU`."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if NO_PROBE is not None:
+        env["PATH"] = f"{NO_PROBE}{os.pathsep}{env.get('PATH', '')}"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "snakemake", *args], cwd=project, capture_output=True, text=True, env=env
     )
     seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.setdefault(kind, {})[n] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if done.returncode != 0:
         raise SystemExit(f"snakemake {' '.join(args)} failed in {project}:\n{(done.stdout + done.stderr)[-4000:]}")
     return seconds
@@ -144,30 +171,46 @@ def main() -> int:
     parser.add_argument("--distinct", type=int, default=PER_ROBOT, help="campaigns simulated (then copied)")
     parser.add_argument("--seed", type=int, default=10)
     parser.add_argument("--iso-cycles", type=int, help="cycles of each ISO run (default: the reference 30)")
+    parser.add_argument("--keep-slurm-probe", action="store_true", help="leave scontrol on PATH as it is")
     args = parser.parse_args()
+    global NO_PROBE
 
     results: dict[str, dict[int, tuple[float, bool]]] = {k: {} for k in KINDS}
     with tempfile.TemporaryDirectory(prefix="bench_fleet_") as tmp:
+        if not args.keep_slurm_probe:
+            NO_PROBE = Path(tmp) / "bin"
+            NO_PROBE.mkdir()
+            (NO_PROBE / "scontrol").write_text("#!/bin/sh\nexit 1\n")
+            (NO_PROBE / "scontrol").chmod(0o755)
         t0 = time.perf_counter()
         sources = simulate(Path(tmp) / "sources", args.distinct, args.seed, args.iso_cycles)
         print(f"simulated {len(sources)} campaigns in {time.perf_counter() - t0:.0f} s", flush=True)
         for n in sorted(args.sizes):
             project = Path(tmp) / f"fleet{n}"
             make_fleet(project, sources, n)
-            results["plan (first)"][n] = (timed(project, "-n", "--cores", args.cores), False)
-            results["plan"][n] = (timed(project, "-n", "--cores", args.cores), False)
+            results["plan (first)"][n] = (timed(project, "plan (first)", n, "-n", "--cores", args.cores), False)
+            results["plan"][n] = (timed(project, "plan", n, "-n", "--cores", args.cores), False)
             if n <= args.cold_max:
-                results["cold"][n] = (timed(project, "--cores", args.cores), False)
-                results["no-op"][n] = (timed(project, "--cores", args.cores), False)
+                results["cold"][n] = (timed(project, "cold", n, "--cores", args.cores), False)
+                results["no-op"][n] = (timed(project, "no-op", n, "--cores", args.cores), False)
             print(f"{n:4d} campaigns: " + ", ".join(f"{k} {v[n][0]:.1f} s" for k, v in results.items() if n in v))
             shutil.rmtree(project)
-    for kind in ("cold", "no-op"):
-        measured = sorted(results[kind])
-        if len(measured) >= 2:
-            a, b = fit(measured, [results[kind][s][0] for s in measured])
-            for n in args.sizes:
-                if n not in results[kind]:
-                    results[kind][n] = (a + b * n, True)
+    measured = sorted(results["cold"])
+    if len(measured) >= 2:
+        a, b = fit(measured, [results["cold"][s][0] for s in measured])
+        ca, cb = fit(measured, [CPU["cold"][s] for s in measured])
+        for n in args.sizes:
+            if n not in results["cold"]:
+                results["cold"][n] = (a + b * n, True)
+                CPU["cold"][n] = ca + cb * n
+    both = sorted(set(results["no-op"]) & set(results["plan"]))
+    if both:
+        extra = float(np.mean([results["no-op"][s][0] - results["plan"][s][0] for s in both]))
+        extra_cpu = float(np.mean([CPU["no-op"][s] - CPU["plan"][s] for s in both]))
+        for n in args.sizes:
+            if n not in results["no-op"] and n in results["plan"]:
+                results["no-op"][n] = (results["plan"][n][0] + extra, True)
+                CPU["no-op"][n] = CPU["plan"][n] + extra_cpu
 
     print(f"\n{'campaigns':>10}" + "".join(f"{k:>16}" for k in KINDS))
     for n in sorted(args.sizes):
@@ -179,6 +222,16 @@ def main() -> int:
             else:
                 cells.append(f"{'—':>16}")
         print(f"{n:>10}" + "".join(f"{c:>16}" for c in cells))
+    print(
+        f"\nCPU (user + system, the snakemake process and its jobs)\n{'campaigns':>10}"
+        + "".join(f"{k:>16}" for k in KINDS)
+    )
+    for n in sorted(args.sizes):
+        cells = [
+            f"{CPU[k][n]:11.1f} s{' est' if results[k][n][1] else '    '}" if n in CPU.get(k, {}) else f"{'—':>16}"
+            for k in KINDS
+        ]
+        print(f"{n:>10}" + "".join(f"{c:>16}" for c in cells))
     for kind, target in TARGETS.items():
         biggest = max(results[kind]) if results[kind] else None
         if biggest is not None:
@@ -187,10 +240,19 @@ def main() -> int:
             print(
                 f"{kind} at {biggest} campaigns: {seconds:.1f} s{' (est.)' if estimated else ''} {verdict} {target:g} s"
             )
-    print("est.: from the straight line through the measured sizes (a cold run of 100 takes hours on 2 cores)")
+    print(
+        "est.: cold from the straight line through the measured sizes; no-op as the plan of that size plus the "
+        "measured (no-op − plan)"
+    )
     OUT_JSON.write_text(
         json.dumps(
-            {k: {str(n): {"seconds": s, "estimated": e} for n, (s, e) in v.items()} for k, v in results.items()},
+            {
+                k: {
+                    str(n): {"seconds": s, "estimated": e, "cpu_seconds": CPU.get(k, {}).get(n)}
+                    for n, (s, e) in v.items()
+                }
+                for k, v in results.items()
+            },
             indent=1,
         )
     )
