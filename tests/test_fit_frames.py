@@ -19,7 +19,7 @@ def model_md_frame(a, b, c):
 
 def test_known_frame():
     a = np.array([1.0, 2.0, 3.0])
-    T = frame_from_points(a, [*a, 5, 0, 0], [*a, 7, 3, 0])
+    T = frame_from_points(a, a + np.array([5, 0, 0]), a + np.array([7, 3, 0]))
     expected = np.eye(4)
     expected[:3, 3] = a
     np.testing.assert_allclose(T, expected, atol=1e-15)

@@ -22,7 +22,7 @@ translation = st.tuples(*[st.floats(-6000.0, 6000.0)] * 3).map(np.array)
 @given(q=quaternion, t=translation, seed=st.integers(0, 2**32 - 1))
 def test_recovers_exact_transform(q, t, seed):
     R = quaternion_matrix(q)
-    src = [*np.random.default_rng(seed).uniform(-300, 300, (6, 3)), 5000, 0, 0]
+    src = np.random.default_rng(seed).uniform(-300, 300, (6, 3)) + np.array([5000, 0, 0])
     fit = fit_rigid(src, src @ R.T + t)
     np.testing.assert_allclose(fit.R, R, atol=1e-12)
     np.testing.assert_allclose(fit.t, t, atol=1e-8)

@@ -171,8 +171,8 @@ def test_one_self_contained_file_that_loads_nothing(report):
     # plotly.js inlined exactly once; one drawing script per figure; no MathJax
     assert text.count("* plotly.js v") == 1
     # the circle-fit residuals (small multiples), the tool fit's residuals, the ISO points, 2 P1 plots, the box
-    assert text.count("Plotly.newPlot(") == 6
-    assert text.count('"showSendToCloud": false') == 6  # no "Share chart" upload button
+    assert text.count("Plotly.newPlot(") == 7
+    assert text.count('"showSendToCloud": false') == 7  # no "Share chart" upload button
     assert not re.search(r"<script\b[^>]*\bsrc\s*=", text, flags=re.IGNORECASE)
     assert not re.search(r"<link\b", text, flags=re.IGNORECASE)
     outside = _without_scripts(text)
@@ -455,7 +455,15 @@ def test_iso_tables_and_summary(report, results, fixture_result):
 def test_figures_are_embedded(report, results):
     _, text = report
     ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
-    assert ids == ["fig-residuals", "fig-ee-residuals", "fig-iso-points", "fig-p1-0", "fig-p1-1", "fig-iso-box"]
+    assert ids == [
+        "fig-residuals",
+        "fig-ee-residuals",
+        "fig-iso-points",
+        "fig-p1-0",
+        "fig-p1-1",
+        "fig-iso-box",
+        "fig-uncertainty",
+    ]
     points, layout = _plot(text, "fig-iso-points")
     # before and after ~10⁴× apart: before in mm on the left (x, x3), after in µm on the right (x2, x4)
     assert [(t["type"], t["xaxis"]) for t in points] == [("scatter", x) for x in ("x", "x2", "x3", "x4")]
@@ -504,7 +512,7 @@ def test_campaign_names_are_escaped(tmp_path, fixture_result):
     table = re.search(r'<table class="facts">.*?</table>', text, flags=re.DOTALL).group(0)
     facts = {cells[0]: cells[1] for cells in map(_cells, re.findall(r"<tr>.*?</tr>", table, flags=re.DOTALL))}
     assert unescape(facts["Laser tracker"]) == 'FARO "&" <b> ION'  # a tag left raw would be stripped here
-    assert text.count("<script") == text.count("</script>") == 3 + 6
+    assert text.count("<script") == text.count("</script>") == 3 + 7
 
 
 def test_session_keys_are_escaped(tmp_path, fixture_result, results):
@@ -530,7 +538,7 @@ def test_session_keys_are_escaped(tmp_path, fixture_result, results):
     text = out.read_text(encoding="utf-8")
     assert "<script>alert(3)" not in text and "alert(3)</script>" not in text
     # plotly.js, its config, the print handler, the figures
-    assert text.count("<script") == text.count("</script>") == 3 + 6
+    assert text.count("<script") == text.count("</script>") == 3 + 7
     sessions = {unescape(c[0]) for c in map(_cells, _rows(text, "session-row"))}
     assert set(renamed.values()) <= sessions
     summary = unescape(re.sub(r"<[^>]+>", "", re.search(r'<p class="summary ee-summary">(.*?)</p>', text).group(1)))
@@ -555,7 +563,8 @@ def test_partial_inputs(tmp_path, fixture_result):
     vap = vap_p1(iso_shots_world(fixture_result.ident.world, sessions))
     assert f"vAP at P1 {vap:.3f} mm (no calibrated" in text
     assert "No circle fits" in text and len(_rows(text, "param-row")) == 37
-    assert text.count("Plotly.newPlot(") == 4  # the tool fit's residuals, ISO points, one P1 plot, the box
+    # the tool fit's residuals, ISO points, one P1 plot, the box, the uncertainty map
+    assert text.count("Plotly.newPlot(") == 5
     summary = _summary(text)
     verdict = re.search(r'<p class="verdict verdict-pending">(.*?)</p>', summary, flags=re.DOTALL).group(1)
     assert _plain(verdict) == "PENDING the after-calibration ISO 9283 run is still to be measured"
