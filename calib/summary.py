@@ -84,10 +84,6 @@ def _mm(value: float) -> str:
     return "—" if not math.isfinite(value) else f"{value:.3f}"
 
 
-def _worst(path: Path) -> dict[str, float] | None:
-    return worst(read_table(path)) if path.is_file() else None
-
-
 def campaign_summary(name: str, results: Path, reports: Path, acceptance: Mapping[str, float] | None) -> list[str]:
     """The summary lines of campaign ``name`` from ``results/<name>`` and ``reports/<name>``.
 
@@ -98,9 +94,11 @@ def campaign_summary(name: str, results: Path, reports: Path, acceptance: Mappin
     acceptance : campaign.yaml's ``acceptance`` (None: the defaults).
     """
     iso = results / name / "iso"
-    before, after = _worst(iso / "nominal.parquet"), _worst(iso / "calibrated.parquet")
-    after_table = read_table(iso / "calibrated.parquet") if after is not None else None
-    result = verdict(after_table, acceptance_limits(acceptance))
+    tables = {
+        m: read_table(iso / f"{m}.parquet") for m in ("nominal", "calibrated") if (iso / f"{m}.parquet").is_file()
+    }
+    before, after = (worst(tables[m]) if m in tables else None for m in ("nominal", "calibrated"))
+    result = verdict(tables.get("calibrated"), acceptance_limits(acceptance))
     nan = dict.fromkeys(METRICS, float("nan"))
     b, a = before or nan, after or nan
     figures = ", ".join(f"{m} {format_change(b[m], a[m])}" for m in METRICS)
