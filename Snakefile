@@ -22,16 +22,19 @@ include: "workflow/rules/model.smk"
 include: "workflow/rules/iso.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/fleet.smk"
+include: "workflow/rules/campaign.smk"
 
 
-# The default target: every campaign's report, recording and results/ artifacts.
-# (Here, not in an included file: snakemake takes the default target from the main file.)
+# The default target: every campaign's report, recording and results/ artifacts (in a run
+# of many campaigns, every campaign's job, which makes them: CAMPAIGN_JOBS), and the fleet's
+# pages. (Here, not in an included file: snakemake takes the default target from the main file.)
 rule all:
     default_target: True
     localrule: True
     input:
-        [f for c in CAMPAIGNS for f in report_paths(c).values()],
-        [f for c in CAMPAIGNS for f in all_results(c)],
+        [campaign_record(c) for c in CAMPAIGNS] if CAMPAIGN_JOBS else [],
+        [] if CAMPAIGN_JOBS else [f for c in CAMPAIGNS for f in report_paths(c).values()],
+        [] if CAMPAIGN_JOBS else [f for c in CAMPAIGNS for f in all_results(c)],
         fleet_paths(),
 
 
@@ -42,7 +45,10 @@ rule all:
 onerror:
     from calib.stale import describe, remove_stale
 
-    message = describe(remove_stale(Path.cwd()), Path.cwd())
+    # a run of one campaign looks at its own outputs only: in a run of many campaigns, each
+    # campaign's job is such a run, and the others' may be half-way at the same time
+    only = list(CAMPAIGNS) if config["campaign"] else None
+    message = describe(remove_stale(Path.cwd(), only), Path.cwd())
     if message:
         print(message, file=sys.stderr)
     print("\n".join(run_summary()), file=sys.stderr)

@@ -23,13 +23,15 @@ it at start-up, which the CPU time does not count. So the runs are made with a `
 first on PATH that fails at once (the jobs run in the snakemake process and never need
 slurm); ``--keep-slurm-probe`` measures with the machine's own.
 
-Above ``--cold-max`` the no-op is estimated as that size's measured plan plus the mean
-(no-op − plan) of the measured sizes: a no-op does a plan's work and then the up-to-date
-checks of the outputs.
+Each size is planned as the workflow plans it (config ``campaign_jobs: auto``, docs/FLEET.md):
+10 campaigns or fewer as stage jobs, 11 or more as one job per campaign; the table says which,
+with the number of jobs planned.
 
-Cold and no-op runs are made only for sizes up to ``--cold-max``; above it they are estimated
-by the straight line through the measured sizes and printed as such ("est."), since a cold run
-of 100 campaigns takes hours on a 2-core machine. Prints the table and writes
+Cold and no-op runs are made only for sizes up to ``--cold-max`` (a cold run of 100 campaigns
+takes ~15 minutes on 2 cores: ``--cold-max 100`` measures it). Above it, cold is estimated by
+the straight line through the measured sizes and no-op as that size's plan plus the mean
+(no-op − plan) of the measured sizes planned alike (a no-op does a plan's work, then checks
+that the outputs are current), each printed as such ("est."). Prints the table and writes
 ``bench/fleet_scaling.html`` (plotly, offline: plotly.js inlined) and ``bench/fleet_scaling.json``.
 """
 
@@ -94,6 +96,17 @@ CPU: dict[str, dict[int, float]] = {}
 NO_PROBE: Path | None = None
 
 
+#: by size: how the run planned the campaigns (stages or campaigns, config campaign_jobs) and
+#: how many jobs its first plan had
+PLANS: dict[int, tuple[str, int]] = {}
+
+
+def _plan_of(text: str) -> tuple[str, int]:
+    """(mode, jobs) of a dry run's output: its job stats' total, campaign_run jobs or not."""
+    total = re.search(r"^total\s+(\d+)$", text, re.M)
+    return ("campaigns" if re.search(r"^campaign_run\s+\d+$", text, re.M) else "stages"), int(total[1]) if total else 0
+
+
 def timed(project: Path, kind: str, n: int, *args: str) -> float:
     """Wall clock of ``snakemake *args`` in ``project``; its CPU time goes to :data:`CPU`."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -109,6 +122,8 @@ def timed(project: Path, kind: str, n: int, *args: str) -> float:
     CPU.setdefault(kind, {})[n] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if done.returncode != 0:
         raise SystemExit(f"snakemake {' '.join(args)} failed in {project}:\n{(done.stdout + done.stderr)[-4000:]}")
+    if kind == "plan (first)":
+        PLANS[n] = _plan_of(done.stdout + done.stderr)
     return seconds
 
 
@@ -203,17 +218,18 @@ def main() -> int:
             if n not in results["cold"]:
                 results["cold"][n] = (a + b * n, True)
                 CPU["cold"][n] = ca + cb * n
-    both = sorted(set(results["no-op"]) & set(results["plan"]))
-    if both:
-        extra = float(np.mean([results["no-op"][s][0] - results["plan"][s][0] for s in both]))
-        extra_cpu = float(np.mean([CPU["no-op"][s] - CPU["plan"][s] for s in both]))
-        for n in args.sizes:
-            if n not in results["no-op"] and n in results["plan"]:
-                results["no-op"][n] = (results["plan"][n][0] + extra, True)
-                CPU["no-op"][n] = CPU["plan"][n] + extra_cpu
+    for n in args.sizes:
+        # a no-op not run: the plan plus the (no-op - plan) of the measured sizes planned alike
+        alike = [s for s in set(results["no-op"]) & set(results["plan"]) if PLANS.get(s, ("",))[0] == PLANS[n][0]]
+        if n not in results["no-op"] and n in results["plan"] and alike:
+            extra = float(np.mean([results["no-op"][s][0] - results["plan"][s][0] for s in alike]))
+            extra_cpu = float(np.mean([CPU["no-op"][s] - CPU["plan"][s] for s in alike]))
+            results["no-op"][n] = (results["plan"][n][0] + extra, True)
+            CPU["no-op"][n] = CPU["plan"][n] + extra_cpu
 
-    print(f"\n{'campaigns':>10}" + "".join(f"{k:>16}" for k in KINDS))
+    print(f"\n{'campaigns':>10}{'planned as':>12}{'jobs':>7}" + "".join(f"{k:>16}" for k in KINDS))
     for n in sorted(args.sizes):
+        mode, jobs = PLANS.get(n, ("?", 0))
         cells = []
         for kind in KINDS:
             if n in results[kind]:
@@ -221,7 +237,7 @@ def main() -> int:
                 cells.append(f"{seconds:11.1f} s{' est' if estimated else '    '}")
             else:
                 cells.append(f"{'—':>16}")
-        print(f"{n:>10}" + "".join(f"{c:>16}" for c in cells))
+        print(f"{n:>10}{mode:>12}{jobs:>7}" + "".join(f"{c:>16}" for c in cells))
     print(
         f"\nCPU (user + system, the snakemake process and its jobs)\n{'campaigns':>10}"
         + "".join(f"{k:>16}" for k in KINDS)
@@ -242,13 +258,19 @@ def main() -> int:
             )
     print(
         "est.: cold from the straight line through the measured sizes; no-op as the plan of that size plus the "
-        "measured (no-op − plan)"
+        "(no-op − plan) of the measured sizes planned alike; '—': none planned alike was measured"
     )
     OUT_JSON.write_text(
         json.dumps(
             {
                 k: {
-                    str(n): {"seconds": s, "estimated": e, "cpu_seconds": CPU.get(k, {}).get(n)}
+                    str(n): {
+                        "seconds": s,
+                        "estimated": e,
+                        "cpu_seconds": CPU.get(k, {}).get(n),
+                        "planned_as": PLANS.get(n, ("?", 0))[0],
+                        "jobs": PLANS.get(n, ("?", 0))[1],
+                    }
                     for n, (s, e) in v.items()
                 }
                 for k, v in results.items()

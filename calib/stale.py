@@ -19,6 +19,7 @@ from pathlib import Path
 
 from calib import artifact
 from calib._workflow import CAMPAIGN_RECORD
+from calib.campaign_jobs import RECORD as RUN_RECORD
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
 _FOLLOWERS = {
@@ -42,15 +43,20 @@ def _record(path: Path) -> dict | None:
         return None
 
 
-def stale_outputs(project: Path | str = ".") -> list[Path]:
+def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = None) -> list[Path]:
     """Every output under ``results/`` and ``reports/`` of ``project`` that is not current.
 
     Input paths in the provenance are relative to the project (the workflow's working
-    directory) or absolute.
+    directory) or absolute. ``campaigns`` limits the search to ``results/<name>/`` and
+    ``reports/<name>/`` of those names (a run of one campaign: others may be being made at the
+    same time by runs of their own, calib.campaign_jobs); None: every campaign.
     """
     project = Path(project)
     _digest.cache_clear()
-    artifacts = sorted((project / "results").rglob("*.parquet"))
+    if campaigns is None:
+        artifacts = sorted((project / "results").rglob("*.parquet"))
+    else:
+        artifacts = sorted(p for name in campaigns for p in (project / "results" / name).rglob("*.parquet"))
     records = {p: _record(p) for p in artifacts}
     stale: set[Path] = {p for p, r in records.items() if r is None}
     stale_resolved = {p.resolve() for p in stale}
@@ -68,7 +74,8 @@ def stale_outputs(project: Path | str = ".") -> list[Path]:
                     changed = True
                     break
     out = set(stale)
-    for campaign in sorted(p for p in (project / "results").glob("*") if p.is_dir()):
+    folders = (project / "results").glob("*") if campaigns is None else (project / "results" / n for n in campaigns)
+    for campaign in sorted(p for p in folders if p.is_dir()):
         for follower, leader in _FOLLOWERS.items():
             f, lead = campaign / follower, campaign / leader
             if f.exists() and (not lead.exists() or lead in stale or f.stat().st_mtime < lead.stat().st_mtime - 1):
@@ -76,7 +83,8 @@ def stale_outputs(project: Path | str = ".") -> list[Path]:
         reports = project / "reports" / campaign.name
         if reports.is_dir():
             # (the record of the campaign folder is written once, not made from data)
-            made = [p for p in campaign.rglob("*") if p.is_file() and p.name != CAMPAIGN_RECORD]
+            # (nor is the record of a campaign's job, written after its report: calib.campaign_jobs)
+            made = [p for p in campaign.rglob("*") if p.is_file() and p.name not in (CAMPAIGN_RECORD, RUN_RECORD)]
             bad = any(p in out for p in made) or not made
             for report in (p for p in reports.iterdir() if p.is_file()):
                 if bad or any(p.stat().st_mtime > report.stat().st_mtime + 1 for p in made):
@@ -84,10 +92,10 @@ def stale_outputs(project: Path | str = ".") -> list[Path]:
     return sorted(out)
 
 
-def remove_stale(project: Path | str = ".") -> list[Path]:
-    """Delete :func:`stale_outputs`; returns what was removed."""
+def remove_stale(project: Path | str = ".", campaigns: Iterable[str] | None = None) -> list[Path]:
+    """Delete :func:`stale_outputs` (of ``campaigns``, None: all); returns what was removed."""
     removed = []
-    for path in stale_outputs(project):
+    for path in stale_outputs(project, campaigns):
         try:
             os.unlink(path)
             removed.append(path)

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from calib.acceptance import METRICS, acceptance_limits, verdict, worst
 from calib.artifact import read_table
+from calib.campaign_jobs import inner_failures
 
 __all__ = ["DONE", "FAILED", "NOT_RUN", "Failure", "campaign_summary", "failures", "fleet_summary", "format_change"]
 
@@ -65,8 +66,27 @@ def failures(jobs: Iterable[tuple[str, Mapping[str, str], Iterable[str]]]) -> li
             continue
         detail = ", ".join(str(v) for k, v in sorted(wildcards.items()) if k != "c")
         log = next(iter(logs), None)
-        out.append(Failure(str(wildcards.get("c", "")), str(rule), detail, None if log is None else str(log)))
+        campaign = str(wildcards.get("c", ""))
+        if rule == CAMPAIGN_RULE and log is not None:
+            # a campaign's own run (calib.campaign_jobs): its failed stages, as its log sums them up
+            inner = [
+                Failure(campaign, *_stage_and_detail(stage), stage_log) for stage, stage_log in inner_failures(log)
+            ]
+            if inner:
+                out += inner
+                continue
+        out.append(Failure(campaign, str(rule), detail, None if log is None else str(log)))
     return sorted(out, key=lambda f: (f.campaign, f.stage, f.detail))
+
+
+#: the rule of a campaign run as one job (workflow/rules/campaign.smk)
+CAMPAIGN_RULE = "campaign_run"
+
+
+def _stage_and_detail(text: str) -> tuple[str, str]:
+    """``"ingest (joints/m1_q2)"`` -> ``("ingest", "joints/m1_q2")``."""
+    stage, _, rest = text.partition(" (")
+    return stage, rest[:-1] if rest.endswith(")") else rest
 
 
 def format_change(before: float, after: float) -> str:

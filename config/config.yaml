@@ -37,3 +37,9 @@ replace_results: ""
 # assembly 20 mm / 5 deg, link lengths 10 mm, tool 10 mm / 5 deg, backlash 1 mm), e.g.
 #   plausible: {lengths_mm: 20.0}
 plausible: {}
+
+# How a run plans its campaigns: `stages` (every stage of every campaign a job of the run),
+# `campaigns` (each campaign one job, which runs its stages in a Snakemake run of its own),
+# or `auto`: `campaigns` from 11 campaigns on (docs/FLEET.md, "One job per campaign"), e.g.
+#   snakemake --cores all --config campaign_jobs=stages
+# campaign_jobs: auto

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import shutil
@@ -54,6 +55,19 @@ def _copy(tmp_path: Path, edit: str) -> Path:
             data[key] = value
     (folder / cp.CONFIG_FILE).write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     return folder
+
+
+@pytest.mark.parametrize("edit", list(EDITS))
+def test_snakemakes_validator_accepts_what_load_config_returns(tmp_path: Path, edit: str) -> None:
+    # The workflow validates campaign.yaml with load_config only (Snakemake's validate() of the
+    # same schema cost 60 ms a campaign at every parse); this is the guard that the two agree.
+    from snakemake.utils import validate
+
+    folder = FIXTURE if edit == "fixture" else _copy(tmp_path, edit)
+    config = load_config(folder)
+    checked = copy.deepcopy(config)
+    validate(checked, str(cp.SCHEMA_PATH), set_default=True)
+    assert checked == config  # nothing missing: load_config filled the same defaults
 
 
 def _kinds(value: Any) -> Any:

@@ -191,7 +191,8 @@ def test_every_rule_has_a_script_and_its_own_version():
         ("calib/report/recording.py", {"rerun"}),
         ("calib/program.py", {"iso_program"}),
         ("calib/identify/identifiability.py", {"endeffector"}),
-        ("calib/stages.py", set(RULES)),
+        ("calib/stages.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
+        ("calib/campaign_jobs.py", {"campaign_run"}),
     ],
 )
 def test_the_workflow_modules_and_their_users(module, users):

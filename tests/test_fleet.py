@@ -6,6 +6,7 @@ a fleet of three simulated robots, one with a non-number in a tracker file, with
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -189,3 +190,104 @@ def test_the_parse_cache_sees_every_change(fleet: tuple[Path, subprocess.Complet
     plan = _snakemake(project, "-n")
     assert plan.returncode != 0
     assert "raw/FL-C-c01/campaign.yaml: unknown key 'colour' at top level" in plan.stdout + plan.stderr
+
+
+# --------------------------------------------------------------------------------------
+# The same fleet with one job per campaign (campaign_jobs: campaigns, calib.campaign_jobs)
+# --------------------------------------------------------------------------------------
+
+
+def _planned(run: subprocess.CompletedProcess) -> dict[str, set[str]]:
+    """rule -> the wildcards of each job a dry run plans (its "wildcards:" lines, "" for none)."""
+    text = run.stdout + run.stderr
+    assert run.returncode == 0, text[-4000:]
+    planned: dict[str, set[str]] = {}
+    for block in re.split(r"\n(?=rule \w+:)", text):
+        m = re.match(r"rule (\w+):", block)
+        if m:
+            w = re.search(r"^\s+wildcards: (.+)$", block, re.M)
+            planned.setdefault(m[1], set()).add(w[1] if w else "")
+    return planned
+
+
+@pytest.fixture(scope="module")
+def campaign_jobs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
+    """The fleet's raw folders (as simulated, FL-B broken) in a new project, one job per campaign."""
+    project = tmp_path_factory.mktemp("campaign_jobs")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for name in PROJECT_FILES:
+        src = ROOT / name
+        (shutil.copytree(src, project / name, ignore=ignore) if src.is_dir() else shutil.copy2(src, project / name))
+    nominal = load_model(NOMINAL)
+    for seed, serial in enumerate(SERIALS, start=21):
+        truth = random_truth(nominal, np.random.default_rng(seed))
+        write_history(project / "raw", serial, truth, nominal, NOMINAL, seed, 1, iso_cycles=2, calibrated=False)
+    _break(project / "raw" / BROKEN / BROKEN_FILE)
+    plan = _snakemake(project, "-n", "--config", "campaign_jobs=campaigns")
+    assert _planned(plan) == {
+        "campaign_run": {f"c={s}-c01" for s in SERIALS},
+        "history": {f"serial={s}" for s in SERIALS},
+        "index": {""},
+        "all": {""},
+    }
+    return project, _snakemake(project, "--keep-going", "--config", "campaign_jobs=campaigns")
+
+
+def test_campaign_jobs_name_the_failed_stage_of_the_broken_campaign(
+    campaign_jobs: tuple[Path, subprocess.CompletedProcess],
+) -> None:
+    project, run = campaign_jobs
+    text = run.stdout + run.stderr
+    assert run.returncode != 0
+    assert "3 campaigns: 2 done, 1 failed" in text
+    log = f"logs/{BROKEN}/ingest/joints/m1_q2.log"
+    assert f"{BROKEN}: FAILED at ingest (joints/m1_q2)\n  log        {log}\n" in text
+    assert "abc" in (project / log).read_text()
+    assert not (project / "results" / BROKEN / "campaign_run.json").exists()
+
+
+def test_campaign_jobs_make_what_the_stage_jobs_make(
+    fleet: tuple[Path, subprocess.CompletedProcess, int], campaign_jobs: tuple[Path, subprocess.CompletedProcess]
+) -> None:
+    stages, _, _ = fleet
+    project, _ = campaign_jobs
+    for name in ("FL-A-c01", "FL-C-c01"):
+        for rel in ("model/parameters.parquet", "iso/nominal.parquet", "world.parquet", "joints/m1.parquet"):
+            a, b = (artifact.read_table(p / "results" / name / rel) for p in (stages, project))
+            pd.testing.assert_frame_equal(a, b, check_exact=True, obj=f"{name}/{rel}")
+        record = json.loads((project / "results" / name / "campaign_run.json").read_text())
+        assert record["campaign"] == name and record["folder"] == f"raw/{name}"
+        report = project / "reports" / name / "report.html"
+        assert record["outputs_sha256"][f"reports/{name}/report.html"] == artifact.file_sha256(report)
+
+
+def test_campaign_jobs_rerun_only_the_campaign_that_changed(
+    campaign_jobs: tuple[Path, subprocess.CompletedProcess],
+) -> None:
+    project, _ = campaign_jobs
+    nominal = load_model(NOMINAL)
+    shutil.rmtree(project / "raw" / BROKEN)
+    write_history(
+        project / "raw", "FL-B", random_truth(nominal, np.random.default_rng(22)), nominal, NOMINAL, 22, 1,
+        iso_cycles=2, calibrated=False,
+    )  # fmt: skip
+    config = ("--config", "campaign_jobs=campaigns")
+    run = _snakemake(project, *config)
+    assert run.returncode == 0 and "3 campaigns: 3 done" in run.stdout + run.stderr, (run.stdout + run.stderr)[-4000:]
+    assert "Nothing to be done" in (lambda r: r.stdout + r.stderr)(_snakemake(project, *config))
+    tool = project / "raw" / "FL-A-c01" / "tool"
+    for suffix in (".tracker.csv", ".robot.csv"):
+        shutil.copy2(tool / f"ee1{suffix}", tool / f"ee2{suffix}")
+    (project / "reports" / "FL-C-c01" / "report.html").unlink()  # its record is then forgotten
+    assert _planned(_snakemake(project, "-n", *config)) == {
+        "campaign_run": {"c=FL-A-c01", "c=FL-C-c01"},
+        "history": {"serial=FL-A", "serial=FL-C"},
+        "index": {""},
+        "all": {""},
+    }
+    run = _snakemake(project, *config)
+    assert run.returncode == 0, (run.stdout + run.stderr)[-4000:]
+    inner = (project / "logs" / "FL-A-c01" / "campaign.log").read_text()
+    assert "wildcards: c=FL-A-c01, key=tool/ee2" in inner  # the new session's ingest ran
+    assert "key=joints/m1_q2" not in inner  # and not the others'
+    assert (project / "reports" / "FL-C-c01" / "report.html").is_file()

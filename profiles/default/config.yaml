@@ -7,3 +7,6 @@ rerun-incomplete: true
 # pandas, pyarrow and scipy are imported once per run instead of once per job (~1.3 s each);
 # without this Snakemake starts a new `python -m snakemake` for every such job.
 force-use-threads: true
+# Of the ready jobs, the greedy scheduler starts those of the highest priority (common.smk,
+# CRITICAL_PATH) at once; the default ILP scheduler spends ~0.1 s solving each round.
+scheduler: greedy

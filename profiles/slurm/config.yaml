@@ -110,3 +110,9 @@ set-resources:
   history:
     mem_mb: 1000
     runtime: 10
+  # a whole campaign in one job (campaign_jobs, docs/FLEET.md: fleets of 11 campaigns or more):
+  # its own snakemake run of every stage on one core, ~12 s and ~700 MB for the fixture
+  # (estimated from the stages above, not measured through SLURM)
+  campaign_run:
+    mem_mb: 3000
+    runtime: 60

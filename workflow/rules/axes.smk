@@ -17,6 +17,7 @@ rule axes:
         max_fit_rms=config["max_fit_rms"],
     wildcard_constraints:
         key=AXES_KEY,
+    priority: CRITICAL_PATH - 1
     log:
         "logs/{c}/axes/{key}.log",
     run:

@@ -7,7 +7,6 @@
 # (calib.campaign.discover_sessions) now, so adding files to a campaign adds jobs and
 # re-runs only the jobs whose inputs they are.
 
-import copy
 import os
 import re
 import shutil
@@ -25,13 +24,11 @@ os.environ.update(
 )
 
 from snakemake.exceptions import WorkflowError
-from snakemake.utils import validate
 
-from calib._codehash import code_version
+from calib._codehash import cached_code_versions
 from calib._workflow import campaign_key, record_campaign, recorded_campaign
 from calib.campaign import (
     CONFIG_FILE,
-    SCHEMA_PATH,
     CampaignError,
     discover_sessions,
     load_config,
@@ -55,7 +52,20 @@ def stage_code(rule):
     definitions its imports lead to, transitively, and the data files they read
     (calib._codehash). Every rule has it as a param, so editing that code re-runs the rule
     (snakemake's params trigger) and editing code the rule does not use re-runs nothing."""
-    return code_version(stage_script(rule))
+    return _stage_codes()[str(stage_script(rule))]
+
+
+_STAGE_CODES = {}
+
+
+def _stage_codes():
+    """The code version of every script of workflow/scripts, once per parse, kept in
+    .snakemake/medrue/code.json until a file of calib/ or a script changes (~0.5 s saved at
+    every start: calib._codehash.cached_code_versions)."""
+    if not _STAGE_CODES:
+        scripts = sorted((PROJECT / "workflow" / "scripts").glob("*.py"))
+        _STAGE_CODES.update(cached_code_versions(scripts, Path(".snakemake", "medrue", "code.json")))
+    return _STAGE_CODES
 
 
 
@@ -131,9 +141,6 @@ def load_campaign(folder):
         sessions = {ref.key: ref for ref in discover_sessions(folder, settings["model"])}
     except CampaignError as exc:
         raise _campaign_error(folder, exc) from None
-    # The same schema through snakemake's validator (after load_config, so that its clearer
-    # messages come first; this one guards against the two ever disagreeing).
-    validate(copy.deepcopy(settings), str(SCHEMA_PATH), set_default=False)
     name = settings["name"]
     if not _NAME.fullmatch(name):
         raise WorkflowError(f"{clean(folder, newlines=False)}/{CONFIG_FILE}: name {quote(name)} must be a single "
@@ -222,6 +229,17 @@ def _from_record(record):
     return CampaignInfo(d["name"], d["folder"], d["config"], d["model"], sessions)
 
 
+#: abspath of a campaign folder -> the digest of the stat of every file below it (this parse)
+CAMPAIGN_TREES = {}
+
+
+def _digest_of(value):
+    import hashlib
+    import json
+
+    return hashlib.sha256(json.dumps(value).encode()).hexdigest()[:16]
+
+
 def load_campaign_cached(folder):
     """:func:`load_campaign`, from the cache when nothing it depends on changed (above)."""
     import json
@@ -229,6 +247,7 @@ def load_campaign_cached(folder):
     from calib.artifact import atomic_path
 
     tree, path = _tree_key(folder), _cache_file(folder)
+    CAMPAIGN_TREES[os.path.abspath(folder)] = _digest_of(tree)
     try:
         record = json.loads(path.read_text(encoding="utf-8"))
         if (record["version"], record["cwd"], record["folder"], record["tree"], record["code"]) == (
@@ -342,6 +361,42 @@ def check_results_folder(info):
 CAMPAIGNS = find_campaigns()
 
 
+# A run of many campaigns plans one job per campaign, which runs that campaign's stages in a
+# Snakemake run of its own (calib.campaign_jobs, workflow/rules/campaign.smk): Snakemake's
+# cost per job and file would otherwise make the plan of 100 campaigns take 10 s. `auto` does
+# so from AUTO_CAMPAIGN_JOBS campaigns on, never for --config campaign=<folder>; docs/FLEET.md.
+AUTO_CAMPAIGN_JOBS = 11
+
+
+def _campaign_jobs():
+    mode = config["campaign_jobs"]
+    if mode == "auto":
+        return not config.get("campaign") and len(CAMPAIGNS) >= AUTO_CAMPAIGN_JOBS
+    return mode == "campaigns"
+
+
+CAMPAIGN_JOBS = _campaign_jobs()
+
+
+def _stage_processes():
+    """Whether this run's jobs run in processes forked from a fork server (calib.stages.
+    use_processes): in a run that executes jobs on more than one core, here. Not in dry runs,
+    not in the job steps a cluster runs (one job each), not with --cores 1 (threads then cost
+    nothing)."""
+    if _dry_run() or not workflow.is_main_process or CAMPAIGN_JOBS:
+        return False
+    try:
+        return workflow._cores > 1
+    except (AttributeError, KeyError, TypeError):
+        return False
+
+
+if _stage_processes():
+    from calib.stages import use_processes
+
+    use_processes()
+
+
 def _alternatives(values):
     """A regex matching exactly one of ``values``."""
     values = sorted(set(values), key=lambda v: (-len(v), v))
@@ -363,6 +418,21 @@ AXES_KEY = _alternatives(AXES_KEYS)
 
 def campaign(wildcards):
     return CAMPAIGNS[wildcards.c]
+
+
+# Of the jobs ready at once, Snakemake starts those of the highest priority first. The world
+# frame waits for the ingest of world/*, the joints for it and the axes, and the end
+# effector, model and report follow one another: those go first, so that the ISO runs and
+# the recording fill the gaps instead of holding up the long chain (cold fixture ~1.5 s less).
+CRITICAL_PATH = 10
+
+
+def ingest_priority(wildcards):
+    """The world sessions first (every registration needs world/nests) and the tool sessions
+    (the end effector waits for them), the sweeps and links next, the ISO sessions last."""
+    kind = CAMPAIGNS[wildcards.c].sessions[wildcards.key].kind
+    return {"nests": CRITICAL_PATH + 1, "plate": CRITICAL_PATH, "origin": CRITICAL_PATH, "guide": CRITICAL_PATH,
+            "tool": CRITICAL_PATH, "sweep": CRITICAL_PATH - 1, "link": CRITICAL_PATH - 1}.get(kind, 0)
 
 
 def session(wildcards):
@@ -650,6 +720,8 @@ def campaign_files(c):
 
 
 def _files(c, with_parameters=True):
+    if CAMPAIGN_JOBS:  # made by the campaign's job, which ends with its record
+        return [campaign_record(c)]
     f = campaign_files(c)
     return ([f["parameters"]] if with_parameters else []) + list(f["iso"].values()) + f["sessions"]
 
@@ -699,3 +771,50 @@ wildcard_constraints:
     key=WILDCARDS["key"],
     m=WILDCARDS["m"],
     model=WILDCARDS["model"],
+
+
+# ---------------------------------------------------------------------------------------
+# A campaign as one job (CAMPAIGN_JOBS: workflow/rules/campaign.smk, calib.campaign_jobs)
+# ---------------------------------------------------------------------------------------
+
+from calib.campaign_jobs import RECORD as _RECORD
+
+
+def campaign_record(c):
+    """The record a campaign's job ends with: results/<c>/campaign_run.json."""
+    return f"results/{c}/{_RECORD}"
+
+
+def campaign_targets(c):
+    """What a campaign's own run makes: its results, report and recording (not the fleet's
+    pages, which the fleet run makes from every campaign)."""
+    return ["all_results", *report_paths(c).values()]
+
+
+def campaign_outputs(c):
+    """Every output of campaign ``c``'s own run."""
+    return [*all_results(c), *report_paths(c).values()]
+
+
+def campaign_settings():
+    """The workflow settings a campaign's own run gets (all but which campaigns and how)."""
+    return {k: v for k, v in config.items() if k not in ("campaign", "campaign_jobs")}
+
+
+def all_stage_codes():
+    """One digest of every stage's code version: editing any stage re-runs every campaign's job,
+    whose own run then re-runs only the stages of that code."""
+    return _digest_of(sorted(_stage_codes().items(), key=lambda kv: Path(kv[0]).name))
+
+
+def _forget_incomplete_records():
+    """Remove the record of a campaign whose outputs are not all there (a report deleted,
+    results removed as stale), so that its job runs again; a record is bookkeeping, never data."""
+    for c in CAMPAIGNS:
+        record = Path(campaign_record(c))
+        if record.is_file() and not all(os.path.exists(p) for p in campaign_outputs(c)):
+            record.unlink()
+
+
+if CAMPAIGN_JOBS:
+    _forget_incomplete_records()

@@ -11,6 +11,7 @@ rule endeffector:
     params:
         code=stage_code("endeffector"),
         tool_target=lambda w: campaign(w).config["targets"]["tool"],
+    priority: CRITICAL_PATH
     log:
         "logs/{c}/endeffector.log",
     run:

@@ -11,6 +11,7 @@ rule ingest:
         station="results/{c}/ingest/{key}.station.parquet",
     params:
         code=stage_code("ingest"),
+    priority: ingest_priority
     log:
         "logs/{c}/ingest/{key}.log",
     run:

@@ -11,6 +11,7 @@ rule joints:
         code=stage_code("joints"),
         max_chi2=config["max_chi2"],
         nests=lambda w: campaign(w).config["nests"][w.m],
+    priority: CRITICAL_PATH
     log:
         "logs/{c}/joints/{m}.log",
     run:

@@ -11,6 +11,7 @@ rule model:
     params:
         code=stage_code("model"),
         plausible=config["plausible"],
+    priority: CRITICAL_PATH
     log:
         "logs/{c}/model.log",
     run:

@@ -16,6 +16,7 @@ rule report:
     params:
         code=stage_code("report"),
         kinds=REPORT_KEYS,
+    priority: CRITICAL_PATH
     log:
         "logs/{c}/report.log",
     run:

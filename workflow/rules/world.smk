@@ -15,6 +15,7 @@ rule world:
         targets=lambda w: campaign(w).config["targets"],
         smr_radius=smr_radius,
         plausible=config["plausible"],
+    priority: CRITICAL_PATH
     log:
         "logs/{c}/world.log",
     run:

@@ -20,6 +20,16 @@ properties:
       Relative paths are relative to the working directory.
     type: string
     default: ""
+  campaign_jobs:
+    description: >
+      How a run plans its campaigns. `stages`: every stage of every campaign is a job of the
+      run. `campaigns`: each campaign is one job, which runs that campaign's stages in a
+      Snakemake run of its own (same folders, same caching), so that planning a fleet costs
+      little per campaign. `auto`: `campaigns` from 11 campaigns on, else `stages`; a run of
+      one folder (`campaign`) always plans its stages. docs/FLEET.md.
+    type: string
+    enum: [auto, stages, campaigns]
+    default: auto
   replace_results:
     description: >
       The name of a campaign whose results/<name>/ were made from another campaign folder with

@@ -1,0 +1,28 @@
+# A campaign as one job of a run of many campaigns (CAMPAIGN_JOBS, common.smk): it runs the
+# campaign's stages in a Snakemake run of its own, with the same workflow, folders and caches
+# as `snakemake --config campaign=<folder>` (calib.campaign_jobs), and ends with its record.
+# Re-run when a file of the campaign folder changes (tree: the stat of each), when any stage's
+# code or the settings change, or when the record is gone; the campaign's own run then re-makes
+# only what that touches.
+
+
+rule campaign_run:
+    input:
+        campaign=lambda w: campaign(w).campaign_yaml,
+        model=lambda w: campaign(w).model,
+    output:
+        campaign_record("{c}"),
+    params:
+        code=stage_code("campaign_run"),
+        stages=all_stage_codes(),
+        tree=lambda w: CAMPAIGN_TREES[os.path.abspath(campaign(w).folder)],
+        folder=lambda w: campaign(w).folder,
+        settings=campaign_settings(),
+        targets=lambda w: campaign_targets(w.c),
+        outputs=lambda w: [*report_paths(w.c).values(), model_paths(w.c)["parameters"]],
+        snakefile=str(PROJECT / "Snakefile"),
+        cores=1,
+    log:
+        "logs/{c}/campaign.log",
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
