@@ -52,8 +52,10 @@ onerror:
     if message:
         print(message, file=sys.stderr)
     print("\n".join(run_summary()), file=sys.stderr)
+    end_of_run()
 
 
 # Every run that did something ends with its campaigns' figures, verdict and where to look.
 onsuccess:
     print("\n".join(run_summary()))
+    end_of_run()

@@ -19,7 +19,9 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
+
+# scipy.spatial (0.25 s to import) is imported where it is used: the workflow's parse imports
+# this module through calib.campaign and never converts an angle
 
 
 def _elementary(angle: ArrayLike, axis: int) -> NDArray[np.float64]:
@@ -53,6 +55,8 @@ def rot_z(angle: ArrayLike) -> NDArray[np.float64]:
 def euler_xyz_to_matrix(gamma: ArrayLike, beta: ArrayLike, alpha: ArrayLike) -> NDArray[np.float64]:
     """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (docs/MODEL.md), shape ``(..., 3, 3)``."""
     angles = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (gamma, beta, alpha))), axis=-1)
+    from scipy.spatial.transform import Rotation
+
     flat = Rotation.from_euler("XYZ", angles.reshape(-1, 3), degrees=True).as_matrix()
     return flat.reshape((*angles.shape[:-1], 3, 3))
 
@@ -60,6 +64,8 @@ def euler_xyz_to_matrix(gamma: ArrayLike, beta: ArrayLike, alpha: ArrayLike) -> 
 def matrix_to_euler_xyz(R: ArrayLike) -> NDArray[np.float64]:
     """Inverse of :func:`euler_xyz_to_matrix`: ``R : (..., 3, 3)`` to ``(..., 3)`` (γ, β, α) in degrees,
     with β in [-90°, 90°]."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=float)
     with warnings.catch_warnings():
         # at β = ±90° only γ + α is defined: scipy sets α = 0 (and warns); the angles still

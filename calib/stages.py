@@ -175,6 +175,7 @@ PRELOAD = (
     "calib.report.html",
     "scipy.linalg",
     "scipy.optimize",
+    "scipy.spatial.transform",
     "threadpoolctl",
     "calib._preload",
 )

@@ -752,6 +752,27 @@ def index_robots():
             for slug, (serial, names) in ROBOTS.items()}
 
 
+def end_of_run():
+    """What a run does last (onsuccess and onerror, when the scheduler has stopped): make the
+    process's exit quick.
+
+    - Cancel the timers Snakemake's job rate limiter (--max-jobs-per-timespan, 100/1s) starts
+      at every scheduling round: each is a thread Python waits for at exit (up to 1 s), and
+      none has anything left to wake.
+    - Freeze the garbage collector's objects: at exit Python would search the millions of
+      objects of the DAG, pandas, scipy, plotly … for cycles once more, ~0.8 s, only to free
+      memory the process is about to give back (every output is written and closed by now)."""
+    import gc
+    import threading
+
+    gc.freeze()
+
+    for thread in threading.enumerate():
+        function = getattr(thread, "function", None)
+        if isinstance(thread, threading.Timer) and "_schedule_reevalutation" in getattr(function, "__qualname__", ""):
+            thread.cancel()
+
+
 def run_summary():
     """The lines a run ends with (calib.summary.fleet_summary): every campaign's outcome, the
     failed jobs of this run named by stage and log file."""
