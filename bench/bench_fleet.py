@@ -16,7 +16,8 @@ clock, start-up included:
 - cold:          ``snakemake --cores N``: everything, raw files to reports, index and histories;
 - no-op:         the same command again (nothing to do: parse, DAG, up-to-date checks).
 
-Each run's CPU time (user + system of snakemake and its jobs) is printed too: on a machine
+Each run's CPU time (user + system of snakemake and the processes it waits for; not the stage
+processes of a run on 2 cores, which the fork server forks and waits for) is printed too: on a machine
 where the slurm executor plugin's ``scontrol show config`` hangs until its timeout (slurm
 installed, no controller running), every snakemake invocation waits ~9 s of wall clock for
 it at start-up, which the CPU time does not count. So the runs are made with a ``scontrol``
@@ -239,7 +240,7 @@ def main() -> int:
                 cells.append(f"{'—':>16}")
         print(f"{n:>10}{mode:>12}{jobs:>7}" + "".join(f"{c:>16}" for c in cells))
     print(
-        f"\nCPU (user + system, the snakemake process and its jobs)\n{'campaigns':>10}"
+        f"\nCPU (user + system of snakemake and what it waits for, not the fork server's stages)\n{'campaigns':>10}"
         + "".join(f"{k:>16}" for k in KINDS)
     )
     for n in sorted(args.sizes):
