@@ -118,7 +118,12 @@ def _snakemake(project: Path, *args: str) -> subprocess.CompletedProcess:
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, int]:
     """Three robots of one campaign each (ISO runs of 2 cycles, no calibrated run), one with
     a broken tracker file, run with --keep-going."""
-    project = tmp_path_factory.mktemp("fleet")
+    project, line = _broken_fleet(tmp_path_factory.mktemp("fleet"))
+    return project, _snakemake(project, "--keep-going"), line
+
+
+def _broken_fleet(project: Path) -> tuple[Path, int]:
+    """The workflow and the three robots' campaigns in ``project``, BROKEN broken: the line."""
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     for name in PROJECT_FILES:
         src = ROOT / name
@@ -127,8 +132,7 @@ def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.Co
     for seed, serial in enumerate(SERIALS, start=21):
         truth = random_truth(nominal, np.random.default_rng(seed))
         write_history(project / "raw", serial, truth, nominal, NOMINAL, seed, 1, iso_cycles=2, calibrated=False)
-    line = _break(project / "raw" / BROKEN / BROKEN_FILE)
-    return project, _snakemake(project, "--keep-going"), line
+    return project, _break(project / "raw" / BROKEN / BROKEN_FILE)
 
 
 def test_a_broken_campaign_does_not_stop_the_others(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
@@ -213,16 +217,7 @@ def _planned(run: subprocess.CompletedProcess) -> dict[str, set[str]]:
 @pytest.fixture(scope="module")
 def campaign_jobs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
     """The fleet's raw folders (as simulated, FL-B broken) in a new project, one job per campaign."""
-    project = tmp_path_factory.mktemp("campaign_jobs")
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in PROJECT_FILES:
-        src = ROOT / name
-        (shutil.copytree(src, project / name, ignore=ignore) if src.is_dir() else shutil.copy2(src, project / name))
-    nominal = load_model(NOMINAL)
-    for seed, serial in enumerate(SERIALS, start=21):
-        truth = random_truth(nominal, np.random.default_rng(seed))
-        write_history(project / "raw", serial, truth, nominal, NOMINAL, seed, 1, iso_cycles=2, calibrated=False)
-    _break(project / "raw" / BROKEN / BROKEN_FILE)
+    project, _ = _broken_fleet(tmp_path_factory.mktemp("campaign_jobs"))
     plan = _snakemake(project, "-n", "--config", "campaign_jobs=campaigns")
     assert _planned(plan) == {
         "campaign_run": {f"c={s}-c01" for s in SERIALS},

@@ -818,14 +818,16 @@ def campaign_outputs(c):
 
 
 def campaign_settings():
-    """The workflow settings a campaign's own run gets (all but which campaigns and how)."""
-    return {k: v for k, v in config.items() if k not in ("campaign", "campaign_jobs")}
+    """The workflow settings a campaign's own run gets: all but which campaigns and how, and
+    replace_results, which this run has done at its parse (check_results_folder)."""
+    return {k: v for k, v in config.items() if k not in ("campaign", "campaign_jobs", "replace_results")}
 
 
 def all_stage_codes():
-    """One digest of every stage's code version: editing any stage re-runs every campaign's job,
-    whose own run then re-runs only the stages of that code."""
-    return _digest_of(sorted(_stage_codes().items(), key=lambda kv: Path(kv[0]).name))
+    """One digest of every stage's code version (by script name, so not of where the project
+    is): editing any stage re-runs every campaign's job, whose own run then re-runs only the
+    stages of that code."""
+    return _digest_of(sorted((Path(script).name, code) for script, code in _stage_codes().items()))
 
 
 def _forget_incomplete_records():
