@@ -25,21 +25,6 @@ FIXTURE_TRUTH = ROOT / "tests" / "data" / "fixture_truth.yaml"
 SEEDS = tuple(range(101, 121))
 
 
-#: the test files that run the workflow many times, longest first. Collected first, so that
-#: with two workers (``-n 2 --dist loadfile``) each starts on a long file and the short ones
-#: fill in after: the suite then ends when the work does, not with one long file (the SLURM
-#: test, several minutes) started last on one worker while the other has nothing left.
-LONG_FIRST = ("test_slurm.py", "test_workflow.py", "test_fleet.py", "test_corpus.py", "test_history.py")
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    def rank(item: pytest.Item) -> int:
-        name = item.path.name
-        return LONG_FIRST.index(name) if name in LONG_FIRST else len(LONG_FIRST)
-
-    items.sort(key=rank)  # stable: the order within a file and among the others is kept
-
-
 @dataclass(frozen=True)
 class Simulated:
     """A simulated campaign read back from its folder, its truth and what was identified."""
