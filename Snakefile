@@ -38,11 +38,6 @@ rule all:
         fleet_paths(),
 
 
-# A run with jobs to run starts the processes its stages run in (calib.stages.use_processes).
-onstart:
-    start_stage_processes()
-
-
 # A failed run leaves the outputs it did not get to as they were; next to changed inputs they
 # would look current. Remove every output whose inputs have changed since it was made. Then
 # the summary of every campaign: with --keep-going the others went on, and it says how each

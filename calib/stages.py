@@ -190,9 +190,10 @@ def use_processes(enabled: bool = True) -> None:
     cores do little more than one. A fork server (``multiprocessing``'s ``forkserver``) is a
     process started once that imports :data:`PRELOAD`; each job is then a fork of it, which
     starts in milliseconds with pandas, pyarrow, scipy and calib loaded and runs on its own
-    core. The server starts now (the workflow calls this from ``onstart``, when it has jobs to
-    run); until its imports (~1.5 s, on the other core) are done, jobs run in threads. A run
-    that ends sooner stops it at its exit. With one BLAS thread per job, as in a thread.
+    core. The server starts now, so that its imports (~1.5 s, on the other core) overlap with
+    what the caller does next (Snakemake building its DAG); until they are done, jobs run in
+    threads. A run that ends sooner stops it at its exit. With one BLAS thread per job, as in
+    a thread.
     """
     global _PROCESSES
     if not enabled or not _main_is_safe():

@@ -391,14 +391,10 @@ def _stage_processes():
         return False
 
 
-def start_stage_processes():
-    """Start the fork server of the stage processes if this run uses them (_stage_processes).
-    Called by onstart, which runs only when there are jobs to run: a dry run and a run with
-    nothing to do never pay its imports."""
-    if _stage_processes():
-        from calib.stages import use_processes
+if _stage_processes():
+    from calib.stages import use_processes
 
-        use_processes()
+    use_processes()
 
 
 def _alternatives(values):
