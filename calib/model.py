@@ -213,6 +213,12 @@ class GuardedLoader(yaml.SafeLoader):
 GuardedLoader.add_constructor(  # type: ignore[type-var]  # the stubs do not know SafeConstructor subclasses
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, GuardedLoader.construct_yaml_map
 )
+# A date (`calibration_due: 2027-05-01`) stays the text it is written as: no file of the project
+# needs a date object, and a schema can check text where it could not check a datetime.date.
+GuardedLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:timestamp"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 
 
 def parse_yaml(text: str, what: str) -> Any:

@@ -225,12 +225,50 @@ class Units:
 
 
 @dataclass(frozen=True)
+class TrackerMPE:
+    """``tracker.mpe``: the tracker's maximum permissible error of a point, ±(a + b·d), k = 2.
+
+    Attributes
+    ----------
+    a_um : float
+        The constant part, µm.
+    b_um_per_m : float
+        The part per metre of distance d from the tracker, µm/m.
+    """
+
+    a_um: float
+    b_um_per_m: float
+
+
+@dataclass(frozen=True)
 class TrackerInfo:
-    """``tracker``: free text about the instrument, each key None when campaign.yaml leaves it out."""
+    """``tracker``: the instrument, each key None when campaign.yaml leaves it out.
+
+    ``make``, ``model``, ``serial`` and ``certificate`` are free text; ``calibration_due`` a
+    date ``YYYY-MM-DD``; ``mpe`` its maximum permissible error (:class:`TrackerMPE`).
+    """
 
     make: str | None = None
     model: str | None = None
     serial: str | None = None
+    certificate: str | None = None
+    calibration_due: str | None = None
+    mpe: TrackerMPE | None = None
+
+    @classmethod
+    def from_mapping(cls, tracker: Mapping[str, Any]) -> TrackerInfo:
+        mpe = tracker.get("mpe")
+        return cls(**{**tracker, "mpe": None if mpe is None else TrackerMPE(**{k: float(v) for k, v in mpe.items()})})
+
+
+@dataclass(frozen=True)
+class CertificateInfo:
+    """``certificate``: who and where, for the certificate page; each None when not given."""
+
+    customer: str | None = None
+    location: str | None = None
+    operator: str | None = None
+    approver: str | None = None
 
 
 @dataclass(frozen=True)
@@ -286,12 +324,14 @@ class IsoBox:
 class Acceptance:
     """``acceptance``: the campaign's limits of the after-calibration ISO 9283 figures, mm.
 
-    Each is None when campaign.yaml leaves it out (:mod:`calib.acceptance` has the default).
+    Each is None when campaign.yaml leaves it out (:mod:`calib.acceptance` has the defaults);
+    ``rule`` is the decision rule, ``guarded`` or ``simple``.
     """
 
     max_APA: float | None = None
     max_RPA: float | None = None
     max_RP: float | None = None
+    rule: str | None = None
 
 
 @dataclass(frozen=True)
@@ -322,6 +362,8 @@ class CampaignConfig:
         None when campaign.yaml has no ``iso:``.
     acceptance : Acceptance
         The ISO acceptance limits campaign.yaml gives (``acceptance: {}`` by default).
+    certificate : CertificateInfo or None
+        None when campaign.yaml has no ``certificate:``.
     """
 
     name: str
@@ -336,6 +378,7 @@ class CampaignConfig:
     tracker: TrackerInfo | None = None
     iso: IsoBox | None = None
     acceptance: Acceptance = Acceptance()
+    certificate: CertificateInfo | None = None
 
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> CampaignConfig:
@@ -351,7 +394,7 @@ class CampaignConfig:
             targets=Targets(**{**config["targets"], "world": tuple(config["targets"]["world"])}),
             nests={m: {link: tuple(names) for link, names in links.items()} for m, links in config["nests"].items()},
             robot_serial=config.get("robot_serial"),
-            tracker=None if tracker is None else TrackerInfo(**tracker),
+            tracker=None if tracker is None else TrackerInfo.from_mapping(tracker),
             iso=None
             if iso is None
             else IsoBox(
@@ -360,7 +403,8 @@ class CampaignConfig:
                 cycles=int(iso["cycles"]),
                 gamma=float(iso["gamma"]),
             ),
-            acceptance=Acceptance(**{k: float(v) for k, v in acceptance.items()}),
+            acceptance=Acceptance(**{k: v if k == "rule" else float(v) for k, v in acceptance.items()}),
+            certificate=None if config.get("certificate") is None else CertificateInfo(**config["certificate"]),
         )
 
     def as_dict(self) -> dict[str, Any]:

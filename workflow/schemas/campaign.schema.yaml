@@ -41,13 +41,46 @@ properties:
     type: number
     exclusiveMinimum: 0
   tracker:
-    description: Free text about the instrument, shown in the report.
+    description: >-
+      The instrument: make, model and serial (free text, shown in the report), its calibration
+      certificate and when its calibration is due, and its maximum permissible error.
     type: object
     additionalProperties: false
     properties:
       make: {type: string}
       model: {type: string}
       serial: {type: string}
+      certificate:
+        description: Number of the tracker's calibration certificate (free text).
+        type: string
+        minLength: 1
+      calibration_due:
+        description: Date the tracker's calibration is due, YYYY-MM-DD.
+        type: string
+        pattern: "^[0-9]{4}-[0-9]{2}-[0-9]{2}$"
+      mpe:
+        description: >-
+          The tracker's maximum permissible error of a point, ±(a + b·d) with d its distance
+          from the tracker, as its data sheet and certificate state it (k = 2): a in µm, b in
+          µm per m. Without it the uncertainty budget uses calib.limits.DEFAULT_TRACKER_MPE
+          (±(15 µm + 6 µm/m)) and the report says so.
+        type: object
+        additionalProperties: false
+        required: [a_um, b_um_per_m]
+        properties:
+          a_um: {type: number, minimum: 0}
+          b_um_per_m: {type: number, minimum: 0}
+  certificate:
+    description: >-
+      Who and where, printed on the certificate page (free text, each optional; a field not
+      given is left blank for the hand to fill in).
+    type: object
+    additionalProperties: false
+    properties:
+      customer: {type: string, minLength: 1}
+      location: {type: string, minLength: 1}
+      operator: {type: string, minLength: 1}
+      approver: {type: string, minLength: 1}
   tracker_export:
     description: Field delimiter and decimal mark of the *.tracker.csv files.
     type: object
@@ -132,6 +165,13 @@ properties:
       max_APA: {type: number, exclusiveMinimum: 0}
       max_RPA: {type: number, exclusiveMinimum: 0}
       max_RP: {type: number, exclusiveMinimum: 0}
+      rule:
+        description: >-
+          The decision rule (ILAC-G8): `guarded` (the default) passes a figure only where its
+          value plus its expanded uncertainty U is within the limit, fails it where its value
+          minus U is over the limit, and calls it inconclusive otherwise; `simple` compares the
+          value alone with the limit (no guard band).
+        enum: [guarded, simple]
 $defs:
   target:
     type: string
