@@ -2,24 +2,29 @@
 # A real single-node SLURM cluster on this machine, for running the workflow through the
 # SLURM executor (profiles/slurm, docs/CLUSTER.md) without a site cluster.
 #
-#   scripts/slurm_cluster.sh start    install slurm-wlm and munge if missing, start the cluster
-#   scripts/slurm_cluster.sh status   say whether the cluster this script started is up
-#   scripts/slurm_cluster.sh stop     stop exactly the daemons this script started
+#   scripts/slurm_cluster.sh start [--owner PID]   install slurm-wlm and munge if missing, start the cluster
+#   scripts/slurm_cluster.sh status                say whether the cluster this script started is up
+#   scripts/slurm_cluster.sh stop                  stop exactly the daemons this script started
 #
 # Everything it writes is in its own folder, .slurm/ in the project (gitignored; another
-# with SLURM_CLUSTER_DIR=<absolute path>): slurm.conf, a munge key, state, spool, logs and
-# the PIDs of the daemons it started. The daemons and the client commands read its
-# slurm.conf through SLURM_CONF, which `start` prints, e.g.
+# with SLURM_CLUSTER_DIR=<absolute path>): slurm.conf, a munge key, state, spool, logs, the
+# PIDs of the daemons it started, and bin/srun (below). Nothing goes into the system's folders:
+# a slurm.conf at /etc/slurm/ whose controller is not running would make every later
+# Snakemake start on the machine wait ~9 s (with the SLURM executor plugin installed, it asks
+# `scontrol show config` when it is loaded). The daemons and the client commands read the
+# cluster's slurm.conf through SLURM_CONF; `start` prints what to export, e.g.
 #
-#   export SLURM_CONF=$PWD/.slurm/slurm.conf
+#   export SLURM_CONF=$PWD/.slurm/slurm.conf PATH=$PWD/.slurm/bin:$PATH
 #
-# One file outside that folder: a copy of it as /etc/slurm/slurm.conf, because the SLURM
-# executor's job step (snakemake-executor-plugin-slurm-jobstep) runs its srun with every
-# SLURM_* variable removed, SLURM_CONF too, so inside a job srun reads the default path. It
-# is written only where there is none or it is this script's own (its first line says so),
-# never over a site's. `stop` removes it again (only if it is still this script's own): a
-# slurm.conf whose controller is not running makes every later Snakemake start wait ~9 s
-# (the SLURM executor plugin asks `scontrol show config` when it is loaded).
+# bin/srun: the SLURM executor's job step (snakemake-executor-plugin-slurm-jobstep) runs its
+# srun with every SLURM_* variable but the job's identity removed, SLURM_CONF too, so inside a
+# job a plain srun would look for the system's slurm.conf. The cluster's own srun, first on
+# PATH, gives it this cluster's.
+#
+# --owner PID: a watchdog stops the cluster when process PID ends, whatever ends it (a test
+# run killed with SIGKILL included). A start finds and stops daemons of an earlier start that
+# were never stopped, and removes a /etc/slurm/slurm.conf left by an earlier version of this
+# script (its first line says so; a site's is never touched).
 #
 # The daemons (munged, slurmctld, slurmd) run directly, without systemd, as the user who
 # runs the script (root: slurmd starts jobs as their user). No accounting database: sacct
@@ -29,8 +34,9 @@ set -euo pipefail
 PROJECT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 STATE=${SLURM_CLUSTER_DIR:-$PROJECT/.slurm}
 CONF=$STATE/slurm.conf
-SYSTEM_CONF=/etc/slurm/slurm.conf
+SYSTEM_CONF=/etc/slurm/slurm.conf # only to remove an earlier version's copy
 MARK="# Written by scripts/slurm_cluster.sh"
+SRUN=$STATE/bin/srun
 SOCKET=$STATE/munge/munge.socket.2
 TIMEOUT=${SLURM_CLUSTER_TIMEOUT:-60} # seconds for the node to become idle
 CLUSTER=medrue-local
@@ -129,17 +135,24 @@ PartitionName=$PARTITION Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 }
 
-# The copy at the default path that srun inside a job reads (see the top of this file).
-write_system_conf() {
-	if [[ -e $SYSTEM_CONF ]] && [[ $(head -n1 "$SYSTEM_CONF") != "$MARK"* ]]; then
-		say "warning: $SYSTEM_CONF is not this script's (a site's SLURM?): left as it is; jobs submitted by snakemake's SLURM executor will run srun against it, not this cluster"
-		return 0
+# srun for the jobs: the executor's job step drops SLURM_CONF (see the top of this file).
+write_srun() {
+	local real
+	real=$(PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH command -v srun) || fail "srun not found"
+	[[ $real == "$SRUN" ]] && fail "srun resolves to this cluster's own wrapper: remove $STATE/bin from PATH"
+	mkdir -p "${SRUN%/*}"
+	printf '%s\n' '#!/bin/sh' "# Written by scripts/slurm_cluster.sh: srun against this cluster's slurm.conf." \
+		"SLURM_CONF='$CONF' exec '$real' \"\$@\"" >"$SRUN.tmp.$$"
+	chmod +x "$SRUN.tmp.$$"
+	mv -f "$SRUN.tmp.$$" "$SRUN"
+}
+
+# An earlier version of this script copied slurm.conf to the system's folder.
+remove_old_system_conf() {
+	if [[ -e $SYSTEM_CONF ]] && [[ $(head -n1 "$SYSTEM_CONF" 2>/dev/null) == "$MARK"* ]]; then
+		rm -f "$SYSTEM_CONF" && say "removed $SYSTEM_CONF, left by an earlier version of this script"
 	fi
-	if [[ ! -w ${SYSTEM_CONF%/*} ]]; then
-		say "warning: cannot write $SYSTEM_CONF (not root?): snakemake's SLURM executor needs it (its job step drops SLURM_CONF)"
-		return 0
-	fi
-	cp "$CONF" "$SYSTEM_CONF.tmp.$$" && mv -f "$SYSTEM_CONF.tmp.$$" "$SYSTEM_CONF"
+	return 0
 }
 
 # --------------------------------------------------------------------------------------
@@ -188,9 +201,10 @@ port_in_use() { ss -Hltn "sport = :$1" 2>/dev/null | grep -q .; }
 start() {
 	mkdir -p "$STATE"/{munge,state,spool,run,log}
 	chmod 700 "$STATE/munge"
+	remove_old_system_conf
 	install_packages
 	if cluster_up; then
-		say "already running (PIDs $(pids | xargs)); export SLURM_CONF=$CONF"
+		say "already running (PIDs $(pids | xargs)); export SLURM_CONF=$CONF PATH=$STATE/bin:\$PATH"
 		return 0
 	fi
 	stop_daemons quiet # a partly started cluster of ours
@@ -200,7 +214,7 @@ start() {
 	done
 	write_munge_key
 	write_conf
-	write_system_conf
+	write_srun
 	export SLURM_CONF=$CONF
 	local start=$SECONDS
 	launch munged munged -F --force --socket="$SOCKET" --key-file="$STATE/munge/munge.key" \
@@ -210,8 +224,21 @@ start() {
 	launch slurmctld slurmctld -D -c -f "$CONF"
 	launch slurmd slurmd -D -f "$CONF"
 	wait_idle
+	[[ -n $OWNER ]] && watch_owner "$OWNER"
 	say "started in $((SECONDS - start)) s: node $(hostname -s), partition $PARTITION ($(sinfo -h -o '%c CPUs, %m MB')); PIDs $(pids | xargs)"
-	say "export SLURM_CONF=$CONF"
+	say "export SLURM_CONF=$CONF PATH=$STATE/bin:\$PATH"
+}
+
+# Stop the cluster once process $1 has ended (checked every second), in a session of its own so
+# that it outlives this script; it ends with the cluster (a stop by hand ends it too).
+watch_owner() {
+	local owner=$1
+	[[ -d /proc/$owner ]] || fail "--owner $owner: no such process"
+	setsid bash -c '
+		while kill -0 "$1" 2>/dev/null && [[ -s "$2" ]]; do sleep 1; done
+		[[ -s "$2" ]] && exec bash "$3" stop
+	' watchdog "$owner" "$(pid_file slurmctld)" "${BASH_SOURCE[0]}" </dev/null >>"$STATE/log/watchdog.out" 2>&1 &
+	say "watching process $owner: the cluster stops when it ends"
 }
 
 pids() {
@@ -243,9 +270,7 @@ stop_daemons() {
 		fi
 		rm -f "$(pid_file "$d")"
 	done
-	if [[ -e $SYSTEM_CONF ]] && [[ $(head -n1 "$SYSTEM_CONF") == "$MARK"* ]]; then
-		rm -f "$SYSTEM_CONF"
-	fi
+	remove_old_system_conf
 	[[ -n $quiet ]] && return 0
 	if ((${#stopped[@]})); then say "stopped ${stopped[*]}"; else say "not running"; fi
 }
@@ -253,7 +278,7 @@ stop_daemons() {
 status() {
 	if cluster_up; then
 		say "running (PIDs $(pids | xargs)); $(SLURM_CONF=$CONF sinfo -h -N -o '%N %T, %c CPUs, %m MB')"
-		say "export SLURM_CONF=$CONF"
+		say "export SLURM_CONF=$CONF PATH=$STATE/bin:\$PATH"
 	else
 		local some
 		some=$(pids | xargs)
@@ -262,12 +287,17 @@ status() {
 	fi
 }
 
+OWNER=""
+if [[ ${1:-} == start && ${2:-} == --owner ]]; then
+	[[ ${3:-} =~ ^[0-9]+$ ]] || fail "--owner needs a process id"
+	OWNER=$3
+fi
 case ${1:-} in
 start) start ;;
 stop) stop_daemons ;;
 status) status ;;
 *)
-	echo "usage: $0 {start|stop|status}" >&2
+	echo "usage: $0 {start [--owner PID]|stop|status}" >&2
 	exit 2
 	;;
 esac

@@ -14,9 +14,12 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from test_workflow import CAMPAIGN, FIXTURE, NAME, make_project, ok, output_of, planned, snakemake
 
 from calib._workflow import CAMPAIGN_RECORD, recorded_campaign
+from tests.support.paths import FIXTURE
+from tests.support.workflow import CAMPAIGN, NAME, make_project, ok, output_of, planned, snakemake
+
+pytestmark = pytest.mark.slow
 
 #: one cheap job (the world/nests session every other ingest is registered to)
 TARGET = f"results/{NAME}/ingest/world/nests.parquet"

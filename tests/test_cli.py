@@ -21,10 +21,8 @@ import pytest
 from calib import _workflow, cli
 from calib.artifact import write_table
 from calib.model import load_model
-
-sys.path.insert(0, str(Path(__file__).resolve().parent / "corpus"))
-from make_corpus import BY_ID, make_case
-from test_workflow import make_project
+from tests.support.corpus import BY_ID, make_case
+from tests.support.workflow import make_project, snakemake
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "raw" / "fixture"
@@ -210,6 +208,7 @@ def check_project(tmp_path_factory) -> Path:
     return make_project(tmp_path_factory.mktemp("check") / "project")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case_id", [*CHECK_CASES, "no-campaign-yaml"])
 def test_check_prints_the_problems_a_run_prints(case_id, check_project, tmp_path, monkeypatch, capsys):
     if case_id == "no-campaign-yaml":
@@ -221,9 +220,7 @@ def test_check_prints_the_problems_a_run_prints(case_id, check_project, tmp_path
         case = BY_ID[case_id]
         folder = make_case(case, tmp_path / "cases")
         target = case.target  # the session's ingest job, or nothing beyond the DAG
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    cmd = [sys.executable, "-m", "snakemake", "--cores", "1", *target, "--config", f"campaign={folder}"]
-    done = subprocess.run(cmd, cwd=check_project, capture_output=True, text=True, timeout=300, env=env)
+    done = snakemake(check_project, *target, campaign=folder, cores=1, timeout=300)
     assert done.returncode != 0
     ran = problem_lines(done.stdout + done.stderr, folder)
     assert ran, done.stdout[-3000:] + done.stderr[-3000:]

@@ -24,8 +24,6 @@ import hashlib
 import os
 import queue
 import re
-import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -33,9 +31,10 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "corpus"))
-from make_corpus import CASES, FIXTURE, Case, make_corpus
-from test_workflow import make_project
+from tests.support.corpus import CASES, FIXTURE, Case, make_corpus
+from tests.support.workflow import make_project, snakemake
+
+pytestmark = pytest.mark.slow
 
 WORKERS = 2
 TIMEOUT = 600
@@ -89,12 +88,8 @@ def _run(case: Case, folder: Path, projects: queue.Queue) -> Run:
     project = projects.get()
     try:
         before = tree_hashes(folder)
-        cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *case.target, "--config", f"campaign={folder}"]
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         start = time.perf_counter()
-        done = subprocess.run(
-            cmd, cwd=project, capture_output=True, text=True, errors="backslashreplace", timeout=TIMEOUT, env=env
-        )
+        done = snakemake(project, *case.target, campaign=folder, timeout=TIMEOUT)
         seconds = time.perf_counter() - start
         written = [
             p.relative_to(project).as_posix()

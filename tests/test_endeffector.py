@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SEEDS, Simulated, old_format_seed, simulated_seed
 
 from calib.assess import assess, summary
 from calib.campaign import read_campaign
@@ -28,6 +27,8 @@ from calib.program import iso_program
 from calib.simulate import make_scenario, simulate_program
 from calib.simulate.sessions import START, tool_program
 from calib.simulate.writer import write_session
+from tests.support.campaigns import Simulated, old_format_seed, simulated_seed, simulated_seeds
+from tests.support.paths import SEEDS
 
 #: acceptance limits
 MAX_APA = MAX_RPA = 0.03
@@ -76,6 +77,7 @@ def test_fixture_closes_the_loop(fixture_result: Simulated) -> None:
     assert summary(iso["nominal"])["max_APA"] > 10.0  # the robot really was far off before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS[:3])
 def test_other_robots_close_the_loop(seed: int, campaigns_dir: str) -> None:
     before, after = closed_loop(seed, campaigns_dir)
@@ -97,14 +99,16 @@ def test_fixture_combinations_within_tolerance(fixture_result: Simulated) -> Non
     _assert_combinations(fixture_result)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS[:5])
 def test_random_robot_combinations_within_tolerance(seed: int, campaigns_dir: str) -> None:
     _assert_combinations(simulated_seed(seed, campaigns_dir))
 
 
+@pytest.mark.slow
 def test_group_5_6_uncertainties_are_honest(campaigns_dir: str) -> None:
     """Over 20 campaigns, the share of combination errors beyond 2σ lies in [1 %, 12 %]."""
-    errors = pd.concat([simulated_seed(s, campaigns_dir).combination_errors() for s in SEEDS])
+    errors = pd.concat([sim.combination_errors() for sim in simulated_seeds(SEEDS, campaigns_dir)])
     share = float((errors["z"].abs() > 2).mean())
     rms_z = errors.groupby("combination")["z"].apply(lambda z: float(np.sqrt(np.mean(z**2))))
     print(f"share beyond 2σ: {share:.3f} of {len(errors)}\n{rms_z.round(2).to_string()}")
@@ -112,9 +116,10 @@ def test_group_5_6_uncertainties_are_honest(campaigns_dir: str) -> None:
     assert rms_z.between(0.4, 2.0).all(), rms_z[~rms_z.between(0.4, 2.0)]
 
 
+@pytest.mark.slow
 def test_refined_groups_1_to_4_are_honest_and_no_worse(campaigns_dir: str) -> None:
     """The refinement's σ are honest too, and it brings groups 1–4 closer to the truth."""
-    sims = [simulated_seed(s, campaigns_dir) for s in SEEDS]
+    sims = simulated_seeds(SEEDS, campaigns_dir)
     refined = pd.concat([s.errors() for s in sims])
     direct = pd.concat([s.direct_errors() for s in sims])
     share = float((refined["z"].abs() > 2).mean())
@@ -156,6 +161,7 @@ def test_identifiability_finds_the_four_null_directions(fixture_result: Simulate
     assert 1.0 < reduced["condition"].iloc[0] < 1e3
 
 
+@pytest.mark.slow
 def test_without_tool_sessions_groups_1_to_4_are_todays(campaigns_dir: str) -> None:
     """An old-format campaign (no tool/, no reference shots, no q1_backlash in its model) gives
     exactly the direct values of the same campaign measured with the new sessions, and groups
@@ -207,6 +213,7 @@ def _identify(sim: Simulated):
     return identify(c.sessions, c.config, c.nominal, c.smr_radius)
 
 
+@pytest.mark.slow
 def test_one_orientation_fails_with_the_message(campaigns_dir: str, tmp_path: Path) -> None:
     sim = simulated_seed(SEEDS[1], campaigns_dir)
     q = _tool_q(sim, gamma=(180.0, 180.0), wiggle=0.0)
@@ -223,6 +230,7 @@ def test_one_orientation_fails_with_the_message(campaigns_dir: str, tmp_path: Pa
     ), message
 
 
+@pytest.mark.slow
 def test_one_sided_q1_fails_with_the_message(campaigns_dir: str, tmp_path: Path) -> None:
     sim = simulated_seed(SEEDS[1], campaigns_dir)
     q = _tool_q(sim)
@@ -239,6 +247,7 @@ def test_one_sided_q1_fails_with_the_message(campaigns_dir: str, tmp_path: Path)
         _identify(bad)
 
 
+@pytest.mark.slow
 def test_too_few_poses_fail_with_the_message(campaigns_dir: str, tmp_path: Path) -> None:
     sim = simulated_seed(SEEDS[1], campaigns_dir)
     bad = _with_tool_program(sim, tmp_path / "few", _tool_q(sim, n=8))
@@ -246,6 +255,7 @@ def test_too_few_poses_fail_with_the_message(campaigns_dir: str, tmp_path: Path)
         _identify(bad)
 
 
+@pytest.mark.slow
 def test_a_beam_break_is_left_out_and_named(campaigns_dir: str, tmp_path: Path) -> None:
     """One shot 2 mm off: listed as an outlier, and the fit is as good as without it."""
     sim = simulated_seed(SEEDS[2], campaigns_dir)

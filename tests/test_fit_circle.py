@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from reference_fits import angle_between, circle_reference, random_rotation
 
 from calib.fit import CircleFit, fit_circle
+from tests.support.reference_fits import angle_between, circle_reference, random_rotation
 
 POS_TOL = 1e-6  # mm
 ANGLE_TOL = 1e-8  # rad

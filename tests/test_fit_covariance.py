@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from reference_fits import circle_angles, random_rotation
 from scipy.spatial.transform import Rotation
 
 from calib.fit import fit_circle, fit_line, fit_plane, fit_rigid
+from tests.support.reference_fits import circle_angles, random_rotation
 
 N_RUNS = 300
 SIGMA = 0.01  # mm

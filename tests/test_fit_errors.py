@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from reference_fits import circle_reference
 
 from calib.fit import FitError, fit_circle, fit_line, fit_plane, fit_rigid, frame_from_points
+from tests.support.reference_fits import circle_reference
 
 RNG = np.random.default_rng(0)
 GOOD = RNG.uniform(-100, 100, (6, 3)) + 5000

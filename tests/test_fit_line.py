@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from reference_fits import angle_between, line_reference, random_rotation
 
 from calib.fit import fit_line
+from tests.support.reference_fits import angle_between, line_reference, random_rotation
 
 
 @pytest.mark.parametrize(

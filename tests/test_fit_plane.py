@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from reference_fits import angle_between, plane_reference, random_rotation
 
 from calib.fit import fit_plane
+from tests.support.reference_fits import angle_between, plane_reference, random_rotation
 
 
 def aligned(fit, normal):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from reference_fits import quaternion_matrix, random_rotation, rigid_reference
 from scipy.spatial.transform import Rotation
 
 from calib.fit import fit_rigid
+from tests.support.reference_fits import quaternion_matrix, random_rotation, rigid_reference
 
 quaternion = (
     st.tuples(*[st.floats(-1.0, 1.0)] * 4)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import json
 
-from tests import fixture_numbers as fn
+from tests.support import fixture_numbers as fn
 
 
 def test_the_snapshot_comparison_finds_changes() -> None:

@@ -7,11 +7,9 @@ a fleet of three simulated robots, one with a non-number in a tracker file, with
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +21,10 @@ from calib.model import load_model
 from calib.simulate.history import write_history
 from calib.simulate.scenario import random_truth
 from calib.summary import Failure, failures, fleet_summary
+from tests.support.paths import NOMINAL_PATH
+from tests.support.workflow import make_project, snakemake
 
-ROOT = Path(__file__).resolve().parents[1]
-NOMINAL = ROOT / "raw" / "nominal.yaml"
-PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
+NOMINAL = NOMINAL_PATH
 TIMEOUT = 1500
 
 
@@ -109,9 +107,8 @@ def _break(path: Path) -> int:
 
 
 def _snakemake(project: Path, *args: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
-    return subprocess.run(cmd, cwd=project, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+    """A run of every campaign under the project's raw/."""
+    return snakemake(project, *args, campaign=False, timeout=TIMEOUT)
 
 
 @pytest.fixture(scope="module")
@@ -124,10 +121,7 @@ def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.Co
 
 def _broken_fleet(project: Path) -> tuple[Path, int]:
     """The workflow and the three robots' campaigns in ``project``, BROKEN broken: the line."""
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in PROJECT_FILES:
-        src = ROOT / name
-        (shutil.copytree(src, project / name, ignore=ignore) if src.is_dir() else shutil.copy2(src, project / name))
+    make_project(project, campaign=False)
     nominal = load_model(NOMINAL)
     for seed, serial in enumerate(SERIALS, start=21):
         truth = random_truth(nominal, np.random.default_rng(seed))
@@ -135,6 +129,7 @@ def _broken_fleet(project: Path) -> tuple[Path, int]:
     return project, _break(project / "raw" / BROKEN / BROKEN_FILE)
 
 
+@pytest.mark.slow
 def test_a_broken_campaign_does_not_stop_the_others(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
     project, run, _ = fleet
     assert run.returncode != 0
@@ -146,6 +141,7 @@ def test_a_broken_campaign_does_not_stop_the_others(fleet: tuple[Path, subproces
     assert not (project / "reports" / "index.html").exists()  # it lists every campaign
 
 
+@pytest.mark.slow
 def test_the_summary_names_the_broken_campaign_its_stage_and_log(
     fleet: tuple[Path, subprocess.CompletedProcess, int],
 ) -> None:
@@ -162,6 +158,7 @@ def test_the_summary_names_the_broken_campaign_its_stage_and_log(
     del line
 
 
+@pytest.mark.slow
 def test_the_fixed_campaign_completes_the_fleet(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
     project, _, _ = fleet
     nominal = load_model(NOMINAL)
@@ -178,6 +175,7 @@ def test_the_fixed_campaign_completes_the_fleet(fleet: tuple[Path, subprocess.Co
         assert f'<a href="robots/{serial}.html" class="ok">stable</a>' in index
 
 
+@pytest.mark.slow
 def test_the_parse_cache_sees_every_change(fleet: tuple[Path, subprocess.CompletedProcess, int]) -> None:
     """Each campaign's discovery is kept in .snakemake/medrue/campaigns; a new session file or
     an edited campaign.yaml is seen at the next parse, dry runs included."""
@@ -228,6 +226,7 @@ def campaign_jobs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subpr
     return project, _snakemake(project, "--keep-going", "--config", "campaign_jobs=campaigns")
 
 
+@pytest.mark.slow
 def test_campaign_jobs_name_the_failed_stage_of_the_broken_campaign(
     campaign_jobs: tuple[Path, subprocess.CompletedProcess],
 ) -> None:
@@ -241,6 +240,7 @@ def test_campaign_jobs_name_the_failed_stage_of_the_broken_campaign(
     assert not (project / "results" / BROKEN / "campaign_run.json").exists()
 
 
+@pytest.mark.slow
 def test_campaign_jobs_make_what_the_stage_jobs_make(
     fleet: tuple[Path, subprocess.CompletedProcess, int], campaign_jobs: tuple[Path, subprocess.CompletedProcess]
 ) -> None:
@@ -256,6 +256,7 @@ def test_campaign_jobs_make_what_the_stage_jobs_make(
         assert record["outputs_sha256"][f"reports/{name}/report.html"] == artifact.file_sha256(report)
 
 
+@pytest.mark.slow
 def test_campaign_jobs_rerun_only_the_campaign_that_changed(
     campaign_jobs: tuple[Path, subprocess.CompletedProcess],
 ) -> None:

@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import re
-import shutil
 import subprocess
 import sys
 from datetime import datetime
@@ -23,10 +21,10 @@ from calib.acceptance import FAIL, PASS, PENDING
 from calib.campaign import load_config
 from calib.model import load_model
 from calib.simulate.history import campaign_truths, drift_fractions, folder_name, parse_drift
+from tests.support.paths import NOMINAL_PATH, ROOT
+from tests.support.workflow import make_project, snakemake
 
-ROOT = Path(__file__).resolve().parents[1]
-NOMINAL = ROOT / "raw" / "nominal.yaml"
-PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
+NOMINAL = NOMINAL_PATH
 TIMEOUT = 1500
 
 
@@ -295,6 +293,7 @@ def test_campaign_truths_add_the_drift_progressively_or_as_a_step() -> None:
     assert all(m["l_13"] == truth["l_13"] for m in linear)
 
 
+@pytest.mark.slow
 def test_history_command_writes_dated_campaigns_of_one_serial(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "calib.simulate", "history", "--out", str(tmp_path), "--serial", 'MR "7"/b']
     cmd += ["--campaigns", "2", "--seed", "5", "--drift", "l_12=0.1", "--iso-cycles", "2", "--no-calibrated"]
@@ -317,6 +316,7 @@ def test_history_command_writes_dated_campaigns_of_one_serial(tmp_path: Path) ->
     assert 0 < diff.max() < 0.1  # world nests do not drift: only the noise differs
 
 
+@pytest.mark.slow
 def test_history_command_refuses_a_bad_drift(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "calib.simulate", "history", "--out", str(tmp_path), "--serial", "S"]
     cmd += ["--seed", "5", "--drift", "l_99=1"]
@@ -338,29 +338,19 @@ def history_project(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A project with four campaigns of robot MR-0042 (ISO runs of 2 cycles, no calibrated
     run: the history's subject is the parameters), run once by the whole workflow."""
     project = tmp_path_factory.mktemp("history")
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in PROJECT_FILES:
-        src = ROOT / name
-        (shutil.copytree(src, project / name, ignore=ignore) if src.is_dir() else shutil.copy2(src, project / name))
+    make_project(project, campaign=False)
     cmd = [sys.executable, "-m", "calib.simulate", "history", "--out", str(project / "raw"), "--serial", SERIAL]
     cmd += ["--campaigns", "4", "--seed", "42", "--drift", f"l_12={DRIFT}", "--step-at", "3"]
     cmd += ["--iso-cycles", "2", "--no-calibrated"]
     sim = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert sim.returncode == 0, sim.stderr
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    run = subprocess.run(
-        [sys.executable, "-m", "snakemake", "--cores", "2"],
-        cwd=project,
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT,
-        env=env,
-    )
+    run = snakemake(project, campaign=False, timeout=TIMEOUT)
     assert run.returncode == 0, (run.stdout + run.stderr)[-6000:]
     (project / "run.log").write_text(run.stdout + run.stderr)
     return project
 
 
+@pytest.mark.slow
 def test_history_flags_the_planted_drift_and_nothing_else(history_project: Path) -> None:
     drift = artifact.read_table(history_project / "results" / "fleet" / f"{SERIAL}.drift.parquet")
     pairs = [("MR-0042-c01", "MR-0042-c02"), ("MR-0042-c02", "MR-0042-c03"), ("MR-0042-c03", "MR-0042-c04")]
@@ -377,6 +367,7 @@ def test_history_flags_the_planted_drift_and_nothing_else(history_project: Path)
     ] == pytest.approx(H.THRESHOLD)
 
 
+@pytest.mark.slow
 def test_history_page_and_index(history_project: Path) -> None:
     page = (history_project / "reports" / "robots" / f"{SERIAL}.html").read_text()
     assert "Robot history: MR-0042" in page and "RECALIBRATE" in page

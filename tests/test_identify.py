@@ -5,19 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SEEDS, Simulated, simulated_seed
 
 from calib.identify import Bounds, identify
 from calib.params import NAMES, names_in_group
-
-DISTAL = {"l_12", "l_14", "l_22", "l_24"}
-
-
-def tolerance(parameter: str, unit: str) -> float:
-    """Issue #2: 0.04 mm (distal lengths 0.10 mm) or 0.01°."""
-    if unit == "deg":
-        return 0.01
-    return 0.10 if parameter in DISTAL else 0.04
+from tests.support.campaigns import Simulated, simulated_seed, simulated_seeds, tolerance
+from tests.support.paths import SEEDS
 
 
 def assert_within_tolerance(result: Simulated) -> None:
@@ -32,6 +24,7 @@ def test_fixture_groups_1_to_4_within_tolerance(fixture_result: Simulated) -> No
     assert_within_tolerance(fixture_result)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS[:5])
 def test_random_robot_within_tolerance(seed: int, campaigns_dir: str) -> None:
     assert_within_tolerance(simulated_seed(seed, campaigns_dir))
@@ -46,6 +39,7 @@ def test_every_group_1_to_4_parameter_is_identified(fixture_result: Simulated) -
     assert list(t["parameter"]) == list(NAMES) and len(t) == 37  # groups 5 and 6: tests/test_endeffector.py
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS[:5])
 def test_direct_values_within_tolerance(seed: int, campaigns_dir: str) -> None:
     """The direct method alone (before the end-effector refinement) meets the tolerances too."""
@@ -55,10 +49,11 @@ def test_direct_values_within_tolerance(seed: int, campaigns_dir: str) -> None:
     assert bad.empty, f"outside tolerance:\n{bad.to_string()}"
 
 
+@pytest.mark.slow
 def test_uncertainties_are_honest(campaigns_dir: str) -> None:
     """Over 20 campaigns the share of |error| > 2σ of the direct method lies in [1 %, 12 %]
     (4.6 % if Gaussian)."""
-    errors = pd.concat([simulated_seed(s, campaigns_dir).direct_errors() for s in SEEDS])
+    errors = pd.concat([sim.direct_errors() for sim in simulated_seeds(SEEDS, campaigns_dir)])
     share = float((errors["z"].abs() > 2).mean())
     rms_z = errors.groupby("parameter")["z"].apply(lambda z: float(np.sqrt(np.mean(z**2))))
     print(f"share beyond 2σ: {share:.3f} of {len(errors)}\n{rms_z.round(2).to_string()}")
@@ -78,6 +73,7 @@ def test_short_arc_estimate_counts_little(fixture_result: Simulated) -> None:
     assert (sweep["std_z"] > 2 * link["std_z"].max()).all()
 
 
+@pytest.mark.slow
 def test_smr_radius_matters(fixture_result: Simulated) -> None:
     """Trap 1: forgetting the SMR radius puts the plate surface 19.05 mm too high."""
     c = fixture_result.campaign
@@ -107,6 +103,7 @@ def test_lengths_are_between_axes_not_circle_centres(fixture_result: Simulated) 
     assert abs(l21 - truth) < 0.04 < naive - truth
 
 
+@pytest.mark.slow
 def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
     """A second link session and a second q4 sweep add estimates; the points get no worse."""
     from calib.simulate import make_scenario

@@ -38,6 +38,7 @@ def quiet(nominal):
     return truth, sessions
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("refine", [True, False])
 def test_noise_free_campaign_recovers_the_truth(quiet, nominal, refine: bool) -> None:
     truth, sessions = quiet
@@ -140,6 +141,7 @@ def test_a_nest_that_traces_no_circle_stops_the_fit(quiet) -> None:
     )
 
 
+@pytest.mark.slow
 def test_a_nest_listed_under_the_wrong_link_is_refused(quiet, nominal) -> None:
     """N3 (on L21) listed under L24 traces a fine circle in the q4 sweep, but about A2, not D2."""
     _, sessions = quiet

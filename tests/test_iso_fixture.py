@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from conftest import Simulated
 
 from calib.assess import assess, summary
+from tests.support.campaigns import Simulated
 
 
 def _metrics(result: Simulated, model: str) -> pd.DataFrame:

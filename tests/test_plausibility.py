@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SEEDS, simulated_seed
 
 from calib.campaign import read_campaign
 from calib.identify import PlausibilityError, identify
 from calib.identify.plausibility import DEFAULT_BOUNDS, Bounds, check_guide_travel, check_parameters
+from tests.support.campaigns import simulated_seed
+from tests.support.paths import SEEDS
 
 
 def _yaml(old: str, new: str) -> Callable[[Path], None]:

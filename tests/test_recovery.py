@@ -13,17 +13,30 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_workflow import CAMPAIGN, NAME, ROOT, TIMEOUT, clone, make_project, ok, output_of, results, snakemake
 
 from calib import artifact
 from calib.stale import stale_outputs
+from tests.support.paths import ROOT
+from tests.support.workflow import (
+    CAMPAIGN,
+    NAME,
+    TIMEOUT,
+    clone,
+    finished_fixture,
+    make_project,
+    output_of,
+    results,
+    snakemake,
+    start_snakemake,
+)
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    project = make_project(tmp_path_factory.mktemp("recovery") / "base")
-    ok(snakemake(project))
-    return project
+def finished(shared_dir: Path) -> Path:
+    """The fixture without iso/calibrated, run to the end (only read here; cloned to change)."""
+    return finished_fixture(shared_dir)
 
 
 def _outputs(project: Path) -> set[str]:
@@ -94,14 +107,6 @@ def test_a_broken_campaign_yaml_removes_its_outputs_but_a_dry_run_does_not(finis
     assert not (results(work) / "model" / "calibrated.yaml").exists()
 
 
-def _start(project: Path) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", "--config", f"campaign={(project / CAMPAIGN).resolve()}"]
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    return subprocess.Popen(
-        cmd, cwd=project, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True
-    )
-
-
 def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Path) -> None:
     project = make_project(tmp_path / "killed")
     for name in ("scripts", "requirements.txt", "requirements.lock"):
@@ -110,7 +115,7 @@ def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Pat
     (project / ".venv").symlink_to(Path(sys.prefix))  # the environment the tests run in
     if not (project / ".venv" / ".requirements.sha256").exists():
         pytest.skip("tests not running in the project's .venv")
-    proc = _start(project)
+    proc = start_snakemake(project)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((project / "results").rglob("axes/joints/*.parquet")):
         time.sleep(0.2)

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import FIXTURE, FIXTURE_TRUTH, SEEDS, simulated_seed
 
 from calib import artifact, stages
 from calib.campaign import pose_rows, read_campaign
@@ -28,6 +27,8 @@ from calib.identify.axes import home_pose, link_axes
 from calib.identify.world import identify_world, world_shots
 from calib.model import load_model
 from calib.simulate.scenario import DEFAULT_NESTS
+from tests.support.campaigns import simulated_seed
+from tests.support.paths import FIXTURE, FIXTURE_TRUTH, SEEDS
 
 DIRECT = ("world/", "joints/", "links/")
 DISTAL = {"l_12", "l_14", "l_22", "l_24"}
@@ -154,6 +155,7 @@ def test_reject_leaves_out_the_gross_errors_only() -> None:
 # --------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_two_percent_gross_errors_leave_the_direct_values_within_tolerance(campaigns_dir: str, tmp_path: Path) -> None:
     seed = SEEDS[4]
     sim = simulated_seed(seed, campaigns_dir)
@@ -298,6 +300,7 @@ def test_a_guide_that_is_off_everywhere_stops_naming_the_worst_lines(fixture_cop
 # --------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_beam_break_in_a_sweep_is_rejected_and_named(fixture_copy: Path, fixture_result) -> None:
     clean = fixture_result.campaign
     line = line_of(clean, "joints/m2_q4", 17, "N2")

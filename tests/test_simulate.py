@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 
 from calib.kinematics import forward
 from calib.model import load_model
@@ -21,6 +20,7 @@ from calib.simulate.robot import execute
 from calib.simulate.scenario import TrackerNoise
 from calib.simulate.sessions import SessionData, link_program, shoot, sweep_program
 from calib.simulate.writer import format_table, write_campaign
+from tests.support.paths import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 
 
 def _digest(folder: Path) -> dict[str, str]:
@@ -50,6 +50,7 @@ def _numbers_close(a: Path, b: Path, unit: float) -> None:
                 assert abs(float(fa) - float(fb)) <= 3 * unit, f"{a.name} line {k}: {fa} != {fb}"
 
 
+@pytest.mark.slow
 def test_fixture_regenerates_byte_for_byte(tmp_path: Path) -> None:
     out, truth = tmp_path / "fixture", tmp_path / "truth.yaml"
     assert simulate_main(["fixture", "--out", str(out), "--truth-out", str(truth)]) == 0

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import NOMINAL_PATH
 
 from calib.kinematics import backlash_direction, forward, to_world, with_backlash
 from calib.model import Model
@@ -32,6 +31,7 @@ from calib.simulate.sessions import (
     tool_program,
 )
 from calib.simulate.writer import format_table, write_campaign
+from tests.support.paths import NOMINAL_PATH
 
 SEED = 7
 WORLD = ["PW1", "PW1", "PW2", "PW2", "PW3", "PW3"]

@@ -1,9 +1,15 @@
-"""The workflow through SLURM: a real single-node cluster (scripts/slurm_cluster.sh) runs the
-fixture with profiles/slurm, and every result equals that of a local run of the same project.
+"""The workflow through SLURM: a real single-node cluster (scripts/slurm_cluster.sh) re-makes one
+job of every rule of the finished fixture with profiles/slurm, each job a SLURM job of its own,
+and every result equals that of the local run.
+
+The cluster lives in a private folder (SLURM_CLUSTER_DIR, the test's temporary folder) and is
+stopped whatever ends the test: the fixture's finalizer, and the script's watchdog on this
+process (a test run killed with SIGKILL included). The SLURM executor plugin is installed into
+an environment of its own on top of the tests' (requirements-cluster.lock), so that the local
+runs of the other tests never load it.
 
 Needs root (to install slurm-wlm and munge, and for slurmd) or SLURM installed; skipped only
-on a machine that has neither. A cluster already started by the script is used and left
-running; one this module starts is stopped at the end.
+on a machine that has neither.
 """
 
 from __future__ import annotations
@@ -12,6 +18,8 @@ import os
 import re
 import shutil
 import subprocess
+import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -19,43 +27,92 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from tests.test_workflow import make_project, ok, results, snakemake
+from tests.support.paths import ROOT
+from tests.support.workflow import (
+    CAMPAIGN,
+    clone,
+    environment,
+    finished_fixture,
+    ok,
+    planned,
+    results,
+    snakemake,
+)
 
-ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "slurm_cluster.sh"
+CLUSTER_LOCK = ROOT / "requirements-cluster.lock"
 SBIN = os.pathsep.join((os.environ.get("PATH", ""), "/usr/sbin", "/sbin"))
 CAN_RUN = os.geteuid() == 0 or shutil.which("slurmctld", path=SBIN) is not None
+PIP = (sys.executable, "-m", "pip", "--disable-pip-version-check")
 SLURM_ARGS = ("--workflow-profile", "profiles/slurm", "--slurm-keep-successful-logs")
 #: byte for byte (the Parquet artifacts carry their creation time: compared as tables), the
 #: model after its provenance header (creation time, inputs' checksums)
 TEXT_ARTIFACTS = ("model/calibrated.yaml", "model/iso_program_calibrated.csv")
+#: what the SLURM run re-makes: the world frame (so that everything that depends on it follows:
+#: the joints, groups 2–4 of both mechanisms, the end effector, the model, the programs, the
+#: ISO assessment, the report, the recording and the index) and one sweep's ingest (its circle
+#: fits follow): one job at least of every rule of the fixture's run, half of its jobs
+REMADE = ("world.parquet", "ingest/joints/m2_q5.parquet", "ingest/joints/m2_q5.station.parquet")
 
-pytestmark = pytest.mark.skipif(
-    not CAN_RUN, reason="cannot run SLURM here: not root (to install slurm-wlm) and SLURM is not installed"
-)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not CAN_RUN, reason="cannot run SLURM here: not root (to install slurm-wlm) and SLURM is not installed"
+    ),
+]
 
 _SUBMITTED = re.compile(r"has been submitted with SLURM jobid (\d+) \(log: (\S+)\)\.")
 _JOB = re.compile(r"^(local)?rule (\w+):\n((?:    .*\n?)*)", re.M)
 _WILDCARDS = re.compile(r"^    wildcards: (.*)$", re.M)
+_EXPORT = re.compile(r"export SLURM_CONF=(\S+) PATH=(\S+):\$PATH")
+#: a process that ends when its parent does
+OWNER = "import os, time\nparent = os.getppid()\nwhile os.getppid() == parent:\n    time.sleep(0.2)\n"
 
 
-def cluster(command: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", str(SCRIPT), command], capture_output=True, text=True, timeout=300)
+def _cluster(command: str, env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", str(SCRIPT), command, *args], capture_output=True, text=True, timeout=300, env=env)
 
 
-@pytest.fixture(scope="session")
-def slurm_conf():
-    """The cluster's slurm.conf, with SLURM_CONF set to it for the runs."""
-    started = cluster("status").returncode != 0
-    done = cluster("start")
-    assert done.returncode == 0, f"scripts/slurm_cluster.sh start failed:\n{done.stdout}{done.stderr}"
-    conf = re.search(r"export SLURM_CONF=(\S+)", done.stdout)
-    assert conf, done.stdout
-    with pytest.MonkeyPatch.context() as env:
-        env.setenv("SLURM_CONF", conf.group(1))
-        yield Path(conf.group(1))
-    if started:
-        stopped = cluster("stop")
+def _plugin_environment(folder: Path) -> Path:
+    """A venv in ``folder`` that sees the tests' packages and has the SLURM plugin on top; its python."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True, timeout=120)
+    python = folder / "bin" / "python"
+    purelib = subprocess.run(
+        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    # addsitedir, not a plain path line: the tests' own .pth files (the editable project) apply too
+    base = sysconfig.get_paths()["purelib"]
+    Path(purelib, "_medrue_base.pth").write_text(f"import site; site.addsitedir({base!r})\n")
+    subprocess.run(
+        [*PIP, "--python", str(python), "install", "--quiet", "--no-deps", "-r", str(CLUSTER_LOCK)],
+        check=True,
+        timeout=600,
+    )
+    return python
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory):
+    """A private cluster: (its folder, the environment of runs on it, the python with the plugin)."""
+    state = tmp_path_factory.mktemp("slurm")
+    env = environment(SLURM_CLUSTER_DIR=str(state))
+    # the cluster's owner: a process that ends with this one (however this one ends), or when
+    # the last test ends it
+    owner = subprocess.Popen([sys.executable, "-c", OWNER])
+    started = _cluster("start", env, "--owner", str(owner.pid))
+    try:
+        assert started.returncode == 0, f"scripts/slurm_cluster.sh start failed:\n{started.stdout}{started.stderr}"
+        exports = _EXPORT.search(started.stdout)
+        assert exports, started.stdout
+        env = environment(SLURM_CONF=exports.group(1), PATH=f"{exports.group(2)}:{os.environ['PATH']}")
+        python = _plugin_environment(state / "venv")
+        yield state, env, python, owner
+    finally:
+        owner.kill()
+        stopped = _cluster("stop", environment(SLURM_CLUSTER_DIR=str(state)))
         assert stopped.returncode == 0, stopped.stdout + stopped.stderr
 
 
@@ -90,70 +147,121 @@ def without_comment_header(text: bytes) -> bytes:
 
 
 @pytest.fixture(scope="module")
-def runs(slurm_conf, tmp_path_factory):
-    """One project copied twice and run to the end: locally, and through SLURM."""
-    top = tmp_path_factory.mktemp("slurm")
-    local = make_project(top / "local")
-    cluster_copy = top / "cluster"
-    shutil.copytree(local, cluster_copy, symlinks=True)
-    timings = {}
+def runs(cluster, shared_dir: Path, tmp_path_factory: pytest.TempPathFactory):
+    """The finished local run, and a copy of it whose :data:`REMADE` outputs SLURM makes again:
+    (local project, the copy, the jobs a dry run planned for the copy, the SLURM run's output)."""
+    _, env, python, _ = cluster
+    local = finished_fixture(shared_dir)
+    work = clone(local, tmp_path_factory.mktemp("slurm-run") / "project")
+    for name in REMADE:
+        (results(work) / name).unlink()
+    plan = planned(snakemake(work, "-n"))
     start = time.perf_counter()
-    local_text = ok(snakemake(local))
-    timings["local"] = time.perf_counter() - start
-    start = time.perf_counter()
-    slurm_text = ok(snakemake(cluster_copy, *SLURM_ARGS))
-    timings["slurm"] = time.perf_counter() - start
-    print(f"\nfixture: local run {timings['local']:.0f} s, SLURM run {timings['slurm']:.0f} s")
-    return local, local_text, cluster_copy, slurm_text
+    done = subprocess.run(
+        [str(python), "-m", "snakemake", "--cores", "2", *SLURM_ARGS, "--config", f"campaign={work / CAMPAIGN}"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=env,
+    )
+    print(f"\nSLURM run of {sum(plan.values())} jobs: {time.perf_counter() - start:.0f} s")
+    return local, work, plan, ok(done)
+
+
+def test_every_rule_of_the_fixture_is_remade(runs, shared_dir):
+    local, _, plan, _ = runs
+    rules_of_a_full_run = {rule for rule, _ in announced((local / "run.log").read_text())}
+    assert {rule for rule, _ in plan} == rules_of_a_full_run  # one job of each at least
+    assert sum(plan.values()) >= 15
 
 
 def test_every_parquet_artifact_has_the_local_runs_data(runs):
-    local, _, cluster_copy, _ = runs
+    local, work, _, _ = runs
     names = sorted(p.relative_to(results(local)) for p in results(local).rglob("*.parquet"))
     assert len(names) > 50  # the fixture has 80 or so: a run that made few would pass below
-    assert sorted(p.relative_to(results(cluster_copy)) for p in results(cluster_copy).rglob("*.parquet")) == names
+    assert sorted(p.relative_to(results(work)) for p in results(work).rglob("*.parquet")) == names
     for name in names:
-        here, there = table_bytes(results(local) / name), table_bytes(results(cluster_copy) / name)
+        here, there = table_bytes(results(local) / name), table_bytes(results(work) / name)
         assert there == here, f"{name}: the SLURM run's table differs from the local run's"
 
 
 @pytest.mark.parametrize("name", TEXT_ARTIFACTS)
 def test_model_and_iso_program_are_byte_identical(runs, name):
-    local, _, cluster_copy, _ = runs
+    local, work, _, _ = runs
     expected = without_comment_header((results(local) / name).read_bytes())
     assert expected
-    assert without_comment_header((results(cluster_copy) / name).read_bytes()) == expected
+    assert without_comment_header((results(work) / name).read_bytes()) == expected
 
 
-def test_reports_are_made(runs):
-    _, _, cluster_copy, _ = runs
-    for name in ("report.html", "campaign.rrd"):
-        assert (cluster_copy / "reports" / "fixture" / name).stat().st_size > 0
+def _without_issue_time(report: Path) -> str:
+    return re.sub(r"\d{4}-\d{2}-\d{2} \d{2}:\d{2} UTC", "<time>", report.read_text(encoding="utf-8"))
 
 
-def test_every_rule_job_ran_in_a_slurm_job(runs, slurm_conf):
-    _, local_text, cluster_copy, slurm_text = runs
+def test_the_report_is_the_local_runs_but_for_its_time(runs):
+    local, work, _, _ = runs
+    here = _without_issue_time(local / "reports" / "fixture" / "report.html")
+    assert "<time>" in here
+    assert _without_issue_time(work / "reports" / "fixture" / "report.html") == here
+
+
+def test_every_planned_job_ran_in_a_slurm_job(runs, cluster):
+    _, work, plan, slurm_text = runs
+    _, env, _, _ = cluster
     submitted = {int(jobid): Path(log) for jobid, log in _SUBMITTED.findall(slurm_text)}
     assert submitted, slurm_text[-3000:]
     # the SLURM jobs' own logs (kept with --slurm-keep-successful-logs), named by their job id
-    logs = sorted((cluster_copy / ".snakemake" / "slurm_logs").rglob("*.log"))
+    logs = sorted((work / ".snakemake" / "slurm_logs").rglob("*.log"))
     assert {int(log.stem) for log in logs} == set(submitted)
-    assert all(log.is_relative_to(cluster_copy / ".snakemake" / "slurm_logs") for log in submitted.values())
-    # inside them, every job of the local run (where all are local) but the local rule's
-    # (all: only targets), and no other
+    assert all(log.is_relative_to(work / ".snakemake" / "slurm_logs") for log in submitted.values())
+    # inside them, every planned job but the local rule's (all: only targets), and no other
     kept_local = announced(slurm_text, local=True)
     assert {rule for rule, _ in kept_local} == {"all"}
-    expected = announced(local_text) - kept_local
-    assert len(expected) > 30 and ("report", "c=fixture") in expected
+    expected = announced(slurm_text) - kept_local
+    assert {rule for rule, _ in expected} == {rule for rule, _ in plan} - {"all"}
+    assert len(expected) == sum(plan.values()) - 1 and ("report", "c=fixture") in expected
     assert announced(slurm_text, local=False) == expected
     assert set().union(*(announced(log.read_text()) for log in logs)) == expected
     # and slurmctld recorded exactly these jobs as completed in that project (no sacct without
     # accounting: the cluster's job completion log; job ids start again at each cluster start)
-    config = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, check=True).stdout
+    config = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, check=True, env=env).stdout
     jobcomp = Path(re.search(r"^JobCompLoc\s*=\s*(\S+)", config, re.M).group(1)).read_text()
-    here = [line for line in jobcomp.splitlines() if f" WorkDir={cluster_copy} " in line]
+    here = [line for line in jobcomp.splitlines() if f" WorkDir={work} " in line]
     states = {
         int(re.search(r"^JobId=(\d+) ", line).group(1)): re.search(r" JobState=(\w+) ", line).group(1) for line in here
     }
     assert len(here) == len(states) == len(submitted)
     assert states == dict.fromkeys(submitted, "COMPLETED")
+
+
+def test_the_cluster_writes_nothing_outside_its_folder(cluster):
+    state, env, _, _ = cluster
+    assert not Path("/etc/slurm/slurm.conf").exists()
+    assert Path(env["SLURM_CONF"]).is_relative_to(state)
+    srun = state / "bin" / "srun"
+    assert f"SLURM_CONF='{state / 'slurm.conf'}'" in srun.read_text()
+
+
+def _daemons(state: Path) -> list[str]:
+    """The command lines of the running processes that belong to the cluster in ``state``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        try:
+            line = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if str(state) in line and any(d in line for d in ("munged", "slurmctld", "slurmd")):
+            found.append(line)
+    return found
+
+
+def test_the_cluster_stops_when_its_owner_ends(cluster, runs):
+    state, env, _, owner = cluster
+    assert _daemons(state)
+    owner.kill()
+    owner.wait()
+    deadline = time.monotonic() + 30
+    while _daemons(state) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert _daemons(state) == []
+    assert _cluster("status", env).returncode == 3

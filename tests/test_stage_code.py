@@ -11,15 +11,16 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from test_workflow import NAME, clone, job, make_project, ok, planned, snakemake
+
+from tests.support.workflow import NAME, clone, finished_fixture, job, planned, snakemake
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def base(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def base(shared_dir: Path) -> Path:
     """The fixture without iso/calibrated, run to the end (report and recording included)."""
-    project = make_project(tmp_path_factory.mktemp("stage_code") / "base")
-    ok(snakemake(project))
-    return project
+    return finished_fixture(shared_dir)
 
 
 @pytest.fixture

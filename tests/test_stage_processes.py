@@ -13,6 +13,8 @@ from snakemake.iocontainers import Namedlist
 from calib import stages
 from calib.stages import JobList, StageCrash, StageError, _plain, run_script
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def processes() -> Iterator[None]:

@@ -8,8 +8,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import NOMINAL_PATH, SEEDS, Simulated, simulated_seed
-from test_identify import tolerance
 
 from calib.campaign import read_campaign
 from calib.identify import StationError, identify
@@ -18,6 +16,8 @@ from calib.model import load_model
 from calib.rotations import apply, invert
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.writer import write_campaign
+from tests.support.campaigns import Simulated, simulated_seed, tolerance
+from tests.support.paths import NOMINAL_PATH, SEEDS
 
 #: issue "robustness": groups 1–4 within these of the truth, re-stationed or not
 STRICT = {"mm": 0.03, "deg": 0.006}
@@ -58,6 +58,7 @@ def test_same_station_keeps_the_identity(campaigns_dir: str) -> None:
         assert st.offset < 0.05 and max(st.drift.values()) < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS[:3])
 def test_restationed_tracker_is_registered(seed: int, campaigns_dir: str) -> None:
     sim = restationed(seed, campaigns_dir)
@@ -74,6 +75,7 @@ def test_restationed_tracker_is_registered(seed: int, campaigns_dir: str) -> Non
     assert fit is not None and fit.rms < 0.03
 
 
+@pytest.mark.slow
 def test_restationed_uncertainty_carries_the_registration(campaigns_dir: str) -> None:
     """The registration adds to σ: without it, the joint points would claim to be more certain."""
     from calib.identify import joint_points
@@ -105,7 +107,7 @@ def test_a_bumped_tracker_stops_naming_the_session(tmp_path: Path) -> None:
 
 
 def test_a_session_without_reference_shots_is_assumed_unmoved(campaigns_dir: str) -> None:
-    from conftest import old_format_seed
+    from tests.support.campaigns import old_format_seed
 
     sim = old_format_seed(SEEDS[0], campaigns_dir)
     assert {st.status for st in sim.ident.stations.values()} == {"assumed"}
@@ -157,6 +159,7 @@ def test_registration_is_exact_on_noise_free_shots() -> None:
     np.testing.assert_allclose(p[0], st.T_L0_Ls[:3, 3])
 
 
+@pytest.mark.slow
 def test_a_beam_break_in_a_reference_shot_is_left_out(campaigns_dir: str, tmp_path: Path) -> None:
     import shutil
 

@@ -1,16 +1,14 @@
 """The Snakemake workflow on copies of the fixture campaign, run as a user runs it.
 
-One complete run (the fixture without ``iso/calibrated``) is made once per module in a
-throw-away copy of the project; each test that changes something works on a copy of that
-finished project (files copied with their modification times, ``.snakemake`` included), so
-the tests are independent and only the first pays for a full run.
+Every test starts from the session's finished run of the fixture without ``iso/calibrated``
+(tests.support.workflow.finished_fixture); each test that changes something works on a copy
+of it (files copied with their modification times, ``.snakemake`` included), so the tests
+are independent and only the first pays for a full run.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import re
 import shutil
 import subprocess
 import sys
@@ -25,135 +23,30 @@ import pytest
 import calib
 from calib import artifact
 from calib.assess import assess
-from calib.campaign import UNITS, read_campaign
-from calib.identify import WorldFrame, identify
+from calib.campaign import UNITS
+from calib.identify import WorldFrame
 from calib.model import load_model
 from calib.program import iso_program
-from tests import fixture_numbers
+from tests.support import fixture_numbers
+from tests.support.paths import FIXTURE
+from tests.support.workflow import (
+    CAMPAIGN,
+    NAME,
+    TIMEOUT,
+    clone,
+    finished_fixture,
+    identify_copy,
+    job,
+    ok,
+    output_of,
+    perturbed_sweep,
+    planned,
+    renoised_copy,
+    results,
+    snakemake,
+)
 
-ROOT = Path(__file__).resolve().parents[1]
-FIXTURE = ROOT / "raw" / "fixture"
-PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
-CAMPAIGN = Path("raw") / "fixture"  # inside each test project
-NAME = "fixture"
-TIMEOUT = 900
-
-
-# --------------------------------------------------------------------------------------
-# Helpers
-# --------------------------------------------------------------------------------------
-
-
-def make_project(dest: Path, *, with_calibrated: bool = False) -> Path:
-    """A fresh project: the workflow, config and calib package, and a copy of the fixture."""
-    dest.mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in PROJECT_FILES:
-        src = ROOT / name
-        if src.is_dir():
-            shutil.copytree(src, dest / name, ignore=ignore)
-        else:
-            shutil.copy2(src, dest / name)
-    skip = shutil.ignore_patterns("__pycache__") if with_calibrated else shutil.ignore_patterns("calibrated")
-    shutil.copytree(FIXTURE, dest / CAMPAIGN, ignore=skip)
-    return dest
-
-
-def clone(project: Path, dest: Path) -> Path:
-    """A copy of a finished project, modification times and snakemake's records included."""
-    shutil.copytree(project, dest, symlinks=True)
-    return dest
-
-
-def snakemake(project: Path, *args: str, campaign: bool = True) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", *args]
-    if campaign:  # the one-folder form, with an absolute path, as a user outside the project would
-        cmd += ["--config", f"campaign={(project / CAMPAIGN).resolve()}"]
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    return subprocess.run(cmd, cwd=project, capture_output=True, text=True, timeout=TIMEOUT, env=env)
-
-
-def output_of(done: subprocess.CompletedProcess) -> str:
-    return done.stdout + done.stderr
-
-
-def ok(done: subprocess.CompletedProcess) -> str:
-    text = output_of(done)
-    assert done.returncode == 0, f"snakemake failed ({done.returncode}):\n{text[-6000:]}"
-    return text
-
-
-_JOB = re.compile(r"^(?:local)?rule (\w+):$")
-_STATS = re.compile(r"^Job stats:\njob +count\n[- ]+\n((?:\S+ +\d+\n)+)total +(\d+)", re.M)
-
-
-def planned(done: subprocess.CompletedProcess) -> Counter:
-    """The jobs of a dry run as a Counter of (rule, ((wildcard, value), …)).
-
-    Parsed from the per-job blocks and cross-checked against the "Job stats" table.
-    """
-    text = ok(done)
-    jobs: list[tuple[str, dict[str, str]]] = []
-    for line in text.splitlines():
-        m = _JOB.match(line.strip())
-        if m:
-            jobs.append((m.group(1), {}))
-        elif jobs and line.strip().startswith("wildcards:"):
-            for item in line.split(":", 1)[1].split(","):
-                name, _, value = item.strip().partition("=")
-                jobs[-1][1][name] = value
-    counted = Counter((rule, tuple(sorted(wc.items()))) for rule, wc in jobs)
-    stats = _STATS.search(text.replace("\r", ""))
-    if not jobs:
-        assert stats is None and "Nothing to be done" in text, text[-3000:]
-        return counted
-    assert stats, f"no job stats table in:\n{text[-3000:]}"
-    table = {row.split()[0]: int(row.split()[1]) for row in stats.group(1).splitlines()}
-    assert table == dict(Counter(rule for rule, _ in jobs)), (table, jobs)
-    assert int(stats.group(2)) == len(jobs)
-    return counted
-
-
-def job(rule: str, **wildcards: str) -> tuple[str, tuple[tuple[str, str], ...]]:
-    return rule, tuple(sorted(wildcards.items()))
-
-
-def results(project: Path) -> Path:
-    return project / "results" / NAME
-
-
-def identify_copy(project: Path):
-    campaign = read_campaign(project / CAMPAIGN)
-    return campaign, identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
-
-
-def renoised_copy(tracker: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
-    """A repeat of a session: the same poses (its log copied), the tracker coordinates re-noised.
-
-    ``tracker`` is ``<stem>.tracker.csv``; ``dest`` the new ``<stem>.tracker.csv``.
-    """
-    rng = np.random.default_rng(seed)
-    lines, header = [], None
-    for line in tracker.read_text().splitlines():
-        if line.startswith("#") or not line.strip():
-            lines.append(line)
-        elif header is None:
-            header = line.split(",")
-            lines.append(line)
-        else:
-            fields = line.split(",")
-            for axis in ("x", "y", "z"):
-                k = header.index(axis)
-                fields[k] = f"{float(fields[k]) + rng.normal(0.0, sigma):.4f}"
-            lines.append(",".join(fields))
-    dest.write_text("\n".join(lines) + "\n")
-    robot = ".robot.csv"
-    shutil.copy(str(tracker).replace(".tracker.csv", robot), str(dest).replace(".tracker.csv", robot))
-
-
-def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) -> None:
-    """A second sweep of q4 (``joints/m2_q4_b``)."""
-    renoised_copy(src.with_suffix("").with_suffix(".tracker.csv"), dest / "m2_q4_b.tracker.csv", seed, sigma)
+pytestmark = pytest.mark.slow
 
 
 # --------------------------------------------------------------------------------------
@@ -162,11 +55,9 @@ def perturbed_sweep(src: Path, dest: Path, seed: int = 7, sigma: float = 0.004) 
 
 
 @pytest.fixture(scope="module")
-def base(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def base(shared_dir: Path) -> Path:
     """The fixture without iso/calibrated, run to the end (report and recording included)."""
-    project = make_project(tmp_path_factory.mktemp("workflow") / "base")
-    ok(snakemake(project))
-    return project
+    return finished_fixture(shared_dir)
 
 
 @pytest.fixture
@@ -358,14 +249,14 @@ def test_recording_verifies(base):
 # --------------------------------------------------------------------------------------
 
 
-def test_unchanged_rerun_plans_nothing(base):
-    assert planned(snakemake(base, "-n")) == Counter()
+def test_unchanged_rerun_plans_nothing(work):
+    assert planned(snakemake(work, "-n")) == Counter()
     # every campaign under raw/ (the same folder, found by discovery) is the same DAG
-    assert planned(snakemake(base, "-n", campaign=False)) == Counter()
+    assert planned(snakemake(work, "-n", campaign=False)) == Counter()
 
 
-def test_lint_is_clean(base):
-    text = ok(snakemake(base, "--lint"))
+def test_lint_is_clean(work):
+    text = ok(snakemake(work, "--lint"))
     assert "Lints for" not in text
     assert "Congratulations, your workflow is in a good condition!" in text
 
@@ -585,8 +476,8 @@ def test_typo_in_campaign_yaml_names_key_and_file(base, tmp_path):
     assert f"{folder.as_posix()}/campaign.yaml: missing key 'smr_diameter' at top level" in out
 
 
-def test_typo_in_workflow_config_is_an_error(base):
-    done = snakemake(base, "-n", "--config", "min_arc=10", campaign=False)
+def test_typo_in_workflow_config_is_an_error(work):
+    done = snakemake(work, "-n", "--config", "min_arc=10", campaign=False)
     assert done.returncode != 0
     out = output_of(done)
     assert "Error validating config file" in out

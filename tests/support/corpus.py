@@ -1,7 +1,7 @@
 """The corpus of bad campaign folders: raw/fixture with exactly one defect each.
 
-    .venv/bin/python tests/corpus/make_corpus.py OUT        # writes OUT/<case>/ for every case
-    .venv/bin/python tests/corpus/make_corpus.py --list     # the case table
+    .venv/bin/python -m tests.support.corpus OUT        # writes OUT/<case>/ for every case
+    .venv/bin/python -m tests.support.corpus --list     # the case table
 
 Each case folder is a copy of ``raw/fixture`` whose ``name:`` is the case id (so that every
 case has its own ``results/<case>/``), with one defect made by the case's ``mutate``. Cases

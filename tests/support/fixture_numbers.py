@@ -4,7 +4,7 @@ A refactor must not change what the workflow computes. ``test_workflow`` compare
 of ``raw/fixture`` with ``tests/data/fixture_numbers.json`` to 1e-9; after a deliberate change
 of the method, regenerate it (with ``raw/fixture`` regenerated and run first)::
 
-    .venv/bin/python -m tests.fixture_numbers results/fixture > tests/data/fixture_numbers.json
+    .venv/bin/python -m tests.support.fixture_numbers results/fixture > tests/data/fixture_numbers.json
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from calib.artifact import read_table
 
-SNAPSHOT = Path(__file__).parent / "data" / "fixture_numbers.json"
+SNAPSHOT = Path(__file__).resolve().parents[1] / "data" / "fixture_numbers.json"
 #: what a refactor may change: nothing beyond rounding, on the machine that made the snapshot
 TOLERANCE = 1e-9
 #: another CPU's rounding (BLAS kernels; measured with OPENBLAS_CORETYPE Haswell / Sandybridge /

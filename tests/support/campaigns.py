@@ -1,0 +1,121 @@
+"""Simulated campaigns, read back from their folders, with their truth and what was identified.
+
+Simulating and identifying one campaign takes several seconds; each is made once per pytest
+session (:mod:`tests.support.shared`) and shared by the tests and workers that need it.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from calib.campaign import Campaign, read_campaign
+from calib.identify import Identification, identify
+from calib.identify.endeffector import COMBINATIONS
+from calib.model import Model, load_model
+from calib.simulate import make_scenario, random_truth, simulate_campaign
+from calib.simulate.writer import write_campaign
+from tests.support.paths import NOMINAL_PATH
+from tests.support.shared import value_once, values_once
+
+#: identification tolerances of groups 1–4 (issue #2): 0.04 mm (distal lengths 0.10 mm) or 0.01°
+DISTAL = {"l_12", "l_14", "l_22", "l_24"}
+
+
+def tolerance(parameter: str, unit: str) -> float:
+    """How far an identified group 1–4 parameter may be from the truth (mm or deg)."""
+    if unit == "deg":
+        return 0.01
+    return 0.10 if parameter in DISTAL else 0.04
+
+
+@dataclass(frozen=True)
+class Simulated:
+    """A simulated campaign read back from its folder, its truth and what was identified."""
+
+    truth: Model
+    campaign: Campaign
+    ident: Identification
+
+    def errors(self) -> pd.DataFrame:
+        """Groups 1–4 as the campaign's model has them (refined when there are tool sessions),
+        with the true value, the error and error/std."""
+        t = self.ident.parameters[self.ident.parameters["group"] < 5].copy()
+        t["truth"] = [self.truth[n] for n in t["parameter"]]
+        t["error"] = t["identified"] - t["truth"]
+        t["z"] = t["error"] / t["std"]
+        return t
+
+    def direct_errors(self) -> pd.DataFrame:
+        """Groups 1–4 as the direct method gave them, before any refinement."""
+        t = self.errors()
+        fit = self.ident.end_effector
+        if fit is not None and fit.refined:
+            t["identified"] = [fit.direct[n] for n in t["parameter"]]
+            t["std"] = [fit.direct_std[n] for n in t["parameter"]]
+            t["error"] = t["identified"] - t["truth"]
+            t["z"] = t["error"] / t["std"]
+        return t
+
+    def combination_errors(self) -> pd.DataFrame:
+        """The observable combinations of groups 5 and 6 against the truth."""
+        fit = self.ident.end_effector
+        assert fit is not None, "a campaign without tool sessions"
+        t = fit.combinations()
+        t["truth"] = [sum(c * self.truth[n] for n, c in COMBINATIONS[k].items()) for k in t["combination"]]
+        t["error"] = t["value"] - t["truth"]
+        t["z"] = t["error"] / t["std"]
+        return t
+
+
+def identify_folder(folder: Path, truth: Model) -> Simulated:
+    """Read a campaign folder and identify it in memory, with ``truth`` beside it."""
+    campaign = read_campaign(folder)
+    ident = identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
+    return Simulated(truth, campaign, ident)
+
+
+def _make_seed(seed: int, root: str) -> Simulated:
+    nominal = load_model(NOMINAL_PATH)
+    truth = random_truth(nominal, np.random.default_rng(seed))
+    scenario = make_scenario(truth, seed)
+    folder = Path(root) / f"seed{seed}"
+    write_campaign(folder, scenario, simulate_campaign(scenario, nominal, iso_sessions=1), NOMINAL_PATH)
+    return identify_folder(folder, truth)
+
+
+@functools.cache
+def simulated_seed(seed: int, root: str) -> Simulated:
+    """A campaign with a random true robot (deviations as large as the paper's) for ``seed``,
+    written below ``root`` (a session's shared folder: :func:`tests.support.shared.shared_root`)."""
+    return value_once(Path(root), f"seed{seed}", lambda: _make_seed(seed, root))
+
+
+def simulated_seeds(seeds: tuple[int, ...], root: str) -> list[Simulated]:
+    """:func:`simulated_seed` of every seed, the workers sharing the work (each makes some)."""
+    made = values_once(Path(root), {f"seed{s}": functools.partial(_make_seed, s, root) for s in seeds})
+    return [made[f"seed{s}"] for s in seeds]
+
+
+def _make_old_format(seed: int, root: str) -> Simulated:
+    nominal = load_model(NOMINAL_PATH)
+    truth = random_truth(nominal, np.random.default_rng(seed))
+    scenario = make_scenario(truth, seed, reference_shots=False)
+    folder = Path(root) / f"old{seed}"
+    model_file = Path(root) / f"old{seed}-nominal.yaml"
+    model_file.write_text(
+        "".join(line for line in NOMINAL_PATH.read_text().splitlines(keepends=True) if "q1_backlash" not in line)
+    )
+    write_campaign(folder, scenario, simulate_campaign(scenario, nominal, iso_sessions=0, tool_sessions=0), model_file)
+    return identify_folder(folder, truth)
+
+
+@functools.cache
+def old_format_seed(seed: int, root: str) -> Simulated:
+    """A campaign as they were before end-effector sessions: no tool/, no reference shots,
+    a nominal model file without tool.q1_backlash."""
+    return value_once(Path(root), f"old{seed}", lambda: _make_old_format(seed, root))
