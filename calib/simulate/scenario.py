@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from calib.model import Model
 from calib.params import PARAMETERS
 from calib.rotations import invert, rot_x, rot_y, rot_z, transform
+from calib.simulate.nonideal import OutsideModel
 
 Array = NDArray[np.float64]
 
@@ -80,6 +81,8 @@ class Scenario:
     origin_smr : (3,) SMR centre in the front centre hole, Φ_0.
     base_smr : (3,) SMR on the moving base at q1 = 0, Φ_0.
     nests : every link nest.
+    outside : the true robot's errors outside its geometric model (guide straightness and
+        rotations, q1 scale, cyclic joint errors; :mod:`calib.simulate.nonideal`), or None.
     """
 
     truth: Model
@@ -105,6 +108,8 @@ class Scenario:
     layout: Mapping[str, Mapping[str, list[str]]] = field(default_factory=lambda: DEFAULT_NESTS)
     targets: Mapping[str, object] = field(default_factory=lambda: DEFAULT_TARGETS)
     iso: Mapping[str, object] = field(default_factory=lambda: DEFAULT_ISO)
+    #: None: the true robot is its geometric model (and the output is what it was before)
+    outside: OutsideModel | None = None
 
     def rng(self, key: str) -> np.random.Generator:
         """An independent stream per session key, so adding a session changes no other."""

@@ -14,7 +14,7 @@ from calib.kinematics import PROXIMAL, UnreachableError, forward, inverse, to_wo
 from calib.model import JOINTS, Model
 from calib.program import START_POINT, iso_program, iso_start_q1
 from calib.rotations import apply
-from calib.simulate.robot import LOG_DECIMALS, execute, nest_position
+from calib.simulate.robot import LOG_DECIMALS, execute
 from calib.simulate.scenario import Scenario
 
 Array = NDArray[np.float64]
@@ -192,7 +192,7 @@ def _nest_session(scenario: Scenario, key: str, q: Array, nest_names: list[str],
     rng = scenario.rng(key)
     run = execute(scenario, q, rng, _home_q1(scenario))
     by_name = {n.name: n for n in scenario.nests}
-    p_0 = np.stack([nest_position(run.kin, by_name[name]) for name in nest_names], axis=1)  # (n, k, 3)
+    p_0 = np.stack([run.nest(by_name[name]) for name in nest_names], axis=1)  # (n, k, 3)
     pose = np.repeat(np.arange(1, len(q) + 1), len(nest_names))
     target = nest_names * len(q)
     p_W = to_world(scenario.truth, p_0.reshape(-1, 3))
@@ -297,7 +297,7 @@ def simulate_tool_session(
     rng = scenario.rng(key)
     q = tool_program(scenario.truth, nominal, scenario.iso["centre"], rng, n).q  # type: ignore[arg-type]
     run = execute(scenario, q, rng, _home_q1(scenario))
-    p_W = to_world(scenario.truth, run.kin.p_S)
+    p_W = to_world(scenario.truth, run.p_S)
     tool = str(scenario.targets["tool"])
     tracker = _tracker_table(scenario, key, np.arange(1, len(q) + 1), [tool] * len(q), p_W, rng, start)
     return SessionData(key, tracker, _robot_table(q))
@@ -324,7 +324,7 @@ def simulate_program(
     if q1_start is None:
         q1_start = program_q1_start(program, _home_q1(scenario))
     run = execute(scenario, q, rng, q1_start)
-    p_W = to_world(scenario.truth, run.kin.p_S)
+    p_W = to_world(scenario.truth, run.p_S)
     tool = str(scenario.targets["tool"])
     tracker = _tracker_table(scenario, key, program["pose"].to_numpy(), [tool] * len(q), p_W, rng, start)
     return SessionData(key, tracker, program.reset_index(drop=True))
@@ -375,7 +375,8 @@ def simulate_campaign(
     q = guide_program(home)
     rng = scenario.rng("world/guide")
     run = execute(scenario, q, rng, _home_q1(scenario))
-    base = scenario.base_smr + np.column_stack([run.q_true[:, 0] + truth["dq1"], np.zeros((len(q), 2))])
+    # the SMR rides on the carriage: straightness, rotations and scale move it too
+    base = run.carry(scenario.base_smr + np.column_stack([run.q_true[:, 0] + truth["dq1"], np.zeros((len(q), 2))]))
     tracker = _tracker_table(
         scenario,
         "world/guide",
