@@ -42,7 +42,7 @@ from calib.simulate.nonideal import (
     save_outside_model,
     to_dict,
 )
-from calib.simulate.robot import execute
+from calib.simulate.robot import execute, nest_position
 from calib.simulate.sessions import SessionData, five_bar_margin_ok
 from calib.simulate.writer import format_table
 
@@ -223,6 +223,36 @@ def test_scale_error_stretches_the_guide(truth: Model, nominal: Model, kappa: fl
     np.testing.assert_allclose(shots[["y", "z"]].to_numpy(), np.tile(sc.base_smr[1:], (25, 1)), rtol=0, atol=1e-9)
     if b_q1 == 0.0:
         assert np.ptp(shots["x"]) == pytest.approx(600.0 * (1.0 + kappa), abs=1e-9)
+
+
+def test_points_on_the_carriage_move_rigidly(truth: Model) -> None:
+    """Away from home every point the carriage carries moves, and no distance between two of them changes."""
+    tilted = OutsideModel(
+        y=Profile(bow=0.03),
+        z=Profile(wave=0.02),
+        roll=Profile(bow=0.004),
+        pitch=Profile(s_curve=0.004),
+        yaw=Profile(bow=-0.004),
+    )
+    sc = noise_free(truth, SEED, outside=tilted)
+    q = np.tile(truth.home_vector(), (3, 1))
+    q[:, 0] = [-250.0, 120.0, 280.0]
+    run = execute(sc, q, np.random.default_rng(0), 0.0)
+    ideal = forward(truth, run.q_true)
+    nests = [n.name for n in sc.nests]
+    moved = {**run.kin.points, "p_S": run.p_S, **{n.name: run.nest(n) for n in sc.nests}}
+    still = {**ideal.points, "p_S": ideal.p_S, **{n.name: nest_position(ideal, n) for n in sc.nests}}
+    assert min(np.linalg.norm(moved[k] - still[k], axis=1).min() for k in moved) > 0.002
+    for a in ("A1", "E1", "F2", "p_S"):
+        for b in [*nests, "C2", "D1"]:
+            d_moved = np.linalg.norm(moved[a] - moved[b], axis=1)
+            np.testing.assert_allclose(d_moved, np.linalg.norm(still[a] - still[b], axis=1), rtol=0, atol=1e-9)
+    # the wrist turns with the carriage, and the tool SMR stays on it
+    np.testing.assert_allclose(
+        run.kin.R_0w @ np.swapaxes(run.kin.R_0w, 1, 2), np.tile(np.eye(3), (3, 1, 1)), atol=1e-12
+    )
+    t_S = np.array([truth["smr_x"], truth["smr_y"], truth["smr_z"]])
+    np.testing.assert_allclose(run.kin.p_w + run.kin.R_0w @ t_S, run.p_S, rtol=0, atol=1e-9)
 
 
 # -- the revolute joints -------------------------------------------------------------------------
