@@ -16,12 +16,12 @@ L = :data:`GUIDE_HALF_TRAVEL` (300 mm, the guide session's ±300 mm)::
     P3(u) = (5u³ − 3u)/2,   ω = 2π L / wavelength,   m = 3 cos φ (sin ω − ω cos ω) / ω²
 
 a bow, an S-shape and a waviness; each term is zero at x = 0 and has no least-squares trend
-over |x| ≤ L (m is the sine's trend). So at home (q1 = 0) the carriage is exactly where the
-geometric truth puts it (the sweeps and link sessions see the geometric truth), and the
-guide's least-squares line over its travel is parallel to x_0, as Φ_0 defines it. The
-displacement is rigid, a rotation R = Rx(roll) Ry(pitch) Rz(yaw) about the **pivot** [x, 0, 0]
-(the carriage's point that is O_0 at home: on the guide's axis, at plate height), then the
-pivot moved by [0, δy, δz]::
+over |x| ≤ L (m is the sine's trend). So at home (q1 = 0) the carriage is where the geometric
+truth puts it (the sweeps and link sessions, at home less the backlash lag, see under 0.1 μm
+of it), and the guide's least-squares line over its travel is parallel to x_0, as Φ_0
+defines it. The displacement is rigid, a rotation R = Rx(roll) Ry(pitch) Rz(yaw) about the
+**pivot** [x, 0, 0] (the carriage's point that is O_0 at home: on the guide's axis, at plate
+height), then the pivot moved by [0, δy, δz]::
 
     p_0 = [x, δy, δz] + R (p_c − [x, 0, 0])
 
