@@ -7,7 +7,9 @@ references computed here from the planted coefficients, not with the module's ow
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -140,7 +142,7 @@ def test_zero_errors_give_todays_output(truth: Model, nominal: Model, quiet: boo
 # -- the guide ----------------------------------------------------------------------------------
 
 #: planted profiles and their values as functions of u = x/300 (straightness mm, rotations deg)
-GUIDE_CASES = {
+GUIDE_CASES: dict[str, tuple[dict[str, Any], dict[str, Callable[[np.ndarray], np.ndarray]]]] = {
     "bow in y": (
         {"y": Profile(bow=0.025)},
         {"y": lambda u: 0.025 * u**2},
@@ -203,7 +205,7 @@ LEVER_ARM_CASES = [
 
 @pytest.mark.parametrize("planted, deviation", LEVER_ARM_CASES)
 def test_guide_smr_at_the_end_of_travel(
-    truth: Model, nominal: Model, planted: dict[str, Profile], deviation: tuple[float, float, float]
+    truth: Model, nominal: Model, planted: dict[str, Any], deviation: tuple[float, float, float]
 ) -> None:
     sc = noise_free(truth.replace(b_q1=0.0), SEED, outside=OutsideModel(**planted))
     sc = dataclasses.replace(sc, base_smr=BASE_SMR)
@@ -319,14 +321,14 @@ def test_random_outside_model_sizes() -> None:
         assert (
             max(d["y"], d["z"]) <= 0.060 * TIGHT and max(d[n] for n in ("roll", "pitch", "yaw")) * urad <= 80.0 * TIGHT
         )
-    peaks = np.array(peaks)
-    straight, rot = peaks[:, :2], peaks[:, 2:]
+    table = np.array(peaks, dtype=float)
+    straight, rot = table[:, :2], table[:, 2:]
     assert (straight >= 0.010 / TIGHT).all() and (straight <= 0.030 * TIGHT).all()
     assert straight.min() < 0.012 and straight.max() > 0.028
     assert (rot >= 10.0 / TIGHT).all() and (rot <= 40.0 * TIGHT).all()
     assert rot.min() < 13.0 and rot.max() > 37.0
-    kappas = np.array(kappas)
-    assert (np.abs(kappas) <= 30e-6).all() and kappas.min() < -20e-6 and kappas.max() > 20e-6
+    k = np.array(kappas)
+    assert (np.abs(k) <= 30e-6).all() and k.min() < -20e-6 and k.max() > 20e-6
     assert 0.001 <= min(amps) < 0.0012 and 0.0028 < max(amps) <= 0.003
     assert _peaks(random_outside_model(np.random.default_rng(0), scale=0.0)) == dict.fromkeys(_peaks(om), 0.0)
     with pytest.raises(ValueError, match="scale must be"):
@@ -384,7 +386,9 @@ def test_campaign_with_errors_outside_the_model(nominal: Model, seed: int, scale
             assert moved == 0.0, key  # fixed to the ground
         else:
             assert 1e-4 < moved < 0.2 * scale, key  # µm to a tenth of a mm
-    tool = with_errors["tool/ee1"].robot[["q1", "q2", "q3", "q4", "q5", "q6"]].to_numpy()
+    log = with_errors["tool/ee1"].robot
+    assert log is not None
+    tool = log[["q1", "q2", "q3", "q4", "q5", "q6"]].to_numpy()
     run = execute(make_scenario(truth, seed, outside=om), tool, np.random.default_rng(0), truth.home["q1"])
     assert five_bar_margin_ok(truth, run.q_true).all()
 
