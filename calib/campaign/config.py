@@ -403,7 +403,9 @@ class CampaignConfig:
                 cycles=int(iso["cycles"]),
                 gamma=float(iso["gamma"]),
             ),
-            acceptance=Acceptance(**{k: v if k == "rule" else float(v) for k, v in acceptance.items()}),
+            acceptance=Acceptance(
+                rule=acceptance.get("rule"), **{k: float(v) for k, v in acceptance.items() if k != "rule"}
+            ),
             certificate=None if config.get("certificate") is None else CertificateInfo(**config["certificate"]),
         )
 
