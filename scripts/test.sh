@@ -3,30 +3,46 @@
 # code's format, lint and types, build and install the wheel, then run pytest.
 # Exits non-zero if anything fails (pytest's "no tests collected", status 5, included).
 set -euo pipefail
+T0=$SECONDS
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
+# How long each step took, printed as a table at the end (and when a step fails).
+TIMES=("set-up (scripts/env.sh)|$((SECONDS - T0))")
+STEP_NAME="" STEP_START=$SECONDS
+step() {
+    [ -n "$STEP_NAME" ] && TIMES+=("$STEP_NAME|$((SECONDS - STEP_START))")
+    STEP_NAME=$1 STEP_START=$SECONDS
+    echo "== $1" >&2
+}
+times_table() {
+    [ -n "$STEP_NAME" ] && TIMES+=("$STEP_NAME|$((SECONDS - STEP_START))")
+    STEP_NAME=""
+    echo "== time of each step (s)" >&2
+    printf '%s\n' "${TIMES[@]}" "total|$((SECONDS - T0))" | awk -F'|' '{printf "  %-62s %5d\n", $1, $2}' >&2
+}
+trap times_table EXIT
 
-echo "== workflow on raw/fixture" >&2
+step "workflow on raw/fixture"
 "$VENV_PY" -m snakemake --cores all --logger medrue --config campaign=raw/fixture
-echo "== snakemake --lint" >&2
+step "snakemake --lint"
 "$VENV_PY" -m snakemake --cores all --config campaign=raw/fixture --lint
-echo "== rerun rrd verify (the recording)" >&2
+step "rerun rrd verify (the recording)"
 "$VENV/bin/rerun" rrd verify reports/fixture/campaign.rrd
-echo "== the report in headless Chromium (offline, summary on the first screen, PDF, screenshots)" >&2
+step "the report in headless Chromium (offline, summary on the first screen, PDF, screenshots)"
 bash scripts/browser_check.sh reports/fixture/report.html
 
-echo "== ruff format --check" >&2
+step "ruff format --check"
 "$VENV/bin/ruff" format --check .
-echo "== ruff check" >&2
+step "ruff check"
 "$VENV/bin/ruff" check .
 
 # The wheel, built from the files of the checkout (tracked or new, not ignored) in a scratch
 # copy, so that no build/ of an earlier build can slip old modules in; installed without its
 # dependencies into a scratch venv that borrows .venv's (after its own site-packages, so calib
 # is the wheel's); then `medrue check` runs from it, away from the checkout.
-echo "== packaging: build the wheel, install it, medrue check raw/fixture from it" >&2
+step "packaging: build the wheel, install it, medrue check raw/fixture from it"
 start=$SECONDS
 scratch="$(mktemp -d)"
-trap 'rm -rf "$scratch"' EXIT
+trap 'rm -rf "$scratch"; times_table' EXIT
 mkdir "$scratch/src"
 "$VENV_PY" - "$scratch/src" <<'PY'
 import shutil, subprocess, sys
@@ -62,12 +78,12 @@ assert w.workflow_root() == w.PACKAGE_COPY, f"the workflow is {w.workflow_root()
 echo "   (wheel built, installed and run in $((SECONDS - start)) s)" >&2
 
 # Last before pytest: the type check (calib; settings in pyproject.toml).
-echo "== mypy" >&2
+step "mypy"
 "$VENV/bin/mypy"
 
 # Two workers (pytest-xdist), each test file on one of them: a file's module fixtures (a
 # finished workflow run, a started SLURM cluster) are made once; about 1.6× faster on 2 cores.
-echo "== pytest (2 workers)" >&2
+step "pytest (2 workers)"
 status=0
 "$VENV_PY" -m pytest -n 2 --dist loadfile "$@" || status=$?
 if [ "$status" -ne 0 ]; then
