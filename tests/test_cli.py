@@ -183,7 +183,7 @@ def test_console_script(tmp_path):
 # medrue check says what a run says
 # --------------------------------------------------------------------------------------
 
-#: bad folders of the corpus (tests/corpus/make_corpus.py), one of each kind of problem
+#: bad folders of the corpus (tests/support/corpus.py), one of each kind of problem
 CHECK_CASES = [
     "yaml-unknown-key",  # a typo in campaign.yaml
     "layout-tracker-without-robot",  # a missing robot file

@@ -1,8 +1,8 @@
-"""The corpus of bad campaigns (tests/corpus/make_corpus.py) through the real workflow.
+"""The corpus of bad campaigns (tests/support/corpus.py) through the real workflow.
 
 Every case folder is raw/fixture with exactly one defect. Each is run as a user runs it,
-``python -m snakemake --cores 2 [target] --config campaign=<folder>``, in a throw-away copy
-of the project (tests/test_workflow.make_project), and must:
+``python -m snakemake --cores 1 [target] --config campaign=<folder>``, in a throw-away copy
+of the project (tests.support.workflow.make_project), and must:
 
 * exit non-zero;
 * say what its case table entry expects (the file and the line or key);
@@ -89,7 +89,7 @@ def _run(case: Case, folder: Path, projects: queue.Queue) -> Run:
     try:
         before = tree_hashes(folder)
         start = time.perf_counter()
-        done = snakemake(project, *case.target, campaign=folder, timeout=TIMEOUT)
+        done = snakemake(project, *case.target, campaign=folder, cores=1, timeout=TIMEOUT)
         seconds = time.perf_counter() - start
         written = [
             p.relative_to(project).as_posix()

@@ -380,10 +380,14 @@ CAMPAIGN_JOBS = _campaign_jobs()
 
 def _stage_processes():
     """Whether this run's jobs run in processes forked from a fork server (calib.stages.
-    use_processes): in a run that executes jobs on more than one core, here. Not in dry runs,
-    not in the job steps a cluster runs (one job each), not with --cores 1 (threads then cost
-    nothing)."""
+    use_processes): in a run that executes jobs on more than one core, here, with a campaign
+    whose results are not made yet (a first run: every stage to do). Not in dry runs, not in
+    the job steps a cluster runs (one job each), not with --cores 1 (threads then cost
+    nothing), not in a re-run (a few jobs, mostly, which end before the server has its
+    imports: it would cost ~1.5 s of CPU for nothing)."""
     if _dry_run() or not workflow.is_main_process or CAMPAIGN_JOBS:
+        return False
+    if all(Path(model_paths(c)["parameters"]).exists() for c in CAMPAIGNS):
         return False
     try:
         return workflow._cores > 1
@@ -391,10 +395,6 @@ def _stage_processes():
         return False
 
 
-if _stage_processes():
-    from calib.stages import use_processes
-
-    use_processes()
 
 
 def _alternatives(values):
@@ -841,3 +841,11 @@ def _forget_incomplete_records():
 
 if CAMPAIGN_JOBS:
     _forget_incomplete_records()
+
+
+# (last, once the paths above are defined; still before the rules are read and the DAG is built,
+# which the server's imports overlap)
+if _stage_processes():
+    from calib.stages import use_processes
+
+    use_processes()
