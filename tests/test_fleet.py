@@ -22,7 +22,7 @@ from calib.simulate.history import write_history
 from calib.simulate.scenario import random_truth
 from calib.summary import Failure, failures, fleet_summary
 from tests.support.paths import NOMINAL_PATH
-from tests.support.workflow import make_project, snakemake
+from tests.support.workflow import clone, make_project, snakemake
 
 NOMINAL = NOMINAL_PATH
 TIMEOUT = 1500
@@ -114,9 +114,12 @@ def _snakemake(project: Path, *args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess, int]:
     """Three robots of one campaign each (ISO runs of 2 cycles, no calibrated run), one with
-    a broken tracker file, run with --keep-going."""
+    a broken tracker file, run with --keep-going. (The tests below change the project; a copy
+    as the run left it is kept in ``<project>-as-run`` for the campaign-jobs tests.)"""
     project, line = _broken_fleet(tmp_path_factory.mktemp("fleet"))
-    return project, _snakemake(project, "--keep-going"), line
+    run = _snakemake(project, "--keep-going")
+    clone(project, project.with_name(project.name + "-as-run"))
+    return project, run, line
 
 
 def _broken_fleet(project: Path) -> tuple[Path, int]:
@@ -213,9 +216,16 @@ def _planned(run: subprocess.CompletedProcess) -> dict[str, set[str]]:
 
 
 @pytest.fixture(scope="module")
-def campaign_jobs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
-    """The fleet's raw folders (as simulated, FL-B broken) in a new project, one job per campaign."""
-    project, _ = _broken_fleet(tmp_path_factory.mktemp("campaign_jobs"))
+def campaign_jobs(
+    fleet: tuple[Path, subprocess.CompletedProcess, int], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, subprocess.CompletedProcess]:
+    """The stage-mode fleet as its run left it (FL-B broken), FL-C's results, report and logs
+    removed, run again with one job per campaign: FL-A's job finds its stages made, FL-C's
+    makes them afresh (to compare with the stage jobs'), FL-B's fails at its ingest."""
+    stages, _, _ = fleet
+    project = clone(stages.with_name(stages.name + "-as-run"), tmp_path_factory.mktemp("campaign_jobs") / "project")
+    for top in ("results", "reports", "logs"):
+        shutil.rmtree(project / top / "FL-C-c01")
     plan = _snakemake(project, "-n", "--config", "campaign_jobs=campaigns")
     assert _planned(plan) == {
         "campaign_run": {f"c={s}-c01" for s in SERIALS},
@@ -246,10 +256,12 @@ def test_campaign_jobs_make_what_the_stage_jobs_make(
 ) -> None:
     stages, _, _ = fleet
     project, _ = campaign_jobs
+    inner = (project / "logs" / "FL-C-c01" / "campaign.log").read_text()
+    assert "wildcards: c=FL-C-c01, key=tool/ee1" in inner  # FL-C made afresh in its campaign job
+    for rel in ("model/parameters.parquet", "iso/nominal.parquet", "world.parquet", "joints/m1.parquet"):
+        a, b = (artifact.read_table(p / "results" / "FL-C-c01" / rel) for p in (stages, project))
+        pd.testing.assert_frame_equal(a, b, check_exact=True, obj=f"FL-C-c01/{rel}")
     for name in ("FL-A-c01", "FL-C-c01"):
-        for rel in ("model/parameters.parquet", "iso/nominal.parquet", "world.parquet", "joints/m1.parquet"):
-            a, b = (artifact.read_table(p / "results" / name / rel) for p in (stages, project))
-            pd.testing.assert_frame_equal(a, b, check_exact=True, obj=f"{name}/{rel}")
         record = json.loads((project / "results" / name / "campaign_run.json").read_text())
         assert record["campaign"] == name and record["folder"] == f"raw/{name}"
         report = project / "reports" / name / "report.html"

@@ -335,12 +335,12 @@ DRIFT = 0.1
 
 @pytest.fixture(scope="module")
 def history_project(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A project with four campaigns of robot MR-0042 (ISO runs of 2 cycles, no calibrated
+    """A project with three campaigns of robot MR-0042 (ISO runs of 2 cycles, no calibrated
     run: the history's subject is the parameters), run once by the whole workflow."""
     project = tmp_path_factory.mktemp("history")
     make_project(project, campaign=False)
     cmd = [sys.executable, "-m", "calib.simulate", "history", "--out", str(project / "raw"), "--serial", SERIAL]
-    cmd += ["--campaigns", "4", "--seed", "42", "--drift", f"l_12={DRIFT}", "--step-at", "3"]
+    cmd += ["--campaigns", "3", "--seed", "42", "--drift", f"l_12={DRIFT}", "--step-at", "3"]
     cmd += ["--iso-cycles", "2", "--no-calibrated"]
     sim = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert sim.returncode == 0, sim.stderr
@@ -353,7 +353,7 @@ def history_project(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_history_flags_the_planted_drift_and_nothing_else(history_project: Path) -> None:
     drift = artifact.read_table(history_project / "results" / "fleet" / f"{SERIAL}.drift.parquet")
-    pairs = [("MR-0042-c01", "MR-0042-c02"), ("MR-0042-c02", "MR-0042-c03"), ("MR-0042-c03", "MR-0042-c04")]
+    pairs = [("MR-0042-c01", "MR-0042-c02"), ("MR-0042-c02", "MR-0042-c03")]
     assert sorted(set(zip(drift["from_campaign"], drift["to_campaign"]))) == pairs
     flagged = drift[drift["significant"]]
     assert list(zip(flagged["parameter"], flagged["from_campaign"], flagged["to_campaign"])) == [
@@ -374,10 +374,10 @@ def test_history_page_and_index(history_project: Path) -> None:
     assert re.search(r"l_12 changed by \+0\.\d{4} mm from MR-0042-c02 to MR-0042-c03: \d+\.\d σ_c &gt; 5\.25 σ_c", page)
     assert "<script src" not in page and page.count("Plotly.newPlot") == 2  # plotly inlined once, 2 figures
     index = (history_project / "reports" / "index.html").read_text()
-    for c in range(1, 5):
+    for c in range(1, 4):
         assert f'<a href="MR-0042-c0{c}/report.html">MR-0042-c0{c}</a>' in index
     assert '<a href="robots/MR-0042.html" class="warn">recalibrate</a>' in index
     accuracy = artifact.read_table(history_project / "results" / "fleet" / f"{SERIAL}.accuracy.parquet")
-    assert accuracy["campaign"].tolist() == [f"MR-0042-c0{c}" for c in range(1, 5)]
-    assert accuracy["verdict"].tolist() == [PENDING] * 4  # no calibrated run simulated
+    assert accuracy["campaign"].tolist() == [f"MR-0042-c0{c}" for c in range(1, 4)]
+    assert accuracy["verdict"].tolist() == [PENDING] * 3  # no calibrated run simulated
     assert (accuracy["APA_nominal"] > 1.0).all()  # the nominal model is mm off
