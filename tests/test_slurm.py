@@ -19,7 +19,6 @@ import re
 import shutil
 import subprocess
 import sys
-import sysconfig
 import time
 from pathlib import Path
 
@@ -28,6 +27,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from tests.support.paths import ROOT
+from tests.support.slurm import plugin_environment
 from tests.support.workflow import (
     CAMPAIGN,
     clone,
@@ -40,10 +40,8 @@ from tests.support.workflow import (
 )
 
 SCRIPT = ROOT / "scripts" / "slurm_cluster.sh"
-CLUSTER_LOCK = ROOT / "requirements-cluster.lock"
 SBIN = os.pathsep.join((os.environ.get("PATH", ""), "/usr/sbin", "/sbin"))
 CAN_RUN = os.geteuid() == 0 or shutil.which("slurmctld", path=SBIN) is not None
-PIP = (sys.executable, "-m", "pip", "--disable-pip-version-check")
 SLURM_ARGS = ("--workflow-profile", "profiles/slurm", "--slurm-keep-successful-logs")
 #: byte for byte (the Parquet artifacts carry their creation time: compared as tables), the
 #: model after its provenance header (creation time, inputs' checksums)
@@ -73,27 +71,6 @@ def _cluster(command: str, env: dict[str, str], *args: str) -> subprocess.Comple
     return subprocess.run(["bash", str(SCRIPT), command, *args], capture_output=True, text=True, timeout=300, env=env)
 
 
-def _plugin_environment(folder: Path) -> Path:
-    """A venv in ``folder`` that sees the tests' packages and has the SLURM plugin on top; its python."""
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(folder)], check=True, timeout=120)
-    python = folder / "bin" / "python"
-    purelib = subprocess.run(
-        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    # addsitedir, not a plain path line: the tests' own .pth files (the editable project) apply too
-    base = sysconfig.get_paths()["purelib"]
-    Path(purelib, "_medrue_base.pth").write_text(f"import site; site.addsitedir({base!r})\n")
-    subprocess.run(
-        [*PIP, "--python", str(python), "install", "--quiet", "--no-deps", "-r", str(CLUSTER_LOCK)],
-        check=True,
-        timeout=600,
-    )
-    return python
-
-
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory: pytest.TempPathFactory):
     """A private cluster: (its folder, the environment of runs on it, the python with the plugin)."""
@@ -108,7 +85,7 @@ def cluster(tmp_path_factory: pytest.TempPathFactory):
         exports = _EXPORT.search(started.stdout)
         assert exports, started.stdout
         env = environment(SLURM_CONF=exports.group(1), PATH=f"{exports.group(2)}:{os.environ['PATH']}")
-        python = _plugin_environment(state / "venv")
+        python = plugin_environment(state / "venv")
         yield state, env, python, owner
     finally:
         owner.kill()
