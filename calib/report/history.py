@@ -3,8 +3,10 @@
 Both read the campaigns' artifacts (their parameter tables, ISO tables and session tables)
 into :class:`calib.history.CampaignRecord`; :mod:`calib.history` computes the series, the
 changes and the verdict; the pages are jinja2 templates (``history.html.j2``,
-``index.html.j2``), autoescaped like the campaign report, self-contained and offline
-(plotly.js inlined once in the head, nothing fetched).
+``index.html.j2``), rendered and formatted by :mod:`calib.report.formatting` like the campaign
+report, self-contained and offline (plotly.js inlined once in the head, nothing fetched). The
+templates' version is a param of the rules (``FLEET_TEMPLATES``, workflow/rules/fleet.smk): an
+edit of the campaign report's sections re-runs no history.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
-from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 from plotly.offline import get_plotlyjs
 from plotly.subplots import make_subplots
@@ -30,6 +31,7 @@ from calib import history as H
 from calib.acceptance import METRICS, acceptance_limits, verdict, worst
 from calib.report import atomic_output
 from calib.report import figures as F
+from calib.report.formatting import figure, fmt, fmt_std, render
 
 __all__ = [
     "CampaignFiles",
@@ -50,46 +52,6 @@ ROW_HEIGHT = 190
 #: decimals of a change in the table, per unit
 DECIMALS = {"mm": 4, "deg": 5}
 DRIFT_COLOUR = "#b00020"
-
-#: The pages' templates: history.html.j2 and index.html.j2 of calib/report/templates, with
-#: what they include (history.css.j2, macros.html.j2 and the report's report.css). Their own
-#: environment, not the campaign report's (calib.report.html): an edit of the report's code
-#: re-runs no history. Their version is a param of the rules (workflow/rules/fleet.smk).
-TEMPLATES = Environment(
-    loader=PackageLoader("calib.report", "templates"),
-    autoescape=True,
-    undefined=StrictUndefined,
-    trim_blocks=True,
-    lstrip_blocks=True,
-    keep_trailing_newline=True,
-)
-
-
-def fmt(v: object, decimals: int = 3, signed: bool = False) -> str:
-    """A number with fixed decimals (``+`` shown when ``signed``); "—" for NaN or None.
-
-    >>> fmt(0.12345, 4, signed=True), fmt(float("nan"))
-    ('+0.1235', '—')
-    """
-    try:
-        x = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "—"
-    if not math.isfinite(x):
-        return "—"
-    return f"{x:+.{decimals}f}" if signed else f"{x:.{decimals}f}"
-
-
-def fmt_std(v: object, decimals: int) -> str:
-    """A standard uncertainty: ``decimals`` places, or one significant digit if that shows 0.
-
-    >>> fmt_std(0.00004, 4), fmt_std(0.0123, 4)
-    ('4e-05', '0.0123')
-    """
-    text = fmt(v, decimals)
-    if text != "—" and float(text) == 0 and float(v) > 0:  # type: ignore[arg-type]
-        return f"{float(v):.1g}"  # type: ignore[arg-type]
-    return text
 
 
 @dataclass(frozen=True)
@@ -157,12 +119,6 @@ def campaign_record(files: CampaignFiles, *, with_parameters: bool = True) -> H.
 
 
 # --------------------------------------------------------------------------- figures
-
-
-def _figure(fig: go.Figure, div_id: str) -> Markup:
-    return Markup(
-        fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id, config=F.CONFIG)
-    )
 
 
 def parameter_figure(series: pd.DataFrame, drift: pd.DataFrame) -> go.Figure | None:
@@ -315,28 +271,31 @@ def render_history(
     decision = H.recalibration(drift, acc)
     held = sorted(set(series["parameter"]) - set(series[np.isfinite(series["std"].to_numpy(dtype=float))]["parameter"]))
     pfig, afig = parameter_figure(series, drift), accuracy_figure(acc, limits)
-    html = TEMPLATES.get_template("history.html.j2").render(
-        serial=serial,
-        created=_created(),
-        plotlyjs=Markup(get_plotlyjs()),
-        decision=decision,
-        k=f"{H.THRESHOLD:g}",
-        drift_k=f"{H.DRIFT_K:g}",
-        scatter=f"{H.SCATTER:g}",
-        band_k=H.BAND_K,
-        campaigns=[(r.name, r.date.date().isoformat() if r.date else "—") for r in ordered],
-        undated=[r.name for r in ordered if r.date is None],
-        parameter_figure=_figure(pfig, "parameter-figure") if pfig is not None else None,
-        accuracy_figure=_figure(afig, "accuracy-figure") if afig is not None else None,
-        changes=_change_rows(drift),
-        flagged=int(drift["significant"].sum()) if len(drift) else 0,
-        tested=int(np.isfinite(drift["z"].to_numpy(dtype=float)).sum()) if len(drift) else 0,
-        held=held,
-        accuracy=_accuracy_rows(acc),
-        metrics=METRICS,
-        false_alarm=H.false_alarm_rate(len(set(series["parameter"]) - set(held))),
-        per_pair=len(set(series["parameter"]) - set(held)),
-        index_href=index_href,
+    html = str(
+        render(
+            "history.html.j2",
+            serial=serial,
+            created=_created(),
+            plotlyjs=Markup(get_plotlyjs()),
+            decision=decision,
+            k=f"{H.THRESHOLD:g}",
+            drift_k=f"{H.DRIFT_K:g}",
+            scatter=f"{H.SCATTER:g}",
+            band_k=H.BAND_K,
+            campaigns=[(r.name, r.date.date().isoformat() if r.date else "—") for r in ordered],
+            undated=[r.name for r in ordered if r.date is None],
+            parameter_figure=figure(pfig, "parameter-figure") if pfig is not None else None,
+            accuracy_figure=figure(afig, "accuracy-figure") if afig is not None else None,
+            changes=_change_rows(drift),
+            flagged=int(drift["significant"].sum()) if len(drift) else 0,
+            tested=int(np.isfinite(drift["z"].to_numpy(dtype=float)).sum()) if len(drift) else 0,
+            held=held,
+            accuracy=_accuracy_rows(acc),
+            metrics=METRICS,
+            false_alarm=H.false_alarm_rate(len(set(series["parameter"]) - set(held))),
+            per_pair=len(set(series["parameter"]) - set(held)),
+            index_href=index_href,
+        )
     )
     return html, drift, acc
 
@@ -419,7 +378,7 @@ def index_context(
 
 def render_index(context: Mapping[str, Any]) -> str:
     """The fleet's index page."""
-    return TEMPLATES.get_template("index.html.j2").render(created=_created(), **context)
+    return str(render("index.html.j2", created=_created(), **context))
 
 
 def write_index(

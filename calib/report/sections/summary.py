@@ -1,0 +1,140 @@
+"""The certificate summary that opens the report (``summary.html.j2``): who, what and when,
+before → after, the verdict against the acceptance limits, the counts, the warnings."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import pandas as pd
+from markupsafe import Markup
+
+from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict, worst
+from calib.report import CampaignResults
+from calib.report.formatting import fmt, render
+from calib.report.sections.campaign import first_and_last, session_times
+from calib.report.sections.iso import improvement_factor
+
+
+def _limit_text(value: float) -> str:
+    return f"{value:.3f}".rstrip("0").rstrip(".") if value >= 0.001 else f"{value:g}"
+
+
+def verdict_text(v: Verdict) -> str:
+    """The verdict in one sentence."""
+    if v.status == "PASS":
+        return "every after-calibration ISO 9283 figure is within its acceptance limit"
+    over = [c for c in v.checks if c.ok is False]
+    if over:
+        return "; ".join(f"max {c.metric} {fmt(c.value)} mm is over its limit {_limit_text(c.limit)} mm" for c in over)
+    if not v.checks:
+        return "the after-calibration ISO 9283 run is still to be measured"
+    return "not measured: " + ", ".join(c.metric for c in v.checks if c.ok is None)
+
+
+def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping[str, float]) -> list[dict[str, str]]:
+    """One large figure per metric: before and after (mm, "—" if not assessed), the limit, ok."""
+    before = worst(iso["nominal"]) if "nominal" in iso else {}
+    after = worst(iso["calibrated"]) if "calibrated" in iso else {}
+    checks = {c.metric: c for c in v.checks}
+    out = []
+    for metric in METRICS:
+        b, a = before.get(metric, float("nan")), after.get(metric, float("nan"))
+        c = checks.get(metric)
+        state = "pending" if c is None or c.ok is None else ("ok" if c.ok else "over")
+        out.append(
+            {
+                "metric": metric,
+                "before": fmt(b),
+                "after": fmt(a) if "calibrated" in iso else "to be measured",
+                "factor": improvement_factor(b, a),
+                "limit": _limit_text(limits[f"max_{metric}"]),
+                "state": state,
+            }
+        )
+    return out
+
+
+def summary_warnings(
+    res: CampaignResults, sections: Mapping[str, Any], v: Verdict, certificate: Mapping[str, Any]
+) -> list[str]:
+    """Everything the report flags, one line each, for the summary."""
+    out = []
+    if v.status == "PENDING" and not v.checks:
+        out.append("no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending")
+    if "nominal" not in res.iso:
+        out.append("no before-calibration ISO 9283 run (iso/nominal/): no improvement factor")
+    circles = (sections.get("fits") or {}).get("circles")
+    if circles and circles["n_warnings"]:
+        n = circles["n_warnings"]
+        out.append(f"{n} circle fit{'s' if n != 1 else ''} flagged WARNING (Fit quality)")
+    assumed = (sections.get("campaign") or {}).get("assumed") or []
+    if assumed:
+        out.append(
+            f"{len(assumed)} session{'s' if len(assumed) != 1 else ''} without reference shots, the tracker "
+            f"assumed unmoved: {', '.join(assumed)}"
+        )
+    rejected = sections.get("outliers")
+    if rejected:
+        n = len(rejected)
+        out.append(f"{n} shot{'s' if n != 1 else ''} rejected as outlier{'s' if n != 1 else ''} (Rejected shots)")
+    params = sections.get("parameters") or {}
+    if not params.get("given"):
+        out.append("no parameter table: the identified parameters are not shown")
+    elif params.get("why_nominal"):
+        out.append(params["why_nominal"])
+    return out + list(certificate["warnings"])
+
+
+def _tracker_text(cfg: Mapping[str, Any]) -> str:
+    tracker = cfg.get("tracker") or {}
+    name = " ".join(str(tracker.get(k) or "") for k in ("make", "model")).split()
+    serial = str(tracker.get("serial") or "")
+    return (" ".join(name) or "—") + (f", serial {serial}" if serial else "")
+
+
+def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate: Mapping[str, Any]) -> dict[str, Any]:
+    """What ``summary.html.j2`` shows: who, what and when, before → after, the verdict, the
+    counts, the warnings, the report ID."""
+    cfg = res.config
+    iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
+    limits = acceptance_limits(cfg.get("acceptance"))
+    v = verdict(iso.get("calibrated"), limits)
+    given = {k for k in (cfg.get("acceptance") or {})}
+    times = [t for t in session_times(res).values() if not t.empty]
+    first, last = first_and_last(pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]"))
+    facts = [
+        ("Robot", str(cfg.get("robot", "")) or "—"),
+        ("Robot serial", str(cfg.get("robot_serial") or "—")),
+        ("Campaign", res.name),
+        ("Measured", f"{first} → {last}" if times else "—"),
+        ("Laser tracker", _tracker_text(cfg)),
+        *([("Air (tracker)", certificate["conditions"])] if certificate.get("conditions") else []),
+        ("Report ID", certificate["id"]),
+        ("Code version", certificate["code_version"]),
+    ]
+    return {
+        "title": " ".join(
+            [str(cfg.get("robot") or "Robot"), *([str(cfg["robot_serial"])] if cfg.get("robot_serial") else [])]
+        )
+        + f": calibration summary, campaign {res.name}",
+        "facts": facts,
+        "status": v.status,
+        "verdict": verdict_text(v),
+        "figures": summary_figures(iso, v, limits),
+        "limits_from": "campaign.yaml"
+        if given == {f"max_{m}" for m in METRICS}
+        else ("campaign.yaml and the defaults" if given else "the defaults"),
+        "counts": [
+            (sum(len(df) for df in res.sessions.values()), "shot", "shots"),
+            (len(res.sessions), "session", "sessions"),
+            (len(sections.get("outliers") or []), "rejected outlier", "rejected outliers"),
+        ],
+        "warnings": summary_warnings(res, sections, v, certificate),
+    }
+
+
+def summary_section(res: CampaignResults, sections: Mapping[str, Any], certificate: Mapping[str, Any]) -> Markup:
+    """The certificate summary, as HTML (``sections``: the other sections' data; ``certificate``:
+    :func:`calib.report.sections.certificate.certificate_data`)."""
+    return render("summary.html.j2", summary=summary_data(res, sections, certificate))
