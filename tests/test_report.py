@@ -437,31 +437,36 @@ def test_iso_tables_and_summary(report, results, fixture_result):
         assert list(rows) == [
             "n (shots)",
             "APA",
+            "U_APA (k = 2)",
             "APAx",
             "APAy",
             "APAz",
             "RP",
+            "U_RP (k = 2)",
             "RPx",
             "RPy",
             "RPz",
             "RPA",
+            "U_RPA (k = 2)",
             "RPAx",
             "RPAy",
             "RPAz",
             "vAP at P1",
         ]
+        # the ISO artifacts have no uncertainty yet: each main metric's U row says so
+        assert all(rows[f"U_{m} (k = 2)"] == ["—"] * 9 for m in ("APA", "RP", "RPA"))
 
 
 def test_figures_are_embedded(report, results):
     _, text = report
     ids = re.findall(r'<div id="(fig-[^"]+)" class="plotly-graph-div"', text)
-    assert ids == [
-        "fig-residuals",
-        "fig-ee-residuals",
+    assert ids == [  # the results first, then the appendices
         "fig-iso-points",
         "fig-p1-0",
         "fig-p1-1",
         "fig-iso-box",
+        "fig-residuals",
+        "fig-ee-residuals",
         "fig-uncertainty",
     ]
     points, layout = _plot(text, "fig-iso-points")
@@ -597,13 +602,18 @@ def _plain(html: str) -> str:
 
 def _figures(summary: str) -> dict[str, tuple[str, str, str]]:
     """metric -> (its state class, "before → after mm", the limit line) of the summary's large figures."""
+    return {metric: (state, values, limit) for metric, (state, values, _, limit) in _figure_lines(summary).items()}
+
+
+def _figure_lines(summary: str) -> dict[str, tuple[str, str, str, str]]:
+    """metric -> (state class, "before → after mm", "U (k = 2): … → …", the limit line)."""
     found = re.findall(
         r'<div class="cert-figure state-(\w+)" data-metric="(\w+)">.*?<div class="cert-values">(.*?)</div>\s*'
-        r'<div class="cert-limit">(.*?)</div>',
+        r'<div class="cert-u">(.*?)</div>\s*<div class="cert-limit">(.*?)</div>',
         summary,
         flags=re.DOTALL,
     )
-    return {metric: (state, _plain(values), _plain(limit)) for state, metric, values, limit in found}
+    return {metric: (state, _plain(values), _plain(u), _plain(limit)) for state, metric, values, u, limit in found}
 
 
 def _with_acceptance(src: Path, dst: Path, acceptance: dict) -> Path:
@@ -619,8 +629,11 @@ def _with_acceptance(src: Path, dst: Path, acceptance: dict) -> Path:
 def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_result):
     _, text = report
     summary = _summary(text)
-    assert text.index('<section id="summary"') < text.index('<h2 id="method"') < text.index('<h2 id="campaign"')
-    assert re.search(r"<h2>MedRUE: calibration summary, campaign fixture</h2>", summary)
+    # the certificate (summary, sign-off), the results, then the appendices
+    order = ['<section id="summary"', '<section id="signoff"', '<h2 id="iso"', '<h2 id="parameters"']
+    order += ['<h2 id="method"', '<h2 id="campaign"']
+    assert [text.index(s) for s in order] == sorted(text.index(s) for s in order)
+    assert re.search(r"<h2>MedRUE: calibration certificate, campaign fixture</h2>", summary)
     verdict = re.search(r'<p class="verdict verdict-pass">(.*?)</p>', summary, flags=re.DOTALL).group(1)
     assert _plain(verdict) == "PASS every after-calibration ISO 9283 figure is within its acceptance limit"
     iso = {p.stem: pd.read_parquet(p) for p in results["iso"]}
@@ -634,9 +647,10 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
     facts = dict(re.findall(r"<dt>(.*?)</dt><dd[^>]*>(.*?)</dd>", summary))
     c = fixture_result.campaign
     times = pd.concat([pd.to_datetime(df["time"]) for df in c.sessions.values()])
+    assert '<dt>Robot serial</dt><dd class="warn">— not given</dd>' in summary
     assert {k: unescape(v) for k, v in facts.items() if k not in ("Report ID", "Code version")} == {
         "Robot": "MedRUE",
-        "Robot serial": "—",  # the fixture gives none
+        "Robot serial": "— not given",  # the fixture gives none: flagged
         "Campaign": "fixture",
         "Measured": f"{times.min():%Y-%m-%d %H:%M:%S} → {times.max():%Y-%m-%d %H:%M:%S}",
         "Laser tracker": "FARO ION, serial SIM-0001",
@@ -647,7 +661,14 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
     assert counts == f"{n_shots} shots · {len(c.sessions)} sessions · 1 rejected outlier"
     warnings = [_plain(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
     n_tables = sum(1 for paths in results.values() for p in paths if Path(p).suffix == ".parquet")
-    assert warnings[:2] == [
+    assert warnings[:4] == [  # what the certificate lacks: the fixture's campaign.yaml gives none of them
+        "no robot_serial in campaign.yaml: the certificate does not identify the robot it is for",
+        "no tracker calibration certificate number (tracker.certificate in campaign.yaml)",
+        "no tracker calibration due date (tracker.calibration_due in campaign.yaml)",
+        "the tracker's MPE is the default ±(15 µm + 6 µm/m), not the instrument's certificate "
+        "(tracker.mpe in campaign.yaml)",
+    ]
+    assert warnings[4:6] == [
         "1 shot rejected as outlier (Rejected shots)",  # the circle fit's, joints/m1_q2 line 73
         f"{n_tables} of {n_tables} results tables carry no provenance: their input files are not listed and "
         "not in the report ID",  # the tests write their tables without it

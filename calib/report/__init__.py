@@ -20,7 +20,8 @@ joints     ``results/<c>/joints/<m>.parquet`` (:meth:`JointPoints.to_table`)
 estimates  ``results/<c>/joints/<m>.estimates.parquet``
 parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
-model      ``[results/<c>/model/calibrated.yaml]`` (other, non-YAML files are ignored)
+model      ``results/<c>/model/calibrated.yaml`` and ``iso_program_calibrated.csv``: the YAML is
+           the calibrated model; every file's SHA-256 is on the certificate
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
            combinations (campaigns with tool/ sessions only)
 stations   ``results/<c>/ingest/<key>.station.parquet``, one per session
@@ -68,6 +69,8 @@ class CampaignResults:
     parameters : ``parameters.parquet`` or None.
     iso : model name -> ISO metrics table (P1 … P9).
     calibrated : the calibrated model, or None.
+    model_files : the files of the calibrated model as given (``inputs["model"]``: the model's
+        YAML and the controller's ISO program), for their checksums on the certificate.
     endeffector : kind (``parameters``, ``residuals``, ``identifiability``, ``combinations``) ->
         the end-effector stage's table; empty for a campaign without tool/ sessions.
     stations : session key -> its tracker station (``ingest/<key>.station.parquet``).
@@ -86,6 +89,7 @@ class CampaignResults:
     parameters: pd.DataFrame | None = None
     iso: dict[str, pd.DataFrame] = field(default_factory=dict)
     calibrated: Model | None = None
+    model_files: list[Path] = field(default_factory=list)
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
     stations: dict[str, Station] = field(default_factory=dict)
     outliers: pd.DataFrame | None = None
@@ -198,8 +202,9 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
         res.iso[model] = df
 
-    # the workflow may list the calibrated ISO program beside the model file: take the YAML
-    model_files = [p for p in _paths(inputs, "model") if p.suffix.lower() in (".yaml", ".yml")]
+    # the workflow lists the calibrated ISO program beside the model file: the model is the YAML
+    res.model_files = _paths(inputs, "model")
+    model_files = [p for p in res.model_files if p.suffix.lower() in (".yaml", ".yml")]
     if model_files:
         res.calibrated = load_model(model_files[0])
 

@@ -80,6 +80,11 @@ def fmt_diff(v: object, decimals: int = 3) -> str:
     return fmt(v, decimals, signed=True)
 
 
+def fmt_limit(value: float) -> str:
+    """An acceptance limit (mm) as written: no trailing zeros ("0.05", "0.003")."""
+    return f"{value:.3f}".rstrip("0").rstrip(".") if value >= 0.001 else f"{value:g}"
+
+
 def fmt_g(v: object) -> str:
     """A number with 3 significant digits, "∞" for infinity, "—" for NaN/None."""
     try:

@@ -74,6 +74,7 @@ from calib.report.sections.iso import (
 from calib.report.sections.method import method_data
 from calib.report.sections.outliers import outliers_data, outliers_section, rejected_shots
 from calib.report.sections.parameters import parameter_groups, parameters_data, parameters_section
+from calib.report.sections.signoff import signoff_data
 from calib.report.sections.summary import summary_data, summary_figures, summary_warnings, verdict_text
 from calib.report.sections.uncertainty import UNCERTAINTY_GRID, UNCERTAINTY_VOLUME_SCALE, uncertainty_data
 
@@ -143,16 +144,19 @@ __all__ = [
 ]
 
 #: the page's sections in order, by anchor (the templates' ``id``), and their nav titles; a
-#: section whose data is None (no rejected shots given, no tool/ session) is left out
+#: section whose data is None (no rejected shots given, no tool/ session) is left out. The
+#: certificate (summary, sign-off) and the results come first, the technical sections after
+#: them as appendices (report.html.j2)
 NAV = (
     ("summary", "Summary"),
+    ("signoff", "Sign-off"),
+    ("iso", "ISO 9283"),
+    ("parameters", "Parameters"),
     ("method", "Method"),
     ("campaign", "Campaign"),
-    ("parameters", "Parameters"),
     ("fits", "Fit quality"),
     ("outliers", "Rejected shots"),
     ("endeffector", "End-effector"),
-    ("iso", "ISO 9283"),
     ("uncertainty", "Uncertainty map"),
 )
 
@@ -165,6 +169,7 @@ def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
     """
     certificate = certificate_data(res, paths)
     sections: dict[str, Any] = {
+        "signoff": signoff_data(res),
         "campaign": campaign_data(res),
         "parameters": parameters_data(res),
         "fits": fits_data(res),

@@ -6,6 +6,9 @@ module                    section (template)
 ========================= =============================================================
 :mod:`.certificate`       the report's ID, the raw input files, the air's conditions
 :mod:`.summary`           the certificate summary that opens the page (``summary.html.j2``)
+:mod:`.signoff`           the rest of the certificate: who, the tracker, the decision, the
+                          files for the controller, the signatures (``signoff.html.j2``)
+:mod:`.decision`          the decision rule and the statement of conformity (``rule.html.j2``)
 :mod:`.campaign`          the campaign's facts and sessions (``campaign.html.j2``)
 :mod:`.parameters`        the identified parameters (``parameters.html.j2``)
 :mod:`.fits`              fit quality (``fits.html.j2``)

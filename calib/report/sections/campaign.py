@@ -43,6 +43,12 @@ def session_times(res: CampaignResults) -> dict[str, pd.Series]:
     return times
 
 
+def shot_times(res: CampaignResults) -> pd.Series:
+    """Every shot's time over the sessions (:func:`session_times`), empty when none has one."""
+    times = [t for t in session_times(res).values() if not t.empty]
+    return pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]")
+
+
 def first_and_last(t: pd.Series) -> tuple[str, str]:
     """The first and last time, "—" for none."""
     if t.empty:
@@ -57,8 +63,7 @@ def campaign_facts(res: CampaignResults) -> list[tuple[str, str, bool]]:
     tracker = cfg.get("tracker", {}) or {}
     units = cfg.get("units", {}) or {}
     length = str(units.get("length", "mm"))
-    times = [t for t in session_times(res).values() if not t.empty]
-    first, last = first_and_last(pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]"))
+    first, last = first_and_last(shot_times(res))
     smr = cfg.get("smr_diameter")
     smr_text = f"{smr} {length}" if smr is not None else "—"
     if finite(smr) and length != "mm" and length in LENGTH_TO_MM:

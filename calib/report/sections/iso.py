@@ -21,6 +21,9 @@ from calib.report.formatting import figure, finite, fmt, render
 ISO_ROWS = ("APA", "APAx", "APAy", "APAz", "RP", "RPx", "RPy", "RPz", "RPA", "RPAx", "RPAy", "RPAz")
 ISO_MAIN = ("APA", "RP", "RPA")
 
+#: the column of the ISO tables with a main metric's expanded uncertainty U (k = 2), where the
+#: ISO assessment gives it (shown "—" where it does not)
+ISO_U = {metric: f"U_{metric}" for metric in ISO_MAIN}
 #: the paper's figures, for comparison
 PAPER = {"APA": (5.770, 0.764), "RPA": (3.018, 0.489)}
 
@@ -35,6 +38,27 @@ def improvement_factor(before: float, after: float) -> str:
     if f <= 1 / 1.05:
         return f"{1 / f:.1f}× worse"
     return "unchanged"
+
+
+def uncertainty_cells(t: pd.DataFrame, metric: str) -> list[str]:
+    """A main metric's U per point of an ISO table indexed by point, "—" without the column."""
+    column = ISO_U[metric]
+    return [fmt(v, 3) for v in t[column]] if column in t.columns else ["—"] * len(t)
+
+
+def worst_uncertainty(df: pd.DataFrame, metric: str) -> float:
+    """U (mm) of a metric at the point of its largest value (the one the verdict judges); NaN
+    when the ISO table has no U column or no value."""
+    column = ISO_U[metric]
+    values = df[metric].to_numpy(dtype=float) if metric in df.columns else np.array([])
+    if column not in df.columns or not np.isfinite(values).any():
+        return float("nan")
+    return float(df[column].to_numpy(dtype=float)[int(np.nanargmax(values))])
+
+
+def has_uncertainty(iso: Mapping[str, pd.DataFrame]) -> bool:
+    """Whether any ISO table gives a main metric's U (:data:`ISO_U`)."""
+    return any(column in df.columns for df in iso.values() for column in ISO_U.values())
 
 
 def iso_shots(res: CampaignResults) -> dict[str, pd.DataFrame]:
@@ -113,13 +137,22 @@ def iso_summary(
 
 
 def iso_table(model: str, df: pd.DataFrame, vap: float = float("nan")) -> dict[str, Any]:
-    """One model's ISO table: shots per point, a row per metric (:data:`ISO_ROWS`), vAP at P1."""
+    """One model's ISO table: shots per point, a row per metric (:data:`ISO_ROWS`), each main
+    metric's U (:data:`ISO_U`, None for the others), vAP at P1."""
     t = df.set_index("point").reindex(list(POINTS))
     return {
         "model": model,
         "head": [("mm", False), *[(p, True) for p in POINTS]],
         "n": [str(int(v)) if finite(v) else "—" for v in t["n"]],
-        "metrics": [(metric, metric in ISO_MAIN, [fmt(v, 3) for v in t[metric]]) for metric in ISO_ROWS],
+        "metrics": [
+            (
+                metric,
+                metric in ISO_MAIN,
+                [fmt(v, 3) for v in t[metric]],
+                uncertainty_cells(t, metric) if metric in ISO_U else None,
+            )
+            for metric in ISO_ROWS
+        ],
         "vap": [fmt(vap, 3)] + ["—"] * (len(POINTS) - 1),
     }
 
@@ -163,6 +196,7 @@ def iso_data(res: CampaignResults) -> dict[str, Any]:
         "per_point": None,
         "p1_figures": [],
         "box": None,
+        "uncertainty": has_uncertainty(iso),
     }
     if iso:
         b_q1 = float(res.calibrated["b_q1"]) if res.calibrated is not None else None

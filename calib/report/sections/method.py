@@ -13,6 +13,8 @@ from calib.campaign import LENGTH_TO_MM
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import COVERAGE_K, finite, fmt, render
+from calib.report.sections.decision import decision_rule
+from calib.report.sections.iso import has_uncertainty
 
 
 def method_data(res: CampaignResults, certificate: Mapping[str, Any]) -> dict[str, Any]:
@@ -36,6 +38,8 @@ def method_data(res: CampaignResults, certificate: Mapping[str, Any]) -> dict[st
         "cycles": {F.model_label(m): v for m, v in n.items()},
         "sigma": fmt(1000 * sigma, 1) if finite(sigma) else None,
         "k": COVERAGE_K,
+        "iso_uncertainty": has_uncertainty(res.iso),
+        "rule": decision_rule(res.config),
         "files": certificate["files"],
         "other_versions": certificate["other_versions"],
     }

@@ -9,15 +9,13 @@ from typing import Any
 import pandas as pd
 from markupsafe import Markup
 
-from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict, worst
+from calib.acceptance import METRICS, Verdict, worst
 from calib.report import CampaignResults
-from calib.report.formatting import fmt, render
-from calib.report.sections.campaign import first_and_last, session_times
-from calib.report.sections.iso import improvement_factor
-
-
-def _limit_text(value: float) -> str:
-    return f"{value:.3f}".rstrip("0").rstrip(".") if value >= 0.001 else f"{value:g}"
+from calib.report.formatting import fmt, fmt_limit, render
+from calib.report.sections.campaign import first_and_last, shot_times
+from calib.report.sections.decision import campaign_verdict, decision_rule
+from calib.report.sections.iso import improvement_factor, worst_uncertainty
+from calib.report.sections.signoff import robot_name, tracker_text
 
 
 def verdict_text(v: Verdict) -> str:
@@ -26,14 +24,15 @@ def verdict_text(v: Verdict) -> str:
         return "every after-calibration ISO 9283 figure is within its acceptance limit"
     over = [c for c in v.checks if c.ok is False]
     if over:
-        return "; ".join(f"max {c.metric} {fmt(c.value)} mm is over its limit {_limit_text(c.limit)} mm" for c in over)
+        return "; ".join(f"max {c.metric} {fmt(c.value)} mm is over its limit {fmt_limit(c.limit)} mm" for c in over)
     if not v.checks:
         return "the after-calibration ISO 9283 run is still to be measured"
     return "not measured: " + ", ".join(c.metric for c in v.checks if c.ok is None)
 
 
 def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping[str, float]) -> list[dict[str, str]]:
-    """One large figure per metric: before and after (mm, "—" if not assessed), the limit, ok."""
+    """One large figure per metric: before and after (mm, "—" if not assessed), the expanded
+    uncertainty U of each where the ISO tables have it ("—" where not), the limit, ok."""
     before = worst(iso["nominal"]) if "nominal" in iso else {}
     after = worst(iso["calibrated"]) if "calibrated" in iso else {}
     checks = {c.metric: c for c in v.checks}
@@ -47,8 +46,10 @@ def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping
                 "metric": metric,
                 "before": fmt(b),
                 "after": fmt(a) if "calibrated" in iso else "to be measured",
+                "u_before": fmt(worst_uncertainty(iso["nominal"], metric)) if "nominal" in iso else "—",
+                "u_after": fmt(worst_uncertainty(iso["calibrated"], metric)) if "calibrated" in iso else "—",
                 "factor": improvement_factor(b, a),
-                "limit": _limit_text(limits[f"max_{metric}"]),
+                "limit": fmt_limit(limits[f"max_{metric}"]),
                 "state": state,
             }
         )
@@ -58,10 +59,12 @@ def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping
 def summary_warnings(
     res: CampaignResults, sections: Mapping[str, Any], v: Verdict, certificate: Mapping[str, Any]
 ) -> list[str]:
-    """Everything the report flags, one line each, for the summary."""
+    """Everything the report flags, one line each, for the summary: a pending verdict first, then
+    what the certificate lacks (the sign-off's flags), the data's, the provenance's."""
     out = []
     if v.status == "PENDING" and not v.checks:
         out.append("no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending")
+    out += list((sections.get("signoff") or {}).get("warnings") or [])
     if "nominal" not in res.iso:
         out.append("no before-calibration ISO 9283 run (iso/nominal/): no improvement factor")
     circles = (sections.get("fits") or {}).get("circles")
@@ -86,38 +89,28 @@ def summary_warnings(
     return out + list(certificate["warnings"])
 
 
-def _tracker_text(cfg: Mapping[str, Any]) -> str:
-    tracker = cfg.get("tracker") or {}
-    name = " ".join(str(tracker.get(k) or "") for k in ("make", "model")).split()
-    serial = str(tracker.get("serial") or "")
-    return (" ".join(name) or "—") + (f", serial {serial}" if serial else "")
-
-
 def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate: Mapping[str, Any]) -> dict[str, Any]:
     """What ``summary.html.j2`` shows: who, what and when, before → after, the verdict, the
     counts, the warnings, the report ID."""
     cfg = res.config
     iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
-    limits = acceptance_limits(cfg.get("acceptance"))
-    v = verdict(iso.get("calibrated"), limits)
-    given = {k for k in (cfg.get("acceptance") or {})}
-    times = [t for t in session_times(res).values() if not t.empty]
-    first, last = first_and_last(pd.concat(times) if times else pd.Series([], dtype="datetime64[ns]"))
-    facts = [
-        ("Robot", str(cfg.get("robot", "")) or "—"),
-        ("Robot serial", str(cfg.get("robot_serial") or "—")),
-        ("Campaign", res.name),
-        ("Measured", f"{first} → {last}" if times else "—"),
-        ("Laser tracker", _tracker_text(cfg)),
-        *([("Air (tracker)", certificate["conditions"])] if certificate.get("conditions") else []),
-        ("Report ID", certificate["id"]),
-        ("Code version", certificate["code_version"]),
+    v, limits = campaign_verdict(res)
+    given = {k for k in (cfg.get("acceptance") or {}) if k.startswith("max_")}
+    times = shot_times(res)
+    first, last = first_and_last(times)
+    serial = cfg.get("robot_serial")
+    facts = [  # (label, value, class of the value)
+        ("Robot", str(cfg.get("robot", "")) or "—", ""),
+        ("Robot serial", str(serial) if serial else "— not given", "" if serial else "warn"),
+        ("Campaign", res.name, ""),
+        ("Measured", f"{first} → {last}" if not times.empty else "—", ""),
+        ("Laser tracker", tracker_text(cfg), ""),
+        *([("Air (tracker)", certificate["conditions"], "")] if certificate.get("conditions") else []),
+        ("Report ID", certificate["id"], "code"),
+        ("Code version", certificate["code_version"], "code"),
     ]
     return {
-        "title": " ".join(
-            [str(cfg.get("robot") or "Robot"), *([str(cfg["robot_serial"])] if cfg.get("robot_serial") else [])]
-        )
-        + f": calibration summary, campaign {res.name}",
+        "title": f"{robot_name(cfg)}: calibration certificate, campaign {res.name}",
         "facts": facts,
         "status": v.status,
         "verdict": verdict_text(v),
@@ -125,6 +118,7 @@ def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate:
         "limits_from": "campaign.yaml"
         if given == {f"max_{m}" for m in METRICS}
         else ("campaign.yaml and the defaults" if given else "the defaults"),
+        "rule": decision_rule(cfg),
         "counts": [
             (sum(len(df) for df in res.sessions.values()), "shot", "shots"),
             (len(res.sessions), "session", "sessions"),
