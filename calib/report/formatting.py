@@ -35,6 +35,21 @@ TEMPLATES = Environment(
 )
 
 
+def css_string(text: object) -> Markup:
+    r"""``text`` as a quoted CSS string, every character but ASCII letters, digits and spaces
+    escaped (``\hex ``): safe inside ``<style>`` whatever a campaign's names hold (the header
+    of the printed pages).
+
+    >>> print(css_string('MR-1 "x" </style>'))
+    "MR\2d 1 \22 x\22  \3c \2f style\3e "
+    """
+    escaped = "".join(c if c.isascii() and (c.isalnum() or c == " ") else f"\\{ord(c):x} " for c in str(text))
+    return Markup(f'"{escaped}"')
+
+
+TEMPLATES.filters["css_string"] = css_string
+
+
 def render(template: str, **context: Any) -> Markup:
     """One template of ``calib/report/templates``, rendered (autoescaped) with ``context``."""
     return Markup(TEMPLATES.get_template(template).render(**context))

@@ -74,7 +74,7 @@ from calib.report.sections.iso import (
 from calib.report.sections.method import method_data
 from calib.report.sections.outliers import outliers_data, outliers_section, rejected_shots
 from calib.report.sections.parameters import parameter_groups, parameters_data, parameters_section
-from calib.report.sections.signoff import signoff_data
+from calib.report.sections.signoff import robot_name, signoff_data
 from calib.report.sections.summary import summary_data, summary_figures, summary_warnings, verdict_text
 from calib.report.sections.uncertainty import UNCERTAINTY_GRID, UNCERTAINTY_VOLUME_SCALE, uncertainty_data
 
@@ -183,14 +183,18 @@ def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
         "method": method_data(res, certificate),
         **sections,
     }
+    created = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     return render(
         "report.html.j2",
         name=res.name,
         robot=str(res.config.get("robot", "")),
-        created=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        created=created,
         model_file=Path(res.calibrated.source).name if res.calibrated is not None else None,
         nav=[(anchor, title) for anchor, title in NAV if sections[anchor] is not None],
         plotlyjs=Markup(get_plotlyjs()),
+        report_id=certificate["id"],
+        header=f"{robot_name(res.config)}: calibration certificate and report, campaign {res.name}",
+        footer=f"Generated {created}",
         **sections,
     )
 
