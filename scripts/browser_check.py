@@ -8,8 +8,13 @@ Checks, each failing with a message that names what was expected:
 - at a 1400×900 viewport the certificate summary (``SUMMARY_SELECTOR``) is visible and lies
   entirely on the first screen, and its verdict (``VERDICT_SELECTOR``) is visible;
 - every plotly figure has been drawn (has an ``svg.main-svg``);
-- it prints (A4, backgrounds) to ``report.pdf`` of ``MIN_PDF_PAGES``..``MAX_PDF_PAGES`` pages
-  whose first page holds the summary's title;
+- printed with the pointer on a figure (as when Ctrl+P is pressed), no plotly toolbar (modebar)
+  nor hover label is laid out in print media (they are icons, not text: the PDF cannot show
+  them to pypdf);
+- it prints (A4, backgrounds, as the page's own ``beforeprint`` handler lays it out) to
+  ``report.pdf`` of ``MIN_PDF_PAGES``..``MAX_PDF_PAGES`` pages; pypdf reads on every page the
+  header and footer with the report's ID (``REPORT_ID_SELECTOR``) and "page x of y", and on
+  page 1 the certificate: the summary's title and every heading of ``CERTIFICATE_SELECTORS``;
 - screenshots of the first screen (``screenshots/top.png``) and of the ISO 9283 section
   (``screenshots/iso.png``).
 
@@ -24,6 +29,7 @@ import argparse
 import re
 import sys
 import time
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,6 +42,16 @@ if TYPE_CHECKING:
 SUMMARY_SELECTOR = "#summary"
 VERDICT_SELECTOR = "#summary .verdict"
 SUMMARY_TITLE_SELECTOR = "#summary h2"
+# The certificate: page 1 of the printed report shows every heading of these blocks (the
+# summary, then the sign-off: the tracker, the decision, the files for the controller, the
+# signatures).
+CERTIFICATE_SELECTORS = ("#summary", "#signoff")
+CERTIFICATE_HEADINGS = ", ".join(f"{s} h2, {s} h3" for s in CERTIFICATE_SELECTORS)
+# The report's ID, which the header of every printed page shows as "Report ID <id>".
+REPORT_ID_SELECTOR = 'meta[name="medrue-report-id"]'
+# plotly.js's toolbar buttons and hover labels: on screen only. (The toolbar fades in on hover.)
+TOOLBAR_SELECTOR = ".modebar-group, .hoverlayer > *"
+TOOLBAR_FADE_MS = 500
 # The ISO 9283 section's heading (<h2 id="iso">): target of the iso.png screenshot.
 ISO_SELECTOR = "#iso"
 # plotly.py emits <div class="plotly-graph-div">; plotly.js adds "js-plotly-plot" when it
@@ -65,6 +81,7 @@ class Outcome:
     figures_drawn: int = 0
     pdf_pages: int | None = None
     pdf: Path | None = None
+    report_id: str | None = None
     screenshots: list[Path] = field(default_factory=list)
 
     @property
@@ -92,19 +109,43 @@ def summary_box_failures(box: FloatRect | None, viewport_height: float) -> list[
 
 
 def normalized(text: str) -> str:
-    """Text without whitespace, case-folded: PDF text extraction does not keep the page's spacing."""
-    return re.sub(r"\s+", "", text).casefold()
+    """Text without whitespace, case-folded, ligatures undone (NFKC: "ﬁ" is "fi"): PDF text
+    extraction keeps neither the page's spacing nor its letters' forms."""
+    return re.sub(r"\s+", "", unicodedata.normalize("NFKC", text)).casefold()
+
+
+def page_marks(report_id: str, page: int, pages: int) -> tuple[str, str]:
+    """What the header and footer of page ``page`` (1-based) of ``pages`` must say."""
+    return f"Report ID {report_id}", f"page {page} of {pages}"
 
 
 def pdf_failures(
-    n_pages: int, first_page_text: str, summary_title: str | None, min_pages: int, max_pages: int
+    page_texts: list[str], report_id: str | None, page_one: list[str], min_pages: int, max_pages: int
 ) -> list[str]:
-    """Failures of the printed report: its page count, and the summary's title on page 1."""
+    """Failures of the printed report: its page count, each page's header and footer (the
+    report's ID, "page x of y"), and the certificate's texts ``page_one`` on page 1."""
     failures = []
+    n_pages = len(page_texts)
     if not min_pages <= n_pages <= max_pages:
         failures.append(f"the PDF has {n_pages} pages; expected {min_pages}..{max_pages}")
-    if summary_title is not None and normalized(summary_title) not in normalized(first_page_text):
-        failures.append(f"the PDF's first page does not show the summary's title {summary_title!r}")
+    if report_id is None:
+        failures.append(
+            f"no report ID ({REPORT_ID_SELECTOR} with its content): the printed pages' header cannot be checked"
+        )
+    else:
+        missing = []
+        for k, text in enumerate(page_texts, start=1):
+            absent = [mark for mark in page_marks(report_id, k, n_pages) if normalized(mark) not in normalized(text)]
+            if absent:
+                missing.append(f"page {k} ({' and '.join(repr(a) for a in absent)})")
+        if missing:
+            failures.append(
+                f"{len(missing)} of {n_pages} printed pages lack their header or footer: {', '.join(missing)}"
+            )
+    first = page_texts[0] if page_texts else ""
+    absent = [text for text in page_one if normalized(text) not in normalized(first)]
+    if absent:
+        failures.append(f"the PDF's first page does not show the certificate's {', '.join(repr(a) for a in absent)}")
     return failures
 
 
@@ -185,6 +226,48 @@ def check_figures(page: Page, timeout_ms: float, outcome: Outcome) -> None:
         )
 
 
+def certificate_texts(page: Page, summary_title: str | None) -> list[str]:
+    """What page 1 of the PDF must show: the summary's title and the certificate's headings."""
+    headings = [text.strip() for text in page.locator(CERTIFICATE_HEADINGS).all_inner_texts() if text.strip()]
+    return list(dict.fromkeys([*([summary_title] if summary_title else []), *headings]))
+
+
+def report_id_of(page: Page) -> str | None:
+    """The report's ID, from its ``<meta name="medrue-report-id">`` (None without one)."""
+    meta = page.locator(REPORT_ID_SELECTOR)
+    content = meta.first.get_attribute("content") if meta.count() else None
+    return content.strip() if content and content.strip() else None
+
+
+def check_print_toolbar(page: Page, outcome: Outcome) -> None:
+    """With the pointer on a figure, fail on any plotly toolbar or hover label that print media
+    would show (laid out, not hidden, not transparent)."""
+    figures = page.locator(FIGURE_SELECTOR)
+    if figures.count():
+        figures.first.scroll_into_view_if_needed()
+        figures.first.hover()
+        page.wait_for_timeout(TOOLBAR_FADE_MS)
+    page.emulate_media(media="print")
+    try:
+        shown = page.evaluate(
+            f"""() => Array.from(document.querySelectorAll({TOOLBAR_SELECTOR!r})).filter(el => {{
+                for (let e = el; e && e.nodeType === 1; e = e.parentElement) {{
+                    const s = getComputedStyle(e);
+                    if (s.display === "none" || s.visibility === "hidden" || parseFloat(s.opacity) === 0) return false;
+                }}
+                const box = el.getBoundingClientRect();
+                return box.width > 0 && box.height > 0;
+            }}).length"""
+        )
+    finally:
+        page.emulate_media(media=None)
+    if shown:
+        outcome.failures.append(
+            f"{shown} plotly toolbar button group(s) (modebar) or hover label(s) would print: @media print "
+            f"must hide them ({TOOLBAR_SELECTOR})"
+        )
+
+
 def take_screenshots(page: Page, out_dir: Path, outcome: Outcome) -> None:
     """screenshots/top.png: the first screen; screenshots/iso.png: the ISO section at the top of the screen."""
     shots = out_dir / "screenshots"
@@ -201,17 +284,15 @@ def take_screenshots(page: Page, out_dir: Path, outcome: Outcome) -> None:
     outcome.screenshots.append(shots / "iso.png")
 
 
-def print_pdf(
-    page: Page, pdf: Path, summary_title: str | None, min_pages: int, max_pages: int, outcome: Outcome
-) -> None:
-    """Print the page to `pdf` (A4, backgrounds) and check its pages."""
+def print_pdf(page: Page, pdf: Path, page_one: list[str], min_pages: int, max_pages: int, outcome: Outcome) -> None:
+    """Print the page to `pdf` (A4, backgrounds) and check its pages' text."""
     from pypdf import PdfReader
 
     page.pdf(path=pdf, format="A4", print_background=True)
     reader = PdfReader(pdf)
     outcome.pdf, outcome.pdf_pages = pdf, len(reader.pages)
-    first_page_text = reader.pages[0].extract_text() if reader.pages else ""
-    outcome.failures += pdf_failures(len(reader.pages), first_page_text, summary_title, min_pages, max_pages)
+    texts = [p.extract_text() or "" for p in reader.pages]
+    outcome.failures += pdf_failures(texts, outcome.report_id, page_one, min_pages, max_pages)
 
 
 def check_report(
@@ -233,8 +314,11 @@ def check_report(
         check_figures(page, figure_timeout_ms, outcome)
         summary_failures, summary_title = check_summary(page)
         outcome.failures += summary_failures
+        outcome.report_id = report_id_of(page)
+        page_one = certificate_texts(page, summary_title)
         take_screenshots(page, out_dir, outcome)
-        print_pdf(page, out_dir / "report.pdf", summary_title, min_pages, max_pages, outcome)
+        check_print_toolbar(page, outcome)
+        print_pdf(page, out_dir / "report.pdf", page_one, min_pages, max_pages, outcome)
     finally:
         context.close()
     # Listed last: the figures, the screenshots and printing may also try to load something.
@@ -261,6 +345,8 @@ def summary_line(outcome: Outcome, seconds: float) -> str:
     """One line of what was seen: figures, errors, blocked requests, PDF pages, where the files are."""
     shots = ", ".join(str(path) for path in outcome.screenshots) or "none"
     pages = "not printed" if outcome.pdf_pages is None else f"{outcome.pdf_pages} ({outcome.pdf})"
+    if outcome.report_id is not None:
+        pages += f", report ID {outcome.report_id}"
     return (
         f"figures drawn {outcome.figures_drawn}/{outcome.figures}, console errors {len(outcome.console_errors)}, "
         f"blocked requests {len(outcome.blocked)}, PDF pages {pages}, screenshots {shots}; {seconds:.1f} s"

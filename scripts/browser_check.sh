@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Open a campaign's HTML report in a real browser (Debian's headless Chromium, driven by
 # Playwright) and check it: offline, no console errors, the certificate summary on the first
-# screen, every plotly figure drawn, a printable PDF; writes report.pdf and screenshots/ next
-# to the report.  Installs Chromium first when it is missing (apt-get; CI runs as root).
+# screen, every plotly figure drawn; and printed (A4): the PDF's page count, the report ID and
+# "page x of y" on every page, the certificate on page 1, no plotly toolbar; writes report.pdf
+# and screenshots/ next to the report.  Installs Chromium first when it is missing (apt-get; CI runs as root).
 #   Usage: bash scripts/browser_check.sh [reports/<campaign>/report.html] [--min-pages N] [--max-pages N]
 # The arguments go to scripts/browser_check.py (see its --help). Exit status 0 when every check passes.
 set -euo pipefail

@@ -28,14 +28,26 @@ def _load_checker():
 
 bc = _load_checker()
 
-SUMMARY = '<section id="summary"><h2>Certificate of calibration</h2><p class="verdict">PASS</p></section>'
+REPORT_ID = "0123456789ab"
+SIGNOFF = (
+    '<section id="signoff"><h2>Sign-off</h2><h3>Load these files into the controller</h3><h3>Signatures</h3></section>'
+)
+SUMMARY = '<section id="summary"><h2>Certificate of calibration</h2><p class="verdict">PASS</p></section>' + SIGNOFF
 # Taller than one A4 page, so that the good page prints to MIN_PDF_PAGES pages.
 FILLER = '<div style="height:1500px">filler</div>'
 ISO = '<h2 id="iso">ISO 9283 pose accuracy and repeatability</h2>'
+# The report's contract with the printed pages: its ID in a <meta>, a header and a footer on every
+# page (CSS paged media), plotly's toolbar hidden in print.
+PAGED = (
+    f'<meta name="medrue-report-id" content="{REPORT_ID}">'
+    f'<style>@page{{margin:16mm 15mm;@top-right{{content:"Report ID {REPORT_ID}"}}'
+    '@bottom-right{content:"page " counter(page) " of " counter(pages)}}'
+    "@media print{.modebar-container{display:none !important}}</style>"
+)
 
 
-def page(body: str, head: str = "") -> str:
-    return f'<!DOCTYPE html><html><head><meta charset="utf-8">{head}</head><body>{body}</body></html>'
+def page(body: str, head: str = "", paged: str = PAGED) -> str:
+    return f'<!DOCTYPE html><html><head><meta charset="utf-8">{paged}{head}</head><body>{body}</body></html>'
 
 
 @pytest.fixture(scope="module")
@@ -70,6 +82,7 @@ def test_a_good_page_passes_and_leaves_its_pdf_and_screenshots(browser, tmp_path
     assert outcome.blocked == [] and outcome.console_errors == []
     assert bc.MIN_PDF_PAGES <= outcome.pdf_pages <= bc.MAX_PDF_PAGES
     assert outcome.pdf == tmp_path / "report.pdf" and outcome.pdf.read_bytes().startswith(b"%PDF")
+    assert outcome.report_id == REPORT_ID
     assert outcome.screenshots == [tmp_path / "screenshots" / "top.png", tmp_path / "screenshots" / "iso.png"]
     for png in outcome.screenshots:
         assert png.read_bytes().startswith(b"\x89PNG")
@@ -124,8 +137,26 @@ def test_a_good_page_passes_and_leaves_its_pdf_and_screenshots(browser, tmp_path
         pytest.param(
             SUMMARY + FILLER + ISO,
             "<style>@media print { #summary { display: none } }</style>",
-            "the PDF's first page does not show the summary's title 'Certificate of calibration'",
+            "the PDF's first page does not show the certificate's 'Certificate of calibration'",
             id="summary-not-printed",
+        ),
+        pytest.param(
+            SUMMARY.replace("<h3>Signatures</h3>", '<h3 style="break-before:page">Signatures</h3>') + FILLER + ISO,
+            "",
+            "the PDF's first page does not show the certificate's 'Signatures'",
+            id="signatures-on-page-2",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            "<style>@page{@bottom-right{content:none}}</style>",
+            "2 of 2 printed pages lack their header or footer: page 1 ('page 1 of 2'), page 2 ('page 2 of 2')",
+            id="no-footer",
+        ),
+        pytest.param(
+            SUMMARY + FILLER + ISO,
+            "<style>@page{@top-right{content:none}}</style>",
+            "2 of 2 printed pages lack their header or footer: page 1 ('Report ID 0123456789ab'), page 2 (",
+            id="no-header",
         ),
         pytest.param(
             SUMMARY + FILLER + ISO,
@@ -172,6 +203,38 @@ def test_the_messages_name_what_they_found(browser, tmp_path):
     )
 
 
+def test_the_header_must_carry_the_report_id_of_the_page(browser, tmp_path):
+    paged = PAGED.replace(f'content="{REPORT_ID}"', 'content="ffffffffffff"')
+    outcome = check(browser, tmp_path, page(SUMMARY + FILLER + ISO, paged=paged))
+    assert outcome.report_id == "ffffffffffff"
+    assert outcome.failures == [
+        "2 of 2 printed pages lack their header or footer: page 1 ('Report ID ffffffffffff'), "
+        "page 2 ('Report ID ffffffffffff')"
+    ]
+
+
+def test_a_page_without_a_report_id_fails(browser, tmp_path):
+    paged = PAGED.replace(f'<meta name="medrue-report-id" content="{REPORT_ID}">', "")
+    outcome = check(browser, tmp_path, page(SUMMARY + FILLER + ISO, paged=paged))
+    assert outcome.report_id is None
+    assert outcome.failures == [
+        'no report ID (meta[name="medrue-report-id"] with its content): the printed pages\' header cannot be checked'
+    ]
+
+
+def test_a_toolbar_that_prints_fails(browser, tmp_path, figure_html):
+    """The pointer rests on a figure when Ctrl+P is pressed: its toolbar shows unless print hides it."""
+    paged = PAGED.replace("@media print{.modebar-container{display:none !important}}", "")
+    outcome = check(browser, tmp_path, page(SUMMARY + figure_html + FILLER + ISO, paged=paged))
+    toolbar = [f for f in outcome.failures if "plotly toolbar" in f]
+    assert len(toolbar) == 1 and toolbar[0].endswith(
+        "plotly toolbar button group(s) (modebar) or hover label(s) would print: @media print must hide them "
+        "(.modebar-group, .hoverlayer > *)"
+    ), outcome.failures
+    outcome = check(browser, tmp_path, page(SUMMARY + figure_html + FILLER + ISO))
+    assert outcome.failures == []
+
+
 def test_an_undrawn_figure_is_named(browser, tmp_path, figure_html):
     html = page(SUMMARY + figure_html + '<div class="plotly-graph-div" id="fig-broken"></div>' + FILLER + ISO)
     outcome = check(browser, tmp_path, html, figure_timeout_ms=500)
@@ -208,18 +271,40 @@ def test_the_summary_box_must_be_on_the_first_screen(y, height, failures):
     assert len(bc.summary_box_failures(box, 900)) == failures
 
 
+def marked(n_pages: int, body: str = "", report_id: str = REPORT_ID) -> list[str]:
+    """The texts of a PDF of ``n_pages`` pages with their header and footer, ``body`` on page 1."""
+    return [
+        f"Report ID {report_id}\n{body if k == 1 else 'filler'}\npage {k} of {n_pages}" for k in range(1, n_pages + 1)
+    ]
+
+
 @pytest.mark.parametrize(
-    ("n_pages", "text", "expected"),
+    ("texts", "expected"),
     [
-        (9, "Certificate of\ncalibration PASS", []),
-        (1, "Certificate of calibration", ["the PDF has 1 pages; expected 2..40"]),
-        (41, "Certificate of calibration", ["the PDF has 41 pages; expected 2..40"]),
+        (marked(9, "Certificate of\ncalibration PASS Signatures"), []),
+        (marked(9, "Certiﬁcate of calibration Signatures"), []),  # a ligature, as pypdf extracts it
+        (marked(1, "Certificate of calibration Signatures"), ["the PDF has 1 pages; expected 2..40"]),
+        (marked(41, "Certificate of calibration Signatures"), ["the PDF has 41 pages; expected 2..40"]),
         (
-            9,
-            "Calibration report",
-            ["the PDF's first page does not show the summary's title 'Certificate of calibration'"],
+            marked(9, "Calibration report"),
+            ["the PDF's first page does not show the certificate's 'Certificate of calibration', 'Signatures'"],
+        ),
+        (
+            [*marked(3, "Certificate of calibration Signatures")[:2], "Report ID 0123456789ab\npage 3 of 4"],
+            ["1 of 3 printed pages lack their header or footer: page 3 ('page 3 of 3')"],
+        ),
+        (
+            ["Certificate of calibration Signatures page 1 of 2", "Report ID 0123456789ab page 2 of 2"],
+            ["1 of 2 printed pages lack their header or footer: page 1 ('Report ID 0123456789ab')"],
         ),
     ],
 )
-def test_pdf_page_count_and_first_page(n_pages, text, expected):
-    assert bc.pdf_failures(n_pages, text, "Certificate of calibration", 2, 40) == expected
+def test_pdf_pages_header_footer_and_first_page(texts, expected):
+    page_one = ["Certificate of calibration", "Signatures"]
+    assert bc.pdf_failures(texts, REPORT_ID, page_one, 2, 40) == expected
+
+
+def test_pdf_without_a_report_id():
+    assert bc.pdf_failures(marked(3), None, [], 2, 40) == [
+        'no report ID (meta[name="medrue-report-id"] with its content): the printed pages\' header cannot be checked'
+    ]

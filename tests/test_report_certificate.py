@@ -1,5 +1,6 @@
-"""The certificate, page 1 of the printed report: what campaign.yaml gives and what it lacks,
-the files for the controller with their SHA-256, the ISO uncertainties, the decision rule."""
+"""The printed certificate, page 1 of the report: what campaign.yaml gives and what it lacks,
+the files for the controller with their SHA-256, the ISO uncertainties, the decision rule, and
+the fixture's report printed by Chromium (its pages, their header and footer)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from test_browser_check import CHROMIUM, bc
 from test_report import write_results
 
 from calib import artifact
@@ -238,3 +240,30 @@ def report(tmp_path_factory, fixture_result, results) -> Path:
 @pytest.fixture(scope="module")
 def report_text(report) -> str:
     return report.read_text(encoding="utf-8")
+
+
+def test_the_fixture_prints_in_at_most_10_pages_with_its_header_and_footer_on_each(
+    report, report_text, results, tmp_path
+):
+    if not CHROMIUM.is_file():
+        pytest.skip(f"no {CHROMIUM} (bash scripts/browser_check.sh installs it)")
+    from playwright.sync_api import sync_playwright
+    from pypdf import PdfReader
+
+    with sync_playwright() as playwright:
+        browser = bc.launch(playwright, str(CHROMIUM))
+        try:
+            outcome = bc.check_report(browser, report, tmp_path, max_pages=10)
+        finally:
+            browser.close()
+    assert outcome.failures == [] and outcome.pdf_pages <= 10
+    report_id = re.search(r'<meta name="medrue-report-id" content="([0-9a-f]{12})">', report_text).group(1)
+    assert outcome.report_id == report_id
+    pages = [bc.normalized(p.extract_text()) for p in PdfReader(outcome.pdf).pages]
+    for k, text in enumerate(pages, start=1):
+        assert bc.normalized(f"Report ID {report_id}") in text and bc.normalized(f"page {k} of {len(pages)}") in text
+    # page 1: the certificate, with the checksum of the calibrated model and the signature lines
+    sha = [hashlib.sha256(p.read_bytes()).hexdigest() for p in results["model"]]
+    for words in ("calibration certificate, campaign fixture", "Load these files into the controller", *sha):
+        assert bc.normalized(words) in pages[0]
+    assert bc.normalized("Signatures") in pages[0] and bc.normalized("Approver") in pages[0]
