@@ -28,7 +28,7 @@ step "snakemake --lint"
 step "rerun rrd verify (the recording)"
 "$VENV/bin/rerun" rrd verify reports/fixture/campaign.rrd
 step "the report in headless Chromium (offline, summary on the first screen, PDF, screenshots)"
-bash scripts/browser_check.sh reports/fixture/report.html
+bash scripts/browser_check.sh reports/fixture/report.html --max-pages 10
 
 step "ruff format --check"
 "$VENV/bin/ruff" format --check .
