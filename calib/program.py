@@ -1,14 +1,22 @@
-"""Controller programs computed with a model: the ISO 9283 validation path."""
+"""Controller programs computed with a model: the ISO 9283 validation path, and any list of targets.
+
+Both use the calibrated model's inverse kinematics and compensate the guide's backlash for
+the order the poses are visited in (docs/MODEL.md): the command overshoots by b_q1/2 in the
+direction of the move into each pose, so that the carriage comes to rest where the inverse
+kinematics wants it.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike, NDArray
 
 from calib.iso9283 import iso_targets
-from calib.kinematics import compensate_backlash, inverse
+from calib.kinematics import backlash_direction, compensate_backlash, inverse
 from calib.model import JOINTS, Model
 
 PROGRAM_COLUMNS = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
@@ -48,3 +56,44 @@ def iso_program(model: Model, iso_cfg: Mapping[str, Any]) -> pd.DataFrame:
     if model["b_q1"] > 0:
         out["q1"] = compensate_backlash(model, out["q1"].to_numpy(dtype=float), iso_start_q1(out))
     return out[PROGRAM_COLUMNS]
+
+
+#: the columns of a program of targets (``medrue compensate``, docs/CAMPAIGN.md "Programs")
+COMPENSATED_COLUMNS = ["pose", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
+
+
+def target_program(
+    model: Model, p_W: ArrayLike, gamma: ArrayLike, pose: ArrayLike, q1_start: float
+) -> tuple[pd.DataFrame, NDArray[np.float64]]:
+    """Commands that put the SMR on each target ``p_W : (n, 3)`` (Φ_W, mm), in the order given.
+
+    Parameters
+    ----------
+    model : the calibrated model.
+    p_W : (n, 3) targets; gamma : (n,) the wrist roll of each (deg); pose : (n,) their numbers
+        (for the program and the messages).
+    q1_start : the commanded q1 the robot starts from (home's), for the first move's direction.
+
+    Returns
+    -------
+    program : ``pose, cmd_x, cmd_y, cmd_z, q1 … q6`` (mm, deg), q1 compensated for the backlash.
+    s : (n,) the direction of the move into each pose (+1, −1), which the uncertainty needs.
+
+    Raises
+    ------
+    calib.kinematics.UnreachableError
+        Naming the first pose (``pose <n>``) the model cannot reach.
+    """
+    p = np.atleast_2d(np.asarray(p_W, dtype=float))
+    g = np.broadcast_to(np.asarray(gamma, dtype=float), (len(p),))
+    poses = np.asarray(pose, dtype=np.int64)
+    q = np.empty((len(p), 6))
+    for value in np.unique(g):  # the closed-form inverse is for one wrist roll at a time
+        rows = np.flatnonzero(g == value)
+        q[rows] = inverse(model, p[rows], float(value), [f"{int(poses[k])}" for k in rows])
+    s = backlash_direction(q[:, 0], q1_start)
+    if model["b_q1"] > 0:
+        q[:, 0] = compensate_backlash(model, q[:, 0], q1_start)
+    out = pd.DataFrame({"pose": poses, "cmd_x": p[:, 0], "cmd_y": p[:, 1], "cmd_z": p[:, 2]})
+    out[list(JOINTS)] = q
+    return out[COMPENSATED_COLUMNS], s

@@ -85,7 +85,7 @@ step "mypy"
 # finished workflow run, a started SLURM cluster) are made once; about 1.6× faster on 2 cores.
 step "pytest (2 workers)"
 status=0
-"$VENV_PY" -m pytest -n 2 --dist loadfile "$@" || status=$?
+"$VENV_PY" -m pytest -n 2 --dist loadfile --durations=40 "$@" || status=$?
 if [ "$status" -ne 0 ]; then
     [ "$status" -eq 5 ] && echo "error: pytest collected no tests" >&2
     exit "$status"

@@ -172,7 +172,8 @@ def test_model_and_iso_program_are_byte_identical(runs, name):
 
 
 def _without_issue_time(report: Path) -> str:
-    return re.sub(r"\d{4}-\d{2}-\d{2} \d{2}:\d{2} UTC", "<time>", report.read_text(encoding="utf-8"))
+    # the time is written as text, and in the print style sheet with its colon escaped (\3a)
+    return re.sub(r"\d{4}-\d{2}-\d{2} \d{2}(?::|\\3a ?)\d{2} UTC", "<time>", report.read_text(encoding="utf-8"))
 
 
 def test_the_report_is_the_local_runs_but_for_its_time(runs):

@@ -1,18 +1,13 @@
-"""Predicted position uncertainty of the SMR from the parameter covariance of the calibration.
+"""First-order propagation of the parameters' joint covariance to the SMR's position.
 
 After calibration the controller places the SMR with the identified model; how well it is
-placed at ``p_W`` follows from the parameters' joint covariance ``C_θ`` by first-order
-propagation: ``C_p = J C_θ Jᵀ`` with ``J = ∂p_W/∂θ`` at the pose that reaches ``p_W``. The map
-gives the expanded uncertainty ``U = k·sqrt(λ_max(C_p))`` (k = 2): the half-length of the
-95 % interval along the worst-known direction.
-
-What it does not contain: the robot's repeatability (the ISO RP figure), the tracker's noise
-in the validation run, and the backlash compensation's residual (at most u(b_q1)/2 along the
-guide).
-
->>> import numpy as np
->>> expanded(np.diag([4.0, 1.0, 0.25])[None])  # λ_max = 4 → U = 2·2
-array([4.])
+placed at ``p_W`` follows, for the part the parameters contribute, from their joint covariance
+``C_θ`` by first-order propagation: ``C_p = J C_θ Jᵀ`` with ``J = ∂p_W/∂θ`` at the pose that
+reaches ``p_W``. In a backlash-compensated program (:func:`calib.kinematics.compensate_backlash`)
+the guide's lost motion enters too: the command overshoots by s·b̂/2, so an error of b̂ moves
+the carriage by s·(b̂ − b)/2 along the guide (:func:`smr_jacobian` with ``s``). What else a
+position's uncertainty holds (what the model does not capture, the robot's repeatability, the
+tracker) is :mod:`calib.uncertainty.budget`'s.
 """
 
 from __future__ import annotations
@@ -26,21 +21,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from calib.kinematics import UnreachableError, inverse, smr_positions
 from calib.model import Model
+from calib.uncertainty.radius import expanded
 
 __all__ = [
-    "K",
     "box_grid",
-    "expanded",
     "parameter_covariance",
     "position_covariance",
+    "reachable",
     "smr_jacobian",
     "uncertainty_map",
 ]
 
 Array = NDArray[np.float64]
 
-#: coverage factor of the expanded uncertainty
-K = 2.0
 #: central-difference step over a parameter (mm or deg): the SMR position is smooth in every
 #: parameter over far more than this, and the rounding of ~500 mm coordinates stays < 1e-8
 STEP = 1e-4
@@ -67,14 +60,28 @@ def parameter_covariance(table: pd.DataFrame, names: Sequence[str]) -> tuple[tup
     return estimated, 0.5 * (cov + cov.T)
 
 
-def smr_jacobian(model: Model, names: Sequence[str], q: ArrayLike, step: float = STEP) -> Array:
-    """``∂p_W/∂θ : (n, 3, k)`` of the SMR position in Φ_W at joint values ``q : (n, 6)``."""
+def smr_jacobian(
+    model: Model, names: Sequence[str], q: ArrayLike, step: float = STEP, s: ArrayLike | None = None
+) -> Array:
+    """``∂p_W/∂θ : (n, 3, k)`` of the SMR position in Φ_W at joint values ``q : (n, 6)``.
+
+    With ``s : (n,)``, the direction of the move into each pose of a backlash-compensated
+    program (:func:`calib.kinematics.backlash_direction`), the column of ``b_q1`` is what an
+    error of it does to that program: ``−(s/2)·∂p_W/∂q1`` (the sign of the other columns: the
+    error at a target is ``−J δθ``). Without ``s`` that column is 0 (a position by forward
+    kinematics alone does not see the backlash).
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     J = np.empty((len(q), 3, len(names)))
     for j, name in enumerate(names):
         hi = smr_positions(model.replace(**{name: model[name] + step}), q, world=True)
         lo = smr_positions(model.replace(**{name: model[name] - step}), q, world=True)
         J[:, :, j] = (hi - lo) / (2.0 * step)
+    if s is not None and "b_q1" in names:
+        dq = np.zeros(6)
+        dq[0] = step
+        dp_dq1 = (smr_positions(model, q + dq, world=True) - smr_positions(model, q - dq, world=True)) / (2.0 * step)
+        J[:, :, list(names).index("b_q1")] = -0.5 * np.asarray(s, dtype=float)[:, None] * dp_dq1
     return J
 
 
@@ -82,12 +89,6 @@ def position_covariance(J: ArrayLike, cov: ArrayLike) -> Array:
     """``C_p = J C Jᵀ : (n, 3, 3)`` for ``J : (n, 3, k)`` and ``cov : (k, k)``."""
     J = np.asarray(J, dtype=float)
     return np.einsum("nik,kl,njl->nij", J, np.asarray(cov, dtype=float), J)
-
-
-def expanded(C_p: ArrayLike, k: float = K) -> Array:
-    """``U = k·sqrt(λ_max) : (n,)`` of position covariances ``C_p : (n, 3, 3)``."""
-    lam = np.linalg.eigvalsh(np.asarray(C_p, dtype=float))
-    return k * np.sqrt(np.clip(lam[..., -1], 0.0, None))
 
 
 def box_grid(centre: ArrayLike, half_size: ArrayLike, counts: Sequence[int] = (9, 5, 5), scale: float = 1.0) -> Array:
@@ -98,8 +99,8 @@ def box_grid(centre: ArrayLike, half_size: ArrayLike, counts: Sequence[int] = (9
     return np.column_stack([x.ravel(), y.ravel(), z.ravel()])
 
 
-def _reachable(model: Model, p_W: Array, gamma: float) -> tuple[Array, Array]:
-    """The points of ``p_W`` the model reaches with the wrist at Rx(γ), and their joints."""
+def reachable(model: Model, p_W: Array, gamma: float) -> tuple[Array, Array]:
+    """The points of ``p_W : (n, 3)`` the model reaches with the wrist at Rx(γ), and their joints."""
     try:
         return p_W, inverse(model, p_W, gamma)
     except UnreachableError:
@@ -135,7 +136,7 @@ def uncertainty_map(
     DataFrame with ``x, y, z`` (mm, Φ_W) and ``U`` (mm), one row per reachable grid point.
     """
     p_W = box_grid(iso["centre"], iso["half_size"], counts, scale)
-    p_W, q = _reachable(model, p_W, float(iso.get("gamma", 180.0)))
+    p_W, q = reachable(model, p_W, float(iso.get("gamma", 180.0)))
     if not len(names) or not len(q):
         return pd.DataFrame({"x": p_W[:, 0], "y": p_W[:, 1], "z": p_W[:, 2], "U": np.zeros(len(p_W))})
     U = expanded(position_covariance(smr_jacobian(model, names, q), cov))
