@@ -40,7 +40,7 @@ PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
 STAGE_TARGETS = {"endeffector": 2.0}
 #: targets per run (s, wall clock, best of the repeats), where there is one
 RUN_TARGETS = {"cold": 10.0}
-#: the stage's last log line (calib.stages._stage); logs of before the CPU figure lack it
+#: the stage's last log line (calib.runtime.stage_log.stage); logs of before the CPU figure lack it
 _DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s(?: \(CPU ([0-9.]+) s\))?")
 
 

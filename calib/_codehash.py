@@ -18,7 +18,9 @@ Which code a stage uses is found statically, with :mod:`ast`, from its script
   it (``import calib.a.b`` runs ``calib/a/__init__.py``): they are reached with it, but not
   the names those ``__init__.py`` files import;
 * annotations and ``if TYPE_CHECKING:`` blocks do not run and are not followed; modules
-  outside the package (numpy, …) are not followed either;
+  outside the package (numpy, …) are not followed either. Except in a module that loads some
+  of its names lazily (a module-level ``__getattr__``, :pep:`562`): there the imports under
+  ``if TYPE_CHECKING:`` say where each such name is defined, and are followed as re-exports;
 * absolute (``calib.x.y``) and relative (``from .y import z``) imports are both resolved;
   an attribute of a module that is not one of its top-level names (set by ``setattr`` or
   ``globals()``) counts the whole module.
@@ -169,6 +171,13 @@ def _parse_source(package: _Package, name: str, path: Path, source: str) -> _Mod
     names: dict[str, set[Ref]] = {n: set() for n in bound}
     body: set[Ref] = set()
     imported: dict[str, Ref] = {}
+    if "__getattr__" in bound:  # lazy names: their TYPE_CHECKING imports say where they are defined
+        for stmt in tree.body:
+            if isinstance(stmt, ast.If) and _type_checking_only(stmt):
+                for inner in stmt.body:
+                    for local, target in _imports(package, name, is_package, inner):
+                        names.setdefault(local, set()).add(target)
+                        imported[local] = target
     for stmt in top:
         binds: list[str] = []
         if isinstance(stmt, (ast.Import, ast.ImportFrom)):
@@ -496,7 +505,7 @@ def cached_code_versions(scripts: Sequence[Path], cache: Path, root: Path | None
         pass  # no cache yet, or another layout: compute
     versions = {str(s): code_version(s, root, data) for s in scripts}
     try:
-        from calib.artifact import atomic_path
+        from calib.files import atomic_path
 
         cache.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(cache) as tmp:

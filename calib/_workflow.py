@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from calib.store.paths import CAMPAIGN_RECORD
+
 __all__ = [
     "CAMPAIGN_RECORD",
     "PACKAGE_COPY",
@@ -47,9 +49,6 @@ WORKFLOW_FILES = (
     "raw/nominal.yaml",
     "requirements.txt",
 )
-#: results/<name>/CAMPAIGN_RECORD holds the campaign folder those results are made from (a
-#: campaign_key): another folder with the same ``name:`` must not add to them (workflow/rules/common.smk)
-CAMPAIGN_RECORD = "campaign_folder.txt"
 
 
 def _is_workflow(folder: Path) -> bool:
@@ -130,6 +129,6 @@ def recorded_campaign(results: Path | str) -> str | None:
 
 def record_campaign(results: Path | str, folder: Path | str) -> Path:
     """Record in ``results`` that it is made from the campaign folder ``folder`` (atomically)."""
-    from calib.artifact import write_text  # (here: the command line imports this module, not pyarrow)
+    from calib.files import write_text
 
     return write_text(f"{campaign_key(folder)}\n", Path(results) / CAMPAIGN_RECORD)

@@ -26,16 +26,12 @@ array for a list column whose elements have different units.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as dt
 import functools
-import hashlib
 import json
 import math
-import os
-import secrets
 import subprocess
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -44,10 +40,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from calib import schemas
+from calib.files import ArtifactError, StrPath, atomic_path, atomic_write, file_sha256, input_name, write_text
 from calib.schemas import array_to_list, list_to_array
-
-#: anything open() takes as a file name
-StrPath = str | os.PathLike[str]
 
 __all__ = [
     "KEY",
@@ -68,11 +62,6 @@ __all__ = [
 
 KEY = "medrue.provenance"
 SCHEMA_VERSION = 1
-_CHUNK = 1 << 20
-
-
-class ArtifactError(ValueError):
-    """An artifact that cannot be written or read as specified."""
 
 
 @functools.lru_cache(maxsize=1)
@@ -96,23 +85,6 @@ def code_version() -> str:
     return f"{__version__}+{describe or 'unknown'}"
 
 
-def file_sha256(path: StrPath) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(_CHUNK), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def input_name(path: StrPath) -> str:
-    """How a file is named in ``inputs``: relative to the working directory (the project
-    root when the workflow runs) if it is below it, else its absolute path; always ``/``."""
-    absolute = Path(os.path.abspath(path))
-    cwd = Path.cwd()
-    return absolute.relative_to(cwd).as_posix() if absolute.is_relative_to(cwd) else absolute.as_posix()
-
-
 def _jsonable(value: Any) -> Any:
     """Plain JSON values (numpy scalars and arrays, paths, tuples included); NaN becomes null."""
     if isinstance(value, Mapping):
@@ -129,44 +101,6 @@ def _jsonable(value: Any) -> Any:
     if value is None or isinstance(value, (str, int, float, bool)):
         return value
     raise ArtifactError(f"params: {value!r} ({type(value).__name__}) is not JSON-serialisable")
-
-
-@contextlib.contextmanager
-def atomic_path(path: StrPath, suffix: str | None = None) -> Iterator[Path]:
-    """A temporary path beside ``path`` to write to; renamed onto ``path`` if the block succeeds.
-
-    The one way every file of the workflow is written (artifacts, model files, the controller
-    program, the report and the recording). The temporary file is hidden, in the same folder
-    (so ``os.replace`` is a rename on one file system) and ends in ``suffix`` (default: the
-    path's own), so that tools which look at it (Rerun's ``.rrd``) still recognise it. It is
-    synced before the rename, and removed if the block raises: a failed write leaves no
-    partial file, and any earlier file untouched. The folder is created if needed.
-
-    Raises
-    ------
-    ArtifactError
-        If the block wrote nothing to the path.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    end = path.suffix if suffix is None else suffix
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}-{secrets.token_hex(4)}{end}")
-    try:
-        yield tmp
-        if not tmp.is_file():
-            raise ArtifactError(f"{path}: the writer produced no file")
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def atomic_write(path: StrPath, write: Callable[[Path], Any]) -> Path:
-    """Let ``write(tmp)`` produce ``path`` through :func:`atomic_path`; returns ``path``."""
-    with atomic_path(path) as tmp:
-        write(tmp)
-    return Path(path)
 
 
 def provenance(
@@ -270,13 +204,6 @@ def write_table(
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp)
     return path
-
-
-def write_text(text: str, path: StrPath) -> Path:
-    """Write a text file (model YAML, controller program CSV) atomically, UTF-8."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
 
 
 def read_table(path: StrPath, kind: str | schemas.Kind | None = None) -> pd.DataFrame:

@@ -38,11 +38,12 @@ from pathlib import Path
 from typing import Any
 
 from calib import artifact
+from calib.store.paths import RUN_RECORD
 
 __all__ = ["RECORD", "campaign_command", "inner_failures", "run_campaign"]
 
 #: a campaign job's output, relative to results/<c>/
-RECORD = "campaign_run.json"
+RECORD = RUN_RECORD
 #: the record's layout
 _RECORD_VERSION = 1
 

@@ -45,10 +45,8 @@ Everything here is pure: tables and dates in, tables and a decision out. The wor
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import math
-import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -57,6 +55,7 @@ import numpy as np
 import pandas as pd
 
 from calib.acceptance import FAIL, METRICS, PASS, PENDING
+from calib.store.paths import serial_slug
 
 __all__ = [
     "BAND_K",
@@ -90,12 +89,6 @@ SCATTER = 1.5
 THRESHOLD = DRIFT_K * SCATTER
 #: the history verdict's two states
 RECALIBRATE, STABLE = "recalibrate", "stable"
-#: longest serial kept as it is in a file name; longer ones are cut and hashed
-MAX_SLUG = 64
-_SAFE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
-_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
-#: hex digits of the hash that keeps two sanitised serials apart
-_HASH_DIGITS = 8
 
 #: columns of :func:`changes` (the drift table) and their units
 CHANGE_UNITS = {
@@ -151,26 +144,6 @@ class Decision:
 
     status: str
     reasons: tuple[str, ...] = field(default_factory=tuple)
-
-
-def serial_slug(serial: str) -> str:
-    """The file name of robot ``serial`` (``robot_serial`` is free text).
-
-    A serial that is already a safe name (letters, digits, ``.``, ``_``, ``-``, not starting
-    with a dot or dash, at most :data:`MAX_SLUG` characters) is kept; any other has each run
-    of other characters replaced by ``_``, is cut to :data:`MAX_SLUG` and gets ``-`` and the
-    first 8 hex digits of its SHA-256, so that two serials never share a file.
-
-    >>> serial_slug("MR-0001")
-    'MR-0001'
-    >>> serial_slug("MR 0001")
-    'MR_0001-e42262a4'
-    """
-    if len(serial) <= MAX_SLUG and _SAFE.fullmatch(serial):
-        return serial
-    digest = hashlib.sha256(serial.encode("utf-8")).hexdigest()[:_HASH_DIGITS]
-    safe = _UNSAFE.sub("_", serial).strip("._-")[:MAX_SLUG] or "robot"
-    return f"{safe}-{digest}"
 
 
 def first_shot(times: Iterable[str]) -> datetime | None:

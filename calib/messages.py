@@ -20,7 +20,7 @@ clean(message, line_limit=LINE_LIMIT) -> str
     A whole message made safe for a terminal: every control character but the newline
     (which separates problems) escaped, every line capped at ``line_limit`` characters.
     The campaign reader's :class:`calib.campaign.CampaignError`, the workflow's stage runner
-    (``calib.stages._stage``) and the workflow's campaign check (``_campaign_error`` in
+    (``calib.runtime.stage_log.stage``) and the workflow's campaign check (``_campaign_error`` in
     ``workflow/rules/common.smk``) all pass their messages through it.
 """
 

@@ -29,7 +29,7 @@ from typing import Any
 
 import yaml
 
-from calib.artifact import write_text
+from calib.files import write_text
 from calib.messages import quote
 from calib.params import BY_NAME, NAMES, PARAMETERS
 
@@ -421,5 +421,5 @@ def _fmt(value: Any) -> str:
 
 
 def save_model(model: Model, path: str | os.PathLike[str], header: str = "") -> None:
-    """Write a model file atomically (:func:`calib.artifact.write_text`)."""
+    """Write a model file atomically (:func:`calib.files.write_text`)."""
     write_text(dump_model(model, header), path)

@@ -6,20 +6,9 @@ provenance, atomic). They know nothing about Snakemake: ``workflow/scripts/*.py`
 unpack ``snakemake.input/output/params/log`` and call one of them, and they can be called
 from Python just as well.
 
-Every stage takes ``log=``: when given (as the workflow does), the stage's progress goes to
-that file, and a failure is written there with its traceback; a problem with the input
-(any ``ValueError``: a :class:`calib.campaign.CampaignError` naming file and line, a fit
-that cannot be made, …) then raises ``SystemExit`` with one clean message instead (a
-script run on its own prints it and exits with status 1). Without ``log``, exceptions
-propagate as usual. The log receives the records of the thread that runs the stage only,
-so that stages running at the same time in threads of one process (the workflow's jobs,
-:func:`run_script`) each keep their own log.
-
-The workflow runs its jobs in the Snakemake process itself (``run:`` rules, each job in a
-thread), so that Python and the libraries start once per run rather than once per job:
-:func:`run_script` executes the rule's ``workflow/scripts/<rule>.py`` there, with the job as
-its ``snakemake`` object, and turns a stage's clean failure into a :class:`StageError` for
-Snakemake to report (the message, no traceback).
+Every stage takes ``log=`` (:func:`calib.runtime.stage_log.stage`): the stage's progress
+goes to that file, and a problem with its input stops it with one clean message. The workflow
+runs each rule's script in its own process or a forked one (:func:`calib.runtime.runner.run_script`).
 
 ==================  ==========================================================  =========================
 stage               writes                                                      from
@@ -42,25 +31,18 @@ stage               writes                                                      
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
-import runpy
-import threading
-import time
-import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import pandas as pd
 
 from calib import artifact
+from calib.runtime.stage_log import stage
 
 __all__ = [
-    "StageCrash",
-    "StageError",
     "assembly",
     "axes",
     "endeffector",
@@ -73,353 +55,11 @@ __all__ = [
     "offsets",
     "recording",
     "report",
-    "run_script",
-    "use_processes",
     "world",
 ]
 
 PathLike = str | os.PathLike[str]
 log = logging.getLogger("calib.stages")
-
-
-# --------------------------------------------------------------------------------------
-# Running as a workflow job
-# --------------------------------------------------------------------------------------
-
-
-class StageError(Exception):
-    """A stage of a workflow job stopped on a problem with its input; the message says what and
-    where (``Error in stage <name>:`` and the file, line or key), for Snakemake to print."""
-
-
-class _ThisThread(logging.Filter):
-    """Passes the records of the thread that created it, and none of Snakemake's own."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.thread = threading.get_ident()
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return record.thread == self.thread and not record.name.startswith("snakemake")
-
-
-def _stage(name: str) -> Callable:
-    """Decorator: the ``log=`` behaviour described in the module docstring."""
-
-    def decorate(func: Callable) -> Callable:
-        @functools.wraps(func)
-        def run(*args: Any, log: PathLike | None = None, **kwargs: Any) -> Any:
-            if log is None:
-                return func(*args, **kwargs)
-            Path(log).parent.mkdir(parents=True, exist_ok=True)
-            handler = logging.FileHandler(log, mode="w", encoding="utf-8")
-            handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
-            # other stages may be running in other threads of this process, each with its handler
-            handler.addFilter(_ThisThread())
-            root = logging.getLogger()
-            root.addHandler(handler)
-            root.setLevel(logging.INFO)
-            logging.captureWarnings(True)
-            start, cpu = time.perf_counter(), time.thread_time()
-            try:
-                logging.getLogger("calib.stages").info("stage %s, calib %s", name, artifact.code_version())
-                result = func(*args, **kwargs)
-                logging.getLogger("calib.stages").info(
-                    "stage %s done in %.2f s (CPU %.2f s)", name, time.perf_counter() - start, time.thread_time() - cpu
-                )
-                return result
-            except (ValueError, OSError) as exc:  # a problem with the input (or a file): say what, where
-                from calib.messages import clean  # the one place that makes file content safe to print
-
-                message = clean(str(exc) or type(exc).__name__)
-                logging.getLogger("calib.stages").error(
-                    "stage %s failed:\n%s\n\n%s", name, message, clean(traceback.format_exc())
-                )
-                # a script run on its own prints this and exits with 1; run_script reports it
-                raise SystemExit(f"Error in stage {name}:\n{message}") from None
-            except BaseException:
-                logging.getLogger("calib.stages").error("stage %s failed:\n%s", name, traceback.format_exc())
-                raise
-            finally:
-                root.removeHandler(handler)
-                handler.close()
-
-        return run
-
-    return decorate
-
-
-@functools.cache
-def _one_blas_thread() -> None:
-    # Jobs running in threads of one process share its cores; on matrices this small, BLAS's own
-    # threads spin and make a fit several times slower (the end-effector fit 3 s -> 10 s on 2
-    # busy cores). One thread each, for the whole process, as Snakemake gives a script: job
-    # (OPENBLAS_NUM_THREADS = its threads, 1); numpy was loaded before: too late for the variable.
-    # scipy has its own OpenBLAS, loaded with scipy.linalg: load it first, so that the limit
-    # reaches it too.
-    import scipy.linalg  # noqa: F401
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=1, user_api="blas")
-
-
-#: modules the stage processes start with (imported once, by the fork server): what most stages
-#: import. Not the recording's rerun-sdk, whose native threads must not be forked.
-PRELOAD = (
-    "calib.stages",
-    "calib.artifact",
-    "calib.campaign",
-    "calib.identify",
-    "calib.identify.endeffector",
-    "calib.assess",
-    "calib.report.html",
-    "scipy.linalg",
-    "scipy.optimize",
-    "scipy.spatial.transform",
-    "threadpoolctl",
-    "calib._preload",
-)
-#: the multiprocessing context jobs run in (:func:`use_processes`); None: in the calling thread
-_PROCESSES: Any = None
-
-
-def use_processes(enabled: bool = True) -> None:
-    """Run the jobs of :func:`run_script` in processes forked from a fork server, or not.
-
-    Jobs in threads of one process take turns at Python's global interpreter lock, so two
-    cores do little more than one. A fork server (``multiprocessing``'s ``forkserver``) is a
-    process started once that imports :data:`PRELOAD`; each job is then a fork of it, which
-    starts in milliseconds with pandas, pyarrow, scipy and calib loaded and runs on its own
-    core. The server starts now, so that its imports (~1.5 s, on the other core) overlap with
-    what the caller does next (Snakemake building its DAG); until they are done, jobs run in
-    threads. A run that ends sooner stops it at its exit. With one BLAS thread per job, as in
-    a thread.
-    """
-    global _PROCESSES
-    if not enabled or not _main_is_safe():
-        _PROCESSES = None
-        return
-    import multiprocessing
-
-    _PROCESSES = multiprocessing.get_context("forkserver")
-    _start_server()
-
-
-def _start_server() -> None:
-    """Start the fork server of :func:`use_processes` (once): :data:`_READY` is set when its
-    imports are done."""
-    from multiprocessing import forkserver
-
-    context = _PROCESSES
-    # a child started from the console script runs it again as __mp_main__ (multiprocessing
-    # does that for a main module given by path): its imports are then the server's, at once
-    context.set_forkserver_preload([*PRELOAD, *(("snakemake.cli",) if _main_path() else ())])
-    # the server, and every job forked from it, starts with one BLAS thread (numpy's OpenBLAS
-    # reads these when it is loaded; threadpoolctl then covers scipy's own copy)
-    saved = {k: os.environ.get(k) for k in _BLAS_VARIABLES}
-    os.environ.update(dict.fromkeys(_BLAS_VARIABLES, "1"))
-    try:
-        forkserver.ensure_running()
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-    # until its imports are done, jobs run in threads (the first process started waits for
-    # them: a no-op one, in the background)
-    threading.Thread(target=_wait_until_ready, args=(context,), daemon=True, name="stage processes").start()
-
-
-def _main_path() -> str | None:
-    """The file of the ``__main__`` module if Python was started with a script (not ``-m``)."""
-    import sys
-
-    main = sys.modules.get("__main__")
-    if main is None or getattr(main, "__spec__", None) is not None:
-        return None
-    return getattr(main, "__file__", None)
-
-
-def _main_is_safe() -> bool:
-    """Whether a stage process may be started from this process's ``__main__``.
-
-    multiprocessing runs a main module given by path again in each child, as ``__mp_main__``:
-    harmless for ``python -m snakemake`` (not run again) and for the ``snakemake`` console
-    script (its ``main()`` is under ``if __name__ == "__main__"``), but a script that calls
-    Snakemake's ``main()`` at its top level would start it again. Jobs then run in threads."""
-    path = _main_path()
-    return path is None or Path(path).name == "snakemake"
-
-
-def _ready() -> None:
-    """The no-op job that finds out when the fork server has its imports."""
-
-
-def _wait_until_ready(context: Any) -> None:
-    # daemonic: a run that ends before the server's imports do (a no-op) does not wait for them
-    process = context.Process(target=_ready, name="stage processes ready", daemon=True)
-    process.start()
-    process.join()
-    _READY.set()
-
-
-#: set once the fork server can fork a stage process at once
-_READY = threading.Event()
-
-
-_BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-class JobList(list):
-    """A plain, picklable stand-in for Snakemake's named lists: items by index, names as
-    attributes (``snakemake.input.session``, ``snakemake.input[0]``)."""
-
-    def __init__(self, items: Iterable[Any] = (), names: Mapping[str, Any] | None = None) -> None:
-        super().__init__(items)
-        self._named = dict(names or {})
-        for name, value in self._named.items():
-            setattr(self, name, value)
-
-    def __getitem__(self, key: Any) -> Any:
-        return self._named[key] if isinstance(key, str) else super().__getitem__(key)
-
-    def get(self, name: str, default: Any = None) -> Any:
-        return self._named.get(name, default)
-
-    def keys(self) -> list[str]:
-        return list(self._named)
-
-    def items(self) -> list[tuple[str, Any]]:
-        return list(self._named.items())
-
-
-def _plain(value: Any) -> Any:
-    """``value`` with Snakemake's named lists and file objects made plain lists and strings."""
-    if isinstance(value, str):
-        return str(value)  # an IOFile is a str with flags, which a stage does not use
-    names = getattr(value, "_names", None)
-    if isinstance(value, list) and isinstance(names, dict):
-        items = [_plain(v) for v in value]
-        attrs = {n: items[i] if j is None else JobList(items[i:j]) for n, (i, j) in names.items()}
-        return JobList(items, attrs)
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if type(value) in (list, tuple):
-        return type(value)(_plain(v) for v in value)
-    return value
-
-
-def _job(input: Any, output: Any, params: Any, wildcards: Any, log: Any) -> SimpleNamespace:
-    return SimpleNamespace(input=input, output=output, params=params, wildcards=wildcards, log=log)
-
-
-def _child(script: str, job: SimpleNamespace, conn: Any) -> None:
-    """A job in a stage process: its outcome goes back through ``conn``."""
-    try:
-        _one_blas_thread()
-        runpy.run_path(script, init_globals={"snakemake": job})
-        outcome = None
-    except SystemExit as exc:
-        outcome = None if exc.code in (None, 0) else ("stage", str(exc.code))
-    except BaseException as exc:  # a bug: its traceback, as it would propagate in a thread
-        outcome = ("bug", "".join(traceback.format_exception(exc)))
-    conn.send(outcome)
-    conn.close()
-
-
-class StageCrash(RuntimeError):
-    """A stage process raised an exception other than a stage's clean failure: the message is
-    its traceback."""
-
-
-def _run_in_process(script: PathLike, job: SimpleNamespace) -> None:
-    context = _PROCESSES
-    receive, send = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(os.fspath(script), job, send), name=f"stage {Path(script).stem}")
-    process.start()
-    send.close()
-    try:
-        outcome = receive.recv()
-    except EOFError:
-        outcome = ("died", None)
-    finally:
-        receive.close()
-        process.join()
-    if outcome is None:
-        return
-    kind, message = outcome
-    if kind == "stage":
-        raise StageError(message)
-    if kind == "bug":
-        raise StageCrash(f"{Path(script).name} failed:\n{message}")
-    raise StageCrash(
-        f"the process of {Path(script).name} ended with exit code {process.exitcode} before it finished "
-        "(killed, or out of memory?)"
-    )
-
-
-_IMPORTING = threading.Lock()
-_IMPORTED = threading.Event()
-
-
-def _import_stage_modules() -> None:
-    """Import :data:`PRELOAD` once, before the first job in a thread runs its script.
-
-    Two threads importing one package for the first time at once can see it half-initialised
-    (importlib resolves a circular import between two threads by handing one the partial module:
-    "cannot import name … from partially initialized module"); imported here, one thread at a
-    time, every job finds them complete."""
-    if _IMPORTED.is_set():
-        return
-    import importlib
-
-    with _IMPORTING:
-        if not _IMPORTED.is_set():
-            for name in PRELOAD:
-                importlib.import_module(name)
-            _IMPORTED.set()
-
-
-def run_script(
-    script: PathLike,
-    input: Any = (),
-    output: Any = (),
-    params: Any = None,
-    wildcards: Any = None,
-    log: Any = (),
-) -> None:
-    """Run a workflow script in this process, as one job of its rule.
-
-    The script (``workflow/scripts/<rule>.py``: it unpacks ``snakemake.input``, ``.output``,
-    ``.params``, ``.wildcards`` and ``.log`` and calls one stage) runs with those as its
-    ``snakemake`` object, as Snakemake's ``script:`` would run it in a new process. It is the
-    unit the rule's code version is computed from (:mod:`calib._codehash`), and what runs.
-
-    Parameters
-    ----------
-    script : path-like
-        The script to run.
-    input, output, params, wildcards, log
-        The job's, as a ``run:`` block has them (Snakemake's named lists).
-
-    Raises
-    ------
-    StageError
-        When the stage stopped on a problem with its input (its ``SystemExit`` with a
-        message); other exceptions propagate, with their traceback.
-    """
-    if _PROCESSES is not None and _READY.is_set():
-        return _run_in_process(script, _job(*(_plain(v) for v in (input, output, params, wildcards, log))))
-    _import_stage_modules()
-    _one_blas_thread()
-    job = _job(input, output, params, wildcards, log)
-    try:
-        runpy.run_path(os.fspath(script), init_globals={"snakemake": job})
-    except SystemExit as exc:
-        if exc.code in (None, 0):
-            return
-        raise StageError(str(exc.code)) from None
 
 
 # --------------------------------------------------------------------------------------
@@ -477,7 +117,7 @@ def _read_stations(paths: Iterable[PathLike]):
 # --------------------------------------------------------------------------------------
 
 
-@_stage("ingest")
+@stage("ingest")
 def ingest(
     campaign_yaml: PathLike, key: str, out: PathLike, out_station: PathLike, *, nests: PathLike | None = None
 ) -> Path:
@@ -564,7 +204,7 @@ def ingest(
     return artifact.write_table(df, out, kind=kind, stage="ingest", inputs=inputs, params=params)
 
 
-@_stage("world")
+@stage("world")
 def world(
     sessions: Sequence[PathLike],
     out: PathLike,
@@ -609,7 +249,7 @@ def world(
     return Path(written), Path(out_outliers)
 
 
-@_stage("axes")
+@stage("axes")
 def axes(
     session: PathLike,
     out: PathLike,
@@ -655,7 +295,7 @@ def axes(
     return Path(out), Path(out_residuals), Path(out_outliers)
 
 
-@_stage("joints")
+@stage("joints")
 def joints(
     world: PathLike,
     axes: Sequence[PathLike],
@@ -720,7 +360,7 @@ def _group(
     )
 
 
-@_stage("offsets")
+@stage("offsets")
 def offsets(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 2: joint offsets of the mechanism's proximal joints."""
     from calib.identify import joint_offsets
@@ -728,7 +368,7 @@ def offsets(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
     return _group("offsets", joint_offsets, joints, estimates, out, nominal)
 
 
-@_stage("assembly")
+@stage("assembly")
 def assembly(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 3: y_Oi, z_Oi, θ_i."""
     from calib.identify import assembly as assembly_group
@@ -736,7 +376,7 @@ def assembly(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: P
     return _group("assembly", assembly_group, joints, estimates, out, nominal)
 
 
-@_stage("lengths")
+@stage("lengths")
 def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 4: link lengths l_i0 … l_i4."""
     from calib.identify import link_lengths
@@ -744,7 +384,7 @@ def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
     return _group("lengths", link_lengths, joints, estimates, out, nominal)
 
 
-@_stage("endeffector")
+@stage("endeffector")
 def endeffector(
     world: PathLike,
     joints: Sequence[PathLike],
@@ -815,7 +455,7 @@ def endeffector(
     return written
 
 
-@_stage("model")
+@stage("model")
 def model(
     world: PathLike,
     parameters: Sequence[PathLike],
@@ -863,7 +503,7 @@ def model(
     return Path(out_model), Path(out_parameters)
 
 
-@_stage("iso_program")
+@stage("iso_program")
 def iso_program(model: PathLike, out: PathLike, *, iso: Mapping[str, Any]) -> Path:
     """The ISO 9283 path as a controller log computed with the calibrated model.
 
@@ -876,7 +516,7 @@ def iso_program(model: PathLike, out: PathLike, *, iso: Mapping[str, Any]) -> Pa
     return artifact.write_text(table.to_csv(index=False, lineterminator="\n"), out)
 
 
-@_stage("iso")
+@stage("iso")
 def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: str) -> Path:
     """ISO 9283 metrics per point of the ISO sessions of one model folder."""
     from calib.assess import assess, summary
@@ -899,7 +539,7 @@ def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:
     return {str(k): [Path(p) for p in v] for k, v in inputs.items()}
 
 
-@_stage("report")
+@stage("report")
 def report(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[PathLike]]) -> Path:
     """``reports/<c>/report.html`` by ``calib.report.html.write_report`` (written atomically)."""
     from calib.report.html import write_report
@@ -909,7 +549,7 @@ def report(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[Path
     return artifact.atomic_write(out, lambda tmp: write_report(tmp, folder, _inputs(inputs)))
 
 
-@_stage("rerun")
+@stage("rerun")
 def recording(out: PathLike, campaign: PathLike, inputs: Mapping[str, Iterable[PathLike]]) -> Path:
     """``reports/<c>/campaign.rrd`` by ``calib.report.recording.write_recording`` (atomically)."""
     from calib.report.recording import write_recording

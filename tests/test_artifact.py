@@ -500,18 +500,19 @@ def test_atomic_path_is_hidden_beside_the_target_and_removed_on_failure(tmp_path
 
 
 def test_the_other_writers_are_the_atomic_one(tmp_path, monkeypatch, nominal):
-    """save_model and the report's atomic_output write through calib.artifact.atomic_path."""
+    """save_model and the report's atomic_output write through calib.files.atomic_path."""
+    from calib import files
     from calib.model import load_model, save_model
     from calib.report import atomic_output
 
     used = []
-    real = artifact.atomic_path
+    real = files.atomic_path
 
     def spy(path, suffix=None):
         used.append(Path(path).name)
         return real(path, suffix)
 
-    monkeypatch.setattr(artifact, "atomic_path", spy)
+    monkeypatch.setattr(files, "atomic_path", spy)
     save_model(nominal, tmp_path / "m.yaml", header="h")
     with atomic_output(tmp_path / "r.html") as tmp:
         tmp.write_text("<html>", encoding="utf-8")

@@ -191,7 +191,9 @@ def test_every_rule_has_a_script_and_its_own_version():
         ("calib/report/recording.py", {"rerun"}),
         ("calib/program.py", {"iso_program"}),
         ("calib/identify/identifiability.py", {"endeffector"}),
-        ("calib/stages.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
+        # the history and index pages are written by calib.report.history, not by a stage function
+        ("calib/stages.py", set(RULES) - {"campaign_run", "history", "index"}),
+        ("calib/runtime/stage_log.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
         ("calib/campaign_jobs.py", {"campaign_run"}),
     ],
 )

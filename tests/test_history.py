@@ -21,6 +21,7 @@ from calib.acceptance import FAIL, PASS, PENDING
 from calib.campaign import load_config
 from calib.model import load_model
 from calib.simulate.history import campaign_truths, drift_fractions, folder_name, parse_drift
+from calib.store.paths import MAX_SLUG, serial_slug
 from tests.support.paths import NOMINAL_PATH, ROOT
 from tests.support.workflow import make_project, snakemake
 
@@ -183,13 +184,13 @@ def test_one_campaign_is_stable_with_nothing_to_judge() -> None:
     ],
 )
 def test_serial_slug_is_a_safe_file_name(serial: str, slug: str) -> None:
-    assert H.serial_slug(serial) == slug
-    assert "/" not in slug and not slug.startswith((".", "-")) and len(slug) <= H.MAX_SLUG + 9
+    assert serial_slug(serial) == slug
+    assert "/" not in slug and not slug.startswith((".", "-")) and len(slug) <= MAX_SLUG + 9
 
 
 def test_serial_slugs_keep_serials_apart() -> None:
     serials = ["MR 1", "MR_1", "MR/1", "MR:1", "x" * 100, "x" * 101]
-    slugs = [H.serial_slug(s) for s in serials]
+    slugs = [serial_slug(s) for s in serials]
     assert len(set(slugs)) == len(serials)
 
 

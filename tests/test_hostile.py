@@ -506,8 +506,8 @@ def test_file_name_with_control_characters(folder: Path) -> None:
 
 def test_stage_runner_prints_a_clean_message(tmp_path: Path) -> None:
     code = (
-        "from calib.stages import _stage\n"
-        "@_stage('demo')\n"
+        "from calib.runtime.stage_log import stage\n"
+        "@stage('demo')\n"
         "def demo():\n"
         "    raise ValueError('bad \\x1b[2J header \\x07' + 'x' * 5000)\n"
         f"demo(log={str(tmp_path / 'demo.log')!r})\n"

@@ -14,6 +14,7 @@ on a machine that has neither.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import shutil
@@ -171,16 +172,23 @@ def test_model_and_iso_program_are_byte_identical(runs, name):
     assert without_comment_header((results(work) / name).read_bytes()) == expected
 
 
-def _without_issue_time(report: Path) -> str:
-    # the time is written as text, and in the print style sheet with its colon escaped (\3a)
-    return re.sub(r"\d{4}-\d{2}-\d{2} \d{2}(?::|\\3a ?)\d{2} UTC", "<time>", report.read_text(encoding="utf-8"))
+def _as_seen(project: Path) -> str:
+    """The project's report without its issue time, and with the SHA-256 of the model file it
+    lists (whose header records when it was written) named instead of given."""
+    report = (project / "reports" / "fixture" / "report.html").read_text(encoding="utf-8")
+    # the time is written as text, and in the print style sheet with - and : escaped (\2d, \3a)
+    dash, colon = r"(?:-|\\2d ?)", r"(?::|\\3a ?)"
+    when = rf"\d{{4}}{dash}\d{{2}}{dash}\d{{2}} \d{{2}}{colon}\d{{2}} UTC"
+    digest = hashlib.sha256((results(project) / "model" / "calibrated.yaml").read_bytes()).hexdigest()
+    assert digest in report  # the "load these files" block names the file the run made
+    return re.sub(when, "<time>", report).replace(digest, "<sha256 of calibrated.yaml>")
 
 
-def test_the_report_is_the_local_runs_but_for_its_time(runs):
+def test_the_report_is_the_local_runs_but_for_its_time_and_model_header(runs):
     local, work, _, _ = runs
-    here = _without_issue_time(local / "reports" / "fixture" / "report.html")
+    here = _as_seen(local)
     assert "<time>" in here
-    assert _without_issue_time(work / "reports" / "fixture" / "report.html") == here
+    assert _as_seen(work) == here
 
 
 def test_every_planned_job_ran_in_a_slurm_job(runs, cluster):

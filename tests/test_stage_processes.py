@@ -1,4 +1,4 @@
-"""Stages in processes forked from a fork server (calib.stages.use_processes), as a run on
+"""Stages in processes forked from a fork server (calib.runtime.runner.use_processes), as a run on
 more than one core runs them: the job as the script sees it, failures, one BLAS thread."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from snakemake.iocontainers import Namedlist
 
-from calib import stages
-from calib.stages import JobList, StageCrash, StageError, _plain, run_script
+from calib.runtime import runner as stages
+from calib.runtime.runner import JobList, StageCrash, StageError, _plain, run_script
 
 pytestmark = pytest.mark.slow
 
@@ -76,7 +76,7 @@ def test_a_stage_failure_in_a_process_is_a_stage_error_with_its_message(processe
     log = tmp_path / "demo.log"
     script = _script(
         tmp_path,
-        "from calib.stages import _stage\n@_stage('demo')\ndef demo():\n"
+        "from calib.runtime.stage_log import stage\n@stage('demo')\ndef demo():\n"
         "    raise ValueError('raw/x/joints/m1_q2.tracker.csv line 13: column \\'z\\': not a number')\n"
         f"demo(log={str(log)!r})\n",
     )

@@ -1,4 +1,4 @@
-"""Stages as the workflow runs them: in threads of one process (calib.stages.run_script).
+"""Stages as the workflow runs them: in threads of one process (calib.runtime.runner.run_script).
 
 Each job's log holds its own stage's lines only, however the threads interleave; a stage's
 clean failure becomes a StageError with its message and no traceback; a bug propagates.
@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from calib import stages
-from calib.stages import StageError, _stage, run_script
+from calib.runtime import runner as stages
+from calib.runtime.runner import StageError, run_script
+from calib.runtime.stage_log import stage as _stage
 
 LINES = 20
 
@@ -86,8 +87,8 @@ def test_a_stage_failure_becomes_a_stage_error_with_its_message_only(tmp_path: P
     log = tmp_path / "demo.log"
     script = _script(
         tmp_path,
-        "from calib.stages import _stage\n"
-        "@_stage('demo')\n"
+        "from calib.runtime.stage_log import stage\n"
+        "@stage('demo')\n"
         "def demo():\n"
         "    raise ValueError('raw/x/joints/m1_q2.tracker.csv line 13: column \\'z\\': not a number')\n"
         f"demo(log={str(log)!r})\n",
@@ -104,8 +105,8 @@ def test_a_bug_in_a_stage_propagates_with_its_traceback(tmp_path: Path) -> None:
     log = tmp_path / "demo.log"
     script = _script(
         tmp_path,
-        "from calib.stages import _stage\n"
-        "@_stage('demo')\n"
+        "from calib.runtime.stage_log import stage\n"
+        "@stage('demo')\n"
         "def demo():\n"
         "    return {}['missing']\n"
         f"demo(log={str(log)!r})\n",

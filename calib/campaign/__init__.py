@@ -78,6 +78,8 @@ Modules
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from calib.campaign.config import (
     Acceptance,
     CampaignConfig,
@@ -95,7 +97,6 @@ from calib.campaign.discovery import SessionRef, discover_sessions, key_folder, 
 from calib.campaign.errors import CampaignError
 from calib.campaign.layout import COLUMNS, CONFIG_FILE, ISO_COLUMNS, KINDS, PROXIMAL_JOINTS
 from calib.campaign.schema import MAX_CONFIG_BYTES, SCHEMA_PATH
-from calib.campaign.sessions import Campaign, check_campaign, pose_rows, read_campaign, read_session, reference_rows
 from calib.campaign.tables import MAX_DATA_BYTES, MAX_LINE_CHARS, MAX_LINES
 from calib.campaign.tables import _parse_float as _parse_float  # (tested on its own)
 from calib.campaign.units import ANGLE_TO_DEG, LENGTH_TO_MM, UNITS, smr_radius_mm
@@ -143,3 +144,18 @@ __all__ = [
     "reference_rows",
     "smr_radius_mm",
 ]
+
+#: the names of :mod:`calib.campaign.sessions` (pandas), imported when first used: the workflow
+#: reads campaign folders' settings when it reads its rules, at every start, and needs no table
+_SESSIONS = ("Campaign", "check_campaign", "pose_rows", "read_campaign", "read_session", "reference_rows")
+
+if TYPE_CHECKING:
+    from calib.campaign.sessions import Campaign, check_campaign, pose_rows, read_campaign, read_session, reference_rows
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SESSIONS:
+        from calib.campaign import sessions
+
+        return getattr(sessions, name)
+    raise AttributeError(f"module 'calib.campaign' has no attribute {name!r}")

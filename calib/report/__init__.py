@@ -41,7 +41,7 @@ from typing import Any
 
 import pandas as pd
 
-from calib import artifact, schemas
+from calib import artifact, files, schemas
 from calib.campaign import load_config, load_nominal
 from calib.identify.axes import SessionAxes
 from calib.identify.joints import JointPoints
@@ -226,10 +226,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
 def atomic_output(out_path: Path, suffix: str = "") -> Iterator[Path]:
     """A temporary path beside ``out_path``, renamed onto it if the block succeeds.
 
-    :func:`calib.artifact.atomic_path`, the one atomic writer: the temporary file is removed
+    :func:`calib.files.atomic_path`, the one atomic writer: the temporary file is removed
     if the block raises, so a failed run leaves no partial output behind (and any earlier
     output untouched). It ends in ``suffix`` when given (Rerun wants ``.rrd``), else in
     ``out_path``'s own.
     """
-    with artifact.atomic_path(Path(out_path), suffix or None) as tmp:
+    with files.atomic_path(Path(out_path), suffix or None) as tmp:
         yield tmp

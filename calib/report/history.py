@@ -408,9 +408,9 @@ def write_index(
 
 def _stages() -> tuple[Any, Any]:
     # the workflow's log= behaviour (calib.stages): progress and a failure's traceback to the log
-    from calib.stages import _stage
+    from calib.runtime.stage_log import stage
 
-    return _stage("history")(write_history), _stage("index")(write_index)
+    return stage("history")(write_history), stage("index")(write_index)
 
 
 history_stage, index_stage = _stages()

@@ -60,9 +60,8 @@ TERMS = ("parameters", "unmodelled", "repeatability", "tracker scale")
 
 def _psd(C: ArrayLike) -> Array:
     """``C`` made symmetric with its negative eigenvalues set to 0 (an estimate by difference)."""
-    C = np.asarray(C, dtype=float)
-    C = 0.5 * (C + C.T)
-    lam, V = np.linalg.eigh(C)
+    M = np.asarray(C, dtype=np.float64)
+    lam, V = np.linalg.eigh(0.5 * (M + M.T))
     return np.asarray((V * np.clip(lam, 0.0, None)) @ V.T, dtype=np.float64)
 
 

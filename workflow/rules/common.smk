@@ -37,12 +37,12 @@ from calib.campaign import (
 )
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.messages import clean, quote
-from calib.stages import run_script
+from calib.runtime.runner import run_script
 
 
 def stage_script(rule):
     """``rule``'s script, workflow/scripts/<rule>.py: what its jobs run (``run:
-    run_script(stage_script(rule), …)``, in this process: calib.stages.run_script) and what its
+    run_script(stage_script(rule), …)``, in this process: calib.runtime.runner.run_script) and what its
     code version covers."""
     return PROJECT / "workflow" / "scripts" / f"{rule}.py"
 
@@ -244,7 +244,7 @@ def load_campaign_cached(folder):
     """:func:`load_campaign`, from the cache when nothing it depends on changed (above)."""
     import json
 
-    from calib.artifact import atomic_path
+    from calib.files import atomic_path
 
     tree, path = _tree_key(folder), _cache_file(folder)
     CAMPAIGN_TREES[os.path.abspath(folder)] = _digest_of(tree)
@@ -379,8 +379,8 @@ CAMPAIGN_JOBS = _campaign_jobs()
 
 
 def _stage_processes():
-    """Whether this run's jobs run in processes forked from a fork server (calib.stages.
-    use_processes): in a run that executes jobs on more than one core, here, with a campaign
+    """Whether this run's jobs run in processes forked from a fork server (calib.runtime.
+    runner.use_processes): in a run that executes jobs on more than one core, here, with a campaign
     whose results are not made yet (a first run: every stage to do). Not in dry runs, not in
     the job steps a cluster runs (one job each), not with --cores 1 (threads then cost
     nothing), not in a re-run (a few jobs, mostly, which end before the server has its
@@ -647,7 +647,7 @@ def all_results(c):
 # The fleet: robot histories and the index (workflow/rules/fleet.smk, docs/FLEET.md)
 # ---------------------------------------------------------------------------------------
 
-from calib.history import serial_slug
+from calib.store.paths import serial_slug
 
 #: campaign names that would share a path with the fleet's outputs
 RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
@@ -798,7 +798,7 @@ wildcard_constraints:
 # A campaign as one job (CAMPAIGN_JOBS: workflow/rules/campaign.smk, calib.campaign_jobs)
 # ---------------------------------------------------------------------------------------
 
-from calib.campaign_jobs import RECORD as _RECORD
+from calib.store.paths import RUN_RECORD as _RECORD
 
 
 def campaign_record(c):
@@ -846,6 +846,6 @@ if CAMPAIGN_JOBS:
 # (last, once the paths above are defined; still before the rules are read and the DAG is built,
 # which the server's imports overlap)
 if _stage_processes():
-    from calib.stages import use_processes
+    from calib.runtime.runner import use_processes
 
     use_processes()
