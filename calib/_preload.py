@@ -1,4 +1,4 @@
-"""Imported by the fork server of the stage processes (:data:`calib.stages.PRELOAD`), last.
+"""Imported by the fork server of the stage processes (:data:`calib.runtime.runner.PRELOAD`), last.
 
 Every forked stage process starts with the server's memory, so what the server computed once
 no stage process computes again: the campaign schema, checked (~0.1 s), the code version

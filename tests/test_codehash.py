@@ -192,7 +192,7 @@ def test_every_rule_has_a_script_and_its_own_version():
         ("calib/program.py", {"iso_program"}),
         ("calib/identify/identifiability.py", {"endeffector"}),
         # the history and index pages are written by calib.report.history, not by a stage function
-        ("calib/stages.py", set(RULES) - {"campaign_run", "history", "index"}),
+        ("calib/stages/__init__.py", set(RULES) - {"campaign_run", "history", "index"}),
         ("calib/runtime/stage_log.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
         ("calib/campaign_jobs.py", {"campaign_run"}),
     ],
