@@ -14,6 +14,8 @@ medrue check CAMPAIGN
     Every problem of a campaign folder at once, without running or writing anything.
 medrue simulate {campaign,run,fixture,truth} …
     The simulator (``python -m calib.simulate``).
+medrue compensate RESULTS TARGETS.csv -o PROGRAM.csv
+    Any list of targets as a program of the calibrated robot, with each target's U.
 medrue provenance FILE
     The provenance record of an artifact, as JSON.
 """
@@ -42,6 +44,7 @@ examples:
   medrue run raw/a raw/b --cores 4       two campaigns, one after the other
   medrue run raw/fixture -- -n           what would run, and why (snakemake's dry run)
   medrue check raw/fixture               list every problem of a campaign folder
+  medrue compensate results/fixture targets.csv -o program.csv
   medrue simulate truth --seed 3 --out truth.yaml
   medrue provenance results/fixture/world.parquet
 
@@ -211,6 +214,30 @@ def cmd_provenance(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------
+# compensate
+# --------------------------------------------------------------------------------------
+
+
+def cmd_compensate(args: argparse.Namespace) -> int:
+    import datetime as dt
+
+    from calib.compensate import CompensateError, compensate, read_targets, summary, write_program
+
+    try:
+        targets = read_targets(args.targets)
+        program = compensate(args.results, targets)
+        created = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+        write_program(program, args.output, Path(args.targets).name, created)
+    except CompensateError as exc:
+        print(f"{PROG} compensate: {clean(str(exc))}", file=sys.stderr)
+        return 1
+    for line in summary(program):
+        print(line)
+    print(f"program    {clean(str(args.output), newlines=False)}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------
 # the command line
 # --------------------------------------------------------------------------------------
 
@@ -264,6 +291,20 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"simulate campaigns and robots (python -m calib.simulate; '{PROG} simulate --help' for its commands)",
     )
 
+    comp = sub.add_parser(
+        "compensate",
+        help="a list of targets as a program of the calibrated robot, with each target's U",
+        description="Turn TARGETS.csv (pose, x, y, z[, gamma]: where the SMR centre should go, in the world "
+        "frame, mm, in the order the robot visits them from home) into PROGRAM.csv (pose, cmd_x, cmd_y, cmd_z, "
+        "q1 … q6, U): the commands of the calibrated robot of RESULTS (a results/<campaign> folder), the "
+        "guide's backlash compensated for this order, and U (mm), the radius holding the physical SMR centre "
+        "with 95 %% probability. A target the robot cannot reach stops it, naming its line and pose, and "
+        "nothing is written. Exit status 0: written, 1: a problem.",
+    )
+    comp.add_argument("results", metavar="RESULTS", help="a calibrated campaign's results folder, e.g. results/fixture")
+    comp.add_argument("targets", metavar="TARGETS.csv", help="the targets")
+    comp.add_argument("-o", "--output", required=True, metavar="PROGRAM.csv", help="the program to write")
+
     prov = sub.add_parser(
         "provenance",
         help="print the provenance record of an artifact",
@@ -291,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_check(args)
     if args.command == "provenance":
         return cmd_provenance(args)
+    if args.command == "compensate":
+        return cmd_compensate(args)
     raise AssertionError(args.command)  # pragma: no cover (argparse allows no other)
 
 

@@ -54,7 +54,7 @@ from datetime import UTC, datetime
 import numpy as np
 import pandas as pd
 
-from calib.acceptance import FAIL, METRICS, PASS, PENDING
+from calib.iso.acceptance import FAIL, METRICS, PASS, PENDING
 from calib.store.paths import serial_slug
 
 __all__ = [
@@ -126,7 +126,7 @@ class CampaignRecord:
     date : the time of its first shot (naive, UTC), or None if no shot has a time.
     parameters : its parameter table (``parameter, group, unit, identified, std``).
     iso_nominal, iso_calibrated : the worst APA, RPA, RP (mm) of its ISO runs before and
-        after calibration (:func:`calib.acceptance.worst`), None if not measured.
+        after calibration (:func:`calib.iso.acceptance.worst`), None if not measured.
     verdict : its acceptance verdict (PASS, FAIL or PENDING).
     """
 

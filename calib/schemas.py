@@ -95,6 +95,8 @@ KIND_NAMES = (
     "endeffector_identifiability",
     "endeffector_combinations",
     "iso",
+    "budget",
+    "uncertainty_map",
 )
 
 
@@ -211,8 +213,9 @@ def _declare() -> list[Kind]:
     from calib.identify.endeffector import COV_NAMES
     from calib.identify.joints import POINTS
     from calib.identify.world import VECTOR, vector_unit
-    from calib.iso9283 import METRIC_COLUMNS
+    from calib.iso.metrics import METRIC_COLUMNS
     from calib.params import BY_NAME
+    from calib.uncertainty.budget import MAP_TERMS
 
     world_units = [vector_unit(n) for n in VECTOR]
     per_world = ["" if u == "mm" else f"mm/{u}" for u in world_units]  # mm per mm is a plain number
@@ -449,6 +452,35 @@ def _declare() -> list[Kind]:
             ("iso/*.parquet",),
             "ISO 9283 metrics per point of one model's ISO sessions",
         ),
+        Kind(
+            "budget",
+            1,
+            pa.schema(
+                [
+                    _field("term", TEXT),
+                    _row_unit(),
+                    _field("value", FLOAT, ROW),
+                    _list("cov", 9, "mm2", "(3, 3) row-major in Φ_W; null on the rows of one number"),
+                    _field("source", TEXT),
+                ]
+            ),
+            ("uncertainty/budget.parquet",),
+            "the uncertainty budget of a calibrated position: each term, its covariance and where it comes from",
+        ),
+        Kind(
+            "uncertainty_map",
+            1,
+            pa.schema(
+                [
+                    _field("region", TEXT),
+                    *(_field(c, FLOAT, "mm") for c in ("x", "y", "z", "U")),
+                    _field("extrapolated", BOOL),
+                    *(_field(f"U_{t}", FLOAT, "mm") for t in MAP_TERMS),
+                ]
+            ),
+            ("uncertainty/map.parquet",),
+            "U (95 %) of the SMR over a grid of the ISO box and of twice its size, with each term's own",
+        ),
     ]
 
 
@@ -488,6 +520,8 @@ _MATCH_ORDER = (
     "endeffector_identifiability",
     "endeffector_combinations",
     "iso",
+    "budget",
+    "uncertainty_map",
 )
 
 

@@ -25,9 +25,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from calib.acceptance import METRICS, acceptance_limits, verdict, worst
 from calib.artifact import read_table
 from calib.campaign_jobs import inner_failures
+from calib.iso.acceptance import METRICS, acceptance_limits, verdict, worst
 
 __all__ = ["DONE", "FAILED", "NOT_RUN", "Failure", "campaign_summary", "failures", "fleet_summary", "format_change"]
 

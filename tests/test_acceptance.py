@@ -1,4 +1,4 @@
-"""calib.acceptance: the verdict on the after-calibration ISO figures, and campaign.yaml's
+"""calib.iso.acceptance: the verdict on the after-calibration ISO figures, and campaign.yaml's
 ``acceptance`` limits as the campaign loader checks them."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from calib.acceptance import DEFAULT_LIMITS, METRICS, MetricCheck, acceptance_limits, verdict, worst
 from calib.campaign import CampaignError, load_config
+from calib.iso.acceptance import DEFAULT_LIMITS, METRICS, MetricCheck, acceptance_limits, verdict, worst
 
 FIXTURE = Path(__file__).resolve().parents[1] / "raw" / "fixture"
 NAN = float("nan")

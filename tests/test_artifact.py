@@ -20,9 +20,8 @@ from hypothesis import strategies as st
 
 import calib
 from calib import artifact, schemas
-from calib.assess import assess
 from calib.campaign import COLUMNS as SESSION_COLUMNS
-from calib.campaign import ISO_COLUMNS
+from calib.campaign import ISO_COLUMNS, iso_settings
 from calib.campaign import UNITS as SESSION_UNITS
 from calib.fit.robust import OUTLIER_UNITS
 from calib.identify.axes import SessionAxes
@@ -31,7 +30,10 @@ from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
 from calib.identify.world import VECTOR, WorldFrame
-from calib.iso9283 import METRIC_COLUMNS
+from calib.iso.assess import assess
+from calib.iso.metrics import METRIC_COLUMNS
+from calib.uncertainty.map import uncertainty_map
+from tests.support.campaigns import budget_of
 
 
 @pytest.fixture
@@ -194,6 +196,7 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
     axes = ident.axes["joints/m1_q2"]
     outliers = next(a.outliers for a in ident.axes.values() if len(a.outliers))
     iso = {k: df for k, df in c.sessions.items() if k.startswith("iso/nominal/")}
+    budget, noise = budget_of(fixture_result)
     return {
         "session": c.sessions["joints/m1_q2"],
         "iso_session": c.sessions["iso/nominal/s01"],
@@ -210,6 +213,8 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
         "endeffector_identifiability": fit.identifiability_table(),
         "endeffector_combinations": fit.combinations(),
         "iso": assess(ident.world, iso, "nominal"),
+        "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
+        "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),
     }
 
 

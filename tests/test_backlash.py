@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from calib.iso.program import iso_program, iso_start_q1
 from calib.kinematics import (
     backlash_direction,
     backlash_lag,
@@ -18,7 +19,6 @@ from calib.kinematics import (
     with_backlash,
 )
 from calib.model import load_model
-from calib.program import iso_program, iso_start_q1
 
 NOMINAL = load_model(Path(__file__).resolve().parents[1] / "raw" / "nominal.yaml")
 ISO = {"centre": [15.0, -3.7, 106.6], "half_size": [150.0, 60.0, 40.0], "cycles": 3, "gamma": 180.0}

@@ -17,8 +17,8 @@ import pytest
 
 from calib import artifact
 from calib import history as H
-from calib.acceptance import FAIL, PASS, PENDING
 from calib.campaign import load_config
+from calib.iso.acceptance import FAIL, PASS, PENDING
 from calib.model import load_model
 from calib.simulate.history import campaign_truths, drift_fractions, folder_name, parse_drift
 from calib.store.paths import MAX_SLUG, serial_slug

@@ -1,4 +1,4 @@
-"""Tests of calib.iso9283: ISO points and path, APA/RP/RPA, the pairing rule, vAP."""
+"""Tests of calib.iso.metrics: ISO points and path, APA/RP/RPA, the pairing rule, vAP."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from calib.iso9283 import (
+from calib.iso.metrics import (
     CYCLE,
     METRIC_COLUMNS,
     POINTS,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from calib.assess import assess, summary
+from calib.iso.assess import assess, summary
 from tests.support.campaigns import Simulated
 
 

@@ -16,9 +16,9 @@ import pytest
 import yaml
 
 from calib import artifact
-from calib.assess import assess, iso_shots_world
 from calib.campaign import pose_rows
-from calib.iso9283 import vap_p1
+from calib.iso.assess import assess, iso_shots_world
+from calib.iso.metrics import vap_p1
 from calib.model import save_model
 from calib.report import CampaignResults, load_results
 from calib.report.html import (

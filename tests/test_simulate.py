@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from calib.iso.program import iso_program
 from calib.kinematics import forward
 from calib.model import load_model
-from calib.program import iso_program
 from calib.simulate import make_scenario, noise_free, random_truth, simulate_campaign
 from calib.simulate.__main__ import FIXTURE_SEED
 from calib.simulate.__main__ import main as simulate_main

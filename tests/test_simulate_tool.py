@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from calib.iso.program import iso_program
 from calib.kinematics import backlash_direction, forward, to_world, with_backlash
 from calib.model import Model
 from calib.params import names_in_group
-from calib.program import iso_program
 from calib.rotations import apply
 from calib.simulate import make_scenario, noise_free, random_truth, simulate_campaign, simulate_program
 from calib.simulate.__main__ import fixture_truth

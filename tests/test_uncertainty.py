@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from calib.iso.program import iso_program
 from calib.kinematics import smr_positions
 from calib.model import JOINTS
-from calib.program import iso_program
 from calib.uncertainty import (
     box_grid,
     expanded,

@@ -22,11 +22,11 @@ import pytest
 
 import calib
 from calib import artifact
-from calib.assess import assess
 from calib.campaign import UNITS
 from calib.identify import WorldFrame
+from calib.iso.assess import assess
+from calib.iso.program import iso_program
 from calib.model import load_model
-from calib.program import iso_program
 from tests.support import fixture_numbers
 from tests.support.paths import FIXTURE
 from tests.support.workflow import (

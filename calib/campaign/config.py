@@ -324,7 +324,7 @@ class IsoBox:
 class Acceptance:
     """``acceptance``: the campaign's limits of the after-calibration ISO 9283 figures, mm.
 
-    Each is None when campaign.yaml leaves it out (:mod:`calib.acceptance` has the defaults);
+    Each is None when campaign.yaml leaves it out (:mod:`calib.iso.acceptance` has the defaults);
     ``rule`` is the decision rule, ``guarded`` or ``simple``.
     """
 

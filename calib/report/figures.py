@@ -17,7 +17,7 @@ import plotly.graph_objects as go
 from numpy.typing import NDArray
 from plotly.subplots import make_subplots
 
-from calib.iso9283 import CORNER_FRACTION, CORNER_SIGNS, POINTS
+from calib.iso.metrics import CORNER_FRACTION, CORNER_SIGNS, POINTS
 
 Array = NDArray[np.float64]
 
@@ -241,7 +241,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
 def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
     """The P1 shots minus their barycentre, coloured by the point they were approached from.
 
-    ``clusters``: :func:`calib.iso9283.p1_approach_clusters` of the model's sessions in Φ_W
+    ``clusters``: :func:`calib.iso.metrics.p1_approach_clusters` of the model's sessions in Φ_W
     (``x, y, z`` mm, ``approach``). Shown as x–y and x–z views in µm (the paper's Figure 5).
     """
     xyz = clusters[["x", "y", "z"]].to_numpy(dtype=float)

@@ -28,7 +28,7 @@ from plotly.subplots import make_subplots
 
 from calib import artifact
 from calib import history as H
-from calib.acceptance import METRICS, acceptance_limits, verdict, worst
+from calib.iso.acceptance import METRICS, acceptance_limits, verdict, worst
 from calib.report import atomic_output
 from calib.report import figures as F
 from calib.report.formatting import figure, fmt, fmt_std, render

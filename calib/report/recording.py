@@ -42,11 +42,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
-from calib.assess import iso_shots_world
 from calib.campaign import key_folder, pose_rows, smr_radius_mm
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
-from calib.iso9283 import POINTS
+from calib.iso.assess import iso_shots_world
+from calib.iso.metrics import POINTS
 from calib.kinematics import forward, to_world
 from calib.model import Model
 from calib.report import CampaignResults, atomic_output, load_results

@@ -52,7 +52,7 @@ PRELOAD = (
     "calib.campaign",
     "calib.identify",
     "calib.identify.endeffector",
-    "calib.assess",
+    "calib.iso.assess",
     "calib.report.html",
     "scipy.linalg",
     "scipy.optimize",

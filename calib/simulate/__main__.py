@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from calib.iso.program import iso_program
 from calib.model import Model, load_model, save_model
-from calib.program import iso_program
 from calib.simulate.history import DRIFT_MODES, INTERVAL_DAYS, parse_drift, write_history
 from calib.simulate.nonideal import LEVELS, load_outside_model, outside_for_level, save_outside_model
 from calib.simulate.scenario import PAPER_IDENTIFIED, make_scenario, random_truth

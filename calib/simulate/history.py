@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.iso.program import iso_program
 from calib.model import Model
 from calib.params import BY_NAME
-from calib.program import iso_program
 from calib.simulate.scenario import DEFAULT_ISO, Scenario, make_scenario
 from calib.simulate.sessions import START, SessionData, simulate_campaign, simulate_program
 from calib.simulate.writer import write_campaign, write_session

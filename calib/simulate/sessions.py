@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from calib.iso.program import START_POINT, iso_program, iso_start_q1
 from calib.kinematics import PROXIMAL, UnreachableError, forward, inverse, to_world
 from calib.model import JOINTS, Model
-from calib.program import START_POINT, iso_program, iso_start_q1
 from calib.rotations import apply
 from calib.simulate.robot import LOG_DECIMALS, execute
 from calib.simulate.scenario import Scenario
@@ -304,7 +304,7 @@ def simulate_tool_session(
 
 
 def program_q1_start(program: pd.DataFrame, home_q1: float) -> float:
-    """Commanded q1 a program starts from: an ISO path's (:func:`calib.program.iso_start_q1`,
+    """Commanded q1 a program starts from: an ISO path's (:func:`calib.iso.program.iso_start_q1`,
     its first P1 row), else ``home_q1`` for a log without ``point`` or without a P1 row."""
     if "point" in program.columns and (program["point"].astype(str) == START_POINT).any():
         return iso_start_q1(program.assign(point=program["point"].astype(str)))

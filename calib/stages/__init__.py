@@ -26,12 +26,14 @@ stage               writes                                                      
 :func:`iso`         ``results/<c>/iso/<model>.parquet``                         world + iso/<model>/*
 :func:`report`      ``reports/<c>/report.html``                                 everything
 :func:`recording`   ``reports/<c>/campaign.rrd``                                everything
+:func:`uncertainty` ``results/<c>/uncertainty/{budget,map}.parquet``            model + end effector + sweeps + ISO
 ==================  ==========================================================  =========================
 """
 
 from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, world
 from calib.stages.iso import iso
 from calib.stages.tool import endeffector, iso_program, model
+from calib.stages.uncertainty import uncertainty
 from calib.stages.views import recording, report
 
 __all__ = [
@@ -47,5 +49,6 @@ __all__ = [
     "offsets",
     "recording",
     "report",
+    "uncertainty",
     "world",
 ]

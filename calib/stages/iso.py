@@ -18,7 +18,7 @@ from calib.stages.common import (
 @stage("iso")
 def iso(world: PathLike, sessions: Sequence[PathLike], out: PathLike, *, model: str) -> Path:
     """ISO 9283 metrics per point of the ISO sessions of one model folder."""
-    from calib.assess import assess, summary
+    from calib.iso.assess import assess, summary
 
     tables = _read_keyed(sessions)
     table = assess(_read_world(world), tables, model).reset_index(drop=True)

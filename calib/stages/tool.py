@@ -144,7 +144,7 @@ def iso_program(model: PathLike, out: PathLike, *, iso: Mapping[str, Any]) -> Pa
 
     ``iso`` is campaign.yaml's ``iso:`` block in mm (centre, half_size, cycles, gamma).
     """
-    from calib.program import iso_program as program
+    from calib.iso.program import iso_program as program
 
     table = program(_load_model(model), dict(iso))
     log.info("%d poses, %d cycles", len(table), int(table["cycle"].max()))

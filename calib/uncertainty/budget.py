@@ -29,8 +29,9 @@ checked.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -56,6 +57,8 @@ Array = NDArray[np.float64]
 
 #: the budget's terms at a position, in the order the report lists them
 TERMS = ("parameters", "unmodelled", "repeatability", "tracker scale")
+#: their column names in the uncertainty map (``U_<term>``)
+MAP_TERMS = ("parameters", "unmodelled", "repeatability", "scale")
 
 
 def _psd(C: ArrayLike) -> Array:
@@ -162,6 +165,73 @@ class Budget:
     scale: float
     low: Array
     high: Array
+
+    def to_table(self, sources: Mapping[str, str], extra: Sequence[tuple[str, str, float, str]] = ()) -> pd.DataFrame:
+        """The ``budget`` artifact: one row per term (with its covariance) and per number.
+
+        ``sources``: term -> where it comes from (words, for the report); ``extra``: more rows
+        of one number, ``(term, unit, value, source)`` (the noise model, the tracker's MPE …).
+        """
+        rows: list[dict[str, Any]] = []
+        for term, cov in (
+            ("unmodelled", self.unmodelled),
+            ("repeatability", self.repeatability),
+            ("tool shot noise", self.noise),
+        ):
+            rows.append(
+                {
+                    "term": term,
+                    "unit": "mm",
+                    "value": float(np.sqrt(np.trace(cov) / 3.0)),
+                    "cov": np.asarray(cov, dtype=float).ravel(),
+                    "source": sources.get(term, ""),
+                }
+            )
+        rows.append(
+            {
+                "term": "tracker scale",
+                "unit": "",
+                "value": self.scale,
+                "cov": None,
+                "source": sources.get("tracker scale", ""),
+            }
+        )
+        for name, vector in (("volume low", self.low), ("volume high", self.high)):
+            for axis, v in zip("xyz", vector):
+                rows.append(
+                    {
+                        "term": f"{name} {axis}",
+                        "unit": "mm",
+                        "value": float(v),
+                        "cov": None,
+                        "source": sources.get("volume", ""),
+                    }
+                )
+        for term, unit, value, source in extra:
+            rows.append({"term": term, "unit": unit, "value": float(value), "cov": None, "source": source})
+        return pd.DataFrame(rows, columns=["term", "unit", "value", "cov", "source"])
+
+    @classmethod
+    def from_table(cls, table: pd.DataFrame, names: Sequence[str], cov: ArrayLike) -> Budget:
+        """The budget of a ``budget`` artifact, with the parameters' ``names`` and joint ``cov``."""
+        rows = table.set_index("term")
+
+        def matrix(term: str) -> Array:
+            return np.asarray(rows.loc[term, "cov"], dtype=float).reshape(3, 3)
+
+        def vector(name: str) -> Array:
+            return np.array([float(rows.loc[f"{name} {a}", "value"]) for a in "xyz"])
+
+        return cls(
+            tuple(names),
+            np.asarray(cov, dtype=float),
+            matrix("unmodelled"),
+            matrix("repeatability"),
+            matrix("tool shot noise"),
+            float(rows.loc["tracker scale", "value"]),
+            vector("volume low"),
+            vector("volume high"),
+        )
 
     @property
     def centre(self) -> Array:

@@ -154,7 +154,7 @@ def unmodelled(
     T = np.asarray(T_W_L, dtype=float)
     p_L = apply(invert(T), p_W)
     noise_sum = np.zeros((3, 3))
-    for session, rows in kept.groupby("session", sort=False):
+    for session in kept["session"].unique():
         idx = np.flatnonzero((kept["session"] == session).to_numpy())
         tracker = np.asarray(trackers.get(str(session), np.zeros(3)), dtype=float)
         noise_sum += len(idx) * mean_shot_covariance(p_L[idx], tracker, noise, T[:3, :3])

@@ -119,3 +119,31 @@ def old_format_seed(seed: int, root: str) -> Simulated:
     """A campaign as they were before end-effector sessions: no tool/, no reference shots,
     a nominal model file without tool.q1_backlash."""
     return value_once(Path(root), f"old{seed}", lambda: _make_old_format(seed, root))
+
+
+def budget_of(sim: Simulated, scale: float = 3e-6):
+    """The uncertainty budget of a campaign identified in memory, as the workflow's
+    ``uncertainty`` stage makes it from the artifacts (calib.uncertainty.estimate): ``(Budget,
+    SightNoise)``. ``scale``: the tracker's length-proportional u (mm per mm; the default MPE's)."""
+    from calib.campaign import pose_rows
+    from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
+
+    ident, sessions = sim.ident, sim.campaign.sessions
+    trackers = {k: tracker_position(st.T_L0_Ls) for k, st in ident.stations.items()}
+    sweeps = [
+        Sweep(pose_rows(sessions[k]), a.to_table(), a.residuals, trackers.get(k, np.zeros(3)))
+        for k, a in ident.axes.items()
+        if k.startswith("joints/")
+    ]
+    runs = [
+        IsoRun(pose_rows(df), trackers.get(k, np.zeros(3)))
+        for k, df in sessions.items()
+        if k.startswith("iso/nominal/")
+    ]
+    fit = ident.end_effector
+    assert fit is not None, "a campaign without tool sessions has no budget"
+    kept = fit.residuals[~fit.residuals["outlier"]]
+    dof = float(np.sum(kept[["rx", "ry", "rz"]].to_numpy() ** 2) / fit.sigma**2)
+    names, cov = fit.estimated
+    budget, noise, _ = estimate_budget(names, cov, sweeps, runs, fit.residuals, dof, ident.world.T_W_L, trackers, scale)
+    return budget, noise

@@ -565,6 +565,28 @@ def endeffector_inputs(wildcards):
             "nominal": info.model}
 
 
+def uncertainty_paths(c):
+    return {"budget": f"results/{c}/uncertainty/budget.parquet", "map": f"results/{c}/uncertainty/map.parquet"}
+
+
+def uncertainty_inputs(wildcards):
+    """The calibrated model, the end-effector fit, the sweeps' circle fits (the tracker's
+    noise), the ISO runs of the nominal program (the robot's repeatability), their stations."""
+    c, info = wildcards.c, campaign(wildcards)
+    if not info.tool_keys:
+        raise WorkflowError(f"campaign {info.name}: no tool/ session in {info.folder}")
+    sweeps = [k for k, ref in info.sessions.items() if ref.kind == "sweep"]
+    iso = info.keys("iso/nominal/")
+    ee = endeffector_paths(c)
+    return {"model": model_paths(c)["model"], "parameters": ee["parameters"], "residuals": ee["residuals"],
+            "world": world_path(c),
+            "sweeps": [ingest_path(c, k) for k in sweeps],
+            "axes": [axes_path(c, k) for k in sweeps],
+            "axes_residuals": [residuals_path(c, k) for k in sweeps],
+            "iso_sessions": [ingest_path(c, k) for k in iso],
+            "stations": [station_path(c, k) for k in (*sweeps, *iso, *info.tool_keys)]}
+
+
 def parameter_inputs(wildcards):
     """World frame, groups 2–4 of every mechanism and, with tool sessions, groups 5–6."""
     info = campaign(wildcards)
@@ -614,13 +636,14 @@ def report_inputs(wildcards):
         "iso": [iso_path(c, model) for model in info.iso_models],
         "model": model,
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
+        "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
         "outliers": [world_outliers_path(c)] + [axes_outliers_path(c, k) for k in axes_keys],
         "stations": [station_path(c, k) for k in info.sessions],
     }
 
 
 REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model",
-               "endeffector", "stations", "outliers")
+               "endeffector", "uncertainty", "stations", "outliers")
 
 
 def all_results(c):
@@ -635,6 +658,7 @@ def all_results(c):
         files += [stage_path(c, stage, m) for stage in ("offsets", "assembly", "lengths")]
     if info.tool_keys:
         files += list(endeffector_paths(c).values())
+        files += list(uncertainty_paths(c).values())
     files += list(model_paths(c).values())
     if "iso" in info.config:
         files.append(program_path(c))

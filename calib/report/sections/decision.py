@@ -1,9 +1,9 @@
 """The verdict's decision rule and the statement of conformity: the one place of their words.
 
-:mod:`calib.acceptance` decides (today by simple acceptance: no guard band); this module says
+:mod:`calib.iso.acceptance` decides (today by simple acceptance: no guard band); this module says
 which rule it applied and what the verdict states. Every page that names the rule (the
 summary, the certificate, the method) shows :func:`decision_rule` through the one template
-block ``rule.html.j2``: when :mod:`calib.acceptance` gets another rule (campaign.yaml's
+block ``rule.html.j2``: when :mod:`calib.iso.acceptance` gets another rule (campaign.yaml's
 ``acceptance.rule``), these two change and nothing else.
 """
 
@@ -12,11 +12,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from calib.acceptance import METRICS, Verdict, acceptance_limits, verdict
+from calib.iso.acceptance import METRICS, Verdict, acceptance_limits, verdict
 from calib.report import CampaignResults
 from calib.report.formatting import fmt, fmt_limit
 
-#: the rule calib.acceptance applies (its module docstring): the value alone against the limit
+#: the rule calib.iso.acceptance applies (its module docstring): the value alone against the limit
 APPLIED_RULE = "simple"
 
 
@@ -28,7 +28,7 @@ def campaign_verdict(res: CampaignResults) -> tuple[Verdict, dict[str, float]]:
 
 def decision_rule(config: Mapping[str, Any]) -> dict[str, Any]:
     """The rule the verdict applied, in words; ``note`` says when campaign.yaml asked for
-    another (``acceptance.rule``) that :mod:`calib.acceptance` does not apply yet."""
+    another (``acceptance.rule``) that :mod:`calib.iso.acceptance` does not apply yet."""
     requested = (config.get("acceptance") or {}).get("rule")
     note = None
     if requested is not None and requested != APPLIED_RULE:

@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 from markupsafe import Markup
 
-from calib.acceptance import METRICS, acceptance_limits
-from calib.assess import iso_shots_world
-from calib.iso9283 import POINTS, p1_approach_clusters, vap_p1
+from calib.iso.acceptance import METRICS, acceptance_limits
+from calib.iso.assess import iso_shots_world
+from calib.iso.metrics import POINTS, p1_approach_clusters, vap_p1
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import figure, finite, fmt, render
@@ -73,7 +73,7 @@ def iso_shots(res: CampaignResults) -> dict[str, pd.DataFrame]:
 
 
 def iso_vap(shots: Mapping[str, pd.DataFrame]) -> dict[str, float]:
-    """Model -> vAP at P1 (mm, :func:`calib.iso9283.vap_p1`); NaN when it cannot be computed.
+    """Model -> vAP at P1 (mm, :func:`calib.iso.metrics.vap_p1`); NaN when it cannot be computed.
 
     The ``iso/<model>.parquet`` columns are fixed, so vAP is computed here from the ingested
     ISO sessions carried into the world frame.

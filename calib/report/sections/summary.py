@@ -9,7 +9,7 @@ from typing import Any
 import pandas as pd
 from markupsafe import Markup
 
-from calib.acceptance import METRICS, Verdict, worst
+from calib.iso.acceptance import METRICS, Verdict, worst
 from calib.report import CampaignResults
 from calib.report.formatting import fmt, fmt_limit, render
 from calib.report.sections.campaign import first_and_last, shot_times

@@ -8,14 +8,15 @@ kinematics wants it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from calib.iso9283 import iso_targets
+from calib.iso.metrics import iso_targets
 from calib.kinematics import backlash_direction, compensate_backlash, inverse
 from calib.model import JOINTS, Model
 
@@ -62,38 +63,50 @@ def iso_program(model: Model, iso_cfg: Mapping[str, Any]) -> pd.DataFrame:
 COMPENSATED_COLUMNS = ["pose", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
 
 
+@dataclass(frozen=True)
+class TargetProgram:
+    """A program of targets (:func:`target_program`).
+
+    Attributes
+    ----------
+    table : ``pose, cmd_x, cmd_y, cmd_z, q1 … q6`` (mm, deg), q1 compensated for the backlash.
+    s : (n,) the direction of the move into each pose (+1, −1), which the uncertainty needs.
+    q_ik : (n, 6) the inverse kinematics' joints, before the compensation.
+    """
+
+    table: pd.DataFrame
+    s: NDArray[np.float64]
+    q_ik: NDArray[np.float64]
+
+
 def target_program(
-    model: Model, p_W: ArrayLike, gamma: ArrayLike, pose: ArrayLike, q1_start: float
-) -> tuple[pd.DataFrame, NDArray[np.float64]]:
+    model: Model, p_W: ArrayLike, gamma: ArrayLike, labels: Sequence[str], q1_start: float, pose: ArrayLike
+) -> TargetProgram:
     """Commands that put the SMR on each target ``p_W : (n, 3)`` (Φ_W, mm), in the order given.
 
     Parameters
     ----------
     model : the calibrated model.
-    p_W : (n, 3) targets; gamma : (n,) the wrist roll of each (deg); pose : (n,) their numbers
-        (for the program and the messages).
+    p_W : (n, 3) targets; gamma : (n,) the wrist roll of each (deg).
+    labels : (n,) how a message names each target (``TARGETS.csv line 5 (pose 3)``).
     q1_start : the commanded q1 the robot starts from (home's), for the first move's direction.
-
-    Returns
-    -------
-    program : ``pose, cmd_x, cmd_y, cmd_z, q1 … q6`` (mm, deg), q1 compensated for the backlash.
-    s : (n,) the direction of the move into each pose (+1, −1), which the uncertainty needs.
+    pose : (n,) the targets' pose numbers, for the program.
 
     Raises
     ------
     calib.kinematics.UnreachableError
-        Naming the first pose (``pose <n>``) the model cannot reach.
+        Naming the first target (by its label) the model cannot reach.
     """
     p = np.atleast_2d(np.asarray(p_W, dtype=float))
     g = np.broadcast_to(np.asarray(gamma, dtype=float), (len(p),))
-    poses = np.asarray(pose, dtype=np.int64)
     q = np.empty((len(p), 6))
     for value in np.unique(g):  # the closed-form inverse is for one wrist roll at a time
         rows = np.flatnonzero(g == value)
-        q[rows] = inverse(model, p[rows], float(value), [f"{int(poses[k])}" for k in rows])
+        q[rows] = inverse(model, p[rows], float(value), [labels[int(k)] for k in rows])
     s = backlash_direction(q[:, 0], q1_start)
+    q_ik = q.copy()
     if model["b_q1"] > 0:
         q[:, 0] = compensate_backlash(model, q[:, 0], q1_start)
-    out = pd.DataFrame({"pose": poses, "cmd_x": p[:, 0], "cmd_y": p[:, 1], "cmd_z": p[:, 2]})
+    out = pd.DataFrame({"pose": np.asarray(pose, dtype=np.int64), "cmd_x": p[:, 0], "cmd_y": p[:, 1], "cmd_z": p[:, 2]})
     out[list(JOINTS)] = q
-    return out[COMPENSATED_COLUMNS], s
+    return TargetProgram(out[COMPENSATED_COLUMNS], s, q_ik)

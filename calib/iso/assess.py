@@ -9,7 +9,7 @@ import pandas as pd
 
 from calib.campaign import pose_rows
 from calib.identify.world import WorldFrame
-from calib.iso9283 import iso_metrics
+from calib.iso.metrics import iso_metrics
 from calib.rotations import apply
 
 

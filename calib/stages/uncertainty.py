@@ -1,0 +1,121 @@
+"""The uncertainty budget of the calibrated robot, and its map over the ISO box."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from calib import artifact
+from calib.runtime.stage_log import stage
+from calib.stages.common import PathLike, _load_model, _read_keyed, _read_world, log
+
+
+def tracker_mpe(mpe: Mapping[str, float] | None) -> tuple[float, float, str]:
+    """``(a mm, b mm per mm, where from)`` of campaign.yaml's ``tracker.mpe``, or the default's."""
+    from calib.limits import DEFAULT_TRACKER_MPE
+
+    values = dict(DEFAULT_TRACKER_MPE if mpe is None else mpe)
+    source = "the default (campaign.yaml gives no tracker.mpe)" if mpe is None else "campaign.yaml tracker.mpe"
+    return float(values["a_um"]) * 1e-3, float(values["b_um_per_m"]) * 1e-6, source
+
+
+@stage("uncertainty")
+def uncertainty(
+    model: PathLike,
+    parameters: PathLike,
+    residuals: PathLike,
+    world: PathLike,
+    sweeps: Sequence[PathLike],
+    axes: Sequence[PathLike],
+    axes_residuals: Sequence[PathLike],
+    iso_sessions: Sequence[PathLike],
+    stations: Sequence[PathLike],
+    out_budget: PathLike,
+    out_map: PathLike,
+    *,
+    iso: Mapping[str, Any] | None,
+    mpe: Mapping[str, float] | None,
+) -> tuple[Path, Path]:
+    """``uncertainty/budget.parquet`` and ``uncertainty/map.parquet`` (calib.uncertainty.budget).
+
+    ``sweeps``, ``axes``, ``axes_residuals``: the sweep sessions' ingested shots and circle fits,
+    in the same order; ``iso_sessions``: the ISO runs of the nominal program (the robot's
+    repeatability); ``stations``: the registrations of all of them and of the tool sessions.
+    """
+    from calib.identify.endeffector import COV_NAMES
+    from calib.uncertainty import parameter_covariance
+    from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
+    from calib.uncertainty.map import uncertainty_map
+
+    calibrated = _load_model(model)
+    names, cov = parameter_covariance(artifact.read_table(parameters, "endeffector_parameters"), COV_NAMES)
+    resid = artifact.read_table(residuals, "endeffector_residuals")
+    sigma = float(artifact.read_provenance(residuals)["params"]["sigma"])
+    kept = resid[~resid["outlier"].astype(bool)]
+    dof = float(np.sum(kept[["rx", "ry", "rz"]].to_numpy() ** 2) / sigma**2)
+    frame = _read_world(world)
+    trackers = {
+        str(t["session"].iloc[0]): tracker_position(t["T_L0_Ls"].iloc[0])
+        for t in (artifact.read_table(p, "station") for p in stations)
+    }
+    shots = _read_keyed(sweeps)
+    from calib.campaign import pose_rows
+
+    sweep_list = [
+        Sweep(
+            pose_rows(shots[key]),
+            artifact.read_table(a, "axes"),
+            artifact.read_table(r, "axes_residuals"),
+            trackers.get(key, np.zeros(3)),
+        )
+        for key, a, r in zip(shots, axes, axes_residuals)
+    ]
+    runs = [IsoRun(pose_rows(df), trackers.get(key, np.zeros(3))) for key, df in _read_keyed(iso_sessions).items()]
+    a_mm, b_per_mm, mpe_source = tracker_mpe(mpe)
+    budget, noise, rep_dof = estimate_budget(
+        names, cov, sweep_list, runs, resid, dof, frame.T_W_L, trackers, scale=b_per_mm / 2.0
+    )
+    n_tool = len(kept)
+    sources = {
+        "unmodelled": f"the end-effector fit's residuals ({n_tool} shots, {dof:.0f} degrees of freedom), less the "
+        "tracker's noise and the robot's repeatability",
+        "repeatability": f"the ISO runs of the nominal program at P2 … P9 ({rep_dof} degrees of freedom), less the "
+        "tracker's noise"
+        if rep_dof
+        else "no ISO run of the nominal program: in the unmodelled term",
+        "tool shot noise": "the tracker's noise at the tool shots (σ_r, σ_t below)",
+        "tracker scale": f"half the b of the tracker's MPE, per mm of distance from the measured volume ({mpe_source})",
+        "volume": "the box the end-effector fit's shots span (Φ_W)",
+    }
+    extra = [
+        ("sigma_r", "mm", noise.sigma_r, f"the sweeps' circle residuals ({noise.dof:.0f} degrees of freedom)"),
+        ("sigma_t", "mm", noise.sigma_t, f"the sweeps' circle residuals ({noise.dof:.0f} degrees of freedom)"),
+        ("tracker mpe a", "mm", a_mm, mpe_source),
+        ("tracker mpe b", "", b_per_mm, mpe_source),
+        ("parameters", "", float(len(names)), "the end-effector fit's joint covariance (groups 1–6)"),
+    ]
+    if iso is not None:
+        extra.append(("gamma", "deg", float(iso.get("gamma", 180.0)), "campaign.yaml iso.gamma"))
+    table = budget.to_table(sources, extra)
+    inputs = [model, parameters, residuals, world, *sweeps, *axes, *axes_residuals, *iso_sessions, *stations]
+    params = {"iso": dict(iso) if iso is not None else None, "mpe": dict(mpe) if mpe is not None else None}
+    for row in table.itertuples(index=False):
+        log.info("%s: %.6g %s (%s)", row.term, row.value, row.unit, row.source)
+    written = artifact.write_table(table, out_budget, kind="budget", stage="uncertainty", inputs=inputs, params=params)
+    grid = uncertainty_map(calibrated, budget, iso) if iso is not None else None
+    if grid is None or grid.empty:
+        import pandas as pd
+
+        from calib.uncertainty.map import MAP_COLUMNS
+
+        grid = pd.DataFrame(columns=MAP_COLUMNS)
+    else:
+        for region, rows in grid.groupby("region", sort=False):
+            log.info("%s: U %.4f – %.4f mm over %d points", region, rows["U"].min(), rows["U"].max(), len(rows))
+    mapped = artifact.write_table(
+        grid.reset_index(drop=True), out_map, kind="uncertainty_map", stage="uncertainty", inputs=inputs, params=params
+    )
+    return written, mapped
