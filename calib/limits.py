@@ -19,3 +19,18 @@ COVERAGE = 0.95
 #: none: ±(a + b·d), d the distance from the tracker, k = 2; a typical laser tracker's data sheet
 #: (e.g. ±(15 µm + 6 µm/m)); the report says when this default was used
 DEFAULT_TRACKER_MPE: Mapping[str, float] = {"a_um": 15.0, "b_um_per_m": 6.0}
+
+
+def tracker_mpe(mpe: Mapping[str, float] | None) -> tuple[float, float, str]:
+    """``(a mm, b per mm, where from)`` of campaign.yaml's ``tracker.mpe`` (a_um, b_um_per_m), or the default's.
+
+    >>> tracker_mpe({"a_um": 10.0, "b_um_per_m": 5.0})[:2]
+    (0.01, 5e-06)
+    """
+    values = dict(DEFAULT_TRACKER_MPE if mpe is None else mpe)
+    source = (
+        "the default, ±(15 µm + 6 µm/m) (campaign.yaml gives no tracker.mpe)"
+        if mpe is None
+        else "campaign.yaml tracker.mpe"
+    )
+    return float(values["a_um"]) * 1e-3, float(values["b_um_per_m"]) * 1e-6, source

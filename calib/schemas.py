@@ -97,6 +97,7 @@ KIND_NAMES = (
     "iso",
     "budget",
     "uncertainty_map",
+    "verdict",
 )
 
 
@@ -214,6 +215,7 @@ def _declare() -> list[Kind]:
     from calib.identify.joints import POINTS
     from calib.identify.world import VECTOR, vector_unit
     from calib.iso.metrics import METRIC_COLUMNS
+    from calib.iso.uncertainty import UNCERTAINTY_COLUMNS
     from calib.params import BY_NAME
     from calib.uncertainty.budget import MAP_TERMS
 
@@ -441,16 +443,17 @@ def _declare() -> list[Kind]:
         ),
         Kind(
             "iso",
-            1,
+            2,
             pa.schema(
                 [
                     *_text("model", "point"),
                     _field("n", INT),
                     *(_field(c, FLOAT, "mm") for c in METRIC_COLUMNS[3:]),
+                    *(_field(c, FLOAT, "mm") for c in UNCERTAINTY_COLUMNS),
                 ]
             ),
             ("iso/*.parquet",),
-            "ISO 9283 metrics per point of one model's ISO sessions",
+            "ISO 9283 metrics per point of one model's ISO sessions, with their expanded uncertainty (k = 2)",
         ),
         Kind(
             "budget",
@@ -480,6 +483,19 @@ def _declare() -> list[Kind]:
             ),
             ("uncertainty/map.parquet",),
             "U (95 %) of the SMR over a grid of the ISO box and of twice its size, with each term's own",
+        ),
+        Kind(
+            "verdict",
+            1,
+            pa.schema(
+                [
+                    _field("metric", TEXT),
+                    *(_field(c, FLOAT, "mm") for c in ("value", "U", "limit")),
+                    *_text("state", "point", "rule", "reason"),
+                ]
+            ),
+            ("verdict.parquet",),
+            "the verdict on the after-calibration ISO figures: each metric against its limit, the rule, the state",
         ),
     ]
 
@@ -522,6 +538,7 @@ _MATCH_ORDER = (
     "iso",
     "budget",
     "uncertainty_map",
+    "verdict",
 )
 
 

@@ -27,7 +27,16 @@ from pathlib import Path
 
 from calib.artifact import read_table
 from calib.campaign_jobs import inner_failures
-from calib.iso.acceptance import METRICS, acceptance_limits, verdict, worst
+from calib.iso.acceptance import (
+    FAIL,
+    INCONCLUSIVE,
+    METRICS,
+    Verdict,
+    acceptance_limits,
+    acceptance_rule,
+    verdict,
+    worst,
+)
 
 __all__ = ["DONE", "FAILED", "NOT_RUN", "Failure", "campaign_summary", "failures", "fleet_summary", "format_change"]
 
@@ -118,17 +127,30 @@ def campaign_summary(name: str, results: Path, reports: Path, acceptance: Mappin
         m: read_table(iso / f"{m}.parquet") for m in ("nominal", "calibrated") if (iso / f"{m}.parquet").is_file()
     }
     before, after = (worst(tables[m]) if m in tables else None for m in ("nominal", "calibrated"))
-    result = verdict(tables.get("calibrated"), acceptance_limits(acceptance))
+    path = results / name / "verdict.parquet"
+    if path.is_file():  # the verdict stage's: the rule, U, and whether the run is of the current program
+        result = Verdict.from_table(read_table(path, "verdict"))
+    else:
+        result = verdict(tables.get("calibrated"), acceptance_limits(acceptance), acceptance_rule(acceptance))
     nan = dict.fromkeys(METRICS, float("nan"))
     b, a = before or nan, after or nan
     figures = ", ".join(f"{m} {format_change(b[m], a[m])}" for m in METRICS)
     lines = [f"{name}: {result.status}  max {figures}"]
     if after is None:
         lines.append("  the after-calibration ISO run (iso/calibrated/) is still to be measured")
+    elif result.reason:
+        lines.append(f"  {result.reason}")
     else:
-        over = [f"{c.metric} {c.value:.3f} > {c.limit:g} mm" for c in result.checks if c.ok is False]
+        over = [f"{c.metric} {c.value:.3f} − U {c.U:.3f} > {c.limit:g} mm" for c in result.checks if c.state == FAIL]
+        unsure = [
+            f"{c.metric} {c.value:.3f} ± {c.U:.3f} against {c.limit:g} mm"
+            for c in result.checks
+            if c.state == INCONCLUSIVE
+        ]
         if over:
             lines.append("  over the acceptance limits: " + ", ".join(over))
+        if unsure:
+            lines.append(f"  cannot be told within U ({result.rule} rule): " + ", ".join(unsure))
     for label, path in (("report", reports / name / "report.html"), ("recording", reports / name / "campaign.rrd")):
         if path.is_file():
             lines.append(f"  {label:<10} {path.as_posix()}")

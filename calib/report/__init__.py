@@ -24,6 +24,8 @@ model      ``results/<c>/model/calibrated.yaml`` and ``iso_program_calibrated.cs
            the calibrated model; every file's SHA-256 is on the certificate
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
            combinations (campaigns with tool/ sessions only)
+uncertainty ``results/<c>/uncertainty/budget.parquet`` and ``map.parquet`` (with tool/ sessions)
+verdict    ``[results/<c>/verdict.parquet]``: the verdict, its rule and the U it used
 stations   ``results/<c>/ingest/<key>.station.parquet``, one per session
 outliers   ``results/<c>/world.outliers.parquet``, ``results/<c>/axes/<key>.outliers.parquet``
 ========== ==================================================================
@@ -47,6 +49,7 @@ from calib.identify.axes import SessionAxes
 from calib.identify.joints import JointPoints
 from calib.identify.stations import Station
 from calib.identify.world import WorldFrame
+from calib.iso.acceptance import Verdict
 from calib.model import Model, load_model
 
 __all__ = ["CampaignResults", "atomic_output", "load_results", "session_order"]
@@ -76,6 +79,8 @@ class CampaignResults:
     stations : session key -> its tracker station (``ingest/<key>.station.parquet``).
     outliers : the shots the direct method's fits left out (``world.outliers.parquet`` and
         ``axes/<key>.outliers.parquet`` together), or None when they were not given.
+    budget, uncertainty_map : the uncertainty stage's tables, or None.
+    verdict : the verdict stage's, or None.
     """
 
     root: Path
@@ -93,6 +98,9 @@ class CampaignResults:
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
     stations: dict[str, Station] = field(default_factory=dict)
     outliers: pd.DataFrame | None = None
+    budget: pd.DataFrame | None = None
+    uncertainty_map: pd.DataFrame | None = None
+    verdict: Verdict | None = None
 
     def nominal(self) -> Model:
         """The nominal model named by campaign.yaml."""
@@ -219,6 +227,15 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     tables = [artifact.read_table(p, "outliers") for p in _paths(inputs, "outliers")]
     if tables:
         res.outliers = pd.concat(tables, ignore_index=True)
+
+    for p in _paths(inputs, "uncertainty"):
+        if p.name == "budget.parquet":
+            res.budget = artifact.read_table(p, "budget")
+        elif p.name == "map.parquet":
+            res.uncertainty_map = artifact.read_table(p, "uncertainty_map")
+    verdicts = _paths(inputs, "verdict")
+    if verdicts:
+        res.verdict = Verdict.from_table(artifact.read_table(verdicts[0], "verdict"))
     return res
 
 

@@ -453,9 +453,9 @@ def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Fig
 
 
 def uncertainty_map_figure(box: pd.DataFrame) -> go.Figure:
-    """U (k = 2, µm) of the SMR over the ISO box: one x–y map per z level of the grid.
+    """U (95 %, µm) of the SMR over the ISO box: one x–y map per z level of the grid.
 
-    ``box``: ``calib.uncertainty.uncertainty_map`` (x, y, z, U in mm), a regular grid.
+    ``box``: the ISO box's rows of ``uncertainty/map.parquet`` (x, y, z, U in mm), a regular grid.
     """
     levels = sorted(box["z"].unique())
     fig = make_subplots(

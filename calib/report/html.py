@@ -76,7 +76,7 @@ from calib.report.sections.outliers import outliers_data, outliers_section, reje
 from calib.report.sections.parameters import parameter_groups, parameters_data, parameters_section
 from calib.report.sections.signoff import robot_name, signoff_data
 from calib.report.sections.summary import summary_data, summary_figures, summary_warnings, verdict_text
-from calib.report.sections.uncertainty import UNCERTAINTY_GRID, UNCERTAINTY_VOLUME_SCALE, uncertainty_data
+from calib.report.sections.uncertainty import uncertainty_data
 
 __all__ = [
     "COVERAGE_K",
@@ -90,8 +90,6 @@ __all__ = [
     "SHORT_ARC_WEIGHT",
     "STATION_WORDS",
     "TEMPLATES",
-    "UNCERTAINTY_GRID",
-    "UNCERTAINTY_VOLUME_SCALE",
     "WARN_ARC_DEG",
     "WARN_CHI2",
     "artifact_paths",

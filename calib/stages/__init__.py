@@ -27,11 +27,12 @@ stage               writes                                                      
 :func:`report`      ``reports/<c>/report.html``                                 everything
 :func:`recording`   ``reports/<c>/campaign.rrd``                                everything
 :func:`uncertainty` ``results/<c>/uncertainty/{budget,map}.parquet``            model + end effector + sweeps + ISO
+:func:`verdict`     ``results/<c>/verdict.parquet``                             iso/calibrated + its program
 ==================  ==========================================================  =========================
 """
 
 from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, world
-from calib.stages.iso import iso
+from calib.stages.iso import iso, verdict
 from calib.stages.tool import endeffector, iso_program, model
 from calib.stages.uncertainty import uncertainty
 from calib.stages.views import recording, report
@@ -50,5 +51,6 @@ __all__ = [
     "recording",
     "report",
     "uncertainty",
+    "verdict",
     "world",
 ]

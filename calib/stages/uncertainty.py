@@ -13,15 +13,6 @@ from calib.runtime.stage_log import stage
 from calib.stages.common import PathLike, _load_model, _read_keyed, _read_world, log
 
 
-def tracker_mpe(mpe: Mapping[str, float] | None) -> tuple[float, float, str]:
-    """``(a mm, b mm per mm, where from)`` of campaign.yaml's ``tracker.mpe``, or the default's."""
-    from calib.limits import DEFAULT_TRACKER_MPE
-
-    values = dict(DEFAULT_TRACKER_MPE if mpe is None else mpe)
-    source = "the default (campaign.yaml gives no tracker.mpe)" if mpe is None else "campaign.yaml tracker.mpe"
-    return float(values["a_um"]) * 1e-3, float(values["b_um_per_m"]) * 1e-6, source
-
-
 @stage("uncertainty")
 def uncertainty(
     model: PathLike,
@@ -46,6 +37,7 @@ def uncertainty(
     repeatability); ``stations``: the registrations of all of them and of the tool sessions.
     """
     from calib.identify.endeffector import COV_NAMES
+    from calib.limits import tracker_mpe
     from calib.uncertainty import parameter_covariance
     from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
     from calib.uncertainty.map import uncertainty_map

@@ -601,7 +601,8 @@ def iso_inputs(wildcards):
     keys = info.keys(f"iso/{wildcards.model}/")
     if not keys:
         raise WorkflowError(f"campaign {info.name}: no sessions under {info.folder}/iso/{wildcards.model}/")
-    return {"world": world_path(wildcards.c), "sessions": [ingest_path(wildcards.c, k) for k in keys]}
+    return {"world": world_path(wildcards.c), "sessions": [ingest_path(wildcards.c, k) for k in keys],
+            "stations": [station_path(wildcards.c, k) for k in keys]}
 
 
 def iso_settings(wildcards):
@@ -611,6 +612,27 @@ def iso_settings(wildcards):
     if iso is None:
         raise WorkflowError(f"campaign {info.name}: {info.campaign_yaml} has no iso: block")
     return iso
+
+
+def verdict_path(c):
+    return f"results/{c}/verdict.parquet"
+
+
+def verdict_inputs(wildcards):
+    """The after-calibration ISO table, the current ISO program and the runs it must match."""
+    c, info = wildcards.c, campaign(wildcards)
+    runs = info.keys("iso/calibrated/")
+    inputs = {"campaign": info.campaign_yaml}
+    if runs:
+        inputs |= {"iso": iso_path(c, "calibrated"), "runs": [ingest_path(c, k) for k in runs]}
+        if "iso" in info.config:
+            inputs["program"] = program_path(c)
+    return inputs
+
+
+def tracker_mpe(wildcards):
+    """campaign.yaml's tracker.mpe (µm, µm/m), None when not given (calib.limits has the default)."""
+    return (campaign(wildcards).config.get("tracker") or {}).get("mpe")
 
 
 def smr_radius(wildcards):
@@ -637,13 +659,14 @@ def report_inputs(wildcards):
         "model": model,
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
         "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
+        "verdict": [verdict_path(c)],
         "outliers": [world_outliers_path(c)] + [axes_outliers_path(c, k) for k in axes_keys],
         "stations": [station_path(c, k) for k in info.sessions],
     }
 
 
 REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model",
-               "endeffector", "uncertainty", "stations", "outliers")
+               "endeffector", "uncertainty", "verdict", "stations", "outliers")
 
 
 def all_results(c):
@@ -663,6 +686,7 @@ def all_results(c):
     if "iso" in info.config:
         files.append(program_path(c))
     files += [iso_path(c, model) for model in info.iso_models]
+    files.append(verdict_path(c))
     return files
 
 

@@ -1,6 +1,7 @@
 # ISO 9283 assessment of the measured ISO runs of one model folder (iso/nominal,
-# iso/calibrated): APA, RP, RPA per point in Φ_W. Depends on the world frame only, not on
-# the identified model, so a new sweep does not re-assess.
+# iso/calibrated): APA, RP, RPA per point in Φ_W with their U (k = 2: the shots, the tracker's
+# MPE, the world frame and the sessions' registrations). Depends on the world frame only, not
+# on the identified model, so a new sweep does not re-assess.
 
 
 rule iso:
@@ -10,7 +11,25 @@ rule iso:
         "results/{c}/iso/{model}.parquet",
     params:
         code=stage_code("iso"),
+        mpe=tracker_mpe,
     log:
         "logs/{c}/iso/{model}.log",
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)
+
+
+# The verdict: the after-calibration figures against campaign.yaml's acceptance (guarded by
+# their U unless acceptance.rule is simple), PENDING until the current program is measured:
+# a run of an older program (another calibrated model) validates another model.
+rule verdict:
+    input:
+        unpack(verdict_inputs),
+    output:
+        verdict_path("{c}"),
+    params:
+        code=stage_code("verdict"),
+        acceptance=lambda w: campaign(w).config.get("acceptance") or {},
+    log:
+        "logs/{c}/verdict.log",
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

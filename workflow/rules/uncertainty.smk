@@ -12,7 +12,7 @@ rule uncertainty:
     params:
         code=stage_code("uncertainty"),
         iso=lambda w: calib_iso_settings(campaign(w).config),
-        mpe=lambda w: (campaign(w).config.get("tracker") or {}).get("mpe"),
+        mpe=tracker_mpe,
     log:
         "logs/{c}/uncertainty.log",
     run:

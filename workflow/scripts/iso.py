@@ -7,5 +7,7 @@ stages.iso(
     list(snakemake.input.sessions),
     snakemake.output[0],
     model=snakemake.wildcards.model,
+    stations=list(snakemake.input.stations),
+    mpe=snakemake.params.mpe,
     log=snakemake.log[0],
 )

@@ -132,7 +132,7 @@ def signoff_data(res: CampaignResults) -> dict[str, Any]:
     return {
         "people": [(label, who.get(key)) for key, label in PEOPLE],
         "tracker": tracker_rows(res),
-        "rule": decision_rule(cfg),
+        "rule": decision_rule(cfg, v.rule),
         "status": v.status,
         "conformity": conformity_statement(robot_name(cfg), v, limits),
         "files": controller_files(res.model_files),

@@ -9,7 +9,7 @@ from typing import Any
 import pandas as pd
 from markupsafe import Markup
 
-from calib.iso.acceptance import METRICS, Verdict, worst
+from calib.iso.acceptance import FAIL, INCONCLUSIVE, METRICS, PASS, PENDING, Verdict, worst
 from calib.report import CampaignResults
 from calib.report.formatting import fmt, fmt_limit, render
 from calib.report.sections.campaign import first_and_last, shot_times
@@ -20,14 +20,20 @@ from calib.report.sections.signoff import robot_name, tracker_text
 
 def verdict_text(v: Verdict) -> str:
     """The verdict in one sentence."""
-    if v.status == "PASS":
-        return "every after-calibration ISO 9283 figure is within its acceptance limit"
-    over = [c for c in v.checks if c.ok is False]
+    if v.status == PASS:
+        guard = " with its uncertainty U" if v.rule == "guarded" else ""
+        return f"every after-calibration ISO 9283 figure is within its acceptance limit{guard}"
+    over = [c for c in v.checks if c.state == FAIL]
     if over:
-        return "; ".join(f"max {c.metric} {fmt(c.value)} mm is over its limit {fmt_limit(c.limit)} mm" for c in over)
-    if not v.checks:
-        return "the after-calibration ISO 9283 run is still to be measured"
-    return "not measured: " + ", ".join(c.metric for c in v.checks if c.ok is None)
+        return "; ".join(
+            f"max {c.metric} {fmt(c.value)} ± {fmt(c.U)} mm is over its limit {fmt_limit(c.limit)} mm" for c in over
+        )
+    unsure = [c for c in v.checks if c.state == INCONCLUSIVE]
+    if unsure and v.status == INCONCLUSIVE:
+        return "the measurement cannot tell: " + "; ".join(
+            f"max {c.metric} {fmt(c.value)} ± {fmt(c.U)} mm against its limit {fmt_limit(c.limit)} mm" for c in unsure
+        )
+    return v.reason or "the after-calibration ISO 9283 run is still to be measured"
 
 
 def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping[str, float]) -> list[dict[str, str]]:
@@ -40,7 +46,9 @@ def summary_figures(iso: Mapping[str, pd.DataFrame], v: Verdict, limits: Mapping
     for metric in METRICS:
         b, a = before.get(metric, float("nan")), after.get(metric, float("nan"))
         c = checks.get(metric)
-        state = "pending" if c is None or c.ok is None else ("ok" if c.ok else "over")
+        state = {PASS: "ok", FAIL: "over", INCONCLUSIVE: "unsure"}.get(c.state or "", "pending") if c else "pending"
+        if v.status == PENDING:  # a run of another program, or none: its figures decide nothing
+            state = "pending"
         out.append(
             {
                 "metric": metric,
@@ -62,8 +70,8 @@ def summary_warnings(
     """Everything the report flags, one line each, for the summary: a pending verdict first, then
     what the certificate lacks (the sign-off's flags), the data's, the provenance's."""
     out = []
-    if v.status == "PENDING" and not v.checks:
-        out.append("no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending")
+    if v.status == PENDING:
+        out.append(f"the verdict is pending: {v.reason}")
     out += list((sections.get("signoff") or {}).get("warnings") or [])
     if "nominal" not in res.iso:
         out.append("no before-calibration ISO 9283 run (iso/nominal/): no improvement factor")
@@ -118,7 +126,7 @@ def summary_data(res: CampaignResults, sections: Mapping[str, Any], certificate:
         "limits_from": "campaign.yaml"
         if given == {f"max_{m}" for m in METRICS}
         else ("campaign.yaml and the defaults" if given else "the defaults"),
-        "rule": decision_rule(cfg),
+        "rule": decision_rule(cfg, v.rule),
         "counts": [
             (sum(len(df) for df in res.sessions.values()), "shot", "shots"),
             (len(res.sessions), "session", "sessions"),

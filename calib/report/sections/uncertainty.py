@@ -1,4 +1,5 @@
-"""The predicted position uncertainty of the SMR after calibration (``uncertainty.html.j2``)."""
+"""The predicted position uncertainty of the SMR after calibration (``uncertainty.html.j2``): the
+uncertainty stage's budget and map (``results/<c>/uncertainty/``), shown as they are."""
 
 from __future__ import annotations
 
@@ -7,46 +8,64 @@ from typing import Any
 import numpy as np
 from markupsafe import Markup
 
-from calib.campaign import iso_settings
-from calib.identify.endeffector import COV_NAMES
+from calib.limits import COVERAGE
 from calib.report import CampaignResults
 from calib.report import figures as F
-from calib.report.formatting import COVERAGE_K, figure, render
-from calib.uncertainty import parameter_covariance, uncertainty_map
+from calib.report.formatting import figure, render
+from calib.uncertainty.map import GRID, REGIONS
 
-#: the uncertainty map: the grid over the ISO box (x, y, z points), and the volume around it
-#: (× the box's half sizes) that stands for the working volume the validation does not visit
-UNCERTAINTY_GRID = (9, 5, 5)
-UNCERTAINTY_VOLUME_SCALE = 2.0
+#: the rows of the budget shown, their labels
+BUDGET_ROWS = {
+    "unmodelled": "what the model does not capture (errors outside the 37 parameters, the backlash's own variation)",
+    "repeatability": "the robot's repeatability",
+    "tool shot noise": "the tracker's noise at the tool shots (removed from the two above; not in a program's U)",
+}
+
+
+def _um(value: float) -> str:
+    return f"{1000.0 * float(value):.1f}"
 
 
 def uncertainty_data(res: CampaignResults) -> dict[str, Any] | None:
-    """What ``uncertainty.html.j2`` shows: U (k = 2) of the SMR over the ISO box and a volume
-    twice its size, from the end-effector fit's joint parameter covariance; None without one."""
-    table = res.endeffector.get("parameters")
-    iso = iso_settings(res.config)
-    if table is None or "cov" not in table.columns or res.calibrated is None or iso is None:
+    """What ``uncertainty.html.j2`` shows: U (95 %) over the ISO box and twice its size, each
+    term's share, and the budget's terms; None without the uncertainty stage's tables."""
+    grid, budget = res.uncertainty_map, res.budget
+    if grid is None or budget is None or grid.empty:
         return None
-    names, cov = parameter_covariance(table, COV_NAMES)
-    if not names:
-        return None
-    box = uncertainty_map(res.calibrated, names, cov, iso, counts=UNCERTAINTY_GRID)
-    wide = uncertainty_map(res.calibrated, names, cov, iso, scale=UNCERTAINTY_VOLUME_SCALE, counts=UNCERTAINTY_GRID)
-    um = lambda v: f"{1000.0 * float(v):.1f}"  # noqa: E731
+    regions = []
+    for name in REGIONS:
+        rows = grid[grid["region"] == name]
+        if rows.empty:
+            continue
+        regions.append(
+            {
+                "name": name,
+                "range": (_um(rows["U"].min()), _um(rows["U"].max())),
+                "median": _um(rows["U"].median()),
+                "points": (len(rows), int(np.prod(GRID))),
+                "extrapolated": int(rows["extrapolated"].sum()),
+                "terms": {c.removeprefix("U_"): _um(rows[c].median()) for c in grid.columns if c.startswith("U_")},
+            }
+        )
+    b = budget.set_index("term")
+    terms = [
+        {"term": label, "u": _um(b.loc[key, "value"]), "source": str(b.loc[key, "source"])}
+        for key, label in BUDGET_ROWS.items()
+        if key in b.index
+    ]
+    scale = b.loc["tracker scale"] if "tracker scale" in b.index else None
+    box = grid[grid["region"] == next(iter(REGIONS))]
     return {
         "figure": figure(F.uncertainty_map_figure(box), "fig-uncertainty"),
-        "box_range": (um(box["U"].min()), um(box["U"].max())),
-        "wide_range": (um(wide["U"].min()), um(wide["U"].max())) if len(wide) else None,
-        "wide_points": (len(wide), int(np.prod(UNCERTAINTY_GRID))),
-        "scale": f"{UNCERTAINTY_VOLUME_SCALE:g}",
-        "n_parameters": len(names),
-        "k": COVERAGE_K,
-        "b_q1_half": um(0.5 * float(res.parameters.set_index("parameter").loc["b_q1", "std"]))
-        if res.parameters is not None and "b_q1" in set(res.parameters["parameter"])
-        else None,
+        "regions": regions,
+        "terms": terms,
+        "scale": None if scale is None else (f"{float(scale['value']) * 1e6:.1f}", str(scale["source"])),
+        "noise": tuple(_um(b.loc[k, "value"]) for k in ("sigma_r", "sigma_t")) if "sigma_r" in b.index else None,
+        "n_parameters": int(b.loc["parameters", "value"]) if "parameters" in b.index else None,
+        "coverage": f"{COVERAGE:.0%}",
     }
 
 
 def uncertainty_section(res: CampaignResults) -> Markup:
-    """The uncertainty map and its ranges, as HTML (empty without the joint covariance)."""
+    """The uncertainty map, its terms and ranges, as HTML (empty without the uncertainty stage)."""
     return render("uncertainty.html.j2", uncertainty=uncertainty_data(res))

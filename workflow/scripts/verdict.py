@@ -1,0 +1,12 @@
+"""Stage verdict: the after-calibration ISO figures against the acceptance -> results/<c>/verdict.parquet."""
+
+from calib import stages
+
+stages.verdict(
+    snakemake.output[0],
+    iso=snakemake.input.get("iso"),
+    program=snakemake.input.get("program"),
+    runs=list(snakemake.input.get("runs", [])),
+    acceptance=snakemake.params.acceptance,
+    log=snakemake.log[0],
+)
