@@ -30,8 +30,10 @@ from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
 from calib.identify.world import VECTOR, WorldFrame
+from calib.iso.acceptance import verdict
 from calib.iso.assess import assess
 from calib.iso.metrics import METRIC_COLUMNS
+from calib.iso.uncertainty import UNCERTAINTY_COLUMNS
 from calib.uncertainty.map import uncertainty_map
 from tests.support.campaigns import budget_of
 
@@ -196,6 +198,7 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
     axes = ident.axes["joints/m1_q2"]
     outliers = next(a.outliers for a in ident.axes.values() if len(a.outliers))
     iso = {k: df for k, df in c.sessions.items() if k.startswith("iso/nominal/")}
+    calibrated = {k: df for k, df in c.sessions.items() if k.startswith("iso/calibrated/")}
     budget, noise = budget_of(fixture_result)
     return {
         "session": c.sessions["joints/m1_q2"],
@@ -215,6 +218,7 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
         "iso": assess(ident.world, iso, "nominal"),
         "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
         "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),
+        "verdict": verdict(assess(ident.world, calibrated, "calibrated")).to_table(),
     }
 
 
@@ -273,7 +277,7 @@ def test_known_units_of_the_list_columns():
 
 def test_vocabularies_agree_with_the_schemas():
     assert schemas.kind("parameters").columns == list(PARAMETER_COLUMNS)
-    assert schemas.kind("iso").columns == list(METRIC_COLUMNS)
+    assert schemas.kind("iso").columns == [*METRIC_COLUMNS, *UNCERTAINTY_COLUMNS]
     assert schemas.kind("outliers").units == dict(OUTLIER_UNITS)
     assert schemas.kind("session").columns == list(SESSION_COLUMNS)
     assert schemas.kind("iso_session").units == {c: SESSION_UNITS[c] for c in ISO_COLUMNS}
@@ -370,7 +374,7 @@ def test_another_schema_version_or_kind_is_refused(tmp_path, fixture_tables):
     with pytest.raises(artifact.ArtifactError) as err:
         artifact.read_table(out)
     assert str(err.value) == (
-        f"{out}: written with schema iso v0, this code reads iso v1; run the workflow again to rewrite it"
+        f"{out}: written with schema iso v0, this code reads iso v2; run the workflow again to rewrite it"
     )
 
 

@@ -4,8 +4,6 @@ The browser cases run Debian's Chromium (``bash scripts/browser_check.sh`` insta
 are skipped only when it is absent.
 """
 
-import importlib.util
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,20 +11,7 @@ import plotly.graph_objects as go
 import plotly.io as pio
 import pytest
 
-CHROMIUM = Path("/usr/bin/chromium")
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "browser_check.py"
-
-
-def _load_checker():
-    spec = importlib.util.spec_from_file_location("browser_check", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the class is made
-    spec.loader.exec_module(module)
-    return module
-
-
-bc = _load_checker()
+from tests.support.browser import CHROMIUM, bc
 
 REPORT_ID = "0123456789ab"
 SIGNOFF = (

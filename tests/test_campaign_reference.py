@@ -12,7 +12,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_campaign import (
+
+from calib import campaign as cp
+from calib.campaign import CampaignError
+from tests.support.campaign_files import (
     SESSIONS,
     SWEEP,
     TRACKER_HEADER,
@@ -24,9 +27,6 @@ from test_campaign import (
     _write_csv,
     make_campaign,
 )
-
-from calib import campaign as cp
-from calib.campaign import CampaignError
 
 WORLD = ("PW1", "PW2", "PW3")
 NESTS = "N1, N2, N3, N4, N5, N6, N7, N8, N9, N10"  # campaign.yaml's nests of m2, in order

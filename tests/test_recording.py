@@ -12,13 +12,13 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
-from test_report import EVIL, evil_campaign, write_results
 
 import calib.report.recording as recording_module
 from calib.campaign import pose_rows
 from calib.kinematics import forward, to_world
 from calib.report.recording import entity, read_entities, write_recording
 from calib.rotations import apply
+from tests.support.results import EVIL, evil_campaign, write_results
 
 
 def rerun_cli() -> str | None:

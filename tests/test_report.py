@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import json
 import re
 import shutil
@@ -17,9 +16,9 @@ import yaml
 
 from calib import artifact
 from calib.campaign import pose_rows
-from calib.iso.assess import assess, iso_shots_world
+from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
+from calib.iso.assess import iso_shots_world
 from calib.iso.metrics import vap_p1
-from calib.model import save_model
 from calib.report import CampaignResults, load_results
 from calib.report.html import (
     SHORT_ARC_WEIGHT,
@@ -35,83 +34,17 @@ from calib.report.html import (
     report_id,
     write_report,
 )
-
-KINDS = (
-    "ingest",
-    "world",
-    "axes",
-    "residuals",
-    "joints",
-    "estimates",
-    "parameters",
-    "iso",
-    "model",
-    "endeffector",
-    "stations",
-    "outliers",
+from tests.support.results import (
+    EVIL_NEST,
+    EVIL_STEM,
+    _cells,
+    _plot,
+    _rows,
+    _values,
+    _without_scripts,
+    evil_campaign,
+    write_results,
 )
-EVIL = "<script>alert(1)</script>"
-EVIL_NEST = "<script>alert(2)</script>"
-#: a session file name that is markup; its "/" makes "<script>alert(3)<" a folder of the key
-EVIL_STEM = "<script>alert(3)</script>"
-
-
-def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest: dict | None = None) -> dict:
-    """The pipeline's results tree for an identified campaign, as the workflow lays it out."""
-    c, ident = sim.campaign, sim.ident
-    inputs: dict[str, list[Path]] = {k: [] for k in KINDS}
-    rename = rename_nest or {}
-
-    def put(df: pd.DataFrame, rel: str, kind: str) -> None:
-        path = root / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if rename and "nest" in df.columns:
-            df = df.assign(nest=df["nest"].replace(rename))
-        df.to_parquet(path)
-        inputs[kind].append(path)
-
-    for key, df in c.sessions.items():
-        put(df, f"ingest/{key}.parquet", "ingest")
-    put(ident.world.to_table(), "world.parquet", "world")
-    for key, axes in ident.axes.items():
-        put(axes.to_table(), f"axes/{key}.parquet", "axes")
-        put(axes.residuals, f"axes/{key}.residuals.parquet", "residuals")
-    for m, jp in ident.joints.items():
-        put(jp.to_table(), f"joints/{m}.parquet", "joints")
-        put(jp.estimates, f"joints/{m}.estimates.parquet", "estimates")
-    put(ident.parameters, "model/parameters.parquet", "parameters")
-    for key, st in ident.stations.items():
-        put(st.to_table(), f"ingest/{key}.station.parquet", "stations")
-    put(ident.world.outliers.reset_index(drop=True), "world.outliers.parquet", "outliers")
-    for key, axes in ident.axes.items():
-        put(axes.outliers.reset_index(drop=True), f"axes/{key}.outliers.parquet", "outliers")
-    fit = ident.end_effector
-    if fit is not None:  # the end-effector stage's four tables, as calib.stages.endeffector writes them
-        for kind, table in (
-            ("parameters", fit.parameter_rows(c.nominal)),
-            ("residuals", fit.residuals),
-            ("identifiability", fit.identifiability_table()),
-            ("combinations", fit.combinations()),
-        ):
-            put(table.reset_index(drop=True), f"endeffector/{kind}.parquet", "endeffector")
-    for model in models:
-        sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
-        put(assess(ident.world, sessions, model), f"iso/{model}.parquet", "iso")
-    save_model(ident.calibrated, root / "model" / "calibrated.yaml")
-    inputs["model"].append(root / "model" / "calibrated.yaml")
-    return inputs
-
-
-def evil_campaign(src: Path, dst: Path) -> Path:
-    """A copy of the fixture's campaign.yaml (and model) with hostile free-text fields."""
-    dst.mkdir(parents=True, exist_ok=True)
-    cfg = yaml.safe_load((src / "campaign.yaml").read_text())
-    cfg["name"] = EVIL
-    cfg["tracker"]["serial"] = EVIL
-    cfg["tracker"]["make"] = 'FARO "&" <b>'
-    (dst / "campaign.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
-    shutil.copy(src / cfg["model"], dst / cfg["model"])
-    return dst
 
 
 @pytest.fixture(scope="module")
@@ -125,34 +58,6 @@ def report(tmp_path_factory, fixture_result, results) -> tuple[Path, str]:
     out = tmp_path_factory.mktemp("reports") / "fixture" / "report.html"
     write_report(out, fixture_result.campaign.root, results)
     return out, out.read_text(encoding="utf-8")
-
-
-def _without_scripts(text: str) -> str:
-    return re.sub(r"<script\b[^>]*>.*?</script>", "<script></script>", text, flags=re.DOTALL | re.IGNORECASE)
-
-
-def _rows(text: str, cls: str) -> list[str]:
-    return re.findall(rf'<tr class="{cls}[^"]*"[^>]*>.*?</tr>', text, flags=re.DOTALL)
-
-
-def _plot(text: str, div_id: str) -> tuple[list, dict]:
-    """The data and layout that the page passes to Plotly.newPlot for one figure."""
-    start = re.search(rf'Plotly.newPlot\(\s*"{div_id}",\s*', text).end()
-    dec = json.JSONDecoder()
-    data, end = dec.raw_decode(text, start)
-    layout, _ = dec.raw_decode(text, re.compile(r",\s*").match(text, end).end())
-    return data, layout
-
-
-def _values(v) -> np.ndarray:
-    """A plotly data array: a list, or the typed-array form ``{"dtype", "bdata"}``."""
-    if isinstance(v, dict):
-        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=np.dtype(v["dtype"]))
-    return np.asarray(v, dtype=float)
-
-
-def _cells(row: str) -> list[str]:
-    return [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row, flags=re.DOTALL)]
 
 
 def _fit_summary(text: str) -> str:
@@ -453,8 +358,10 @@ def test_iso_tables_and_summary(report, results, fixture_result):
             "RPAz",
             "vAP at P1",
         ]
-        # the ISO artifacts have no uncertainty yet: each main metric's U row says so
-        assert all(rows[f"U_{m} (k = 2)"] == ["—"] * 9 for m in ("APA", "RP", "RPA"))
+        # each main metric's U, as the ISO table has it (none for RPA at P1)
+        for m in ("APA", "RP"):
+            assert rows[f"U_{m} (k = 2)"] == [f"{v:.3f}" for v in df[f"U_{m}"]]
+        assert rows["U_RPA (k = 2)"] == ["—"] + [f"{v:.3f}" for v in df["U_RPA"][1:]]
 
 
 def test_figures_are_embedded(report, results):
@@ -572,12 +479,14 @@ def test_partial_inputs(tmp_path, fixture_result):
     assert text.count("Plotly.newPlot(") == 5
     summary = _summary(text)
     verdict = re.search(r'<p class="verdict verdict-pending">(.*?)</p>', summary, flags=re.DOTALL).group(1)
-    assert _plain(verdict) == "PENDING the after-calibration ISO 9283 run is still to be measured"
+    assert _plain(verdict) == "PENDING no after-calibration ISO 9283 run (iso/calibrated/) has been measured"
     assert all(
         values.endswith("→ to be measured") and state == "pending" for state, values, _ in _figures(summary).values()
     )
     warnings = [_plain(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
-    assert warnings[0] == "no after-calibration ISO 9283 run (iso/calibrated/): the verdict is pending"
+    assert (
+        warnings[0] == "the verdict is pending: no after-calibration ISO 9283 run (iso/calibrated/) has been measured"
+    )
 
 
 def test_failed_write_keeps_the_old_report(tmp_path, fixture_result, results):
@@ -635,7 +544,9 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
     assert [text.index(s) for s in order] == sorted(text.index(s) for s in order)
     assert re.search(r"<h2>MedRUE: calibration certificate, campaign fixture</h2>", summary)
     verdict = re.search(r'<p class="verdict verdict-pass">(.*?)</p>', summary, flags=re.DOTALL).group(1)
-    assert _plain(verdict) == "PASS every after-calibration ISO 9283 figure is within its acceptance limit"
+    assert _plain(verdict) == (
+        "PASS every after-calibration ISO 9283 figure is within its acceptance limit with its uncertainty U"
+    )
     iso = {p.stem: pd.read_parquet(p) for p in results["iso"]}
     before, after = ({m: np.nanmax(iso[k][m]) for m in ("APA", "RPA", "RP")} for k in ("nominal", "calibrated"))
     figures = _figures(summary)
@@ -675,22 +586,55 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
     ]
 
 
-def test_a_tiny_limit_in_campaign_yaml_fails(tmp_path, fixture_result, results):
-    campaign = _with_acceptance(fixture_result.campaign.root, tmp_path / "c", {"max_APA": 0.003})
+def _judged(results: dict, fixture_result, acceptance: dict, folder: Path) -> dict:
+    """The results with the verdict stage's table made again for ``acceptance`` (in ``folder``)."""
+    iso = artifact.read_table(next(p for p in results["iso"] if p.stem == "calibrated"), "iso")
+    v = verdict(iso, acceptance_limits(acceptance), acceptance_rule(acceptance))
+    path = folder / "verdict.parquet"
+    artifact.write_table(v.to_table(), path, kind="verdict", stage="test", inputs=[], params={})
+    return {**results, "verdict": [path]}
+
+
+@pytest.mark.parametrize(
+    ("acceptance", "status", "text"),
+    [
+        # the value alone is over the limit: FAIL by the simple rule …
+        (
+            {"max_APA": 0.003, "rule": "simple"},
+            "fail",
+            "FAIL max APA {apa:.3f} ± {u:.3f} mm is over its limit 0.003 mm",
+        ),
+        # … but within U of it: the guarded rule cannot tell
+        (
+            {"max_APA": 0.003},
+            "inconclusive",
+            "INCONCLUSIVE the measurement cannot tell: max APA {apa:.3f} ± {u:.3f} mm against its limit 0.003 mm",
+        ),
+    ],
+)
+def test_a_tiny_limit_in_campaign_yaml_fails_or_cannot_be_told(
+    tmp_path, fixture_result, results, acceptance, status, text
+):
+    campaign = _with_acceptance(fixture_result.campaign.root, tmp_path / "c", acceptance)
     out = tmp_path / "report.html"
-    write_report(out, campaign, results)
-    text = out.read_text(encoding="utf-8")
-    summary = _summary(text)
-    apa = np.nanmax(pd.read_parquet(next(p for p in results["iso"] if p.stem == "calibrated"))["APA"])
-    assert 0.003 < apa < 0.004
-    verdict = re.search(r'<p class="verdict verdict-fail">(.*?)</p>', summary, flags=re.DOTALL).group(1)
-    assert _plain(verdict) == f"FAIL max APA {apa:.3f} mm is over its limit 0.003 mm"
+    write_report(out, campaign, _judged(results, fixture_result, acceptance, tmp_path))
+    page = out.read_text(encoding="utf-8")
+    summary = _summary(page)
+    iso = pd.read_parquet(next(p for p in results["iso"] if p.stem == "calibrated"))
+    k = int(np.nanargmax(iso["APA"] + (iso["U_APA"] if status == "inconclusive" else 0.0)))
+    apa, u = float(iso["APA"].iloc[k]), float(iso["U_APA"].iloc[k])
+    assert 0.003 < np.nanmax(iso["APA"]) < 0.004
+    verdict_text = re.search(rf'<p class="verdict verdict-{status}">(.*?)</p>', summary, flags=re.DOTALL).group(1)
+    assert _plain(verdict_text) == text.format(apa=apa, u=u)
     figures = _figures(summary)
-    assert figures["APA"][0] == "over" and figures["APA"][2].startswith("limit 0.003 mm ✗ over")
+    if status == "fail":
+        assert figures["APA"][0] == "over" and figures["APA"][2].startswith("limit 0.003 mm ✗ over")
+    else:
+        assert figures["APA"][0] == "unsure" and figures["APA"][2].startswith("limit 0.003 mm ? cannot tell")
     assert figures["RPA"][0] == figures["RP"][0] == "ok" and figures["RP"][2].startswith("limit 0.05 mm ✓ within")
     assert "Limits: campaign.yaml and the defaults" in _plain(summary)
     # a limit near the after values is drawn on the after panel
-    _, layout = _plot(text, "fig-iso-points")
+    _, layout = _plot(page, "fig-iso-points")
     assert [a["text"] for a in layout["annotations"] if "limit" in a["text"]] == [
         "acceptance limit 3 µm",
         "acceptance limit 50 µm (above)",
@@ -746,17 +690,15 @@ def test_report_id_and_input_files_from_the_provenance(tmp_path, fixture_result,
     assert report_id(expected, records, code + "x") != cert["id"]
 
 
-def test_uncertainty_map_is_the_propagated_parameter_covariance(report, fixture_result):
-    """The map's figures are calib.uncertainty's over the fit's own covariance, in µm."""
-    from calib.uncertainty import uncertainty_map
-
+def test_the_uncertainty_map_shows_the_uncertainty_stages_table(report, results):
+    """The map's figures are those of uncertainty/map.parquet (the ISO box), in µm: nothing is computed."""
     _, text = report
-    names, cov = fixture_result.ident.end_effector.estimated
-    box = uncertainty_map(fixture_result.ident.calibrated, names, cov, fixture_result.campaign.iso)
+    grid = artifact.read_table(next(p for p in results["uncertainty"] if p.name == "map.parquet"), "uncertainty_map")
+    box = grid[grid["region"] == "ISO box"]
     data, _ = _plot(text, "fig-uncertainty")
-    assert len(data) == 5  # one x–y map per z level of the 9 × 5 × 5 grid
+    assert len(data) == box["z"].nunique()  # one x–y map per z level of the grid
     shown = np.concatenate([np.ravel(_values(trace["z"])).astype(float) for trace in data])
     np.testing.assert_allclose(np.sort(shown), np.sort(1000.0 * box["U"].to_numpy()), rtol=1e-6)
     section = re.sub(r"<[^>]+>", "", text[text.index('id="uncertainty"') :])
     lo, hi = 1000 * box["U"].min(), 1000 * box["U"].max()
-    assert f"Over the ISO box U is\n{lo:.1f}–{hi:.1f} µm" in section
+    assert f"ISO box ({len(box)} of 225 grid points" in section and f"U {lo:.1f}–{hi:.1f} µm" in section

@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_browser_check import CHROMIUM, bc
-from test_report import write_results
 
 from calib import artifact
+from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.report import load_results
 from calib.report.html import render_report, write_report
 from calib.report.sections.signoff import (
@@ -26,6 +25,8 @@ from calib.report.sections.signoff import (
     NO_SERIAL,
     NO_TRACKER_CERTIFICATE,
 )
+from tests.support.browser import CHROMIUM, bc
+from tests.support.results import write_results
 
 #: the fixture's shots span 2026-11-02 08:00 … 2026-11-03 08:32
 LAST_SHOT = "2026-11-03"
@@ -206,22 +207,28 @@ def test_the_iso_uncertainties_are_shown_where_the_iso_tables_have_them(fixture_
     assert "their expanded uncertainties (k = 2) are the ISO tables' U_APA, U_RPA and U_RP" in plain(text)
 
 
-def test_without_them_a_dash(report_text):
-    lines = re.findall(r'<div class="cert-u">(.*?)</div>', block(report_text, "summary"))
-    assert [plain(u) for u in lines] == ["U (k = 2): — → —"] * 3
+def _judged(results, acceptance: dict, folder: Path) -> dict:
+    """The results with the verdict stage's table made again for ``acceptance``."""
+    iso = artifact.read_table(next(p for p in results["iso"] if p.stem == "calibrated"), "iso")
+    v = verdict(iso, acceptance_limits(acceptance), acceptance_rule(acceptance))
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "verdict.parquet"
+    artifact.write_table(v.to_table(), path, kind="verdict", stage="test", inputs=[], params={})
+    return {**results, "verdict": [path]}
 
 
 def test_the_decision_rule_is_one_block_and_the_statement_follows_the_verdict(tmp_path, fixture_result, results):
     text = rendered(tmp_path, fixture_result.campaign.root, results)
-    assert text.count('<span class="rule" data-rule="simple">') == 3  # the summary, the sign-off, the method
+    assert text.count('<span class="rule" data-rule="guarded">') == 3  # the summary, the sign-off, the method
     assert "rule-note" not in text
-    assert "a metric passes when its largest value over the ISO 9283 points P1…P9 is at most its limit" in plain(
+    assert "a metric passes only where its value plus its expanded uncertainty U (k = 2) is within the limit" in plain(
         block(text, "signoff")
     )
-    # campaign.yaml asks for a rule the verdict does not apply yet: said wherever the rule is
-    folder = campaign(fixture_result.campaign.root, tmp_path / "g", acceptance={"rule": "guarded", "max_APA": 0.003})
-    text = rendered(tmp_path, folder, results)
-    assert text.count('<span class="warn rule-note">Note: campaign.yaml asks for the guarded rule') == 3
+    # campaign.yaml asks for the simple rule: the verdict stage applied it, and every page says so
+    acceptance = {"rule": "simple", "max_APA": 0.003}
+    folder = campaign(fixture_result.campaign.root, tmp_path / "g", acceptance=acceptance)
+    text = rendered(tmp_path, folder, _judged(results, acceptance, tmp_path / "judged"))
+    assert text.count('<span class="rule" data-rule="simple">') == 3
     conformity = plain(re.search(r'<p class="conformity conformity-fail">(.*?)</p>', text, flags=re.DOTALL).group(1))
     assert conformity.startswith("FAIL MedRUE does not conform to the acceptance limits max APA ≤ 0.003 mm")
     assert "Limits: campaign.yaml and the defaults." in plain(block(text, "summary"))  # the rule is no limit

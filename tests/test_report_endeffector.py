@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_report import _cells, _plot, _rows, _values, _without_scripts, write_results
 
 from calib.identify import identify
 from calib.identify.endeffector import CONVENTION
 from calib.params import END_EFFECTOR_GROUPS
 from calib.report import load_results
 from calib.report.html import endeffector_section, render_report, write_report
+from tests.support.results import _cells, _plot, _rows, _values, _without_scripts, write_results
 
 
 @pytest.fixture(scope="module")

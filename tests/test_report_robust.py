@@ -6,11 +6,11 @@ import re
 
 import pandas as pd
 import pytest
-from test_report import write_results
 
 from calib.identify.stations import Station
 from calib.report import load_results
 from calib.report.html import facts_section, outliers_section, rejected_shots
+from tests.support.results import write_results
 
 
 @pytest.fixture(scope="module")

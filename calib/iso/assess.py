@@ -64,15 +64,18 @@ def assess(
 ) -> pd.DataFrame:
     """Per-point APA, RP, RPA (docs/CAMPAIGN.md's ``iso/<model>.parquet``) of one model's ISO sessions.
 
-    With ``mpe`` (the tracker's ±(a + b·d), a in mm, b per mm) also ``U_APA, U_RPA, U_RP`` (k = 2,
-    :mod:`calib.iso.uncertainty`), from the shots, the tracker's MPE at each point, the world
-    frame's uncertainty and, with ``stations`` (session -> its registration), the sessions'.
+    With their ``U_APA, U_RPA, U_RP`` (k = 2, :mod:`calib.iso.uncertainty`): from the shots, the
+    tracker's MPE at each point (``mpe``: ±(a + b·d), a in mm, b per mm; None: the default's),
+    the world frame's uncertainty and, with ``stations`` (session -> its registration), the
+    sessions'.
     """
+    from calib.iso.uncertainty import UNCERTAINTY_COLUMNS, iso_uncertainty
+    from calib.limits import tracker_mpe
+
     shots = iso_shots_world(world, sessions)
     metrics = iso_metrics(shots, model)
     if mpe is None:
-        return metrics
-    from calib.iso.uncertainty import UNCERTAINTY_COLUMNS, iso_uncertainty
+        mpe = tracker_mpe(None)[:2]
 
     stations = dict(stations or {})
     trackers = {k: apply(world.T_W_L, st.T_L0_Ls[:3, 3][None])[0] for k, st in stations.items()}

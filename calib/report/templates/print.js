@@ -8,7 +8,7 @@
 (function () {
   "use strict";
   var PRINT_HEIGHT = 0.66; // of a figure's screen height
-  var PRINT_HEIGHT_ROWS = 0.9; // of a figure with 3 rows of panels or more (their titles need the room)
+  var PRINT_HEIGHT_ROWS = 0.6; // of a figure with 3 rows of panels or more (the residuals: half a page is room enough)
   var PRINT_TITLE_SIZE = 12; // px: a title as long as the screen's width fits the page's
   var PRINT_FONT_SIZE = 10; // px: ticks and axis titles, as small as the tables' text (screen: 12)
   var PRINT_ANNOTATION_SIZE = 10; // px: the subplot titles (plotly's default 16)
