@@ -60,6 +60,7 @@ def check(browser, tmp_path: Path, html: str, **kwargs):
     return bc.check_report(browser, report, tmp_path, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_good_page_passes_and_leaves_its_pdf_and_screenshots(browser, tmp_path, figure_html):
     outcome = check(browser, tmp_path, page(SUMMARY + figure_html + FILLER + ISO + FILLER))
     assert outcome.failures == []
@@ -177,6 +178,7 @@ def test_a_defect_fails_with_its_message(browser, tmp_path, body, head, expected
     assert [failure for failure in outcome.failures if failure.startswith(expected)] != [], outcome.failures
 
 
+@pytest.mark.slow
 def test_the_messages_name_what_they_found(browser, tmp_path):
     outcome = check(browser, tmp_path, page(SUMMARY + FILLER + ISO, '<script>console.error("boom")</script>'))
     assert outcome.console_errors == [f"console.error at {(tmp_path / 'report.html').as_uri()}:0: boom"]
@@ -207,6 +209,7 @@ def test_a_page_without_a_report_id_fails(browser, tmp_path):
     ]
 
 
+@pytest.mark.slow
 def test_a_toolbar_that_prints_fails(browser, tmp_path, figure_html):
     """The pointer rests on a figure when Ctrl+P is pressed: its toolbar shows unless print hides it."""
     paged = PAGED.replace("@media print{.modebar-container{display:none !important}}", "")
@@ -220,6 +223,7 @@ def test_a_toolbar_that_prints_fails(browser, tmp_path, figure_html):
     assert outcome.failures == []
 
 
+@pytest.mark.slow
 def test_an_undrawn_figure_is_named(browser, tmp_path, figure_html):
     html = page(SUMMARY + figure_html + '<div class="plotly-graph-div" id="fig-broken"></div>' + FILLER + ISO)
     outcome = check(browser, tmp_path, html, figure_timeout_ms=500)

@@ -72,6 +72,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_wrong_declaration_is_named(case: str, campaigns_dir: str, tmp_path: Path) -> None:
     edit, pattern = CASES[case]
@@ -84,6 +85,7 @@ def test_wrong_declaration_is_named(case: str, campaigns_dir: str, tmp_path: Pat
         identify(c.sessions, c.config, c.nominal, c.smr_radius)
 
 
+@pytest.mark.slow
 def test_clean_campaigns_are_plausible(campaigns_dir: str) -> None:
     for seed in SEEDS[:5]:
         sim = simulated_seed(seed, campaigns_dir)

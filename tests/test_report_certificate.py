@@ -249,6 +249,7 @@ def report_text(report) -> str:
     return report.read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_the_fixture_prints_in_at_most_10_pages_with_its_header_and_footer_on_each(
     report, report_text, results, tmp_path
 ):
