@@ -54,6 +54,7 @@ def iso(
 def verdict(
     out: PathLike,
     *,
+    campaign: PathLike,
     iso: PathLike | None,
     program: PathLike | None,
     runs: Sequence[PathLike],
@@ -61,7 +62,8 @@ def verdict(
 ) -> Path:
     """``verdict.parquet``: the after-calibration ISO figures against campaign.yaml's acceptance.
 
-    ``iso``: ``iso/calibrated.parquet`` (None without an after-calibration run); ``program``:
+    ``campaign``: campaign.yaml (its ``acceptance``); ``iso``: ``iso/calibrated.parquet`` (None
+    without an after-calibration run); ``program``:
     the current ``iso_program_calibrated.csv`` and ``runs`` the ingested after-calibration runs,
     whose commanded joints must be the program's (else the verdict is PENDING).
     """
@@ -81,7 +83,7 @@ def verdict(
         log.info(
             "  max %s %.4f mm (U %.4f mm at %s) against %.4f mm: %s", c.metric, c.value, c.U, c.point, c.limit, c.state
         )
-    inputs = [p for p in (iso, program, *runs) if p is not None]
+    inputs = [p for p in (campaign, iso, program, *runs) if p is not None]
     return artifact.write_table(
         v.to_table(), out, kind="verdict", stage="verdict", inputs=inputs,
         params={"acceptance": dict(acceptance or {}), "stale": stale},

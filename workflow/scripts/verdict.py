@@ -4,6 +4,7 @@ from calib import stages
 
 stages.verdict(
     snakemake.output[0],
+    campaign=snakemake.input.campaign,
     iso=snakemake.input.get("iso"),
     program=snakemake.input.get("program"),
     runs=list(snakemake.input.get("runs", [])),
