@@ -82,6 +82,7 @@ BOOL = pa.bool_()
 KIND_NAMES = (
     "session",
     "iso_session",
+    "validate_session",
     "station",
     "world",
     "outliers",
@@ -98,6 +99,7 @@ KIND_NAMES = (
     "budget",
     "uncertainty_map",
     "verdict",
+    "validation",
 )
 
 
@@ -209,7 +211,7 @@ def _parameter_fields() -> list[pa.Field]:
 
 
 def _declare() -> list[Kind]:
-    from calib.campaign import COLUMNS, ISO_COLUMNS, UNITS
+    from calib.campaign import COLUMNS, ISO_COLUMNS, UNITS, VALIDATE_COLUMNS
     from calib.fit.robust import OUTLIER_COLUMNS, OUTLIER_UNITS
     from calib.identify.endeffector import COV_NAMES
     from calib.identify.joints import POINTS
@@ -237,6 +239,13 @@ def _declare() -> list[Kind]:
             pa.schema(_session_fields(ISO_COLUMNS, UNITS)),
             ("ingest/iso/*/*.parquet",),
             "one ISO session's shots, with the commanded point of each pose",
+        ),
+        Kind(
+            "validate_session",
+            1,
+            pa.schema(_session_fields(VALIDATE_COLUMNS, UNITS)),
+            ("ingest/validate/*.parquet",),
+            "one hold-out validation session's shots, with the commanded point of each pose",
         ),
         Kind(
             "station",
@@ -497,6 +506,22 @@ def _declare() -> list[Kind]:
             ("verdict.parquet",),
             "the verdict on the after-calibration ISO figures: each metric against its limit, the rule, the state",
         ),
+        Kind(
+            "validation",
+            1,
+            pa.schema(
+                [
+                    _field("session", TEXT),
+                    _field("pose", INT),
+                    _field("line", INT),
+                    *(_field(c, FLOAT, "mm") for c in ("cmd_x", "cmd_y", "cmd_z", "x", "y", "z", "error", "U")),
+                    _field("U_check", FLOAT, "mm"),
+                    *(_field(c, BOOL) for c in ("within", "extrapolated", "current")),
+                ]
+            ),
+            ("validation.parquet",),
+            "the hold-out validation: per pose of the validate/ sessions, the measured error against the predicted U",
+        ),
     ]
 
 
@@ -526,6 +551,7 @@ _MATCH_ORDER = (
     "axes_residuals",
     "joint_estimates",
     "iso_session",
+    "validate_session",
     "session",
     "world",
     "axes",

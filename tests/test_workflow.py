@@ -509,3 +509,22 @@ def test_every_campaign_under_raw_is_processed(work):
     done = snakemake(work, "-n", campaign=False)
     assert done.returncode != 0
     assert "raw/fixture and raw/other are both named 'fixture'" in output_of(done)
+
+
+def test_a_verdict_stands_only_on_a_run_of_the_current_program(work):
+    """The fixture with its after-calibration run, then without its tool session: the calibrated
+    model changes (groups 5 and 6 nominal), so the run validated another model: PENDING."""
+    shutil.copytree(FIXTURE / "iso" / "calibrated", work / CAMPAIGN / "iso" / "calibrated")
+    ok(snakemake(work))
+    passed = artifact.read_table(results(work) / "verdict.parquet", "verdict").set_index("metric")
+    assert passed.loc["verdict", "state"] == "PASS" and passed.loc["verdict", "rule"] == "guarded"
+    shutil.rmtree(work / CAMPAIGN / "tool")
+    text = ok(snakemake(work))
+    v = artifact.read_table(results(work) / "verdict.parquet", "verdict").set_index("metric")
+    assert v.loc["verdict", "state"] == "PENDING"
+    assert v.loc["verdict", "reason"].startswith(
+        "iso/calibrated/s01: measured with another program than the current iso_program_calibrated.csv"
+    )
+    assert f"{NAME}: PENDING" in text and "iso/calibrated/s01: measured with another program" in text
+    report = (work / "reports" / NAME / "report.html").read_text(encoding="utf-8")
+    assert 'class="verdict verdict-pending"' in report and "measured with another program" in report

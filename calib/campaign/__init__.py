@@ -95,7 +95,15 @@ from calib.campaign.config import (
 )
 from calib.campaign.discovery import SessionRef, discover_sessions, key_folder, key_iso_model, key_mechanism
 from calib.campaign.errors import CampaignError
-from calib.campaign.layout import COLUMNS, CONFIG_FILE, ISO_COLUMNS, KINDS, PROXIMAL_JOINTS
+from calib.campaign.layout import (
+    COLUMNS,
+    CONFIG_FILE,
+    ISO_COLUMNS,
+    KINDS,
+    PROXIMAL_JOINTS,
+    VALIDATE_COLUMNS,
+    session_columns,
+)
 from calib.campaign.schema import MAX_CONFIG_BYTES, SCHEMA_PATH
 from calib.campaign.tables import MAX_DATA_BYTES, MAX_LINE_CHARS, MAX_LINES
 from calib.campaign.tables import _parse_float as _parse_float  # (tested on its own)
@@ -119,6 +127,7 @@ __all__ = [
     "PROXIMAL_JOINTS",
     "SCHEMA_PATH",
     "UNITS",
+    "VALIDATE_COLUMNS",
     "Acceptance",
     "Campaign",
     "CampaignConfig",
@@ -142,6 +151,7 @@ __all__ = [
     "read_campaign",
     "read_session",
     "reference_rows",
+    "session_columns",
     "smr_radius_mm",
 ]
 

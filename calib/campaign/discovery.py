@@ -244,6 +244,16 @@ def _discover_tool(root: Path, problems: _Problems) -> list[SessionRef]:
     ]
 
 
+def _discover_validate(root: Path, problems: _Problems) -> list[SessionRef]:
+    # Hold-out validation sessions, any name: never used in the fit.
+    folder = "validate"
+    return [
+        SessionRef(f"{folder}/{stem}", "validate", files["tracker"], files["robot"])
+        for stem, files in _session_files(root, folder, problems).items()
+        if _paired(folder, stem, files, problems)
+    ]
+
+
 def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
     refs = []
     for entry in _entries(root, "iso", problems):
@@ -301,7 +311,7 @@ def discover_sessions(folder: str | Path, model: str | None = None) -> list[Sess
     """Find the sessions of a campaign folder from its file names (docs/CAMPAIGN.md).
 
     Hidden files and ``README*`` are ignored; every other file under ``world/``,
-    ``joints/``, ``links/``, ``tool/`` and ``iso/`` must be a session file. At the top level,
+    ``joints/``, ``links/``, ``tool/``, ``iso/`` and ``validate/`` must be a session file. At the top level,
     any other folder and any ``*.csv`` file is an error too; other files (``campaign.yaml``,
     the model file, notes) are left alone, and so is the folder of the model file when it is
     in one (``model: models/nominal.yaml``). A symbolic link anywhere is an error.
@@ -335,6 +345,7 @@ def discover_sessions(folder: str | Path, model: str | None = None) -> list[Sess
         ("links", _discover_links),
         ("tool", _discover_tool),
         ("iso", _discover_iso),
+        ("validate", _discover_validate),
     )
     for sub, discover in optional:
         if (root / sub).is_symlink():

@@ -16,12 +16,16 @@ PROXIMAL_JOINTS: dict[str, tuple[str, str]] = {
 #: The sub-folders of ``iso/``: the model the ISO runs were made with.
 ISO_MODELS = ("nominal", "calibrated")
 #: Session kinds, as in the ``kind`` column.
-KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
+KINDS = ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso", "validate")
 # The top-level folders of a campaign, in the order docs/CAMPAIGN.md lists them.
-_SESSION_FOLDERS = ("world", "joints", "links", "tool", "iso")
+_SESSION_FOLDERS = ("world", "joints", "links", "tool", "iso", "validate")
 
 # The columns an ISO run's controller log has besides pose and q1 … q6.
 _ISO_LOG_COLUMNS = ("cycle", "point", "cmd_x", "cmd_y", "cmd_z")
+# The columns a validation session's controller log has besides pose and q1 … q6 (the program of
+# ``medrue compensate``: its targets; its U column may be kept, and is not read)
+_VALIDATE_LOG_COLUMNS = ("cmd_x", "cmd_y", "cmd_z")
+_VALIDATE_LOG_OPTIONAL = ("U",)
 
 #: Columns of every session table, in order.
 COLUMNS = (
@@ -41,3 +45,10 @@ COLUMNS = (
 )
 #: Columns of an ``iso`` session table, in order.
 ISO_COLUMNS = (*COLUMNS, *_ISO_LOG_COLUMNS)
+#: Columns of a ``validate`` session table, in order.
+VALIDATE_COLUMNS = (*COLUMNS, *_VALIDATE_LOG_COLUMNS)
+
+
+def session_columns(kind: str) -> tuple[str, ...]:
+    """The columns of a session table of ``kind``."""
+    return {"iso": ISO_COLUMNS, "validate": VALIDATE_COLUMNS}.get(kind, COLUMNS)

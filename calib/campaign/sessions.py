@@ -28,7 +28,7 @@ from calib.campaign.config import (
 )
 from calib.campaign.discovery import SessionRef, discover_sessions
 from calib.campaign.errors import CampaignError, _a, _Problems
-from calib.campaign.layout import _ISO_LOG_COLUMNS, COLUMNS, ISO_COLUMNS
+from calib.campaign.layout import _ISO_LOG_COLUMNS, _VALIDATE_LOG_COLUMNS, _VALIDATE_LOG_OPTIONAL, session_columns
 from calib.campaign.tables import _check_header, _Columns, _read_rows
 from calib.messages import quote as _q
 from calib.model import JOINTS, Model
@@ -95,15 +95,19 @@ def _read_tracker(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
 
 
 def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
-    """Controller log: pose, q1 (mm), q2 … q6 (deg), log line; iso logs also cycle … cmd_z."""
+    """Controller log: pose, q1 (mm), q2 … q6 (deg), log line; iso logs also cycle … cmd_z,
+    validation logs cmd_x … cmd_z."""
     mm, deg = settings.length_to_mm, settings.angle_to_deg
     iso = ref.kind == "iso"
+    validate = ref.kind == "validate"
     problems = _Problems()
     # The controller writes the log, not the tracker software: always "," and ".".
     if ref.robot_path is None:
         raise CampaignError([f"{ref.robot_name}: missing ({_a(ref.kind)} session needs its controller log)"])
     table = _read_rows(ref.robot_path, ref.robot_name, ",")
-    _check_header(table, _ROBOT_COLUMNS + (_ISO_LOG_COLUMNS if iso else ()), (), problems, delimiter=",", tracker=False)
+    extra = _ISO_LOG_COLUMNS if iso else (_VALIDATE_LOG_COLUMNS if validate else ())
+    optional = _VALIDATE_LOG_OPTIONAL if validate else ()
+    _check_header(table, _ROBOT_COLUMNS + extra, optional, problems, delimiter=",", tracker=False)
     cols = _Columns(table, problems, hint="controller logs use ',' between fields and '.' as decimal mark")
     log: dict[str, Any] = {"pose": cols.ints("pose"), "q1": cols.floats("q1") * mm}
     log.update({q: cols.floats(q) * deg for q in JOINTS[1:]})
@@ -111,6 +115,8 @@ def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
         log["cycle"] = cols.ints("cycle", minimum=1)
         log["point"] = cols.strings("point", pattern=_ISO_POINT, what="an ISO point P1 … P9")
         log.update({c: cols.floats(c) * mm for c in ("cmd_x", "cmd_y", "cmd_z")})
+    if validate:
+        log.update({c: cols.floats(c) * mm for c in _VALIDATE_LOG_COLUMNS})
     log["log_line"] = np.asarray(cols.lines, dtype=np.int64)
     problems.raise_if_any()
     return pd.DataFrame(log)
@@ -125,7 +131,7 @@ def _allowed_targets(ref: SessionRef, settings: CampaignConfig) -> tuple[Callabl
     if ref.kind == "plate":
         glob = targets.plate
         return (lambda name: fnmatch.fnmatchcase(name, glob)), f"plate spots match {_q(glob)}"
-    single = {"origin": "origin", "guide": "base", "tool": "tool", "iso": "tool"}
+    single = {"origin": "origin", "guide": "base", "tool": "tool", "iso": "tool", "validate": "tool"}
     if ref.kind in single:
         key = single[ref.kind]
         name: str = getattr(targets, key)
@@ -219,6 +225,8 @@ def _reference_log_values(kind: str) -> dict[str, Any]:
     values: dict[str, Any] = {"log_line": 0, **dict.fromkeys(JOINTS, np.nan)}
     if kind == "iso":
         values.update(cycle=0, point="", **dict.fromkeys(("cmd_x", "cmd_y", "cmd_z"), np.nan))
+    if kind == "validate":
+        values.update(dict.fromkeys(_VALIDATE_LOG_COLUMNS, np.nan))
     return values
 
 
@@ -267,7 +275,7 @@ def read_session(ref: SessionRef, config: Mapping[str, Any] | CampaignConfig) ->
         if not references.empty:  # (concatenating an empty frame would upset the dtypes)
             table = pd.concat([table, references.assign(**_reference_log_values(ref.kind))], ignore_index=True)
     table = table.assign(session=ref.key, kind=ref.kind)
-    columns = list(ISO_COLUMNS if ref.kind == "iso" else COLUMNS)
+    columns = list(session_columns(ref.kind))
     # False sorts first: the pose rows keep the order (and index) they had before reference shots.
     table = table.sort_values(["reference", "pose", "line"], kind="stable", ignore_index=True)[columns]
     dtypes: dict[str, Any] = {c: "int64" for c in ("pose", "line", "log_line", "cycle") if c in columns}

@@ -26,6 +26,7 @@ endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, i
            combinations (campaigns with tool/ sessions only)
 uncertainty ``results/<c>/uncertainty/budget.parquet`` and ``map.parquet`` (with tool/ sessions)
 verdict    ``[results/<c>/verdict.parquet]``: the verdict, its rule and the U it used
+validation ``[results/<c>/validation.parquet]`` (campaigns with validate/ sessions)
 stations   ``results/<c>/ingest/<key>.station.parquet``, one per session
 outliers   ``results/<c>/world.outliers.parquet``, ``results/<c>/axes/<key>.outliers.parquet``
 ========== ==================================================================
@@ -81,6 +82,7 @@ class CampaignResults:
         ``axes/<key>.outliers.parquet`` together), or None when they were not given.
     budget, uncertainty_map : the uncertainty stage's tables, or None.
     verdict : the verdict stage's, or None.
+    validation : the validation stage's table, or None (no validate/ session).
     """
 
     root: Path
@@ -101,6 +103,7 @@ class CampaignResults:
     budget: pd.DataFrame | None = None
     uncertainty_map: pd.DataFrame | None = None
     verdict: Verdict | None = None
+    validation: pd.DataFrame | None = None
 
     def nominal(self) -> Model:
         """The nominal model named by campaign.yaml."""
@@ -176,7 +179,8 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res = CampaignResults(root, config, str(config["name"]))
 
     for p in _paths(inputs, "ingest"):
-        df = artifact.read_table(p, "iso_session" if (_key_below(p, "ingest") or "").startswith("iso/") else "session")
+        folder = (_key_below(p, "ingest") or "").split("/")[0]
+        df = artifact.read_table(p, {"iso": "iso_session", "validate": "validate_session"}.get(folder, "session"))
         key = _key_below(p, "ingest")
         if key is None:
             key = str(df["session"].iloc[0]) if "session" in df.columns and len(df) else p.stem
@@ -233,6 +237,9 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
             res.budget = artifact.read_table(p, "budget")
         elif p.name == "map.parquet":
             res.uncertainty_map = artifact.read_table(p, "uncertainty_map")
+    checks = _paths(inputs, "validation")
+    if checks:
+        res.validation = artifact.read_table(checks[0], "validation")
     verdicts = _paths(inputs, "verdict")
     if verdicts:
         res.verdict = Verdict.from_table(artifact.read_table(verdicts[0], "verdict"))

@@ -77,6 +77,7 @@ from calib.report.sections.parameters import parameter_groups, parameters_data, 
 from calib.report.sections.signoff import robot_name, signoff_data
 from calib.report.sections.summary import summary_data, summary_figures, summary_warnings, verdict_text
 from calib.report.sections.uncertainty import uncertainty_data
+from calib.report.sections.validation import validation_data
 
 __all__ = [
     "COVERAGE_K",
@@ -149,6 +150,7 @@ NAV = (
     ("summary", "Summary"),
     ("signoff", "Sign-off"),
     ("iso", "ISO 9283"),
+    ("validation", "Hold-out"),
     ("parameters", "Parameters"),
     ("method", "Method"),
     ("campaign", "Campaign"),
@@ -174,6 +176,7 @@ def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
         "outliers": outliers_data(res),
         "endeffector": endeffector_data(res),
         "iso": iso_data(res),
+        "validation": validation_data(res),
         "uncertainty": uncertainty_data(res),
     }
     sections = {

@@ -24,7 +24,7 @@ from calib.model import Model, load_model, save_model
 from calib.simulate.history import DRIFT_MODES, INTERVAL_DAYS, parse_drift, write_history
 from calib.simulate.nonideal import LEVELS, load_outside_model, outside_for_level, save_outside_model
 from calib.simulate.scenario import PAPER_IDENTIFIED, make_scenario, random_truth
-from calib.simulate.sessions import START, simulate_campaign, simulate_program
+from calib.simulate.sessions import START, simulate_campaign, simulate_program, validation_program
 from calib.simulate.writer import write_campaign, write_session
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -55,8 +55,13 @@ def fixture_truth(nominal: Model) -> Model:
     return nominal.replace(**PAPER_IDENTIFIED, **tool, b_q1=FIXTURE_BACKLASH)
 
 
+#: the hold-out validation session :func:`run_calibrated` adds
+VALIDATION_SESSION = "validate/v01"
+
+
 def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/calibrated/s01") -> Path:
-    """Identify ``folder`` as the pipeline does, then run the calibrated ISO program on the truth."""
+    """Identify ``folder`` as the pipeline does, then run the calibrated ISO program on the truth,
+    and a hold-out validation program (``validate/v01``: random targets, calibrated model)."""
     from calib.campaign import read_campaign
     from calib.identify import identify
 
@@ -66,6 +71,10 @@ def run_calibrated(folder: Path, truth: Model, seed: int, session: str = "iso/ca
     scenario = make_scenario(truth, seed)
     # measured the day after the campaign, once the calibration was done
     write_session(folder, simulate_program(scenario, program, session, start=START + timedelta(days=1)))
+    # and a hold-out validation: random targets through the calibrated model, as medrue compensate makes them
+    held_out = validation_program(ident.calibrated, campaign.iso or {}, scenario.rng(f"{VALIDATION_SESSION}#targets"))
+    when = START + timedelta(days=1, hours=2)
+    write_session(folder, simulate_program(scenario, held_out, VALIDATION_SESSION, start=when))
     return folder / session
 
 

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from calib.iso.program import START_POINT, iso_program, iso_start_q1
+from calib.iso.program import START_POINT, iso_program, iso_start_q1, target_program
 from calib.kinematics import PROXIMAL, UnreachableError, forward, inverse, to_world
 from calib.model import JOINTS, Model
 from calib.rotations import apply
@@ -328,6 +329,41 @@ def simulate_program(
     tool = str(scenario.targets["tool"])
     tracker = _tracker_table(scenario, key, program["pose"].to_numpy(), [tool] * len(q), p_W, rng, start)
     return SessionData(key, tracker, program.reset_index(drop=True))
+
+
+#: a hold-out validation session (``validate/<name>``): targets over this many times the ISO box,
+#: the wrist roll spread over this range (deg)
+VALIDATION_POSES = 30
+VALIDATION_SCALE = 1.5
+VALIDATION_GAMMA = (160.0, 200.0)
+
+
+def validation_program(
+    model: Model, iso: Mapping[str, Any], rng: np.random.Generator, n: int = VALIDATION_POSES
+) -> pd.DataFrame:
+    """The program of a hold-out validation session, as ``medrue compensate`` writes it for ``model``
+    (the calibrated one): ``n`` targets uniform over :data:`VALIDATION_SCALE` times the ISO box, each
+    with a random wrist roll, in random order from home; ``pose, cmd_x, cmd_y, cmd_z, q1 … q6``.
+    Targets the model cannot reach are drawn again."""
+    centre, half = np.asarray(iso["centre"], dtype=float), np.asarray(iso["half_size"], dtype=float)
+    targets: list[np.ndarray] = []
+    rolls: list[float] = []
+    while len(targets) < n:
+        p = centre + rng.uniform(-1.0, 1.0, 3) * half * VALIDATION_SCALE
+        g = float(rng.uniform(*VALIDATION_GAMMA))
+        try:
+            inverse(model, p, g)
+        except UnreachableError:
+            continue
+        targets.append(p)
+        rolls.append(g)
+    pose = np.arange(1, n + 1)
+    made = target_program(
+        model, np.array(targets), np.array(rolls), [str(k) for k in pose], float(model.home["q1"]), pose
+    )
+    table = made.table.copy()
+    table[list(JOINTS)] = np.round(table[list(JOINTS)].to_numpy(dtype=float), LOG_DECIMALS)
+    return table
 
 
 def simulate_campaign(

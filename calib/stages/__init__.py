@@ -28,13 +28,14 @@ stage               writes                                                      
 :func:`recording`   ``reports/<c>/campaign.rrd``                                everything
 :func:`uncertainty` ``results/<c>/uncertainty/{budget,map}.parquet``            model + end effector + sweeps + ISO
 :func:`verdict`     ``results/<c>/verdict.parquet``                             iso/calibrated + its program
+:func:`validation`  ``results/<c>/validation.parquet``                          validate/* + model + budget
 ==================  ==========================================================  =========================
 """
 
 from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, world
 from calib.stages.iso import iso, verdict
 from calib.stages.tool import endeffector, iso_program, model
-from calib.stages.uncertainty import uncertainty
+from calib.stages.uncertainty import uncertainty, validation
 from calib.stages.views import recording, report
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "recording",
     "report",
     "uncertainty",
+    "validation",
     "verdict",
     "world",
 ]

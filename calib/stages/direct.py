@@ -103,7 +103,7 @@ def ingest(
             distance,
         )
     artifact.write_table(station.to_table(), out_station, kind="station", stage="ingest", inputs=inputs, params=params)
-    kind = "iso_session" if ref.kind == "iso" else "session"
+    kind = {"iso": "iso_session", "validate": "validate_session"}.get(ref.kind, "session")
     return artifact.write_table(df, out, kind=kind, stage="ingest", inputs=inputs, params=params)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from calib import artifact
 from calib.runtime.stage_log import stage
-from calib.stages.common import PathLike, _load_model, _read_keyed, _read_world, log
+from calib.stages.common import PathLike, _load_model, _read_keyed, _read_stations, _read_world, log
 
 
 @stage("uncertainty")
@@ -111,3 +111,34 @@ def uncertainty(
         grid.reset_index(drop=True), out_map, kind="uncertainty_map", stage="uncertainty", inputs=inputs, params=params
     )
     return written, mapped
+
+
+@stage("validation")
+def validation(
+    world: PathLike,
+    sessions: Sequence[PathLike],
+    stations: Sequence[PathLike],
+    model: PathLike,
+    budget: PathLike,
+    parameters: PathLike,
+    out: PathLike,
+) -> Path:
+    """``validation.parquet``: every pose of the ``validate/`` sessions against the U the budget
+    predicts for it (calib.iso.validation)."""
+    from calib.identify.endeffector import COV_NAMES
+    from calib.iso.validation import validate_runs
+    from calib.uncertainty import Budget, parameter_covariance
+
+    names, cov = parameter_covariance(artifact.read_table(parameters, "endeffector_parameters"), COV_NAMES)
+    b = Budget.from_table(artifact.read_table(budget, "budget"), names, cov)
+    registrations = _read_stations(stations)
+    table = validate_runs(_read_world(world), _read_keyed(sessions), registrations, _load_model(model), b)
+    for key, rows in table.groupby("session", sort=False):
+        counted = rows[rows["current"]]
+        log.info(
+            "%s: %d poses, largest error %.4f mm, %d of %d within U%s",
+            key, len(rows), rows["error"].max(), int(counted["within"].sum()), len(counted),
+            "" if len(counted) == len(rows) else " (measured with another program: not counted)",
+        )  # fmt: skip
+    inputs = [world, *sessions, *stations, model, budget, parameters]
+    return artifact.write_table(table, out, kind="validation", stage="validation", inputs=inputs, params={})

@@ -614,6 +614,21 @@ def iso_settings(wildcards):
     return iso
 
 
+def validation_path(c):
+    return f"results/{c}/validation.parquet"
+
+
+def validation_inputs(wildcards):
+    """The validate/ sessions (their stations), the world frame, the model and its budget."""
+    c, info = wildcards.c, campaign(wildcards)
+    keys = info.keys("validate/")
+    if not keys or not info.tool_keys:
+        raise WorkflowError(f"campaign {info.name}: no validate/ session, or no tool/ session for its budget")
+    return {"world": world_path(c), "sessions": [ingest_path(c, k) for k in keys],
+            "stations": [station_path(c, k) for k in keys], "model": model_paths(c)["model"],
+            "budget": uncertainty_paths(c)["budget"], "parameters": endeffector_paths(c)["parameters"]}
+
+
 def verdict_path(c):
     return f"results/{c}/verdict.parquet"
 
@@ -660,13 +675,14 @@ def report_inputs(wildcards):
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
         "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
         "verdict": [verdict_path(c)],
+        "validation": [validation_path(c)] if info.tool_keys and info.keys("validate/") else [],
         "outliers": [world_outliers_path(c)] + [axes_outliers_path(c, k) for k in axes_keys],
         "stations": [station_path(c, k) for k in info.sessions],
     }
 
 
 REPORT_KEYS = ("ingest", "world", "axes", "residuals", "joints", "estimates", "parameters", "iso", "model",
-               "endeffector", "uncertainty", "verdict", "stations", "outliers")
+               "endeffector", "uncertainty", "verdict", "validation", "stations", "outliers")
 
 
 def all_results(c):
@@ -682,6 +698,8 @@ def all_results(c):
     if info.tool_keys:
         files += list(endeffector_paths(c).values())
         files += list(uncertainty_paths(c).values())
+        if info.keys("validate/"):
+            files.append(validation_path(c))
     files += list(model_paths(c).values())
     if "iso" in info.config:
         files.append(program_path(c))

@@ -17,3 +17,18 @@ rule uncertainty:
         "logs/{c}/uncertainty.log",
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
+
+
+# The hold-out check: every pose of the validate/ sessions (programs of medrue compensate, never
+# used in the fit) against the U the budget predicts for it. Only campaigns with validate/.
+rule validation:
+    input:
+        unpack(validation_inputs),
+    output:
+        "results/{c}/validation.parquet",
+    params:
+        code=stage_code("validation"),
+    log:
+        "logs/{c}/validation.log",
+    run:
+        run_script(stage_script(rule), input, output, params, wildcards, log)

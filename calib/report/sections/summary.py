@@ -75,6 +75,13 @@ def summary_warnings(
     out += list((sections.get("signoff") or {}).get("warnings") or [])
     if "nominal" not in res.iso:
         out.append("no before-calibration ISO 9283 run (iso/nominal/): no improvement factor")
+    held_out = sections.get("validation") or {}
+    if not held_out.get("made"):
+        out.append("no hold-out validation (validate/): the stated U is not checked on this robot")
+    elif held_out.get("n") and held_out["within"] < held_out["n"]:
+        out.append(
+            f"hold-out validation: {held_out['n'] - held_out['within']} of {held_out['n']} poses outside their U"
+        )
     circles = (sections.get("fits") or {}).get("circles")
     if circles and circles["n_warnings"]:
         n = circles["n_warnings"]
