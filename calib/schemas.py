@@ -224,7 +224,7 @@ def _declare() -> list[Kind]:
     world_units = [vector_unit(n) for n in VECTOR]
     per_world = ["" if u == "mm" else f"mm/{u}" for u in world_units]  # mm per mm is a plain number
     joint_labels = [f"{p}_{c}" for p in POINTS for c in "yz"]
-    outlier_types = {"line": INT, "pose": INT, "residual": FLOAT, "threshold": FLOAT}
+    outlier_types = {"line": INT, "pose": INT, "residual": FLOAT, "threshold": FLOAT, "sigmas": FLOAT, "p": FLOAT}
     return [
         Kind(
             "session",
@@ -298,7 +298,7 @@ def _declare() -> list[Kind]:
         ),
         Kind(
             "outliers",
-            1,
+            2,
             pa.schema([_field(c, outlier_types.get(c, TEXT), OUTLIER_UNITS[c]) for c in OUTLIER_COLUMNS]),
             ("world.outliers.parquet", "axes/*/*.outliers.parquet"),
             "the shots a stage's robust fits left out",
@@ -409,7 +409,7 @@ def _declare() -> list[Kind]:
         ),
         Kind(
             "endeffector_residuals",
-            1,
+            2,
             pa.schema(
                 [
                     _field("session", TEXT),
@@ -419,6 +419,7 @@ def _declare() -> list[Kind]:
                     _field("s", FLOAT),
                     _field("gamma", FLOAT, "deg"),
                     _field("q1", FLOAT, "mm"),
+                    _field("sigmas", FLOAT),
                     _field("outlier", BOOL),
                 ]
             ),
@@ -531,6 +532,8 @@ def kinds() -> dict[str, Kind]:
     out = {k.name: k for k in _declare()}
     if tuple(out) != KIND_NAMES:
         raise RuntimeError(f"calib.schemas: kinds {tuple(out)} != KIND_NAMES")
+    if sorted(_MATCH_ORDER) != sorted(out):
+        raise RuntimeError(f"calib.schemas: _MATCH_ORDER {_MATCH_ORDER} does not list every kind once")
     return out
 
 
@@ -565,6 +568,7 @@ _MATCH_ORDER = (
     "budget",
     "uncertainty_map",
     "verdict",
+    "validation",
 )
 
 

@@ -23,7 +23,7 @@ from calib import artifact, schemas
 from calib.campaign import COLUMNS as SESSION_COLUMNS
 from calib.campaign import ISO_COLUMNS, iso_settings
 from calib.campaign import UNITS as SESSION_UNITS
-from calib.fit.robust import OUTLIER_UNITS
+from calib.fit.robust import OUTLIER_UNITS, outlier_table
 from calib.identify.axes import SessionAxes
 from calib.identify.endeffector import COV_NAMES
 from calib.identify.joints import JointPoints
@@ -34,6 +34,7 @@ from calib.iso.acceptance import verdict
 from calib.iso.assess import assess
 from calib.iso.metrics import METRIC_COLUMNS
 from calib.iso.uncertainty import UNCERTAINTY_COLUMNS
+from calib.iso.validation import validate_runs
 from calib.uncertainty.map import uncertainty_map
 from tests.support.campaigns import budget_of
 
@@ -196,7 +197,22 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
     fit = ident.end_effector
     station = max(ident.stations.values(), key=lambda s: s.n_reference)  # the fixture registers none
     axes = ident.axes["joints/m1_q2"]
-    outliers = next(a.outliers for a in ident.axes.values() if len(a.outliers))
+    # the fixture's shots are all clean: one planted row, as the rule writes them
+    outliers = outlier_table(
+        [
+            {
+                "session": "joints/m1_q2",
+                "line": 73,
+                "pose": 11,
+                "target": "M1N2",
+                "fit": "circle of M1N2",
+                "residual": 0.52,
+                "threshold": 0.033,
+                "sigmas": 84.1,
+                "p": 0.0,
+            }
+        ]
+    )
     iso = {k: df for k, df in c.sessions.items() if k.startswith("iso/nominal/")}
     calibrated = {k: df for k, df in c.sessions.items() if k.startswith("iso/calibrated/")}
     budget, noise = budget_of(fixture_result)
@@ -219,6 +235,10 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
         "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
         "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),
         "verdict": verdict(assess(ident.world, calibrated, "calibrated")).to_table(),
+        "validate_session": c.sessions["validate/v01"],
+        "validation": validate_runs(
+            ident.world, {"validate/v01": c.sessions["validate/v01"]}, ident.stations, ident.calibrated, budget
+        ),
     }
 
 

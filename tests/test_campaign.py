@@ -109,7 +109,7 @@ def test_column_layout() -> None:
     )
     assert cp.ISO_COLUMNS == (*cp.COLUMNS, "cycle", "point", "cmd_x", "cmd_y", "cmd_z")
     assert set(cp.UNITS) == set(cp.ISO_COLUMNS)
-    assert cp.KINDS == ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso")
+    assert cp.KINDS == ("nests", "plate", "origin", "guide", "sweep", "link", "tool", "iso", "validate")
 
 
 def test_values_match_the_files(folder: Path) -> None:

@@ -198,24 +198,24 @@ def test_bad_tool_session_is_an_error_naming_file_and_line(folder: Path, mutate,
 BAD_TOP_LEVEL = {
     "unknown folder": (
         lambda f: (f / "extra").mkdir(),
-        ["extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"],
+        ["extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso, validate)"],
     ),
     "misspelt session folder": (
         lambda f: (f / "joints").rename(f / "joint"),
-        ["joint: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso)"],
+        ["joint: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso, validate)"],
     ),
     "tracker file at the top level": (
         lambda f: (f / "stray.tracker.csv").write_text("pose,target,x,y,z\n"),
         [
             "stray.tracker.csv: data file outside the session folders "
-            "(session files belong in world/, joints/, links/, tool/ or iso/)"
+            "(session files belong in world/, joints/, links/, tool/, iso/ or validate/)"
         ],
     ),
     "any csv at the top level": (
         lambda f: (f / "Export.CSV").write_text("x\n"),
         [
             "Export.CSV: data file outside the session folders "
-            "(session files belong in world/, joints/, links/, tool/ or iso/)"
+            "(session files belong in world/, joints/, links/, tool/, iso/ or validate/)"
         ],
     ),
 }

@@ -189,7 +189,7 @@ def test_every_rule_has_a_script_and_its_own_version():
     [
         ("calib/report/html.py", {"report"}),
         ("calib/report/recording.py", {"rerun"}),
-        ("calib/iso/program.py", {"iso_program"}),
+        ("calib/iso/program.py", {"iso_program", "validation"}),
         ("calib/identify/identifiability.py", {"endeffector"}),
         # the history and index pages are written by calib.report.history, not by a stage function
         ("calib/stages/__init__.py", set(RULES) - {"campaign_run", "history", "index"}),

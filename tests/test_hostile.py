@@ -306,17 +306,17 @@ def test_model_file_in_a_sub_folder_is_allowed(folder: Path) -> None:
     (folder / "models" / "old-nominal.yaml").write_text("# a previous version\n")
     _edit(folder / "campaign.yaml", "model: nominal.yaml", "model: models/nominal.yaml")
     campaign = cp.read_campaign(folder)
-    assert campaign.nominal.robot == "MedRUE" and len(campaign.sessions) == 13
+    assert campaign.nominal.robot == "MedRUE" and len(campaign.sessions) == 14
     # discovery knows the folder from campaign.yaml when not told
     assert [r.key for r in cp.discover_sessions(folder)] == list(campaign.sessions)
     # ... and only that folder: another one is still unknown, a CSV in it is still a stray data file
     (folder / "extra").mkdir()
     (folder / "models" / "m2_q4.tracker.csv").write_text("pose,target,x,y,z\n")
     assert str(_error(folder)).split("\n") == [
-        "extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso "
+        "extra: unknown folder in the campaign folder (known folders: world, joints, links, tool, iso, validate "
         "and models/, the model file's)",
         "models/m2_q4.tracker.csv: data file outside the session folders (session files belong in world/, "
-        "joints/, links/, tool/ or iso/)",
+        "joints/, links/, tool/, iso/ or validate/)",
     ]
 
 

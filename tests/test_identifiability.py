@@ -64,6 +64,12 @@ def test_shape_is_checked() -> None:
 def test_outlier_threshold_is_the_chi2_quantile() -> None:
     from scipy import stats
 
+    from calib.fit.robust import CHI2_QUANTILES, FAMILY_ALPHA, OUTLIER_P
     from calib.identify.endeffector import OUTLIER_CHI2
 
-    assert OUTLIER_CHI2 == pytest.approx(stats.chi2.isf(1e-4, 3), abs=1e-6)
+    # Šidák: 1 % of clean campaigns of 5 000 shots lose any shot at all
+    assert 1 - (1 - OUTLIER_P) ** 5000 == pytest.approx(FAMILY_ALPHA, rel=1e-9)
+    assert OUTLIER_P == pytest.approx(2.01e-6, rel=1e-3)
+    for dof, q in CHI2_QUANTILES.items():
+        assert q == pytest.approx(stats.chi2.isf(OUTLIER_P, dof), abs=1e-5)
+    assert OUTLIER_CHI2 == CHI2_QUANTILES[3]

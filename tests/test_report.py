@@ -569,7 +569,7 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
     assert re.fullmatch(r"[0-9a-f]{12}", facts["Report ID"])
     n_shots = sum(len(df) for df in c.sessions.values())
     counts = _plain(re.search(r'<p class="cert-counts">(.*?)</p>', summary).group(1))
-    assert counts == f"{n_shots} shots · {len(c.sessions)} sessions · 1 rejected outlier"
+    assert counts == f"{n_shots} shots · {len(c.sessions)} sessions · 0 rejected outliers"
     warnings = [_plain(w) for w in re.findall(r"<li>(.*?)</li>", summary)]
     n_tables = sum(1 for paths in results.values() for p in paths if Path(p).suffix == ".parquet")
     assert warnings[:4] == [  # what the certificate lacks: the fixture's campaign.yaml gives none of them
@@ -580,7 +580,7 @@ def test_the_summary_opens_the_report_with_a_pass(report, results, fixture_resul
         "(tracker.mpe in campaign.yaml)",
     ]
     assert warnings[4:6] == [
-        "1 shot rejected as outlier (Rejected shots)",  # the circle fit's, joints/m1_q2 line 73
+        "no hold-out validation (validate/): the stated U is not checked on this robot",  # not in these results
         f"{n_tables} of {n_tables} results tables carry no provenance: their input files are not listed and "
         "not in the report ID",  # the tests write their tables without it
     ]
@@ -664,7 +664,7 @@ def test_report_id_and_input_files_from_the_provenance(tmp_path, fixture_result,
     cert = certificate_data(res, artifact_paths(inputs))
     expected = sorted({(f.relative_to(root).as_posix(), artifact.file_sha256(f)) for fs in raw.values() for f in fs})
     assert [(f["path"], f["sha256"]) for f in cert["files"]] == expected
-    assert len(expected) == 2 * 10 + 3 + 2  # 10 sessions with a log, world/nests, plate, origin without; yaml, model
+    assert len(expected) == 2 * 11 + 3 + 2  # 11 sessions with a log, world/nests, plate, origin without; yaml, model
     assert "world/nests.tracker.csv" in {f for f, _ in expected} and "campaign.yaml" in {f for f, _ in expected}
     text = render_report(res, artifact_paths(inputs))
     rows = [_cells(r) for r in _rows(text, "input-row")]

@@ -78,8 +78,8 @@ def _group_heads(text: str, table: str) -> list[str]:
 def test_section_is_in_the_nav_after_the_fits(text):
     nav = re.search(r"<nav>(.*?)</nav>", text).group(1)
     # the certificate and the results, then the appendices
-    order = ["summary", "signoff", "iso", "parameters", "method", "campaign", "fits", "outliers", "endeffector"]
-    order.append("uncertainty")
+    order = ["summary", "signoff", "iso", "validation", "parameters", "method", "campaign", "fits", "outliers"]
+    order += ["endeffector", "uncertainty"]
     assert re.findall(r'href="#([^"]+)"', nav) == order
     assert re.findall(r'<(?:section|h2) id="([^"]+)"', text) == ["summary", *order[1:]]  # the summary's is a section
     assert "End-effector identification</h2>" in text

@@ -53,6 +53,8 @@ def test_rejected_shots_are_named_with_file_and_line(res, fixture_result) -> Non
             "fit": ["plate plane"],
             "residual": [1.995],
             "threshold": [0.03],
+            "sigmas": [343.5],
+            "p": [0.0],
         }
     )
     res2 = type(res)(**{**res.__dict__, "outliers": pd.concat([res.outliers, planted], ignore_index=True)})
@@ -60,8 +62,29 @@ def test_rejected_shots_are_named_with_file_and_line(res, fixture_result) -> Non
     row = re.search(r"<tr><td class=\"code\">world/plate\.tracker\.csv</td>(.*?)</tr>", html)
     assert row is not None
     cells = re.findall(r"<td[^>]*>([^<]*)</td>", row.group(1))
-    assert cells == ["14", "3", "PLATE03", "plate plane", "1.995", "0.030"]
-    assert f"{len(table) + 1} shot(s) were left out as gross errors" in html
+    assert cells == ["14", "3", "PLATE03", "plate plane", "1.995", "0.030", "343.5", "gross error"]
+    assert f"{len(table) + 1} shot(s) were left out: each lay further from its fit than a clean shot does" in html
+    assert "with a chance of\n2.0e-06 (set so that about 1 % of clean campaigns lose any shot at all)" in html
+
+
+def test_a_shot_just_past_the_threshold_is_not_called_a_gross_error(res) -> None:
+    near = pd.DataFrame(
+        {
+            "session": ["world/plate"],
+            "line": [15],
+            "pose": [4],
+            "target": ["PLATE04"],
+            "fit": ["plate plane"],
+            "residual": [0.0281],
+            "threshold": [0.0275],
+            "sigmas": [5.6],
+            "p": [2.0e-8],
+        }
+    )
+    res2 = type(res)(**{**res.__dict__, "outliers": near})
+    row = re.search(r"<tr><td class=\"code\">world/plate\.tracker\.csv</td>(.*?)</tr>", outliers_section(res2))
+    assert row is not None
+    assert re.findall(r"<td[^>]*>([^<]*)</td>", row.group(1))[-2:] == ["5.6", "beyond noise"]
 
 
 def test_no_rejection_says_so(res) -> None:

@@ -49,9 +49,10 @@ SLURM_ARGS = ("--workflow-profile", "profiles/slurm", "--slurm-keep-successful-l
 TEXT_ARTIFACTS = ("model/calibrated.yaml", "model/iso_program_calibrated.csv")
 #: what the SLURM run re-makes: the world frame (so that everything that depends on it follows:
 #: the joints, groups 2–4 of both mechanisms, the end effector, the model, the programs, the
-#: ISO assessment, the report, the recording and the index) and one sweep's ingest (its circle
-#: fits follow): one job at least of every rule of the fixture's run, half of its jobs
-REMADE = ("world.parquet", "ingest/joints/m2_q5.parquet", "ingest/joints/m2_q5.station.parquet")
+#: ISO assessment, the report, the recording and the index), one sweep's ingest (its circle
+#: fits follow) and the verdict (the shared run has no iso/calibrated: it reads only
+#: campaign.yaml): one job at least of every rule of the fixture's run, half of its jobs
+REMADE = ("world.parquet", "ingest/joints/m2_q5.parquet", "ingest/joints/m2_q5.station.parquet", "verdict.parquet")
 
 pytestmark = [
     pytest.mark.slow,

@@ -69,6 +69,7 @@ def test_an_end_effector_edit_plans_its_stage_and_what_depends_on_it(work):
         {
             job("endeffector", c=NAME): 1,
             job("uncertainty", c=NAME): 1,  # its inputs (the end-effector tables) are re-made
+            job("validation", c=NAME): 1,  # the hold-out targets against the new model and U
             job("model", c=NAME): 1,  # its input (the end-effector parameters) is re-made
             job("iso_program", c=NAME): 1,
             job("report", c=NAME): 1,

@@ -178,9 +178,9 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     from calib.identify.endeffector import COV_NAMES
 
     files = sorted(results(base).rglob("*.parquet"))
-    # ingest (+station), world (+outliers), axes (+res, +outliers), joints (+est), groups, end-effector, params,
-    # iso, the uncertainty budget (+map), the verdict
-    assert len(files) == 24 + 2 + 18 + 4 + 6 + 4 + 1 + 1 + 2 + 1
+    # ingest (+station; validate/v01 included), world (+outliers), axes (+res, +outliers), joints (+est), groups,
+    # end-effector, params, iso, the uncertainty budget (+map), the verdict, the hold-out validation
+    assert len(files) == 26 + 2 + 18 + 4 + 6 + 4 + 1 + 1 + 2 + 1 + 1
     for path in files:
         via_pandas = pd.read_parquet(path)
         via_arrow = pq.read_table(path)
@@ -323,6 +323,7 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
             job("lengths", c=NAME, m="m2"): 1,
             job("endeffector", c=NAME): 1,
             job("uncertainty", c=NAME): 1,  # the sweeps measure the tracker's noise
+            job("validation", c=NAME): 1,  # the hold-out targets against the new model's U
             job("model", c=NAME): 1,
             job("iso_program", c=NAME): 1,
             job("report", c=NAME): 1,
@@ -402,6 +403,7 @@ def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
             job("ingest", c=NAME, key="tool/ee2"): 1,
             job("endeffector", c=NAME): 1,
             job("uncertainty", c=NAME): 1,
+            job("validation", c=NAME): 1,
             job("model", c=NAME): 1,
             job("iso_program", c=NAME): 1,
             job("report", c=NAME): 1,
@@ -502,7 +504,7 @@ def test_every_campaign_under_raw_is_processed(work):
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: fixture", "name: other"))
     jobs = planned(snakemake(work, "-n", campaign=False))
     campaigns = Counter(dict(wc).get("c") for rule, wc in jobs.elements())
-    assert campaigns == Counter({"other": 35, None: 2})  # every stage of the new campaign, the index, `all`
+    assert campaigns == Counter({"other": 37, None: 2})  # every stage of the new campaign, the index, `all`
     assert planned(snakemake(work, "-n")) == Counter()  # the one-folder form still sees only the fixture
 
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: other", "name: fixture"))

@@ -7,7 +7,10 @@ shapes — leaves the gross ones out by one rule, owned here:
 
 - a shot is an outlier when its squared residual, in units of the fit's residual scale,
   exceeds the χ² quantile at :data:`OUTLIER_P` for the residual's degrees of freedom
-  (:func:`chi2_threshold`; 3 dof: :data:`OUTLIER_CHI2`);
+  (:func:`chi2_threshold`; 3 dof: :data:`OUTLIER_CHI2`). The per-shot rate is set for a
+  family-wise rate: about :data:`FAMILY_ALPHA` (1 %) of clean campaigns lose any shot at all,
+  over :data:`CAMPAIGN_SHOTS` shots; a gross error (a beam break, 0.1 mm and more) is tens of
+  σ away and is caught all the same;
 - the scale is the fit's own, estimated robustly (1.4826 · median |r|, per residual
   component), never below the tracker's noise (the shots' ``sigma`` column when there is one,
   :data:`MIN_SCALE` at the least): model residuals are not all tracker noise (a link-frame
@@ -57,12 +60,18 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: a shot whose residual is this improbable under the fit's noise is an outlier (per shot: a
-#: clean campaign of a few thousand shots loses a fraction of one)
-OUTLIER_P = 1e-4
+#: the family-wise false-alarm rate of the outlier rule: the share of clean campaigns (tracker
+#: noise only) that lose any shot at all, over a campaign of CAMPAIGN_SHOTS shots judged
+FAMILY_ALPHA = 0.01
+#: shots a campaign's fits judge (the reference design: ~3 500; a fit judging a shot twice, or
+#: a larger campaign, uses some of the margin)
+CAMPAIGN_SHOTS = 5000
+#: a shot whose residual is this improbable under the fit's noise is an outlier: the per-shot
+#: rate that gives FAMILY_ALPHA over CAMPAIGN_SHOTS shots (Šidák), 2.0e-6
+OUTLIER_P = 1.0 - (1.0 - FAMILY_ALPHA) ** (1.0 / CAMPAIGN_SHOTS)
 #: χ² quantiles at OUTLIER_P, ``scipy.stats.chi2.isf(OUTLIER_P, dof)`` for 1 … 3 dof (written
-#: out: importing scipy.stats costs a quarter second)
-CHI2_QUANTILES: Mapping[int, float] = {1: 15.136705, 2: 18.420681, 3: 21.107513}
+#: out: importing scipy.stats costs a quarter second; a test checks them)
+CHI2_QUANTILES: Mapping[int, float] = {1: 22.585398, 2: 26.234687, 3: 29.223299}
 #: a 3-dof residual (a shot's full 3D residual) is an outlier when |r|² / σ² exceeds this
 OUTLIER_CHI2 = CHI2_QUANTILES[3]
 #: more rejected shots than this share of a fit's means a bad session, not the odd beam break
@@ -73,7 +82,7 @@ MIN_SCALE = 0.003
 MAD_TO_SIGMA = 1.4826
 
 #: the rejected-shots table of a stage (``world.outliers.parquet``, ``axes/<key>.outliers.parquet``)
-OUTLIER_COLUMNS = ("session", "line", "pose", "target", "fit", "residual", "threshold")
+OUTLIER_COLUMNS = ("session", "line", "pose", "target", "fit", "residual", "threshold", "sigmas", "p")
 #: their units: residual and threshold in mm
 OUTLIER_UNITS: Mapping[str, str] = {
     "session": "",
@@ -83,7 +92,11 @@ OUTLIER_UNITS: Mapping[str, str] = {
     "fit": "",
     "residual": "mm",
     "threshold": "mm",
+    "sigmas": "",
+    "p": "",
 }
+#: a left-out shot this far off (mm) is a gross error (a beam break, a wrong target), not noise
+GROSS_ERROR = 0.1
 
 
 def chi2_threshold(dof: int) -> float:
@@ -152,6 +165,13 @@ class Rejection:
     @property
     def n_rejected(self) -> int:
         return int((~self.keep).sum())
+
+    def judged(self, i: int) -> dict[str, float]:
+        """How far off item ``i`` is: ``sigmas`` (its residual in units of its fit's noise, √χ²)
+        and ``p``, the chance of a residual at least that large for a clean shot (per shot)."""
+        from scipy import stats
+
+        return {"sigmas": float(np.sqrt(self.d2[i])), "p": float(stats.chi2.sf(self.d2[i], self.dof))}
 
     @property
     def sigma(self) -> float:
@@ -316,6 +336,8 @@ def outlier_table(rows: Iterable[Mapping[str, Any]] = ()) -> pd.DataFrame:
             "fit": str,
             "residual": np.float64,
             "threshold": np.float64,
+            "sigmas": np.float64,
+            "p": np.float64,
         }
     ).reset_index(drop=True)
 

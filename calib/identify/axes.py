@@ -300,6 +300,7 @@ def _rows(
             "fit": fit,
             "residual": float(rej.norm[i]),
             "threshold": float(rej.threshold[i]),
+            **rej.judged(i),
         }
         for i in idx
     ]
@@ -570,6 +571,7 @@ def _rigid_check(sh: _Shots, session: str, link: str, h: int) -> _LinkFrame:
             "fit": fit_name,
             "residual": float(rej.norm[i]),
             "threshold": float(rej.threshold[i]),
+            **rej.judged(i),
         }
         for i, js in blamed.items()
         for j in js

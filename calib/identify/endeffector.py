@@ -78,6 +78,8 @@ MIN_GAMMA_SPAN = 20.0
 #: condition number of the column-scaled Jacobian of the free parameters above which the
 #: sessions do not determine them (the reference design gives a few tens)
 MAX_CONDITION = 1e4
+#: times the outliers are judged again against the final (refined) fit, at the most
+REJUDGE_STEPS = 3
 # The outlier rule's thresholds (OUTLIER_CHI2, MAX_OUTLIER_SHARE, MIN_SCALE) are shared by every
 # fit of shots: calib.fit.robust owns them.
 
@@ -301,9 +303,9 @@ class EndEffectorFit:
     reduced : the same over :data:`FREE` only (its condition number gates the fit).
     null : (k, p) the null directions, one per :data:`CONVENTION` parameter (:func:`null_basis`).
     residuals : one row per shot (Φ_W, mm): session, pose, line, x/y/z measured, px/py/pz
-        predicted, rx/ry/rz, r, s, gamma, outlier.
+        predicted, rx/ry/rz, r, s, gamma, q1, sigmas (r / scale), outlier.
     rms : RMS of the inliers' residual norms (mm); sigma : a-posteriori σ per coordinate (mm).
-    scale : the robust scale the outliers were judged by (mm per coordinate).
+    scale : the scale the outliers were judged by (mm per coordinate): the final fit's a-posteriori σ.
     sessions : the tool session keys.
     refined : groups 1–4 as refined with the tool shots (empty when they were held).
     refined_cov : (33, 33) over :data:`DIRECT_NAMES` then :data:`FREE` (empty when held).
@@ -588,11 +590,27 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
     held = base.replace(**dict(zip(FREE, map(float, x))))
     svd, reduced, null = _identifiability(inputs, inliers, held)
 
-    if refine:
-        solution = _refine(inputs, inliers, x)
-    else:
-        solution = _held_solution(inputs, inliers, x, r_in)
-    residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad)
+    def solve(kept: ToolShots, x_kept: Array) -> _Solution:
+        if refine:
+            return _refine(inputs, kept, x_kept)
+        return _held_solution(inputs, kept, x_kept, _residual_fn(inputs, kept, FREE, base))
+
+    solution = solve(inliers, x)
+    # judged again against the final model: with groups 1–4 held, their errors put a smooth
+    # structure of tens of µm into the residuals, by which a clean shot can look far off
+    for _ in range(REJUDGE_STEPS):
+        final = (inputs.measured_0(shots, solution.u) - predict_0(solution.model, shots)).reshape(-1, 3)
+        scale = max(MIN_SCALE, solution.sigma)
+        d2 = np.sum(final**2, axis=1)
+        again = d2 / scale**2 > OUTLIER_CHI2
+        if np.array_equal(again, bad):
+            break
+        if again.sum() > MAX_OUTLIER_SHARE * len(shots):
+            raise EndEffectorError(_outlier_message(shots, d2, scale, again))
+        bad, inliers = again, shots.subset(~again)
+        x = _fit(_residual_fn(inputs, inliers, FREE, base), x, "linear", 1.0)
+        solution = solve(inliers, x)
+    residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad, scale)
     rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
     values = {n: solution.model[n] for n in PARAMS}
     return EndEffectorFit(
@@ -733,9 +751,10 @@ def _input_jacobian(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> Ar
 
 
 def _residual_table(
-    model: Model, measured_0: Array, shots: ToolShots, gamma: Array, outlier: NDArray[np.bool_]
+    model: Model, measured_0: Array, shots: ToolShots, gamma: Array, outlier: NDArray[np.bool_], scale: float
 ) -> pd.DataFrame:
-    """Per shot, in Φ_W: measured, predicted, residual (measured − predicted)."""
+    """Per shot, in Φ_W: measured, predicted, residual (measured − predicted), and the residual
+    in units of the scale the outliers were judged by (``sigmas``)."""
     measured = to_world(model, measured_0)
     predicted = to_world(model, predict_0(model, shots))
     d = measured - predicted
@@ -757,6 +776,7 @@ def _residual_table(
             "s": shots.s,
             "gamma": gamma,
             "q1": shots.q[:, 0],
+            "sigmas": np.linalg.norm(d, axis=1) / scale,
             "outlier": outlier,
         }
     )

@@ -201,9 +201,14 @@ def _check_drift(
     return drift, []
 
 
-#: two reference shots of one nest in one phase further apart than this (mm, and 6σ) hold a
-#: gross error (a beam break): the one further from the nest's other shots is left out
-REFERENCE_SPREAD = 0.05
+#: two reference shots of one nest in one phase further apart than this (mm, and REFERENCE_SIGMAS
+#: σ per coordinate of a shot) hold a gross error (a beam break): the one further from the nest's
+#: other shots is left out. The difference of two clean shots has √2 σ per coordinate, σ across
+#: the tracker's line of sight above the mean σ: at 0.08 mm and 10 σ a clean campaign's ~66
+#: pairs lose a shot far less than once in a hundred campaigns (calib.fit.robust.FAMILY_ALPHA),
+#: and a beam break (0.5 mm and more) is still caught
+REFERENCE_SPREAD = 0.08
+REFERENCE_SIGMAS = 10.0
 
 
 def _reference_outliers(
@@ -213,7 +218,7 @@ def _reference_outliers(
     xyz = refs[["x", "y", "z"]].to_numpy(dtype=float)
     target = refs["target"].to_numpy()
     bad = np.zeros(len(refs), dtype=bool)
-    limit = max(REFERENCE_SPREAD, 6.0 * sigma_floor)
+    limit = max(REFERENCE_SPREAD, REFERENCE_SIGMAS * sigma_floor)
     for name in dict.fromkeys(target):
         for ph in ("start", "end", "middle"):
             idx = np.flatnonzero((target == name) & (phase == ph))

@@ -270,6 +270,7 @@ def _outlier_rows(labels: pd.DataFrame, idx: Iterable[int], fit: str, rej: Rejec
                 "fit": fit,
                 "residual": float(rej.norm[i]),
                 "threshold": float(rej.threshold[i]),
+                **rej.judged(i),
             }
         )
     return rows

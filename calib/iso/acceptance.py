@@ -7,7 +7,8 @@ optional; a limit it does not give is :data:`DEFAULT_LIMITS`'), and so is the de
 - ``guarded`` (the default): a metric passes only where, at every point P1 … P9, its value plus
   its expanded uncertainty U (k = 2, the ISO table's ``U_<metric>``) is within the limit; it
   fails where, at some point, its value minus U is over the limit; otherwise it is
-  INCONCLUSIVE: the measurement cannot tell;
+  INCONCLUSIVE: the measurement cannot tell (so is a metric whose U is not stated and whose
+  values are all within the limit: without U there is no guard band to pass it by);
 - ``simple``: the value alone against the limit (no guard band).
 
 A verdict stands only on runs of the current program: an after-calibration run whose commanded
@@ -187,9 +188,14 @@ def _check(metric: str, iso: pd.DataFrame, limit: float, rule: str) -> MetricChe
     if not measured.any():
         return MetricCheck(metric, float("nan"), float("nan"), limit, None)
     v, u, pts = values[measured], U[measured], points[measured]
-    if rule == "simple" or not np.isfinite(u).all():
+    if rule == "simple":
         k = int(np.argmax(v))
         state = PASS if (v <= limit).all() else FAIL
+        return MetricCheck(metric, float(v[k]), float(u[k]), limit, state, str(pts[k]))
+    if not np.isfinite(u).all():
+        # no U, no guard band: a value over the limit still fails, but nothing can be passed
+        k = int(np.argmax(v))
+        state = FAIL if (v > limit).any() else INCONCLUSIVE
         return MetricCheck(metric, float(v[k]), float(u[k]), limit, state, str(pts[k]))
     if (v - u > limit).any():
         k = int(np.argmax(v - u))

@@ -72,7 +72,7 @@ from calib.report.sections.iso import (
     iso_vap,
 )
 from calib.report.sections.method import method_data
-from calib.report.sections.outliers import outliers_data, outliers_section, rejected_shots
+from calib.report.sections.outliers import OUTLIER_RULE, outliers_data, outliers_section, rejected_shots
 from calib.report.sections.parameters import parameter_groups, parameters_data, parameters_section
 from calib.report.sections.signoff import robot_name, signoff_data
 from calib.report.sections.summary import summary_data, summary_figures, summary_warnings, verdict_text
@@ -196,6 +196,7 @@ def render_report(res: CampaignResults, paths: Sequence[Path] = ()) -> str:
         report_id=certificate["id"],
         header=f"{robot_name(res.config)}: calibration certificate and report, campaign {res.name}",
         footer=f"Generated {created}",
+        outlier_rule=OUTLIER_RULE,
         **sections,
     )
 

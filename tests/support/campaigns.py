@@ -18,6 +18,8 @@ from calib.identify import Identification, identify
 from calib.identify.endeffector import COMBINATIONS
 from calib.model import Model, load_model
 from calib.simulate import make_scenario, random_truth, simulate_campaign
+from calib.simulate.nonideal import outside_for_level
+from calib.simulate.scenario import Scenario
 from calib.simulate.writer import write_campaign
 from tests.support.paths import NOMINAL_PATH
 from tests.support.shared import value_once, values_once
@@ -79,26 +81,41 @@ def identify_folder(folder: Path, truth: Model) -> Simulated:
     return Simulated(truth, campaign, ident)
 
 
-def _make_seed(seed: int, root: str) -> Simulated:
+def scenario_of(seed: int, level: str = "none") -> Scenario:
+    """The simulated robot and campaign of ``seed``: its true model (:func:`random_truth`) and,
+    for ``level`` ``"realistic"`` or ``"double"``, errors outside the model
+    (calib.simulate.nonideal.LEVELS) drawn from the seed's own stream."""
+    truth = random_truth(load_model(NOMINAL_PATH), np.random.default_rng(seed))
+    outside = outside_for_level(level, seed)
+    return make_scenario(truth, seed) if outside is None else make_scenario(truth, seed, outside=outside)
+
+
+def _folder_name(seed: int, level: str) -> str:
+    return f"seed{seed}" if level == "none" else f"seed{seed}-{level}"
+
+
+def _make_seed(seed: int, root: str, level: str = "none") -> Simulated:
     nominal = load_model(NOMINAL_PATH)
-    truth = random_truth(nominal, np.random.default_rng(seed))
-    scenario = make_scenario(truth, seed)
-    folder = Path(root) / f"seed{seed}"
+    scenario = scenario_of(seed, level)
+    truth = scenario.truth
+    folder = Path(root) / _folder_name(seed, level)
     write_campaign(folder, scenario, simulate_campaign(scenario, nominal, iso_sessions=1), NOMINAL_PATH)
     return identify_folder(folder, truth)
 
 
 @functools.cache
-def simulated_seed(seed: int, root: str) -> Simulated:
+def simulated_seed(seed: int, root: str, level: str = "none") -> Simulated:
     """A campaign with a random true robot (deviations as large as the paper's) for ``seed``,
-    written below ``root`` (a session's shared folder: :func:`tests.support.shared.shared_root`)."""
-    return value_once(Path(root), f"seed{seed}", lambda: _make_seed(seed, root))
+    written below ``root`` (a session's shared folder: :func:`tests.support.shared.shared_root`);
+    ``level``: its errors outside the model (:func:`scenario_of`)."""
+    return value_once(Path(root), _folder_name(seed, level), lambda: _make_seed(seed, root, level))
 
 
-def simulated_seeds(seeds: tuple[int, ...], root: str) -> list[Simulated]:
+def simulated_seeds(seeds: tuple[int, ...], root: str, level: str = "none") -> list[Simulated]:
     """:func:`simulated_seed` of every seed, the workers sharing the work (each makes some)."""
-    made = values_once(Path(root), {f"seed{s}": functools.partial(_make_seed, s, root) for s in seeds})
-    return [made[f"seed{s}"] for s in seeds]
+    names = {s: _folder_name(s, level) for s in seeds}
+    made = values_once(Path(root), {names[s]: functools.partial(_make_seed, s, root, level) for s in seeds})
+    return [made[names[s]] for s in seeds]
 
 
 def _make_old_format(seed: int, root: str) -> Simulated:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pandas as pd
 from markupsafe import Markup
 
+from calib.fit.robust import FAMILY_ALPHA, GROSS_ERROR, OUTLIER_P
 from calib.report import CampaignResults
 from calib.report.formatting import fmt, render
 
@@ -12,7 +13,9 @@ from calib.report.formatting import fmt, render
 def rejected_shots(res: CampaignResults) -> pd.DataFrame:
     """Every shot a fit left out: the direct method's and the end-effector fit's, one table.
 
-    Columns: file, line, pose, target, fit, residual (mm), threshold (mm, NaN where not given).
+    Columns: file, line, pose, target, fit, residual (mm), threshold (mm), sigmas (the residual
+    in units of its fit's noise), p (the chance per clean shot of a residual that large); NaN
+    where the artifact does not give them.
     """
     parts = []
     if res.outliers is not None and len(res.outliers):
@@ -27,6 +30,8 @@ def rejected_shots(res: CampaignResults) -> pd.DataFrame:
                     "fit": o["fit"],
                     "residual": o["residual"],
                     "threshold": o["threshold"],
+                    "sigmas": o["sigmas"] if "sigmas" in o.columns else float("nan"),
+                    "p": o["p"] if "p" in o.columns else float("nan"),
                 }
             )
         )
@@ -42,6 +47,8 @@ def rejected_shots(res: CampaignResults) -> pd.DataFrame:
                     "fit": "reference shots",
                     "residual": [r[3] for r in refs],
                     "threshold": float("nan"),
+                    "sigmas": float("nan"),
+                    "p": float("nan"),
                 }
             )
         )
@@ -60,15 +67,17 @@ def rejected_shots(res: CampaignResults) -> pd.DataFrame:
                         "fit": "end-effector fit",
                         "residual": bad["r"],
                         "threshold": float("nan"),
+                        "sigmas": bad["sigmas"] if "sigmas" in bad.columns else float("nan"),
+                        "p": float("nan"),
                     }
                 )
             )
     if not parts:
-        return pd.DataFrame(columns=["file", "line", "pose", "target", "fit", "residual", "threshold"])
+        return pd.DataFrame(columns=["file", "line", "pose", "target", "fit", "residual", "threshold", "sigmas", "p"])
     return pd.concat(parts, ignore_index=True).sort_values(["file", "line"], kind="stable", ignore_index=True)
 
 
-def outliers_data(res: CampaignResults) -> list[dict[str, str]] | None:
+def outliers_data(res: CampaignResults) -> list[dict[str, object]] | None:
     """The rejected shots as text rows; None (no section) when no fit's outliers were given."""
     if res.outliers is None and not res.endeffector:
         return None
@@ -81,11 +90,17 @@ def outliers_data(res: CampaignResults) -> list[dict[str, str]] | None:
             "fit": str(r.fit),
             "residual": fmt(r.residual, 3),
             "threshold": fmt(r.threshold, 3),
+            "sigmas": fmt(r.sigmas, 1),
+            "gross": bool(r.residual >= GROSS_ERROR),
         }
         for r in rejected_shots(res).itertuples(index=False)
     ]
 
 
 def outliers_section(res: CampaignResults) -> Markup:
-    """The shots left out as gross errors, each named by file and line ("" if not given)."""
-    return render("outliers.html.j2", outliers=outliers_data(res))
+    """The shots the fits left out, each named by file and line ("" if not given)."""
+    return render("outliers.html.j2", outliers=outliers_data(res), outlier_rule=OUTLIER_RULE)
+
+
+#: the rule's figures as the section words them (calib.fit.robust owns them)
+OUTLIER_RULE = {"per_shot": f"{OUTLIER_P:.1e}", "family": f"{100 * FAMILY_ALPHA:g} %", "gross": fmt(GROSS_ERROR, 1)}
