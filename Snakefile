@@ -39,6 +39,20 @@ rule all:
         fleet_paths(),
 
 
+onstart:
+    record_campaigns()
+
+
+# A run with nothing to do calls neither handler below: the logger (--logger medrue) calls this
+# instead, so that a no-op run too ends with every campaign's verdict line.
+try:
+    from snakemake_logger_plugin_medrue import on_nothing_to_do
+except ImportError:  # snakemake without the project's logger: its own words only
+    pass
+else:
+    on_nothing_to_do(lambda: print("\n".join(run_summary())))
+
+
 # A failed run leaves the outputs it did not get to as they were; next to changed inputs they
 # would look current. Remove every output whose inputs have changed since it was made. Then
 # the summary of every campaign: with --keep-going the others went on, and it says how each

@@ -23,6 +23,7 @@ medrue provenance FILE
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import signal
@@ -90,8 +91,32 @@ def _returncode(code: int) -> int:
     return 128 - code if code < 0 else code
 
 
+#: the packages the snakemake process must import as this one does
+_OWN_PACKAGES = ("calib", "snakemake_logger_plugin_medrue")
+
+
+def snakemake_environment(environ: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of the snakemake process: ``environ`` (default: this one's) with the
+    folders that hold calib and the logger plugin first on ``PYTHONPATH``, where they are not on
+    ``sys.path`` already. A plain ``pip install -e .`` serves them through an import hook, which
+    Snakemake's plugin search (``pkgutil.iter_modules``, folders only) does not see."""
+    env = dict(os.environ if environ is None else environ)
+    on_path = {Path(p or ".").resolve() for p in sys.path}
+    roots: list[str] = []
+    for name in _OWN_PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            continue
+        root = Path(spec.origin).resolve().parents[1]
+        if root not in on_path and str(root) not in roots:
+            roots.append(str(root))
+    if roots:
+        env["PYTHONPATH"] = os.pathsep.join([*roots, *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
 def _run_snakemake(cmd: list[str], cwd: Path) -> int:
-    process = subprocess.Popen(cmd, cwd=cwd)
+    process = subprocess.Popen(cmd, cwd=cwd, env=snakemake_environment())
     while True:
         try:
             return _returncode(process.wait())

@@ -35,47 +35,10 @@ step "ruff format --check"
 step "ruff check"
 "$VENV/bin/ruff" check .
 
-# The wheel, built from the files of the checkout (tracked or new, not ignored) in a scratch
-# copy, so that no build/ of an earlier build can slip old modules in; installed without its
-# dependencies into a scratch venv that borrows .venv's (after its own site-packages, so calib
-# is the wheel's); then `medrue check` runs from it, away from the checkout.
-step "packaging: build the wheel, install it, medrue check raw/fixture from it"
-start=$SECONDS
-scratch="$(mktemp -d)"
-trap 'rm -rf "$scratch"; times_table' EXIT
-mkdir "$scratch/src"
-"$VENV_PY" - "$scratch/src" <<'PY'
-import shutil, subprocess, sys
-from pathlib import Path
-listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-                        capture_output=True, check=True).stdout.decode().split("\0")
-for name in listed:
-    if name and Path(name).is_file():  # (not a tracked file deleted in the work tree)
-        Path(sys.argv[1], name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(name, Path(sys.argv[1], name))
-PY
-"$VENV_PY" -m pip wheel --quiet --no-deps --no-build-isolation "$scratch/src" -w "$scratch/dist"
-"$VENV_PY" -m venv --without-pip "$scratch/venv"
-"$VENV_PY" -m pip --python "$scratch/venv/bin/python" install --quiet --no-deps "$scratch"/dist/*.whl
-"$scratch/venv/bin/python" - "$("$VENV_PY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" <<'PY'
-import sys, sysconfig
-from pathlib import Path
-Path(sysconfig.get_paths()["purelib"], "_medrue_deps.pth").write_text(sys.argv[1] + "\n")
-PY
-(
-    cd "$scratch"
-    "$scratch/venv/bin/python" -c '
-import sys
-from pathlib import Path
-import calib, calib._workflow as w
-home = Path(sys.prefix).resolve()
-assert home in Path(calib.__file__).resolve().parents, f"calib imported from {calib.__file__}, not the wheel"
-assert w.workflow_root() == w.PACKAGE_COPY, f"the workflow is {w.workflow_root()}, not the copy in the wheel"
-'
-    out="$("$scratch/venv/bin/medrue" check "$ROOT/raw/fixture")"
-    [ "$out" = "$ROOT/raw/fixture: no problems found" ] || { echo "error: medrue check from the wheel: $out" >&2; exit 1; }
-)
-echo "   (wheel built, installed and run in $((SECONDS - start)) s)" >&2
+# The installed command as users get it: the wheel, and a plain `pip install -e .`, each in a
+# scratch venv, `medrue run` on a copy of the fixture from an empty folder, the checkout's numbers.
+step "packaging: the wheel and pip install -e ., each running the fixture from an empty folder"
+bash scripts/install_check.sh
 
 # Last before pytest: the type check (calib; settings in pyproject.toml).
 step "mypy"

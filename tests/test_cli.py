@@ -229,3 +229,46 @@ def test_check_prints_the_problems_a_run_prints(case_id, check_project, tmp_path
     assert cli.main(["check", str(folder)]) == 1
     out = capsys.readouterr().out
     assert problem_lines(out, folder) == out.splitlines() == ran
+
+
+# --------------------------------------------------------------------------------------
+# the terminal of `medrue run`
+# --------------------------------------------------------------------------------------
+
+#: what Snakemake prints around a failed job that a user has no use for
+INTERNALS = ('File "', "RuleException", "WorkflowError", "Error in rule", "message: None", "    input:", "jobid:")
+
+
+@pytest.mark.slow
+def test_a_failed_run_prints_the_message_not_snakemakes_internals(broken, tmp_path):
+    folder, line = broken
+    (folder / "campaign.yaml").write_text(
+        (folder / "campaign.yaml").read_text(encoding="utf-8").replace("colour: blue\n", ""), encoding="utf-8"
+    )
+    workdir = tmp_path / "empty"
+    workdir.mkdir()
+    done = subprocess.run([MEDRUE, "run", str(folder)], cwd=workdir, capture_output=True, text=True, timeout=600)
+    lines = (done.stdout + done.stderr).splitlines()
+    text = "\n".join(lines)
+    assert done.returncode == 1, text
+    assert len(lines) <= 25, text
+    assert f"error: {folder}/joints/m2_q4.tracker.csv line {line}: column 'x': not a number: '12.5abc'" in lines, text
+    assert "failed: ingest  fixture  joints/m2_q4 (log: logs/fixture/ingest/joints/m2_q4.log)" in lines, text
+    assert "fixture: FAILED at ingest (joints/m2_q4)"  # (campaign.yaml names it) in lines, text
+    assert not [x for x in lines if any(i in x for i in INTERNALS)], text
+
+
+@pytest.mark.slow
+def test_a_run_with_nothing_to_do_repeats_the_verdict(shared_dir, tmp_path):
+    from tests.support.workflow import CAMPAIGN, clone, finished_fixture
+
+    project = clone(finished_fixture(shared_dir), tmp_path / "project")
+    done = subprocess.run(
+        [MEDRUE, "run", str((project / CAMPAIGN).resolve())], cwd=project, capture_output=True, text=True, timeout=600
+    )
+    lines = (done.stdout + done.stderr).splitlines()
+    assert done.returncode == 0, lines
+    assert "Nothing to be done (all requested files are present and up to date)." in lines, lines
+    verdict = [x for x in lines if x.startswith("fixture: ")]
+    assert len(verdict) == 1 and verdict[0].startswith("fixture: PENDING  max APA ")  # (no iso/calibrated), lines
+    assert "  report     reports/fixture/report.html" in lines, lines

@@ -74,6 +74,7 @@ class Run:
     seconds: float
     before: dict[str, str]
     after: dict[str, str]
+    project: Path = Path()
     written: list[str] = field(default_factory=list)  # files under results/<id>/ and reports/<id>/
     temporary: list[str] = field(default_factory=list)
 
@@ -111,6 +112,7 @@ def _run(case: Case, folder: Path, projects: queue.Queue) -> Run:
             seconds,
             before,
             tree_hashes(folder),
+            project,
             written,
             temporary,
         )
@@ -172,6 +174,8 @@ def test_bad_campaign_stops_with_its_message(case: Case, runs: dict[str, Run]) -
     assert not RAW_CONTROL.search(run.output), repr(RAW_CONTROL.search(run.output).group())
     made = [p for p in run.written if p.endswith(("calibrated.yaml", "report.html", "campaign.rrd"))]
     assert not made, made
+    if case.stage == "dag":  # stopped before any job: nothing left behind, not even results/<name>/
+        assert not run.written and not (run.project / "results" / case.id).exists(), run.written
     if case.session:
         assert not [p for p in run.written if p.startswith(f"results/{case.id}/ingest/{case.session}.")], run.written
     assert not run.temporary, run.temporary

@@ -25,6 +25,12 @@ os.environ.update(
 
 from snakemake.exceptions import WorkflowError
 
+import calib
+
+# the calib package the jobs import: the checkout's, or the installed one (a wheel's workflow
+# copy, calib/_workflow_files/, has no calib/ next to its Snakefile)
+CALIB = Path(calib.__file__).resolve().parent
+
 from calib._codehash import cached_code_versions
 from calib._workflow import campaign_key, record_campaign, recorded_campaign
 from calib.campaign import (
@@ -193,7 +199,7 @@ def _code_key():
     if _CODE_KEY is None:
         import snakemake
 
-        files = sorted((PROJECT / "calib").rglob("*.py")) + sorted((PROJECT / "workflow" / "schemas").glob("*"))
+        files = sorted(CALIB.rglob("*.py")) + sorted((PROJECT / "workflow" / "schemas").glob("*"))
         files.append(PROJECT / "workflow" / "rules" / "common.smk")
         _CODE_KEY = [snakemake.__version__, [[str(f), _stat_key(f)] for f in files]]
     return _CODE_KEY
@@ -355,6 +361,17 @@ def check_results_folder(info):
         print(f"replace_results={info.name}: removed {shown} (made from {clean(recorded, newlines=False)}); "
               f"making them again from {clean(info.folder, newlines=False)}", file=sys.stderr)
     if recorded != folder and not _dry_run():
+        _RECORDS.append((results, folder))
+
+
+# written when the first job starts (onstart: record_campaigns), so that a run that stops before
+# any job, at the parse or the DAG, leaves no results/<name>/ behind
+_RECORDS = []
+
+
+def record_campaigns():
+    """Record each campaign folder in its results/<name>/ (check_results_folder)."""
+    for results, folder in _RECORDS:
         record_campaign(results, folder)
 
 
@@ -752,7 +769,7 @@ def fleet_templates():
     to the campaign report's module only), so it is a param of its own."""
     import hashlib
 
-    folder = PROJECT / "calib" / "report" / "templates"
+    folder = CALIB / "report" / "templates"
     files = sorted({*folder.glob("history*.j2"), *folder.glob("index*.j2"), folder / "macros.html.j2",
                     folder / "report.css"})
     digest = hashlib.sha256()
