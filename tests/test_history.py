@@ -8,6 +8,7 @@ import math
 import re
 import subprocess
 import sys
+from collections import Counter
 from datetime import datetime
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from calib.model import load_model
 from calib.simulate.history import campaign_truths, drift_fractions, folder_name, parse_drift
 from calib.store.paths import MAX_SLUG, serial_slug
 from tests.support.paths import NOMINAL_PATH, ROOT
-from tests.support.workflow import make_project, snakemake
+from tests.support.workflow import clone, make_project, ok, planned, snakemake
 
 NOMINAL = NOMINAL_PATH
 TIMEOUT = 1500
@@ -382,3 +383,22 @@ def test_history_page_and_index(history_project: Path) -> None:
     assert accuracy["campaign"].tolist() == [f"MR-0042-c0{c}" for c in range(1, 4)]
     assert accuracy["verdict"].tolist() == [PENDING] * 3  # no calibrated run simulated
     assert (accuracy["APA_nominal"] > 1.0).all()  # the nominal model is mm off
+
+
+@pytest.mark.slow
+def test_a_run_of_one_campaign_keeps_the_history_and_the_index_whole(history_project: Path, tmp_path: Path) -> None:
+    project = clone(history_project, tmp_path / "project")
+    one = Path("raw", "MR-0042-c02")  # as the fleet run found it (raw_dir), relative to the project
+    assert planned(snakemake(project, "-n", campaign=one)) == Counter()  # nothing to do: all current
+    # the fleet's pages gone: the run of one campaign makes them again, from all three
+    (project / "reports" / "index.html").unlink()
+    (project / "results" / "fleet" / f"{SERIAL}.accuracy.parquet").unlink()
+    ok(snakemake(project, campaign=one))
+    accuracy = artifact.read_table(project / "results" / "fleet" / f"{SERIAL}.accuracy.parquet")
+    assert accuracy["campaign"].tolist() == [f"MR-0042-c0{c}" for c in range(1, 4)]
+    index = (project / "reports" / "index.html").read_text()
+    for c in range(1, 4):
+        assert f'<a href="MR-0042-c0{c}/report.html">MR-0042-c0{c}</a>' in index
+    # and the fleet, unchanged, plans nothing; nor does the one campaign again
+    assert planned(snakemake(project, "-n", campaign=False)) == Counter()
+    assert planned(snakemake(project, "-n", campaign=one)) == Counter()

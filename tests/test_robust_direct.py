@@ -21,10 +21,10 @@ import pytest
 
 from calib import artifact, stages
 from calib.campaign import pose_rows, read_campaign
-from calib.fit import robust
+from calib.fit import fit_plane, robust
 from calib.identify import AxisError, identify, session_axes
 from calib.identify.axes import home_pose, link_axes
-from calib.identify.world import identify_world, world_shots
+from calib.identify.world import WorldError, identify_world, world_shots
 from calib.model import load_model
 from calib.simulate.scenario import DEFAULT_NESTS
 from tests.support.campaigns import simulated_seed
@@ -449,3 +449,57 @@ def test_stages_write_the_outlier_tables(fixture_copy: Path, tmp_path: Path) -> 
     assert table[["line", "pose", "target"]].drop_duplicates().values.tolist() == [[line, 20, "N4"]]
     assert sorted(table["fit"]) == ["circle of N4 about B2 (frame of L21)", "circle of N4 about E2 (frame of L24)"]
     assert artifact.read_provenance(out[2])["units"] == dict(robust.OUTLIER_UNITS)
+
+
+# --------------------------------------------------------------------------------------
+# The plate judged against the noise (calib.fit.gate)
+# --------------------------------------------------------------------------------------
+
+
+def _plate_normal_shifts(folder: Path, offsets: np.ndarray) -> dict[int, np.ndarray]:
+    """Per plate spot's line: ``offsets[k]`` mm along the clean plate's normal."""
+    c = read_campaign(folder)
+    plate = pose_rows(c.sessions["world/plate"])
+    normal = fit_plane(plate[["x", "y", "z"]].to_numpy(dtype=float)).normal
+    return {int(line): float(d) * normal for line, d in zip(plate["line"], offsets, strict=True)}
+
+
+def _spots(folder: Path) -> int:
+    return len(pose_rows(read_campaign(folder).sessions["world/plate"]))
+
+
+WARPS = {
+    # every spot up or down by up to 0.5 mm: a warped plate, or debris (issue 16)
+    "warped by up to 0.5 mm": lambda n, rng: rng.uniform(-0.5, 0.5, n),
+    "warped by up to 2 mm": lambda n, rng: rng.uniform(-2.0, 2.0, n),
+    # the plate scan of other points: the spots spread over a 2.4 mm RMS band
+    "shots of the wrong points": lambda n, rng: rng.normal(0.0, 2.4, n),
+    # a bow of 0.1 mm across the plate: far beyond a plate's flatness
+    "bowed by 0.1 mm": lambda n, rng: 0.1 * np.cos(np.linspace(0.0, np.pi, n)),
+}
+
+
+@pytest.mark.parametrize("warp", WARPS.values(), ids=WARPS.keys())
+def test_a_plate_far_beyond_the_noise_stops_the_world_fit(fixture_copy: Path, warp) -> None:
+    offsets = warp(_spots(fixture_copy), np.random.default_rng(16))
+    shift_lines(fixture_copy / "world" / "plate.tracker.csv", _plate_normal_shifts(fixture_copy, offsets))
+    c = read_campaign(fixture_copy)
+    with pytest.raises(
+        WorldError, match=r"^world/plate: the \d+ spots lie \d\.\d{4} mm RMS from their plane, "
+    ) as info:
+        identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
+    assert "a warped plate, debris under the SMR, or shots of other points" in str(info.value)
+
+
+def test_a_plate_flat_to_its_grade_passes(fixture_copy: Path) -> None:
+    clean = read_campaign(fixture_copy)
+    before = identify_world(world_shots(clean.sessions, clean.config["targets"]), clean.smr_radius)
+    n = _spots(fixture_copy)
+    bow = 0.008 * np.cos(np.linspace(0.0, np.pi, n))  # 8 µm: within a grade-1 plate's flatness
+    shift_lines(fixture_copy / "world" / "plate.tracker.csv", _plate_normal_shifts(fixture_copy, bow))
+    c = read_campaign(fixture_copy)
+    after = identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
+    assert after.stats["plate_rms"] > before.stats["plate_rms"]
+    std = np.sqrt(np.diag(after.cov))
+    for k, name in enumerate(after.params):  # the bow is symmetric: the frame stays within its σ
+        assert abs(after.params[name] - before.params[name]) < 3 * std[k], name

@@ -21,7 +21,8 @@ from scipy.spatial.transform import Rotation
 from calib.campaign import pose_rows
 from calib.fit import fit_line, fit_plane, frame_from_points
 from calib.fit.errors import FitError
-from calib.fit.plane import plane_jacobian
+from calib.fit.gate import PLATE_FLATNESS, judge
+from calib.fit.plane import PlaneFit, plane_jacobian
 from calib.fit.robust import (
     Rejection,
     least_median,
@@ -248,6 +249,20 @@ def _frame_vector(
     return np.concatenate([o, angles, dt, dr])
 
 
+def _judge_plate(plane: PlaneFit, S_rep: Array, noise_dof: int) -> None:
+    """Stop when the plate's spots lie further from their plane than the tracker's noise along
+    its normal and a plate's flatness allow (:mod:`calib.fit.gate`)."""
+    n = plane.normal
+    gate = judge(float(np.sum(plane.residuals**2)), plane.n_points - 3, float(n @ S_rep @ n), noise_dof, PLATE_FLATNESS)
+    if not gate.passed:
+        raise WorldError(
+            f"world/plate: the {plane.n_points} spots lie {gate.rms:.4f} mm RMS from their plane, {gate.ratio:.0f}× "
+            f"the tracker's noise along its normal ({gate.noise:.4f} mm, from the repeated nest and origin shots); "
+            f"the noise and a flatness of {PLATE_FLATNESS} mm allow {gate.allowed:.4f} mm at most: a warped plate, "
+            "debris under the SMR, or shots of other points than the plate's top surface?"
+        )
+
+
 def _pooled_cov(groups: Sequence[Array]) -> tuple[Array, int]:
     """Within-group covariance (3, 3) of repeated shots, pooled; and its degrees of freedom."""
     dev = np.concatenate([g - g.mean(axis=0) for g in groups])
@@ -456,6 +471,7 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
     except FitError as exc:
         raise WorldError(f"world frame: {exc}") from None
     S_rep, dof = _pooled_cov([*nests, shots.origin])
+    _judge_plate(plane, S_rep, dof)
     s2_plate = float(np.sum(plane.residuals**2) / max(plane.n_points - 3, 1))
     s2_guide = float(np.sum(line.residuals**2) / max(2 * line.n_points - 4, 1))
 

@@ -41,6 +41,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURE = ROOT / "raw" / "fixture"
 OUTSIDE = "_outside"
@@ -179,6 +181,19 @@ def _metres(line: int, header: list[str], fields: list[str]) -> list[str]:
         k = header.index(axis)
         fields[k] = f"{float(fields[k]) / 1000.0:.7f}"
     return fields
+
+
+def _warped(seed: int) -> Callable[[int, list[str], list[str]], list[str]]:
+    """Every plate spot (not the reference shots) up or down by up to 0.5 mm: a warped plate."""
+    rng = np.random.default_rng(seed)
+
+    def edit(line: int, header: list[str], fields: list[str]) -> list[str]:
+        if fields[header.index("pose")].strip():
+            k = header.index("z")
+            fields[k] = f"{float(fields[k]) + rng.uniform(-0.5, 0.5):.4f}"
+        return fields
+
+    return edit
 
 
 def _bumped(first: int) -> Callable[[int, list[str], list[str]], list[str]]:
@@ -710,6 +725,14 @@ CASES: list[Case] = [
         "world/nests (a factor of 0.001: metres read as millimetres?)",
         stage="late",
         where="entry",
+    ),
+    _case(
+        "late-warped-plate",
+        "every plate spot up or down by up to 0.5 mm (a warped plate), and no tool/ session",
+        lambda f, o: (map_rows(f / "world/plate.tracker.csv", _warped(16)), shutil.rmtree(f / "tool")),
+        "world/plate: the 12 spots lie ",
+        stage="late",
+        where="key",
     ),
     _case(
         "late-tracker-bumped",

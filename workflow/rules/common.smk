@@ -32,7 +32,7 @@ import calib
 CALIB = Path(calib.__file__).resolve().parent
 
 from calib._codehash import cached_code_versions
-from calib._workflow import campaign_key, record_campaign, recorded_campaign
+from calib._workflow import CAMPAIGN_RECORD, campaign_key, record_campaign, recorded_campaign
 from calib.campaign import (
     CONFIG_FILE,
     CampaignError,
@@ -759,7 +759,27 @@ def find_robots(campaigns):
     return dict(sorted(robots.items()))
 
 
-ROBOTS = find_robots(CAMPAIGNS)
+def other_campaigns():
+    """name -> CampaignInfo of the campaigns this run does not process whose results are here
+    and whole: results/<name>/ records a campaign folder that is still there and readable, and
+    every file the fleet's pages read of it exists. The fleet's pages are made from these and
+    this run's campaigns, so that a run of one campaign keeps its robot's history and the index
+    whole (docs/FLEET.md). Their files are sources here (the wildcard c allows only this run's
+    campaigns): nothing of theirs is re-made."""
+    others = {}
+    for record in sorted(Path("results").glob(f"*/{CAMPAIGN_RECORD}")):
+        name = record.parent.name
+        folder = recorded_campaign(record.parent)
+        if name in CAMPAIGNS or name in RESERVED_NAMES or folder is None or not Path(folder).is_dir():
+            continue
+        try:
+            info = load_campaign_cached(folder)
+        except WorkflowError:
+            continue
+        if info.name == name and all(Path(f).is_file() for f in _plain_files(name, info)):
+            others[name] = info
+    return others
+
 
 
 def fleet_templates():
@@ -792,9 +812,9 @@ def fleet_paths():
     return [INDEX] + [path for slug in ROBOTS for path in history_paths(slug).values()]
 
 
-def campaign_files(c):
+def campaign_files(c, info=None):
     """What a history or the index reads of campaign ``c`` (calib.report.history.CampaignFiles)."""
-    info = CAMPAIGNS[c]
+    info = FLEET[c] if info is None else info
     return {"name": c, "serial": info.config.get("robot_serial"), "robot": info.config.get("robot", ""),
             "parameters": model_paths(c)["parameters"],
             "iso": {model: iso_path(c, model) for model in info.iso_models},
@@ -802,11 +822,15 @@ def campaign_files(c):
             "acceptance": info.config.get("acceptance"), "report": report_paths(c)["html"]}
 
 
-def _files(c, with_parameters=True):
-    if CAMPAIGN_JOBS:  # made by the campaign's job, which ends with its record
-        return [campaign_record(c)]
-    f = campaign_files(c)
+def _plain_files(c, info=None, with_parameters=True):
+    f = campaign_files(c, info)
     return ([f["parameters"]] if with_parameters else []) + list(f["iso"].values()) + f["sessions"]
+
+
+def _files(c, with_parameters=True):
+    if CAMPAIGN_JOBS and c in CAMPAIGNS:  # made by the campaign's job, which ends with its record
+        return [campaign_record(c)]
+    return _plain_files(c, with_parameters=with_parameters)
 
 
 def robot(wildcards):
@@ -823,16 +847,24 @@ def history_inputs(wildcards):
 def index_inputs(wildcards):
     """Every campaign's ISO and session tables, and every robot's history tables (not the
     campaigns' reports: the index only links to them, and a report's edit changes nothing in it)."""
-    campaigns = [path for c in CAMPAIGNS for path in _files(c, with_parameters=False)]
+    campaigns = [path for c in FLEET for path in _files(c, with_parameters=False)]
     robots = [history_paths(slug)[kind] for slug in ROBOTS for kind in ("drift", "accuracy", "html")]
     return {"campaigns": campaigns, "robots": robots}
 
 
 def index_robots():
     """slug -> the robot's serial, page and tables, as calib.report.history.write_index reads them."""
-    return {slug: {"serial": serial, "page": history_paths(slug)["html"], "robot": CAMPAIGNS[names[0]].config.get("robot", ""),
+    return {slug: {"serial": serial, "page": history_paths(slug)["html"], "robot": FLEET[names[0]].config.get("robot", ""),
                    "drift": history_paths(slug)["drift"], "accuracy": history_paths(slug)["accuracy"]}
             for slug, (serial, names) in ROBOTS.items()}
+
+
+#: the campaigns of the fleet's pages: this run's, and the others whose results are here
+# (not in a campaign's job of a fleet run, calib.campaign_jobs: it makes no fleet page, and its
+# fleet run has every campaign)
+_CAMPAIGN_JOB = bool(config.get("campaign")) and config["campaign_jobs"] == "stages"
+FLEET = CAMPAIGNS if _CAMPAIGN_JOB else dict(sorted({**CAMPAIGNS, **other_campaigns()}.items()))
+ROBOTS = find_robots(FLEET)
 
 
 def end_of_run():

@@ -43,7 +43,7 @@ rule index:
     params:
         code=stage_code("index"),
         templates=FLEET_TEMPLATES,
-        campaigns=[campaign_files(c) for c in CAMPAIGNS],
+        campaigns=[campaign_files(c) for c in FLEET],
         robots=index_robots(),
     log:
         "logs/index.log",

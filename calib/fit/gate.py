@@ -1,0 +1,68 @@
+"""Every direct fit judged against the tracker's noise before its result is used.
+
+A fit of tracker shots (the plate's plane, the origin's repeated shots) leaves residuals whose
+variance ``s²`` (``ν`` degrees of freedom) must match the noise ``σ²`` the campaign's repeated
+shots measure (``ν_n`` degrees of freedom): for clean shots ``s² / σ²`` follows Fisher's
+F(ν, ν_n). A fit is refused when
+
+    s² > σ² · F⁻¹(1 − GATE_ALPHA; ν, ν_n) + allowance²
+
+``GATE_ALPHA`` is the false-alarm rate per fit (a campaign has a handful of such fits: about
+0.05 % of clean campaigns would stop), and ``allowance`` the physical deviation the fit may
+carry besides the noise (a plate's flatness, :data:`PLATE_FLATNESS`). The residuals the fit
+is judged by are those left after its outliers (:mod:`calib.fit.robust`): a beam break is an
+outlier, a warped plate or shots of the wrong points are a fit far beyond the noise.
+
+Examples
+--------
+>>> j = judge(residual_ss=17 * 0.0065**2, dof=17, noise_var=0.0065**2, noise_dof=40)
+>>> j.passed, round(j.ratio, 2)
+(True, 1.0)
+>>> judge(residual_ss=17 * 0.29**2, dof=17, noise_var=0.0065**2, noise_dof=40).passed
+False
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import f as fisher
+
+__all__ = ["GATE_ALPHA", "PLATE_FLATNESS", "Judgement", "judge"]
+
+#: the chance that a clean fit is refused (per fit)
+GATE_ALPHA = 1e-4
+#: the flatness a plate's top surface may have besides the noise (mm): a grade-1 surface
+#: plate of about 1 m is flat to about 10 µm (ISO 8512-2)
+PLATE_FLATNESS = 0.010
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """A fit's residual RMS against what the noise allows.
+
+    rms : the fit's residual RMS, ``sqrt(s²)`` (mm).
+    noise : the noise's σ along the residuals (mm).
+    allowed : the largest RMS the gate accepts (mm).
+    ratio : ``rms / noise``.
+    passed : ``rms <= allowed``.
+    """
+
+    rms: float
+    noise: float
+    allowed: float
+    ratio: float
+    passed: bool
+
+
+def judge(residual_ss: float, dof: int, noise_var: float, noise_dof: int, allowance: float = 0.0) -> Judgement:
+    """Judge a fit whose residuals' sum of squares is ``residual_ss`` over ``dof`` degrees of
+    freedom against the noise variance ``noise_var`` estimated with ``noise_dof`` (module
+    docstring). Raises ValueError for a fit without degrees of freedom."""
+    if dof < 1 or noise_dof < 1:
+        raise ValueError(f"a fit is judged with at least 1 degree of freedom, got {dof} (noise: {noise_dof})")
+    s2 = float(residual_ss) / dof
+    limit = float(noise_var) * float(fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)) + allowance**2
+    noise = float(np.sqrt(noise_var))
+    return Judgement(float(np.sqrt(s2)), noise, float(np.sqrt(limit)), float(np.sqrt(s2)) / noise, s2 <= limit)
