@@ -9,7 +9,12 @@ three runs of ``snakemake --cores N`` there, wall clock, start-up included:
 - cold:    everything from the raw files to the report and the recording;
 - no-op:   the same command again (nothing to do: DAG build and up-to-date checks only);
 - partial: after copying iso/calibrated/ in (its ingest, its ISO assessment, the report
-           and the recording re-run; nothing else).
+           and the recording re-run; nothing else);
+- plate:   cold, in another copy whose world/plate has ``--plate-spots`` spots (6000) on the
+           fixture's plane instead of 12: a plate scanned densely costs seconds, not minutes.
+
+The targets (issue 16): cold ≤ 10 s, no-op ≤ 1.5 s, partial ≤ a third of the cold run, the
+plate within 2 s of the cold run (each the best of the repeats).
 
 Prints every sample, then one table: the best (the least disturbed by other work on the
 machine) and the median of each kind, side by side with its target and PASS/FAIL (cold ≤ 10 s
@@ -39,7 +44,11 @@ PROJECT_FILES = ("Snakefile", "workflow", "config", "calib", "profiles")
 #: targets per stage (s, inside the job), where there is one
 STAGE_TARGETS = {"endeffector": 2.0}
 #: targets per run (s, wall clock, best of the repeats), where there is one
-RUN_TARGETS = {"cold": 10.0}
+RUN_TARGETS = {"cold": 10.0, "no-op": 1.5}
+#: targets relative to the best cold run: (factor, added s)
+RELATIVE_TARGETS = {"partial": (1 / 3, 0.0), "plate": (1.0, 2.0)}
+#: the plate's shot noise along its normal (mm), as the fixture's tracker
+PLATE_NOISE = 0.0065
 #: the stage's last log line (calib.runtime.stage_log.stage); logs of before the CPU figure lack it
 _DONE = re.compile(r"stage (\w+) done in ([0-9.]+) s(?: \(CPU ([0-9.]+) s\))?")
 
@@ -68,6 +77,34 @@ def make_project(dest: Path) -> Path:
     return dest
 
 
+def dense_plate(folder: Path, spots: int, seed: int = 6000) -> None:
+    """Rewrite ``folder``'s world/plate.tracker.csv with ``spots`` spots on the plane of its
+    own (uniform over their extent, :data:`PLATE_NOISE` along the normal), its reference shots
+    kept at the start and the end."""
+    import numpy as np
+
+    path = folder / "world" / "plate.tracker.csv"
+    lines = path.read_text(encoding="utf-8").splitlines()
+    comments = [x for x in lines if x.startswith("#")]
+    rows = [x for x in lines if x and not x.startswith("#")]
+    header, data = rows[0], [r.split(",") for r in rows[1:]]
+    spot_rows = [r for r in data if r[0].strip()]
+    first = next(i for i, r in enumerate(data) if r[0].strip())
+    last = max(i for i, r in enumerate(data) if r[0].strip())
+    pts = np.array([[float(v) for v in r[2:5]] for r in spot_rows])
+    centre = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - centre)
+    uv = (pts - centre) @ vt[:2].T
+    rng = np.random.default_rng(seed)
+    new_uv = rng.uniform(uv.min(axis=0), uv.max(axis=0), (spots, 2))
+    new = centre + new_uv @ vt[:2] + rng.normal(0.0, PLATE_NOISE, (spots, 1)) * vt[2]
+    stamp, sigma = spot_rows[0][5], spot_rows[0][6]
+    out = [*comments, header, *(",".join(r) for r in data[:first])]
+    out += [f"{k + 1},PLATE{k + 1:04d},{x:.4f},{y:.4f},{z:.4f},{stamp},{sigma}" for k, (x, y, z) in enumerate(new)]
+    out += [",".join(r) for r in data[last + 1 :]]
+    path.write_text("\n".join(out) + "\n", encoding="utf-8")
+
+
 def timed_run(project: Path, cores: str, extra: list[str]) -> float:
     cmd = [sys.executable, "-m", "snakemake", "--cores", cores, "--quiet", *extra, "all"]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -87,9 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
     parser.add_argument("--cores", default="2", help="snakemake --cores (default 2, as the targets are set for)")
     parser.add_argument("--keep", action="store_true", help="keep the temporary projects")
+    parser.add_argument("--plate-spots", type=int, default=6000, help="spots of the dense plate (default 6000)")
     args = parser.parse_args(own)
 
-    samples: dict[str, list[float]] = {"cold": [], "no-op": [], "partial": []}
+    samples: dict[str, list[float]] = {"cold": [], "no-op": [], "partial": [], "plate": []}
     stages: dict[str, list[tuple[float, float]]] = collections.defaultdict(list)
     load_before = load()
     tmp = Path(tempfile.mkdtemp(prefix="medrue-bench-"))
@@ -102,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
             samples["no-op"].append(timed_run(project, args.cores, extra))
             shutil.copytree(FIXTURE / "iso" / "calibrated", project / "raw" / "fixture" / "iso" / "calibrated")
             samples["partial"].append(timed_run(project, args.cores, extra))
+            dense = make_project(tmp / f"plate{i}")
+            dense_plate(dense / "raw" / "fixture", args.plate_spots)
+            samples["plate"].append(timed_run(dense, args.cores, extra))
             print(
                 f"repeat {i + 1}/{args.repeats}: " + ", ".join(f"{k} {v[-1]:.1f} s" for k, v in samples.items()),
                 flush=True,
@@ -116,12 +157,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nfixture workflow, --cores {args.cores}{flags}, {args.repeats} repeats (wall clock, s)")
     print(f"load average (1, 5, 15 min): {load_before} before, {load()} after; {os.cpu_count()} CPUs")
     print(f"{'run':<10}{'best':>8}{'median':>9}{'max':>8}{'target':>9}  verdict")
+    cold = min(samples["cold"])
     for kind, runs in samples.items():
         best, limit = min(runs), RUN_TARGETS.get(kind)
+        if kind in RELATIVE_TARGETS:
+            factor, added = RELATIVE_TARGETS[kind]
+            limit = factor * cold + added
         verdict = "" if limit is None else ("PASS" if best <= limit else "FAIL")
         print(
             f"{kind:<10}{best:>8.2f}{statistics.median(runs):>9.2f}{max(runs):>8.2f}"
-            f"{'' if limit is None else f'≤ {limit:g}':>9}  {verdict}"
+            f"{'' if limit is None else f'≤ {limit:.2f}':>9}  {verdict}"
         )
 
     print(f"\nstages of the cold runs (inside the job, s; {args.repeats} repeats)")

@@ -58,14 +58,59 @@ def test_a_run_prints_one_line_per_job_and_the_end(capsys: pytest.CaptureFixture
     assert len(lines) == 5
 
 
-def test_errors_come_through_in_full(capsys: pytest.CaptureFixture[str]) -> None:
+def test_errors_come_through_without_snakemakes_internals(capsys: pytest.CaptureFixture[str]) -> None:
     h = _handler()
     h.emit(_record(logging.ERROR, "WorkflowError:\ncampaign raw/x is not valid:\nraw/x/campaign.yaml: unknown key"))
+    h.emit(
+        _record(
+            logging.ERROR,
+            'RuleException:\nStageError in file "/w/ingest.smk", line 18:\nError in stage ingest:\n'
+            "raw/x/joints/m2_q4.tracker.csv line 8: column 'x': not a number: 'abc'\n"
+            '  File "/w/ingest.smk", line 18, in __rule_ingest\n  File "/w/calib/runtime/runner.py", line 294',
+        )
+    )
+    h.emit(_record(logging.ERROR, "Exiting because a job execution failed. Look above for error messages"))
+    h.emit(_record(logging.ERROR, "WorkflowError:\nAt least one job did not complete successfully."))
     assert capsys.readouterr().err.splitlines() == [
-        "WorkflowError:",
-        "campaign raw/x is not valid:",
+        "error: campaign raw/x is not valid:",
         "raw/x/campaign.yaml: unknown key",
+        "error: raw/x/joints/m2_q4.tracker.csv line 8: column 'x': not a number: 'abc'",
     ]
+
+
+def test_a_failed_job_is_one_line_with_its_stage_and_log(capsys: pytest.CaptureFixture[str]) -> None:
+    h = _handler()
+    h.emit(
+        _record(
+            msg="", event=LogEvent.JOB_INFO, jobid=7, rule_name="ingest", wildcards={"c": "x", "key": "joints/m2_q4"}
+        )
+    )
+    h.emit(
+        _record(
+            logging.ERROR,
+            event=LogEvent.JOB_ERROR,
+            jobid=7,
+            rule_name="ingest",
+            rule_msg=None,
+            log=["logs/x/ingest/joints/m2_q4.log"],
+            input=["raw/x/joints/m2_q4.tracker.csv"],
+        )
+    )
+    assert capsys.readouterr().err.splitlines() == [
+        "[1] ingest      x  joints/m2_q4",
+        "failed: ingest  x  joints/m2_q4 (log: logs/x/ingest/joints/m2_q4.log)",
+    ]
+
+
+def test_nothing_to_do_calls_the_summary(capsys: pytest.CaptureFixture[str], monkeypatch) -> None:
+    import snakemake_logger_plugin_medrue as plugin
+
+    monkeypatch.setattr(plugin, "_NOTHING_TO_DO", [])
+    plugin.on_nothing_to_do(lambda: print("x: PASS  max APA 1.000 → 0.004 mm"))
+    _handler().emit(_record(msg="Nothing to be done (all requested files are present and up to date)."))
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == ["Nothing to be done (all requested files are present and up to date)."]
+    assert captured.out.splitlines() == ["x: PASS  max APA 1.000 → 0.004 mm"]
 
 
 def test_a_dry_run_prints_what_snakemake_prints(capsys: pytest.CaptureFixture[str]) -> None:

@@ -91,7 +91,47 @@ def _read_tracker(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
         }
     )
     problems.raise_if_any()
+    _check_range(ref.tracker_name, shots, settings, problems)
+    problems.raise_if_any()
     return shots
+
+
+#: no laser tracker measures further than this (mm): Leica's AT960 reaches 80 m, FARO's Vantage 80 m
+TRACKER_RANGE = 100_000.0
+#: no joint of the MedRUE turns further than this from its zero (deg)
+JOINT_RANGE = 360.0
+
+
+def _check_range(name: str, shots: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
+    """A coordinate further from the tracker than any tracker measures: an offset added to every
+    coordinate, or the wrong ``units.length``; named at its first line."""
+    xyz = shots[["x", "y", "z"]].to_numpy(dtype=float)
+    far = np.abs(xyz) > TRACKER_RANGE
+    if far.any():
+        k, j = (int(a[0]) for a in np.nonzero(far))
+        problems.add(
+            name,
+            int(shots["line"].iloc[k]),
+            f"{'xyz'[j]} = {xyz[k, j]:.6g} mm is further from the tracker than any laser tracker measures "
+            f"({TRACKER_RANGE / 1000:g} m; {int(far.any(axis=1).sum())} of {len(xyz)} shots): an offset added to "
+            f"the coordinates, or units.length ({settings.units.length!r} in campaign.yaml) not the export's?",
+        )
+
+
+def _check_joints(name: str, log: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
+    """A revolute joint beyond a turn after the unit conversion: ``units.angle`` is not the log's."""
+    q = log[list(JOINTS[1:])].to_numpy(dtype=float)
+    far = np.abs(q) > JOINT_RANGE
+    if far.any():
+        k, j = (int(a[0]) for a in np.nonzero(far))
+        unit = settings.units.angle
+        problems.add(
+            name,
+            int(log["log_line"].iloc[k]),
+            f"{JOINTS[1 + j]} = {q[k, j]:.6g}° after converting from {unit} (units.angle: {unit} in campaign.yaml) "
+            f"is beyond a turn ({int(far.any(axis=1).sum())} of {len(q)} poses): is the log written in "
+            f"{'degrees' if unit == 'rad' else 'other units'}? Set units.angle to the log's unit",
+        )
 
 
 def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
@@ -119,7 +159,10 @@ def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
         log.update({c: cols.floats(c) * mm for c in _VALIDATE_LOG_COLUMNS})
     log["log_line"] = np.asarray(cols.lines, dtype=np.int64)
     problems.raise_if_any()
-    return pd.DataFrame(log)
+    table = pd.DataFrame(log)
+    _check_joints(ref.robot_name, table, settings, problems)
+    problems.raise_if_any()
+    return table
 
 
 def _allowed_targets(ref: SessionRef, settings: CampaignConfig) -> tuple[Callable[[str], bool], str]:
