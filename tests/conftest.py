@@ -33,3 +33,31 @@ def fixture_result(shared_dir: Path) -> Simulated:
 @pytest.fixture(scope="session")
 def nominal() -> Model:
     return load_model(NOMINAL_PATH)
+
+
+#: the test files that take longest (s, summed durations on the 2-core CI machine, pytest
+#: --durations), longest first. pytest-xdist's ``--dist loadfile`` hands whole files to the
+#: workers in collection order; left in alphabetical order, test_slurm and test_workflow come
+#: last and run alone for minutes while the other workers idle. Longest first, the short
+#: files fill the gaps at the end (longest-processing-time scheduling).
+LONGEST_FIRST = (
+    "test_corpus.py",  # ~290: 58 bad campaigns through snakemake
+    "test_slurm.py",  # ~270, mostly waiting for SLURM: best beside CPU-heavy files
+    "test_workflow.py",  # ~250
+    "test_fleet.py",  # ~250
+    "test_endeffector.py",  # ~210: makes most of the 20 simulated campaigns (shared)
+    "test_campaign_identity.py",  # ~130
+    "test_history.py",  # ~130
+    "test_identify.py",  # ~105
+    "test_coverage.py",  # ~80: the 10 campaigns with errors outside the model
+    "test_cli.py",  # ~80
+    "test_recovery.py",  # ~60
+    "test_stations.py",  # ~55
+    "test_report_certificate.py",  # ~50: the PDF in Chromium
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    order = {id(item): k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (rank.get(item.path.name, len(rank)), order[id(item)]))
