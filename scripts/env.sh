@@ -46,14 +46,16 @@ else
             "$PYTHON" -m pip --python "$VENV_PY" install --quiet pip
         fi
     fi
-    # One line per package as pip takes it, instead of minutes of silence; pip's own output goes
-    # to a log, shown (its end) if it fails.
+    # One line per package as pip takes it, instead of minutes of silence ("Collecting" from an
+    # index, "Processing" from a local wheel); pip's own output goes to a log, shown (its end) if
+    # it fails.
     n="$(grep -cvE '^[[:space:]]*(#|$)' "$REQUIREMENTS")"
     log="$VENV/pip-install.log"
     echo "installing the $n pinned packages of $REQUIREMENTS into $VENV (first time: a few minutes)" >&2
     if ! "$VENV_PY" -m pip install --disable-pip-version-check --progress-bar off -r "$REQUIREMENTS" 2>&1 \
             | tee "$log" \
             | awk -v n="$n" '/^Collecting /{k++; printf "  [%d/%d] %s\n", k, n, $2 > "/dev/stderr"; fflush("/dev/stderr")}
+                             /^Processing /{k++; w=$2; sub(".*/", "", w); printf "  [%d/%d] %s\n", k, n, w > "/dev/stderr"; fflush("/dev/stderr")}
                              /^Installing collected/{print "  unpacking and installing them ..." > "/dev/stderr"}'; then
         echo "error: pip could not install $REQUIREMENTS; the end of its output ($log):" >&2
         tail -n 20 "$log" >&2

@@ -44,14 +44,14 @@ bash scripts/install_check.sh
 step "mypy"
 "$VENV/bin/mypy"
 
-# Three workers (pytest-xdist) on the 2-core machine, each test file on one of them (a file's
-# module fixtures, a finished workflow run or a started SLURM cluster, are made once), the
-# longest files first (tests/conftest.py, LONGEST_FIRST; --no-loadscope-reorder keeps that
-# order instead of xdist's by number of tests): the SLURM test mostly waits for its cluster,
-# and a third worker keeps both cores busy meanwhile.
-step "pytest (3 workers)"
+# Two workers (pytest-xdist), each test file on one of them (a file's module fixtures, a
+# finished workflow run or a started SLURM cluster, are made once), the longest files first
+# (tests/conftest.py, LONGEST_FIRST; --no-loadscope-reorder keeps that order instead of xdist's
+# by number of tests), so that no long file runs alone at the end. A third worker was slower:
+# the suite is CPU-bound (1,030 s against 920 s), the SLURM test's waiting notwithstanding.
+step "pytest (2 workers)"
 status=0
-"$VENV_PY" -m pytest -n 3 --dist loadfile --no-loadscope-reorder --durations=40 "$@" || status=$?
+"$VENV_PY" -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=40 "$@" || status=$?
 if [ "$status" -ne 0 ]; then
     [ "$status" -eq 5 ] && echo "error: pytest collected no tests" >&2
     exit "$status"

@@ -36,7 +36,7 @@ def _add_to_column(path: Path, column: str, offset: float) -> int:
 
 
 def test_the_limits_are_what_the_instruments_allow() -> None:
-    assert TRACKER_RANGE == 100_000.0 and JOINT_RANGE == 360.0
+    assert TRACKER_RANGE == 200_000.0 and JOINT_RANGE == 360.0
 
 
 def test_an_offset_of_a_million_names_the_file_and_line(folder: Path) -> None:
@@ -46,7 +46,7 @@ def test_an_offset_of_a_million_names_the_file_and_line(folder: Path) -> None:
     (problem,) = [p for p in info.value.problems if "m2_q4.tracker.csv" in p]
     assert re.fullmatch(
         rf".*joints/m2_q4\.tracker\.csv line {line}: x = 9\d{{5}} mm is further from the tracker than any "
-        r"laser tracker measures \(100 m; \d+ of \d+ shots\): an offset added to the coordinates, or units\.length "
+        r"laser tracker measures \(200 m; \d+ of \d+ shots\): an offset added to the coordinates, or units\.length "
         r"\('mm' in campaign\.yaml\) not the export's\?",
         problem,
     ), problem

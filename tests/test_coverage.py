@@ -34,8 +34,9 @@ MAX_U_OVER_P95 = 2.0
 #: few, whose parameters came out 1.5–2 σ off, cover 60–85 % of them (20 exact campaigns:
 #: 0.63 the lowest). U promises 95 % over campaigns; half is the floor of a sane one.
 MIN_CAMPAIGN_COVERAGE = 0.5
-#: the robots with errors outside the model: seeds of their own (the exact robots are SEEDS)
-OUTSIDE_SEEDS = tuple(range(201, 211))
+#: the robots with errors outside the model: seeds of their own (the exact robots are SEEDS);
+#: with the 20 exact ones, 25 campaigns in all (issue 15: at least 20, both kinds)
+OUTSIDE_SEEDS = tuple(range(201, 206))
 
 
 def random_targets(sim: Simulated, seed: int, n: int = TARGETS) -> np.ndarray:

@@ -96,8 +96,10 @@ def _read_tracker(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
     return shots
 
 
-#: no laser tracker measures further than this (mm): Leica's AT960 reaches 80 m, FARO's Vantage 80 m
-TRACKER_RANGE = 100_000.0
+#: a coordinate beyond this (mm) is no tracker's measurement: twice the longest reach (Leica's
+#: AT960 and FARO's Vantage measure out to 80 m). Nearer, the layout's checks judge the units
+#: (calib.identify.plausibility: a length unit declared wrongly scales the nests' spacing).
+TRACKER_RANGE = 200_000.0
 #: no joint of the MedRUE turns further than this from its zero (deg)
 JOINT_RANGE = 360.0
 

@@ -249,6 +249,29 @@ def _frame_vector(
     return np.concatenate([o, angles, dt, dr])
 
 
+def equivalent_plate(spots: Array, plane: PlaneFit, s2: float) -> tuple[Array, float]:
+    """Four points ``(4, 3)`` and their noise variance per coordinate that give the plane of
+    ``spots (n, 3)`` (``plane``, their fit) and, to first order, the covariance of its offset
+    and tilts that the spots give with noise ``s2``: the centroid ± ``sqrt(2 Σu²/n)`` along
+    ``u`` and ± ``sqrt(2 Σv²/n)`` along ``v`` (the spots' principal in-plane directions),
+    variance ``4 s2 / n``. The offset's variance ``s2/n`` and the tilts' ``s2/Σu²``, ``s2/Σv²``
+    (no cross terms) hold for both: about the centroid and the principal axes Σu = Σv = Σuv = 0.
+
+    >>> from calib.fit import fit_plane
+    >>> rng = np.random.default_rng(1)
+    >>> spots = np.column_stack([rng.uniform(0, 900, 500), rng.uniform(0, 400, 500), rng.normal(0, 0.01, 500)])
+    >>> pts, s2v = equivalent_plate(spots, fit_plane(spots), 1e-4)
+    >>> round(abs(float(fit_plane(pts).normal @ fit_plane(spots).normal)), 12), round(s2v / 1e-4 * 500, 6)
+    (1.0, 4.0)
+    """
+    n = len(spots)
+    d = spots - plane.point
+    a = float(np.sqrt(2.0 * np.sum((d @ plane.u) ** 2) / n))
+    b = float(np.sqrt(2.0 * np.sum((d @ plane.v) ** 2) / n))
+    c, u, v = plane.point, plane.u, plane.v
+    return np.stack([c + a * u, c - a * u, c + b * v, c - b * v]), 4.0 * s2 / n
+
+
 def _judge_plate(plane: PlaneFit, S_rep: Array, noise_dof: int) -> None:
     """Stop when the plate's spots lie further from their plane than the tracker's noise along
     its normal and a plate's flatness allow (:mod:`calib.fit.gate`)."""
@@ -489,15 +512,19 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
             pts[slots[key]] = perturb(st, pts[slots[key]], b[4 + j])[0]
         return _frame_vector(ref, ns, pts[1], pts[2], pts[3], shots.guide_q1, smr_radius)
 
+    # the plate enters through its plane only: four points with its plane, centroid and the
+    # same covariance of offset and tilts carry it (equivalent_plate), so that the cost of the
+    # propagation does not grow with the spots (6000 spots: 130 s, as 18 000 inputs)
+    plate_points, s2_points = equivalent_plate(shots.plate, plane, s2_plate)
     blocks: list[Array] = [
         np.concatenate(nests).ravel(),
-        shots.plate.ravel(),
+        plate_points.ravel(),
         shots.origin.ravel(),
         shots.guide.ravel(),
     ]
     covs: list[NDArray[np.floating]] = [
         np.kron(np.eye(sum(len(n) for n in nests)), S_rep),
-        s2_plate * np.eye(shots.plate.size),
+        s2_points * np.eye(plate_points.size),
         np.kron(np.eye(len(shots.origin)), S_rep),
         s2_guide * np.eye(shots.guide.size),
     ]
