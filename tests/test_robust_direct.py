@@ -503,3 +503,36 @@ def test_a_plate_flat_to_its_grade_passes(fixture_copy: Path) -> None:
     std = np.sqrt(np.diag(after.cov))
     for k, name in enumerate(after.params):  # the bow is symmetric: the frame stays within its σ
         assert abs(after.params[name] - before.params[name]) < 3 * std[k], name
+
+
+# --------------------------------------------------------------------------------------
+# A mirrored export (issue 16: "estimates of the same joint point disagree")
+# --------------------------------------------------------------------------------------
+
+
+def _swap_x_and_y(path: Path) -> None:
+    lines = path.read_text().splitlines()
+    header = next(i for i, x in enumerate(lines) if x and not x.startswith("#"))
+    cols = lines[header].split(",")
+    ix, iy = cols.index("x"), cols.index("y")
+    for i in range(header + 1, len(lines)):
+        fields = lines[i].split(",")
+        fields[ix], fields[iy] = fields[iy], fields[ix]
+        lines[i] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("key", ["joints/m2_q4", "links/m1"])
+def test_a_mirrored_file_is_named_as_mirrored(fixture_copy: Path, key: str) -> None:
+    from calib.identify.joints import JointError
+
+    _swap_x_and_y(fixture_copy / f"{key}.tracker.csv")
+    c = read_campaign(fixture_copy)
+    with pytest.raises(JointError) as info:
+        identify(c.sessions, c.config, c.nominal, c.smr_radius)
+    assert re.fullmatch(
+        rf"{key}\.tracker\.csv: its joint axes lie \d+ mm below the plate \(z in Φ_0, the median\), where the robot "
+        r"never is: the file's coordinates look mirrored \(two axes swapped, or a left-handed export\)\. Check the "
+        r"tracker software's export of this session",
+        str(info.value),
+    ), str(info.value)

@@ -134,6 +134,28 @@ def _own_covariance(e: AxisEstimate, T_0_L: Array, x_plane: float) -> Array:
     return propagate(g, blocks, covs, [1e-4] * len(blocks))[1]
 
 
+#: a session whose joint axes (or link frames) lie further below the plate than this (mm, Φ_0)
+#: is no measurement of the robot, which stands above it: its coordinates are mirrored
+BELOW_PLATE = 20.0
+
+
+def _check_side(ests: Sequence[AxisEstimate], T_0_L: Array) -> None:
+    """Stop when a session's estimates lie below the plate: a mirrored export (two axes
+    swapped, or a left-handed frame), which the three reference nests register as well as a
+    true one (a reflected triangle is a rotated one), so that nothing else sees it."""
+    heights: dict[str, list[float]] = {}
+    for e in ests:
+        pts = e.centre[None, :] if e.frame == "L" or e.home is None else e.home
+        heights.setdefault(e.session, []).extend(apply(T_0_L, np.asarray(pts, dtype=float))[:, 2].tolist())
+    for session, z in heights.items():
+        if float(np.median(z)) < -BELOW_PLATE:
+            raise JointError(
+                f"{session}.tracker.csv: its joint axes lie {-float(np.median(z)):.0f} mm below the plate (z in Φ_0, "
+                "the median), where the robot never is: the file's coordinates look mirrored (two axes swapped, or "
+                "a left-handed export). Check the tracker software's export of this session"
+            )
+
+
 def joint_points(
     world: WorldFrame,
     estimates: Sequence[AxisEstimate],
@@ -163,6 +185,7 @@ def joint_points(
             "(A, C need sweeps of both proximal joints; E a links/ session)"
         )
     T0 = world.T_0_L()
+    _check_side(ests, T0)
     homes = {e.home_key: e for e in ests if e.home_key is not None}
     home_keys = list(homes)
     single = [_own_covariance(e, T0, x_plane) for e in ests]
