@@ -8,7 +8,7 @@ are taken apart only by :func:`key_folder`, :func:`key_mechanism` and :func:`key
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -234,24 +234,22 @@ def _discover_links(root: Path, problems: _Problems) -> list[SessionRef]:
     return refs
 
 
-def _discover_tool(root: Path, problems: _Problems) -> list[SessionRef]:
-    # Like ISO sessions, end-effector sessions may have any name: nothing is read from it.
-    folder = "tool"
-    return [
-        SessionRef(f"{folder}/{stem}", "tool", files["tracker"], files["robot"])
-        for stem, files in _session_files(root, folder, problems).items()
-        if _paired(folder, stem, files, problems)
-    ]
+def _any_name(folder: str, kind: str) -> Callable[[Path, _Problems], list[SessionRef]]:
+    """The discovery of a folder whose sessions may have any name (nothing is read from it):
+    ``tool/`` (end-effector sessions) and ``validate/`` (hold-out sessions, never fitted)."""
+
+    def discover(root: Path, problems: _Problems) -> list[SessionRef]:
+        return [
+            SessionRef(f"{folder}/{stem}", kind, files["tracker"], files["robot"])
+            for stem, files in _session_files(root, folder, problems).items()
+            if _paired(folder, stem, files, problems)
+        ]
+
+    return discover
 
 
-def _discover_validate(root: Path, problems: _Problems) -> list[SessionRef]:
-    # Hold-out validation sessions, any name: never used in the fit.
-    folder = "validate"
-    return [
-        SessionRef(f"{folder}/{stem}", "validate", files["tracker"], files["robot"])
-        for stem, files in _session_files(root, folder, problems).items()
-        if _paired(folder, stem, files, problems)
-    ]
+_discover_tool = _any_name("tool", "tool")
+_discover_validate = _any_name("validate", "validate")
 
 
 def _discover_iso(root: Path, problems: _Problems) -> list[SessionRef]:
