@@ -55,7 +55,7 @@ def campaign_command(snakefile: Path, targets: Sequence[str], configfile: Path, 
     Examples
     --------
     >>> campaign_command(Path("Snakefile"), ["all_results"], Path("c.json"), 1)[2:]
-    ['snakemake', 'all_results', '--snakefile', 'Snakefile', '--cores', '1', '--configfile', 'c.json']
+    ['snakemake', 'all_results', '--snakefile', 'Snakefile', '--cores', '1', '--nolock', '--configfile', 'c.json']
     """
     return [
         sys.executable,
@@ -66,6 +66,10 @@ def campaign_command(snakefile: Path, targets: Sequence[str], configfile: Path, 
         str(snakefile),
         "--cores",
         str(cores),
+        # The fleet run holds the directory's lock, and each campaign's run writes only its own
+        # campaign's files. Two campaigns' runs that each took locks in .snakemake/locks would race:
+        # one reads the lock files while the other removes its own (FileNotFoundError, seen in CI).
+        "--nolock",
         "--configfile",
         str(configfile),
     ]
