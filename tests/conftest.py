@@ -41,19 +41,20 @@ def nominal() -> Model:
 #: last and run alone for minutes while the other workers idle. Longest first, the short
 #: files fill the gaps at the end (longest-processing-time scheduling).
 LONGEST_FIRST = (
-    "test_corpus.py",  # ~290: 58 bad campaigns through snakemake
-    "test_slurm.py",  # ~270, mostly waiting for SLURM: best beside CPU-heavy files
-    "test_workflow.py",  # ~250
-    "test_fleet.py",  # ~250
+    "test_slurm.py",  # ~280, mostly waiting for SLURM: best beside CPU-heavy files
     "test_endeffector.py",  # ~210: makes most of the 20 simulated campaigns (shared)
-    "test_campaign_identity.py",  # ~130
-    "test_history.py",  # ~130
-    "test_identify.py",  # ~105
-    "test_coverage.py",  # ~80: the 10 campaigns with errors outside the model
-    "test_cli.py",  # ~80
+    "test_workflow.py",  # ~180
+    "test_fleet.py",  # ~160
+    "test_history.py",  # ~95
+    "test_corpus.py",  # ~80: 15 bad campaigns through snakemake, the other 43 by the check
+    "test_campaign_identity.py",  # ~70
+    "test_report_certificate.py",  # ~65: the PDF in Chromium
     "test_recovery.py",  # ~60
-    "test_stations.py",  # ~55
-    "test_report_certificate.py",  # ~50: the PDF in Chromium
+    "test_cli.py",  # ~50
+    "test_coverage.py",  # ~50: the campaigns with errors outside the model
+    "test_stations.py",  # ~45
+    "test_browser_check.py",  # ~45
+    "test_identify.py",  # ~20
 )
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from calib._workflow import CAMPAIGN_RECORD, recorded_campaign
 from tests.support.paths import FIXTURE
-from tests.support.workflow import CAMPAIGN, NAME, make_project, ok, output_of, planned, snakemake
+from tests.support.workflow import CAMPAIGN, NAME, clone, make_project, ok, output_of, planned, snakemake
 
 pytestmark = pytest.mark.slow
 
@@ -46,14 +46,21 @@ def ways_out(new: str) -> str:
     )
 
 
-@pytest.fixture
-def project(tmp_path: Path) -> Path:
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A project whose fixture campaign has run once (its world/nests session)."""
-    project = make_project(tmp_path / "project")
+    project = make_project(tmp_path_factory.mktemp("identity") / "project")
     ok(run(project, "-n", TARGET))
     assert not (project / "results").exists()  # a dry run writes nothing, the record neither
     ok(run(project, TARGET))
     return project
+
+
+@pytest.fixture
+def project(first_run: Path, tmp_path: Path) -> Path:
+    """A copy of :func:`first_run` of its own (the project is at another path: the record,
+    relative to it, holds)."""
+    return clone(first_run, tmp_path / "project")
 
 
 @pytest.fixture

@@ -1,6 +1,14 @@
-"""The corpus of bad campaigns (tests/support/corpus.py) through the real workflow.
+"""The corpus of bad campaigns (tests/support/corpus.py): what the check says, and the real workflow.
 
-Every case folder is raw/fixture with exactly one defect. Each is run as a user runs it,
+Every case folder is raw/fixture with exactly one defect.
+
+Every case caught by the readers (stage "dag" or "ingest") must be named, with its file and
+line or key, by ``medrue check`` (:func:`calib.cli.campaign_problems`, in this process): the
+check runs the readers the workflow runs when it builds the DAG and in the ingest jobs.
+
+The cases of :data:`THROUGH_THE_WORKFLOW` (one or more of each kind: campaign.yaml, model
+file, layout, session file; the hostile bytes; every semantic fault, which only the later
+stages see) are also run as a user runs them,
 ``python -m snakemake --cores 1 [target] --config campaign=<folder>``, in a throw-away copy
 of the project (tests.support.workflow.make_project), and must:
 
@@ -13,7 +21,8 @@ of the project (tests.support.workflow.make_project), and must:
 Cases caught when the DAG is built run the default target (nothing runs: ~2 s each); cases
 caught by an ingest job run that one job's output (and the world/nests ingest it needs);
 semantic faults that only a later check can see run everything. The runs share two project
-copies, two at a time, so the whole corpus takes about two minutes on 2 cores.
+copies, two at a time. (Every case ran through the workflow until 2026-12: 58 runs, about
+four minutes of the CI's two cores, for messages the readers word the same either way.)
 Semantic faults the pipeline does not catch yet are strict xfails: they flip when the
 checks land. The last test prints the share of cases that stop with their message.
 """
@@ -31,6 +40,7 @@ from pathlib import Path
 
 import pytest
 
+from calib.cli import campaign_problems
 from tests.support.corpus import CASES, FIXTURE, Case, make_corpus
 from tests.support.workflow import make_project, snakemake
 
@@ -43,6 +53,26 @@ TRACEBACK = "Traceback (most recent call last)"
 RAW_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 TARGET_SHARE = 0.90
 WALL: dict[str, float] = {}
+#: the cases run through the workflow besides every "late" one: the first of each kind, those
+#: whose bytes are hostile to a terminal or a reader, and the one the check words otherwise
+THROUGH_THE_WORKFLOW = frozenset(
+    {
+        "yaml-syntax",
+        "yaml-alias-bomb",
+        "yaml-world-not-shot",  # the check lists the ISO shots that name that nest first
+        "model-not-a-number",
+        "layout-control-char-name",
+        "layout-symlinked-folder",
+        "csv-non-number",
+        "csv-binary-garbage",
+        "csv-escape-in-header",
+        "csv-too-many-lines",
+    }
+)
+#: the reader cases whose check output words the defect otherwise (the run's is asserted)
+CHECK_WORDS_OTHERWISE = frozenset({"yaml-world-not-shot"})
+RUN_CASES = [c for c in CASES if c.stage == "late" or c.id in THROUGH_THE_WORKFLOW]
+CHECK_CASES = [c for c in CASES if c.stage != "late" and c.id not in CHECK_WORDS_OTHERWISE]
 
 
 def tree_hashes(folder: Path) -> dict[str, str]:
@@ -127,14 +157,14 @@ def fixture_hashes() -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory, fixture_hashes) -> dict[str, Run]:
-    """Every case run once (two at a time, each in its own project copy), slowest first."""
+    """Every case of :data:`RUN_CASES` run once (two at a time, each in its own project copy), slowest first."""
     root = tmp_path_factory.mktemp("corpus")
     folders = make_corpus(root / "cases")
     assert tree_hashes(FIXTURE) == fixture_hashes  # making the corpus only read raw/fixture
     projects: queue.Queue = queue.Queue()
     for k in range(WORKERS):
         projects.put(make_project(root / f"project{k}"))
-    order = sorted(CASES, key=lambda c: {"late": 0, "ingest": 1, "dag": 2}[c.stage])
+    order = sorted(RUN_CASES, key=lambda c: {"late": 0, "ingest": 1, "dag": 2}[c.stage])
     start = time.perf_counter()
     with ThreadPoolExecutor(WORKERS) as pool:
         futures = {c.id: pool.submit(_run, c, folders[c.id], projects) for c in order}
@@ -163,7 +193,29 @@ def test_the_corpus_is_large_and_every_case_has_one_defect() -> None:
         assert case.xfail is None or case.stage == "late", "only semantic faults may be not yet detected"
 
 
-@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+@pytest.fixture(scope="module")
+def checked(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[str, dict[str, str], dict[str, str]]]:
+    """case id -> (what ``medrue check`` prints for it, its folder's tree before, after)."""
+    folders = make_corpus(tmp_path_factory.mktemp("corpus-check") / "cases")
+    out = {}
+    for case in CHECK_CASES:
+        before = tree_hashes(folders[case.id])
+        text = "\n".join(campaign_problems(folders[case.id]))
+        out[case.id] = (text.replace(folders[case.id].as_posix(), "{c}"), before, tree_hashes(folders[case.id]))
+    return out
+
+
+@pytest.mark.parametrize("case", CHECK_CASES, ids=[c.id for c in CHECK_CASES])
+def test_the_check_names_the_defect(case: Case, checked) -> None:
+    text, before, after = checked[case.id]
+    for fragment in case.fragments:
+        assert fragment in text, f"{case.id}: {fragment!r} not in what medrue check prints:\n{text[-3000:]}"
+    assert TRACEBACK not in text
+    assert not RAW_CONTROL.search(text), repr(RAW_CONTROL.search(text).group())
+    assert after == before, "the campaign folder changed"
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in RUN_CASES])
 def test_bad_campaign_stops_with_its_message(case: Case, runs: dict[str, Run]) -> None:
     run = runs[case.id]
     tail = run.output[-4000:]
@@ -186,22 +238,31 @@ def test_raw_fixture_is_unchanged(runs: dict[str, Run], fixture_hashes) -> None:
     assert tree_hashes(FIXTURE) == fixture_hashes
 
 
-def test_share_of_cases_stopped_with_file_and_line_or_key(runs: dict[str, Run], capsys) -> None:
-    cases = [runs[c.id] for c in CASES]
-    stopped = [r for r in cases if r.stopped_with_message()]
-    share = len(stopped) / len(cases)
+def test_share_of_cases_stopped_with_file_and_line_or_key(runs: dict[str, Run], checked, capsys) -> None:
+    """The share over the whole corpus: a reader case counts by the check when it is not run."""
 
-    def outcome(r: Run) -> str:
-        if r.stopped_with_message():
-            return "stopped with its message"
-        return "NOT DETECTED YET (xfail)" if r.case.xfail else "FAILED"
+    def named(case: Case) -> bool:
+        if case.id in runs:
+            return runs[case.id].stopped_with_message()
+        return all(f in checked[case.id][0] for f in case.fragments)
 
-    rows = [f"{r.case.id:32} {r.case.stage:6} {r.seconds:6.1f} s  {outcome(r)}" for r in cases]
-    by_where = {where: sum(r.case.where == where for r in stopped) for where in ("line", "key", "entry")}
+    stopped = [c for c in CASES if named(c)]
+    share = len(stopped) / len(CASES)
+
+    def outcome(c: Case) -> str:
+        if named(c):
+            return "stopped with its message" if c.id in runs else "named by the check"
+        return "NOT DETECTED YET (xfail)" if c.xfail else "FAILED"
+
+    def seconds(c: Case) -> str:
+        return f"{runs[c.id].seconds:6.1f} s" if c.id in runs else "   —    "
+
+    rows = [f"{c.id:32} {c.stage:6} {seconds(c)}  {outcome(c)}" for c in CASES]
+    by_where = {where: sum(c.where == where for c in stopped) for where in ("line", "key", "entry")}
     with capsys.disabled():
         print("\n" + "\n".join(rows))
         print(
-            f"corpus: {len(stopped)} of {len(cases)} cases ({share:.0%}) stop with a message naming the file and "
+            f"corpus: {len(stopped)} of {len(CASES)} cases ({share:.0%}) stop with a message naming the file and "
             f"the line ({by_where['line']}), the key ({by_where['key']}) or the entry itself ({by_where['entry']}); "
             f"{sum(bool(c.xfail) for c in CASES)} semantic fault(s) not detected yet; "
             f"wall time {WALL.get('seconds', 0.0):.0f} s"
