@@ -536,3 +536,32 @@ def test_a_mirrored_file_is_named_as_mirrored(fixture_copy: Path, key: str) -> N
         r"tracker software's export of this session",
         str(info.value),
     ), str(info.value)
+
+
+#: a loose nest's scatter (mm per coordinate) that the gross-error rejection leaves alone: its
+#: shots' robust scale, pooled over every world nest, calls none of them far (from about 25 µm
+#: on it does, and names the shots), yet it is three times the tracker's noise
+SCATTER = 0.020
+
+
+@pytest.mark.parametrize(
+    ("target", "where"), [("PW2", "world/nests: nest PW2's"), ("origin", "world/origin: the origin SMR's")]
+)
+def test_a_loose_world_nest_stops_the_world_fit(fixture_copy: Path, target: str, where: str) -> None:
+    """Every shot of one nest 20 µm (per coordinate) about its place, the others at the tracker's
+    6.5 µm: a loose nest, whose scatter would have become the noise every fit is judged by."""
+    key = "world/origin" if target == "origin" else "world/nests"
+    df = pose_rows(read_campaign(fixture_copy).sessions[key])
+    lines = (
+        df.loc[df["target"] == target, "line"].astype(int).tolist()
+        if target != "origin"
+        else df["line"].astype(int).tolist()
+    )
+    rng = np.random.default_rng(61)
+    shift_lines(fixture_copy / f"{key}.tracker.csv", {line: rng.normal(0.0, SCATTER, 3) for line in lines})
+    c = read_campaign(fixture_copy)
+    with pytest.raises(WorldError) as info:
+        identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
+    text = str(info.value)
+    assert text.startswith(f"{where} "), text
+    assert "a loose nest, an SMR not seated, or shots of two different points under one name?" in text

@@ -27,15 +27,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.stats import f as fisher
 
-__all__ = ["GATE_ALPHA", "PLATE_FLATNESS", "Judgement", "judge"]
+__all__ = ["GATE_ALPHA", "PLATE_FLATNESS", "SEATING", "Judgement", "judge", "judge_groups"]
 
 #: the chance that a clean fit is refused (per fit)
 GATE_ALPHA = 1e-4
 #: the flatness a plate's top surface may have besides the noise (mm): a grade-1 surface
 #: plate of about 1 m is flat to about 10 µm (ISO 8512-2)
 PLATE_FLATNESS = 0.010
+#: what one SMR nest's repeated shots may scatter by besides the pooled noise (mm, per
+#: coordinate): the SMR reseated in its nest between shots (a few µm), and the tracker's noise
+#: at that nest's distance, which differs from the others' by tens of percent
+SEATING = 0.010
 
 
 @dataclass(frozen=True)
@@ -66,3 +71,26 @@ def judge(residual_ss: float, dof: int, noise_var: float, noise_dof: int, allowa
     limit = float(noise_var) * float(fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)) + allowance**2
     noise = float(np.sqrt(noise_var))
     return Judgement(float(np.sqrt(s2)), noise, float(np.sqrt(limit)), float(np.sqrt(s2)) / noise, s2 <= limit)
+
+
+def judge_groups(groups: dict[str, NDArray[np.float64]], allowance: float = SEATING) -> dict[str, Judgement]:
+    """Each group of repeated shots (name -> ``(n_i, 3)``, mm) judged against the noise the
+    others pool: a nest whose shots scatter far more than the others' (a loose nest, an SMR
+    not seated) would inflate the noise every other fit is judged by. Groups of one shot, or
+    with no other group beside them, are left out.
+
+    >>> rng = np.random.default_rng(1)
+    >>> groups = {k: rng.normal(0, 0.0065, (10, 3)) for k in "abc"}
+    >>> groups["d"] = rng.normal(0, 0.05, (10, 3))
+    >>> {k: j.passed for k, j in judge_groups(groups).items()}
+    {'a': True, 'b': True, 'c': True, 'd': False}
+    """
+    ss = {k: float(np.sum((g - g.mean(axis=0)) ** 2)) for k, g in groups.items() if len(g) > 1}
+    dof = {k: 3 * (len(groups[k]) - 1) for k in ss}
+    out = {}
+    for k in ss:
+        others = [o for o in ss if o != k]
+        if others:
+            noise_dof = sum(dof[o] for o in others)
+            out[k] = judge(ss[k], dof[k], sum(ss[o] for o in others) / noise_dof, noise_dof, allowance)
+    return out

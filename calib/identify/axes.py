@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from calib.campaign import pose_rows
-from calib.fit import CircleFit, fit_circle, fit_rigid, frame_from_points
+from calib.fit import CircleFit, fit_circle, frame_from_points
 from calib.fit.circle import circle_jacobian, circle_residuals, robust_circle_start, tangent_basis
 from calib.fit.errors import FitError
 from calib.fit.rigid import align_many, mean_shape
@@ -38,6 +38,7 @@ from calib.fit.robust import (
     tracker_floor,
     worst_lines,
 )
+from calib.identify.nest_shots import NestShots, check_nest_layout, nest_shots, rigid_sigma
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
 from calib.rotations import apply, invert
@@ -239,45 +240,6 @@ def check_sweep_log(df: pd.DataFrame, session: str, joint: str, home: Sequence[f
         )
 
 
-@dataclass(frozen=True)
-class _Shots:
-    """The poses shot for every one of ``names``, in pose order: ``pts (n, k, 3)`` (Φ_L, mm)
-    and each shot's tracker-file ``lines (n, k)`` and ``sigma (n, k)`` (mm, NaN if absent)."""
-
-    names: tuple[str, ...]
-    poses: NDArray[np.int64]
-    pts: Array
-    lines: NDArray[np.int64]
-    sigma: Array
-
-    def __len__(self) -> int:
-        return len(self.poses)
-
-    def subset(self, keep: NDArray[np.bool_]) -> _Shots:
-        return _Shots(self.names, self.poses[keep], self.pts[keep], self.lines[keep], self.sigma[keep])
-
-
-def _shots(df: pd.DataFrame, names: Sequence[str]) -> _Shots:
-    """:class:`_Shots` of ``names`` (none when one of them is never shot)."""
-    names = tuple(names)
-    sub = df[df["target"].isin(list(names))]
-    k = len(names)
-    if set(names) - set(sub["target"]):
-        return _Shots(
-            names, np.zeros(0, dtype=np.int64), np.zeros((0, k, 3)), np.zeros((0, k), dtype=np.int64), np.zeros((0, k))
-        )
-    sub = sub.assign(
-        line=sub["line"] if "line" in sub.columns else -1, sigma=sub["sigma"] if "sigma" in sub.columns else np.nan
-    )
-    wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z", "line", "sigma"])
-    wide = wide.dropna(subset=[(c, n) for c in "xyz" for n in names])
-    poses = wide.index.to_numpy().astype(np.int64)
-    pts = np.stack([wide[[("x", n), ("y", n), ("z", n)]].to_numpy(dtype=float) for n in names], axis=1)
-    lines = np.stack([wide[("line", n)].to_numpy(dtype=float) for n in names], axis=1).astype(np.int64)
-    sigma = np.stack([wide[("sigma", n)].to_numpy(dtype=float) for n in names], axis=1)
-    return _Shots(names, poses, pts, lines, sigma)
-
-
 def _where(view: View) -> str:
     return "tracker frame" if view.frame == "L" else f"frame of {view.frame}"
 
@@ -454,10 +416,11 @@ def sweep_axes(
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
     df = pose_rows(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
+    check_nest_layout(df, layout, session, mech)
     estimates, residuals, outliers = [], [], []
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):
-            sh = _shots(df, [nest])
+            sh = nest_shots(df, [nest])
             if len(sh) == 0:
                 continue
             c, keep, rows = _fit(
@@ -494,22 +457,6 @@ def _require(estimates: Sequence[AxisEstimate], session: str, joints: Sequence[s
         raise AxisError(f"{session}: no nest traces {missing}; check the nests listed in campaign.yaml")
 
 
-def rigid_sigma(pts: Array) -> tuple[float, int]:
-    """Per-coordinate σ of shots of one rigid nest set, from rigid-body residuals.
-
-    ``pts : (n_poses, k, 3)``; the shape is the mean in the first pose's best-fit frame.
-    Returns (σ, degrees of freedom).
-    """
-    n, k, _ = pts.shape
-    shape = pts[0]
-    for _ in range(2):  # refine the mean shape once: the first pose's noise would bias it
-        aligned = [apply(invert(fit_rigid(shape, p).T), p) for p in pts]
-        shape = np.mean(aligned, axis=0)
-    ss = sum(float(np.sum(fit_rigid(shape, p).residuals ** 2)) for p in pts)
-    dof = 3 * k * n - 6 * n - 3 * k + 6
-    return float(np.sqrt(ss / dof)), dof
-
-
 def _blame(shape: Array, pts: Array, sigma: float) -> list[int]:
     """Which of the nests ``pts : (k, 3)`` are off their rigid ``shape``, by the distances
     between them: a nest that keeps its distance to another (within the χ² rule at σ per
@@ -541,7 +488,7 @@ class _LinkFrame:
     rows: list[dict]
 
 
-def _rigid_check(sh: _Shots, session: str, link: str, h: int) -> _LinkFrame:
+def _rigid_check(sh: NestShots, session: str, link: str, h: int) -> _LinkFrame:
     """The frame's three nests pose by pose against their mean rigid shape (3 dof per pose,
     isotropic scale, at least the tracker's noise); a pose whose shape is off is left out, and
     the nest that breaks it named. A bad shot at the home pose is replaced by where the other
@@ -654,9 +601,10 @@ def link_axes(
     """
     df = pose_rows(df)
     h = home_pose(df, home, session)
+    check_nest_layout(df, layout, session, mech)
     views = link_views(mech, layout)
     frames = {
-        link: _rigid_check(_shots(df, list(layout[link])[:3]), session, link, h)
+        link: _rigid_check(nest_shots(df, list(layout[link])[:3]), session, link, h)
         for link in sorted({v.frame for v in views})
     }
     sigma = float(np.sqrt(sum(f.sigma2_dof for f in frames.values()) / sum(f.dof for f in frames.values())))
@@ -666,7 +614,7 @@ def link_axes(
         frame_nests = list(layout[view.frame])[:3]
         frame = frames[view.frame]
         for nest in layout[view.traced]:
-            sh = _shots(df, [*frame_nests, nest])
+            sh = nest_shots(df, [*frame_nests, nest])
             if h not in sh.poses or frame.home is None:
                 raise AxisError(f"{session}: the home pose {h} lacks a shot of {[*frame_nests, nest]}")
             sh = sh.subset(~np.isin(sh.poses, frame.bad_poses))

@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation
 from calib.campaign import pose_rows
 from calib.fit import fit_line, fit_plane, frame_from_points
 from calib.fit.errors import FitError
-from calib.fit.gate import PLATE_FLATNESS, judge
+from calib.fit.gate import PLATE_FLATNESS, SEATING, judge, judge_groups
 from calib.fit.plane import PlaneFit, plane_jacobian
 from calib.fit.robust import (
     Rejection,
@@ -286,6 +286,20 @@ def _judge_plate(plane: PlaneFit, S_rep: Array, noise_dof: int) -> None:
         )
 
 
+def _judge_repeats(groups: dict[str, Array]) -> None:
+    """Stop when one world nest's (or the origin's) repeated shots scatter far more than the
+    others' (:func:`calib.fit.gate.judge_groups`): the pooled noise would then be that nest's."""
+    for name, gate in judge_groups(groups).items():
+        if not gate.passed:
+            where = "world/origin: the origin SMR's" if name == "origin" else f"world/nests: nest {name}'s"
+            raise WorldError(
+                f"{where} {len(groups[name])} repeated shots scatter by {gate.rms:.4f} mm per coordinate, "
+                f"{gate.ratio:.1f}× the {gate.noise:.4f} mm of the other world nests' and the origin's; the noise "
+                f"and {SEATING} mm of reseating allow {gate.allowed:.4f} mm at most: a loose nest, an SMR not "
+                "seated, or shots of two different points under one name?"
+            )
+
+
 def _pooled_cov(groups: Sequence[Array]) -> tuple[Array, int]:
     """Within-group covariance (3, 3) of repeated shots, pooled; and its degrees of freedom."""
     dev = np.concatenate([g - g.mean(axis=0) for g in groups])
@@ -493,6 +507,7 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
         line = fit_line(shots.guide)
     except FitError as exc:
         raise WorldError(f"world frame: {exc}") from None
+    _judge_repeats(dict(zip(names, nests, strict=True)) | {"origin": shots.origin})
     S_rep, dof = _pooled_cov([*nests, shots.origin])
     _judge_plate(plane, S_rep, dof)
     s2_plate = float(np.sum(plane.residuals**2) / max(plane.n_points - 3, 1))

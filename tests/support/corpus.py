@@ -718,6 +718,18 @@ CASES: list[Case] = [
         where="key",
     ),
     _case(
+        "late-nests-swapped",
+        "two nests of mechanism m1 listed under each other's links in campaign.yaml (M1N3 of L11, M1N5 of L13)",
+        lambda f, o: replace(
+            f / "campaign.yaml",
+            "L11: [M1N1, M1N2, M1N3], L12: [M1N4], L13: [M1N5, M1N6, M1N7]",
+            "L11: [M1N1, M1N2, M1N5], L12: [M1N4], L13: [M1N3, M1N6, M1N7]",
+        ),
+        "nests M1N5 and M1N3 look swapped between links L11 and L13 in campaign.yaml (nests.m1)",
+        stage="late",
+        where="key",
+    ),
+    _case(
         "late-metres",
         "joints/m2_q4.tracker.csv exported in metres while units.length says mm",
         lambda f, o: map_rows(f / SWEEP, _metres),
