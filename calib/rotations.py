@@ -53,12 +53,29 @@ def rot_z(angle: ArrayLike) -> NDArray[np.float64]:
 
 
 def euler_xyz_to_matrix(gamma: ArrayLike, beta: ArrayLike, alpha: ArrayLike) -> NDArray[np.float64]:
-    """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (docs/MODEL.md), shape ``(..., 3, 3)``."""
-    angles = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (gamma, beta, alpha))), axis=-1)
-    from scipy.spatial.transform import Rotation
+    """``R = Rx(γ) Ry(β) Rz(α)`` with angles in degrees (docs/MODEL.md), shape ``(..., 3, 3)``.
 
-    flat = Rotation.from_euler("XYZ", angles.reshape(-1, 3), degrees=True).as_matrix()
-    return flat.reshape((*angles.shape[:-1], 3, 3))
+    Written out: scipy's ``Rotation.from_euler("XYZ", …)`` gives the same to 1e-15 at twice the
+    cost for one matrix, and the fits evaluate it in every residual.
+
+    >>> np.round(euler_xyz_to_matrix(90.0, 0.0, 0.0), 12) + 0.0
+    array([[ 1.,  0.,  0.],
+           [ 0.,  0., -1.],
+           [ 0.,  1.,  0.]])
+    """
+    g, b, a = np.broadcast_arrays(*(np.radians(np.asarray(v, dtype=float)) for v in (gamma, beta, alpha)))
+    cg, sg, cb, sb, ca, sa = np.cos(g), np.sin(g), np.cos(b), np.sin(b), np.cos(a), np.sin(a)
+    R = np.empty((*g.shape, 3, 3))
+    R[..., 0, 0] = cb * ca
+    R[..., 0, 1] = -cb * sa
+    R[..., 0, 2] = sb
+    R[..., 1, 0] = cg * sa + sg * sb * ca
+    R[..., 1, 1] = cg * ca - sg * sb * sa
+    R[..., 1, 2] = -sg * cb
+    R[..., 2, 0] = sg * sa - cg * sb * ca
+    R[..., 2, 1] = sg * ca + cg * sb * sa
+    R[..., 2, 2] = cg * cb
+    return R
 
 
 def matrix_to_euler_xyz(R: ArrayLike) -> NDArray[np.float64]:

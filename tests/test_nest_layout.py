@@ -18,9 +18,7 @@ from tests.support.paths import FIXTURE
 
 CAMPAIGN = read_campaign(FIXTURE)
 NESTS = CAMPAIGN.config["nests"]
-SESSIONS = {
-    key: pose_rows(df) for key, df in CAMPAIGN.sessions.items() if key.startswith(("joints/", "links/"))
-}
+SESSIONS = {key: pose_rows(df) for key, df in CAMPAIGN.sessions.items() if key.startswith(("joints/", "links/"))}
 
 
 def _mechanism(key: str) -> str:

@@ -38,7 +38,7 @@ from calib.fit.robust import (
     tracker_floor,
     worst_lines,
 )
-from calib.identify.nest_shots import NestShots, check_nest_layout, nest_shots, rigid_sigma
+from calib.identify.nest_shots import NestShots, ShotIndex, check_nest_layout, nest_shots, rigid_sigma
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
 from calib.rotations import apply, invert
@@ -415,12 +415,13 @@ def sweep_axes(
 ) -> SessionAxes:
     """Axes traced in the tracker frame while ``joint`` sweeps (topology decides which)."""
     df = pose_rows(df)
+    index = ShotIndex(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
     check_nest_layout(df, layout, session, mech)
     estimates, residuals, outliers = [], [], []
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):
-            sh = nest_shots(df, [nest])
+            sh = nest_shots(index, [nest])
             if len(sh) == 0:
                 continue
             c, keep, rows = _fit(
@@ -600,11 +601,12 @@ def link_axes(
     kept poses' rigid residuals.
     """
     df = pose_rows(df)
+    index = ShotIndex(df)
     h = home_pose(df, home, session)
     check_nest_layout(df, layout, session, mech)
     views = link_views(mech, layout)
     frames = {
-        link: _rigid_check(nest_shots(df, list(layout[link])[:3]), session, link, h)
+        link: _rigid_check(nest_shots(index, list(layout[link])[:3]), session, link, h)
         for link in sorted({v.frame for v in views})
     }
     sigma = float(np.sqrt(sum(f.sigma2_dof for f in frames.values()) / sum(f.dof for f in frames.values())))
@@ -614,7 +616,7 @@ def link_axes(
         frame_nests = list(layout[view.frame])[:3]
         frame = frames[view.frame]
         for nest in layout[view.traced]:
-            sh = nest_shots(df, [*frame_nests, nest])
+            sh = nest_shots(index, [*frame_nests, nest])
             if h not in sh.poses or frame.home is None:
                 raise AxisError(f"{session}: the home pose {h} lacks a shot of {[*frame_nests, nest]}")
             sh = sh.subset(~np.isin(sh.poses, frame.bad_poses))

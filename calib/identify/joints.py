@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -198,18 +198,25 @@ def joint_points(
     moved_keys = list(moved)
     n_s = len(moved_keys)
 
-    def f(b: Sequence[Array]) -> Array:
-        T = world.T_0_L(b[0])
-        frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1 : 1 + n_h])}
-        registration = dict(zip(moved_keys, b[1 + n_h : 1 + n_h + n_s]))
+    def term(k: int, v: Array, T: Array, frames: Mapping[str, Array], registration: Mapping[str, Array]) -> Array:
+        """Estimate k's part of the joint points ``(10,)``, for its axis ``v`` in its frame."""
+        e = ests[k]
+        axis = e.axis_in_tracker(v, frames[e.home_key] if e.home_key else np.eye(4))
+        if e.session in registration:
+            c, n = perturb(moved[e.session], axis[:3], registration[e.session], axis[3:])
+            axis = np.concatenate([c, n])
         out = np.zeros((5, 2))
-        for k, e in enumerate(ests):
-            axis = e.axis_in_tracker(b[1 + n_h + n_s + k], frames[e.home_key] if e.home_key else np.eye(4))
-            if e.session in registration:
-                c, n = perturb(moved[e.session], axis[:3], registration[e.session], axis[3:])
-                axis = np.concatenate([c, n])
-            out[POINTS.index(e.joint[0])] += gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
+        out[POINTS.index(e.joint[0])] = gain[k] @ _on_plane(T, axis[:3], axis[3:], x_plane)
         return out.ravel()
+
+    def parts(b: Sequence[Array]) -> tuple[Array, dict[str, Array], dict[str, Array]]:
+        frames = {h: homes[h].home_frame(v) for h, v in zip(home_keys, b[1 : 1 + n_h])}
+        return world.T_0_L(b[0]), frames, dict(zip(moved_keys, b[1 + n_h : 1 + n_h + n_s]))
+
+    def f(b: Sequence[Array]) -> Array:
+        T, frames, registration = parts(b)
+        first = 1 + n_h + n_s
+        return np.sum([term(k, b[first + k], T, frames, registration) for k in range(len(ests))], axis=0)
 
     blocks = (
         [world.vector]
@@ -224,7 +231,14 @@ def joint_points(
         + [e.cov for e in ests]
     )
     steps = [1e-5] + [1e-4] * n_h + [1e-7] * n_s + [1e-4] * len(ests)
-    value, cov = propagate(f, blocks, covs, steps)
+
+    at_estimate = parts(blocks)
+
+    def own_term(k: int) -> Callable[[Array], Array]:
+        """Estimate k's term as a function of its own axis: the one term its block moves."""
+        return lambda v: term(k, v, *at_estimate)
+
+    value, cov = propagate(f, blocks, covs, steps, {1 + n_h + n_s + k: own_term(k) for k in range(len(ests))})
     d_world = jacobian(f, blocks, 0, steps[0])
     yz = value.reshape(5, 2)
     table = _estimate_table(mech, ests, T0, x_plane, yz, single, W, info)

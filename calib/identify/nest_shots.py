@@ -18,11 +18,18 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from calib.fit import fit_rigid
+from calib.fit.rigid import align_many
 from calib.fit.robust import tracker_floor
-from calib.rotations import apply, invert
 
-__all__ = ["NestLayoutError", "NestShots", "check_nest_layout", "distance_scatter", "nest_shots", "rigid_sigma"]
+__all__ = [
+    "NestLayoutError",
+    "NestShots",
+    "ShotIndex",
+    "check_nest_layout",
+    "distance_scatter",
+    "nest_shots",
+    "rigid_sigma",
+]
 
 Array = NDArray[np.float64]
 
@@ -57,25 +64,55 @@ class NestShots:
         return NestShots(self.names, self.poses[keep], self.pts[keep], self.lines[keep], self.sigma[keep])
 
 
-def nest_shots(df: pd.DataFrame, names: Sequence[str]) -> NestShots:
-    """:class:`NestShots` of ``names`` (none when one of them is never shot)."""
+class ShotIndex:
+    """A session's pose rows by target, to gather :class:`NestShots` of many nest sets from one
+    table without pivoting it each time: ``target -> (poses (m,), xyz (m, 3), lines (m,),
+    sigma (m,))``, in pose order.
+
+    ``df``: pose rows ``target, pose, x, y, z`` (mm) and optional ``line`` and ``sigma``, one
+    row per target and pose.
+    """
+
+    def __init__(self, df: pd.DataFrame) -> None:
+        poses = df["pose"].to_numpy().astype(np.int64)
+        xyz = df[["x", "y", "z"]].to_numpy(dtype=float)
+        lines = df["line"].to_numpy(dtype=float) if "line" in df.columns else np.full(len(df), -1.0)
+        sigma = df["sigma"].to_numpy(dtype=float) if "sigma" in df.columns else np.full(len(df), np.nan)
+        targets = df["target"].to_numpy()
+        self.by_target: dict[str, tuple[NDArray[np.int64], Array, Array, Array]] = {}
+        for target in dict.fromkeys(targets):
+            rows = np.flatnonzero(targets == target)
+            rows = rows[np.argsort(poses[rows], kind="stable")]
+            keep = np.all(np.isfinite(xyz[rows]), axis=1)
+            rows = rows[keep]
+            self.by_target[str(target)] = (poses[rows], xyz[rows], lines[rows], sigma[rows])
+
+
+def nest_shots(df: pd.DataFrame | ShotIndex, names: Sequence[str]) -> NestShots:
+    """:class:`NestShots` of ``names``: the poses that shot every one of them (none when one of
+    them is never shot). ``df``: pose rows (``target, pose, x, y, z``, mm), or their
+    :class:`ShotIndex` when many sets are gathered from one session.
+
+    >>> df = pd.DataFrame({"target": ["a", "b", "a"], "pose": [2, 2, 1], "x": [1.0, 2, 3], "y": 0.0, "z": 0.0})
+    >>> sh = nest_shots(df, ["a", "b"])
+    >>> sh.poses.tolist(), sh.pts[:, :, 0].tolist()
+    ([2], [[1.0, 2.0]])
+    """
+    index = df if isinstance(df, ShotIndex) else ShotIndex(df)
     names = tuple(names)
-    sub = df[df["target"].isin(list(names))]
     k = len(names)
-    if set(names) - set(sub["target"]):
+    if any(n not in index.by_target for n in names):
         return NestShots(
             names, np.zeros(0, dtype=np.int64), np.zeros((0, k, 3)), np.zeros((0, k), dtype=np.int64), np.zeros((0, k))
         )
-    sub = sub.assign(
-        line=sub["line"] if "line" in sub.columns else -1, sigma=sub["sigma"] if "sigma" in sub.columns else np.nan
-    )
-    wide = sub.pivot(index="pose", columns="target", values=["x", "y", "z", "line", "sigma"])
-    wide = wide.dropna(subset=[(c, n) for c in "xyz" for n in names])
-    poses = wide.index.to_numpy().astype(np.int64)
-    pts = np.stack([wide[[("x", n), ("y", n), ("z", n)]].to_numpy(dtype=float) for n in names], axis=1)
-    lines = np.stack([wide[("line", n)].to_numpy(dtype=float) for n in names], axis=1).astype(np.int64)
-    sigma = np.stack([wide[("sigma", n)].to_numpy(dtype=float) for n in names], axis=1)
-    return NestShots(names, poses, pts, lines, sigma)
+    common = index.by_target[names[0]][0]
+    for n in names[1:]:
+        common = np.intersect1d(common, index.by_target[n][0], assume_unique=True)
+    at = [np.searchsorted(index.by_target[n][0], common) for n in names]
+    pts = np.stack([index.by_target[n][1][i] for n, i in zip(names, at, strict=True)], axis=1)
+    lines = np.stack([index.by_target[n][2][i] for n, i in zip(names, at, strict=True)], axis=1).astype(np.int64)
+    sigma = np.stack([index.by_target[n][3][i] for n, i in zip(names, at, strict=True)], axis=1)
+    return NestShots(names, common.astype(np.int64), pts.reshape(len(common), k, 3), lines, sigma)
 
 
 def rigid_sigma(pts: Array) -> tuple[float, int]:
@@ -93,9 +130,9 @@ def rigid_sigma(pts: Array) -> tuple[float, int]:
     n, k, _ = pts.shape
     shape = pts[0]
     for _ in range(2):  # refine the mean shape once: the first pose's noise would bias it
-        aligned = [apply(invert(fit_rigid(shape, p).T), p) for p in pts]
-        shape = np.mean(aligned, axis=0)
-    ss = sum(float(np.sum(fit_rigid(shape, p).residuals ** 2)) for p in pts)
+        R, t, _ = align_many(shape, pts)
+        shape = np.einsum("nji,nkj->nki", R, pts - t[:, None, :]).mean(axis=0)  # each pose in the shape's frame
+    ss = float(np.sum(align_many(shape, pts)[2] ** 2))
     dof = 3 * k * n - 6 * n - 3 * k + 6
     return float(np.sqrt(ss / dof)), dof
 

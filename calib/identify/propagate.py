@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,11 +29,17 @@ def jacobian(f: Callable[[Sequence[Array]], Array], blocks: Sequence[Array], k: 
     return np.stack(cols, axis=-1)
 
 
+def _of_first(g: Callable[[Array], Array]) -> Callable[[Sequence[Array]], Array]:
+    """``g`` of a block, as a function of a list of that one block (what :func:`jacobian` takes)."""
+    return lambda b: g(b[0])
+
+
 def propagate(
     f: Callable[[Sequence[Array]], Array],
     blocks: Sequence[Array],
     covs: Sequence[NDArray[np.floating]],
     steps: Sequence[float],
+    partial: Mapping[int, Callable[[Array], Array]] | None = None,
 ) -> tuple[Array, Array]:
     """Value and covariance of ``f(blocks)`` for mutually independent input blocks.
 
@@ -44,6 +50,10 @@ def propagate(
     covs : their covariances ``(n_k, n_k)``.
     steps : finite-difference step per block, in the block's units (small against its
         standard deviation is not needed; small against the curvature of ``f`` is).
+    partial : for some blocks ``k``, a cheaper function of ``blocks[k]`` alone whose change is
+        that of ``f`` (the part of ``f`` that block moves, the others at their values): its
+        Jacobian is used for that block. A sum of terms each moved by one block saves all the
+        other terms' evaluations.
 
     Returns
     -------
@@ -53,6 +63,9 @@ def propagate(
     value = np.asarray(f(list(blocks)), dtype=float)
     cov = np.zeros((value.size, value.size))
     for k, (C, step) in enumerate(zip(covs, steps)):
-        J = jacobian(f, blocks, k, step)
+        if partial and k in partial:
+            J = jacobian(_of_first(partial[k]), [blocks[k]], 0, step)
+        else:
+            J = jacobian(f, blocks, k, step)
         cov += J @ np.asarray(C, dtype=float) @ J.T
     return value, cov
