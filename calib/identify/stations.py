@@ -142,7 +142,10 @@ class Station:
         )
 
 
-def _identity(session: str, status: str, n_reference: int = 0) -> Station:
+def identity_station(session: str, status: str, n_reference: int = 0) -> Station:
+    """The station of a session measured in the reference frame itself (``status``: "defines"
+    for world/nests, "assumed" for a session without reference shots): the identity, no
+    uncertainty of its own."""
     nan = float("nan")
     return Station(session, status, np.eye(4), np.zeros((6, 6)), nan, nan, {}, nan, n_reference)
 
@@ -282,7 +285,7 @@ def register_session(
         session = str(table["session"].iloc[0]) if "session" in table.columns and len(table) else "?"
     refs = reference_rows(table)
     if refs.empty:
-        return _identity(session, "assumed")
+        return identity_station(session, "assumed")
     means = nest_means(nests, world_targets)
     missing = sorted(set(refs["target"]) - set(means))
     if missing:

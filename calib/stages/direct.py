@@ -35,7 +35,7 @@ def ingest(
     from calib.campaign import CampaignError, discover_sessions, load_config, load_nominal, read_session
     from calib.conditions import read_conditions
     from calib.identify.plausibility import PlausibilityError, check_guide_travel
-    from calib.identify.stations import StationError, _identity, register_session, registered
+    from calib.identify.stations import StationError, identity_station, register_session, registered
 
     folder = Path(campaign_yaml).parent
     try:
@@ -58,7 +58,7 @@ def ingest(
         if ref.kind == "guide":
             check_guide_travel(df, config["units"]["length"])
         if nests is None:
-            station = _identity(key, "defines")
+            station = identity_station(key, "defines")
         else:
             station = register_session(df, artifact.read_table(nests, "session"), config["targets"]["world"], key)
             df = registered(df, station)
