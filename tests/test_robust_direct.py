@@ -288,8 +288,8 @@ def test_a_guide_that_is_off_everywhere_stops_naming_the_worst_lines(fixture_cop
 
     with pytest.raises(
         WorldError,
-        match=r"^world/guide\.tracker\.csv: 4 of 25 shots of the guide SMR are far off "
-        r"the guide's line \(robust σ 0\.0\d\d\d mm; at most 2 may be left out\).*"
+        match=r"^world/guide\.tracker\.csv: 4 of 25 shots of the guide SMR are far off the carriage's path along "
+        r"the guide \(a straight line; robust σ 0\.0\d\d\d mm; at most 2 may be left out\).*"
         rf"Worst: line {lines[3]} \(pose \d+\) 2\.\d{{3}} mm, line {lines[2]} ",
     ):
         identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
@@ -565,3 +565,47 @@ def test_a_loose_world_nest_stops_the_world_fit(fixture_copy: Path, target: str,
     text = str(info.value)
     assert text.startswith(f"{where} "), text
     assert "a loose nest, an SMR not seated, or shots of two different points under one name?" in text
+
+
+#: smooth straightness errors of the carriage along the guide (mm, of x in [-1, 1] over the
+#: travel): a 50 µm bow (the size a hidden robot had, issue 18), an S and a long wave
+PROFILES = {
+    "bowed by 50 µm": lambda x: 0.050 * (1.0 - x**2),
+    "an S of 40 µm": lambda x: 0.040 * (x**3 - x) * 2.6,
+    "a wave of 30 µm, 1.5 periods": lambda x: 0.030 * np.sin(1.5 * np.pi * x + 0.4),
+    "a wave of 120 µm, 1.5 periods": lambda x: 0.120 * np.sin(1.5 * np.pi * x + 0.4),
+}
+
+
+def _bend_guide(folder: Path, profile, beam_break: float = 0.0) -> list[int]:
+    """Move the guide SMR's shots across the guide's line by ``profile`` (along u and, half as
+    much, v); with ``beam_break``, the 8th shot also that far (mm) along v. Its lines."""
+    from calib.fit import fit_line
+
+    guide = pose_rows(read_campaign(folder).sessions["world/guide"])
+    pts = guide[["x", "y", "z"]].to_numpy(float)
+    line = fit_line(pts)
+    t = (pts - line.point) @ line.direction
+    x = 2.0 * (t - t.min()) / (t.max() - t.min()) - 1.0
+    shifts = {int(n): profile(xi) * (line.u + 0.5 * line.v) for n, xi in zip(guide["line"], x, strict=True)}
+    lines = guide["line"].astype(int).tolist()
+    shifts[lines[7]] = shifts[lines[7]] + beam_break * line.v
+    shift_lines(folder / "world" / "guide.tracker.csv", shifts)
+    return lines
+
+
+@pytest.mark.parametrize("profile", PROFILES.values(), ids=PROFILES.keys())
+def test_a_guide_that_is_not_straight_is_not_refused(fixture_copy: Path, profile) -> None:
+    _bend_guide(fixture_copy, profile)
+    c = read_campaign(fixture_copy)
+    world = identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
+    assert world.outliers.empty or not (world.outliers["fit"] == "guide path").any()
+
+
+@pytest.mark.parametrize("profile", PROFILES.values(), ids=PROFILES.keys())
+def test_a_beam_break_on_a_bent_guide_is_still_left_out_and_named(fixture_copy: Path, profile) -> None:
+    lines = _bend_guide(fixture_copy, profile, beam_break=0.2)
+    c = read_campaign(fixture_copy)
+    world = identify_world(world_shots(c.sessions, c.config["targets"]), c.smr_radius)
+    guide = world.outliers[world.outliers["fit"] == "guide path"]
+    assert guide["line"].tolist() == [lines[7]]

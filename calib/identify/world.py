@@ -1,7 +1,8 @@
 """Group 1: the world frame Φ_W in the tracker frame, and Φ_0 in Φ_W (docs/MODEL.md §1).
 
 Every fit of the world's shots is robust (:mod:`calib.fit.robust`): the means of the repeated
-shots of PW1, PW2, PW3 and of the origin SMR, the plate's plane and the guide's line each
+shots of PW1, PW2, PW3 and of the origin SMR, the plate's plane and the carriage's smooth path
+along the guide each
 leave out the shots far beyond their residual scale, name them (:attr:`WorldFrame.outliers`)
 and stop when there are too many.
 """
@@ -22,6 +23,7 @@ from calib.campaign import pose_rows
 from calib.fit import fit_line, fit_plane, frame_from_points
 from calib.fit.errors import FitError
 from calib.fit.gate import PLATE_FLATNESS, SEATING, judge, judge_groups
+from calib.fit.path import choose_degree, fit_path, path_leverage, path_offsets
 from calib.fit.plane import PlaneFit, plane_jacobian
 from calib.fit.robust import (
     Rejection,
@@ -58,6 +60,9 @@ GROUP_SESSION = {
 MIN_PLATE = 6
 #: fewest guide shots the line fit is judged on
 MIN_GUIDE = 3
+#: how far off its straight line a guide's carriage may run (mm): tens of µm on a real guide
+#: (docs/MODEL.md); the shots further off the least-median line do not shape the first path
+GUIDE_STRAIGHTNESS = 0.2
 #: what identifies a shot in the outlier table and messages
 LABEL_COLUMNS = ("session", "line", "pose", "target", "sigma")
 log = logging.getLogger(__name__)
@@ -420,38 +425,53 @@ def _plate_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
 
 
 def _guide_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
+    """The guide SMR's shots judged against the carriage's smooth path (:mod:`calib.fit.path`),
+    not its straight line: a guide that bows by tens of µm is not scatter."""
     pts, labels = shots.points("guide"), shots.label("guide")
-    fit = _fitting("guide", lambda keep: fit_line(pts[keep]))
 
-    def offsets(line) -> Array:
+    def line_offsets(line) -> Array:
         d = pts - line.point
         return np.column_stack([d @ line.u, d @ line.v])
 
-    def leverage(line, keep) -> Array:
-        # the u and v offsets share it: 1/m + t²/Σt² about the kept shots' centroid, along the line
-        t = (pts - line.point) @ line.direction
-        return 1.0 / keep.sum() + t**2 / max(float(np.sum(t[keep] ** 2)), 1e-300)
-
-    start = least_median(lambda keep: fit_line(pts[keep]), offsets, len(pts), 2)
+    # a robust start: the shots within GUIDE_STRAIGHTNESS of the least-median line choose the
+    # path's degree and shape it first; a least-squares path through all would bend towards a
+    # few gross errors
+    line = least_median(lambda keep: fit_line(pts[keep]), line_offsets, len(pts), 2)
+    near = np.ones(len(pts), dtype=bool)
+    if line is not None and (np.linalg.norm(line_offsets(line), axis=1) <= GUIDE_STRAIGHTNESS).sum() >= MIN_GUIDE + 1:
+        near = np.linalg.norm(line_offsets(line), axis=1) <= GUIDE_STRAIGHTNESS
+    try:
+        for _ in range(3):  # the near shots again by the path they give: the line's ends miss a wave
+            degree = choose_degree(pts[near])
+            path = fit_path(pts[near], degree)
+            closer = np.linalg.norm(path_offsets(path, pts), axis=1) <= GUIDE_STRAIGHTNESS
+            if closer.sum() < degree + 2 or (closer == near).all():
+                break
+            near = closer
+    except FitError as exc:
+        raise WorldError(f"world frame: guide: {exc}") from None
+    fit = _fitting("guide", lambda keep: fit_path(pts[keep], degree))
+    start = fit(near) if near.sum() >= max(MIN_GUIDE, degree + 2) else None
     rej = reject(
         fit,
-        offsets,
+        lambda path: path_offsets(path, pts),
         len(pts),
         dof=2,
         floor=tracker_floor(labels["sigma"]),
-        n_params=4,
-        min_keep=MIN_GUIDE,
+        n_params=2 * (degree + 1),
+        min_keep=max(MIN_GUIDE, degree + 2),
         start=start,
-        leverage=leverage,
+        leverage=lambda path, keep: path_leverage(path, pts, keep),
     )
-    rows = _outlier_rows(labels, rej.rejected, "guide line", rej)
+    rows = _outlier_rows(labels, rej.rejected, "guide path", rej)
     if not rej.complete or rej.n_rejected > max_rejections(len(pts)):
         session = rows[0]["session"] if rows else "world/guide"
+        shape = "a straight line" if degree == 1 else f"its line and a smooth straightness of degree {degree}"
         raise WorldError(
             f"{session}.tracker.csv: {rej.n_rejected} of {len(pts)} shots of the guide SMR are far off the "
-            f"guide's line (robust σ {rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out): "
-            "an SMR that moved on the carriage, or a guide that is not straight? Worst: "
-            + worst_lines(outlier_table(rows))
+            f"carriage's path along the guide ({shape}; robust σ "
+            f"{rej.sigma:.4f} mm; at most {max_rejections(len(pts))} may be left out): an SMR that moved on the "
+            "carriage, or shots of another target? Worst: " + worst_lines(outlier_table(rows))
         )
     return rej.keep, rows
 
@@ -460,7 +480,8 @@ def world_outliers(shots: WorldShots) -> tuple[WorldShots, pd.DataFrame]:
     """The world's shots without their outliers, and the table of those left out.
 
     Means of the repeated nest and origin shots (3 dof per shot), the plate's plane (1 dof:
-    the distance from it) and the guide's line (2 dof: the offset from it), each by
+    the distance from it) and the carriage's smooth path along the guide (2 dof: the offset
+    from it, :mod:`calib.fit.path`), each by
     :func:`calib.fit.robust.reject` at the tracker's noise (the shots' ``sigma``) or the fit's
     own robust scale, whichever is larger.
 
