@@ -15,13 +15,7 @@ import pandas as pd
 
 from calib.campaign import key_mechanism
 from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
-from calib.identify.endeffector import (
-    EndEffectorError,
-    EndEffectorFit,
-    direct_inputs,
-    identify_end_effector,
-    tool_shots,
-)
+from calib.identify.endeffector import EndEffectorFit, direct_inputs, identify_end_effector
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (
     WHY_NO_TOOL,
@@ -34,6 +28,7 @@ from calib.identify.parameters import (
 )
 from calib.identify.plausibility import Bounds, PlausibilityError, check_guide_travel, check_parameters
 from calib.identify.stations import Station, StationError, register_session, registered
+from calib.identify.tool_shots import EndEffectorError, tool_shots
 from calib.identify.world import WorldError, WorldFrame, identify_world, world_shots
 from calib.model import Model
 

@@ -36,7 +36,8 @@ def endeffector(
     ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
     their paths (``results/<c>/endeffector/<kind>.parquet``).
     """
-    from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector, tool_shots
+    from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector
+    from calib.identify.tool_shots import tool_shots
 
     nominal_model = _load_model(nominal)
     jps = {}
