@@ -417,7 +417,7 @@ def sweep_axes(
     df = pose_rows(df)
     index = ShotIndex(df)
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
-    check_nest_layout(df, layout, session, mech)
+    check_nest_layout(df, layout, session, mech, index)
     estimates, residuals, outliers = [], [], []
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):
@@ -603,7 +603,7 @@ def link_axes(
     df = pose_rows(df)
     index = ShotIndex(df)
     h = home_pose(df, home, session)
-    check_nest_layout(df, layout, session, mech)
+    check_nest_layout(df, layout, session, mech, index)
     views = link_views(mech, layout)
     frames = {
         link: _rigid_check(nest_shots(index, list(layout[link])[:3]), session, link, h)

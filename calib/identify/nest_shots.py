@@ -137,12 +137,12 @@ def rigid_sigma(pts: Array) -> tuple[float, int]:
     return float(np.sqrt(ss / dof)), dof
 
 
-def distance_scatter(df: pd.DataFrame, nests: Sequence[str]) -> Array:
+def distance_scatter(df: pd.DataFrame | ShotIndex, nests: Sequence[str]) -> Array:
     """``(k, k)`` scatter (mm) of the distance between each two of ``nests`` over the poses that
     shot both, divided by √2: the per-coordinate σ of the shots when the two ride one body,
     millimetres when they do not. NaN for a pair shot together in fewer than 3 poses.
 
-    ``df``: pose rows ``target, pose, x, y, z`` (mm).
+    ``df``: pose rows ``target, pose, x, y, z`` (mm), or their :class:`ShotIndex`.
 
     Examples
     --------
@@ -151,12 +151,15 @@ def distance_scatter(df: pd.DataFrame, nests: Sequence[str]) -> Array:
     >>> float(distance_scatter(df, ["a", "b"])[0, 1])
     0.0
     """
-    wide = df[df["target"].isin(list(nests))].pivot_table(index="pose", columns="target", values=["x", "y", "z"])
+    index = df if isinstance(df, ShotIndex) else ShotIndex(df)
+    shot = [index.by_target[n] for n in nests if n in index.by_target]
+    poses = np.unique(np.concatenate([s[0] for s in shot])) if shot else np.zeros(0, dtype=np.int64)
     k = len(nests)
-    pts = np.full((len(wide), k, 3), np.nan)
+    pts = np.full((len(poses), k, 3), np.nan)
     for j, nest in enumerate(nests):
-        if ("x", nest) in wide.columns:
-            pts[:, j] = wide[[("x", nest), ("y", nest), ("z", nest)]].to_numpy(dtype=float)
+        if nest in index.by_target:
+            at, xyz = index.by_target[nest][:2]
+            pts[np.searchsorted(poses, at), j] = xyz
     d = np.linalg.norm(pts[:, :, None] - pts[:, None], axis=-1)  # (n, k, k), NaN where one is unshot
     counts = np.sum(np.isfinite(d), axis=0)
     with warnings.catch_warnings():  # the pairs shot together in one pose or none: NaN, dropped below
@@ -178,19 +181,22 @@ def _frame_sigmas(scatter: Array, index: Mapping[str, int], layout: Mapping[str,
     return out
 
 
-def check_nest_layout(df: pd.DataFrame, layout: Mapping[str, Sequence[str]], session: str, mech: str) -> None:
+def check_nest_layout(
+    df: pd.DataFrame, layout: Mapping[str, Sequence[str]], session: str, mech: str, index: ShotIndex | None = None
+) -> None:
     """Raise :class:`NestLayoutError` when two nests look listed under each other's links.
 
     ``df``: the session's pose rows (``target, pose, x, y, z``, mm); ``layout``: link -> its
-    nests, as campaign.yaml lists them for mechanism ``mech``. Says nothing when every link's
+    nests, as campaign.yaml lists them for mechanism ``mech``; ``index``: ``df``'s
+    :class:`ShotIndex` when the caller has it. Says nothing when every link's
     nests move as one body, or when no single swap makes them (a loose nest, a gross error:
     the fits' own checks name those).
     """
     floor = tracker_floor(df["sigma"] if "sigma" in df.columns else None)
     nests = [n for ns in layout.values() for n in ns]
-    index = {n: j for j, n in enumerate(nests)}
-    scatter = distance_scatter(df, nests)
-    listed = _frame_sigmas(scatter, index, layout)
+    scatter = distance_scatter(df if index is None else index, nests)
+    index_of = {n: j for j, n in enumerate(nests)}
+    listed = _frame_sigmas(scatter, index_of, layout)
     if not listed or max(listed.values()) <= NOT_RIGID * floor:
         return
     best: tuple[float, str, str, str, str] | None = None
@@ -199,7 +205,7 @@ def check_nest_layout(df: pd.DataFrame, layout: Mapping[str, Sequence[str]], ses
         if la == lb:
             continue
         swapped = {link: [nb if n == na else na if n == nb else n for n in ns] for link, ns in layout.items()}
-        sigmas = _frame_sigmas(scatter, index, swapped)
+        sigmas = _frame_sigmas(scatter, index_of, swapped)
         if len(sigmas) == len(listed):
             worst = max(sigmas.values())
             if best is None or worst < best[0]:
