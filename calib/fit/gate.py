@@ -24,16 +24,31 @@ False
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import chi2
 from scipy.stats import f as fisher
 
-__all__ = ["GATE_ALPHA", "PLATE_FLATNESS", "SEATING", "Judgement", "judge", "judge_groups"]
+__all__ = [
+    "ANISOTROPY",
+    "GATE_ALPHA",
+    "PLATE_FLATNESS",
+    "SEATING",
+    "Judgement",
+    "judge",
+    "judge_fits",
+    "judge_groups",
+]
 
 #: the chance that a clean fit is refused (per fit)
 GATE_ALPHA = 1e-4
+#: how much more than the tracker's stated σ (the RMS of its three coordinates' σ) one direction
+#: of a residual may see: the transverse σ of a distant shot, with a precise range, is
+#: sqrt(3/2) of that RMS
+ANISOTROPY = 1.5
 #: the flatness a plate's top surface may have besides the noise (mm): a grade-1 surface
 #: plate of about 1 m is flat to about 10 µm (ISO 8512-2)
 PLATE_FLATNESS = 0.010
@@ -52,6 +67,8 @@ class Judgement:
     allowed : the largest RMS the gate accepts (mm).
     ratio : ``rms / noise``.
     passed : ``rms <= allowed``.
+    reference : what the noise is: ``"repeats"`` (a pooled estimate), ``"stated"`` (the
+        tracker's own σ of the shots) or ``"others"`` (the other fits of the session, pooled).
     """
 
     rms: float
@@ -59,18 +76,60 @@ class Judgement:
     allowed: float
     ratio: float
     passed: bool
+    reference: str = "repeats"
 
 
-def judge(residual_ss: float, dof: int, noise_var: float, noise_dof: int, allowance: float = 0.0) -> Judgement:
+def judge(
+    residual_ss: float,
+    dof: int,
+    noise_var: float,
+    noise_dof: int | None,
+    allowance: float = 0.0,
+    reference: str = "repeats",
+) -> Judgement:
     """Judge a fit whose residuals' sum of squares is ``residual_ss`` over ``dof`` degrees of
     freedom against the noise variance ``noise_var`` estimated with ``noise_dof`` (module
-    docstring). Raises ValueError for a fit without degrees of freedom."""
-    if dof < 1 or noise_dof < 1:
+    docstring); ``noise_dof=None``: a variance taken as known (the χ² test,
+    ``s² ≤ σ² χ²⁻¹(1 − GATE_ALPHA; ν) / ν + allowance²``). Raises ValueError for a fit
+    without degrees of freedom."""
+    if dof < 1 or (noise_dof is not None and noise_dof < 1):
         raise ValueError(f"a fit is judged with at least 1 degree of freedom, got {dof} (noise: {noise_dof})")
     s2 = float(residual_ss) / dof
-    limit = float(noise_var) * float(fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)) + allowance**2
+    quantile = chi2.ppf(1.0 - GATE_ALPHA, dof) / dof if noise_dof is None else fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)
+    limit = float(noise_var) * float(quantile) + allowance**2
     noise = float(np.sqrt(noise_var))
-    return Judgement(float(np.sqrt(s2)), noise, float(np.sqrt(limit)), float(np.sqrt(s2)) / noise, s2 <= limit)
+    rms = float(np.sqrt(s2))
+    return Judgement(rms, noise, float(np.sqrt(limit)), rms / noise, s2 <= limit, reference)
+
+
+def judge_fits(
+    fits: Mapping[str, tuple[float, int]], stated_var: float | None, allowance: float = SEATING
+) -> dict[str, Judgement]:
+    """Each of a session's fits (name -> ``(residual sum of squares (mm²), dof)``) judged
+    against the noise: the tracker's stated variance per coordinate when the export gives one
+    (``stated_var``; taken as known, times :data:`ANISOTROPY`), else the other fits' pooled
+    residual variance (Fisher's F). A fit with no other beside it and no stated noise is left
+    out, as are fits without degrees of freedom.
+
+    >>> rng = np.random.default_rng(2)
+    >>> fits = {k: (float(np.sum(rng.normal(0, 0.007, 40) ** 2)), 34) for k in "abc"}
+    >>> fits["loose"] = (float(np.sum(rng.normal(0, 0.04, 40) ** 2)), 34)
+    >>> {k: j.passed for k, j in judge_fits(fits, None).items()}
+    {'a': True, 'b': True, 'c': True, 'loose': False}
+    >>> {k: j.passed for k, j in judge_fits(fits, 0.007**2).items()}
+    {'a': True, 'b': True, 'c': True, 'loose': False}
+    """
+    usable = {k: (float(ss), int(dof)) for k, (ss, dof) in fits.items() if dof >= 1}
+    out = {}
+    for k, (ss, dof) in usable.items():
+        if stated_var is not None:
+            out[k] = judge(ss, dof, stated_var * ANISOTROPY, None, allowance, "stated")
+            continue
+        others = [o for o in usable if o != k]
+        if others:
+            noise_dof = sum(usable[o][1] for o in others)
+            out[k] = judge(ss, dof, sum(usable[o][0] for o in others) / noise_dof, noise_dof, allowance, "others")
+    return out
 
 
 def judge_groups(groups: dict[str, NDArray[np.float64]], allowance: float = SEATING) -> dict[str, Judgement]:

@@ -21,16 +21,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from calib.campaign import pose_rows
 from calib.fit import CircleFit, fit_circle, frame_from_points
 from calib.fit.circle import circle_jacobian, circle_residuals, robust_circle_start, tangent_basis
 from calib.fit.errors import FitError
-from calib.fit.rigid import align_many, mean_shape
+from calib.fit.gate import SEATING, Judgement, judge_fits
 from calib.fit.robust import (
     Rejection,
-    chi2_threshold,
     log_outliers,
     max_rejections,
     outlier_table,
@@ -38,7 +36,8 @@ from calib.fit.robust import (
     tracker_floor,
     worst_lines,
 )
-from calib.identify.nest_shots import NestShots, ShotIndex, check_nest_layout, nest_shots, rigid_sigma
+from calib.identify.link_frames import rigid_check
+from calib.identify.nest_shots import AxisError, ShotIndex, check_nest_layout, nest_shots
 from calib.identify.topology import View, link_views, sweep_views
 from calib.model import JOINTS
 from calib.rotations import apply, invert
@@ -47,10 +46,6 @@ from calib.settings import DEFAULTS
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
-
-
-class AxisError(ValueError):
-    """A session whose shots cannot give the joint axes it should."""
 
 
 @dataclass(frozen=True)
@@ -308,8 +303,9 @@ def _fit(
     lines: NDArray[Any],
     floor: float,
     cov3: Array | None = None,
-) -> tuple[CircleFit, NDArray[np.bool_], list[dict]]:
-    """The nest's circle about ``view.joint``, robustly: (fit on the kept shots, kept, rejected rows).
+) -> tuple[CircleFit, NDArray[np.bool_], list[dict], tuple[float, int]]:
+    """The nest's circle about ``view.joint``, robustly: (fit on the kept shots, kept, rejected
+    rows, (the kept residuals' sum of squares in mm², its dof) for :func:`judge_noise`).
 
     Residuals (radial, axial) at 2 dof. In the tracker frame the scale is per component, at
     least the tracker's noise ``floor``; in a link frame (``cov3``, :func:`frame_covariance`)
@@ -387,7 +383,35 @@ def _fit(
             f"{max_rejections(len(points))} may be left out): a loose nest, or a nest listed under the "
             f"wrong link? Worst: {worst_lines(outlier_table(rows))}"
         )
-    return fit, rej.keep, rows
+    # in a link frame, each residual in units of its own σ (levered by the frame) times the floor
+    r = fit.residuals if cov3 is None else _whitened(points[rej.keep], fit, floor**2 * cov3[rej.keep]) * floor
+    return fit, rej.keep, rows, (float(np.sum(r**2)), 2 * int(rej.keep.sum()) - 6)
+
+
+def stated_variance(sigma: NDArray[np.float64]) -> float | None:
+    """The tracker's stated variance per coordinate of a session's shots (mm²: the median of
+    the exported ``sigma``², None when the export has none)."""
+    s = np.asarray(sigma, dtype=float).ravel()
+    s = s[np.isfinite(s)]
+    return float(np.median(s) ** 2) if len(s) else None
+
+
+def judge_noise(session: str, fits: Mapping[str, tuple[float, int]], stated_var: float | None, causes: Mapping[str, str]) -> dict[str, Judgement]:
+    """Stop on the worst of a session's fits (name -> (sum of squares, dof)) whose residuals are
+    far beyond the noise (:func:`calib.fit.gate.judge_fits`, with a seating allowance); ``causes``
+    gives each fit's likely cause. Returns the judgements."""
+    judged = judge_fits(fits, stated_var, SEATING)
+    failed = [k for k, j in judged.items() if not j.passed]
+    if failed:
+        k = max(failed, key=lambda name: judged[name].rms / judged[name].allowed)
+        j = judged[k]
+        noise = "the tracker's stated noise" if j.reference == "stated" else "the noise of the session's other fits"
+        raise AxisError(
+            f"{session}.tracker.csv: the {k} leaves an RMS of {j.rms:.4f} mm, {j.ratio:.1f}× {noise} "
+            f"({j.noise:.4f} mm); the noise and a seating of {SEATING:.3f} mm allow {j.allowed:.4f} mm at most: "
+            f"{causes[k]}"
+        )
+    return judged
 
 
 def _residual_rows(session: str, view: View, nest: str, poses: NDArray[Any], res: Array) -> pd.DataFrame:
@@ -419,14 +443,18 @@ def sweep_axes(
     check_sweep_log(df, session, joint, home, limits.min_arc_deg)
     check_nest_layout(df, layout, session, mech, index)
     estimates, residuals, outliers = [], [], []
+    fits: dict[str, tuple[float, int]] = {}
+    causes: dict[str, str] = {}
     for view in sweep_views(mech, joint):
         for nest in layout.get(view.traced, []):
             sh = nest_shots(index, [nest])
             if len(sh) == 0:
                 continue
-            c, keep, rows = _fit(
+            c, keep, rows, ss = _fit(
                 sh.pts[:, 0], view, session, nest, limits, sh.poses, sh.lines[:, 0], tracker_floor(sh.sigma[:, 0])
             )
+            name = _circle_name(nest, view)
+            fits[name], causes[name] = ss, _circle_cause(nest, view)
             estimates.append(
                 AxisEstimate(
                     view.joint,
@@ -447,143 +475,28 @@ def sweep_axes(
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
     _require(estimates, session, [v.joint for v in sweep_views(mech, joint)])
+    judge_noise(session, fits, stated_variance(df["sigma"].to_numpy()) if "sigma" in df else None, causes)
     table = outlier_table(outliers)
     log_outliers(table, log)
     return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True), table)
+
+
+def _circle_name(nest: str, view: View) -> str:
+    return f"circle of nest {nest} about {view.joint} ({_where(view)})"
+
+
+def _circle_cause(nest: str, view: View) -> str:
+    return f"is {nest} loose, or not fixed to {view.traced} as campaign.yaml says?"
+
+
+def _frame_name(link: str, layout: Mapping[str, Sequence[str]]) -> str:
+    return f"rigid shape of {link}'s nests ({', '.join(list(layout[link])[:3])})"
 
 
 def _require(estimates: Sequence[AxisEstimate], session: str, joints: Sequence[str]) -> None:
     missing = sorted(set(joints) - {e.joint for e in estimates})
     if missing:
         raise AxisError(f"{session}: no nest traces {missing}; check the nests listed in campaign.yaml")
-
-
-def _blame(shape: Array, pts: Array, sigma: float) -> list[int]:
-    """Which of the nests ``pts : (k, 3)`` are off their rigid ``shape``, by the distances
-    between them: a nest that keeps its distance to another (within the χ² rule at σ per
-    coordinate) is cleared, with that other; the rest are blamed. When every nest is cleared
-    (the shape is off, its distances barely), the one whose removal leaves the others'
-    distances closest to the shape's."""
-    k = len(shape)
-    d_shape = np.linalg.norm(shape[:, None] - shape[None], axis=-1)
-    d_pose = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-    err = (d_pose - d_shape) ** 2
-    # a distance between two shots has variance 2σ² (each shot's noise along their line)
-    fine = err <= chi2_threshold(1) * 2.0 * sigma**2
-    np.fill_diagonal(fine, False)
-    blamed = [j for j in range(k) if not fine[j].any()]
-    if blamed:
-        return blamed
-    score = [float(np.sum(np.delete(np.delete(err, j, 0), j, 1))) for j in range(k)]
-    return [int(np.argmin(score))]
-
-
-@dataclass(frozen=True)
-class _LinkFrame:
-    """One link frame of a link session after its rigid-shape check."""
-
-    bad_poses: NDArray[np.int64]  # poses left out of every view in this frame
-    home: Array | None  # (3, 3) home-pose shots of the frame's nests (Φ_L); None without a home shot
-    sigma2_dof: float  # σ² · dof of the rigid residuals of the kept poses
-    dof: int
-    rows: list[dict]
-
-
-def _rigid_check(sh: NestShots, session: str, link: str, h: int) -> _LinkFrame:
-    """The frame's three nests pose by pose against their mean rigid shape (3 dof per pose,
-    isotropic scale, at least the tracker's noise); a pose whose shape is off is left out, and
-    the nest that breaks it named. A bad shot at the home pose is replaced by where the other
-    two and the link's motion put it (:func:`_planar_home`)."""
-    n, k = len(sh), len(sh.names)
-    fit_name = f"rigid shape of {link} ({', '.join(sh.names)})"
-    if n < 3:
-        raise AxisError(f"{session}: link {link} needs its nests shot in at least 3 poses, got {n}")
-    rej = reject(
-        lambda keep: mean_shape(sh.pts[keep]),
-        lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
-        n,
-        dof=3 * k - 6,
-        floor=tracker_floor(sh.sigma),
-        n_params=3 * k - 6,
-        min_keep=3,
-        n_shots=n * k,
-        isotropic=True,
-    )
-    blamed = {int(i): _blame(rej.model, sh.pts[i], rej.sigma) for i in rej.rejected}
-    rows = [
-        {
-            "session": session,
-            "line": int(sh.lines[i, j]),
-            "pose": int(sh.poses[i]),
-            "target": sh.names[j],
-            "fit": fit_name,
-            "residual": float(rej.norm[i]),
-            "threshold": float(rej.threshold[i]),
-            **rej.judged(i),
-        }
-        for i, js in blamed.items()
-        for j in js
-    ]
-    if not rej.complete or len(rows) > max_rejections(n * k) or rej.keep.sum() < 3:
-        raise AxisError(
-            f"{session}.tracker.csv: {rej.n_rejected} of {n} poses of link {link}'s nests "
-            f"({', '.join(sh.names)}) break its rigid shape (robust σ {rej.sigma:.4f} mm; at most "
-            f"{max_rejections(n * k)} may be left out): a loose nest, or a nest listed under the wrong "
-            f"link? Worst: {worst_lines(outlier_table(rows), with_target=True)}"
-        )
-    s, dof = rigid_sigma(sh.pts[rej.keep])
-    home = None
-    at = np.flatnonzero(sh.poses == h)
-    if len(at):
-        i = int(at[0])
-        home = sh.pts[i]
-        if not rej.keep[i]:
-            if len(blamed[i]) != 1:
-                lines = ", ".join(str(sh.lines[i, j]) for j in blamed[i])
-                raise AxisError(
-                    f"{session}.tracker.csv: at the home pose {h}, {len(blamed[i])} shots of link {link}'s "
-                    f"nests are off its rigid shape (lines {lines}): its frame at home, which carries the "
-                    "axes seen in it to the tracker frame, cannot be rebuilt; shoot the home pose again"
-                )
-            j = blamed[i][0]
-            home = _planar_home(rej.model, sh.pts[rej.keep], home, j)
-            log.warning(
-                "%s: the home pose's shot of %s (line %d) is off the rigid shape of %s; the frame at home "
-                "is rebuilt from the other two nests and the link's motion",
-                session,
-                sh.names[j],
-                int(sh.lines[i, j]),
-                link,
-            )
-    return _LinkFrame(sh.poses[~rej.keep], home, s**2 * dof, dof, rows)
-
-
-def _planar_home(shape: Array, good: Array, home: Array, bad: int) -> Array:
-    """The home shots with nest ``bad`` replaced by its position from the two good ones.
-
-    Two points leave the rotation about their line open; the link's motion closes it: a
-    five-bar's links turn about axes parallel to one direction n, so their orientation is
-    R_n(θ) R_0. n and R_0 come from the other poses (``good : (m, 3, 3)``), θ and the
-    translation from the two good home shots.
-    """
-    R, _, _ = align_many(shape, good)
-    w = Rotation.from_matrix(R @ R[0].T).as_rotvec()  # (m, 3): turns about n from the first pose
-    n = np.linalg.eigh(w.T @ w)[1][:, -1]
-    theta = w @ n
-    R0 = np.einsum("mij,mjk->ik", Rotation.from_rotvec(-theta[:, None] * n).as_matrix(), R)
-    u, _, vt = np.linalg.svd(R0)
-    R0 = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
-    keep = [j for j in range(len(home)) if j != bad]
-    a, p = shape[keep] @ R0.T, home[keep]
-    a_c, p_c = a - a.mean(axis=0), p - p.mean(axis=0)
-    e1, e2 = tangent_basis(n)
-    a2, p2 = np.column_stack([a_c @ e1, a_c @ e2]), np.column_stack([p_c @ e1, p_c @ e2])
-    angle = np.arctan2(np.sum(a2[:, 0] * p2[:, 1] - a2[:, 1] * p2[:, 0]), np.sum(a2 * p2))
-    Rn = Rotation.from_rotvec(angle * n).as_matrix()
-    t = p.mean(axis=0) - Rn @ a.mean(axis=0)
-    out = np.array(home, dtype=float)
-    out[bad] = Rn @ (R0 @ shape[bad]) + t
-    return out
 
 
 def link_axes(
@@ -596,7 +509,7 @@ def link_axes(
 ) -> SessionAxes:
     """Axes between moving links, each seen in the three-nest frame of its neighbour.
 
-    Each frame's three nests are checked for their rigid shape first (:func:`_rigid_check`);
+    Each frame's three nests are checked for their rigid shape first (:func:`calib.identify.link_frames.rigid_check`);
     its bad poses are left out of the views in that frame. The home-frame σ is pooled from the
     kept poses' rigid residuals.
     """
@@ -606,9 +519,18 @@ def link_axes(
     check_nest_layout(df, layout, session, mech, index)
     views = link_views(mech, layout)
     frames = {
-        link: _rigid_check(nest_shots(index, list(layout[link])[:3]), session, link, h)
+        link: rigid_check(nest_shots(index, list(layout[link])[:3]), session, link, h)
         for link in sorted({v.frame for v in views})
     }
+    stated = stated_variance(df["sigma"].to_numpy()) if "sigma" in df else None
+    judge_noise(
+        session,
+        {_frame_name(link, layout): (f.sigma2_dof, f.dof) for link, f in frames.items()},
+        stated,
+        {_frame_name(link, layout): "a loose nest, or an SMR not seated in it?" for link in frames},
+    )
+    fits: dict[str, tuple[float, int]] = {}
+    causes: dict[str, str] = {}
     sigma = float(np.sqrt(sum(f.sigma2_dof for f in frames.values()) / sum(f.dof for f in frames.values())))
     estimates, residuals = [], []
     outliers = [row for f in frames.values() for row in f.rows]
@@ -623,7 +545,7 @@ def link_axes(
             to_F = invert(frame_from_points(sh.pts[:, 0], sh.pts[:, 1], sh.pts[:, 2]))
             p_F = apply(to_F, sh.pts[:, 3])
             shape_F = np.stack([apply(to_F, sh.pts[:, j]) for j in range(3)], axis=1).mean(axis=0)
-            c, keep, rows = _fit(
+            c, keep, rows, ss = _fit(
                 p_F,
                 view,
                 session,
@@ -634,6 +556,8 @@ def link_axes(
                 tracker_floor(sh.sigma),
                 frame_covariance(p_F, shape_F),
             )
+            name = _circle_name(nest, view)
+            fits[name], causes[name] = ss, _circle_cause(nest, view)
             estimates.append(
                 AxisEstimate(
                     view.joint,
@@ -654,6 +578,7 @@ def link_axes(
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
     _require(estimates, session, [v.joint for v in views])
+    judge_noise(session, fits, stated, causes)
     table = outlier_table(outliers)
     log_outliers(table, log)
     return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True), table)

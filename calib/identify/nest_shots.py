@@ -22,6 +22,7 @@ from calib.fit.rigid import align_many
 from calib.fit.robust import tracker_floor
 
 __all__ = [
+    "AxisError",
     "NestLayoutError",
     "NestShots",
     "ShotIndex",
@@ -40,6 +41,10 @@ NOT_RIGID = 20.0
 #: and a swap explains it when, with the two nests exchanged, every link is within this many
 #: times the noise (the scatter of a rigid set's distances is the shots' noise)
 RIGID = 3.0
+
+
+class AxisError(ValueError):
+    """A session whose shots cannot give the joint axes it should."""
 
 
 class NestLayoutError(ValueError):
