@@ -394,6 +394,28 @@ def test_a_report_code_edit_reruns_only_the_report(work):
     assert job("world", c=NAME) in planned(snakemake(work, "-n"))
 
 
+def test_a_setting_reruns_the_stages_that_read_it(work):
+    """A rule's settings are an input file of their own (calib.runtime.settings), not
+    Snakemake's params trigger: a new max_chi2 re-runs the joints and what follows them, not
+    the ingest, the world frame, the circle fits or the ISO assessment; the settings file of
+    an unchanged job keeps its time."""
+    settings = work / ".snakemake" / "medrue" / "settings"
+    axes_file = settings / "axes" / NAME / "joints" / "m1_q2.json"
+    joints_file = settings / "joints" / NAME / "m1.json"
+    axes_time = axes_file.stat().st_mtime_ns
+    new = json.loads(joints_file.read_text())["max_chi2"] + 10.0
+    # (campaign=False: every campaign under raw/, the same DAG; a second --config would replace this one)
+    jobs = planned(snakemake(work, "-n", "--config", f"max_chi2={new}", campaign=False))
+    assert jobs[job("joints", c=NAME, m="m1")] == 1 and jobs[job("joints", c=NAME, m="m2")] == 1
+    assert jobs[job("model", c=NAME)] == 1 and jobs[job("report", c=NAME)] == 1, jobs
+    untouched = {"ingest", "world", "axes", "iso"}
+    assert not [j for j in jobs if j[0] in untouched], jobs
+    assert json.loads(joints_file.read_text())["max_chi2"] == new
+    assert axes_file.stat().st_mtime_ns == axes_time
+    ok(snakemake(work, "--config", f"max_chi2={new}", campaign=False))
+    assert planned(snakemake(work, "-n", "--config", f"max_chi2={new}", campaign=False)) == Counter()
+
+
 def test_second_tool_session_reruns_the_end_effector_stage_only(work, base):
     tool = work / CAMPAIGN / "tool"
     renoised_copy(tool / "ee1.tracker.csv", tool / "ee2.tracker.csv", seed=11)

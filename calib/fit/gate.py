@@ -95,7 +95,9 @@ def judge(
     if dof < 1 or (noise_dof is not None and noise_dof < 1):
         raise ValueError(f"a fit is judged with at least 1 degree of freedom, got {dof} (noise: {noise_dof})")
     s2 = float(residual_ss) / dof
-    quantile = chi2.ppf(1.0 - GATE_ALPHA, dof) / dof if noise_dof is None else fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)
+    quantile = (
+        chi2.ppf(1.0 - GATE_ALPHA, dof) / dof if noise_dof is None else fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)
+    )
     limit = float(noise_var) * float(quantile) + allowance**2
     noise = float(np.sqrt(noise_var))
     rms = float(np.sqrt(s2))

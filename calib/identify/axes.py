@@ -396,7 +396,9 @@ def stated_variance(sigma: NDArray[np.float64]) -> float | None:
     return float(np.median(s) ** 2) if len(s) else None
 
 
-def judge_noise(session: str, fits: Mapping[str, tuple[float, int]], stated_var: float | None, causes: Mapping[str, str]) -> dict[str, Judgement]:
+def judge_noise(
+    session: str, fits: Mapping[str, tuple[float, int]], stated_var: float | None, causes: Mapping[str, str]
+) -> dict[str, Judgement]:
     """Stop on the worst of a session's fits (name -> (sum of squares, dof)) whose residuals are
     far beyond the noise (:func:`calib.fit.gate.judge_fits`, with a seating allowance); ``causes``
     gives each fit's likely cause. Returns the judgements."""

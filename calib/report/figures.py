@@ -38,7 +38,7 @@ def model_colour(model: str, k: int = 0) -> str:
     return MODEL_COLOURS.get(model, OTHER_COLOURS[k % len(OTHER_COLOURS)])
 
 
-def _layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
+def layout(fig: go.Figure, title: str, height: int = 420) -> go.Figure:
     fig.update_layout(
         title={"text": title, "x": 0.0, "xanchor": "left", "font": {"size": 15}},
         font=FONT,
@@ -121,7 +121,7 @@ def residual_grid_figure(residuals: Mapping[str, pd.DataFrame]) -> go.Figure:
     for c in range(cols):
         fig.update_xaxes(title_text="pose", row=2 * blocks, col=c + 1)
     fig.update_annotations(font={"size": 11})
-    return _layout(fig, "Circle-fit residuals per session and nest", height=150 + 300 * blocks)
+    return layout(fig, "Circle-fit residuals per session and nest", height=150 + 300 * blocks)
 
 
 def log_ticks(values: Array) -> list[float]:
@@ -235,7 +235,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
     )
     fig.update_yaxes(title_text="r (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
-    return _layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {1000.0 * rms:.1f} µm)", height=520)
+    return layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {1000.0 * rms:.1f} µm)", height=520)
 
 
 def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
@@ -276,7 +276,7 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
     fig.update_xaxes(title_text="Δx (µm)", row=1, col=2)
     fig.update_yaxes(title_text="Δz (µm)", row=1, col=2, scaleanchor="x2", scaleratio=1)
     title = f"P1 by approach direction, {escape(model_label(model))}: shots minus the P1 barycentre (n = {len(d)})"
-    return _layout(fig, title, height=440)
+    return layout(fig, title, height=440)
 
 
 #: before and after are drawn on one axis when their largest values differ by less than this
@@ -353,7 +353,7 @@ def iso_points_figure(iso: Mapping[str, pd.DataFrame], limits: Mapping[str, floa
     title = "ISO 9283 accuracy per point, before and after calibration"
     if split:
         title += " (before in mm, after in µm: about " + f"{peak['nominal'] / peak['calibrated']:.0f}× apart)"
-    return _layout(fig, title, height=560)
+    return layout(fig, title, height=560)
 
 
 def box_corners(commanded: Array) -> Array:
@@ -449,7 +449,7 @@ def iso_box_figure(commanded: Array, barycentres: Mapping[str, Array]) -> go.Fig
             "camera": {"eye": {"x": 1.3, "y": -1.9, "z": 1.2}},
         }
     )
-    return _layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)
+    return layout(fig, "Commanded ISO box and measured barycentres (Φ_W)", height=600)
 
 
 def uncertainty_map_figure(box: pd.DataFrame) -> go.Figure:
@@ -485,4 +485,4 @@ def uncertainty_map_figure(box: pd.DataFrame) -> go.Figure:
         )
         fig.update_xaxes(title_text="x_W (mm)", row=1, col=k)
     fig.update_yaxes(title_text="y_W (mm)", row=1, col=1)
-    return _layout(fig, "Predicted SMR position uncertainty U (k = 2) over the ISO box", height=340)
+    return layout(fig, "Predicted SMR position uncertainty U (k = 2) over the ISO box", height=340)

@@ -116,3 +116,23 @@ def figure(fig: go.Figure, div_id: str) -> Markup:
     return Markup(
         fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False, div_id=div_id, config=F.CONFIG)
     )
+
+
+def warm_up() -> None:
+    """Compile every template and have plotly import what a figure needs (it imports each
+    figure class, property validator and its template on first use: ~0.3 s of the first
+    report). Called by the stage processes' fork server (``calib/_preload.py``), so that every
+    report job starts with them loaded."""
+    from plotly.subplots import make_subplots
+
+    for name in TEMPLATES.list_templates(filter_func=lambda n: n.endswith(".j2")):
+        TEMPLATES.get_template(name)
+    fig = make_subplots(rows=2, cols=2, subplot_titles=("a", "b", "c", "d"))
+    fig.add_trace(go.Scatter(x=[0.0], y=[0.0], mode="lines+markers", marker={"size": 3}), row=1, col=1)
+    fig.add_trace(go.Heatmap(z=[[0.0]]), row=1, col=2)
+    fig.add_bar(x=["a"], y=[0.0], row=2, col=1)
+    fig.update_yaxes(matches="y", zeroline=True, title_text="y", row=2, col=2)
+    fig.update_xaxes(showticklabels=False, row=2, col=2)
+    fig.update_annotations(font={"size": 11})
+    figure(F.layout(fig, "warm-up"), "warm-up")
+    figure(F.layout(go.Figure(go.Scatter3d(x=[0.0], y=[0.0], z=[0.0], mode="markers")), "warm-up"), "warm-up-3d")

@@ -185,7 +185,7 @@ def parameter_figure(series: pd.DataFrame, drift: pd.DataFrame) -> go.Figure | N
     fig.update_xaxes(showticklabels=rows == 1)
     for col in range(1, COLUMNS + 1):  # the campaigns' names under the last row only
         fig.update_xaxes(showticklabels=True, tickangle=-30, row=rows, col=col)
-    F._layout(fig, f"Identified parameters across the campaigns, ±{H.BAND_K:g} σ", height=ROW_HEIGHT * rows + 120)
+    F.layout(fig, f"Identified parameters across the campaigns, ±{H.BAND_K:g} σ", height=ROW_HEIGHT * rows + 120)
     fig.update_annotations(font_size=11)
     return fig
 
@@ -214,7 +214,7 @@ def accuracy_figure(acc: pd.DataFrame, limits: Mapping[str, float]) -> go.Figure
         if limit is not None:
             fig.add_hline(y=limit, line={"color": colour, "dash": "dash", "width": 1}, opacity=0.5)
     fig.update_yaxes(type="log", title_text="mm (log)")
-    return F._layout(fig, "Accuracy over time: worst ISO 9283 figures over P1 … P9", height=380)
+    return F.layout(fig, "Accuracy over time: worst ISO 9283 figures over P1 … P9", height=380)
 
 
 # --------------------------------------------------------------------------- pages

@@ -10,3 +10,7 @@ force-use-threads: true
 # Of the ready jobs, the greedy scheduler starts those of the highest priority (common.smk,
 # CRITICAL_PATH) at once; the default ILP scheduler spends ~0.1 s solving each round.
 scheduler: greedy
+# A job re-runs when its inputs are newer than its outputs (mtime), its input files or its
+# rule's code changed; its settings are an input file of their own (calib.runtime.settings),
+# not Snakemake's params trigger, whose comparison imports pandas in every run (~0.5 s).
+rerun-triggers: [mtime, input, code, software-env]

@@ -116,3 +116,7 @@ set-resources:
   campaign_run:
     mem_mb: 3000
     runtime: 60
+# A job re-runs when its inputs are newer than its outputs (mtime), its input files or its
+# rule's code changed; its settings are an input file of their own (calib.runtime.settings),
+# not Snakemake's params trigger, whose comparison imports pandas in every run (~0.5 s).
+rerun-triggers: [mtime, input, code, software-env]

@@ -1,15 +1,22 @@
 # Group 3: where one mechanism is assembled: y_Oi, z_Oi, theta_i (eq. 33–35).
 
 
+ASSEMBLY_SETTINGS = Settings(
+    "assembly",
+    code=stage_code("assembly"),
+)
+
+
 rule assembly:
     input:
         joints=lambda w: joints_path(w.c, w.m),
         estimates=lambda w: estimates_path(w.c, w.m),
         nominal=lambda w: campaign(w).model,
+        settings_file=ASSEMBLY_SETTINGS.file,
     output:
         "results/{c}/assembly/{m}.parquet",
     params:
-        code=stage_code("assembly"),
+        **ASSEMBLY_SETTINGS.params,
     log:
         "logs/{c}/assembly/{m}.log",
     run:

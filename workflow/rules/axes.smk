@@ -2,19 +2,26 @@
 # Independent of the world frame, so a new sweep re-fits only itself.
 
 
+AXES_SETTINGS = Settings(
+    "axes",
+    code=stage_code("axes"),
+    nests=lambda w: campaign(w).config["nests"],
+    min_arc_deg=config["min_arc_deg"],
+    max_fit_rms=config["max_fit_rms"],
+)
+
+
 rule axes:
     input:
         session=lambda w: ingest_path(w.c, w.key),
         nominal=lambda w: campaign(w).model,
+        settings_file=AXES_SETTINGS.file,
     output:
         table="results/{c}/axes/{key}.parquet",
         residuals="results/{c}/axes/{key}.residuals.parquet",
         outliers="results/{c}/axes/{key}.outliers.parquet",
     params:
-        code=stage_code("axes"),
-        nests=lambda w: campaign(w).config["nests"],
-        min_arc_deg=config["min_arc_deg"],
-        max_fit_rms=config["max_fit_rms"],
+        **AXES_SETTINGS.params,
     wildcard_constraints:
         key=AXES_KEY,
     priority: CRITICAL_PATH - 1

@@ -6,22 +6,29 @@
 # only what that touches.
 
 
+CAMPAIGN_RUN_SETTINGS = Settings(
+    "campaign_run",
+    code=stage_code("campaign_run"),
+    stages=all_stage_codes(),
+    tree=lambda w: CAMPAIGN_TREES[os.path.abspath(campaign(w).folder)],
+    folder=lambda w: campaign(w).folder,
+    settings=campaign_settings(),
+    targets=lambda w: campaign_targets(w.c),
+    outputs=lambda w: [*report_paths(w.c).values(), model_paths(w.c)["parameters"]],
+    snakefile=str(PROJECT / "Snakefile"),
+    cores=1,
+)
+
+
 rule campaign_run:
     input:
         campaign=lambda w: campaign(w).campaign_yaml,
         model=lambda w: campaign(w).model,
+        settings_file=CAMPAIGN_RUN_SETTINGS.file,
     output:
         campaign_record("{c}"),
     params:
-        code=stage_code("campaign_run"),
-        stages=all_stage_codes(),
-        tree=lambda w: CAMPAIGN_TREES[os.path.abspath(campaign(w).folder)],
-        folder=lambda w: campaign(w).folder,
-        settings=campaign_settings(),
-        targets=lambda w: campaign_targets(w.c),
-        outputs=lambda w: [*report_paths(w.c).values(), model_paths(w.c)["parameters"]],
-        snakefile=str(PROJECT / "Snakefile"),
-        cores=1,
+        **CAMPAIGN_RUN_SETTINGS.params,
     log:
         "logs/{c}/campaign.log",
     run:

@@ -44,6 +44,7 @@ from calib.campaign import (
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.messages import clean, quote
 from calib.runtime.runner import run_script
+from calib.runtime.settings import Settings
 
 
 def stage_script(rule):

@@ -3,14 +3,21 @@
 # with a tool/ session have this job; without one, groups 5 and 6 stay nominal.
 
 
+ENDEFFECTOR_SETTINGS = Settings(
+    "endeffector",
+    code=stage_code("endeffector"),
+    tool_target=lambda w: campaign(w).config["targets"]["tool"],
+)
+
+
 rule endeffector:
     input:
         unpack(endeffector_inputs),
+        settings_file=ENDEFFECTOR_SETTINGS.file,
     output:
         **endeffector_paths("{c}"),
     params:
-        code=stage_code("endeffector"),
-        tool_target=lambda w: campaign(w).config["targets"]["tool"],
+        **ENDEFFECTOR_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
         "logs/{c}/endeffector.log",

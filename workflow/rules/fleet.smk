@@ -15,9 +15,19 @@
 # The helpers (ROBOTS, history_paths, …) are in common.smk, with the others.
 
 
+HISTORY_SETTINGS = Settings(
+    "history",
+    code=stage_code("history"),
+    templates=FLEET_TEMPLATES,
+    serial=lambda wildcards: robot(wildcards)[0],
+    campaigns=lambda wildcards: [campaign_files(c) for c in robot(wildcards)[1]],
+)
+
+
 rule history:
     input:
         history_inputs,
+        settings_file=HISTORY_SETTINGS.file,
     output:
         drift="results/fleet/{serial}.drift.parquet",
         accuracy="results/fleet/{serial}.accuracy.parquet",
@@ -25,26 +35,30 @@ rule history:
     wildcard_constraints:
         serial=_alternatives(ROBOTS),
     params:
-        code=stage_code("history"),
-        templates=FLEET_TEMPLATES,
-        serial=lambda wildcards: robot(wildcards)[0],
-        campaigns=lambda wildcards: [campaign_files(c) for c in robot(wildcards)[1]],
+        **HISTORY_SETTINGS.params,
     log:
         "logs/robots/{serial}.log",
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
+INDEX_SETTINGS = Settings(
+    "index",
+    code=stage_code("index"),
+    templates=FLEET_TEMPLATES,
+    campaigns=[campaign_files(c) for c in FLEET],
+    robots=index_robots(),
+)
+
+
 rule index:
     input:
         unpack(index_inputs),
+        settings_file=INDEX_SETTINGS.file,
     output:
         INDEX,
     params:
-        code=stage_code("index"),
-        templates=FLEET_TEMPLATES,
-        campaigns=[campaign_files(c) for c in FLEET],
-        robots=index_robots(),
+        **INDEX_SETTINGS.params,
     log:
         "logs/index.log",
     run:

@@ -3,14 +3,21 @@
 # tracker frame of world/nests by the session's reference shots (calib.identify.stations).
 
 
+INGEST_SETTINGS = Settings(
+    "ingest",
+    code=stage_code("ingest"),
+)
+
+
 rule ingest:
     input:
         unpack(ingest_inputs),
+        settings_file=INGEST_SETTINGS.file,
     output:
         table="results/{c}/ingest/{key}.parquet",
         station="results/{c}/ingest/{key}.station.parquet",
     params:
-        code=stage_code("ingest"),
+        **INGEST_SETTINGS.params,
     priority: ingest_priority
     log:
         "logs/{c}/ingest/{key}.log",

@@ -4,14 +4,21 @@
 # on the identified model, so a new sweep does not re-assess.
 
 
+ISO_SETTINGS = Settings(
+    "iso",
+    code=stage_code("iso"),
+    mpe=tracker_mpe,
+)
+
+
 rule iso:
     input:
         unpack(iso_inputs),
+        settings_file=ISO_SETTINGS.file,
     output:
         "results/{c}/iso/{model}.parquet",
     params:
-        code=stage_code("iso"),
-        mpe=tracker_mpe,
+        **ISO_SETTINGS.params,
     log:
         "logs/{c}/iso/{model}.log",
     run:
@@ -21,14 +28,21 @@ rule iso:
 # The verdict: the after-calibration figures against campaign.yaml's acceptance (guarded by
 # their U unless acceptance.rule is simple), PENDING until the current program is measured:
 # a run of an older program (another calibrated model) validates another model.
+VERDICT_SETTINGS = Settings(
+    "verdict",
+    code=stage_code("verdict"),
+    acceptance=lambda w: campaign(w).config.get("acceptance") or {},
+)
+
+
 rule verdict:
     input:
         unpack(verdict_inputs),
+        settings_file=VERDICT_SETTINGS.file,
     output:
         verdict_path("{c}"),
     params:
-        code=stage_code("verdict"),
-        acceptance=lambda w: campaign(w).config.get("acceptance") or {},
+        **VERDICT_SETTINGS.params,
     log:
         "logs/{c}/verdict.log",
     run:

@@ -1,16 +1,23 @@
 # Joint points A…E of one mechanism in Φ_0, combined over all its sweeps and link sessions.
 
 
+JOINTS_SETTINGS = Settings(
+    "joints",
+    code=stage_code("joints"),
+    max_chi2=config["max_chi2"],
+    nests=lambda w: campaign(w).config["nests"][w.m],
+)
+
+
 rule joints:
     input:
         unpack(mechanism_axes),
+        settings_file=JOINTS_SETTINGS.file,
     output:
         table="results/{c}/joints/{m}.parquet",
         estimates="results/{c}/joints/{m}.estimates.parquet",
     params:
-        code=stage_code("joints"),
-        max_chi2=config["max_chi2"],
-        nests=lambda w: campaign(w).config["nests"][w.m],
+        **JOINTS_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
         "logs/{c}/joints/{m}.log",

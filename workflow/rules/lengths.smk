@@ -1,15 +1,22 @@
 # Group 4: the link lengths of one mechanism, between joint axes.
 
 
+LENGTHS_SETTINGS = Settings(
+    "lengths",
+    code=stage_code("lengths"),
+)
+
+
 rule lengths:
     input:
         joints=lambda w: joints_path(w.c, w.m),
         estimates=lambda w: estimates_path(w.c, w.m),
         nominal=lambda w: campaign(w).model,
+        settings_file=LENGTHS_SETTINGS.file,
     output:
         "results/{c}/lengths/{m}.parquet",
     params:
-        code=stage_code("lengths"),
+        **LENGTHS_SETTINGS.params,
     log:
         "logs/{c}/lengths/{m}.log",
     run:

@@ -2,15 +2,22 @@
 # plausibility check; then the ISO validation program the robot runs with the calibrated model.
 
 
+MODEL_SETTINGS = Settings(
+    "model",
+    code=stage_code("model"),
+    plausible=config["plausible"],
+)
+
+
 rule model:
     input:
         unpack(parameter_inputs),
+        settings_file=MODEL_SETTINGS.file,
     output:
         model="results/{c}/model/calibrated.yaml",
         parameters="results/{c}/model/parameters.parquet",
     params:
-        code=stage_code("model"),
-        plausible=config["plausible"],
+        **MODEL_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
         "logs/{c}/model.log",
@@ -18,14 +25,21 @@ rule model:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
+ISO_PROGRAM_SETTINGS = Settings(
+    "iso_program",
+    code=stage_code("iso_program"),
+    iso=iso_settings,
+)
+
+
 rule iso_program:
     input:
         model="results/{c}/model/calibrated.yaml",
+        settings_file=ISO_PROGRAM_SETTINGS.file,
     output:
         "results/{c}/model/iso_program_calibrated.csv",
     params:
-        code=stage_code("iso_program"),
-        iso=iso_settings,
+        **ISO_PROGRAM_SETTINGS.params,
     log:
         "logs/{c}/iso_program.log",
     run:

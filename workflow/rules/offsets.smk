@@ -1,15 +1,22 @@
 # Group 2: the joint offsets of the proximal joints of one mechanism (eq. 31–32).
 
 
+OFFSETS_SETTINGS = Settings(
+    "offsets",
+    code=stage_code("offsets"),
+)
+
+
 rule offsets:
     input:
         joints=lambda w: joints_path(w.c, w.m),
         estimates=lambda w: estimates_path(w.c, w.m),
         nominal=lambda w: campaign(w).model,
+        settings_file=OFFSETS_SETTINGS.file,
     output:
         "results/{c}/offsets/{m}.parquet",
     params:
-        code=stage_code("offsets"),
+        **OFFSETS_SETTINGS.params,
     log:
         "logs/{c}/offsets/{m}.log",
     run:

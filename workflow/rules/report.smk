@@ -8,14 +8,21 @@ rule all_results:
         [f for c in CAMPAIGNS for f in all_results(c)],
 
 
+REPORT_SETTINGS = Settings(
+    "report",
+    code=stage_code("report"),
+    kinds=REPORT_KEYS,
+)
+
+
 rule report:
     input:
         unpack(report_inputs),
+        settings_file=REPORT_SETTINGS.file,
     output:
         "reports/{c}/report.html",
     params:
-        code=stage_code("report"),
-        kinds=REPORT_KEYS,
+        **REPORT_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
         "logs/{c}/report.log",
@@ -23,14 +30,21 @@ rule report:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
 
+RERUN_SETTINGS = Settings(
+    "rerun",
+    code=stage_code("rerun"),
+    kinds=REPORT_KEYS,
+)
+
+
 rule rerun:
     input:
         unpack(report_inputs),
+        settings_file=RERUN_SETTINGS.file,
     output:
         "reports/{c}/campaign.rrd",
     params:
-        code=stage_code("rerun"),
-        kinds=REPORT_KEYS,
+        **RERUN_SETTINGS.params,
     log:
         "logs/{c}/rerun.log",
     run:

@@ -4,15 +4,22 @@
 # one, groups 5 and 6 are nominal and nothing says how far off they are.
 
 
+UNCERTAINTY_SETTINGS = Settings(
+    "uncertainty",
+    code=stage_code("uncertainty"),
+    iso=lambda w: calib_iso_settings(campaign(w).config),
+    mpe=tracker_mpe,
+)
+
+
 rule uncertainty:
     input:
         unpack(uncertainty_inputs),
+        settings_file=UNCERTAINTY_SETTINGS.file,
     output:
         **uncertainty_paths("{c}"),
     params:
-        code=stage_code("uncertainty"),
-        iso=lambda w: calib_iso_settings(campaign(w).config),
-        mpe=tracker_mpe,
+        **UNCERTAINTY_SETTINGS.params,
     log:
         "logs/{c}/uncertainty.log",
     run:
@@ -21,13 +28,20 @@ rule uncertainty:
 
 # The hold-out check: every pose of the validate/ sessions (programs of medrue compensate, never
 # used in the fit) against the U the budget predicts for it. Only campaigns with validate/.
+VALIDATION_SETTINGS = Settings(
+    "validation",
+    code=stage_code("validation"),
+)
+
+
 rule validation:
     input:
         unpack(validation_inputs),
+        settings_file=VALIDATION_SETTINGS.file,
     output:
         "results/{c}/validation.parquet",
     params:
-        code=stage_code("validation"),
+        **VALIDATION_SETTINGS.params,
     log:
         "logs/{c}/validation.log",
     run:

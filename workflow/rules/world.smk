@@ -2,19 +2,26 @@
 # against the nominal model before anything is built on it.
 
 
+WORLD_SETTINGS = Settings(
+    "world",
+    code=stage_code("world"),
+    targets=lambda w: campaign(w).config["targets"],
+    smr_radius=smr_radius,
+    plausible=config["plausible"],
+)
+
+
 rule world:
     input:
         sessions=world_inputs,
         stations=lambda w: [station_path(w.c, k) for k in WORLD_KEYS],
         nominal=lambda w: campaign(w).model,
+        settings_file=WORLD_SETTINGS.file,
     output:
         table="results/{c}/world.parquet",
         outliers="results/{c}/world.outliers.parquet",
     params:
-        code=stage_code("world"),
-        targets=lambda w: campaign(w).config["targets"],
-        smr_radius=smr_radius,
-        plausible=config["plausible"],
+        **WORLD_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
         "logs/{c}/world.log",
