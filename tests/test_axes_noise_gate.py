@@ -21,7 +21,7 @@ from scipy.stats import chi2
 
 import calib.identify.axes as axes
 from calib.campaign import read_campaign
-from calib.fit.gate import ANISOTROPY, GATE_ALPHA, SEATING, judge, judge_fits
+from calib.fit.gate import ANISOTROPY, GATE_ALPHA, judge, judge_fits
 from calib.identify import AxisError, session_axes
 from tests.support.paths import FIXTURE
 
