@@ -23,7 +23,8 @@ Vectors, matrices and covariances are fixed-size list columns, ``pa.list_(pa.flo
 a 4×4 transform is 16 values in row-major order, a covariance over a vector of n values is
 the row (or the whole n×n matrix, row-major) of n (n²) values. A null cell means "none"
 (a row that has no covariance, an axis fitted without home shots). :func:`list_to_array` and
-:func:`array_to_list` turn such a column into a ``(rows, n)`` array and back, bit for bit.
+:func:`array_to_list` (:mod:`calib.list_columns`) turn such a column into a ``(rows, n)`` array
+and back, bit for bit.
 
 Conversion and checks
 ---------------------
@@ -35,14 +36,15 @@ columns as object columns of 1-D float64 arrays, None for a null cell). Any mism
 
 The declarations are built on first use (:func:`kinds`): the vocabularies they use (the world
 vector, the joint points, the end-effector parameters, the outlier columns) are owned by the
-modules that compute them, which in turn convert their tables with the helpers here.
+modules that compute them; those convert their list columns with :mod:`calib.list_columns`, a
+leaf, and never import this module, so that the declarations may import them.
 """
 
 from __future__ import annotations
 
 import functools
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import PurePosixPath
 from typing import Any
@@ -52,6 +54,11 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.typing import NDArray
+
+from calib.files import ArtifactError
+from calib.list_columns import array_to_list, list_to_array
+from calib.list_columns import cells as _cells
+from calib.list_columns import is_null as _is_null
 
 __all__ = [
     "KIND_NAMES",
@@ -104,8 +111,6 @@ KIND_NAMES = (
 
 
 def _error(message: str) -> Exception:
-    from calib.artifact import ArtifactError  # calib.artifact imports this module lazily
-
     return ArtifactError(message)
 
 
@@ -587,37 +592,6 @@ def kind_for_path(path: str | Any) -> Kind | None:
 # --------------------------------------------------------------------------------------
 
 
-def _is_null(cell: Any) -> bool:
-    return cell is None or (isinstance(cell, float) and np.isnan(cell))
-
-
-def list_to_array(column: Iterable[Any] | pa.Array | pa.ChunkedArray, n: int) -> Array:
-    """``(rows, n)`` float64 from a list column (a pandas column of 1-D sequences, or arrow).
-
-    A null cell (None) becomes a row of NaN. The values are not rounded or copied through
-    text: ``array_to_list`` then ``list_to_array`` gives the same bits back.
-    """
-    if isinstance(column, (pa.Array, pa.ChunkedArray)):
-        column = _cells(column if isinstance(column, pa.ChunkedArray) else pa.chunked_array([column]), n)
-    cells = list(column)
-    out = np.full((len(cells), n), np.nan)
-    for i, cell in enumerate(cells):
-        if not _is_null(cell):
-            v = np.asarray(cell, dtype=np.float64).ravel()
-            if v.size != n:
-                raise _error(f"row {i}: {v.size} values, expected {n}")
-            out[i] = v
-    return out
-
-
-def array_to_list(a: ArrayLike2D, null: Sequence[bool] | None = None) -> list[Array | None]:
-    """The cells of a list column from ``a : (rows, n)``: row ``i`` as a 1-D array (None where
-    ``null[i]``)."""
-    rows = np.asarray(a, dtype=np.float64)
-    rows = rows.reshape(len(rows), -1)
-    return [None if null is not None and null[i] else rows[i].copy() for i in range(len(rows))]
-
-
 def _fixed_list(cells: Sequence[Any], field: pa.Field, where: str) -> pa.Array:
     """A ``fixed_size_list<double>[n]`` array from the cells of a pandas list column."""
     n = field.type.list_size
@@ -636,17 +610,6 @@ def _fixed_list(cells: Sequence[Any], field: pa.Field, where: str) -> pa.Array:
         values[i] = v
     flat = pa.array(values.ravel(), type=FLOAT)  # not from_pandas: a NaN stays a NaN, bit for bit
     return pa.FixedSizeListArray.from_arrays(flat, n, mask=pa.array(null) if null.any() else None)
-
-
-def _cells(column: pa.ChunkedArray, n: int) -> list[Array | None]:
-    """The cells of a ``fixed_size_list<double>[n]`` column: 1-D float64 arrays, None for null."""
-    out: list[Array | None] = []
-    for chunk in column.chunks:
-        values = chunk.values.slice(chunk.offset * n, len(chunk) * n)
-        rows = values.to_numpy(zero_copy_only=False).astype(np.float64, copy=False).reshape(len(chunk), n)
-        null = chunk.is_null().to_numpy(zero_copy_only=False)
-        out += [None if null[i] else rows[i].copy() for i in range(len(chunk))]
-    return out
 
 
 def _layout(field: pa.Field) -> str:

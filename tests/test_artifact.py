@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import calib
-from calib import artifact, schemas
+from calib import artifact, list_columns, schemas
 from calib.campaign import COLUMNS as SESSION_COLUMNS
 from calib.campaign import ISO_COLUMNS, iso_settings
 from calib.campaign import UNITS as SESSION_UNITS
@@ -263,7 +263,7 @@ def test_every_kind_round_trips_with_units_and_list_lengths(tmp_path, fixture_ta
         np.testing.assert_array_equal(
             _bits(artifact.list_to_array(back[f.name], n)), _bits(artifact.list_to_array(df[f.name], n))
         )
-        assert [c is None for c in back[f.name]] == [schemas._is_null(c) for c in df[f.name]]
+        assert [c is None for c in back[f.name]] == [list_columns.is_null(c) for c in df[f.name]]
 
     arrow = pq.read_table(out)
     assert arrow.schema.equals(k.schema, check_metadata=False)

@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import FitError, as_points, centred_svd, check_spread, frozen, lsq_covariance
 
-__all__ = ["RigidFit", "fit_rigid"]
+__all__ = ["RigidFit", "fit_rigid", "perturb_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,3 +166,20 @@ def mean_shape(pts, iterations: int = 3) -> np.ndarray:
         R, t, _ = align_many(shape, pts)
         shape = np.einsum("nji,nkj->nki", R, pts - t[:, None, :]).mean(axis=0)
     return shape
+
+
+def perturb_points(
+    t: np.ndarray, points: np.ndarray, delta: np.ndarray, directions: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Points ``(..., 3)`` (and directions) of a rigid transform whose translation is ``t : (3,)``,
+    moved by a small left error ``delta : (6,)`` of it (δt mm, δω rad, as :attr:`RigidFit.cov`
+    is over): ``p' = p + δt + δω × (p − t)``; directions turn by δω only.
+
+    >>> p, d = perturb_points(np.zeros(3), np.array([[1.0, 0, 0]]), np.array([0, 0, 0, 0, 0, 0.01]), np.eye(3)[:1])
+    >>> np.round(p, 3), np.round(d, 3)
+    (array([[1.  , 0.01, 0.  ]]), array([[1.  , 0.01, 0.  ]]))
+    """
+    dt, dw = np.asarray(delta[:3], dtype=float), np.asarray(delta[3:6], dtype=float)
+    moved = points + dt + np.cross(dw, points - t)
+    turned = None if directions is None else directions + np.cross(dw, directions)
+    return moved, turned

@@ -39,9 +39,9 @@ from calib.fit.robust import (
 from calib.identify.link_frames import rigid_check
 from calib.identify.nest_shots import AxisError, ShotIndex, check_nest_layout, nest_shots
 from calib.identify.topology import View, link_views, sweep_views
+from calib.list_columns import array_to_list, list_to_array
 from calib.model import JOINTS
 from calib.rotations import apply, invert
-from calib.schemas import array_to_list, list_to_array
 from calib.settings import DEFAULTS
 
 Array = NDArray[np.float64]

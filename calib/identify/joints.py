@@ -13,9 +13,9 @@ from calib.identify.axes import AxisEstimate
 from calib.identify.propagate import jacobian, propagate
 from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WorldFrame
+from calib.list_columns import array_to_list, list_to_array
 from calib.model import Model
 from calib.rotations import apply
-from calib.schemas import array_to_list, list_to_array
 from calib.settings import DEFAULTS
 
 Array = NDArray[np.float64]

@@ -30,10 +30,11 @@ from numpy.typing import NDArray
 from calib.campaign import pose_rows, reference_rows
 from calib.fit import fit_rigid
 from calib.fit.errors import FitError
+from calib.fit.rigid import perturb_points
 from calib.fit.robust import MIN_SCALE
 from calib.identify.world import nest_means
+from calib.list_columns import list_to_array
 from calib.rotations import apply
-from calib.schemas import list_to_array
 
 Array = NDArray[np.float64]
 
@@ -365,13 +366,10 @@ def perturb(
     registration (δt, δω, the parametrisation of :attr:`Station.cov`).
 
     ``p' = p + δt + δω × (p − t)`` with t the registration's translation (the image of the
-    session frame's origin, which the covariance refers to); directions turn by δω only.
+    session frame's origin, which the covariance refers to); directions turn by δω only
+    (:func:`calib.fit.rigid.perturb_points`).
     """
-    t = station.T_L0_Ls[:3, 3]
-    dt, dw = np.asarray(delta[:3], dtype=float), np.asarray(delta[3:6], dtype=float)
-    moved = points + dt + np.cross(dw, points - t)
-    turned = None if directions is None else directions + np.cross(dw, directions)
-    return moved, turned
+    return perturb_points(station.T_L0_Ls[:3, 3], points, delta, directions)
 
 
 def registered(table: pd.DataFrame, station: Station) -> pd.DataFrame:

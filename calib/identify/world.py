@@ -25,6 +25,7 @@ from calib.fit.errors import FitError
 from calib.fit.gate import PLATE_FLATNESS, SEATING, judge, judge_groups
 from calib.fit.path import choose_degree, fit_path, path_leverage, path_offsets
 from calib.fit.plane import PlaneFit, plane_jacobian
+from calib.fit.rigid import perturb_points
 from calib.fit.robust import (
     Rejection,
     least_median,
@@ -37,9 +38,9 @@ from calib.fit.robust import (
     worst_lines,
 )
 from calib.identify.propagate import propagate
+from calib.list_columns import array_to_list, list_to_array
 from calib.params import BY_NAME, names_in_group
 from calib.rotations import euler_xyz_to_matrix, invert, matrix_to_euler_xyz, transform
-from calib.schemas import array_to_list, list_to_array
 
 Array = NDArray[np.float64]
 WORLD_PARAMS = names_in_group(1)
@@ -534,8 +535,6 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
     s2_plate = float(np.sum(plane.residuals**2) / max(plane.n_points - 3, 1))
     s2_guide = float(np.sum(line.residuals**2) / max(2 * line.n_points - 4, 1))
 
-    from calib.identify.stations import perturb  # (stations imports this module)
-
     slots = {"world/plate": 1, "world/origin": 2, "world/guide": 3}
     moved = [(k, st) for k, st in sorted((stations or {}).items()) if k in slots and st.registered]
 
@@ -545,7 +544,7 @@ def identify_world(shots: WorldShots, smr_radius: float, stations: Mapping[str, 
         ns = [flat[: k[0]], flat[k[0] : k[0] + k[1]], flat[k[0] + k[1] :]]
         pts = {slot: b[slot].reshape(-1, 3) for slot in (1, 2, 3)}
         for j, (key, st) in enumerate(moved):
-            pts[slots[key]] = perturb(st, pts[slots[key]], b[4 + j])[0]
+            pts[slots[key]] = perturb_points(st.T_L0_Ls[:3, 3], pts[slots[key]], b[4 + j])[0]
         return _frame_vector(ref, ns, pts[1], pts[2], pts[3], shots.guide_q1, smr_radius)
 
     # the plate enters through its plane only: four points with its plane, centroid and the
