@@ -1,6 +1,14 @@
 """The layout of the results, reports and logs folders: every path the workflow writes.
 
-Light on purpose (the workflow reads it when it reads its rules, at every start).
+Every artifact's path is a function of the campaign ``c`` (its ``name:``) and the session key,
+mechanism or model it is of; the rules' outputs are the same functions given wildcards
+(``ingest_path("{c}", "{key}")``). Light on purpose (the workflow reads it when it reads its
+rules, at every start).
+
+>>> ingest_path("fixture", "joints/m1_q2")
+'results/fixture/ingest/joints/m1_q2.parquet'
+>>> endeffector_paths("{c}")["parameters"]
+'results/{c}/endeffector/parameters.parquet'
 """
 
 from __future__ import annotations
@@ -8,7 +16,36 @@ from __future__ import annotations
 import hashlib
 import re
 
-__all__ = ["CAMPAIGN_RECORD", "MAX_SLUG", "RUN_RECORD", "serial_slug"]
+__all__ = [
+    "CAMPAIGN_RECORD",
+    "ENDEFFECTOR_KINDS",
+    "INDEX",
+    "MAX_SLUG",
+    "REPORT_KEYS",
+    "RESERVED_NAMES",
+    "RUN_RECORD",
+    "axes_outliers_path",
+    "axes_path",
+    "campaign_record",
+    "endeffector_paths",
+    "estimates_path",
+    "history_paths",
+    "ingest_path",
+    "iso_path",
+    "joints_path",
+    "model_paths",
+    "program_path",
+    "report_paths",
+    "residuals_path",
+    "serial_slug",
+    "stage_path",
+    "station_path",
+    "uncertainty_paths",
+    "validation_path",
+    "verdict_path",
+    "world_outliers_path",
+    "world_path",
+]
 
 #: results/<name>/CAMPAIGN_RECORD holds the campaign folder those results are made from
 CAMPAIGN_RECORD = "campaign_folder.txt"
@@ -41,3 +78,118 @@ def serial_slug(serial: str) -> str:
     digest = hashlib.sha256(serial.encode("utf-8")).hexdigest()[:_HASH_DIGITS]
     safe = _UNSAFE.sub("_", serial).strip("._-")[:MAX_SLUG] or "robot"
     return f"{safe}-{digest}"
+
+
+#: the fleet's index of every campaign and robot
+INDEX = "reports/index.html"
+#: campaign names that would share a path with the fleet's outputs
+RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
+#: the end-effector stage's tables (results/<c>/endeffector/<kind>.parquet)
+ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations")
+#: the kinds of input the report and the recording read (calib.report's ``inputs``)
+REPORT_KEYS = (
+    "ingest",
+    "world",
+    "axes",
+    "residuals",
+    "joints",
+    "estimates",
+    "parameters",
+    "iso",
+    "model",
+    "endeffector",
+    "uncertainty",
+    "verdict",
+    "validation",
+    "stations",
+    "outliers",
+)
+
+
+def ingest_path(c: str, key: str) -> str:
+    return f"results/{c}/ingest/{key}.parquet"
+
+
+def station_path(c: str, key: str) -> str:
+    return f"results/{c}/ingest/{key}.station.parquet"
+
+
+def axes_path(c: str, key: str) -> str:
+    return f"results/{c}/axes/{key}.parquet"
+
+
+def residuals_path(c: str, key: str) -> str:
+    return f"results/{c}/axes/{key}.residuals.parquet"
+
+
+def axes_outliers_path(c: str, key: str) -> str:
+    """The shots the circle and link-frame fits of one session left out."""
+    return f"results/{c}/axes/{key}.outliers.parquet"
+
+
+def world_outliers_path(c: str) -> str:
+    """The shots the world frame's fits left out."""
+    return f"results/{c}/world.outliers.parquet"
+
+
+def world_path(c: str) -> str:
+    return f"results/{c}/world.parquet"
+
+
+def joints_path(c: str, m: str) -> str:
+    return f"results/{c}/joints/{m}.parquet"
+
+
+def estimates_path(c: str, m: str) -> str:
+    return f"results/{c}/joints/{m}.estimates.parquet"
+
+
+def stage_path(c: str, stage: str, m: str) -> str:
+    """offsets, assembly or lengths of mechanism ``m``."""
+    return f"results/{c}/{stage}/{m}.parquet"
+
+
+def iso_path(c: str, model: str) -> str:
+    return f"results/{c}/iso/{model}.parquet"
+
+
+def endeffector_paths(c: str) -> dict[str, str]:
+    return {kind: f"results/{c}/endeffector/{kind}.parquet" for kind in ENDEFFECTOR_KINDS}
+
+
+def model_paths(c: str) -> dict[str, str]:
+    return {"model": f"results/{c}/model/calibrated.yaml", "parameters": f"results/{c}/model/parameters.parquet"}
+
+
+def program_path(c: str) -> str:
+    return f"results/{c}/model/iso_program_calibrated.csv"
+
+
+def uncertainty_paths(c: str) -> dict[str, str]:
+    return {"budget": f"results/{c}/uncertainty/budget.parquet", "map": f"results/{c}/uncertainty/map.parquet"}
+
+
+def validation_path(c: str) -> str:
+    return f"results/{c}/validation.parquet"
+
+
+def verdict_path(c: str) -> str:
+    return f"results/{c}/verdict.parquet"
+
+
+def report_paths(c: str) -> dict[str, str]:
+    return {"html": f"reports/{c}/report.html", "rrd": f"reports/{c}/campaign.rrd"}
+
+
+def campaign_record(c: str) -> str:
+    """The record a campaign's job ends with: results/<c>/campaign_run.json."""
+    return f"results/{c}/{RUN_RECORD}"
+
+
+def history_paths(slug: str) -> dict[str, str]:
+    """A robot's history page and tables (``slug``: :func:`serial_slug` of its serial)."""
+    return {
+        "drift": f"results/fleet/{slug}.drift.parquet",
+        "accuracy": f"results/fleet/{slug}.accuracy.parquet",
+        "html": f"reports/robots/{slug}.html",
+    }
