@@ -58,7 +58,7 @@ else:
 # the summary of every campaign: with --keep-going the others went on, and it says how each
 # ended (done, failed at which stage with which log, not run).
 onerror:
-    from calib.stale import describe, remove_stale
+    from calib.runtime.stale import describe, remove_stale
 
     # a run of one campaign looks at its own outputs only: in a run of many campaigns, each
     # campaign's job is such a run, and the others' may be half-way at the same time

@@ -2,7 +2,7 @@
 
 The workflow (Snakefile, workflow/, config/config.yaml, profiles/default/, and the nominal model
 raw/nominal.yaml the simulator defaults to) stays at the top of the repository; build_py copies it
-into calib/_workflow_files/ of the build folder, where calib._workflow finds it in an installed
+into calib/_workflow_files/ of the build folder, where calib.workflow_files finds it in an installed
 package. The repository itself is not changed.
 """
 
@@ -13,7 +13,7 @@ from setuptools import setup
 from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).resolve().parent
-# keep in step with calib._workflow.WORKFLOW_FILES
+# keep in step with calib.workflow_files.WORKFLOW_FILES
 WORKFLOW_FILES = (
     "Snakefile",
     "workflow",

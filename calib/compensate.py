@@ -158,7 +158,7 @@ def compensate(results: str | Path, targets: Targets) -> Program:
         tool session: groups 5 and 6 nominal), or a target the robot cannot reach.
     """
     from calib import artifact
-    from calib.identify.endeffector import COV_NAMES
+    from calib.identify.tool_names import COV_NAMES
     from calib.iso.program import target_program
     from calib.model import ModelError, load_model
     from calib.uncertainty import Budget, parameter_covariance, position_uncertainty

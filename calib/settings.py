@@ -9,7 +9,7 @@ numbers, read here once from the same file, so that the two can never disagree.
 Attributes
 ----------
 CONFIG_SCHEMA_PATH : Path
-    The settings schema (found through :func:`calib._workflow.workflow_dir`, as the campaign
+    The settings schema (found through :func:`calib.workflow_files.workflow_dir`, as the campaign
     schema is).
 DEFAULTS : WorkflowDefaults
     The defaults, e.g. ``DEFAULTS.min_arc_deg``.
@@ -21,8 +21,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from calib._workflow import workflow_dir
 from calib.model import parse_yaml
+from calib.workflow_files import workflow_dir
 
 __all__ = ["CONFIG_SCHEMA_PATH", "DEFAULTS", "WorkflowDefaults", "read_defaults"]
 

@@ -31,7 +31,7 @@ run_fixture() {  # $1: the venv, $2: what it is (for messages)
         "$venv/bin/python" -c '
 import sys
 from pathlib import Path
-import calib, calib._workflow as w
+import calib, calib.workflow_files as w
 want = Path(sys.argv[1]).resolve()
 assert want in Path(calib.__file__).resolve().parents, f"calib imported from {calib.__file__}, not {want}"
 ' "$3"
@@ -67,7 +67,7 @@ PY
 scratch_venv "$scratch/wheel"
 "$VENV_PY" -m pip --python "$scratch/wheel/bin/python" install --quiet --no-deps "$scratch"/dist/*.whl
 ( cd "$scratch" && "$scratch/wheel/bin/python" -c '
-import calib._workflow as w
+import calib.workflow_files as w
 assert w.workflow_root() == w.PACKAGE_COPY, f"the workflow is {w.workflow_root()}, not the copy in the wheel"' )
 run_fixture "$scratch/wheel" "the wheel" "$scratch/wheel"
 

@@ -25,10 +25,10 @@ from calib.campaign import ISO_COLUMNS, iso_settings
 from calib.campaign import UNITS as SESSION_UNITS
 from calib.fit.robust import OUTLIER_UNITS, outlier_table
 from calib.identify.axes import SessionAxes
-from calib.identify.endeffector import COV_NAMES
 from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
+from calib.identify.tool_names import COV_NAMES
 from calib.identify.world import VECTOR, WorldFrame
 from calib.iso.acceptance import verdict
 from calib.iso.assess import assess

@@ -9,15 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from calib.backlash import backlash_direction, backlash_lag, carriage_q1, compensate_backlash, with_backlash
 from calib.iso.program import iso_program, iso_start_q1
-from calib.kinematics import (
-    backlash_direction,
-    backlash_lag,
-    carriage_q1,
-    compensate_backlash,
-    forward,
-    with_backlash,
-)
+from calib.kinematics import forward
 from calib.model import load_model
 
 NOMINAL = load_model(Path(__file__).resolve().parents[1] / "raw" / "nominal.yaml")

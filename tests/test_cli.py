@@ -1,6 +1,6 @@
-"""The ``medrue`` command line (calib.cli) and the workflow locator (calib._workflow).
+"""The ``medrue`` command line (calib.runtime.cli) and the workflow locator (calib.workflow_files).
 
-In-process (``calib.cli.main([...])`` with capsys), and the console script that scripts/env.sh
+In-process (``calib.runtime.cli.main([...])`` with capsys), and the console script that scripts/env.sh
 installs. No full workflow run here (tests/test_workflow.py runs the workflow): only the runs
 that `medrue check` is compared with, which stop before any job or after one ingest job.
 """
@@ -18,9 +18,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from calib import _workflow, cli
+from calib import workflow_files
 from calib.artifact import write_table
 from calib.model import load_model
+from calib.runtime import cli
 from tests.support.corpus import BY_ID, make_case
 from tests.support.workflow import make_project, snakemake
 
@@ -127,12 +128,12 @@ def test_simulate_truth(tmp_path):
 
 
 def test_workflow_found_in_the_source_tree():
-    assert _workflow.workflow_root() == ROOT
-    assert _workflow.snakefile() == ROOT / "Snakefile"
-    assert _workflow.configfile() == ROOT / "config" / "config.yaml"
-    assert _workflow.workflow_profile() == ROOT / "profiles" / "default"
+    assert workflow_files.workflow_root() == ROOT
+    assert workflow_files.snakefile() == ROOT / "Snakefile"
+    assert workflow_files.configfile() == ROOT / "config" / "config.yaml"
+    assert workflow_files.workflow_profile() == ROOT / "profiles" / "default"
     setup_py = (ROOT / "setup.py").read_text(encoding="utf-8")
-    for name in _workflow.WORKFLOW_FILES:  # what the wheel's build step (setup.py) copies
+    for name in workflow_files.WORKFLOW_FILES:  # what the wheel's build step (setup.py) copies
         assert (ROOT / name).exists(), name
         assert f'"{name}"' in setup_py, name
 

@@ -1,4 +1,4 @@
-"""calib._codehash: which sources a workflow script uses, found with ast, and their hash.
+"""calib.runtime.codehash: which sources a workflow script uses, found with ast, and their hash.
 
 On a tiny fake package written to tmp_path (exact file sets), then on the real workflow's scripts.
 """
@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from calib import _codehash
-from calib._codehash import code_version, stage_sources
+from calib.runtime import codehash
+from calib.runtime.codehash import code_version, stage_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "workflow" / "scripts"
@@ -194,7 +194,7 @@ def test_every_rule_has_a_script_and_its_own_version():
         # the history and index pages are written by calib.report.history, not by a stage function
         ("calib/stages/__init__.py", set(RULES) - {"campaign_run", "history", "index"}),
         ("calib/runtime/stage_log.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
-        ("calib/campaign_jobs.py", {"campaign_run"}),
+        ("calib/runtime/campaign_jobs.py", {"campaign_run"}),
     ],
 )
 def test_the_workflow_modules_and_their_users(module, users):
@@ -222,7 +222,7 @@ def test_the_templates_belong_to_the_report_and_the_schema_to_the_readers_of_cam
 )
 def test_an_edit_of_calib_changes_the_versions_of_its_users(tmp_path, module, before, users):
     copy = shutil.copytree(ROOT / "calib", tmp_path / "calib", ignore=shutil.ignore_patterns("__pycache__"))
-    data = _codehash.package_data(copy)
+    data = codehash.package_data(copy)
 
     def versions() -> dict[str, str]:
         return {rule: code_version(SCRIPTS / f"{rule}.py", copy, data) for rule in RULES}
@@ -234,7 +234,7 @@ def test_an_edit_of_calib_changes_the_versions_of_its_users(tmp_path, module, be
 
 
 def test_package_data_names_existing_files():
-    data = _codehash.package_data(ROOT / "calib")
+    data = codehash.package_data(ROOT / "calib")
     assert set(data) == {"calib.report.html", "calib.campaign:SCHEMA_PATH"}
     assert data["calib.campaign:SCHEMA_PATH"] == (ROOT / "workflow" / "schemas" / "campaign.schema.yaml",)
     assert all(path.exists() for path in data["calib.campaign:SCHEMA_PATH"])

@@ -15,7 +15,7 @@ import pytest
 
 from calib import artifact
 from calib.compensate import PROGRAM_COLUMNS, CompensateError, read_targets
-from calib.identify.endeffector import COV_NAMES
+from calib.identify.tool_names import COV_NAMES
 from calib.kinematics import smr_positions
 from calib.model import load_model
 from calib.simulate import make_scenario
@@ -87,7 +87,7 @@ def _targets(results: Path, n: int, seed: int, scale: float) -> pd.DataFrame:
 
 def _medrue(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "calib.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "calib.runtime.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300
     )
 
 

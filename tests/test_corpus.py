@@ -3,7 +3,7 @@
 Every case folder is raw/fixture with exactly one defect.
 
 Every case caught by the readers (stage "dag" or "ingest") must be named, with its file and
-line or key, by ``medrue check`` (:func:`calib.cli.campaign_problems`, in this process): the
+line or key, by ``medrue check`` (:func:`calib.runtime.cli.campaign_problems`, in this process): the
 check runs the readers the workflow runs when it builds the DAG and in the ingest jobs.
 
 The cases of :data:`THROUGH_THE_WORKFLOW` (one or more of each kind: campaign.yaml, model
@@ -40,7 +40,7 @@ from pathlib import Path
 
 import pytest
 
-from calib.cli import campaign_problems
+from calib.runtime.cli import campaign_problems
 from tests.support.corpus import CASES, FIXTURE, Case, make_corpus
 from tests.support.workflow import make_project, snakemake
 

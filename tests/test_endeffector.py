@@ -17,12 +17,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from calib.backlash import backlash_direction
 from calib.campaign import read_campaign
 from calib.identify import EndEffectorError, identify
-from calib.identify.endeffector import CONVENTION, FREE
+from calib.identify.tool_names import CONVENTION, FREE
 from calib.iso.assess import assess, summary
 from calib.iso.program import iso_program
-from calib.kinematics import backlash_direction
 from calib.model import JOINTS
 from calib.simulate import make_scenario, simulate_program
 from calib.simulate.sessions import START, tool_program

@@ -1,6 +1,6 @@
 """Fleet runs: many campaigns in one run, a broken one not stopping the others, the summary.
 
-The summary's wording is checked on hand-made folders (calib.summary), then the workflow runs
+The summary's wording is checked on hand-made folders (calib.runtime.summary), then the workflow runs
 a fleet of three simulated robots, one with a non-number in a tracker file, with --keep-going.
 """
 
@@ -18,9 +18,9 @@ import pytest
 
 from calib import artifact, schemas
 from calib.model import load_model
+from calib.runtime.summary import Failure, failures, fleet_summary
 from calib.simulate.history import write_history
 from calib.simulate.scenario import random_truth
-from calib.summary import Failure, failures, fleet_summary
 from tests.support.paths import NOMINAL_PATH
 from tests.support.workflow import clone, make_project, snakemake
 
@@ -29,7 +29,7 @@ TIMEOUT = 1500
 
 
 # --------------------------------------------------------------------------------------
-# calib.summary on hand-made folders
+# calib.runtime.summary on hand-made folders
 # --------------------------------------------------------------------------------------
 
 
@@ -198,7 +198,7 @@ def test_the_parse_cache_sees_every_change(fleet: tuple[Path, subprocess.Complet
 
 
 # --------------------------------------------------------------------------------------
-# The same fleet with one job per campaign (campaign_jobs: campaigns, calib.campaign_jobs)
+# The same fleet with one job per campaign (campaign_jobs: campaigns, calib.runtime.campaign_jobs)
 # --------------------------------------------------------------------------------------
 
 

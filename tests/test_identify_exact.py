@@ -8,7 +8,7 @@ import pytest
 
 from calib.identify import AxisError, JointError, WorldError, identify, joint_points
 from calib.identify.axes import link_axes, sweep_axes
-from calib.identify.endeffector import COMBINATIONS
+from calib.identify.tool_names import COMBINATIONS
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.scenario import DEFAULT_NESTS, DEFAULT_TARGETS, TrackerNoise
 

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from calib import artifact
-from calib.stale import stale_outputs
+from calib.runtime.stale import stale_outputs
 from tests.support.paths import ROOT
 from tests.support.workflow import (
     CAMPAIGN,

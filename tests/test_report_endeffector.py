@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from calib.identify import identify
-from calib.identify.endeffector import CONVENTION
+from calib.identify.tool_names import CONVENTION
 from calib.params import END_EFFECTOR_GROUPS
 from calib.report import load_results
 from calib.report.html import endeffector_section, render_report, write_report

@@ -24,7 +24,8 @@ from calib.campaign import pose_rows, read_campaign
 from calib.fit import fit_plane, robust
 from calib.identify import AxisError, identify, session_axes
 from calib.identify.axes import home_pose, link_axes
-from calib.identify.world import WorldError, identify_world, world_shots
+from calib.identify.world import identify_world
+from calib.identify.world_shots import WorldError, world_shots
 from calib.model import load_model
 from calib.simulate.scenario import DEFAULT_NESTS
 from tests.support.campaigns import simulated_seed
@@ -261,9 +262,9 @@ def test_nest_and_origin_beam_breaks_are_left_out(fixture_copy: Path) -> None:
 
 
 def test_world_nest_means_leave_a_sub_millimetre_beam_break_out(fixture_copy: Path) -> None:
-    """calib.identify.world.nest_means: the world frame's robust nest means, for any other user of
+    """calib.identify.world_shots.nest_means: the world frame's robust nest means, for any other user of
     world/nests (a 0.6 mm shot is within 1 mm of the median, yet moves a plain mean by 0.12 mm)."""
-    from calib.identify.world import nest_means
+    from calib.identify.world_shots import nest_means
 
     clean = read_campaign(fixture_copy)
     nests = pose_rows(clean.sessions["world/nests"])

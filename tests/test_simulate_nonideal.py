@@ -17,8 +17,9 @@ import pytest
 from conftest import FIXTURE_TRUTH
 from scipy.spatial.transform import Rotation
 
+from calib.backlash import with_backlash
 from calib.iso.program import iso_program
-from calib.kinematics import angle_of, base_joints, forward, to_base, to_world, with_backlash
+from calib.kinematics import angle_of, base_joints, forward, to_base, to_world
 from calib.model import Model, load_model
 from calib.rotations import apply, invert
 from calib.simulate import (

@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from calib.backlash import backlash_direction, with_backlash
 from calib.iso.program import iso_program
-from calib.kinematics import backlash_direction, forward, to_world, with_backlash
+from calib.kinematics import forward, to_world
 from calib.model import Model
 from calib.params import names_in_group
 from calib.rotations import apply

@@ -1,6 +1,6 @@
 """A stage re-runs when the code it uses changes, and only then.
 
-Every rule has the hash of the code its script uses as a param (calib._codehash, called by
+Every rule has the hash of the code its script uses as a param (calib.runtime.codehash, called by
 ``stage_code`` in workflow/rules/common.smk). On a copy of the finished fixture project, an
 edit of one module plans the stages that use it, and what depends on their outputs, exactly.
 """

@@ -175,7 +175,7 @@ def test_iso_tables_match_direct_assessment(base):
 
 def test_every_artifact_reads_back_with_its_provenance(base):
     from calib import schemas
-    from calib.identify.endeffector import COV_NAMES
+    from calib.identify.tool_names import COV_NAMES
 
     files = sorted(results(base).rglob("*.parquet"))
     # ingest (+station; validate/v01 included), world (+outliers), axes (+res, +outliers), joints (+est), groups,

@@ -7,6 +7,10 @@ from calib.model import JOINTS
 
 #: The campaign's settings, at the top of the campaign folder.
 CONFIG_FILE = "campaign.yaml"
+#: the world sessions, by key
+WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
+#: the session whose tracker frame every other session is registered to
+NESTS_KEY = "world/nests"
 
 #: The proximal joints ``(q_a, q_c)`` of each mechanism, by name: the ones a sweep drives.
 #: Derived from :data:`calib.kinematics.PROXIMAL` (column indices into q1 … q6), never restated.

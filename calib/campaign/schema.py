@@ -17,14 +17,14 @@ from typing import Any
 
 import jsonschema
 
-from calib._workflow import workflow_dir
 from calib.campaign.errors import CampaignError, _where
 from calib.campaign.layout import CONFIG_FILE
 from calib.messages import quote as _q
 from calib.model import FileProblem, decode_utf8, parse_yaml, read_input_bytes
+from calib.workflow_files import workflow_dir
 
 #: the one schema of campaign.yaml, shared with the workflow's validate() (project layout)
-# (calib._workflow: the repository's workflow/, or the copy inside an installed package)
+# (calib.workflow_files: the repository's workflow/, or the copy inside an installed package)
 SCHEMA_PATH = workflow_dir() / "workflow" / "schemas" / "campaign.schema.yaml"
 
 #: Largest campaign.yaml read, in bytes (a real one is about 1 KB).

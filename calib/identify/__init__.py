@@ -14,7 +14,9 @@ from typing import Any
 import pandas as pd
 
 from calib.campaign import key_mechanism
-from calib.identify.axes import AxisError, FitLimits, SessionAxes, link_axes, sweep_axes
+from calib.campaign.layout import NESTS_KEY
+from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
+from calib.identify.circle_fits import FitLimits
 from calib.identify.endeffector import EndEffectorFit, direct_inputs, identify_end_effector
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (
@@ -29,10 +31,9 @@ from calib.identify.parameters import (
 from calib.identify.plausibility import Bounds, PlausibilityError, check_guide_travel, check_parameters
 from calib.identify.stations import Station, StationError, register_session, registered
 from calib.identify.tool_shots import EndEffectorError, tool_shots
-from calib.identify.world import WorldError, WorldFrame, identify_world, world_shots
+from calib.identify.world import WorldFrame, identify_world
+from calib.identify.world_shots import WorldError, world_shots
 from calib.model import Model
-
-NESTS_KEY = "world/nests"
 
 __all__ = [
     "AxisError",

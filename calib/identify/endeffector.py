@@ -25,49 +25,24 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy import optimize
 
+from calib.backlash import backlash_lag
 from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2
+from calib.identify.endeffector_fit import EndEffectorFit
 from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
 from calib.identify.joints import JointPoints
-from calib.identify.parameters import COLUMNS, mechanism_functions
+from calib.identify.lsq import JAC_STEP, PRIOR_STEP, central_jacobian, fit_polished
+from calib.identify.parameters import mechanism_functions
 from calib.identify.propagate import jacobian
 from calib.identify.stations import Station, perturb
+from calib.identify.tool_names import CONVENTION, DIRECT_NAMES, FREE, PARAMS
 from calib.identify.tool_shots import EndEffectorError, ToolShots
 from calib.identify.world import VECTOR, WORLD_PARAMS, WorldFrame
-from calib.kinematics import UnreachableError, backlash_lag, forward, smr_positions, to_world
+from calib.kinematics import UnreachableError, forward, smr_positions, to_world
 from calib.model import Model
-from calib.params import BY_NAME, DIRECT_GROUPS, names_in_group
 from calib.rotations import apply
 
 Array = NDArray[np.float64]
-
-#: every parameter of groups 5 and 6, in table order: the columns of the identifiability SVD
-PARAMS: tuple[str, ...] = (*names_in_group(5), *names_in_group(6))
-#: the directions the tool SMR cannot see, held at nominal, and why (docs/MODEL.md)
-CONVENTION: dict[str, str] = {
-    "d_e1": "held at nominal: d_e1 does not enter the tool SMR's position",
-    "d_e2": "held at nominal: d_e2 does not enter the tool SMR's position",
-    "dq1": "held at 0: only d_f1 + q̃1 and d_f2 + q̃1 are seen, so d_f1 and d_f2 carry q̃1",
-    "d_fw": "held at nominal: only d_fw + smr_x is seen (both along F1→F2), so smr_x carries the sum",
-}
-#: what the fit estimates
-FREE: tuple[str, ...] = tuple(n for n in PARAMS if n not in CONVENTION)
-#: groups 1–4, which the refinement fits again with their direct estimate as a prior
-DIRECT_NAMES: tuple[str, ...] = tuple(n for g in DIRECT_GROUPS for n in names_in_group(g))
-#: what the covariance row of the end-effector parameter table runs over, whether groups 1–4
-#: were refined or held (NaN where not estimated): one fixed layout for every campaign
-COV_NAMES: tuple[str, ...] = (*DIRECT_NAMES, *PARAMS)
-#: the observable combinations, as coefficients over PARAMS, and how they read
-COMBINATIONS: dict[str, dict[str, float]] = {
-    "d_f1 + dq1": {"d_f1": 1.0, "dq1": 1.0},
-    "d_f2 − d_f1": {"d_f2": 1.0, "d_f1": -1.0},
-    "d_fw + smr_x": {"d_fw": 1.0, "smr_x": 1.0},
-    "smr_y": {"smr_y": 1.0},
-    "smr_z": {"smr_z": 1.0},
-    "dq6": {"dq6": 1.0},
-    "b_q1": {"b_q1": 1.0},
-}
 
 #: fewer tool poses than this cannot check the fit against its own residuals
 MIN_POSES = 12
@@ -197,150 +172,6 @@ def predict_0(model: Model, shots: ToolShots) -> Array:
     return smr_positions(model, q, labels=shots.labels)
 
 
-@dataclass(frozen=True)
-class EndEffectorFit:
-    """What the end-effector identification found.
-
-    Attributes
-    ----------
-    values : every group 5 and 6 parameter (the :data:`CONVENTION` ones at nominal).
-    cov : (f, f) over :data:`FREE`, shots' noise plus groups 1–4 propagated.
-    cov_noise : (f, f) the shots' part alone.
-    svd : the column-scaled SVD over all of :data:`PARAMS` at the solution.
-    reduced : the same over :data:`FREE` only (its condition number gates the fit).
-    null : (k, p) the null directions, one per :data:`CONVENTION` parameter (:func:`null_basis`).
-    residuals : one row per shot (Φ_W, mm): session, pose, line, x/y/z measured, px/py/pz
-        predicted, rx/ry/rz, r, s, gamma, q1, sigmas (r / scale), outlier.
-    rms : RMS of the inliers' residual norms (mm); sigma : a-posteriori σ per coordinate (mm).
-    scale : the scale the outliers were judged by (mm per coordinate): the final fit's a-posteriori σ.
-    sessions : the tool session keys.
-    refined : groups 1–4 as refined with the tool shots (empty when they were held).
-    refined_cov : (33, 33) over :data:`DIRECT_NAMES` then :data:`FREE` (empty when held).
-    direct, direct_std : groups 1–4 as the direct method gave them.
-    """
-
-    values: Mapping[str, float]
-    cov: Array
-    cov_noise: Array
-    svd: SVDReport
-    reduced: SVDReport
-    null: Array
-    residuals: pd.DataFrame
-    rms: float
-    sigma: float
-    scale: float
-    sessions: tuple[str, ...]
-    refined: Mapping[str, float]
-    refined_cov: Array
-    direct: Mapping[str, float]
-    direct_std: Mapping[str, float]
-
-    @property
-    def std(self) -> dict[str, float]:
-        return dict(zip(FREE, np.sqrt(np.diag(self.cov))))
-
-    @property
-    def estimated(self) -> tuple[tuple[str, ...], Array]:
-        """The parameters this fit estimated and their joint covariance: groups 1–4 (when
-        refined) and :data:`FREE`."""
-        if self.refined:
-            return (*DIRECT_NAMES, *FREE), self.refined_cov
-        return FREE, self.cov
-
-    def combinations(self) -> pd.DataFrame:
-        """The observable combinations (:data:`COMBINATIONS`) with value and σ."""
-        rows = []
-        for label, coef in COMBINATIONS.items():
-            value = sum(c * self.values[n] for n, c in coef.items())
-            a = np.array([coef.get(n, 0.0) for n in FREE])
-            unit = BY_NAME[next(iter(coef))].unit
-            rows.append({"combination": label, "unit": unit, "value": value, "std": float(np.sqrt(a @ self.cov @ a))})
-        return pd.DataFrame(rows)
-
-    def parameter_rows(self, nominal: Model) -> pd.DataFrame:
-        """The parameters this stage decides, in the parameter-table layout.
-
-        Groups 5 and 6, preceded by groups 1–4 when they were refined. Columns:
-        ``calib.identify.parameters.COLUMNS`` plus ``direct`` and ``direct_std``, the direct
-        method's value and σ (NaN for groups 5 and 6), and ``cov``, the row's covariance over
-        :data:`COV_NAMES` (None for a parameter the fit did not estimate).
-        """
-        where = f"{', '.join(self.sessions)}: {int((~self.residuals['outlier']).sum())} shots"
-        std = self.std
-        rows = []
-        refined_std = dict(zip(DIRECT_NAMES, np.sqrt(np.diag(self.refined_cov)))) if self.refined else {}
-        names, cov = self.estimated
-        for name in DIRECT_NAMES if self.refined else ():
-            rows.append(
-                {
-                    "parameter": name,
-                    "identified": self.refined[name],
-                    "std": refined_std[name],
-                    "method": f"refined by the end-effector fit ({where}), direct measurement as prior",
-                    "direct": self.direct[name],
-                    "direct_std": self.direct_std[name],
-                }
-            )
-        for name in PARAMS:
-            if name in CONVENTION:
-                method, sd = f"{CONVENTION[name]} (not observable from the tool SMR)", float("nan")
-            else:
-                method, sd = f"end-effector fit ({where})", std[name]
-            rows.append(
-                {
-                    "parameter": name,
-                    "identified": self.values[name],
-                    "std": sd,
-                    "method": method,
-                    "direct": float("nan"),
-                    "direct_std": float("nan"),
-                }
-            )
-        for row in rows:
-            spec = BY_NAME[row["parameter"]]
-            row.update(group=spec.group, unit=spec.unit, nominal=nominal[spec.name])
-            row["cov"] = _cov_row(spec.name, names, cov)
-        return pd.DataFrame(rows, columns=[*COLUMNS, "direct", "direct_std", "cov"])
-
-    def identifiability_table(self) -> pd.DataFrame:
-        """One row per singular direction, of the full problem and of the free parameters."""
-        rows = []
-        null_rows = iter(self.null)
-        fixed = list(CONVENTION)
-        for problem, report in (("all groups 5-6", self.svd), ("after the convention", self.reduced)):
-            mask = report.null_mask()
-            for k, (sv, rel) in enumerate(zip(report.singular_values, report.relative)):
-                if mask[k] and problem == "all groups 5-6":
-                    j = next(null_rows)
-                    name = fixed[int(np.flatnonzero(j[[report.names.index(n) for n in fixed]])[0])]
-                    direction, note = describe(j, report.names, normalise=False), CONVENTION[name]
-                else:
-                    direction, note = describe(report.directions[k], report.names), ""
-                rows.append(
-                    {
-                        "problem": problem,
-                        "index": k + 1,
-                        "singular_value": float(sv),
-                        "relative": float(rel),
-                        "status": "null" if mask[k] else "observable",
-                        "direction": direction,
-                        "note": note,
-                        "condition": report.condition,
-                    }
-                )
-        return pd.DataFrame(rows)
-
-
-def _cov_row(name: str, names: Sequence[str], cov: Array) -> Array | None:
-    """Parameter ``name``'s row of ``cov : (len(names), len(names))`` laid out over
-    :data:`COV_NAMES` (NaN for the parameters not in ``names``); None if ``name`` is not."""
-    if name not in names:
-        return None
-    row = np.full(len(COV_NAMES), np.nan)
-    row[[COV_NAMES.index(n) for n in names]] = cov[list(names).index(name)]
-    return row
-
-
 def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
     """The common ways a session cannot determine the tool group, in words."""
     problems = []
@@ -378,62 +209,6 @@ def _residual_fn(inputs: DirectInputs, shots: ToolShots, names: Sequence[str], b
         return (p0 - predict_0(model, shots)).ravel()
 
     return r
-
-
-#: central-difference step (mm, deg, prior σ units): the residuals carry ~1e-10 of rounding
-#: (coordinates of ~500 mm over a σ of 5 µm), so 1e-6 gave Jacobians wrong by ~1e-4 and the
-#: solution a CPU-dependent jitter; the kinematics' third derivatives are far below 1/h² here
-JAC_STEP = 1e-4
-#: the step for the prior's coordinates ξ (units of the prior's σ): the residuals are linear in
-#: ξ to ~1e-4 over a unit step, so a step this long costs nothing in truncation and divides
-#: the rounding noise of the Jacobian by 100 (the refinement's solution is then the same to
-#: ~1e-9 mm whatever the CPU)
-PRIOR_STEP = 1e-2
-#: Gauss–Newton polish of a plain fit: at most this many steps, until no parameter moves by
-#: more than POLISH_TOL (mm, deg, or prior σ units) or the steps stop shrinking (the residuals'
-#: rounding floor)
-POLISH_STEPS = 8
-POLISH_TOL = 1e-10
-
-
-def _fit(r, x0: Array, loss: str, f_scale: float, steps: Array | float = JAC_STEP) -> Array:
-    sol = optimize.least_squares(
-        r, x0, loss=loss, f_scale=f_scale, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200
-    )
-    x = np.asarray(sol.x, dtype=float)
-    return _polish(r, x, steps) if loss == "linear" else x
-
-
-def _polish(r, x: Array, steps: Array | float = JAC_STEP) -> Array:
-    """Gauss–Newton steps with a central-difference Jacobian from a least-squares solution.
-
-    trf with its forward-difference Jacobian stops on its cost tolerance while the gradient
-    of the refinement is still ~0.04: along the prior's weak directions that leaves the
-    solution ~1e-4 mm from the minimum, and *where* it stops depends on the CPU's rounding
-    (different BLAS kernels gave different fixtures). These steps go to the minimum itself.
-    """
-    last = np.inf
-    for _ in range(POLISH_STEPS):
-        step = np.linalg.lstsq(_jac(r, x, steps), -r(x), rcond=None)[0]
-        size = float(np.max(np.abs(step)))
-        if size >= 0.5 * last:  # no longer converging: at the rounding floor, keep the better point
-            break
-        x = x + step
-        if size < POLISH_TOL:
-            break
-        last = size
-    return x
-
-
-def _jac(r, x: Array, steps: Array | float = JAC_STEP) -> Array:
-    """∂r/∂x : (m, n) by central differences, ``steps`` per column (or one for all)."""
-    h = np.broadcast_to(np.asarray(steps, dtype=float), x.shape)
-    cols = []
-    for j in range(x.size):
-        e = np.zeros_like(x)
-        e[j] = h[j]
-        cols.append((r(x + e) - r(x - e)) / (2.0 * h[j]))
-    return np.stack(cols, axis=-1)
 
 
 def _gamma(model: Model, shots: ToolShots) -> Array:
@@ -481,8 +256,8 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
     try:
         # plain least squares first: started millimetres away, a robust loss would see every
         # shot as an outlier and take a wild first step
-        x_start = _fit(r_free, x0, "linear", 1.0)
-        x_robust = _fit(r_free, x_start, "soft_l1", 3 * MIN_SCALE)
+        x_start = fit_polished(r_free, x0, "linear", 1.0)
+        x_robust = fit_polished(r_free, x_start, "soft_l1", 3 * MIN_SCALE)
         res = r_free(x_robust).reshape(-1, 3)
     except UnreachableError as exc:
         raise EndEffectorError(f"end-effector fit: {exc}") from None
@@ -493,7 +268,7 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
         raise EndEffectorError(_outlier_message(shots, d2, scale, bad))
     inliers = shots.subset(~bad)
     r_in = _residual_fn(inputs, inliers, FREE, base)
-    x = _fit(r_in, x_robust, "linear", 1.0)
+    x = fit_polished(r_in, x_robust, "linear", 1.0)
     held = base.replace(**dict(zip(FREE, map(float, x))))
     svd, reduced, null = _identifiability(inputs, inliers, held)
 
@@ -515,7 +290,7 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
         if again.sum() > MAX_OUTLIER_SHARE * len(shots):
             raise EndEffectorError(_outlier_message(shots, d2, scale, again))
         bad, inliers = again, shots.subset(~again)
-        x = _fit(_residual_fn(inputs, inliers, FREE, base), x, "linear", 1.0)
+        x = fit_polished(_residual_fn(inputs, inliers, FREE, base), x, "linear", 1.0)
         solution = solve(inliers, x)
     residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad, scale)
     rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
@@ -553,7 +328,7 @@ class _Solution:
 def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> _Solution:
     """Groups 1–4 held: the shots' noise plus groups 1–4's covariance through the fit."""
     model = inputs.model().replace(**dict(zip(FREE, map(float, x))))
-    J = _jac(r_in, x)
+    J = central_jacobian(r_in, x)
     res_in = r_in(x)
     sigma2 = float(res_in @ res_in / max(len(res_in) - len(FREE), 1))
     N_inv = np.linalg.inv(J.T @ J)
@@ -596,15 +371,15 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
         def whitened(zz: Array, s: float = sigma) -> Array:
             return np.concatenate([tool_residuals(zz) / s, zz[:k]])
 
-        z = _fit(whitened, z, "linear", 1.0, steps)
-        J = _jac(whitened, z, steps)
+        z = fit_polished(whitened, z, "linear", 1.0, steps)
+        J = central_jacobian(whitened, z, steps)
         cov_z = np.linalg.inv(J.T @ J)
         n_tool = len(r_held)
         hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
         r_tool = tool_residuals(z)
         sigma = max(MIN_SCALE, float(np.sqrt(r_tool @ r_tool / max(n_tool - hat, 1.0))))
     whitened_final = lambda zz: np.concatenate([tool_residuals(zz) / sigma, zz[:k]])  # noqa: E731
-    J = _jac(whitened_final, z, steps)
+    J = central_jacobian(whitened_final, z, steps)
     cov_z = np.linalg.inv(J.T @ J)
     u, model = unpack(z)
     cov_x = np.asarray(cov_z[k:, k:], dtype=np.float64)
@@ -626,7 +401,7 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
 def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> tuple[SVDReport, SVDReport, Array]:
     """SVD over all of groups 5 and 6, the convention's check, and the SVD over the free ones."""
     r_all = _residual_fn(inputs, shots, PARAMS, fitted)
-    J_all = _jac(r_all, np.array([fitted[n] for n in PARAMS]))
+    J_all = central_jacobian(r_all, np.array([fitted[n] for n in PARAMS]))
     svd = scaled_svd(J_all, PARAMS)
     reduced = scaled_svd(J_all[:, [PARAMS.index(n) for n in FREE]], FREE)
     if reduced.condition > MAX_CONDITION or reduced.null_mask().any():

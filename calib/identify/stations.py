@@ -32,7 +32,7 @@ from calib.fit import fit_rigid
 from calib.fit.errors import FitError
 from calib.fit.rigid import perturb_points
 from calib.fit.robust import MIN_SCALE
-from calib.identify.world import nest_means
+from calib.identify.world_shots import nest_means
 from calib.list_columns import list_to_array
 from calib.rotations import apply
 

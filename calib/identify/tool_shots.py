@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from calib.backlash import backlash_direction
 from calib.campaign import pose_rows
-from calib.kinematics import backlash_direction
 from calib.model import JOINTS
 
 __all__ = ["EndEffectorError", "ToolShots", "tool_shots"]
@@ -36,7 +36,7 @@ class ToolShots:
     session : (n,) session key of each shot.
     pose : (n,) pose number; line : (n,) line of the shot in its tracker file.
     q : (n, 6) commanded joints (q1 mm, q2 … q6 deg).
-    s : (n,) direction of the last q1 move (:func:`calib.kinematics.backlash_direction`),
+    s : (n,) direction of the last q1 move (:func:`calib.backlash.backlash_direction`),
         each session starting from home.
     p_L : (n, 3) shot positions in Φ_L (mm).
     """

@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from calib.backlash import backlash_direction, compensate_backlash
 from calib.iso.metrics import iso_targets
-from calib.kinematics import backlash_direction, compensate_backlash, inverse
+from calib.kinematics import inverse
 from calib.model import JOINTS, Model
 
 PROGRAM_COLUMNS = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", *JOINTS]
@@ -29,7 +30,7 @@ def iso_start_q1(program: pd.DataFrame) -> float:
     """The commanded q1 an ISO program starts from: that of its first P1 row (mm).
 
     The path starts at P1, so the backlash direction of the first pose comes from the move
-    P1 → P9 (:func:`calib.kinematics.backlash_direction`).
+    P1 → P9 (:func:`calib.backlash.backlash_direction`).
     """
     start = program.loc[program["point"] == START_POINT, "q1"]
     if start.empty:

@@ -16,13 +16,15 @@ import plotly.graph_objects as go
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
+from calib.limits import K
 from calib.report import figures as F
 
 #: decimals shown per unit
 DECIMALS = {"mm": 3, "deg": 4}
 
-#: the coverage factor of the expanded uncertainties U = k·u shown beside u
-COVERAGE_K = 2
+#: the coverage factor of the expanded uncertainties U = k·u shown beside u (calib.limits owns it;
+#: shown as the whole number it is)
+COVERAGE_K = int(K) if float(K).is_integer() else K
 
 #: every page's templates (``calib/report/templates``): autoescaped, and an undefined name is an error
 TEMPLATES = Environment(
@@ -121,7 +123,7 @@ def figure(fig: go.Figure, div_id: str) -> Markup:
 def warm_up() -> None:
     """Compile every template and have plotly import what a figure needs (it imports each
     figure class, property validator and its template on first use: ~0.3 s of the first
-    report). Called by the stage processes' fork server (``calib/_preload.py``), so that every
+    report). Called by the stage processes' fork server (``calib/runtime/preload.py``), so that every
     report job starts with them loaded."""
     from plotly.subplots import make_subplots
 

@@ -1,5 +1,5 @@
 """How a run plans many campaigns: one job per campaign, which runs that campaign's stages in a
-Snakemake run of its own (:mod:`calib.campaign_jobs`, ``workflow/rules/campaign.smk``).
+Snakemake run of its own (:mod:`calib.runtime.campaign_jobs`, ``workflow/rules/campaign.smk``).
 
 Snakemake's cost per job and file would otherwise make the plan of 100 campaigns take 10 s.
 Light on purpose: the workflow reads it at every parse.

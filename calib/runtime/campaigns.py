@@ -22,10 +22,10 @@ from typing import Any
 
 from snakemake.exceptions import WorkflowError
 
-from calib._workflow import campaign_key, record_campaign, recorded_campaign
 from calib.campaign import CONFIG_FILE, CampaignError, SessionRef, discover_sessions, load_config, load_nominal
 from calib.files import atomic_path
 from calib.messages import clean, quote
+from calib.workflow_files import campaign_key, record_campaign, recorded_campaign
 
 __all__ = ["CAMPAIGN_CACHE", "CampaignInfo", "Discovery", "code_key", "digest_of", "load_campaign", "short"]
 
@@ -280,7 +280,7 @@ class Discovery:
             except WorkflowError:
                 # the folder changed so that it cannot be read: what was made from it is stale
                 if not self.dry_run:
-                    from calib.stale import describe, remove_stale
+                    from calib.runtime.stale import describe, remove_stale
 
                     message = describe(remove_stale(Path.cwd()), Path.cwd())
                     if message:
@@ -302,7 +302,7 @@ class Discovery:
         """Stop before any job if results/<name>/ was made from another campaign folder (or from this
         one at another path), unless self.config["replace_results"] names it: then remove the old results,
         reports and logs of that name. Record the folder in results/<name>/ the first time
-        (calib._workflow.campaign_key: relative to the project when inside it, so that a project
+        (calib.workflow_files.campaign_key: relative to the project when inside it, so that a project
         copied whole keeps it; not on a dry run, which writes nothing). README, "When something goes
         wrong"."""
         results, folder = Path("results", info.name), campaign_key(info.folder)

@@ -9,11 +9,11 @@ from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 
-from calib._workflow import CAMPAIGN_RECORD, recorded_campaign
 from calib.messages import clean, quote
 from calib.runtime.campaigns import CampaignInfo
 from calib.runtime.inputs import plain_files
 from calib.store.paths import INDEX, RESERVED_NAMES, serial_slug
+from calib.workflow_files import CAMPAIGN_RECORD, recorded_campaign
 
 __all__ = ["find_robots", "fleet_templates", "other_campaigns"]
 
@@ -71,7 +71,7 @@ def other_campaigns(
 def fleet_templates(calib: Path) -> str:
     """The version of the fleet pages' templates: history*.j2 and index*.j2 of the package's
     report/templates and the files they include (macros.html.j2, report.css). The stage_code of
-    these rules does not cover them (calib._codehash gives the templates folder to the campaign
+    these rules does not cover them (calib.runtime.codehash gives the templates folder to the campaign
     report's module only), so it is a setting of its own."""
     folder = Path(calib) / "report" / "templates"
     files = sorted(

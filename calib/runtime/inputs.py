@@ -13,6 +13,7 @@ from typing import Any
 from snakemake.exceptions import WorkflowError
 
 from calib.campaign import iso_settings as campaign_iso_settings
+from calib.campaign.layout import NESTS_KEY, WORLD_KEYS
 from calib.runtime.campaigns import CampaignInfo, short
 from calib.store.paths import (
     axes_outliers_path,
@@ -57,7 +58,6 @@ __all__ = [
     "world_inputs",
 ]
 
-WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
 #: the priority of the jobs on the long chain (the world frame, the joints, the end effector, the
 #: model, the report): of the jobs ready at once Snakemake starts those of the highest priority,
 #: so that the ISO runs and the recording fill the gaps instead of holding up the chain (cold
@@ -80,10 +80,6 @@ INGEST_PRIORITY = {
 def ingest_priority(kind: str) -> int:
     """The priority of the ingest of a session of ``kind`` (:data:`INGEST_PRIORITY`, else 0)."""
     return INGEST_PRIORITY.get(kind, 0)
-
-
-#: the session whose tracker frame every other session is registered to
-NESTS_KEY = "world/nests"
 
 
 def ingest_inputs(c: str, info: CampaignInfo, key: str) -> dict[str, str]:

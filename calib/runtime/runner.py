@@ -58,7 +58,7 @@ PRELOAD = (
     "scipy.optimize",
     "scipy.spatial.transform",
     "threadpoolctl",
-    "calib._preload",
+    "calib.runtime.preload",
 )
 #: the multiprocessing context jobs run in (:func:`use_processes`); None: in the calling thread
 _PROCESSES: Any = None
@@ -275,7 +275,7 @@ def run_script(
     The script (``workflow/scripts/<rule>.py``: it unpacks ``snakemake.input``, ``.output``,
     ``.params``, ``.wildcards`` and ``.log`` and calls one stage) runs with those as its
     ``snakemake`` object, as Snakemake's ``script:`` would run it in a new process. It is the
-    unit the rule's code version is computed from (:mod:`calib._codehash`), and what runs.
+    unit the rule's code version is computed from (:mod:`calib.runtime.codehash`), and what runs.
 
     Parameters
     ----------

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from calib.kinematics import Kinematics, forward, perp, to_world, with_backlash
+from calib.backlash import with_backlash
+from calib.kinematics import Kinematics, forward, perp, to_world
 from calib.simulate.nonideal import carriage_transform, carried_kinematics, carry, reached_joints
 from calib.simulate.scenario import NestSpec, Scenario
 
@@ -64,7 +65,7 @@ def execute(scenario: Scenario, q_cmd: ArrayLike, rng: np.random.Generator, q1_s
     """Run commanded poses ``q_cmd : (n, 6)``, in visiting order, on the true robot.
 
     ``q1_start`` is the commanded q1 the robot comes from (home q1, or P1's for an ISO path).
-    The carriage lags per :func:`calib.kinematics.with_backlash` with the truth's ``b_q1``;
+    The carriage lags per :func:`calib.backlash.with_backlash` with the truth's ``b_q1``;
     the errors outside the model (``scenario.outside``) scale q1 and add the revolute joints'
     cyclic errors; then q1 and the encoders jitter (``q1_std``, ``encoder_std``). The
     carriage's displacement is taken where it then really is, q1 + q̃1.

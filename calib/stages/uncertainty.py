@@ -36,7 +36,7 @@ def uncertainty(
     in the same order; ``iso_sessions``: the ISO runs of the nominal program (the robot's
     repeatability); ``stations``: the registrations of all of them and of the tool sessions.
     """
-    from calib.identify.endeffector import COV_NAMES
+    from calib.identify.tool_names import COV_NAMES
     from calib.limits import tracker_mpe
     from calib.uncertainty import parameter_covariance
     from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
@@ -125,7 +125,7 @@ def validation(
 ) -> Path:
     """``validation.parquet``: every pose of the ``validate/`` sessions against the U the budget
     predicts for it (calib.iso.validation)."""
-    from calib.identify.endeffector import COV_NAMES
+    from calib.identify.tool_names import COV_NAMES
     from calib.iso.validation import validate_runs
     from calib.uncertainty import Budget, parameter_covariance
 

@@ -3,7 +3,7 @@
 After calibration the controller places the SMR with the identified model; how well it is
 placed at ``p_W`` follows, for the part the parameters contribute, from their joint covariance
 ``C_θ`` by first-order propagation: ``C_p = J C_θ Jᵀ`` with ``J = ∂p_W/∂θ`` at the pose that
-reaches ``p_W``. In a backlash-compensated program (:func:`calib.kinematics.compensate_backlash`)
+reaches ``p_W``. In a backlash-compensated program (:func:`calib.backlash.compensate_backlash`)
 the guide's lost motion enters too: the command overshoots by s·b̂/2, so an error of b̂ moves
 the carriage by s·(b̂ − b)/2 along the guide (:func:`smr_jacobian` with ``s``). What else a
 position's uncertainty holds (what the model does not capture, the robot's repeatability, the
@@ -66,7 +66,7 @@ def smr_jacobian(
     """``∂p_W/∂θ : (n, 3, k)`` of the SMR position in Φ_W at joint values ``q : (n, 6)``.
 
     With ``s : (n,)``, the direction of the move into each pose of a backlash-compensated
-    program (:func:`calib.kinematics.backlash_direction`), the column of ``b_q1`` is what an
+    program (:func:`calib.backlash.backlash_direction`), the column of ``b_q1`` is what an
     error of it does to that program: ``−(s/2)·∂p_W/∂q1`` (the sign of the other columns: the
     error at a target is ``−J δθ``). Without ``s`` that column is 0 (a position by forward
     kinematics alone does not see the backlash).

@@ -15,7 +15,7 @@ import pandas as pd
 
 from calib.campaign import Campaign, read_campaign
 from calib.identify import Identification, identify
-from calib.identify.endeffector import COMBINATIONS
+from calib.identify.tool_names import COMBINATIONS
 from calib.model import Model, load_model
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.nonideal import outside_for_level

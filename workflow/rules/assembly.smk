@@ -14,7 +14,7 @@ rule assembly:
         nominal=lambda w: campaign(w).model,
         settings_file=ASSEMBLY_SETTINGS.file,
     output:
-        "results/{c}/assembly/{m}.parquet",
+        stage_path("{c}", "assembly", "{m}"),
     params:
         **ASSEMBLY_SETTINGS.params,
     log:

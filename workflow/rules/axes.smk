@@ -17,9 +17,9 @@ rule axes:
         nominal=lambda w: campaign(w).model,
         settings_file=AXES_SETTINGS.file,
     output:
-        table="results/{c}/axes/{key}.parquet",
-        residuals="results/{c}/axes/{key}.residuals.parquet",
-        outliers="results/{c}/axes/{key}.outliers.parquet",
+        table=axes_path("{c}", "{key}"),
+        residuals=residuals_path("{c}", "{key}"),
+        outliers=axes_outliers_path("{c}", "{key}"),
     params:
         **AXES_SETTINGS.params,
     wildcard_constraints:

@@ -1,6 +1,6 @@
 # A campaign as one job of a run of many campaigns (CAMPAIGN_JOBS, common.smk): it runs the
 # campaign's stages in a Snakemake run of its own, with the same workflow, folders and caches
-# as `snakemake --config campaign=<folder>` (calib.campaign_jobs), and ends with its record.
+# as `snakemake --config campaign=<folder>` (calib.runtime.campaign_jobs), and ends with its record.
 # Re-run when a file of the campaign folder changes (tree: the stat of each), when any stage's
 # code or the settings change, or when the record is gone; the campaign's own run then re-makes
 # only what that touches.

@@ -29,7 +29,7 @@ import calib
 # copy, calib/_workflow_files/, has no calib/ next to its Snakefile)
 CALIB = Path(calib.__file__).resolve().parent
 
-from calib._codehash import cached_code_versions
+from calib.runtime.code_versions import cached_code_versions
 from calib.campaign import smr_radius_mm
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.runtime.campaign_plan import campaign_settings, campaign_targets, forget_incomplete_records, use_campaign_jobs
@@ -41,9 +41,10 @@ from calib.runtime.runner import run_script
 from calib.runtime.settings import Settings
 from calib.runtime.shutdown import quick_exit
 from calib.store.paths import (  # the results layout: every artifact's path
-    INDEX, REPORT_KEYS, campaign_record, endeffector_paths, estimates_path, history_paths,
-    ingest_path, joints_path, model_paths, report_paths, station_path,
-    uncertainty_paths, verdict_path,
+    INDEX, REPORT_KEYS, axes_outliers_path, axes_path, campaign_record, endeffector_paths,
+    estimates_path, history_paths, ingest_path, iso_path, joints_path, model_paths, program_path,
+    report_paths, residuals_path, stage_path, station_path, uncertainty_paths, validation_path,
+    verdict_path, world_outliers_path, world_path,
 )
 
 
@@ -57,7 +58,7 @@ def stage_script(rule):
 def stage_code(rule):
     """The version of the code ``rule``'s script (workflow/scripts/<rule>.py) uses: the calib
     definitions its imports lead to, transitively, and the data files they read
-    (calib._codehash). Every rule has it among its settings (calib.runtime.settings), so editing
+    (calib.runtime.codehash). Every rule has it among its settings (calib.runtime.settings), so editing
     that code re-runs the rule and editing code the rule does not use re-runs nothing."""
     return _stage_codes()[str(stage_script(rule))]
 
@@ -68,7 +69,7 @@ _STAGE_CODES = {}
 def _stage_codes():
     """The code version of every script of workflow/scripts, once per parse, kept in
     .snakemake/medrue/code.json until a file of calib/ or a script changes (~0.5 s saved at
-    every start: calib._codehash.cached_code_versions)."""
+    every start: calib.runtime.code_versions.cached_code_versions)."""
     if not _STAGE_CODES:
         scripts = sorted((PROJECT / "workflow" / "scripts").glob("*.py"))
         _STAGE_CODES.update(cached_code_versions(scripts, Path(".snakemake", "medrue", "code.json")))
@@ -236,7 +237,7 @@ def index_robots():
 
 
 #: the campaigns of the fleet's pages: this run's, and the others whose results are here
-# (not in a campaign's job of a fleet run, calib.campaign_jobs: it makes no fleet page, and its
+# (not in a campaign's job of a fleet run, calib.runtime.campaign_jobs: it makes no fleet page, and its
 # fleet run has every campaign)
 _CAMPAIGN_JOB = bool(config.get("campaign")) and config["campaign_jobs"] == "stages"
 FLEET = CAMPAIGNS if _CAMPAIGN_JOB else dict(sorted({**CAMPAIGNS, **other_campaigns(CAMPAIGNS, load_campaign_cached)}.items()))
@@ -247,9 +248,9 @@ end_of_run = quick_exit  # onsuccess and onerror: calib.runtime.shutdown
 
 
 def run_summary():
-    """The lines a run ends with (calib.summary.fleet_summary): every campaign's outcome, the
+    """The lines a run ends with (calib.runtime.summary.fleet_summary): every campaign's outcome, the
     failed jobs of this run named by stage and log file."""
-    from calib.summary import failures, fleet_summary
+    from calib.runtime.summary import failures, fleet_summary
 
     # the scheduler's record of the jobs that failed (an attribute of snakemake's scheduler:
     # none found means none known, and every campaign is then done or not run)
@@ -268,7 +269,7 @@ wildcard_constraints:
 
 
 # ---------------------------------------------------------------------------------------
-# A campaign as one job (CAMPAIGN_JOBS: workflow/rules/campaign.smk, calib.campaign_jobs)
+# A campaign as one job (CAMPAIGN_JOBS: workflow/rules/campaign.smk, calib.runtime.campaign_jobs)
 # ---------------------------------------------------------------------------------------
 
 

@@ -10,7 +10,7 @@
 # file name, else a sanitised form with a hash. The robot tables are flat files of
 # results/fleet/, not a folder per robot, so that no serial (one named "iso", "joints" …)
 # can give a path that matches a campaign artifact's pattern (calib.schemas); and not of
-# results/robots/, which calib.stale would take for the results of a campaign "robots" whose
+# results/robots/, which calib.runtime.stale would take for the results of a campaign "robots" whose
 # reports are reports/robots/ (it would remove a robot page older than another robot's table).
 # The helpers (ROBOTS, history_paths, …) are in common.smk, with the others.
 
@@ -29,9 +29,7 @@ rule history:
         history_inputs,
         settings_file=HISTORY_SETTINGS.file,
     output:
-        drift="results/fleet/{serial}.drift.parquet",
-        accuracy="results/fleet/{serial}.accuracy.parquet",
-        html="reports/robots/{serial}.html",
+        **history_paths("{serial}"),
     wildcard_constraints:
         serial=_alternatives(ROBOTS),
     params:

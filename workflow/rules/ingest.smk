@@ -14,8 +14,8 @@ rule ingest:
         unpack(ingest_inputs),
         settings_file=INGEST_SETTINGS.file,
     output:
-        table="results/{c}/ingest/{key}.parquet",
-        station="results/{c}/ingest/{key}.station.parquet",
+        table=ingest_path("{c}", "{key}"),
+        station=station_path("{c}", "{key}"),
     params:
         **INGEST_SETTINGS.params,
     priority: ingest_priority

@@ -16,7 +16,7 @@ rule iso:
         unpack(iso_inputs),
         settings_file=ISO_SETTINGS.file,
     output:
-        "results/{c}/iso/{model}.parquet",
+        iso_path("{c}", "{model}"),
     params:
         **ISO_SETTINGS.params,
     log:

@@ -14,8 +14,8 @@ rule joints:
         unpack(mechanism_axes),
         settings_file=JOINTS_SETTINGS.file,
     output:
-        table="results/{c}/joints/{m}.parquet",
-        estimates="results/{c}/joints/{m}.estimates.parquet",
+        table=joints_path("{c}", "{m}"),
+        estimates=estimates_path("{c}", "{m}"),
     params:
         **JOINTS_SETTINGS.params,
     priority: CRITICAL_PATH

@@ -14,7 +14,7 @@ rule lengths:
         nominal=lambda w: campaign(w).model,
         settings_file=LENGTHS_SETTINGS.file,
     output:
-        "results/{c}/lengths/{m}.parquet",
+        stage_path("{c}", "lengths", "{m}"),
     params:
         **LENGTHS_SETTINGS.params,
     log:

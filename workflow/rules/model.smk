@@ -14,8 +14,7 @@ rule model:
         unpack(parameter_inputs),
         settings_file=MODEL_SETTINGS.file,
     output:
-        model="results/{c}/model/calibrated.yaml",
-        parameters="results/{c}/model/parameters.parquet",
+        **model_paths("{c}"),
     params:
         **MODEL_SETTINGS.params,
     priority: CRITICAL_PATH
@@ -34,10 +33,10 @@ ISO_PROGRAM_SETTINGS = Settings(
 
 rule iso_program:
     input:
-        model="results/{c}/model/calibrated.yaml",
+        model=model_paths("{c}")["model"],
         settings_file=ISO_PROGRAM_SETTINGS.file,
     output:
-        "results/{c}/model/iso_program_calibrated.csv",
+        program_path("{c}"),
     params:
         **ISO_PROGRAM_SETTINGS.params,
     log:

@@ -14,7 +14,7 @@ rule offsets:
         nominal=lambda w: campaign(w).model,
         settings_file=OFFSETS_SETTINGS.file,
     output:
-        "results/{c}/offsets/{m}.parquet",
+        stage_path("{c}", "offsets", "{m}"),
     params:
         **OFFSETS_SETTINGS.params,
     log:

@@ -20,7 +20,7 @@ rule report:
         unpack(report_inputs),
         settings_file=REPORT_SETTINGS.file,
     output:
-        "reports/{c}/report.html",
+        report_paths("{c}")["html"],
     params:
         **REPORT_SETTINGS.params,
     priority: CRITICAL_PATH
@@ -42,7 +42,7 @@ rule rerun:
         unpack(report_inputs),
         settings_file=RERUN_SETTINGS.file,
     output:
-        "reports/{c}/campaign.rrd",
+        report_paths("{c}")["rrd"],
     params:
         **RERUN_SETTINGS.params,
     log:

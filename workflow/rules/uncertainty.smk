@@ -39,7 +39,7 @@ rule validation:
         unpack(validation_inputs),
         settings_file=VALIDATION_SETTINGS.file,
     output:
-        "results/{c}/validation.parquet",
+        validation_path("{c}"),
     params:
         **VALIDATION_SETTINGS.params,
     log:

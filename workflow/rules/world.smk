@@ -18,8 +18,8 @@ rule world:
         nominal=lambda w: campaign(w).model,
         settings_file=WORLD_SETTINGS.file,
     output:
-        table="results/{c}/world.parquet",
-        outliers="results/{c}/world.outliers.parquet",
+        table=world_path("{c}"),
+        outliers=world_outliers_path("{c}"),
     params:
         **WORLD_SETTINGS.params,
     priority: CRITICAL_PATH

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from calib.campaign_jobs import run_campaign
+from calib.runtime.campaign_jobs import run_campaign
 
 run_campaign(
     name=snakemake.wildcards.c,

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from calib.artifact import read_table
-from calib.campaign_jobs import inner_failures
 from calib.iso.acceptance import (
     FAIL,
     INCONCLUSIVE,
@@ -37,6 +36,7 @@ from calib.iso.acceptance import (
     verdict,
     worst,
 )
+from calib.runtime.campaign_jobs import inner_failures
 
 __all__ = ["DONE", "FAILED", "NOT_RUN", "Failure", "campaign_summary", "failures", "fleet_summary", "format_change"]
 
@@ -77,7 +77,7 @@ def failures(jobs: Iterable[tuple[str, Mapping[str, str], Iterable[str]]]) -> li
         log = next(iter(logs), None)
         campaign = str(wildcards.get("c", ""))
         if rule == CAMPAIGN_RULE and log is not None:
-            # a campaign's own run (calib.campaign_jobs): its failed stages, as its log sums them up
+            # a campaign's own run (calib.runtime.campaign_jobs): its failed stages, as its log sums them up
             inner = [
                 Failure(campaign, *_stage_and_detail(stage), stage_log) for stage, stage_log in inner_failures(log)
             ]

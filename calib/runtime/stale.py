@@ -6,7 +6,7 @@ ISO program, the report and the recording are stale with the artifacts they come
 When a run fails half-way, snakemake leaves the outputs it did not get to as they were:
 next to changed inputs they would look current. :func:`remove_stale` takes them away, so that
 what is left is either current or absent. The workflow calls it when a run fails (and when a
-campaign folder cannot even be read); ``python -m calib.stale`` runs it by hand.
+campaign folder cannot even be read); ``python -m calib.runtime.stale`` runs it by hand.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from calib import artifact
-from calib._workflow import CAMPAIGN_RECORD
-from calib.campaign_jobs import RECORD as RUN_RECORD
+from calib.runtime.campaign_jobs import RECORD as RUN_RECORD
+from calib.workflow_files import CAMPAIGN_RECORD
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
 _FOLLOWERS = {
@@ -49,7 +49,7 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
     Input paths in the provenance are relative to the project (the workflow's working
     directory) or absolute. ``campaigns`` limits the search to ``results/<name>/`` and
     ``reports/<name>/`` of those names (a run of one campaign: others may be being made at the
-    same time by runs of their own, calib.campaign_jobs); None: every campaign.
+    same time by runs of their own, calib.runtime.campaign_jobs); None: every campaign.
     """
     project = Path(project)
     _digest.cache_clear()
@@ -83,7 +83,7 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
         reports = project / "reports" / campaign.name
         if reports.is_dir():
             # (the record of the campaign folder is written once, not made from data)
-            # (nor is the record of a campaign's job, written after its report: calib.campaign_jobs)
+            # (nor is the record of a campaign's job, written after its report: calib.runtime.campaign_jobs)
             made = [p for p in campaign.rglob("*") if p.is_file() and p.name not in (CAMPAIGN_RECORD, RUN_RECORD)]
             bad = any(p in out for p in made) or not made
             for report in (p for p in reports.iterdir() if p.is_file()):
@@ -117,7 +117,7 @@ def describe(removed: Iterable[Path], project: Path | str = ".") -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m calib.stale", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m calib.runtime.stale", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("project", nargs="?", default=".", help="the project folder (default: .)")
     parser.add_argument("--dry-run", action="store_true", help="list them, remove nothing")

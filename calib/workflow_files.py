@@ -11,7 +11,7 @@ Functions
 workflow_root() -> Path
     The folder holding ``Snakefile``, ``workflow/``, ``config/`` and ``profiles/``.
 snakefile(), configfile(), workflow_profile(), nominal_model() -> Path
-    The files and folders in it that the command line (:mod:`calib.cli`) passes on.
+    The files and folders in it that the command line (:mod:`calib.runtime.cli`) passes on.
 campaign_key(folder), recorded_campaign(results), record_campaign(results, folder)
     Which campaign folder a ``results/<name>/`` folder was made from (:data:`CAMPAIGN_RECORD`).
 """

@@ -52,7 +52,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["cached_code_versions", "code_version", "package_data", "stage_sources"]
+__all__ = ["code_version", "package_data", "source_files", "stage_sources"]
 
 #: (module, top-level name); name None: the whole module (every name and statement of it)
 Ref = tuple[str, str | None]
@@ -367,7 +367,7 @@ def _defined(package: _Package, module: str, attr: str) -> tuple[str, str]:
     return module, attr
 
 
-def _files(folder_or_file: Path) -> list[tuple[str, Path]]:
+def source_files(folder_or_file: Path) -> list[tuple[str, Path]]:
     """(path relative to it, file) of a file, or of every file below a folder, sorted."""
     if folder_or_file.is_dir():
         files = sorted(p for p in folder_or_file.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
@@ -413,7 +413,7 @@ def _walk(script: Path, root: Path | None, data: Mapping[str, Sequence[Path]] | 
             module, attr = _defined(package, module, attr)
         if module in modules and (not attr or (module, attr) in seen or (module, None) in seen):
             for path in paths:
-                for rel, file in _files(Path(path)):
+                for rel, file in source_files(Path(path)):
                     label = f"{key}/{rel}" if rel else key
                     files[label], contents[label] = file, file.read_bytes()
     order = sorted(files)
@@ -452,64 +452,3 @@ def code_version(script: Path, root: Path | None = None, data: Mapping[str, Sequ
     for label, content in _walk(script, root, data).contents.items():
         digest.update(label.encode() + b"\0" + str(len(content)).encode() + b"\0" + content)
     return digest.hexdigest()[:16]
-
-
-def _stat(path: Path) -> list[int] | None:
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return [st.st_mode, st.st_size, st.st_mtime_ns, st.st_ino]
-
-
-def _tree_stats(root: Path, extra: Sequence[Path]) -> list:
-    """The stat of every file below ``root`` (sources and data) and of each of ``extra``."""
-    files = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
-    return [[str(p), _stat(p)] for p in [*files, *extra]]
-
-
-def cached_code_versions(scripts: Sequence[Path], cache: Path, root: Path | None = None) -> dict[str, str]:
-    """:func:`code_version` of each of ``scripts``, by its path, kept in the JSON file ``cache``.
-
-    Hashing every stage parses calib's modules (~0.5 s), which every Snakemake start paid, dry
-    runs and no-op runs included. The hashes depend only on the files below the package folder
-    (sources and data) and on the scripts, so they are kept with the stat (kind, size, mtime,
-    inode) of each of those files and of the data files outside it, and computed afresh when
-    any of them changed. A cache that cannot be read or written is not an error: the hashes
-    are then computed, the same.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> script = Path(__file__).parents[1] / "workflow" / "scripts" / "lengths.py"
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     cached = cached_code_versions([script], Path(tmp) / "code.json")
-    >>> cached[str(script)] == code_version(script)
-    True
-    """
-    import json
-
-    if root is None:
-        import calib
-
-        root = Path(calib.__file__).resolve().parent
-    scripts = [Path(s) for s in scripts]
-    data = package_data(root)
-    outside = sorted({f for paths in data.values() for p in paths for _, f in _files(Path(p)) if root not in f.parents})
-    key = {"version": 1, "files": _tree_stats(root, [*outside, *scripts])}
-    try:
-        record = json.loads(cache.read_text(encoding="utf-8"))
-        if record["key"] == key and all(str(s) in record["versions"] for s in scripts):
-            return {str(s): record["versions"][str(s)] for s in scripts}
-    except (OSError, ValueError, KeyError, TypeError):
-        pass  # no cache yet, or another layout: compute
-    versions = {str(s): code_version(s, root, data) for s in scripts}
-    try:
-        from calib.files import atomic_path
-
-        cache.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(cache) as tmp:
-            tmp.write_text(json.dumps({"key": key, "versions": versions}), encoding="utf-8")
-    except OSError:
-        pass  # a read-only project: no cache, the same hashes
-    return versions

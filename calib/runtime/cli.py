@@ -3,7 +3,7 @@
 The workflow stays the Snakefile (``Snakefile``, ``workflow/``); ``medrue run`` runs Snakemake's
 own command line on it (``python -m snakemake --snakefile … --directory <here>``), so every
 Snakemake option works after ``--``. The Snakefile, its settings and its profile are found by
-:mod:`calib._workflow`: the repository checkout calib is imported from, or the copy inside the
+:mod:`calib.workflow_files`: the repository checkout calib is imported from, or the copy inside the
 installed package.
 
 Sub-commands
@@ -31,7 +31,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from calib import _workflow
+from calib import workflow_files
 from calib.messages import clean
 
 __all__ = ["main", "snakemake_command"]
@@ -66,11 +66,11 @@ def snakemake_command(workdir: Path, campaign: str | None, cores: str, extra: li
         "-m",
         "snakemake",
         "--snakefile",
-        str(_workflow.snakefile()),
+        str(workflow_files.snakefile()),
         "--directory",
         str(workdir),
         "--workflow-profile",
-        str(_workflow.workflow_profile()),
+        str(workflow_files.workflow_profile()),
         "--cores",
         str(cores),
         # one line per stage, errors in full (snakemake_logger_plugin_medrue, installed with calib)
@@ -80,7 +80,7 @@ def snakemake_command(workdir: Path, campaign: str | None, cores: str, extra: li
     # The Snakefile reads config/config.yaml of the working directory; a folder without one
     # (anywhere but the repository) gets the workflow's own defaults.
     if not (workdir / "config" / "config.yaml").is_file():
-        cmd += ["--configfile", str(_workflow.configfile())]
+        cmd += ["--configfile", str(workflow_files.configfile())]
     if campaign is not None:
         cmd += ["--config", f"campaign={campaign}"]
     return cmd + list(extra)
@@ -129,7 +129,7 @@ def _run_snakemake(cmd: list[str], cwd: Path) -> int:
 def cmd_run(args: argparse.Namespace, extra: list[str]) -> int:
     workdir = Path.cwd()
     try:
-        _workflow.workflow_root()
+        workflow_files.workflow_root()
     except FileNotFoundError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 1
@@ -204,9 +204,9 @@ def cmd_simulate(argv: list[str]) -> int:
         and argv[0] in ("campaign", "truth")
         and not any(a == "--nominal" or a.startswith("--nominal=") for a in argv)
         and not simulate.NOMINAL.is_file()
-        and _workflow.nominal_model().is_file()
+        and workflow_files.nominal_model().is_file()
     ):
-        argv += ["--nominal", str(_workflow.nominal_model())]
+        argv += ["--nominal", str(workflow_files.nominal_model())]
     try:
         return simulate.main(argv)
     except (ValueError, OSError) as exc:  # a model file that does not load, a folder not writable, …
@@ -273,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=_EPILOG,
         description="Kinematic calibration of the MedRUE robot from laser-tracker campaigns "
-        f"(the Snakemake workflow in {_workflow.workflow_dir()}).",
+        f"(the Snakemake workflow in {workflow_files.workflow_dir()}).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
