@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 from scipy.stats import chi2
 
-import calib.identify.axes as axes
+import calib.identify.circle_fits as circle_fits
 from calib.campaign import read_campaign
 from calib.fit.gate import ANISOTROPY, GATE_ALPHA, judge, judge_fits
 from calib.identify import AxisError, session_axes
@@ -81,7 +81,7 @@ def test_the_clean_sessions_pass_with_a_margin(stated: bool, monkeypatch: pytest
         worst.extend(j.rms / j.allowed for j in out.values())
         return out
 
-    monkeypatch.setattr(axes, "judge_fits", spy)
+    monkeypatch.setattr(circle_fits, "judge_fits", spy)
     for key, df in _campaign().sessions.items():
         if key.startswith(("joints/", "links/")):
             _axes(key, df if stated else _no_sigma(df))
