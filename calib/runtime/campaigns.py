@@ -273,7 +273,7 @@ class Discovery:
                     f"no campaign under {raw}/ (a folder with a {CONFIG_FILE}); "
                     "add one, or run with --config campaign=<folder>"
                 )
-        found = {}
+        found: dict[str, CampaignInfo] = {}
         for folder in folders:
             try:
                 info = self.load_cached(folder)
