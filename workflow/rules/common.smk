@@ -104,14 +104,12 @@ CAMPAIGN_JOBS = use_campaign_jobs(config, len(CAMPAIGNS))
 
 def _stage_processes():
     """Whether this run's jobs run in processes forked from a fork server (calib.runtime.
-    runner.use_processes): in a run that executes jobs on more than one core, here, with a campaign
-    whose results are not made yet (a first run: every stage to do). Not in dry runs, not in
-    the job steps a cluster runs (one job each), not with --cores 1 (threads then cost
-    nothing), not in a re-run (a few jobs, mostly, which end before the server has its
-    imports: it would cost ~1.5 s of CPU for nothing)."""
+    runner.use_processes): in a run that executes jobs on more than one core, here. Not in dry
+    runs, not in the job steps a cluster runs (one job each), not with --cores 1 (threads then
+    cost nothing). A re-run too: its report and recording, in threads of this process, would
+    take turns at the interpreter's lock (a new ISO run: 3.3 s of report for 1.7 s of CPU); the
+    server's imports cost a no-op ~1.5 s of CPU on the other core, not its time."""
     if _dry_run() or not workflow.is_main_process or CAMPAIGN_JOBS:
-        return False
-    if all(Path(model_paths(c)["parameters"]).exists() for c in CAMPAIGNS):
         return False
     try:
         return workflow._cores > 1
