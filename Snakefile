@@ -41,6 +41,7 @@ rule all:
 
 onstart:
     record_campaigns()
+    start_stage_processes()
 
 
 # A run with nothing to do calls neither handler below: the logger (--logger medrue) calls this

@@ -80,6 +80,8 @@ def use_processes(enabled: bool = True) -> None:
     if not enabled or not _main_is_safe():
         _PROCESSES = None
         return
+    if _PROCESSES is not None:  # started already
+        return
     import multiprocessing
 
     _PROCESSES = multiprocessing.get_context("forkserver")

@@ -37,7 +37,7 @@ from calib.runtime.campaigns import Discovery, code_key, digest_of
 from calib.runtime import inputs as I
 from calib.runtime.inputs import CRITICAL_PATH, WORLD_KEYS
 from calib.runtime.fleet import find_robots, fleet_templates, other_campaigns
-from calib.runtime.runner import run_script
+from calib.runtime.runner import run_script, use_processes
 from calib.runtime.settings import Settings
 from calib.runtime.shutdown import quick_exit
 from calib.store.paths import (  # the results layout: every artifact's path
@@ -107,8 +107,7 @@ def _stage_processes():
     runner.use_processes): in a run that executes jobs on more than one core, here. Not in dry
     runs, not in the job steps a cluster runs (one job each), not with --cores 1 (threads then
     cost nothing). A re-run too: its report and recording, in threads of this process, would
-    take turns at the interpreter's lock (a new ISO run: 3.3 s of report for 1.7 s of CPU); the
-    server's imports cost a no-op ~1.5 s of CPU on the other core, not its time."""
+    take turns at the interpreter's lock (a new ISO run: 3.3 s of report for 1.7 s of CPU)."""
     if _dry_run() or not workflow.is_main_process or CAMPAIGN_JOBS:
         return False
     try:
@@ -287,9 +286,18 @@ if CAMPAIGN_JOBS:
     forget_incomplete_records(CAMPAIGNS, campaign_outputs)
 
 
-# (last, once the paths above are defined; still before the rules are read and the DAG is built,
-# which the server's imports overlap)
-if _stage_processes():
-    from calib.runtime.runner import use_processes
+STAGE_PROCESSES = _stage_processes()
 
+
+def start_stage_processes():
+    """Start the stage processes' fork server (onstart: only a run with jobs to do gets one)."""
+    if STAGE_PROCESSES:
+        use_processes()
+
+
+# A first run starts the server now, so that its imports overlap the reading of the rules and the
+# DAG; a re-run when its first job starts (onstart), so that a no-op starts none: a server still
+# importing would hold the run's output pipes open ~2 s after it ends (a caller that reads them,
+# as `medrue run` and the benchmark do, waits for that).
+if STAGE_PROCESSES and not all(Path(model_paths(c)["parameters"]).exists() for c in CAMPAIGNS):
     use_processes()
