@@ -32,7 +32,6 @@ from tests.support.paths import FIXTURE
 from tests.support.workflow import (
     CAMPAIGN,
     NAME,
-    TIMEOUT,
     clone,
     finished_fixture,
     identify_copy,
@@ -496,8 +495,7 @@ def test_typo_in_campaign_yaml_names_key_and_file(base, tmp_path):
     shutil.copytree(FIXTURE, folder)
     text = (folder / "campaign.yaml").read_text().replace("smr_diameter:", "smr_diametre:")
     (folder / "campaign.yaml").write_text(text)
-    cmd = [sys.executable, "-m", "snakemake", "-n", "--cores", "1", "--config", f"campaign={folder}"]
-    done = subprocess.run(cmd, cwd=base, capture_output=True, text=True, timeout=TIMEOUT)
+    done = snakemake(base, "-n", campaign=folder, cores=1)
     assert done.returncode != 0
     out = output_of(done)
     assert (

@@ -93,7 +93,14 @@ from calib.campaign.config import (
     load_config,
     load_nominal,
 )
-from calib.campaign.discovery import SessionRef, discover_sessions, key_folder, key_iso_model, key_mechanism
+from calib.campaign.discovery import (
+    SessionRef,
+    discover_sessions,
+    key_folder,
+    key_iso_model,
+    key_joint,
+    key_mechanism,
+)
 from calib.campaign.errors import CampaignError
 from calib.campaign.layout import (
     COLUMNS,
@@ -143,6 +150,7 @@ __all__ = [
     "iso_settings",
     "key_folder",
     "key_iso_model",
+    "key_joint",
     "key_mechanism",
     "load_campaign_config",
     "load_config",

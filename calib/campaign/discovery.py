@@ -63,8 +63,12 @@ class SessionRef:
 def key_folder(key: str) -> str:
     """The top-level folder of a session key: ``"joints/m2_q4_b"`` → ``"joints"``.
 
-    Session keys are ``<folder>/<stem>`` (``iso/<model>/<stem>`` for ISO runs); this and
-    :func:`key_mechanism` and :func:`key_iso_model` are the only code that takes them apart.
+    Session keys are ``<folder>/<stem>`` (``iso/<model>/<stem>`` for ISO runs); this,
+    :func:`key_mechanism`, :func:`key_joint` and :func:`key_iso_model` are the only code that
+    takes them apart.
+
+    >>> key_folder("joints/m2_q4_b"), key_mechanism("joints/m2_q4_b"), key_joint("joints/m2_q4_b")
+    ('joints', 'm2', 'q4')
     """
     return key.partition("/")[0]
 
@@ -75,6 +79,13 @@ def key_mechanism(key: str) -> str | None:
     if folder not in ("joints", "links"):
         return None
     return stem.partition("_")[0] or None
+
+
+def key_joint(key: str) -> str | None:
+    """The swept joint of a sweep session key (``joints/m2_q4_b`` → ``q4``), else None."""
+    folder, _, stem = key.partition("/")
+    parts = stem.split("_")
+    return parts[1] if folder == "joints" and len(parts) >= 2 else None
 
 
 def key_iso_model(key: str) -> str | None:

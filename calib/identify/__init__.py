@@ -13,7 +13,7 @@ from typing import Any
 
 import pandas as pd
 
-from calib.campaign import key_mechanism
+from calib.campaign import key_folder, key_joint, key_mechanism
 from calib.campaign.layout import NESTS_KEY
 from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
 from calib.identify.circle_fits import FitLimits
@@ -74,12 +74,13 @@ def session_axes(
     limits: FitLimits = FitLimits(),
 ) -> SessionAxes:
     """Axis estimates of one ``joints/…`` or ``links/…`` session, by its key."""
-    kind, name = key.split("/", 1)
-    mech = name.split("_")[0]
+    kind, mech = key_folder(key), key_mechanism(key)
+    if kind not in ("joints", "links") or mech is None:
+        raise ValueError(f"{key} is not a sweep or link session")
     if mech not in nests:
         raise AxisError(f"{key}: mechanism {mech} has no nests in campaign.yaml")
     if kind == "joints":
-        return sweep_axes(df, key, mech, name.split("_")[1], nests[mech], nominal.home_vector(), limits)
+        return sweep_axes(df, key, mech, key_joint(key), nests[mech], nominal.home_vector(), limits)
     if kind == "links":
         return link_axes(df, key, mech, nests[mech], nominal.home_vector(), limits)
     raise ValueError(f"{key} is not a sweep or link session")
@@ -136,7 +137,7 @@ def identify(
     axes = {
         k: session_axes(df, k, config["nests"], nominal, limits)
         for k, df in sessions.items()
-        if k.startswith(("joints/", "links/"))
+        if key_folder(k) in ("joints", "links")
     }
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
@@ -145,7 +146,7 @@ def identify(
         jp = joint_points(world, ests, nominal, mech, max_chi2, stations)
         joints[mech] = jp
         tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
-    tool = {k: df for k, df in sessions.items() if k.startswith("tool/")}
+    tool = {k: df for k, df in sessions.items() if key_folder(k) == "tool"}
     fit, refined = None, None
     if tool:
         shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])

@@ -45,7 +45,7 @@ from typing import Any
 import pandas as pd
 
 from calib import artifact, files, schemas
-from calib.campaign import load_config, load_nominal
+from calib.campaign import key_folder, key_iso_model, load_config, load_nominal
 from calib.identify.axes import SessionAxes
 from calib.identify.joints import JointPoints
 from calib.identify.stations import Station
@@ -116,13 +116,13 @@ class CampaignResults:
 
     def iso_models(self) -> list[str]:
         """Model names with metrics or ISO sessions: nominal, calibrated, then any other, sorted."""
-        names = set(self.iso) | {k.split("/")[1] for k in self.sessions if k.startswith("iso/") and k.count("/") >= 2}
+        names = set(self.iso) | {m for m in map(key_iso_model, self.sessions) if m is not None}
         return sorted(names, key=lambda m: ({"nominal": 0, "calibrated": 1}.get(m, 2), m))
 
 
 def session_order(key: str) -> tuple[int, str]:
     """Sort key: world, joints, links, iso sessions, then by key."""
-    return KIND_ORDER.get(key.split("/")[0], 9), key
+    return KIND_ORDER.get(key_folder(key), 9), key
 
 
 def _paths(inputs: Mapping[str, Sequence[Path]], kind: str) -> list[Path]:
@@ -179,7 +179,7 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res = CampaignResults(root, config, str(config["name"]))
 
     for p in _paths(inputs, "ingest"):
-        folder = (_key_below(p, "ingest") or "").split("/")[0]
+        folder = key_folder(_key_below(p, "ingest") or "")
         df = artifact.read_table(p, {"iso": "iso_session", "validate": "validate_session"}.get(folder, "session"))
         key = _key_below(p, "ingest")
         if key is None:

@@ -54,8 +54,9 @@ class CampaignInfo:
     def iso_models(self):
         return sorted({ref.model for ref in self.sessions.values() if ref.kind == "iso"})
 
-    def keys(self, prefix=""):
-        return [key for key in self.sessions if key.startswith(prefix)]
+    def kind_keys(self, kind, model=None):
+        """The sessions of ``kind`` (``"iso"``: of ``model`` only, when given), by key."""
+        return [key for key, ref in self.sessions.items() if ref.kind == kind and (model is None or ref.model == model)]
 
     @property
     def tool_keys(self):

@@ -136,7 +136,7 @@ def uncertainty_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
     noise), the ISO runs of the nominal program (the robot's repeatability), their stations."""
     _require_tool(info)
     sweeps = [k for k, ref in info.sessions.items() if ref.kind == "sweep"]
-    iso = info.keys("iso/nominal/")
+    iso = info.kind_keys("iso", "nominal")
     ee = endeffector_paths(c)
     return {
         "model": model_paths(c)["model"],
@@ -160,7 +160,7 @@ def parameter_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
 
 
 def iso_inputs(c: str, info: CampaignInfo, model: str) -> dict[str, Any]:
-    keys = info.keys(f"iso/{model}/")
+    keys = info.kind_keys("iso", model)
     if not keys:
         raise WorkflowError(f"campaign {info.name}: no sessions under {info.folder}/iso/{model}/")
     return {
@@ -180,7 +180,7 @@ def iso_settings(info: CampaignInfo) -> dict[str, Any]:
 
 def validation_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
     """The validate/ sessions (their stations), the world frame, the model and its budget."""
-    keys = info.keys("validate/")
+    keys = info.kind_keys("validate")
     if not keys or not info.tool_keys:
         raise WorkflowError(f"campaign {info.name}: no validate/ session, or no tool/ session for its budget")
     return {
@@ -195,7 +195,7 @@ def validation_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
 
 def verdict_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
     """The after-calibration ISO table, the current ISO program and the runs it must match."""
-    runs = info.keys("iso/calibrated/")
+    runs = info.kind_keys("iso", "calibrated")
     inputs: dict[str, Any] = {"campaign": info.campaign_yaml}
     if runs:
         inputs |= {"iso": iso_path(c, "calibrated"), "runs": [ingest_path(c, k) for k in runs]}
@@ -224,7 +224,7 @@ def report_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
         "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
         "verdict": [verdict_path(c)],
-        "validation": [validation_path(c)] if info.tool_keys and info.keys("validate/") else [],
+        "validation": [validation_path(c)] if info.tool_keys and info.kind_keys("validate") else [],
         "outliers": [world_outliers_path(c)] + [axes_outliers_path(c, k) for k in axes_keys],
         "stations": [station_path(c, k) for k in info.sessions],
     }
@@ -242,7 +242,7 @@ def all_results(c: str, info: CampaignInfo) -> list[str]:
     if info.tool_keys:
         files += list(endeffector_paths(c).values())
         files += list(uncertainty_paths(c).values())
-        if info.keys("validate/"):
+        if info.kind_keys("validate"):
             files.append(validation_path(c))
     files += list(model_paths(c).values())
     if "iso" in info.config:
