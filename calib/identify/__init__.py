@@ -80,7 +80,10 @@ def session_axes(
     if mech not in nests:
         raise AxisError(f"{key}: mechanism {mech} has no nests in campaign.yaml")
     if kind == "joints":
-        return sweep_axes(df, key, mech, key_joint(key), nests[mech], nominal.home_vector(), limits)
+        joint = key_joint(key)
+        if joint is None:
+            raise ValueError(f"{key} is not a sweep session (joints/<mechanism>_<joint>)")
+        return sweep_axes(df, key, mech, joint, nests[mech], nominal.home_vector(), limits)
     if kind == "links":
         return link_axes(df, key, mech, nests[mech], nominal.home_vector(), limits)
     raise ValueError(f"{key} is not a sweep or link session")
