@@ -27,7 +27,16 @@ from calib.files import atomic_path
 from calib.messages import clean, quote
 from calib.workflow_files import campaign_key, record_campaign, recorded_campaign
 
-__all__ = ["CAMPAIGN_CACHE", "CampaignInfo", "Discovery", "code_key", "digest_of", "load_campaign", "short"]
+__all__ = [
+    "CAMPAIGN_CACHE",
+    "CampaignInfo",
+    "Discovery",
+    "code_key",
+    "digest_of",
+    "is_dry_run",
+    "load_campaign",
+    "short",
+]
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
@@ -68,6 +77,22 @@ class CampaignInfo:
         return [
             key for key, ref in self.sessions.items() if ref.kind in ("sweep", "link") and ref.mechanism == mechanism
         ]
+
+
+def is_dry_run(argv, dryrun=False):
+    """Whether the command line ``argv`` (without the program) asks for a dry run (``-n``,
+    ``--dry-run``, ``--dryrun``, or ``n`` among combined short flags), or ``dryrun`` says so: at
+    parse time Snakemake's workflow object does not know yet.
+
+    >>> is_dry_run(["--cores", "2", "-pn"]), is_dry_run(["--cores", "2", "all"])
+    (True, False)
+    """
+    for arg in argv:
+        if arg in ("-n", "--dry-run", "--dryrun") or (
+            arg.startswith("-") and not arg.startswith("--") and arg[1:].isalpha() and "n" in arg[1:]
+        ):
+            return True
+    return bool(dryrun)
 
 
 def short(path):

@@ -17,25 +17,13 @@ from calib.campaign import iso_settings
 from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.iso.assess import assess
 from calib.model import save_model
+from calib.store.paths import REPORT_KEYS
 from calib.uncertainty.map import uncertainty_map
 from tests.support.campaigns import budget_of
 
-KINDS = (
-    "ingest",
-    "world",
-    "axes",
-    "residuals",
-    "joints",
-    "estimates",
-    "parameters",
-    "iso",
-    "model",
-    "endeffector",
-    "uncertainty",
-    "verdict",
-    "stations",
-    "outliers",
-)
+#: the report's input kinds (calib.store.paths.REPORT_KEYS) these results fill: all but the
+#: hold-out validation, which write_results does not make
+KINDS = tuple(k for k in REPORT_KEYS if k != "validation")
 EVIL = "<script>alert(1)</script>"
 EVIL_NEST = "<script>alert(2)</script>"
 #: a session file name that is markup; its "/" makes "<script>alert(3)<" a folder of the key

@@ -33,7 +33,7 @@ from calib.runtime.code_versions import cached_code_versions
 from calib.campaign import smr_radius_mm
 from calib.campaign import iso_settings as calib_iso_settings
 from calib.runtime.campaign_plan import campaign_settings, campaign_targets, forget_incomplete_records, use_campaign_jobs
-from calib.runtime.campaigns import Discovery, code_key, digest_of
+from calib.runtime.campaigns import Discovery, code_key, digest_of, is_dry_run
 from calib.runtime import inputs as I
 from calib.runtime.inputs import CRITICAL_PATH, WORLD_KEYS
 from calib.runtime.fleet import find_robots, fleet_templates, other_campaigns
@@ -77,13 +77,7 @@ def _stage_codes():
 
 
 def _dry_run():
-    """Whether this is `snakemake -n` (at parse time the workflow object does not know yet)."""
-    for arg in sys.argv[1:]:
-        if arg in ("-n", "--dry-run", "--dryrun") or (
-            arg.startswith("-") and not arg.startswith("--") and arg[1:].isalpha() and "n" in arg[1:]
-        ):
-            return True
-    return workflow.dryrun
+    return is_dry_run(sys.argv[1:], workflow.dryrun)
 
 
 # The campaigns of this run, each folder validated and its sessions found (from a cache kept in
