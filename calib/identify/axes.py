@@ -272,7 +272,7 @@ def sweep_axes(
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
     _require(estimates, session, [v.joint for v in sweep_views(mech, joint)])
-    judge_noise(session, fits, stated_variance(df["sigma"].to_numpy()) if "sigma" in df else None, causes)
+    judge_noise(session, fits, stated_variance(df), causes)
     table = outlier_table(outliers)
     log_outliers(table, log)
     return SessionAxes(session, tuple(estimates), pd.concat(residuals, ignore_index=True), table)
@@ -319,7 +319,7 @@ def link_axes(
         link: rigid_check(nest_shots(index, list(layout[link])[:3]), session, link, h)
         for link in sorted({v.frame for v in views})
     }
-    stated = stated_variance(df["sigma"].to_numpy()) if "sigma" in df else None
+    stated = stated_variance(df)
     judge_noise(
         session,
         {_frame_name(link, layout): (f.sigma2_dof, f.dof) for link, f in frames.items()},

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from calib.fit import CircleFit, fit_circle, frame_from_points
@@ -201,10 +202,12 @@ def fit_nest_circle(
     return fit, rej.keep, rows, (float(np.sum(r**2)), 2 * int(rej.keep.sum()) - 6)
 
 
-def stated_variance(sigma: NDArray[np.float64]) -> float | None:
-    """The tracker's stated variance per coordinate of a session's shots (mm²: the median of
-    the exported ``sigma``², None when the export has none)."""
-    s = np.asarray(sigma, dtype=float).ravel()
+def stated_variance(df: pd.DataFrame) -> float | None:
+    """The tracker's stated variance per coordinate of a session's shots ``df`` (mm²: the
+    median of the exported ``sigma``², None when the export has none)."""
+    if "sigma" not in df:
+        return None
+    s = df["sigma"].to_numpy(dtype=float).ravel()
     s = s[np.isfinite(s)]
     return float(np.median(s) ** 2) if len(s) else None
 
