@@ -1,7 +1,9 @@
 """Forward and inverse kinematics of MedRUE (docs/MODEL.md), batched over poses.
 
 Conventions: q : (n, 6) joint values (q1 mm, q2 … q6 deg) as commanded; the model's
-offsets are added inside. Points are in Φ_0 unless a name ends in ``_W``.
+offsets are added inside, and its error maps (:mod:`calib.error_maps`: the joints' transmission
+errors, the carriage's straightness and q1's scale) are applied around the geometric model.
+Points are in Φ_0 unless a name ends in ``_W``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from calib.error_maps import ErrorMaps, carriage_motion, carriage_shift, joint_errors
 from calib.model import Model
 from calib.rotations import euler_xyz_to_matrix, rot_x, rot_y, rot_z
 
@@ -19,6 +22,9 @@ MECHANISMS = ("m1", "m2")
 JOINT_POINTS = ("A", "B", "C", "D", "E", "F")
 #: proximal joint columns (qa, qc) of each mechanism in q : (n, 6)
 PROXIMAL = {"m1": (1, 2), "m2": (3, 4)}
+#: fixed-point steps of :func:`inverse` through a model's error maps: each step shrinks the
+#: error by the maps' slope (≤ 1e-4), so two reach rounding and the rest are margin
+MAP_STEPS = 4
 
 Array = NDArray[np.float64]
 
@@ -168,6 +174,14 @@ def forward(model: Model, q: ArrayLike, labels: Sequence[object] | None = None) 
     if q.shape[-1] != 6:
         raise ValueError(f"q must have 6 columns (q1 … q6), got shape {q.shape}")
     labels = None if labels is None else list(labels)
+    if not model.maps.empty:
+        kin = forward(model.with_maps(ErrorMaps()), q + joint_errors(model.maps, q), labels)
+        move = lambda p: p + carriage_shift(model.maps, q[:, 0], p)  # noqa: E731
+        wx, wy, wz = carriage_motion(model.maps, q[:, 0])[:, 3:].T
+        zero = np.zeros_like(wx)
+        skew = np.stack([zero, -wz, wy, wz, zero, -wx, -wy, wx, zero], axis=-1).reshape(-1, 3, 3)
+        R_0w = kin.R_0w + skew @ kin.R_0w  # a rotation of tens of µrad, to first order
+        return Kinematics({k: move(p) for k, p in kin.points.items()}, R_0w, move(kin.p_w), move(kin.p_S), kin.q_DE1)
     v = model.values
     pts = _mechanism_fk(model, "m1", q, labels) | _mechanism_fk(model, "m2", q, labels)
     dF = pts["F2"] - pts["F1"]
@@ -363,6 +377,10 @@ def smr_positions(model: Model, q: ArrayLike, labels: Sequence[object] | None = 
     q = np.atleast_2d(np.asarray(q, dtype=float))
     if q.ndim != 2 or q.shape[-1] != 6:
         raise ValueError(f"q must have 6 columns (q1 … q6), got shape {q.shape}")
+    if not model.maps.empty:
+        p_S = smr_positions(model.with_maps(ErrorMaps()), q + joint_errors(model.maps, q), labels)
+        p_S += carriage_shift(model.maps, q[:, 0], p_S)
+        return to_world(model, p_S) if world else p_S
     k = _smr_constants(model)
     p_S = np.empty((len(q), 3))
     for start in range(0, len(q), SMR_BLOCK):
@@ -415,6 +433,16 @@ def inverse(model: Model, p_S_W: ArrayLike, gamma: float = 180.0, labels: Sequen
     """
     p_W = np.atleast_2d(np.asarray(p_S_W, dtype=float))
     labels = list(range(len(p_W))) if labels is None else list(labels)
+    if not model.maps.empty:
+        # the commands whose mapped motion reaches the target: q + e(q) is the geometric
+        # model's answer for the target less the carriage's shift at q1
+        geometric = model.with_maps(ErrorMaps())
+        q = inverse(geometric, p_W, gamma, labels)
+        p_geo = to_base(model, p_W)
+        for _ in range(MAP_STEPS):
+            p_geo = to_base(model, p_W) - carriage_shift(model.maps, q[:, 0], p_geo)
+            q = inverse(geometric, to_world(model, p_geo), gamma, labels) - joint_errors(model.maps, q)
+        return q
     v = model.values
     p_0 = to_base(model, p_W)
     R = rot_x(np.radians(gamma))

@@ -29,6 +29,7 @@ from typing import Any
 
 import yaml
 
+from calib.error_maps import ErrorMaps, MapsError, maps_from_dict, maps_to_dict
 from calib.files import write_text
 from calib.messages import quote
 from calib.params import BY_NAME, NAMES, PARAMETERS
@@ -267,12 +268,14 @@ class Model:
     values : flat parameter name (docs/MODEL.md) -> value.
     home : joint name ``q1`` … ``q6`` -> home value (q1 mm, others deg).
     robot : robot name from the file.
+    maps : the errors outside the geometric parameters (:mod:`calib.error_maps`); none by default.
     """
 
     values: Mapping[str, float]
     home: Mapping[str, float]
     robot: str = "MedRUE"
     source: str = field(default="", compare=False)
+    maps: ErrorMaps = field(default_factory=ErrorMaps)
 
     def __post_init__(self) -> None:
         missing = [n for n in NAMES if n not in self.values]
@@ -290,7 +293,11 @@ class Model:
         bad = [n for n in updates if n not in BY_NAME]
         if bad:
             raise ModelError(f"unknown parameter(s) {bad}")
-        return Model({**self.values, **updates}, self.home, self.robot)
+        return Model({**self.values, **updates}, self.home, self.robot, maps=self.maps)
+
+    def with_maps(self, maps: ErrorMaps) -> Model:
+        """A copy with other error maps (the same 37 parameters)."""
+        return Model(self.values, self.home, self.robot, self.source, maps)
 
     def home_vector(self) -> list[float]:
         """Home joint values in the order q1 … q6."""
@@ -311,12 +318,21 @@ class Model:
                 node = node[key]
             node[spec.path[-1]] = self.values[spec.name]
         out["home"] = dict(self.home)
+        if not self.maps.empty:
+            out["error_maps"] = maps_to_dict(self.maps)
         return out
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "model") -> Model:
         """Build from the nested layout, refusing missing and unknown keys by name."""
         data = _with_optional(data)
+        maps = ErrorMaps()
+        if isinstance(data, dict) and "error_maps" in data:
+            data = dict(data)
+            try:
+                maps = maps_from_dict(data.pop("error_maps"))
+            except MapsError as exc:
+                raise ModelError(f"{source}: {exc}") from None
         _check_layout(data, _LAYOUT, source, "")
         units = data["units"]
         if units != {"length": "mm", "angle": "deg"}:
@@ -332,7 +348,7 @@ class Model:
                 node = node[key]
             values[spec.name] = _number(node, source, ".".join(map(str, spec.path)))
         home = {q: _number(data["home"][q], source, f"home.{q}") for q in JOINTS}
-        return cls(values, home, str(data["robot"]), source)
+        return cls(values, home, str(data["robot"]), source, maps)
 
 
 def _with_optional(data: Any) -> Any:
@@ -407,6 +423,13 @@ def dump_model(model: Model, header: str = "") -> str:
     lines.append("tool:")
     lines += [f"  {k}: {_fmt(v)}" for k, v in d["tool"].items()]
     lines.append(f"home: {flow(d['home'])}")
+    if "error_maps" in d:
+        m = d["error_maps"]
+        lines += ['# errors outside the 37 parameters (docs/MODEL.md, "Error maps"): zero at home', "error_maps:"]
+        lines += [f"  version: {m['version']}", f"  guide: {flow(m['guide'])}", "  joints:"]
+        lines += [f"    {j}: {flow(jm)}" for j, jm in m["joints"].items()]
+        if not m["joints"]:
+            lines[-1] = "  joints: {}"
     return "\n".join(lines) + "\n"
 
 

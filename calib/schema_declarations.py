@@ -294,6 +294,21 @@ def declare() -> list[Kind]:
             "the combinations of groups 5 and 6 the tool shots observe",
         ),
         Kind(
+            "endeffector_maps",
+            1,
+            pa.schema(
+                [
+                    *text_fields("map", "term"),
+                    field("value", FLOAT, ROW),
+                    field("std", FLOAT, ROW),
+                    row_unit_field(),
+                    field("order", INT),
+                ]
+            ),
+            ("endeffector/maps.parquet",),
+            "the error maps outside the 37 parameters: each coefficient with its standard uncertainty",
+        ),
+        Kind(
             "iso",
             2,
             pa.schema(

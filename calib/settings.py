@@ -31,7 +31,7 @@ CONFIG_SCHEMA_PATH = workflow_dir() / "workflow" / "schemas" / "config.schema.ya
 
 @dataclass(frozen=True)
 class WorkflowDefaults:
-    """The numeric workflow settings' defaults (config.schema.yaml's ``default:``).
+    """The library's workflow settings' defaults (config.schema.yaml's ``default:``).
 
     Attributes
     ----------
@@ -41,11 +41,14 @@ class WorkflowDefaults:
         Largest RMS of a circle fit, mm.
     max_chi2 : float
         Largest chi-square (2 dof) of one joint-point estimate against the combined point.
+    error_maps : bool
+        Whether the error maps outside the 37 parameters are identified and used.
     """
 
     min_arc_deg: float
     max_fit_rms: float
     max_chi2: float
+    error_maps: bool
 
 
 def read_defaults(path: Path) -> WorkflowDefaults:
@@ -60,9 +63,15 @@ def read_defaults(path: Path) -> WorkflowDefaults:
     """
     schema: Any = parse_yaml(path.read_text(encoding="utf-8"), "the workflow settings schema")
     properties = schema.get("properties", {}) if isinstance(schema, dict) else {}
-    values = {}
-    for name in (f.name for f in fields(WorkflowDefaults)):
+    values: dict[str, Any] = {}
+    for f in fields(WorkflowDefaults):
+        name = f.name
         default = properties.get(name, {}).get("default") if isinstance(properties.get(name), dict) else None
+        if f.type == "bool":
+            if not isinstance(default, bool):
+                raise ValueError(f"{path}: properties.{name} needs a true/false default:, got {default!r}")
+            values[name] = default
+            continue
         if isinstance(default, bool) or not isinstance(default, (int, float)):
             raise ValueError(f"{path}: properties.{name} needs a numeric default:, got {default!r}")
         values[name] = float(default)

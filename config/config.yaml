@@ -32,6 +32,11 @@ replace_results: ""
 # combined point: above it the estimates disagree far beyond their uncertainties, e.g.
 # max_chi2: 60.0
 
+# The robot's errors outside its 37 parameters (docs/MODEL.md, "Error maps"): the joints'
+# transmission errors and the carriage's path along the guide, identified and used wherever
+# the model is; `false` calibrates the 37 parameters alone, e.g.
+# error_maps: false
+
 # How far an identified parameter may be from the nominal model before the run stops as
 # implausible, per group and unit (defaults: world 100 mm / 10 deg, joint offsets 5 deg,
 # assembly 20 mm / 5 deg, link lengths 10 mm, tool 10 mm / 5 deg, backlash 1 mm), e.g.

@@ -23,8 +23,10 @@ from calib import artifact, list_columns, schemas
 from calib.campaign import COLUMNS as SESSION_COLUMNS
 from calib.campaign import ISO_COLUMNS, iso_settings
 from calib.campaign import UNITS as SESSION_UNITS
+from calib.error_maps import ErrorMaps, GuideMap, JointMap
 from calib.fit.robust import OUTLIER_UNITS, outlier_table
 from calib.identify.axes import SessionAxes
+from calib.identify.error_maps import maps_table
 from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
@@ -231,6 +233,14 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
         "endeffector_residuals": fit.residuals.reset_index(drop=True),
         "endeffector_identifiability": fit.identifiability_table(),
         "endeffector_combinations": fit.combinations(),
+        # the fixture's robot is its model (no map): a planted one, as the stage writes it
+        "endeffector_maps": maps_table(
+            ErrorMaps(
+                GuideMap(0.0, 210.0, 0.0, x=(0.0, 0.002), y=(0.0, 0.01, -0.004), z=(0.0, 0.0, 0.006)),
+                {"q2": JointMap(-20.0, (0.002,), (-0.001,), (-20.0, 110.0))},
+            ),
+            np.diag(np.full(6, 1e-6)),
+        ),
         "iso": assess(ident.world, iso, "nominal"),
         "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
         "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),

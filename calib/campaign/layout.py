@@ -11,6 +11,8 @@ CONFIG_FILE = "campaign.yaml"
 WORLD_KEYS = ("world/nests", "world/origin", "world/plate", "world/guide")
 #: the session whose tracker frame every other session is registered to
 NESTS_KEY = "world/nests"
+#: the session of the guide SMR along the travel
+GUIDE_KEY = "world/guide"
 
 #: The proximal joints ``(q_a, q_c)`` of each mechanism, by name: the ones a sweep drives.
 #: Derived from :data:`calib.kinematics.PROXIMAL` (column indices into q1 … q6), never restated.

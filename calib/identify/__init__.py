@@ -14,10 +14,12 @@ from typing import Any
 import pandas as pd
 
 from calib.campaign import key_folder, key_joint, key_mechanism
-from calib.campaign.layout import NESTS_KEY
+from calib.campaign.layout import GUIDE_KEY, NESTS_KEY
 from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
+from calib.identify.carriage_map import GuideRows
 from calib.identify.circle_fits import FitLimits
 from calib.identify.endeffector import EndEffectorFit, direct_inputs, identify_end_effector
+from calib.identify.error_maps import MapFit, with_joint_maps
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (
     WHY_NO_TOOL,
@@ -34,6 +36,7 @@ from calib.identify.tool_shots import EndEffectorError, tool_shots
 from calib.identify.world import WorldFrame, identify_world
 from calib.identify.world_shots import WorldError, world_shots
 from calib.model import Model
+from calib.settings import DEFAULTS
 
 __all__ = [
     "AxisError",
@@ -100,6 +103,7 @@ class Identification:
     calibrated: Model
     end_effector: EndEffectorFit | None = None
     stations: Mapping[str, Station] = field(default_factory=dict)
+    maps: tuple[MapFit, ...] = ()
 
 
 def register(
@@ -125,12 +129,17 @@ def identify(
     max_chi2: float = MAX_CHI2,
     refine: bool = True,
     bounds: Bounds = Bounds(),
+    use_maps: bool = DEFAULTS.error_maps,
 ) -> Identification:
     """Run every stage on read session tables (``calib.campaign`` layout), as the workflow does.
 
     Sessions are registered to the tracker frame of world/nests first (:func:`register`);
     groups 1–4 by direct measurement; groups 5 and 6 from the ``tool`` sessions when there
     are any (else they stay nominal, as the workflow's model stage says).
+
+    ``use_maps``: also identify the error maps (:mod:`calib.identify.error_maps`: the sweeps'
+    joint maps, the carriage's map in the refinement) and carry them in the calibrated model.
+    Its default is the workflow's (config.schema.yaml's ``error_maps``).
     """
     if "world/guide" in sessions:
         check_guide_travel(sessions["world/guide"], str(config.get("units", {}).get("length", "mm")))
@@ -142,6 +151,9 @@ def identify(
         for k, df in sessions.items()
         if key_folder(k) in ("joints", "links")
     }
+    map_fits: list[MapFit] = []
+    if use_maps:
+        nominal, map_fits = with_joint_maps(nominal, sessions, {k: a.estimates for k, a in axes.items()})
     joints, tables = {}, [world_parameters(world, nominal)]
     for mech in sorted(config["nests"]):
         ests = [e for k, a in axes.items() if key_mechanism(k) == mech for e in a.estimates]
@@ -154,9 +166,15 @@ def identify(
     if tool:
         shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
         fit = identify_end_effector(
-            direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}), shots, refine
+            direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}),
+            shots,
+            refine,
+            GuideRows.from_session(world, sessions[GUIDE_KEY], world.outliers) if use_maps else None,
         )
         refined = fit.parameter_rows(nominal)
     table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
     check_parameters(table, nominal, bounds)
-    return Identification(world, axes, joints, table, calibrated_model(nominal, table), fit, stations)
+    calibrated = calibrated_model(nominal, table)
+    if fit is not None:
+        calibrated = calibrated.with_maps(fit.maps)
+    return Identification(world, axes, joints, table, calibrated, fit, stations, tuple(map_fits))

@@ -28,6 +28,8 @@ from numpy.typing import NDArray
 
 from calib.backlash import backlash_lag
 from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2
+from calib.identify import carriage_map
+from calib.identify.carriage_map import SERIES, GuideRows, carriage_maps, prior_scale, span_of
 from calib.identify.endeffector_fit import EndEffectorFit
 from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
 from calib.identify.joints import JointPoints
@@ -55,6 +57,16 @@ MIN_GAMMA_SPAN = 20.0
 MAX_CONDITION = 1e4
 #: times the outliers are judged again against the final (refined) fit, at the most
 REJUDGE_STEPS = 3
+#: the degrees of the carriage's map along the guide the criterion chooses from (Legendre
+#: P1 … Pd per axis: none, or a bow, an S and a wave of about one period over the travel; a
+#: bow alone, d = 2, fitted a wave's middle and did worse than either)
+CARRIAGE_DEGREES = (0, 4)
+#: the information criterion's cost of one map coefficient (Akaike's: 2; Bayes's ln m kept
+#: the map off on robots whose guide bends by 20 µm, and lost them 5–15 µm at the tool)
+PENALTY = 2.0
+#: each map coefficient's prior standard deviation (mm): straightness of up to ~60 µm, so the
+#: shots, not the prior, set every coefficient they can see
+CARRIAGE_PRIOR = 0.02
 # The outlier rule's thresholds (OUTLIER_CHI2, MAX_OUTLIER_SHARE, MIN_SCALE) are shared by every
 # fit of shots: calib.fit.robust owns them.
 
@@ -226,7 +238,9 @@ def _outlier_message(shots: ToolShots, d2: Array, scale: float, bad: NDArray[np.
     )
 
 
-def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool = True) -> EndEffectorFit:
+def identify_end_effector(
+    inputs: DirectInputs, shots: ToolShots, refine: bool = True, guide: GuideRows | None = None
+) -> EndEffectorFit:
     """Groups 5 and 6 from the tool shots, and optionally groups 1–4 refined with them.
 
     First groups 1–4 are held at ``inputs`` (their direct values): a robust fit, the outlier
@@ -274,7 +288,7 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
 
     def solve(kept: ToolShots, x_kept: Array) -> _Solution:
         if refine:
-            return _refine(inputs, kept, x_kept)
+            return _refine_chosen(inputs, kept, x_kept, CARRIAGE_DEGREES, guide)
         return _held_solution(inputs, kept, x_kept, _residual_fn(inputs, kept, FREE, base))
 
     solution = solve(inliers, x)
@@ -311,6 +325,8 @@ def identify_end_effector(inputs: DirectInputs, shots: ToolShots, refine: bool =
         solution.refined_cov,
         inputs.direct_values(),
         inputs.direct_std(),
+        solution.model.maps,
+        solution.map_cov,
     )
 
 
@@ -323,6 +339,17 @@ class _Solution:
     sigma: float  # σ per coordinate of a tool shot, a posteriori (mm)
     refined: dict[str, float]  # groups 1–4 as refined (empty when held)
     refined_cov: Array  # over DIRECT_NAMES + FREE (empty when held)
+    #: the carriage map's coefficients' covariance (6 d, 6 d), :func:`carriage_maps` order
+    map_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    #: the raw residuals: the tool rows (3 n,) and the guide rows (m, 3)
+    r_tool: Array = dataclasses.field(default_factory=lambda: np.zeros(0))
+    r_guide: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+    #: the a-posteriori σ of a tool coordinate, then of the guide rows' x, y, z (mm)
+    noise: tuple[float, ...] = ()
+
+    def chi2_at(self, noise: Sequence[float]) -> float:
+        """The residuals' sum of squares whitened by ``noise`` (as :attr:`noise`)."""
+        return float(np.sum((self.r_tool / noise[0]) ** 2) + np.sum((self.r_guide / np.asarray(noise[1:])) ** 2))
 
 
 def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> _Solution:
@@ -339,52 +366,93 @@ def _held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> 
     return _Solution(model, inputs.u, cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
 
 
-def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solution:
+def _refine(
+    inputs: DirectInputs, inliers: ToolShots, x_held: Array, degree: int = 0, guide: GuideRows | None = None
+) -> _Solution:
     """Groups 1–6 together: the tool shots, and groups 1–4's direct estimate as a prior.
 
     u is written as u0 + S ξ with S S^T = C_u (over the directions C_u does not rule out),
     so that the prior is ξ ~ N(0, I) and every unknown is well scaled. The shots are weighted
     by their a-posteriori σ, re-estimated from the refined fit's residuals (twice; the
     degrees of freedom are the tool rows' share of the hat matrix).
+
+    With ``guide`` the carriage's map of ``degree`` d is fitted too
+    (:mod:`calib.identify.carriage_map`: 6 d coefficients with their priors, the guide SMR's
+    rows with its place on the carriage and a σ per axis of their own).
     """
     lam, V = np.linalg.eigh(inputs.cov)
     keep = lam > 1e-12 * lam.max()
     S = V[:, keep] * np.sqrt(lam[keep])
     k = int(keep.sum())
     own = {n: inputs.nominal[n] for n in PARAMS}
+    f = len(FREE)
+    n_map = SERIES * degree if guide is not None else 0
+    rows = guide is not None and carriage_map.GUIDE_ROWS
+    n_g = 3 if rows else 0
+    home_q1 = inputs.nominal.home["q1"]
+    span = span_of(inliers.q[:, 0])
+
+    # groups 1–4 change in k of the Jacobian's columns only: their model and the shots in Φ_0
+    # are kept for the last ξ, not built again for every column of groups 5–6 and the map
+    last: dict[bytes, tuple[Array, Model, Array]] = {}
+
+    def held(xi: Array) -> tuple[Array, Model, Array]:
+        key = xi.tobytes()
+        if key not in last:
+            u = inputs.u + S @ xi
+            last.clear()
+            last[key] = (u, inputs.model(u).replace(**own), inputs.measured_0(inliers, u))
+        return last[key]
+
+    def maps_of(z: Array):
+        coef = z[k + f : k + f + n_map].reshape(SERIES, degree)
+        return carriage_maps(inputs.nominal.maps, span, home_q1, coef)
 
     def unpack(z: Array) -> tuple[Array, Model]:
-        u = inputs.u + S @ z[:k]
-        model = inputs.model(u).replace(**own).replace(**dict(zip(FREE, map(float, z[k:]))))
+        u, base, _ = held(z[:k])
+        model = base.replace(**dict(zip(FREE, map(float, z[k : k + f]))))
+        if guide is not None:
+            model = model.with_maps(maps_of(z))
         return u, model
 
     def tool_residuals(z: Array) -> Array:
-        u, model = unpack(z)
-        return (inputs.measured_0(inliers, u) - predict_0(model, inliers)).ravel()
+        measured = held(z[:k])[2]
+        return (measured - predict_0(unpack(z)[1], inliers)).ravel()
 
-    z = np.concatenate([np.zeros(k), x_held])
-    steps = np.concatenate([np.full(k, PRIOR_STEP), np.full(len(x_held), JAC_STEP)])
+    def guide_residuals(z: Array) -> Array:
+        if guide is None or not rows:
+            return np.zeros((0, 3))
+        return guide.residuals(maps_of(z), z[k + f + n_map :])
+
+    scale_map = prior_scale(degree) if n_map else np.zeros(0)
+
+    def whitened(zz: Array, s: float, s_g: Array) -> Array:
+        priors = [zz[:k], zz[k + f : k + f + n_map] / scale_map]
+        return np.concatenate([tool_residuals(zz) / s, (guide_residuals(zz) / s_g).ravel(), *priors])
+
+    z = np.concatenate([np.zeros(k), x_held, np.zeros(n_map), guide.start() if guide is not None and rows else []])
+    steps = np.concatenate([np.full(k, PRIOR_STEP), np.full(f + n_map + n_g, JAC_STEP)])
     r_held = tool_residuals(z)
-    sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(len(r_held) - len(FREE), 1))))
+    n_tool = len(r_held)
+    sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(n_tool - f, 1))))
+    sigma_g = np.full(3, sigma)
     for _ in range(2):
-
-        def whitened(zz: Array, s: float = sigma) -> Array:
-            return np.concatenate([tool_residuals(zz) / s, zz[:k]])
-
-        z = fit_polished(whitened, z, "linear", 1.0, steps)
-        J = central_jacobian(whitened, z, steps)
+        z = fit_polished(lambda zz, s=sigma, sg=sigma_g: whitened(zz, s, sg), z, "linear", 1.0, steps)
+        J = central_jacobian(lambda zz, s=sigma, sg=sigma_g: whitened(zz, s, sg), z, steps)
         cov_z = np.linalg.inv(J.T @ J)
-        n_tool = len(r_held)
         hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
         r_tool = tool_residuals(z)
         sigma = max(MIN_SCALE, float(np.sqrt(r_tool @ r_tool / max(n_tool - hat, 1.0))))
-    whitened_final = lambda zz: np.concatenate([tool_residuals(zz) / sigma, zz[:k]])  # noqa: E731
-    J = central_jacobian(whitened_final, z, steps)
+        if guide is not None and rows:
+            r_g = guide_residuals(z)
+            dof = max(len(r_g) - (degree + 1), 1)
+            sigma_g = np.maximum(MIN_SCALE, np.sqrt(np.sum(r_g**2, axis=0) / dof))
+    J = central_jacobian(lambda zz: whitened(zz, sigma, sigma_g), z, steps)
     cov_z = np.linalg.inv(J.T @ J)
     u, model = unpack(z)
-    cov_x = np.asarray(cov_z[k:, k:], dtype=np.float64)
+    cov_x = np.asarray(cov_z[k : k + f, k : k + f], dtype=np.float64)
     # what the shots alone would leave: the same fit without the prior's rows, groups 1–4 held
-    J_x = J[: len(r_held), k:] * sigma
+    J_x = J[:n_tool, k : k + f] * sigma
     cov_noise = np.asarray(sigma**2 * np.linalg.inv(J_x.T @ J_x), dtype=np.float64)
 
     # groups 1–4 and 5–6 together, so that their correlations stay (the prediction needs them)
@@ -395,7 +463,28 @@ def _refine(inputs: DirectInputs, inliers: ToolShots, x_held: Array) -> _Solutio
     G = jacobian(estimated, [z], 0, 1e-6)
     refined_cov = np.asarray(G @ cov_z @ G.T, dtype=np.float64)
     refined = {n: model[n] for n in DIRECT_NAMES}
-    return _Solution(model, u, cov_x, cov_noise, sigma, refined, refined_cov)
+    map_cov = np.asarray(cov_z[k + f : k + f + n_map, k + f : k + f + n_map], dtype=np.float64)
+    noise = (sigma, *map(float, sigma_g))
+    return _Solution(
+        model, u, cov_x, cov_noise, sigma, refined, refined_cov, map_cov, tool_residuals(z), guide_residuals(z), noise
+    )
+
+
+def _refine_chosen(
+    inputs: DirectInputs, inliers: ToolShots, x_held: Array, degrees: Sequence[int], guide: GuideRows | None
+) -> _Solution:
+    """:func:`_refine` at the carriage map's degree the shots support: the Akaike information
+    criterion ``χ² + 2 · 3d`` (:data:`PENALTY`) over ``degrees``, χ² of every fit at the noise
+    the highest degree leaves."""
+    if guide is None:
+        return _refine(inputs, inliers, x_held)
+    fits = {d: _refine(inputs, inliers, x_held, d, guide) for d in degrees}
+    top = fits[max(degrees)]
+
+    def aic(d: int) -> float:
+        return fits[d].chi2_at(top.noise) + PENALTY * SERIES * d
+
+    return fits[min(degrees, key=aic)]
 
 
 def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> tuple[SVDReport, SVDReport, Array]:

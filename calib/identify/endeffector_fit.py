@@ -5,6 +5,7 @@ free parameters and of the observable combinations, and its artifact tables.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from calib.error_maps import ErrorMaps
 from calib.identify.identifiability import SVDReport, describe
 from calib.identify.parameters import COLUMNS
 from calib.identify.tool_names import COMBINATIONS, CONVENTION, COV_NAMES, DIRECT_NAMES, FREE, PARAMS
@@ -41,6 +43,8 @@ class EndEffectorFit:
     refined : groups 1–4 as refined with the tool shots (empty when they were held).
     refined_cov : (33, 33) over :data:`DIRECT_NAMES` then :data:`FREE` (empty when held).
     direct, direct_std : groups 1–4 as the direct method gave them.
+    maps : the error maps of the fitted model (the sweeps' joint maps, and the carriage's map
+        when it was fitted); map_cov : the carriage map coefficients' covariance (x, y, z; P1 … Pd).
     """
 
     values: Mapping[str, float]
@@ -58,6 +62,8 @@ class EndEffectorFit:
     refined_cov: Array
     direct: Mapping[str, float]
     direct_std: Mapping[str, float]
+    maps: ErrorMaps = dataclasses.field(default_factory=ErrorMaps)
+    map_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def std(self) -> dict[str, float]:

@@ -13,7 +13,7 @@ from typing import Any
 from snakemake.exceptions import WorkflowError
 
 from calib.campaign import iso_settings as campaign_iso_settings
-from calib.campaign.layout import NESTS_KEY, WORLD_KEYS
+from calib.campaign.layout import GUIDE_KEY, NESTS_KEY, WORLD_KEYS
 from calib.runtime.campaigns import CampaignInfo, short
 from calib.store.paths import (
     axes_outliers_path,
@@ -119,8 +119,10 @@ def _require_tool(info: CampaignInfo) -> None:
 
 
 def endeffector_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
-    """The world frame, every mechanism's joint points and the tool sessions."""
+    """The world frame, every mechanism's joint points and the tool sessions; for the error
+    maps, the sweeps with their circle fits and the guide session."""
     _require_tool(info)
+    sweeps = [k for k, ref in info.sessions.items() if ref.kind == "sweep"]
     return {
         "world": world_path(c),
         "joints": [joints_path(c, m) for m in info.mechanisms],
@@ -128,6 +130,10 @@ def endeffector_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "sessions": [ingest_path(c, k) for k in info.tool_keys],
         "stations": [station_path(c, k) for k in info.tool_keys],
         "nominal": info.model,
+        "sweeps": [ingest_path(c, k) for k in sweeps],
+        "axes": [axes_path(c, k) for k in sweeps],
+        "guide": ingest_path(c, GUIDE_KEY),
+        "world_outliers": world_outliers_path(c),
     }
 
 
@@ -152,11 +158,14 @@ def uncertainty_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
 
 
 def parameter_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
-    """World frame, groups 2–4 of every mechanism and, with tool sessions, groups 5–6."""
+    """World frame, groups 2–4 of every mechanism and, with tool sessions, groups 5–6 and the
+    error maps."""
     tables = [stage_path(c, stage, m) for m in info.mechanisms for stage in ("offsets", "assembly", "lengths")]
+    maps = []
     if info.tool_keys:
         tables.append(endeffector_paths(c)["parameters"])
-    return {"world": world_path(c), "parameters": tables, "nominal": info.model}
+        maps.append(endeffector_paths(c)["maps"])
+    return {"world": world_path(c), "parameters": tables, "maps": maps, "nominal": info.model}
 
 
 def iso_inputs(c: str, info: CampaignInfo, model: str) -> dict[str, Any]:

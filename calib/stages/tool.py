@@ -30,23 +30,51 @@ def endeffector(
     nominal: PathLike,
     tool_target: str,
     stations: Sequence[PathLike] = (),
+    sweeps: Sequence[PathLike] = (),
+    axes: Sequence[PathLike] = (),
+    guide: PathLike | None = None,
+    world_outliers: PathLike | None = None,
+    maps: bool = False,
 ) -> dict[str, Path]:
-    """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 held at their direct values.
+    """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 refined with them.
 
-    ``out`` maps ``parameters``, ``residuals``, ``identifiability`` and ``combinations`` to
-    their paths (``results/<c>/endeffector/<kind>.parquet``).
+    ``out`` maps :data:`calib.store.paths.ENDEFFECTOR_KINDS` to their paths
+    (``results/<c>/endeffector/<kind>.parquet``). With ``maps``, the error maps too
+    (:mod:`calib.identify.error_maps`): the joints' from the ``sweeps`` (ingested) and their
+    circle fits (``axes``), the carriage's in the refinement with the ``guide`` session's shots
+    (ingested; less the world stage's ``world_outliers``); else ``maps`` is an empty table.
     """
+    import pandas as pd
+
+    from calib.identify.axes import SessionAxes
+    from calib.identify.carriage_map import GuideRows
     from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector
+    from calib.identify.error_maps import MapFit, maps_table, with_joint_maps
     from calib.identify.tool_shots import tool_shots
 
     nominal_model = _load_model(nominal)
+    world_frame = _read_world(world)
+    guide_rows: GuideRows | None = None
+    joint_fits: list[MapFit] = []
+    if maps:
+        circles = [SessionAxes.from_tables(artifact.read_table(p, "axes"), pd.DataFrame()) for p in axes]
+        nominal_model, joint_fits = with_joint_maps(
+            nominal_model, _read_keyed(sweeps), {a.session: a.estimates for a in circles}
+        )
+        if guide is not None and world_outliers is not None:
+            guide_table = artifact.read_table(guide)
+            guide_rows = GuideRows.from_session(
+                world_frame, guide_table, artifact.read_table(world_outliers, "outliers")
+            )
     jps = {}
     for table_path, est_path in zip(joints, estimates):
         jp = _read_joints(table_path, est_path)
         jps[jp.mechanism] = jp
     tables = _read_keyed(sessions)
     shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
-    fit = identify_end_effector(direct_inputs(_read_world(world), jps, nominal_model, _read_stations(stations)), shots)
+    fit = identify_end_effector(
+        direct_inputs(world_frame, jps, nominal_model, _read_stations(stations)), shots, guide=guide_rows
+    )
     params_table = fit.parameter_rows(nominal_model)
     outliers = fit.residuals[fit.residuals["outlier"]]
     for r in outliers.itertuples(index=False):
@@ -63,7 +91,10 @@ def endeffector(
         fit.reduced.condition,
     )
     inputs = [world, *joints, *estimates, *sessions, *stations, nominal]
+    if maps:
+        inputs += [*sweeps, *axes, *(p for p in (guide, world_outliers) if p is not None)]
     params = {
+        "maps": maps,
         "sessions": list(fit.sessions),
         "tool_target": tool_target,
         "free": list(FREE),
@@ -79,6 +110,7 @@ def endeffector(
         ("residuals", fit.residuals),
         ("identifiability", fit.identifiability_table()),
         ("combinations", fit.combinations()),
+        ("maps", maps_table(fit.maps, fit.map_cov, joint_fits)),
     ):
         written[name] = artifact.write_table(
             table.reset_index(drop=True),
@@ -100,13 +132,16 @@ def model(
     *,
     nominal: PathLike,
     plausible: Mapping[str, float] | None = None,
+    maps: Sequence[PathLike] = (),
 ) -> tuple[Path, Path]:
     """The parameter table (every parameter, docs/CAMPAIGN.md) and the calibrated model file.
 
     ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
-    end-effector stage's parameter table; without it groups 5 and 6 stay nominal.
+    end-effector stage's parameter table; without it groups 5 and 6 stay nominal. ``maps``:
+    the end-effector stage's error maps (at most one table), carried into the model file.
     """
     from calib.identify import calibrated_model, parameter_table, world_parameters
+    from calib.identify.error_maps import maps_from_table
     from calib.identify.parameters import WHY_NO_TOOL
     from calib.identify.plausibility import Bounds, check_parameters
     from calib.model import dump_model
@@ -122,7 +157,9 @@ def model(
     # nothing is written for a model that cannot be this robot's
     check_parameters(table, nominal_model, Bounds.from_config(plausible))
     calibrated = calibrated_model(nominal_model, table)
-    inputs = [world, *parameters, nominal]
+    for path in maps:
+        calibrated = calibrated.with_maps(maps_from_table(artifact.read_table(path, "endeffector_maps")))
+    inputs = [world, *parameters, *maps, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
     header = "\n".join(
         [

@@ -85,7 +85,7 @@ INDEX = "reports/index.html"
 #: campaign names that would share a path with the fleet's outputs
 RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
 #: the end-effector stage's tables (results/<c>/endeffector/<kind>.parquet)
-ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations")
+ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations", "maps")
 #: the kinds of input the report and the recording read (calib.report's ``inputs``)
 REPORT_KEYS = (
     "ingest",

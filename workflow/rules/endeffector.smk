@@ -7,6 +7,7 @@ ENDEFFECTOR_SETTINGS = Settings(
     "endeffector",
     code=stage_code("endeffector"),
     tool_target=lambda w: campaign(w).config["targets"]["tool"],
+    maps=config["error_maps"],
 )
 
 

@@ -55,6 +55,14 @@ properties:
     type: number
     exclusiveMinimum: 0
     default: 40.0
+  error_maps:
+    description: >
+      Identify the robot's errors outside its 37 parameters (the joints' transmission errors
+      from the sweeps, the carriage's path along the guide in the end-effector refinement) and
+      use them wherever the model is (docs/MODEL.md, "Error maps"). false: the 37 parameters
+      alone, as before.
+    type: boolean
+    default: true
   plausible:
     description: >
       How far (mm, deg) an identified parameter may be from the nominal model before the run

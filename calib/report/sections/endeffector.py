@@ -105,6 +105,49 @@ def tool_outlier_rows(resid: pd.DataFrame) -> list[dict[str, str]]:
     ]
 
 
+#: how the report names each map of ``endeffector/maps.parquet``
+MAP_TITLES = {
+    "carriage x": "carriage along x₀ (its degree-1 term: q1's scale)",
+    "carriage y": "carriage straightness along y₀",
+    "carriage z": "carriage straightness along z₀",
+    "carriage roll": "carriage roll",
+    "carriage pitch": "carriage pitch",
+    "carriage yaw": "carriage yaw",
+}
+
+
+def map_rows(maps: pd.DataFrame) -> dict[str, Any]:
+    """The error maps' coefficients by map (rows with a standard uncertainty), and the maps
+    the data did not support (order 0)."""
+    rows, zero = [], []
+    coef = maps[maps["std"].map(finite)]
+    for name, g in maps.groupby("map", sort=False):
+        kept = coef[coef["map"] == name]
+        title = MAP_TITLES.get(str(name), f"transmission error of {name}")
+        if name == "carriage" or (len(kept) == 0 and str(name).startswith("carriage")):
+            continue
+        if len(kept) == 0:
+            zero.append(title)
+            continue
+        unit = str(kept["unit"].iloc[0])
+        scale, shown = (1000.0, "µm") if unit == "mm" else (1000.0, "mdeg")
+        rows.append(
+            {
+                "map": title,
+                "order": str(int(g["order"].iloc[0])),
+                "terms": ", ".join(
+                    f"{r.term} {fmt(scale * r.value, 2)} ± {fmt(scale * r.std, 2)}"
+                    for r in kept.itertuples(index=False)
+                ),
+                "unit": shown,
+            }
+        )
+    carriage_order = maps.loc[maps["map"] == "carriage", "order"]
+    if len(carriage_order) and int(carriage_order.iloc[0]) == 0:
+        zero.append("the carriage's path")
+    return {"rows": rows, "zero": zero}
+
+
 def endeffector_data(res: CampaignResults) -> dict[str, Any] | None:
     """What ``endeffector.html.j2`` shows; None (no section) for a campaign without tool/ sessions."""
     if not has_endeffector_section(res):
@@ -116,6 +159,7 @@ def endeffector_data(res: CampaignResults) -> dict[str, Any] | None:
     ident = ee.get("identifiability")
     comb = ee.get("combinations")
     params = ee.get("parameters")
+    maps = ee.get("maps")
     shots = None
     if resid is not None and len(resid):
         shots = {
@@ -145,6 +189,7 @@ def endeffector_data(res: CampaignResults) -> dict[str, Any] | None:
         "max_condition": f"{MAX_CONDITION:g}",
         "residuals": residuals,
         "outlier_chi2": f"{OUTLIER_CHI2:.1f}",
+        "maps": None if maps is None or maps.empty else map_rows(maps),
     }
 
 

@@ -1,0 +1,140 @@
+"""The error maps outside the 37 parameters: their model-file section, their kinematics, their table.
+
+Reference values are worked by hand from calib.error_maps' formulas; the round trips and the
+inverse kinematics hold to rounding on random robots (seeded).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from calib.error_maps import ErrorMaps, GuideMap, JointMap, carriage_shift, joint_errors
+from calib.identify.error_maps import maps_from_table, maps_table
+from calib.kinematics import forward, inverse, smr_positions, to_world
+from calib.model import Model, ModelError, dump_model, load_model
+from tests.support.paths import NOMINAL_PATH
+
+
+@pytest.fixture(scope="module")
+def nominal() -> Model:
+    return load_model(NOMINAL_PATH)
+
+
+def random_maps(rng: np.random.Generator, home: dict[str, float]) -> ErrorMaps:
+    """Maps of realistic size: 30 µm and 40 µrad over the travel, 3 mdeg per harmonic."""
+    guide = GuideMap(
+        float(rng.uniform(-20, 20)),
+        float(rng.uniform(200, 300)),
+        0.0,
+        *((0.0, *rng.normal(0, 0.015, 4)) for _ in range(3)),
+        *((0.0, *rng.normal(0, 0.002, 4)) for _ in range(3)),
+    )
+    joints = {
+        q: JointMap(home[q], tuple(rng.normal(0, 0.003, 2)), tuple(rng.normal(0, 0.003, 2)), (home[q], home[q] + 130))
+        for q in ("q2", "q3", "q4", "q5")
+    }
+    return ErrorMaps(guide, joints)
+
+
+def random_poses(model: Model, rng: np.random.Generator, n: int = 200) -> np.ndarray:
+    q = np.array(model.home_vector()) + rng.uniform(-1, 1, (n, 6)) * [250, 15, 15, 15, 15, 25]
+    return q
+
+
+def test_a_joint_map_by_hand() -> None:
+    # e(q) = 0.002 sin q + 0.001 cos 2q, less its value at home (q = 30°)
+    maps = ErrorMaps(joints={"q3": JointMap(home=30.0, sin=(0.002, 0.0), cos=(0.0, 0.001))})
+    q = np.zeros((2, 6))
+    q[:, 2] = [30.0, 90.0]
+    e = joint_errors(maps, q)
+    at_home = 0.002 * 0.5 + 0.001 * 0.5  # sin 30° = cos 60° = 1/2
+    assert e[0, 2] == pytest.approx(0.0, abs=1e-15)
+    assert e[1, 2] == pytest.approx(0.002 * 1.0 + 0.001 * (-1.0) - at_home, abs=1e-15)
+    assert np.all(e[:, [0, 1, 3, 4, 5]] == 0.0)
+
+
+def test_the_carriage_moves_rigidly_by_hand() -> None:
+    # t_y = 0.01 P2(u), yaw = 0.001° P1(u), u = q1 / 100; at q1 = 100: P2 = 1, P1 = 1
+    maps = ErrorMaps(GuideMap(0.0, 100.0, 0.0, y=(0.0, 0.0, 0.01), yaw=(0.0, 0.001)))
+    p = np.array([[100.0, 0.0, 0.0], [300.0, 50.0, 0.0]])
+    shift = carriage_shift(maps, np.array([100.0, 100.0]), p)
+    at_home_p2 = -0.5 * 0.01  # P2(0) = −1/2: the map is zero at home
+    w = np.radians(0.001)
+    assert shift[0] == pytest.approx([0.0, 0.01 - at_home_p2, 0.0], abs=1e-15)
+    # the point 200 mm ahead of the pivot and 50 mm aside: ω × r = (−w·50, w·200, 0)
+    assert shift[1] == pytest.approx([-w * 50.0, 0.01 - at_home_p2 + w * 200.0, 0.0], abs=1e-15)
+    # beyond the span the map is held at its end: at q1 = 250, 200 mm ahead of the pivot
+    far = carriage_shift(maps, np.array([250.0]), np.array([[450.0, 0.0, 0.0]]))
+    assert far[0] == pytest.approx([0.0, 0.01 - at_home_p2 + w * 200.0, 0.0], abs=1e-15)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_kinematics_with_maps_round_trip(nominal: Model, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    model = nominal.with_maps(random_maps(rng, dict(nominal.home)))
+    q = random_poses(model, rng)
+    p_S = to_world(model, forward(model, q).p_S)
+    assert np.abs(smr_positions(model, q, world=True) - p_S).max() < 1e-10
+    moved = np.abs(p_S - smr_positions(nominal, q, world=True)).max()
+    assert 0.005 < moved < 0.2  # the maps do move the SMR, by tens of µm
+    q_back = inverse(model, p_S, 180.0)
+    assert np.abs(smr_positions(model, q_back, world=True) - p_S).max() < 1e-9
+    home = np.array([model.home_vector()])
+    assert np.abs(smr_positions(model, home) - smr_positions(nominal, home)).max() < 1e-12
+
+
+def test_no_maps_is_the_geometric_model(nominal: Model) -> None:
+    q = random_poses(nominal, np.random.default_rng(7), 20)
+    empty = nominal.with_maps(ErrorMaps(GuideMap(0.0, 300.0, 0.0, x=(0.0,)), {"q2": JointMap(-20.0)}))
+    assert empty.maps.empty
+    assert np.array_equal(smr_positions(empty, q), smr_positions(nominal, q))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_model_file_carries_the_maps(seed: int) -> None:
+    nominal = load_model(NOMINAL_PATH)
+    model = nominal.with_maps(random_maps(np.random.default_rng(seed), dict(nominal.home)))
+    again = Model.from_dict(yaml.safe_load(dump_model(model)))
+    assert again == model
+    assert again.maps == model.maps
+
+
+def test_a_model_file_without_maps_has_none(nominal: Model) -> None:
+    assert nominal.maps.empty
+    assert "error_maps" not in dump_model(nominal)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda m: m.update(version=2), "m.yaml: error_maps.version 2: this version reads layout 1 only"),
+        (lambda m: m["guide"].pop("yaw"), "m.yaml: missing key 'error_maps.guide.yaw'"),
+        (lambda m: m["joints"].update(q6={}), "m.yaml: error_maps.joints.q6: not one of q2, q3, q4, q5"),
+        (lambda m: m["guide"].update(half=0.0), "m.yaml: error_maps.guide.half must be positive, got 0.0"),
+        (
+            lambda m: m["joints"]["q2"].update(span=[5.0, 1.0]),
+            "m.yaml: error_maps.joints.q2.span must be [low, high] with low < high, got [5.0, 1.0]",
+        ),
+    ],
+)
+def test_a_bad_maps_section_is_named(nominal: Model, change, message: str) -> None:
+    data = yaml.safe_load(dump_model(nominal.with_maps(random_maps(np.random.default_rng(0), dict(nominal.home)))))
+    change(data["error_maps"])
+    with pytest.raises(ModelError) as err:
+        Model.from_dict(data, "m.yaml")
+    assert str(err.value) == message
+
+
+def test_the_maps_table_round_trips(nominal: Model) -> None:
+    maps = random_maps(np.random.default_rng(4), dict(nominal.home))
+    table = maps_table(maps)
+    assert list(table.columns) == ["map", "term", "value", "std", "unit", "order"]
+    assert maps_from_table(table) == maps
+    assert maps_from_table(maps_table(ErrorMaps())).empty
+    assert isinstance(table, pd.DataFrame)

@@ -1,0 +1,87 @@
+"""The error maps on simulated robots whose errors outside the model are known (issue 18).
+
+- exact robots get no map at all, so they lose nothing;
+- a planted transmission error is recovered over its sweep;
+- the calibrated program, run on the true robot without its jitter, misses 300 random
+  targets over twice the ISO box by less with the maps than without, at both levels of
+  errors outside the model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from calib.error_maps import joint_errors
+from calib.identify import identify
+from calib.iso.program import target_program
+from calib.model import Model
+from calib.simulate.nonideal import cyclic_error
+from calib.simulate.robot import true_smr_positions
+from tests.support.campaigns import Simulated, scenario_of, simulated_seed
+from tests.test_coverage import random_targets
+
+pytestmark = pytest.mark.slow
+
+#: robots of their own (the coverage tests use 101–120 and 201–210)
+EXACT_SEEDS = (301, 302, 305)
+OUTSIDE_SEEDS = (302, 303)
+
+
+def systematic_p95(sim: Simulated, model: Model, level: str, seed: int) -> float:
+    """The 95th percentile (mm) of the true SMR's distance from 300 random targets when the
+    program of ``model`` runs on the true robot, its joints' jitter off."""
+    p_W = random_targets(sim, seed)
+    gamma = np.full(len(p_W), float(sim.campaign.config["iso"].get("gamma", 180.0)))
+    labels = [f"target {k + 1}" for k in range(len(p_W))]
+    made = target_program(model, p_W, gamma, labels, float(model.home["q1"]), np.arange(1, len(p_W) + 1))
+    scenario = scenario_of(seed, level)
+    q = made.table[[f"q{j}" for j in range(1, 7)]].to_numpy(dtype=float)
+    rng = np.random.default_rng([seed, 555])
+    p = true_smr_positions(scenario, q, rng, float(scenario.truth.home["q1"]), noise=False)
+    return float(np.percentile(np.linalg.norm(p - p_W, axis=1), 95))
+
+
+def without_maps(sim: Simulated) -> Model:
+    c = sim.campaign
+    return identify(c.sessions, c.config, c.nominal, c.smr_radius, use_maps=False).calibrated
+
+
+@pytest.mark.parametrize("seed", EXACT_SEEDS)
+def test_a_robot_that_is_its_model_gets_no_map(seed: int, campaigns_dir) -> None:
+    sim = simulated_seed(seed, campaigns_dir)
+    assert sim.ident.calibrated.maps.empty, sim.ident.calibrated.maps
+    assert all(f.order == 0 for f in sim.ident.maps)
+
+
+@pytest.mark.parametrize("seed", OUTSIDE_SEEDS)
+def test_the_planted_transmission_errors_are_recovered(seed: int, campaigns_dir) -> None:
+    sim = simulated_seed(seed, campaigns_dir, "double")
+    truth, outside = scenario_of(seed, "double").truth, scenario_of(seed, "double").outside
+    assert outside is not None
+    maps = sim.ident.calibrated.maps
+    for j, joint in enumerate(("q2", "q3", "q4", "q5")):
+        lo, hi = maps.joints[joint].span
+        q = np.zeros((61, 6))
+        q[:, j + 1] = np.linspace(lo, hi, 61)
+        offset = truth[f"d{joint}"]
+        true = cyclic_error(outside.joints[j], q[:, j + 1] + offset)
+        true -= cyclic_error(outside.joints[j], np.array([truth.home[joint] + offset]))[0]
+        error = joint_errors(maps, q)[:, j + 1] - true
+        rms_true, rms_error = float(np.sqrt(np.mean(true**2))), float(np.sqrt(np.mean(error**2)))
+        # within the sweep the map is the joint's error to about a mdeg (its noise); a joint
+        # whose error is below that may stay without a map
+        assert rms_error <= max(0.5 * rms_true, 0.0015), (joint, rms_true, rms_error)
+
+
+@pytest.mark.parametrize("level", ["realistic", "double"])
+def test_the_maps_bring_the_error_at_the_targets_down(level: str, campaigns_dir) -> None:
+    with_maps, without = [], []
+    for seed in OUTSIDE_SEEDS:
+        sim = simulated_seed(seed, campaigns_dir, level)
+        with_maps.append(systematic_p95(sim, sim.ident.calibrated, level, seed))
+        without.append(systematic_p95(sim, without_maps(sim), level, seed))
+    um = lambda v: np.round(1e3 * np.array(v), 1)  # noqa: E731
+    summary = f"{level}: p95 with the maps {um(with_maps)} µm, without {um(without)} µm"
+    print(summary)
+    assert np.mean(with_maps) <= 0.8 * np.mean(without), summary
