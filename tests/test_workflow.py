@@ -179,7 +179,7 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     files = sorted(results(base).rglob("*.parquet"))
     # ingest (+station; validate/v01 included), world (+outliers), axes (+res, +outliers), joints (+est), groups,
     # end-effector, params, iso, the uncertainty budget (+map), the verdict, the hold-out validation
-    assert len(files) == 26 + 2 + 18 + 4 + 6 + 4 + 1 + 1 + 2 + 1 + 1
+    assert len(files) == 26 + 2 + 18 + 4 + 6 + 5 + 1 + 1 + 2 + 1 + 1
     for path in files:
         via_pandas = pd.read_parquet(path)
         via_arrow = pq.read_table(path)

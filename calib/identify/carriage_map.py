@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.polynomial import legendre
 from numpy.typing import NDArray
 
 from calib.campaign import pose_rows
@@ -38,6 +39,9 @@ PRIOR = np.array([0.02, 0.02, 0.02, 0.005, 0.005, 0.005])
 FITTED = (0, 1, 2)
 #: the series' count
 SERIES = len(FITTED)
+# the map's score statistic takes its columns as linear: a translation's shift is linear in
+# its coefficients, a rotation's is not
+assert all(i < 3 for i in FITTED), "the carriage map's fitted series must be translations"
 #: whether the guide SMR's shots are rows of the refinement
 GUIDE_ROWS = True
 
@@ -90,6 +94,14 @@ def carriage_maps(base: ErrorMaps, span: tuple[float, float], home_q1: float, co
     for i, c in zip(FITTED, coef, strict=True):
         series[i] = (0.0, *map(float, c))
     return ErrorMaps(GuideMap(span[0], span[1], home_q1, *series), base.joints)
+
+
+def basis(span: tuple[float, float], home_q1: float, q1: Array, degree: int) -> Array:
+    """``(n, d)``: P_j(u) − P_j(u_home), j = 1 … d, at ``q1 : (n,)`` (u clipped as the map is):
+    a fitted series' shift is ``basis @ coef``."""
+    u = np.clip((np.asarray(q1, dtype=float) - span[0]) / span[1], -1.0, 1.0)
+    u0 = np.clip((home_q1 - span[0]) / span[1], -1.0, 1.0)
+    return np.asarray(legendre.legvander(u, degree)[:, 1:] - legendre.legvander(np.array([u0]), degree)[:, 1:])
 
 
 def prior_scale(degree: int) -> Array:

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from calib.backlash import backlash_lag
 from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2
 from calib.identify import carriage_map
-from calib.identify.carriage_map import SERIES, GuideRows, carriage_maps, prior_scale, span_of
+from calib.identify.carriage_map import SERIES, GuideRows, basis, carriage_maps, prior_scale, span_of
 from calib.identify.endeffector_fit import EndEffectorFit
 from calib.identify.identifiability import NULL_TOL, SVDReport, describe, null_basis, scaled_svd
 from calib.identify.joints import JointPoints
@@ -346,6 +346,9 @@ class _Solution:
     r_guide: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
     #: the a-posteriori σ of a tool coordinate, then of the guide rows' x, y, z (mm)
     noise: tuple[float, ...] = ()
+    #: the whitened residuals and their Jacobian at the solution (tool, guide, prior rows)
+    whitened: Array = dataclasses.field(default_factory=lambda: np.zeros(0))
+    jac: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     def chi2_at(self, noise: Sequence[float]) -> float:
         """The residuals' sum of squares whitened by ``noise`` (as :attr:`noise`)."""
@@ -465,26 +468,63 @@ def _refine(
     refined = {n: model[n] for n in DIRECT_NAMES}
     map_cov = np.asarray(cov_z[k + f : k + f + n_map, k + f : k + f + n_map], dtype=np.float64)
     noise = (sigma, *map(float, sigma_g))
+    r_t, r_g = tool_residuals(z), guide_residuals(z)
     return _Solution(
-        model, u, cov_x, cov_noise, sigma, refined, refined_cov, map_cov, tool_residuals(z), guide_residuals(z), noise
+        model,
+        u,
+        cov_x,
+        cov_noise,
+        sigma,
+        refined,
+        refined_cov,
+        map_cov,
+        r_t,
+        r_g,
+        noise,
+        whitened(z, sigma, sigma_g),
+        J,
     )
+
+
+def _map_score(inputs: DirectInputs, inliers: ToolShots, guide: GuideRows, sol: _Solution, degree: int) -> float:
+    """The score (Lagrange multiplier) statistic of the carriage map of ``degree`` at ``sol``, a
+    fit without it: the χ² one Gauss–Newton step with the map's columns added would gain. The
+    map enters the residuals linearly, so this is the fit's own gain to first order, at the
+    cost of no fit."""
+    sigma, sigma_g = sol.noise[0], np.asarray(sol.noise[1:])
+    span, home_q1 = span_of(inliers.q[:, 0]), inputs.nominal.home["q1"]
+
+    def by_shot(q1: Array) -> Array:
+        """(3 n, 3 d): shot i's axis a on row 3 i + a, series a's P1 … Pd on its columns."""
+        B = np.kron(np.eye(SERIES), basis(span, home_q1, q1, degree))  # axis-major rows
+        return np.asarray(B.reshape(SERIES, len(q1), -1).transpose(1, 0, 2).reshape(3 * len(q1), -1), dtype=np.float64)
+
+    lag_q1 = inliers.q[:, 0] + backlash_lag(sol.model["b_q1"], inliers.s)
+    n_map = SERIES * degree
+    blocks = [-by_shot(lag_q1) / sigma]
+    if carriage_map.GUIDE_ROWS:
+        blocks.append(-by_shot(guide.q1) / np.tile(sigma_g, len(guide.q1))[:, None])
+    M = np.vstack([*blocks, np.zeros((len(sol.whitened) - sum(len(b) for b in blocks), n_map))])
+    J = np.block([[sol.jac, M], [np.zeros((n_map, sol.jac.shape[1])), np.diag(1.0 / prior_scale(degree))]])
+    r = np.concatenate([sol.whitened, np.zeros(n_map)])
+    g = J.T @ r
+    return float(g @ np.linalg.lstsq(J.T @ J, g, rcond=None)[0])
 
 
 def _refine_chosen(
     inputs: DirectInputs, inliers: ToolShots, x_held: Array, degrees: Sequence[int], guide: GuideRows | None
 ) -> _Solution:
-    """:func:`_refine` at the carriage map's degree the shots support: the Akaike information
-    criterion ``χ² + 2 · 3d`` (:data:`PENALTY`) over ``degrees``, χ² of every fit at the noise
-    the highest degree leaves."""
+    """:func:`_refine` with the carriage map the shots support, by the Akaike information
+    criterion: of degree d only where the map's score statistic at the fit without it
+    (:func:`_map_score`, its first-order χ² gain) exceeds ``2 · 3d`` (:data:`PENALTY`). A robot
+    whose guide is straight is fitted once, as without maps."""
     if guide is None:
         return _refine(inputs, inliers, x_held)
-    fits = {d: _refine(inputs, inliers, x_held, d, guide) for d in degrees}
-    top = fits[max(degrees)]
-
-    def aic(d: int) -> float:
-        return fits[d].chi2_at(top.noise) + PENALTY * SERIES * d
-
-    return fits[min(degrees, key=aic)]
+    best = _refine(inputs, inliers, x_held, 0, guide)
+    for d in sorted(x for x in degrees if x > 0):
+        if _map_score(inputs, inliers, guide, best, d) > PENALTY * SERIES * d:
+            best = _refine(inputs, inliers, x_held, d, guide)
+    return best
 
 
 def _identifiability(inputs: DirectInputs, shots: ToolShots, fitted: Model) -> tuple[SVDReport, SVDReport, Array]:
