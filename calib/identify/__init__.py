@@ -18,7 +18,8 @@ from calib.campaign.layout import GUIDE_KEY, NESTS_KEY
 from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
 from calib.identify.carriage_map import GuideRows
 from calib.identify.circle_fits import FitLimits
-from calib.identify.endeffector import EndEffectorFit, direct_inputs, identify_end_effector
+from calib.identify.direct_inputs import direct_inputs
+from calib.identify.endeffector import EndEffectorFit, identify_end_effector
 from calib.identify.error_maps import MapFit, with_joint_maps
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
 from calib.identify.parameters import (

@@ -48,7 +48,8 @@ def endeffector(
 
     from calib.identify.axes import SessionAxes
     from calib.identify.carriage_map import GuideRows
-    from calib.identify.endeffector import FREE, direct_inputs, identify_end_effector
+    from calib.identify.direct_inputs import direct_inputs
+    from calib.identify.endeffector import FREE, identify_end_effector
     from calib.identify.error_maps import MapFit, maps_table, with_joint_maps
     from calib.identify.tool_shots import tool_shots
 
