@@ -15,6 +15,7 @@ import pandas as pd
 
 from calib.campaign import key_folder, key_joint, key_mechanism
 from calib.campaign.layout import GUIDE_KEY, NESTS_KEY
+from calib.error_maps import ErrorMaps
 from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
 from calib.identify.carriage_map import GuideRows
 from calib.identify.circle_fits import FitLimits
@@ -175,7 +176,7 @@ def identify(
         refined = fit.parameter_rows(nominal)
     table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
     check_parameters(table, nominal, bounds)
-    calibrated = calibrated_model(nominal, table)
-    if fit is not None:
-        calibrated = calibrated.with_maps(fit.maps)
+    # the maps are the end-effector stage's: a campaign without tool sessions has none, as in
+    # the workflow
+    calibrated = calibrated_model(nominal, table).with_maps(fit.maps if fit is not None else ErrorMaps())
     return Identification(world, axes, joints, table, calibrated, fit, stations, tuple(map_fits))
