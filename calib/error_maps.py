@@ -144,10 +144,6 @@ class ErrorMaps:
         return self.guide.empty and all(m.empty for m in self.joints.values())
 
 
-def _series(coef: tuple[float, ...], u: Array) -> Array:
-    return np.asarray(legendre.legval(u, coef), dtype=np.float64) if coef else np.zeros_like(u)
-
-
 def carriage_motion(maps: ErrorMaps, q1: ArrayLike) -> Array:
     """``(n, 6)``: the carriage's t (mm) and ω (rad) at commanded ``q1 : (n,)``, zero at home."""
     g = maps.guide

@@ -49,12 +49,10 @@ GUIDE_ROWS = True
 @dataclass(frozen=True)
 class GuideRows:
     """The guide SMR's shots as rows of the refinement: ``p_0 (n, 3)`` in Φ_0 at the direct
-    world frame, at commanded ``q1 (n,)``; ``centre``, ``half`` map q1 to u."""
+    world frame, at commanded ``q1 (n,)``."""
 
     p_0: Array
     q1: Array
-    centre: float
-    half: float
 
     @classmethod
     def from_session(cls, world: WorldFrame, guide: pd.DataFrame, outliers: pd.DataFrame) -> GuideRows:
@@ -64,9 +62,7 @@ class GuideRows:
         session = str(df["session"].iloc[0]) if "session" in df.columns else GUIDE_KEY
         gone = outliers.loc[outliers["session"] == session, "pose"].to_numpy() if len(outliers) else []
         df = df[~df["pose"].isin(gone)]
-        q1 = df["q1"].to_numpy(dtype=float)
-        centre, half = span_of(q1)
-        return cls(apply(world.T_0_L(), df[["x", "y", "z"]].to_numpy(dtype=float)), q1, centre, half)
+        return cls(apply(world.T_0_L(), df[["x", "y", "z"]].to_numpy(dtype=float)), df["q1"].to_numpy(dtype=float))
 
     def start(self) -> Array:
         """``(3,)`` the SMR's place on the carriage at q1 = 0 (the geometric model's Φ_0), the mean."""
