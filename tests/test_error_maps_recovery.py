@@ -26,6 +26,9 @@ pytestmark = pytest.mark.slow
 #: robots of their own (the coverage tests use 101–120 and 201–210)
 EXACT_SEEDS = (301, 302, 305)
 OUTSIDE_SEEDS = (302, 303)
+#: the gain at the targets, measured on 10 robots (docs/METHOD.md, "Error maps"): mean p95
+#: 21.6 → 16.4 µm (realistic), 43.0 → 27.0 µm (doubled); these two robots' gains are typical
+GAIN_SEEDS = (302, 305)
 
 
 def systematic_p95(sim: Simulated, model: Model, level: str, seed: int) -> float:
@@ -77,7 +80,7 @@ def test_the_planted_transmission_errors_are_recovered(seed: int, campaigns_dir)
 @pytest.mark.parametrize("level", ["realistic", "double"])
 def test_the_maps_bring_the_error_at_the_targets_down(level: str, campaigns_dir) -> None:
     with_maps, without = [], []
-    for seed in OUTSIDE_SEEDS:
+    for seed in GAIN_SEEDS:
         sim = simulated_seed(seed, campaigns_dir, level)
         with_maps.append(systematic_p95(sim, sim.ident.calibrated, level, seed))
         without.append(systematic_p95(sim, without_maps(sim), level, seed))
