@@ -210,7 +210,9 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     assert axes["params"]["min_arc_deg"] == 20.0 and axes["units"]["arc_deg"] == "deg"
     params = artifact.read_provenance(results(base) / "model" / "parameters.parquet")
     assert params["units"]["identified"] == "[unit]"
-    assert len(params["inputs"]) == 1 + 6 + 1 + 1  # world, 3 groups x 2 mechanisms, end-effector, nominal model
+    # world, 3 groups x 2 mechanisms, the end-effector's parameters and maps, the nominal model
+    assert len(params["inputs"]) == 1 + 6 + 2 + 1
+    assert f"results/{NAME}/endeffector/maps.parquet" in params["inputs"]
     ee = artifact.read_provenance(results(base) / "endeffector" / "parameters.parquet")
     assert ee["stage"] == "endeffector" and ee["params"]["sessions"] == ["tool/ee1"]
     assert f"results/{NAME}/ingest/tool/ee1.parquet" in ee["inputs"]
@@ -218,6 +220,10 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     assert json.loads(ee["units"]["cov"])[COV_NAMES.index("b_q1")] == "[unit]*mm"
     res = artifact.read_provenance(results(base) / "endeffector" / "residuals.parquet")
     assert res["units"]["r"] == "mm" and res["units"]["gamma"] == "deg"
+    maps = artifact.read_provenance(results(base) / "endeffector" / "maps.parquet")
+    assert maps["params"]["maps"] is True
+    assert f"results/{NAME}/ingest/joints/m1_q2.parquet" in maps["inputs"]
+    assert f"results/{NAME}/ingest/world/guide.parquet" in maps["inputs"]
 
 
 def test_campaign_folder_is_only_read(base):
