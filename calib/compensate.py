@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from calib.campaign.units import UM_PER_MM
 from calib.files import file_sha256, write_text
 from calib.kinematics import UnreachableError, inverse
 from calib.limits import COVERAGE
@@ -243,8 +244,8 @@ def summary(program: Program) -> Sequence[str]:
     """The lines ``medrue compensate`` prints: how many targets, U's range, the extrapolated."""
     U = program.table["U"].to_numpy(dtype=float)
     lines = [
-        f"{len(U)} targets: U {1000 * U.min():.1f} – {1000 * U.max():.1f} µm "
-        f"(median {1000 * float(np.median(U)):.1f} µm)"
+        f"{len(U)} targets: U {UM_PER_MM * U.min():.1f} – {UM_PER_MM * U.max():.1f} µm "
+        f"(median {UM_PER_MM * float(np.median(U)):.1f} µm)"
     ]
     n_out = int(program.extrapolated.sum())
     if n_out:

@@ -98,11 +98,6 @@ class GuideMap:
     def empty(self) -> bool:
         return not any(any(c[1:]) for c in self.series)
 
-    @property
-    def scale(self) -> float:
-        """κ: the carriage travels (1 + κ) mm per mm of q1, to first order."""
-        return self.x[1] / self.half if len(self.x) > 1 else 0.0
-
 
 @dataclass(frozen=True)
 class JointMap:

@@ -7,7 +7,6 @@ inverse kinematics hold to rounding on random robots (seeded).
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import pytest
 import yaml
 from hypothesis import given, settings
@@ -137,4 +136,14 @@ def test_the_maps_table_round_trips(nominal: Model) -> None:
     assert list(table.columns) == ["map", "term", "value", "std", "unit", "order"]
     assert maps_from_table(table) == maps
     assert maps_from_table(maps_table(ErrorMaps())).empty
-    assert isinstance(table, pd.DataFrame)
+
+
+def test_each_carriage_series_takes_its_own_sigmas() -> None:
+    # t_x of degree 2 and t_z of degree 1: their coefficients' covariance in that order
+    maps = ErrorMaps(GuideMap(0.0, 100.0, 0.0, x=(0.0, 0.003, 0.001), z=(0.0, 0.002)))
+    table = maps_table(maps, np.diag([1.0, 4.0, 9.0]) * 1e-6).set_index(["map", "term"])
+    assert table.loc[("carriage x", "P1"), "std"] == pytest.approx(0.001)
+    assert table.loc[("carriage x", "P2"), "std"] == pytest.approx(0.002)
+    assert table.loc[("carriage z", "P1"), "std"] == pytest.approx(0.003)
+    assert table.loc[("carriage x", "P2"), "order"] == 2
+    assert table.loc[("carriage z", "P1"), "order"] == 1

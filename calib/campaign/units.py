@@ -3,6 +3,8 @@
 campaign.yaml's ``units`` say what the tracker exports and controller logs are written in;
 every table the reader returns is in mm and degrees (:data:`UNITS`). :data:`LENGTH_TO_MM`
 and :data:`ANGLE_TO_DEG` are the factors, :func:`smr_radius_mm` the SMR radius.
+:data:`UM_PER_MM` and :data:`MDEG_PER_DEG` own the conversion to the small units the report,
+the logs and the programs' summaries show (µm, mdeg).
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ from calib.model import JOINTS
 LENGTH_TO_MM = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 #: Factor from each angle unit of ``units.angle`` to degrees.
 ANGLE_TO_DEG = {"deg": 1.0, "rad": 180.0 / math.pi}
+#: µm per mm: lengths shown in µm
+UM_PER_MM = 1000.0
+#: mdeg per degree: small angles (a joint's transmission error) shown in mdeg
+MDEG_PER_DEG = 1000.0
 
 #: Unit of every session-table column ("" for the dimensionless ones).
 UNITS: dict[str, str] = {

@@ -42,8 +42,6 @@ SERIES = len(FITTED)
 # the map's score statistic takes its columns as linear: a translation's shift is linear in
 # its coefficients, a rotation's is not
 assert all(i < 3 for i in FITTED), "the carriage map's fitted series must be translations"
-#: whether the guide SMR's shots are rows of the refinement
-GUIDE_ROWS = True
 
 
 @dataclass(frozen=True)

@@ -244,13 +244,15 @@ def maps_table(maps: ErrorMaps, carriage_cov: Array | None = None, joint_fits: S
     std = np.sqrt(np.diag(carriage_cov)) if carriage_cov is not None and carriage_cov.size else None
     for name, value in (("centre", g.centre), ("half", g.half), ("home", g.home)):
         rows.append({"map": "carriage", "term": name, "value": value, "std": np.nan, "unit": "mm", "order": degree})
-    for k, i in enumerate(fitted):
-        unit = "mm" if i < 3 else "deg"
+    first = 0  # the series' first coefficient in carriage_cov: each series has its own degree
+    for i in fitted:
+        unit, own = ("mm" if i < 3 else "deg"), len(g.series[i]) - 1
         for d, value in enumerate(g.series[i][1:], start=1):
-            s = float(std[k * degree + d - 1]) if std is not None else np.nan
+            s = float(std[first + d - 1]) if std is not None else np.nan
             rows.append(
-                {"map": CARRIAGE_MAPS[i], "term": f"P{d}", "value": value, "std": s, "unit": unit, "order": degree}
+                {"map": CARRIAGE_MAPS[i], "term": f"P{d}", "value": value, "std": s, "unit": unit, "order": own}
             )
+        first += own
     by_joint = {f.map: f for f in joint_fits}
     for joint, m in maps.joints.items():
         fit = by_joint.get(joint)

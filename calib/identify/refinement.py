@@ -13,7 +13,6 @@ from numpy.typing import NDArray
 
 from calib.backlash import backlash_lag
 from calib.fit.robust import MIN_SCALE
-from calib.identify import carriage_map
 from calib.identify.carriage_map import SERIES, GuideRows, basis, carriage_maps, prior_scale, span_of
 from calib.identify.direct_inputs import DirectInputs, predict_0
 from calib.identify.lsq import JAC_STEP, PRIOR_STEP, central_jacobian, fit_polished
@@ -104,7 +103,7 @@ def refine(
     own = {n: inputs.nominal[n] for n in PARAMS}
     f = len(FREE)
     n_map = SERIES * degree if guide is not None else 0
-    rows = guide is not None and carriage_map.GUIDE_ROWS
+    rows = guide is not None
     n_g = 3 if rows else 0
     home_q1 = inputs.nominal.home["q1"]
     span = span_of(inliers.q[:, 0])
@@ -215,9 +214,7 @@ def map_score(inputs: DirectInputs, inliers: ToolShots, guide: GuideRows, sol: S
 
     lag_q1 = inliers.q[:, 0] + backlash_lag(sol.model["b_q1"], inliers.s)
     n_map = SERIES * degree
-    blocks = [-by_shot(lag_q1) / sigma]
-    if carriage_map.GUIDE_ROWS:
-        blocks.append(-by_shot(guide.q1) / np.tile(sigma_g, len(guide.q1))[:, None])
+    blocks = [-by_shot(lag_q1) / sigma, -by_shot(guide.q1) / np.tile(sigma_g, len(guide.q1))[:, None]]
     M = np.vstack([*blocks, np.zeros((len(sol.whitened) - sum(len(b) for b in blocks), n_map))])
     J = np.block([[sol.jac, M], [np.zeros((n_map, sol.jac.shape[1])), np.diag(1.0 / prior_scale(degree))]])
     r = np.concatenate([sol.whitened, np.zeros(n_map)])

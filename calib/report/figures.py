@@ -17,6 +17,7 @@ import plotly.graph_objects as go
 from numpy.typing import NDArray
 from plotly.subplots import make_subplots
 
+from calib.campaign.units import UM_PER_MM
 from calib.iso.metrics import CORNER_FRACTION, CORNER_SIGNS, POINTS
 
 Array = NDArray[np.float64]
@@ -92,7 +93,7 @@ def residual_grid_figure(residuals: Mapping[str, pd.DataFrame]) -> go.Figure:
                 fig.add_trace(
                     go.Scatter(
                         x=g["pose"].to_numpy(),
-                        y=1000.0 * g[col].to_numpy(dtype=float),
+                        y=UM_PER_MM * g[col].to_numpy(dtype=float),
                         mode="lines+markers",
                         marker={"size": 3, "color": colour},
                         line={"width": 1, "color": colour},
@@ -157,7 +158,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
             [
                 [escape(v) for v in g["session"]],
                 g["line"].astype(int).astype(str),
-                1000.0 * g["r"].to_numpy(dtype=float),
+                UM_PER_MM * g["r"].to_numpy(dtype=float),
                 s,
                 gamma,
             ],
@@ -172,7 +173,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
         fig.add_trace(
             go.Scatter(
                 x=g["pose"].to_numpy(),
-                y=1000.0 * g["r"].to_numpy(dtype=float),
+                y=UM_PER_MM * g["r"].to_numpy(dtype=float),
                 mode="markers",
                 marker={"size": 6, "color": colour},
                 name=escape(session),
@@ -188,7 +189,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
         fig.add_trace(
             go.Scatter(
                 x=bad["pose"].to_numpy(),
-                y=1000.0 * bad["r"].to_numpy(dtype=float),
+                y=UM_PER_MM * bad["r"].to_numpy(dtype=float),
                 mode="markers",
                 marker={"size": 11, "color": "#b00020", "symbol": "x"},
                 name=f"outliers ({len(bad)}, left out)",
@@ -203,10 +204,10 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
         fig.add_trace(
             go.Scatter(
                 x=x,
-                y=[1000.0 * rms] * 2,
+                y=[UM_PER_MM * rms] * 2,
                 mode="lines",
                 line={"color": "#444", "dash": "dash", "width": 1},
-                name=f"RMS {1000.0 * rms:.1f} µm",
+                name=f"RMS {UM_PER_MM * rms:.1f} µm",
                 hoverinfo="skip",
             ),
             row=1,
@@ -218,7 +219,7 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
         fig.add_trace(
             go.Scatter(
                 x=good["pose"].to_numpy(),
-                y=1000.0 * good[col].to_numpy(dtype=float),
+                y=UM_PER_MM * good[col].to_numpy(dtype=float),
                 mode="markers",
                 marker={"size": 5, "color": colour, "opacity": 0.8},
                 name=name,
@@ -228,14 +229,14 @@ def tool_residual_figure(residuals: pd.DataFrame, rms: float) -> go.Figure:
             row=2,
             col=1,
         )
-    r_um = 1000.0 * df["r"].to_numpy(dtype=float)
+    r_um = UM_PER_MM * df["r"].to_numpy(dtype=float)
     ticks = log_ticks(r_um[np.isfinite(r_um) & (r_um > 0)])
     fig.update_yaxes(
         type="log", title_text="|r| (µm)", tickvals=ticks, ticktext=[f"{v:g}" for v in ticks], row=1, col=1
     )
     fig.update_yaxes(title_text="r (µm)", row=2, col=1, zeroline=True)
     fig.update_xaxes(title_text="pose", row=2, col=1)
-    return layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {1000.0 * rms:.1f} µm)", height=520)
+    return layout(fig, f"End-effector fit: tool SMR residuals per pose (RMS {UM_PER_MM * rms:.1f} µm)", height=520)
 
 
 def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
@@ -245,7 +246,7 @@ def p1_cluster_figure(model: str, clusters: pd.DataFrame) -> go.Figure:
     (``x, y, z`` mm, ``approach``). Shown as x–y and x–z views in µm (the paper's Figure 5).
     """
     xyz = clusters[["x", "y", "z"]].to_numpy(dtype=float)
-    d = 1000.0 * (xyz - xyz.mean(axis=0))
+    d = UM_PER_MM * (xyz - xyz.mean(axis=0))
     approach = clusters["approach"].astype(object).where(clusters["approach"].notna(), None)
     fig = make_subplots(rows=1, cols=2, horizontal_spacing=0.1, subplot_titles=("x–y (top view)", "x–z (side view)"))
     labels = [p for p in POINTS[1:] if (approach == p).any()]
@@ -309,7 +310,7 @@ def iso_points_figure(iso: Mapping[str, pd.DataFrame], limits: Mapping[str, floa
     split = split and split_before_after(peak["nominal"], peak["calibrated"])
     # a panel: (its models, the scale from mm, its unit)
     if split:
-        panels = [(["nominal"], 1.0, "mm"), (["calibrated"], 1000.0, "µm")]
+        panels = [(["nominal"], 1.0, "mm"), (["calibrated"], UM_PER_MM, "µm")]
         titles = [f"{metric}, {model_label(ms[0])} ({u})" for metric, _ in metrics for ms, _, u in panels]
     else:
         panels = [(list(tables), 1.0, "mm")]
@@ -465,14 +466,14 @@ def uncertainty_map_figure(box: pd.DataFrame) -> go.Figure:
         subplot_titles=[f"z = {z:.0f} mm" for z in levels],
         horizontal_spacing=0.04,
     )
-    top = float(box["U"].max()) * 1000.0
+    top = float(box["U"].max()) * UM_PER_MM
     for k, z in enumerate(levels, start=1):
         level = box[box["z"] == z].pivot_table(index="y", columns="x", values="U")
         fig.add_trace(
             go.Heatmap(
                 x=level.columns.to_numpy(),
                 y=level.index.to_numpy(),
-                z=1000.0 * level.to_numpy(),
+                z=UM_PER_MM * level.to_numpy(),
                 zmin=0.0,
                 zmax=top,
                 colorscale="Viridis",

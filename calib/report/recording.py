@@ -43,6 +43,7 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from calib.campaign import key_folder, pose_rows, smr_radius_mm
+from calib.campaign.units import UM_PER_MM
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.iso.assess import iso_shots_world
@@ -132,7 +133,7 @@ def _facts(res: CampaignResults) -> str:
         lines += [
             "",
             f"End-effector fit: {len(tool)} tool shots of {', '.join(dict.fromkeys(tool['session']))}, "
-            f"{int(out.sum())} outlier(s) left out (world/tool/outliers), RMS {1000 * rms:.1f} µm.",
+            f"{int(out.sum())} outlier(s) left out (world/tool/outliers), RMS {UM_PER_MM * rms:.1f} µm.",
             f"  {RESIDUAL_ENTITY}: residual arrows, predicted -> measured, drawn x{RESIDUAL_SCALE} "
             f"(1 µm of residual = {RESIDUAL_SCALE / 1000:g} mm in the view).",
         ]
@@ -313,7 +314,7 @@ def log_tool(rec: rr.RecordingStream, res: CampaignResults) -> None:
     out = df["outlier"].astype(bool).to_numpy()
     measured = df[["x", "y", "z"]].to_numpy(dtype=float)
     predicted = df[["px", "py", "pz"]].to_numpy(dtype=float)
-    r_um = 1000.0 * df["r"].to_numpy(dtype=float)
+    r_um = UM_PER_MM * df["r"].to_numpy(dtype=float)
     labels = [f"{s} pose {int(p)}: |r| {r:.1f} µm" for s, p, r in zip(df["session"].astype(str), df["pose"], r_um)]
     keep = ~out
     if keep.any():

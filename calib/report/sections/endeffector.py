@@ -10,6 +10,7 @@ import pandas as pd
 from markupsafe import Markup
 
 from calib.campaign import key_folder
+from calib.campaign.units import MDEG_PER_DEG, UM_PER_MM
 from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
 from calib.report import CampaignResults
 from calib.report import figures as F
@@ -130,7 +131,7 @@ def map_rows(maps: pd.DataFrame) -> dict[str, Any]:
             zero.append(title)
             continue
         unit = str(kept["unit"].iloc[0])
-        scale, shown = (1000.0, "µm") if unit == "mm" else (1000.0, "mdeg")
+        scale, shown = (UM_PER_MM, "µm") if unit == "mm" else (MDEG_PER_DEG, "mdeg")
         rows.append(
             {
                 "map": title,
@@ -166,7 +167,7 @@ def endeffector_data(res: CampaignResults) -> dict[str, Any] | None:
             "sessions": ", ".join(dict.fromkeys(resid["session"].astype(str))),
             "n": len(resid),
             "n_outliers": int(resid["outlier"].astype(bool).sum()),
-            "rms": fmt(1000 * tool_rms(resid), 1),
+            "rms": fmt(UM_PER_MM * tool_rms(resid), 1),
         }
     condition = None
     if ident is not None and len(ident):

@@ -10,6 +10,7 @@ import pandas as pd
 from markupsafe import Markup
 
 from calib.campaign import key_folder
+from calib.campaign.units import UM_PER_MM
 from calib.identify.joints import POINTS as JOINT_POINTS
 from calib.report import CampaignResults
 from calib.report import figures as F
@@ -89,7 +90,9 @@ def fit_quality(res: CampaignResults) -> pd.DataFrame:
                 n.append(f"short arc, down-weighted (weight {100 * r.weight:.1f} %)")
         m = float(median.iloc[k])
         if m > 0 and r.rms > RMS_FACTOR * m:
-            w.append(f"RMS {1000 * r.rms:.1f} µm > {RMS_FACTOR:.0f}× the median of its kind ({1000 * m:.1f} µm)")
+            w.append(
+                f"RMS {UM_PER_MM * r.rms:.1f} µm > {RMS_FACTOR:.0f}× the median of its kind ({UM_PER_MM * m:.1f} µm)"
+            )
         if finite(r.chi2) and r.chi2 > WARN_CHI2:
             w.append(f"χ² {r.chi2:.1f} > {WARN_CHI2:.0f}: disagrees with the combined point")
         warnings.append(w)
@@ -108,19 +111,19 @@ def world_rows(res: CampaignResults) -> list[tuple[str, str, str, str]] | None:
         (
             "bottom plate: plane",
             str(int(s.get("plate_points", 0))),
-            fmt(1000 * s.get("plate_rms", np.nan), 1),
+            fmt(UM_PER_MM * s.get("plate_rms", np.nan), 1),
             "normal signed towards the guide SMR",
         ),
         (
             "linear guide: line",
             str(int(s.get("guide_points", 0))),
-            fmt(1000 * s.get("guide_rms", np.nan), 1),
+            fmt(UM_PER_MM * s.get("guide_rms", np.nan), 1),
             "direction signed by increasing q1",
         ),
         (
             "repeated shots (PW1–3, origin)",
             f"{int(s.get('noise_dof', 0))} dof",
-            fmt(1000 * s.get("shot_sigma", np.nan), 1),
+            fmt(UM_PER_MM * s.get("shot_sigma", np.nan), 1),
             "σ per coordinate, pooled",
         ),
     ]
@@ -135,7 +138,7 @@ def circle_rows(q: pd.DataFrame) -> list[dict[str, Any]]:
             "nest": r.nest,
             "frame": "Φ_L" if r.frame == "L" else r.frame,
             "points": str(r.n_points),
-            "rms": fmt(1000 * r.rms, 1),
+            "rms": fmt(UM_PER_MM * r.rms, 1),
             "arc_deg": fmt(r.arc_deg, 1),
             "radius": fmt(r.radius, 3),
             "weight": fmt(100 * r.weight if finite(r.weight) else np.nan, 1),

@@ -10,6 +10,7 @@ import numpy as np
 from markupsafe import Markup
 
 from calib.campaign import LENGTH_TO_MM
+from calib.campaign.units import UM_PER_MM
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import COVERAGE_K, finite, fmt, render
@@ -36,7 +37,7 @@ def method_data(res: CampaignResults, certificate: Mapping[str, Any]) -> dict[st
         "box": " × ".join(fmt(s, 0) for s in size) if len(size) == 3 else None,
         "centre": ", ".join(fmt(c, 1) for c in centre) if len(centre) == 3 else None,
         "cycles": {F.model_label(m): v for m, v in n.items()},
-        "sigma": fmt(1000 * sigma, 1) if finite(sigma) else None,
+        "sigma": fmt(UM_PER_MM * sigma, 1) if finite(sigma) else None,
         "k": COVERAGE_K,
         "iso_uncertainty": has_uncertainty(res.iso),
         "rule": decision_rule(res.config),

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from markupsafe import Markup
 
+from calib.campaign.units import UM_PER_MM
 from calib.limits import COVERAGE
 from calib.report import CampaignResults
 from calib.report import figures as F
@@ -23,7 +24,7 @@ BUDGET_ROWS = {
 
 
 def _um(value: float) -> str:
-    return f"{1000.0 * float(value):.1f}"
+    return f"{UM_PER_MM * float(value):.1f}"
 
 
 def uncertainty_data(res: CampaignResults) -> dict[str, Any] | None:

@@ -7,6 +7,7 @@ from typing import Any
 import plotly.graph_objects as go
 from markupsafe import Markup
 
+from calib.campaign.units import UM_PER_MM
 from calib.limits import COVERAGE
 from calib.report import CampaignResults
 from calib.report.formatting import figure, render
@@ -16,7 +17,7 @@ WORST_SHOWN = 5
 
 
 def _um(value: float) -> str:
-    return f"{1000.0 * float(value):.1f}"
+    return f"{UM_PER_MM * float(value):.1f}"
 
 
 def validation_figure(table) -> go.Figure:
@@ -27,8 +28,10 @@ def validation_figure(table) -> go.Figure:
         if rows.empty:
             continue
         label = [f"{s} pose {p}" for s, p in zip(rows["session"], rows["pose"])]
-        fig.add_bar(x=label, y=1000 * rows["U_check"], name=f"U_check, {name}", marker_color="#c7d7ea", opacity=0.9)
-        fig.add_scatter(x=label, y=1000 * rows["error"], mode="markers", name=f"measured error, {name}",
+        fig.add_bar(
+            x=label, y=UM_PER_MM * rows["U_check"], name=f"U_check, {name}", marker_color="#c7d7ea", opacity=0.9
+        )
+        fig.add_scatter(x=label, y=UM_PER_MM * rows["error"], mode="markers", name=f"measured error, {name}",
                         marker={"color": "#1f4e79" if current else "#999999", "size": 7})  # fmt: skip
     fig.update_layout(
         height=300, margin={"l": 60, "r": 10, "t": 30, "b": 60}, barmode="overlay",
