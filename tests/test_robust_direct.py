@@ -142,9 +142,10 @@ def test_reject_leaves_out_the_gross_errors_only() -> None:
     pts = rng.normal(0.0, 0.008, (40, 3))
     pts[7] += [0.0, 0.6, 0.0]
     pts[30] += [2.0, 0.0, 1.0]
-    rej = robust.reject(
-        lambda keep: pts[keep].mean(axis=0), lambda m: pts - m, 40, dof=3, floor=0.008, n_params=3, min_keep=2
+    problem = robust.Problem(
+        n=40, dof=3, n_params=3, fit=lambda keep: pts[keep].mean(axis=0), residuals=lambda m: pts - m
     )
+    rej = robust.reject(problem, floor=0.008, min_keep=2)
     assert rej.complete and list(rej.rejected) == [30, 7]
     assert rej.norm[30] == pytest.approx(np.sqrt(5.0), abs=0.01)
     assert np.all(rej.threshold < 0.06) and np.all(rej.threshold > 0.02)

@@ -18,7 +18,9 @@ shapes — leaves the gross ones out by one rule, owned here:
   to a scale that happens to come out small;
 - :func:`reject` fits, leaves out the worst shot beyond the threshold, fits again, and so
   on; once nothing is beyond it, the scale is re-estimated from the kept shots' RMS (more
-  precise than the median) and the decision repeated until it is stable;
+  precise than the median) and the decision repeated until it is stable. What it needs of
+  the fit (its items, its fit on some of them, their residuals …) is a
+  :class:`RobustProblem`; :class:`Problem` builds one from functions;
 - more than :data:`MAX_OUTLIER_SHARE` of a fit's shots left out (at least one is always
   allowed: :func:`max_rejections`), or fewer left than the fit needs, is not the odd beam
   break but a bad session: the caller stops naming the worst lines.
@@ -30,7 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -46,7 +48,9 @@ __all__ = [
     "OUTLIER_COLUMNS",
     "OUTLIER_P",
     "OUTLIER_UNITS",
+    "Problem",
     "Rejection",
+    "RobustProblem",
     "chi2_threshold",
     "least_median",
     "log_outliers",
@@ -59,6 +63,7 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
 
 #: the family-wise false-alarm rate of the outlier rule: the share of clean campaigns (tracker
 #: noise only) that lose any shot at all, over a campaign of CAMPAIGN_SHOTS shots judged
@@ -198,37 +203,84 @@ def _scales(r: Array, floor: float, n_params: float, isotropic: bool, dof: int, 
     return np.maximum(floor, s)
 
 
+class RobustProblem(Protocol):
+    """What :func:`reject` needs of a fit of ``n`` items (shots, poses …) with ``d`` residual
+    components each.
+
+    Attributes
+    ----------
+    n : number of items.
+    dof : degrees of freedom of one item's residual (the χ² test's).
+    n_params : parameters the fit estimates from the kept items (for the residuals' degrees
+        of freedom).
+    norms : ``norms(model) -> (n,)`` each item's residual in mm, when ``residuals`` are
+        whitened (divided by each item's own model σ, so that ``floor`` is 1): the reported
+        ``norm`` and ``threshold`` are then in mm all the same. None: the residuals' own norms.
+    leverage : ``leverage(model, keep) -> (n,)`` each item's leverage in the fit on ``keep``
+        (the hat matrix's diagonal for kept items, ``xᵀ (JᵀJ)⁻¹ x`` for the others), for fits of
+        few items (a plate of twelve spots): a kept item's residual is then divided by
+        √(1 − h) and a left-out one's by √(1 + h), so that an item is judged by the same
+        statistic whether it is in the fit or not. None: every item judged by its residual.
+    """
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def dof(self) -> int: ...
+
+    @property
+    def n_params(self) -> float: ...
+
+    @property
+    def norms(self) -> Callable[[Any], Array] | None: ...
+
+    @property
+    def leverage(self) -> Callable[[Any, Mask], Array] | None: ...
+
+    def fit(self, keep: Mask, /) -> Any:
+        """The model fitted to the items where ``keep : (n,)`` is True; it may raise (e.g.
+        :class:`calib.fit.FitError`), which propagates."""
+        ...
+
+    def residuals(self, model: Any, /) -> Array:
+        """``(n, d)`` residuals of every item at ``model``, kept or not (mm), in the fit's
+        natural components (a circle's radial and axial distances …)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A :class:`RobustProblem` from functions: ``fit(keep) -> model``, ``residuals(model) ->
+    (n, d)``, and the optional ``norms`` and ``leverage`` (None by default; see there)."""
+
+    n: int
+    dof: int
+    n_params: float
+    fit: Callable[[Mask], Any]
+    residuals: Callable[[Any], Array]
+    norms: Callable[[Any], Array] | None = None
+    leverage: Callable[[Any, Mask], Array] | None = None
+
+
 def reject(
-    fit: Callable[[NDArray[np.bool_]], Any],
-    residuals: Callable[[Any], Array],
-    n: int,
+    problem: RobustProblem,
     *,
-    dof: int,
     floor: float,
-    n_params: float,
     min_keep: int,
     n_shots: int | None = None,
     limit: int | None = None,
     isotropic: bool = False,
     start: Any = None,
-    norms: Callable[[Any], Array] | None = None,
-    leverage: Callable[[Any, NDArray[np.bool_]], Array] | None = None,
 ) -> Rejection:
     """Iterative outlier rejection with a χ² rule (see the module docstring).
 
     Parameters
     ----------
-    fit : ``fit(keep) -> model`` on the items where the boolean mask ``keep`` is True; it may
-        raise (e.g. :class:`calib.fit.FitError`), which propagates.
-    residuals : ``residuals(model) -> (n, d)`` residuals of every item, kept or not (mm),
-        in the fit's natural components (a circle's radial and axial distances …).
-    n : number of items.
-    dof : degrees of freedom of one item's residual (the χ² test's).
+    problem : the fit, its ``n`` items and their residuals (:class:`RobustProblem`).
     floor : the smallest residual scale (mm): the tracker's noise (:func:`tracker_floor`).
-    n_params : parameters the fit estimates from the kept items (for the residuals' degrees
-        of freedom).
     min_keep : the fewest items the fit needs.
-    n_shots : shots at stake (for :func:`max_rejections`), ``n`` by default.
+    n_shots : shots at stake (for :func:`max_rejections`), ``problem.n`` by default.
     limit : the most items that may be rejected before the rejection stops early,
         ``max_rejections(n_shots)`` by default.
     isotropic : one scale for all components (``d2 = Σ r² / σ²``), for residuals whose
@@ -238,20 +290,14 @@ def reject(
     start : a robust first model to judge the items by (medians, a least-median fit: when a
         least-squares fit with a gross error in would be pulled so far that the error no longer
         stands out, or would not converge); the items beyond its threshold are left out of the
-        first fit proper, and judged again by it. ``fit(all)`` by default.
-    norms : ``norms(model) -> (n,)`` each item's residual in mm, when ``residuals`` are
-        whitened (divided by each item's own model σ, so that ``floor`` is 1): the reported
-        ``norm`` and ``threshold`` are then in mm all the same.
-    leverage : ``leverage(model, keep) -> (n,)`` each item's leverage in the fit on ``keep``
-        (the hat matrix's diagonal for kept items, ``xᵀ (JᵀJ)⁻¹ x`` for the others), for fits of
-        few items (a plate of twelve spots): a kept item's residual is then divided by
-        √(1 − h) and a left-out one's by √(1 + h), so that an item is judged by the same
-        statistic whether it is in the fit or not.
+        first fit proper, and judged again by it. ``problem.fit(all)`` by default.
 
     Returns
     -------
     Rejection
     """
+    fit, residuals, n, dof, n_params = problem.fit, problem.residuals, problem.n, problem.dof, problem.n_params
+    norms, leverage = problem.norms, problem.leverage
     chi2 = chi2_threshold(dof)
     if limit is None:
         limit = max_rejections(n if n_shots is None else n_shots)
@@ -441,12 +487,8 @@ def robust_means(points, groups, floor: float = MIN_SCALE) -> tuple[list[Any], R
 
     sizes = [int((gid == k).sum()) for k in range(len(names))]
     return names, reject(
-        means,
-        lambda m: points - m[gid],
-        len(points),
-        dof=3,
+        Problem(n=len(points), dof=3, n_params=3 * len(names), fit=means, residuals=lambda m: points - m[gid]),
         floor=floor,
-        n_params=3 * len(names),
         min_keep=len(names),
         limit=sum(max_rejections(n) for n in sizes),
         start=medians,

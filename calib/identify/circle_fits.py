@@ -22,7 +22,7 @@ from calib.fit.circle import circle_jacobian, circle_residuals, tangent_basis
 from calib.fit.circle_start import robust_circle_start
 from calib.fit.errors import FitError
 from calib.fit.gate import SEATING, Judgement, judge_fits
-from calib.fit.robust import Rejection, max_rejections, outlier_table, reject, worst_lines
+from calib.fit.robust import Problem, Rejection, max_rejections, outlier_table, reject, worst_lines
 from calib.identify.nest_shots import AxisError
 from calib.identify.topology import View
 from calib.settings import DEFAULTS
@@ -147,32 +147,27 @@ def fit_nest_circle(
 
     start = robust_circle_start(points, floor)
     if cov3 is None:
-        rej = reject(
-            circle,
-            lambda c: circle_residuals(points, c.centre, c.normal, c.radius),
-            len(points),
+        problem = Problem(
+            n=len(points),
             dof=2,
-            floor=floor,
             n_params=6,
-            min_keep=3,
-            start=start,
+            fit=circle,
+            residuals=lambda c: circle_residuals(points, c.centre, c.normal, c.radius),
             leverage=leverage,
         )
+        rej = reject(problem, floor=floor, min_keep=3, start=start)
         sigma = rej.sigma
     else:
-        rej = reject(
-            circle,
-            lambda c: _whitened(points, c, floor**2 * cov3),
-            len(points),
+        problem = Problem(
+            n=len(points),
             dof=2,
-            floor=1.0,
             n_params=6,
-            min_keep=3,
-            isotropic=True,
+            fit=circle,
+            residuals=lambda c: _whitened(points, c, floor**2 * cov3),
             norms=distances,
-            start=start,
             leverage=leverage,
         )
+        rej = reject(problem, floor=1.0, min_keep=3, isotropic=True, start=start)
         sigma = rej.sigma * floor  # the shots' σ the residuals say
     fit = rej.model
     if rej.complete and fit.arc_deg < limits.min_arc_deg:

@@ -17,7 +17,15 @@ from scipy.spatial.transform import Rotation
 
 from calib.fit.circle import tangent_basis
 from calib.fit.rigid import align_many, mean_shape
-from calib.fit.robust import chi2_threshold, max_rejections, outlier_table, reject, tracker_floor, worst_lines
+from calib.fit.robust import (
+    Problem,
+    chi2_threshold,
+    max_rejections,
+    outlier_table,
+    reject,
+    tracker_floor,
+    worst_lines,
+)
 from calib.identify.nest_shots import AxisError, NestShots, rigid_sigma
 
 __all__ = ["LinkFrame", "blame", "planar_home", "rigid_check"]
@@ -66,17 +74,14 @@ def rigid_check(sh: NestShots, session: str, link: str, h: int) -> LinkFrame:
     fit_name = f"rigid shape of {link} ({', '.join(sh.names)})"
     if n < 3:
         raise AxisError(f"{session}: link {link} needs its nests shot in at least 3 poses, got {n}")
-    rej = reject(
-        lambda keep: mean_shape(sh.pts[keep]),
-        lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
-        n,
+    problem = Problem(
+        n=n,
         dof=3 * k - 6,
-        floor=tracker_floor(sh.sigma),
         n_params=3 * k - 6,
-        min_keep=3,
-        n_shots=n * k,
-        isotropic=True,
+        fit=lambda keep: mean_shape(sh.pts[keep]),
+        residuals=lambda shape: align_many(shape, sh.pts)[2].reshape(n, -1),
     )
+    rej = reject(problem, floor=tracker_floor(sh.sigma), min_keep=3, n_shots=n * k, isotropic=True)
     blamed = {int(i): blame(rej.model, sh.pts[i], rej.sigma) for i in rej.rejected}
     rows = [
         {

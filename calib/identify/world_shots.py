@@ -20,6 +20,7 @@ from calib.fit.errors import FitError
 from calib.fit.path import choose_degree, fit_path, path_leverage, path_offsets
 from calib.fit.plane import plane_jacobian
 from calib.fit.robust import (
+    Problem,
     Rejection,
     least_median,
     max_rejections,
@@ -211,17 +212,8 @@ def _plate_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
         return np.einsum("ij,jk,ik->i", J, np.linalg.pinv(J[keep].T @ J[keep]), J)
 
     start = least_median(lambda keep: fit_plane(pts[keep]), heights, len(pts), 3)
-    rej = reject(
-        fit,
-        heights,
-        len(pts),
-        dof=1,
-        floor=tracker_floor(labels["sigma"]),
-        n_params=3,
-        min_keep=MIN_PLATE,
-        start=start,
-        leverage=leverage,
-    )
+    problem = Problem(n=len(pts), dof=1, n_params=3, fit=fit, residuals=heights, leverage=leverage)
+    rej = reject(problem, floor=tracker_floor(labels["sigma"]), min_keep=MIN_PLATE, start=start)
     rows = _outlier_rows(labels, rej.rejected, "plate plane", rej)
     left = int(rej.keep.sum())
     if not rej.complete or rej.n_rejected > max_rejections(len(pts)) or left < MIN_PLATE:
@@ -263,17 +255,15 @@ def _guide_outliers(shots: WorldShots) -> tuple[NDArray[np.bool_], list[dict]]:
         raise WorldError(f"world frame: guide: {exc}") from None
     fit = _fitting("guide", lambda keep: fit_path(pts[keep], degree))
     start = fit(near) if near.sum() >= max(MIN_GUIDE, degree + 2) else None
-    rej = reject(
-        fit,
-        lambda path: path_offsets(path, pts),
-        len(pts),
+    problem = Problem(
+        n=len(pts),
         dof=2,
-        floor=tracker_floor(labels["sigma"]),
         n_params=2 * (degree + 1),
-        min_keep=max(MIN_GUIDE, degree + 2),
-        start=start,
+        fit=fit,
+        residuals=lambda path: path_offsets(path, pts),
         leverage=lambda path, keep: path_leverage(path, pts, keep),
     )
+    rej = reject(problem, floor=tracker_floor(labels["sigma"]), min_keep=max(MIN_GUIDE, degree + 2), start=start)
     rows = _outlier_rows(labels, rej.rejected, "guide path", rej)
     if not rej.complete or rej.n_rejected > max_rejections(len(pts)):
         session = rows[0]["session"] if rows else "world/guide"
