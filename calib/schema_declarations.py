@@ -323,6 +323,28 @@ def declare() -> list[Kind]:
             "ISO 9283 metrics per point of one model's ISO sessions, with their expanded uncertainty (k = 2)",
         ),
         Kind(
+            "iso_shots",
+            1,
+            pa.schema(
+                [
+                    field("session", TEXT),
+                    *(field(c, INT) for c in ("pose", "line", "cycle")),
+                    field("point", TEXT),
+                    *(field(c, FLOAT, "mm") for c in ("cmd_x", "cmd_y", "cmd_z", "x", "y", "z")),
+                    field("approach", TEXT),
+                ]
+            ),
+            ("iso/*.shots.parquet",),
+            "one model's ISO shots in Φ_W, each pose with the point it was approached from",
+        ),
+        Kind(
+            "iso_directions",
+            1,
+            pa.schema([*text_fields("model", "point"), field("directions", INT), field("vAP", FLOAT, "mm")]),
+            ("iso/*.directions.parquet",),
+            "per point of one model's ISO run: its approach directions and vAP (ISO 9283)",
+        ),
+        Kind(
             "budget",
             1,
             pa.schema(

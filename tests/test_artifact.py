@@ -35,6 +35,7 @@ from calib.identify.world import VECTOR, WorldFrame
 from calib.iso.acceptance import verdict
 from calib.iso.assess import assess
 from calib.iso.metrics import METRIC_COLUMNS
+from calib.iso.shots import directions, iso_shots
 from calib.iso.uncertainty import UNCERTAINTY_COLUMNS
 from calib.iso.validation import validate_runs
 from calib.uncertainty.map import uncertainty_map
@@ -242,6 +243,8 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
             np.diag(np.full(6, 1e-6)),
         ),
         "iso": assess(ident.world, iso, "nominal"),
+        "iso_shots": iso_shots(ident.world, iso),
+        "iso_directions": directions(iso_shots(ident.world, iso), "nominal"),
         "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
         "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),
         "verdict": verdict(assess(ident.world, calibrated, "calibrated")).to_table(),

@@ -217,7 +217,7 @@ def with_joint_maps(
 ) -> tuple[Model, list[MapFit]]:
     """``nominal`` carrying the joint maps of the sweeps among ``sessions`` (registered session
     tables by key; ``axes``: each session's circle fits), and their fits."""
-    sweeps = {k: a for k, a in axes.items() if k.startswith("joints/")}
+    sweeps = {k: a for k, a in axes.items() if key_joint(k) is not None}
     joints, fits = joint_maps(sessions, sweeps, nominal.home)
     return nominal.with_maps(ErrorMaps(nominal.maps.guide, joints)), fits
 

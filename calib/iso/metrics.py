@@ -379,10 +379,30 @@ def p1_approach_clusters(df: pd.DataFrame) -> pd.DataFrame:
         The P1 rows of ``df`` sorted by session then pose, plus ``approach`` (str): the point
         of the pose immediately before within the session, NaN for a session's first pose.
     """
+    shots = approach_labels(df)
+    return shots.loc[(shots["point"] == "P1").to_numpy()].reset_index(drop=True)
+
+
+def approach_labels(df: pd.DataFrame) -> pd.DataFrame:
+    """Every shot labelled with the point it was approached from.
+
+    ``df``: ``session, pose, point, x, y, z`` (mm, Φ_W), one row per pose. Returns its rows
+    sorted by session then pose, plus ``approach``: the point of the session's previous pose
+    (NaN for its first).
+    """
     shots = _prepare(df, XYZ)
-    approach = _predecessor(shots, ["point"])["point"]
-    is_p1 = (shots["point"] == "P1").to_numpy()
-    return shots.loc[is_p1].assign(approach=approach[is_p1]).reset_index(drop=True)
+    return shots.assign(approach=_predecessor(shots, ["point"])["point"])
+
+
+def cluster_spread(clusters: pd.DataFrame) -> float:
+    """The largest distance (mm) between two approach directions' barycentres.
+
+    ``clusters``: ``approach, x, y, z`` (mm) of one point's shots that have a predecessor; 0 with a
+    single direction.
+    """
+    bary = clusters.groupby("approach")[XYZ].mean().to_numpy()  # (k, 3)
+    dist = np.linalg.norm(bary[:, None, :] - bary[None, :, :], axis=-1)  # (k, k)
+    return float(dist.max())
 
 
 def vap_p1(df: pd.DataFrame) -> float:
@@ -404,6 +424,4 @@ def vap_p1(df: pd.DataFrame) -> float:
     clusters = p1_approach_clusters(df).dropna(subset=["approach"])
     if clusters.empty:
         raise ValueError("vAP needs P1 shots with a preceding pose; there are none")
-    bary = clusters.groupby("approach")[XYZ].mean().to_numpy()  # (k, 3)
-    dist = np.linalg.norm(bary[:, None, :] - bary[None, :, :], axis=-1)  # (k, k)
-    return float(dist.max())
+    return cluster_spread(clusters)

@@ -20,6 +20,8 @@ joints     ``results/<c>/joints/<m>.parquet`` (:meth:`JointPoints.to_table`)
 estimates  ``results/<c>/joints/<m>.estimates.parquet``
 parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
+iso_shots  ``results/<c>/iso/<model>.shots.parquet``: the ISO shots in Φ_W, with their approach
+iso_directions ``results/<c>/iso/<model>.directions.parquet``: vAP per point
 model      ``results/<c>/model/calibrated.yaml`` and ``iso_program_calibrated.csv``: the YAML is
            the calibrated model; every file's SHA-256 is on the certificate
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
@@ -72,6 +74,8 @@ class CampaignResults:
     joints : mechanism -> :class:`JointPoints` (with its estimates table).
     parameters : ``parameters.parquet`` or None.
     iso : model name -> ISO metrics table (P1 … P9).
+    iso_shots : model name -> its ISO shots in Φ_W with the point each was approached from.
+    iso_directions : model name -> vAP and the approach directions per point.
     calibrated : the calibrated model, or None.
     model_files : the files of the calibrated model as given (``inputs["model"]``: the model's
         YAML and the controller's ISO program), for their checksums on the certificate.
@@ -95,6 +99,8 @@ class CampaignResults:
     joints: dict[str, JointPoints] = field(default_factory=dict)
     parameters: pd.DataFrame | None = None
     iso: dict[str, pd.DataFrame] = field(default_factory=dict)
+    iso_shots: dict[str, pd.DataFrame] = field(default_factory=dict)
+    iso_directions: dict[str, pd.DataFrame] = field(default_factory=dict)
     calibrated: Model | None = None
     model_files: list[Path] = field(default_factory=list)
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
@@ -111,8 +117,7 @@ class CampaignResults:
 
     def iso_sessions(self, model: str) -> dict[str, pd.DataFrame]:
         """Ingested ISO session tables of one model folder (``iso/<model>/…``)."""
-        prefix = f"iso/{model}/"
-        return {k: df for k, df in self.sessions.items() if k.startswith(prefix)}
+        return {k: df for k, df in self.sessions.items() if key_iso_model(k) == model}
 
     def iso_models(self) -> list[str]:
         """Model names with metrics or ISO sessions: nominal, calibrated, then any other, sorted."""
@@ -213,6 +218,11 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         df = artifact.read_table(p, "iso")
         model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
         res.iso[model] = df
+    for p in _paths(inputs, "iso_directions"):
+        df = artifact.read_table(p, "iso_directions")
+        res.iso_directions[str(df["model"].iloc[0]) if len(df) else p.name.removesuffix(".directions.parquet")] = df
+    for p in _paths(inputs, "iso_shots"):
+        res.iso_shots[p.name.removesuffix(".shots.parquet")] = artifact.read_table(p, "iso_shots")
 
     # the workflow lists the calibrated ISO program beside the model file: the model is the YAML
     res.model_files = _paths(inputs, "model")

@@ -46,7 +46,6 @@ from calib.campaign import key_folder, pose_rows, smr_radius_mm
 from calib.campaign.units import UM_PER_MM
 from calib.fit import frame_from_points
 from calib.identify.joints import POINTS as JOINT_POINTS
-from calib.iso.assess import iso_shots_world
 from calib.iso.metrics import POINTS
 from calib.kinematics import forward, to_world
 from calib.model import Model
@@ -243,15 +242,11 @@ def log_robot(rec: rr.RecordingStream, res: CampaignResults, models: Mapping[str
 
 def log_iso(rec: rr.RecordingStream, res: CampaignResults) -> None:
     """The commanded box, the barycentres, and per pose the shot and the growing clusters."""
-    if res.world is None:
-        return
     commanded_done = False
     for name in res.iso_models():
-        sessions = res.iso_sessions(name)
-        if not sessions:
+        if name not in res.iso_shots:
             continue
-        df = iso_shots_world(res.world, sessions).sort_values(["session", "pose"], kind="stable")
-        df = df.reset_index(drop=True)
+        df = res.iso_shots[name]  # by session then pose, as the ISO stage wrote them
         colour = MODEL_COLOURS.get(name, OTHER)
         xyz = df[["x", "y", "z"]].to_numpy(dtype=float)
         points = df["point"].astype(str).to_numpy()

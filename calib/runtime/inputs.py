@@ -21,7 +21,9 @@ from calib.store.paths import (
     endeffector_paths,
     estimates_path,
     ingest_path,
+    iso_directions_path,
     iso_path,
+    iso_shots_path,
     joints_path,
     model_paths,
     program_path,
@@ -229,6 +231,8 @@ def report_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "estimates": [estimates_path(c, m) for m in info.mechanisms],
         "parameters": [model_paths(c)["parameters"]],
         "iso": [iso_path(c, model) for model in info.iso_models],
+        "iso_shots": [iso_shots_path(c, model) for model in info.iso_models],
+        "iso_directions": [iso_directions_path(c, model) for model in info.iso_models],
         "model": model,
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
         "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
@@ -256,7 +260,7 @@ def all_results(c: str, info: CampaignInfo) -> list[str]:
     files += list(model_paths(c).values())
     if "iso" in info.config:
         files.append(program_path(c))
-    files += [iso_path(c, model) for model in info.iso_models]
+    files += [p(c, model) for model in info.iso_models for p in (iso_path, iso_shots_path, iso_directions_path)]
     files.append(verdict_path(c))
     return files
 

@@ -19,12 +19,13 @@ from pathlib import Path
 
 from calib import artifact
 from calib.runtime.campaign_jobs import RECORD as RUN_RECORD
+from calib.store.paths import REPORTS, RESULTS, below_campaign, model_paths, program_path
 from calib.workflow_files import CAMPAIGN_RECORD
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
 _FOLLOWERS = {
-    "model/calibrated.yaml": "model/parameters.parquet",
-    "model/iso_program_calibrated.csv": "model/parameters.parquet",
+    below_campaign(model_paths("c")["model"]): below_campaign(model_paths("c")["parameters"]),
+    below_campaign(program_path("c")): below_campaign(model_paths("c")["parameters"]),
 }
 
 
@@ -54,9 +55,9 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
     project = Path(project)
     _digest.cache_clear()
     if campaigns is None:
-        artifacts = sorted((project / "results").rglob("*.parquet"))
+        artifacts = sorted((project / RESULTS).rglob("*.parquet"))
     else:
-        artifacts = sorted(p for name in campaigns for p in (project / "results" / name).rglob("*.parquet"))
+        artifacts = sorted(p for name in campaigns for p in (project / RESULTS / name).rglob("*.parquet"))
     records = {p: _record(p) for p in artifacts}
     stale: set[Path] = {p for p, r in records.items() if r is None}
     stale_resolved = {p.resolve() for p in stale}
@@ -74,13 +75,13 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
                     changed = True
                     break
     out = set(stale)
-    folders = (project / "results").glob("*") if campaigns is None else (project / "results" / n for n in campaigns)
+    folders = (project / RESULTS).glob("*") if campaigns is None else (project / RESULTS / n for n in campaigns)
     for campaign in sorted(p for p in folders if p.is_dir()):
         for follower, leader in _FOLLOWERS.items():
             f, lead = campaign / follower, campaign / leader
             if f.exists() and (not lead.exists() or lead in stale or f.stat().st_mtime < lead.stat().st_mtime - 1):
                 out.add(f)
-        reports = project / "reports" / campaign.name
+        reports = project / REPORTS / campaign.name
         if reports.is_dir():
             # (the record of the campaign folder is written once, not made from data)
             # (nor is the record of a campaign's job, written after its report: calib.runtime.campaign_jobs)

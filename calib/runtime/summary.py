@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from calib.artifact import read_table
+from calib.campaign.layout import ISO_MODELS
 from calib.iso.acceptance import (
     FAIL,
     INCONCLUSIVE,
@@ -37,6 +38,7 @@ from calib.iso.acceptance import (
     worst,
 )
 from calib.runtime.campaign_jobs import inner_failures
+from calib.store.paths import in_results, iso_path, verdict_path
 
 __all__ = ["DONE", "FAILED", "NOT_RUN", "Failure", "campaign_summary", "failures", "fleet_summary", "format_change"]
 
@@ -122,12 +124,10 @@ def campaign_summary(name: str, results: Path, reports: Path, acceptance: Mappin
     results, reports : the ``results/`` and ``reports/`` folders of the project.
     acceptance : campaign.yaml's ``acceptance`` (None: the defaults).
     """
-    iso = results / name / "iso"
-    tables = {
-        m: read_table(iso / f"{m}.parquet") for m in ("nominal", "calibrated") if (iso / f"{m}.parquet").is_file()
-    }
-    before, after = (worst(tables[m]) if m in tables else None for m in ("nominal", "calibrated"))
-    path = results / name / "verdict.parquet"
+    found = {m: Path(in_results(results, iso_path(name, m))) for m in ISO_MODELS}
+    tables = {m: read_table(p) for m, p in found.items() if p.is_file()}
+    before, after = (worst(tables[m]) if m in tables else None for m in ISO_MODELS)
+    path = Path(in_results(results, verdict_path(name)))
     if path.is_file():  # the verdict stage's: the rule, U, and whether the run is of the current program
         result = Verdict.from_table(read_table(path, "verdict"))
     else:

@@ -22,32 +22,40 @@ def iso(
     world: PathLike,
     sessions: Sequence[PathLike],
     out: PathLike,
+    out_shots: PathLike,
+    out_directions: PathLike,
     *,
     model: str,
     stations: Sequence[PathLike] = (),
     mpe: Mapping[str, float] | None = None,
-) -> Path:
+) -> tuple[Path, Path, Path]:
     """ISO 9283 metrics per point of the ISO sessions of one model folder, with their U (k = 2).
 
-    ``stations``: the sessions' registrations; ``mpe``: campaign.yaml's ``tracker.mpe`` (None: the default).
+    Also writes what the report and the recording show of the run: its shots in Φ_W with the
+    point each pose was approached from (``out_shots``) and vAP per point (``out_directions``,
+    :mod:`calib.iso.shots`). ``stations``: the sessions' registrations; ``mpe``: campaign.yaml's
+    ``tracker.mpe`` (None: the default).
     """
     from calib.iso.assess import assess, summary
+    from calib.iso.shots import directions, iso_shots
     from calib.limits import tracker_mpe
 
     tables = _read_keyed(sessions)
     a, b, source = tracker_mpe(mpe)
     registrations = _read_stations(stations)
-    table = assess(_read_world(world), tables, model, registrations, (a, b)).reset_index(drop=True)
+    frame = _read_world(world)
+    table = assess(frame, tables, model, registrations, (a, b)).reset_index(drop=True)
+    shots = iso_shots(frame, tables)
+    by_point = directions(shots, model)
     log.info("%s: %s", model, ", ".join(f"{k} {v:.4f} mm" for k, v in summary(table).items()))
+    log.info("%s: vAP at P1 %.4f mm", model, float(by_point["vAP"].iloc[0]))
     log.info("tracker MPE ±(%.1f µm + %.1f µm/m): %s", a * 1e3, b * 1e6, source)
-    return artifact.write_table(
-        table,
-        out,
-        kind="iso",
-        stage="iso",
-        inputs=[world, *sessions, *stations],
-        params={"model": model, "sessions": list(tables), "mpe": None if mpe is None else dict(mpe)},
-    )
+    inputs = [world, *sessions, *stations]
+    params = {"model": model, "sessions": list(tables), "mpe": None if mpe is None else dict(mpe)}
+    artifact.write_table(shots, out_shots, kind="iso_shots", stage="iso", inputs=inputs, params=params)
+    artifact.write_table(by_point, out_directions, kind="iso_directions", stage="iso", inputs=inputs, params=params)
+    written = artifact.write_table(table, out, kind="iso", stage="iso", inputs=inputs, params=params)
+    return Path(written), Path(out_shots), Path(out_directions)
 
 
 @stage("verdict")

@@ -15,23 +15,30 @@ from __future__ import annotations
 
 import hashlib
 import re
+from pathlib import PurePath, PurePosixPath
 
 __all__ = [
     "CAMPAIGN_RECORD",
     "ENDEFFECTOR_KINDS",
     "INDEX",
     "MAX_SLUG",
+    "REPORTS",
     "REPORT_KEYS",
     "RESERVED_NAMES",
+    "RESULTS",
     "RUN_RECORD",
     "axes_outliers_path",
     "axes_path",
+    "below_campaign",
     "campaign_record",
     "endeffector_paths",
     "estimates_path",
     "history_paths",
+    "in_results",
     "ingest_path",
+    "iso_directions_path",
     "iso_path",
+    "iso_shots_path",
     "joints_path",
     "model_paths",
     "program_path",
@@ -96,6 +103,8 @@ REPORT_KEYS = (
     "estimates",
     "parameters",
     "iso",
+    "iso_shots",
+    "iso_directions",
     "model",
     "endeffector",
     "uncertainty",
@@ -104,6 +113,28 @@ REPORT_KEYS = (
     "stations",
     "outliers",
 )
+
+
+#: the project's folders of results and of reports (every path below starts with one)
+RESULTS, REPORTS = "results", "reports"
+
+
+def below_campaign(path: str) -> str:
+    """A layout path relative to its campaign's folder: ``results/<c>/model/x`` -> ``model/x``.
+
+    >>> below_campaign(program_path("fixture"))
+    'model/iso_program_calibrated.csv'
+    """
+    return PurePosixPath(path).relative_to(*PurePosixPath(path).parts[:2]).as_posix()
+
+
+def in_results(results: str | PurePath, path: str) -> PurePath:
+    """A layout path (``results/<c>/…``) below a project's own results folder ``results``.
+
+    >>> in_results("/data/results", iso_path("fixture", "nominal")).as_posix()
+    '/data/results/fixture/iso/nominal.parquet'
+    """
+    return PurePath(results) / PurePosixPath(path).relative_to(RESULTS)
 
 
 def ingest_path(c: str, key: str) -> str:
@@ -151,6 +182,14 @@ def stage_path(c: str, stage: str, m: str) -> str:
 
 def iso_path(c: str, model: str) -> str:
     return f"results/{c}/iso/{model}.parquet"
+
+
+def iso_shots_path(c: str, model: str) -> str:
+    return f"results/{c}/iso/{model}.shots.parquet"
+
+
+def iso_directions_path(c: str, model: str) -> str:
+    return f"results/{c}/iso/{model}.directions.parquet"
 
 
 def endeffector_paths(c: str) -> dict[str, str]:

@@ -16,6 +16,7 @@ import yaml
 from calib.campaign import iso_settings
 from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.iso.assess import assess
+from calib.iso.shots import directions, iso_shots
 from calib.model import save_model
 from calib.store.paths import REPORT_KEYS
 from calib.uncertainty.map import uncertainty_map
@@ -84,6 +85,9 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
         sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
         tables[model] = assess(ident.world, sessions, model)
         put(tables[model], f"iso/{model}.parquet", "iso")
+        shots = iso_shots(ident.world, sessions)  # as the ISO stage writes them beside the metrics
+        put(shots, f"iso/{model}.shots.parquet", "iso_shots")
+        put(directions(shots, model), f"iso/{model}.directions.parquet", "iso_directions")
     acceptance = c.config.get("acceptance")
     v = verdict(tables.get("calibrated"), acceptance_limits(acceptance), acceptance_rule(acceptance))
     put(v.to_table(), "verdict.parquet", "verdict")

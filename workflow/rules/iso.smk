@@ -16,7 +16,9 @@ rule iso:
         unpack(iso_inputs),
         settings_file=ISO_SETTINGS.file,
     output:
-        iso_path("{c}", "{model}"),
+        metrics=iso_path("{c}", "{model}"),
+        shots=iso_shots_path("{c}", "{model}"),
+        directions=iso_directions_path("{c}", "{model}"),
     params:
         **ISO_SETTINGS.params,
     log:

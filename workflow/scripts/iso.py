@@ -1,11 +1,13 @@
-"""Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>.parquet."""
+"""Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>.parquet, .shots.parquet, .directions.parquet."""
 
 from calib import stages
 
 stages.iso(
     snakemake.input.world,
     list(snakemake.input.sessions),
-    snakemake.output[0],
+    snakemake.output.metrics,
+    snakemake.output.shots,
+    snakemake.output.directions,
     model=snakemake.wildcards.model,
     stations=list(snakemake.input.stations),
     mpe=snakemake.params.mpe,

@@ -12,6 +12,7 @@ from markupsafe import Markup
 from calib.campaign import key_folder
 from calib.campaign.units import MDEG_PER_DEG, UM_PER_MM
 from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
+from calib.identify.error_maps import CARRIAGE_MAPS
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import DECIMALS, figure, finite, fmt, fmt_g, fmt_std, render
@@ -125,7 +126,7 @@ def map_rows(maps: pd.DataFrame) -> dict[str, Any]:
     for name, g in maps.groupby("map", sort=False):
         kept = coef[coef["map"] == name]
         title = MAP_TITLES.get(str(name), f"transmission error of {name}")
-        if name == "carriage" or (len(kept) == 0 and str(name).startswith("carriage")):
+        if name == "carriage" or (len(kept) == 0 and name in CARRIAGE_MAPS):
             continue
         if len(kept) == 0:
             zero.append(title)

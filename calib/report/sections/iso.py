@@ -11,8 +11,7 @@ import pandas as pd
 from markupsafe import Markup
 
 from calib.iso.acceptance import METRICS, acceptance_limits
-from calib.iso.assess import iso_shots_world
-from calib.iso.metrics import POINTS, p1_approach_clusters, vap_p1
+from calib.iso.metrics import POINTS
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import figure, finite, fmt, render
@@ -62,29 +61,25 @@ def has_uncertainty(iso: Mapping[str, pd.DataFrame]) -> bool:
 
 
 def iso_shots(res: CampaignResults) -> dict[str, pd.DataFrame]:
-    """Model -> its ISO sessions' shots in Φ_W (models with ingested ISO sessions, given a world frame)."""
-    shots: dict[str, pd.DataFrame] = {}
-    if res.world is not None:
-        for model in res.iso_models():
-            sessions = res.iso_sessions(model)
-            if sessions:
-                shots[model] = iso_shots_world(res.world, sessions)
-    return shots
+    """Model -> its ISO shots in Φ_W, as the ISO stage wrote them (``iso/<model>.shots.parquet``)."""
+    return {model: res.iso_shots[model] for model in res.iso_models() if model in res.iso_shots}
 
 
-def iso_vap(shots: Mapping[str, pd.DataFrame]) -> dict[str, float]:
-    """Model -> vAP at P1 (mm, :func:`calib.iso.metrics.vap_p1`); NaN when it cannot be computed.
-
-    The ``iso/<model>.parquet`` columns are fixed, so vAP is computed here from the ingested
-    ISO sessions carried into the world frame.
-    """
+def iso_vap(res: CampaignResults) -> dict[str, float]:
+    """Model -> vAP at P1 (mm), as the ISO stage wrote it (``iso/<model>.directions.parquet``);
+    NaN where it could not be computed."""
     out = {}
-    for model, df in shots.items():
-        try:
-            out[model] = vap_p1(df)
-        except (ValueError, KeyError):
-            out[model] = float("nan")
+    for model, df in res.iso_directions.items():
+        p1 = df.loc[df["point"] == POINTS[0], "vAP"]
+        out[model] = float(p1.iloc[0]) if len(p1) else float("nan")
     return out
+
+
+def p1_clusters(shots: pd.DataFrame) -> pd.DataFrame:
+    """The P1 shots of one model's shots, ``approach`` NaN for a session's first pose (the figure's
+    "no predecessor")."""
+    p1 = shots[shots["point"] == POINTS[0]]
+    return p1.assign(approach=p1["approach"].replace("", np.nan)).reset_index(drop=True)
 
 
 def _backlash_text(b_q1: float | None) -> str:
@@ -188,7 +183,7 @@ def iso_data(res: CampaignResults) -> dict[str, Any]:
     """What ``iso.html.j2`` shows: the ISO 9283 tables (paper Tables 1, 2, 5), the summary, the plots."""
     iso = {m: res.iso[m] for m in res.iso_models() if m in res.iso}
     shots = iso_shots(res)
-    vap = iso_vap(shots)
+    vap = iso_vap(res)
     out: dict[str, Any] = {
         "tables": [],
         "summary": None,
@@ -211,10 +206,7 @@ def iso_data(res: CampaignResults) -> dict[str, Any]:
         )
         out["per_point"] = before_after_rows(iso)
     for k, (model, df) in enumerate(shots.items()):
-        try:
-            clusters = p1_approach_clusters(df)
-        except ValueError:
-            continue
+        clusters = p1_clusters(df)
         if len(clusters):
             out["p1_figures"].append(figure(F.p1_cluster_figure(model, clusters), f"fig-p1-{k}"))
     if shots:
