@@ -223,6 +223,25 @@ def declare() -> list[Kind]:
             "one row per nest estimate of a joint point",
         ),
         Kind(
+            "fit_quality",
+            1,
+            pa.schema(
+                [
+                    *text_fields("session", "joint", "nest", "frame"),
+                    field("n_points", INT),
+                    field("rms", FLOAT, "mm"),
+                    field("arc_deg", FLOAT, "deg"),
+                    field("radius", FLOAT, "mm"),
+                    field("weight", FLOAT),
+                    field("chi2", FLOAT),
+                    field("warnings", TEXT, layout="one warning per line"),
+                    field("notes", TEXT, layout="one note per line"),
+                ]
+            ),
+            ("fit_quality.parquet",),
+            "every circle fit judged over the campaign: its weight and χ² in its joint point, its warnings and notes",
+        ),
+        Kind(
             "parameters",
             1,
             pa.schema(_parameter_fields()),

@@ -27,6 +27,7 @@ from calib.error_maps import ErrorMaps, GuideMap, JointMap
 from calib.fit.robust import OUTLIER_UNITS, outlier_table
 from calib.identify.axes import SessionAxes
 from calib.identify.error_maps import maps_table
+from calib.identify.fit_quality import fit_quality, to_table
 from calib.identify.joints import JointPoints
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
@@ -241,6 +242,9 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
                 {"q2": JointMap(-20.0, (0.002,), (-0.001,), (-20.0, 110.0))},
             ),
             np.diag(np.full(6, 1e-6)),
+        ),
+        "fit_quality": to_table(
+            fit_quality({k: a.to_table() for k, a in ident.axes.items()}, [j.estimates for j in ident.joints.values()])
         ),
         "iso": assess(ident.world, iso, "nominal"),
         "iso_shots": iso_shots(ident.world, iso),

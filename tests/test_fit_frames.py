@@ -52,7 +52,8 @@ point = st.tuples(coord, coord, coord).map(np.array)
 @given(a=point, b=point, c=point)
 def test_frame_is_proper_and_puts_points_in_place(a, b, c):
     ab, ac = b - a, c - a
-    assume(np.linalg.norm(ab) > 1.0)
+    # three points at least 1 mm apart (a nest layout's are tens of mm): closer ones underflow
+    assume(np.linalg.norm(ab) > 1.0 and np.linalg.norm(ac) > 1.0)
     assume(np.linalg.norm(np.cross(ab, ac)) > 1e-3 * np.linalg.norm(ab) * np.linalg.norm(ac))
     T = frame_from_points(a, b, c)
     R = T[:3, :3]

@@ -16,6 +16,7 @@ import yaml
 
 from calib import artifact
 from calib.campaign import pose_rows
+from calib.identify.fit_quality import fit_quality
 from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.iso.assess import iso_shots_world
 from calib.iso.metrics import vap_p1
@@ -27,7 +28,6 @@ from calib.report.html import (
     artifact_paths,
     certificate_data,
     facts_section,
-    fit_quality,
     fits_section,
     provenance_records,
     render_report,
@@ -201,6 +201,12 @@ def test_parameter_table_like_table_4(report, fixture_result):
     assert "params-nominal" not in text
 
 
+def _quality(res: CampaignResults) -> pd.DataFrame:
+    """The quality stage's table of ``res``'s (edited) axes and estimates, put where the report reads it."""
+    res.fit_quality = fit_quality(res.axes_tables, [jp.estimates for jp in res.joints.values()])
+    return res.fit_quality
+
+
 def test_fit_quality_table(report, fixture_result):
     _, text = report
     axes = pd.concat([a.to_table() for a in fixture_result.ident.axes.values()], ignore_index=True)
@@ -250,7 +256,7 @@ def test_fit_quality_flags_rms_and_chi2(results, fixture_result):
     e = jp.estimates.copy()
     e.loc[(e["session"] == "joints/m2_q4") & (e["nest"] == "N1"), "chi2"] = WARN_CHI2 + 1
     object.__setattr__(jp, "estimates", e)
-    q = fit_quality(res)
+    q = _quality(res)
     bad = q[(q["session"] == key) & (q["nest"] == t.loc[0, "nest"]) & (q["joint"] == t.loc[0, "joint"])]
     assert any(w.startswith("RMS") for w in bad["warnings"].iloc[0])
     chi = q[(q["session"] == "joints/m2_q4") & (q["nest"] == "N1")]["warnings"].iloc[0]
@@ -270,7 +276,7 @@ def test_rms_and_chi2_outliers_warn_on_down_weighted_short_arcs(results, fixture
     e = jp.estimates.copy()
     e.loc[(e["session"] == key) & (e["nest"] == "N9"), "chi2"] = WARN_CHI2 + 1
     object.__setattr__(jp, "estimates", e)
-    q = fit_quality(res).set_index(["session", "nest"])
+    q = _quality(res).set_index(["session", "nest"])
     n8, n9, n10 = (q.loc[(key, n)] for n in ("N8", "N9", "N10"))
     assert len(n8.warnings) == 1 and n8.warnings[0].startswith("RMS")
     assert n9.warnings == [f"χ² {WARN_CHI2 + 1:.1f} > {WARN_CHI2:.0f}: disagrees with the combined point"]
@@ -295,7 +301,7 @@ def test_short_arc_with_a_large_weight_is_a_warning(results, fixture_result):
     t = res.axes_tables[key].copy()
     t.loc[t["nest"] == "M1N4", "arc_deg"] = 20.0
     res.axes_tables[key] = t
-    q = fit_quality(res).set_index(["session", "nest"])
+    q = _quality(res).set_index(["session", "nest"])
     d = q.loc[("joints/m1_q2", "M1N9")]
     assert d.notes == [] and d.warnings == [
         f"short arc (22.2° < {WARN_ARC_DEG:.0f}°) with weight 40.0 % ≥ 25 % of its joint point's information"
@@ -465,7 +471,7 @@ def test_session_keys_are_escaped(tmp_path, fixture_result, results):
 def test_partial_inputs(tmp_path, fixture_result):
     """Without the calibrated ISO assessment nor the circle fits, the report still renders."""
     inputs = write_results(fixture_result, tmp_path / "results", models=("nominal",))
-    inputs = {k: v for k, v in inputs.items() if k not in ("axes", "residuals", "joints", "estimates")}
+    inputs = {k: v for k, v in inputs.items() if k not in ("axes", "residuals", "joints", "estimates", "fit_quality")}
     inputs["ingest"] = [p for p in inputs["ingest"] if "calibrated" not in p.parts]
     out = tmp_path / "report.html"
     write_report(out, fixture_result.campaign.root, inputs)

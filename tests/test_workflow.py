@@ -323,6 +323,7 @@ def test_second_sweep_reruns_that_mechanism_only(work, base):
             job("ingest", c=NAME, key="joints/m2_q4_b"): 1,
             job("axes", c=NAME, key="joints/m2_q4_b"): 1,
             job("joints", c=NAME, m="m2"): 1,
+            job("quality", c=NAME): 1,  # the new fits, judged over the campaign
             job("offsets", c=NAME, m="m2"): 1,
             job("assembly", c=NAME, m="m2"): 1,
             job("lengths", c=NAME, m="m2"): 1,

@@ -100,6 +100,7 @@ from calib.campaign.discovery import (
     key_iso_model,
     key_joint,
     key_mechanism,
+    session_order,
 )
 from calib.campaign.errors import CampaignError
 from calib.campaign.layout import (
@@ -160,6 +161,7 @@ __all__ = [
     "read_session",
     "reference_rows",
     "session_columns",
+    "session_order",
     "smr_radius_mm",
 ]
 

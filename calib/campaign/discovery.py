@@ -73,6 +73,19 @@ def key_folder(key: str) -> str:
     return key.partition("/")[0]
 
 
+#: the order sessions are shown in, by folder (any other folder after these)
+FOLDER_ORDER = {"world": 0, "joints": 1, "links": 2, "tool": 3, "iso": 4}
+
+
+def session_order(key: str) -> tuple[int, str]:
+    """Sort key of a session key: world, joints, links, tool, iso sessions, then by key.
+
+    >>> sorted(["links/m1", "iso/nominal/s01", "joints/m1_q2"], key=session_order)
+    ['joints/m1_q2', 'links/m1', 'iso/nominal/s01']
+    """
+    return FOLDER_ORDER.get(key_folder(key), 9), key
+
+
 def key_mechanism(key: str) -> str | None:
     """``m1``/``m2`` for a sweep or link session key (``joints/m1_q2``, ``links/m2``), else None."""
     folder, _, stem = key.partition("/")

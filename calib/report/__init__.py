@@ -18,6 +18,7 @@ axes       ``results/<c>/axes/<key>.parquet`` (:meth:`SessionAxes.to_table`)
 residuals  ``results/<c>/axes/<key>.residuals.parquet``
 joints     ``results/<c>/joints/<m>.parquet`` (:meth:`JointPoints.to_table`)
 estimates  ``results/<c>/joints/<m>.estimates.parquet``
+fit_quality ``[results/<c>/fit_quality.parquet]``: every circle fit's warnings and notes
 parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
 iso_shots  ``results/<c>/iso/<model>.shots.parquet``: the ISO shots in Φ_W, with their approach
@@ -47,8 +48,9 @@ from typing import Any
 import pandas as pd
 
 from calib import artifact, files, schemas
-from calib.campaign import key_folder, key_iso_model, load_config, load_nominal
+from calib.campaign import key_folder, key_iso_model, load_config, load_nominal, session_order
 from calib.identify.axes import SessionAxes
+from calib.identify.fit_quality import from_table
 from calib.identify.joints import JointPoints
 from calib.identify.stations import Station
 from calib.identify.world import WorldFrame
@@ -56,8 +58,6 @@ from calib.iso.acceptance import Verdict
 from calib.model import Model, load_model
 
 __all__ = ["CampaignResults", "atomic_output", "load_results", "session_order"]
-
-KIND_ORDER = {"world": 0, "joints": 1, "links": 2, "tool": 3, "iso": 4}
 
 
 @dataclass
@@ -72,6 +72,8 @@ class CampaignResults:
     axes : session key -> :class:`SessionAxes` (with its residuals).
     axes_tables : session key -> the raw axis table (one row per nest estimate).
     joints : mechanism -> :class:`JointPoints` (with its estimates table).
+    fit_quality : the quality stage's table (:func:`calib.identify.fit_quality.fit_quality`, its
+        warnings and notes as lists), or None.
     parameters : ``parameters.parquet`` or None.
     iso : model name -> ISO metrics table (P1 … P9).
     iso_shots : model name -> its ISO shots in Φ_W with the point each was approached from.
@@ -97,6 +99,7 @@ class CampaignResults:
     axes: dict[str, SessionAxes] = field(default_factory=dict)
     axes_tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     joints: dict[str, JointPoints] = field(default_factory=dict)
+    fit_quality: pd.DataFrame | None = None
     parameters: pd.DataFrame | None = None
     iso: dict[str, pd.DataFrame] = field(default_factory=dict)
     iso_shots: dict[str, pd.DataFrame] = field(default_factory=dict)
@@ -123,11 +126,6 @@ class CampaignResults:
         """Model names with metrics or ISO sessions: nominal, calibrated, then any other, sorted."""
         names = set(self.iso) | {m for m in map(key_iso_model, self.sessions) if m is not None}
         return sorted(names, key=lambda m: ({"nominal": 0, "calibrated": 1}.get(m, 2), m))
-
-
-def session_order(key: str) -> tuple[int, str]:
-    """Sort key: world, joints, links, iso sessions, then by key."""
-    return KIND_ORDER.get(key_folder(key), 9), key
 
 
 def _paths(inputs: Mapping[str, Sequence[Path]], kind: str) -> list[Path]:
@@ -209,6 +207,10 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         jp = JointPoints.from_tables(table, est)
         res.joints[jp.mechanism] = jp
     res.joints = dict(sorted(res.joints.items()))
+
+    quality = _paths(inputs, "fit_quality")
+    if quality:
+        res.fit_quality = from_table(artifact.read_table(quality[0], "fit_quality"))
 
     params = _paths(inputs, "parameters")
     if params:

@@ -20,6 +20,7 @@ from calib.store.paths import (
     axes_path,
     endeffector_paths,
     estimates_path,
+    fit_quality_path,
     ingest_path,
     iso_directions_path,
     iso_path,
@@ -53,6 +54,7 @@ __all__ = [
     "mechanism_axes",
     "parameter_inputs",
     "plain_files",
+    "quality_inputs",
     "report_inputs",
     "uncertainty_inputs",
     "validation_inputs",
@@ -113,6 +115,12 @@ def mechanism_axes(c: str, info: CampaignInfo, m: str) -> dict[str, Any]:
         "stations": [station_path(c, k) for k in keys],
         "nominal": info.model,
     }
+
+
+def quality_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
+    """Every sweep's and link session's axes table, and every mechanism's joint estimates."""
+    keys = [k for m in info.mechanisms for k in info.mechanism_keys(m)]
+    return {"axes": [axes_path(c, k) for k in keys], "estimates": [estimates_path(c, m) for m in info.mechanisms]}
 
 
 def _require_tool(info: CampaignInfo) -> None:
@@ -229,6 +237,7 @@ def report_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "residuals": [residuals_path(c, k) for k in axes_keys],
         "joints": [joints_path(c, m) for m in info.mechanisms],
         "estimates": [estimates_path(c, m) for m in info.mechanisms],
+        "fit_quality": [fit_quality_path(c)] if info.mechanisms else [],
         "parameters": [model_paths(c)["parameters"]],
         "iso": [iso_path(c, model) for model in info.iso_models],
         "iso_shots": [iso_shots_path(c, model) for model in info.iso_models],
@@ -247,6 +256,8 @@ def all_results(c: str, info: CampaignInfo) -> list[str]:
     """Every results/ artifact of campaign ``c``."""
     files = [ingest_path(c, k) for k in info.sessions] + [station_path(c, k) for k in info.sessions]
     files += [world_path(c), world_outliers_path(c)]
+    if info.mechanisms:
+        files.append(fit_quality_path(c))
     for m in info.mechanisms:
         for k in info.mechanism_keys(m):
             files += [axes_path(c, k), residuals_path(c, k), axes_outliers_path(c, k)]

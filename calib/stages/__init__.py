@@ -17,13 +17,14 @@ stage               writes                                                      
 :func:`world`       ``results/<c>/world.parquet``                               world/* ingested
 :func:`axes`        ``results/<c>/axes/<key>.parquet`` + ``.residuals.parquet``  one sweep or link session
 :func:`joints`      ``results/<c>/joints/<m>.parquet`` + ``.estimates.parquet``  world + that m's axes
+:func:`quality`     ``results/<c>/fit_quality.parquet``                          every axes table + joints
 :func:`offsets`     ``results/<c>/offsets/<m>.parquet``                         joints of m
 :func:`assembly`    ``results/<c>/assembly/<m>.parquet``                        joints of m
 :func:`lengths`     ``results/<c>/lengths/<m>.parquet``                         joints of m
 :func:`endeffector` ``results/<c>/endeffector/*.parquet``                       world + joints + tool/*
 :func:`model`       ``results/<c>/model/{calibrated.yaml,parameters.parquet}``  world + groups 2–6
 :func:`iso_program` ``results/<c>/model/iso_program_calibrated.csv``            calibrated.yaml
-:func:`iso`         ``results/<c>/iso/<model>.parquet``                         world + iso/<model>/*
+:func:`iso`         ``results/<c>/iso/<model>{,.shots,.directions}.parquet``     world + iso/<model>/*
 :func:`report`      ``reports/<c>/report.html``                                 everything
 :func:`recording`   ``reports/<c>/campaign.rrd``                                everything
 :func:`uncertainty` ``results/<c>/uncertainty/{budget,map}.parquet``            model + end effector + sweeps + ISO
@@ -32,7 +33,7 @@ stage               writes                                                      
 ==================  ==========================================================  =========================
 """
 
-from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, world
+from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, quality, world
 from calib.stages.iso import iso, verdict
 from calib.stages.tool import endeffector, iso_program, model
 from calib.stages.uncertainty import uncertainty, validation
@@ -49,6 +50,7 @@ __all__ = [
     "lengths",
     "model",
     "offsets",
+    "quality",
     "recording",
     "report",
     "uncertainty",

@@ -285,3 +285,30 @@ def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: Pa
     from calib.identify import link_lengths
 
     return _group("lengths", link_lengths, joints, estimates, out, nominal)
+
+
+@stage("quality")
+def quality(axes: Sequence[PathLike], estimates: Sequence[PathLike], out: PathLike) -> Path:
+    """Every circle fit judged over the whole campaign (:mod:`calib.identify.fit_quality`): its
+    weight and χ² in its joint point, and the warnings and notes the report shows.
+
+    ``axes``: every sweep's and link session's axes table; ``estimates``: every mechanism's
+    joint estimates.
+    """
+    from calib.campaign import session_order
+    from calib.identify.fit_quality import fit_quality, to_table
+
+    tables = {}
+    for p in axes:
+        table = artifact.read_table(p, "axes")
+        tables[str(table["session"].iloc[0]) if len(table) else Path(p).stem] = table
+    joint_estimates = [artifact.read_table(p, "joint_estimates") for p in estimates]
+    q = fit_quality(dict(sorted(tables.items(), key=lambda kv: session_order(kv[0]))), joint_estimates)
+    n_warned, n_noted = int(sum(map(bool, q["warnings"]))), int(sum(map(bool, q["notes"])))
+    log.info("%d circle fits: %d with warnings, %d with notes", len(q), n_warned, n_noted)
+    for r in q.itertuples(index=False):
+        for w in r.warnings:
+            log.warning("%s %s (%s): %s", r.session, r.joint, r.nest, w)
+    return artifact.write_table(
+        to_table(q), out, kind="fit_quality", stage="quality", inputs=[*axes, *estimates], params={}
+    )

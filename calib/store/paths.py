@@ -33,6 +33,7 @@ __all__ = [
     "campaign_record",
     "endeffector_paths",
     "estimates_path",
+    "fit_quality_path",
     "history_paths",
     "in_results",
     "ingest_path",
@@ -101,6 +102,7 @@ REPORT_KEYS = (
     "residuals",
     "joints",
     "estimates",
+    "fit_quality",
     "parameters",
     "iso",
     "iso_shots",
@@ -206,6 +208,10 @@ def program_path(c: str) -> str:
 
 def uncertainty_paths(c: str) -> dict[str, str]:
     return {"budget": f"results/{c}/uncertainty/budget.parquet", "map": f"results/{c}/uncertainty/map.parquet"}
+
+
+def fit_quality_path(c: str) -> str:
+    return f"results/{c}/fit_quality.parquet"
 
 
 def validation_path(c: str) -> str:

@@ -14,6 +14,7 @@ import pandas as pd
 import yaml
 
 from calib.campaign import iso_settings
+from calib.identify.fit_quality import fit_quality, to_table
 from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.iso.assess import assess
 from calib.iso.shots import directions, iso_shots
@@ -54,6 +55,10 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
     for m, jp in ident.joints.items():
         put(jp.to_table(), f"joints/{m}.parquet", "joints")
         put(jp.estimates, f"joints/{m}.estimates.parquet", "estimates")
+    quality = fit_quality(
+        {k: a.to_table() for k, a in ident.axes.items()}, [jp.estimates for jp in ident.joints.values()]
+    )
+    put(to_table(quality), "fit_quality.parquet", "fit_quality")  # as the quality stage writes it
     put(ident.parameters, "model/parameters.parquet", "parameters")
     for key, st in ident.stations.items():
         put(st.to_table(), f"ingest/{key}.station.parquet", "stations")

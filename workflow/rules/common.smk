@@ -42,7 +42,7 @@ from calib.runtime.settings import Settings
 from calib.runtime.shutdown import quick_exit
 from calib.store.paths import (  # the results layout: every artifact's path
     INDEX, REPORT_KEYS, axes_outliers_path, axes_path, campaign_record, endeffector_paths,
-    estimates_path, history_paths, ingest_path, iso_directions_path, iso_path, iso_shots_path,
+    estimates_path, fit_quality_path, history_paths, ingest_path, iso_directions_path, iso_path, iso_shots_path,
     joints_path, model_paths, program_path, report_paths, residuals_path, stage_path, station_path,
     uncertainty_paths, validation_path, verdict_path, world_outliers_path, world_path,
 )
@@ -150,6 +150,7 @@ def _of_campaign(inputs, *wildcard_names):
 ingest_inputs = _of_campaign(I.ingest_inputs, "key")
 mechanism_axes = _of_campaign(I.mechanism_axes, "m")
 iso_inputs = _of_campaign(I.iso_inputs, "model")
+quality_inputs = _of_campaign(I.quality_inputs)
 endeffector_inputs, uncertainty_inputs, parameter_inputs, validation_inputs, verdict_inputs, report_inputs = (
     _of_campaign(f) for f in (I.endeffector_inputs, I.uncertainty_inputs, I.parameter_inputs,
                               I.validation_inputs, I.verdict_inputs, I.report_inputs))
