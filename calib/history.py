@@ -54,7 +54,7 @@ from datetime import UTC, datetime
 import numpy as np
 import pandas as pd
 
-from calib.iso.acceptance import FAIL, METRICS, PASS, PENDING
+from calib.iso.acceptance import FAIL, INCONCLUSIVE, METRICS, PASS, PENDING
 from calib.store.paths import serial_slug
 
 __all__ = [
@@ -127,7 +127,7 @@ class CampaignRecord:
     parameters : its parameter table (``parameter, group, unit, identified, std``).
     iso_nominal, iso_calibrated : the worst APA, RPA, RP (mm) of its ISO runs before and
         after calibration (:func:`calib.iso.acceptance.worst`), None if not measured.
-    verdict : its acceptance verdict (PASS, FAIL or PENDING).
+    verdict : its acceptance verdict (PASS, FAIL, INCONCLUSIVE or PENDING: the verdict stage's).
     """
 
     name: str
@@ -325,8 +325,15 @@ def recalibration(drift: pd.DataFrame, accuracy_table: pd.DataFrame, k: float = 
             reasons.append(f"no significant drift: every one of {tested} changes is within {k:g} σ_c")
         if last == PASS:
             reasons.append(f"the last campaign {last_name} PASSes its acceptance limits")
+        elif last == INCONCLUSIVE:
+            reasons.append(
+                f"the last campaign {last_name}'s acceptance is INCONCLUSIVE (a figure within its U of its limit)"
+            )
         elif last_name:
-            reasons.append(f"the last campaign {last_name}'s acceptance is {last} (no after-calibration ISO run)")
+            reasons.append(
+                f"the last campaign {last_name}'s acceptance is {last} "
+                "(no after-calibration ISO run of its current model)"
+            )
     return Decision(status, tuple(reasons))
 
 

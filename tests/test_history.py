@@ -19,7 +19,7 @@ import pytest
 from calib import artifact
 from calib import history as H
 from calib.campaign import load_config
-from calib.iso.acceptance import FAIL, PASS, PENDING
+from calib.iso.acceptance import FAIL, INCONCLUSIVE, PASS, PENDING
 from calib.model import load_model
 from calib.simulate.history import campaign_truths, drift_fractions, folder_name, parse_drift
 from calib.store.paths import MAX_SLUG, serial_slug
@@ -157,7 +157,14 @@ def test_recalibrate_when_the_last_campaign_fails() -> None:
             (PASS, PENDING),
             (
                 "no significant drift: every one of 1 changes is within 5.25 σ_c",
-                "the last campaign c2's acceptance is PENDING (no after-calibration ISO run)",
+                "the last campaign c2's acceptance is PENDING (no after-calibration ISO run of its current model)",
+            ),
+        ),
+        (
+            (PASS, INCONCLUSIVE),
+            (
+                "no significant drift: every one of 1 changes is within 5.25 σ_c",
+                "the last campaign c2's acceptance is INCONCLUSIVE (a figure within its U of its limit)",
             ),
         ),
     ],
@@ -402,3 +409,32 @@ def test_a_run_of_one_campaign_keeps_the_history_and_the_index_whole(history_pro
     # and the fleet, unchanged, plans nothing; nor does the one campaign again
     assert planned(snakemake(project, "-n", campaign=False)) == Counter()
     assert planned(snakemake(project, "-n", campaign=one)) == Counter()
+
+
+def test_a_campaign_record_takes_the_verdict_stage_s_verdict(tmp_path, fixture_result) -> None:
+    """The history states the verdict the campaign's report states, never a simple one of its own:
+    a run of another model's program is PENDING, a figure within its U of a limit INCONCLUSIVE."""
+    from calib.iso.acceptance import acceptance_limits, verdict
+    from calib.report.history import CampaignFiles, campaign_record
+    from tests.support.results import write_results
+
+    inputs = write_results(fixture_result, tmp_path / "results")
+    after = pd.read_parquet(tmp_path / "results" / "iso" / "calibrated.parquet")
+    worst = after.loc[after["APA"].idxmax()]
+    # a limit between APA and APA + U: the guarded rule cannot pass it, a simple comparison would
+    limits = acceptance_limits({"max_APA": float(worst["APA"] + worst["U_APA"] / 2)})
+    files = {
+        "name": "fixture",
+        "parameters": str(tmp_path / "results" / "model" / "parameters.parquet"),
+        "iso": {"calibrated": str(tmp_path / "results" / "iso" / "calibrated.parquet")},
+        "sessions": [str(p) for p in inputs["ingest"][:1]],
+        "acceptance": {"max_APA": limits["max_APA"]},
+        "report": "report.html",
+        "verdict": str(tmp_path / "verdict.parquet"),
+    }
+    for stated, stale in ((INCONCLUSIVE, ()), (PENDING, ("iso/calibrated/s01",))):
+        verdict(after, limits, stale=stale).to_table().to_parquet(tmp_path / "verdict.parquet")
+        assert verdict(after, limits, "simple").status == PASS
+        assert campaign_record(CampaignFiles.from_dict(files)).verdict == stated
+    (tmp_path / "verdict.parquet").unlink()  # no verdict stage's table: none is stated
+    assert campaign_record(CampaignFiles.from_dict(files)).verdict == PENDING

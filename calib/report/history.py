@@ -28,7 +28,7 @@ from plotly.subplots import make_subplots
 
 from calib import artifact
 from calib import history as H
-from calib.iso.acceptance import METRICS, acceptance_limits, verdict, worst
+from calib.iso.acceptance import METRICS, PENDING, Verdict, acceptance_limits, worst
 from calib.report import atomic_output
 from calib.report import figures as F
 from calib.report.formatting import figure, fmt, fmt_std, render
@@ -68,6 +68,8 @@ class CampaignFiles:
     sessions : its session tables ``results/<c>/ingest/<key>.parquet`` (for the first shot).
     acceptance : campaign.yaml's ``acceptance`` (None: the defaults).
     report : ``reports/<c>/report.html``.
+    verdict : ``results/<c>/verdict.parquet``: the campaign's verdict, as its report states it
+        (guarded, PENDING when its after-calibration run is not of its current model).
     """
 
     name: str
@@ -78,6 +80,7 @@ class CampaignFiles:
     sessions: Sequence[str]
     acceptance: Mapping[str, float] | None
     report: str
+    verdict: str = ""
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> CampaignFiles:
@@ -91,6 +94,7 @@ class CampaignFiles:
             sessions=[str(s) for s in d.get("sessions", [])],
             acceptance=d.get("acceptance"),
             report=str(d["report"]),
+            verdict=str(d.get("verdict", "")),
         )
 
 
@@ -108,13 +112,20 @@ def campaign_record(files: CampaignFiles, *, with_parameters: bool = True) -> H.
         else pd.DataFrame(columns=["parameter", "group", "unit", "identified", "std"])
     )
     after = iso.get("calibrated")
+    # the verdict stage's, never recomputed here: a simple comparison would pass a run of
+    # another model's program, or one within its U of a limit
+    status = (
+        Verdict.from_table(artifact.read_table(files.verdict, "verdict")).status
+        if files.verdict and Path(files.verdict).is_file()
+        else PENDING
+    )
     return H.CampaignRecord(
         name=files.name,
         date=H.first_shot(times),
         parameters=parameters,
         iso_nominal=worst(iso["nominal"]) if "nominal" in iso else None,
         iso_calibrated=worst(after) if after is not None else None,
-        verdict=verdict(after, acceptance_limits(files.acceptance)).status,
+        verdict=status,
     )
 
 

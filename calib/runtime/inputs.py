@@ -287,10 +287,11 @@ def campaign_files(c: str, info: CampaignInfo) -> dict[str, Any]:
         "sessions": [ingest_path(c, key) for key in info.sessions],
         "acceptance": info.config.get("acceptance"),
         "report": report_paths(c)["html"],
+        "verdict": verdict_path(c),
     }
 
 
 def plain_files(c: str, info: CampaignInfo, with_parameters: bool = True) -> list[str]:
     """The files of :func:`campaign_files` (the parameter table only ``with_parameters``)."""
     f = campaign_files(c, info)
-    return ([f["parameters"]] if with_parameters else []) + list(f["iso"].values()) + f["sessions"]
+    return ([f["parameters"]] if with_parameters else []) + list(f["iso"].values()) + f["sessions"] + [f["verdict"]]
