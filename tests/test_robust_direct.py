@@ -427,7 +427,13 @@ def test_stages_write_the_outlier_tables(fixture_copy: Path, tmp_path: Path) -> 
     c = read_campaign(fixture_copy)
     results = tmp_path / "results"
     world_in = _write_sessions(c, ["world/nests", "world/origin", "world/plate", "world/guide"], results)
-    stages.world(world_in, results / "world.parquet", targets=c.config["targets"], smr_radius=c.smr_radius)
+    stages.world(
+        world_in,
+        results / "world.parquet",
+        results / "world.outliers.parquet",
+        targets=c.config["targets"],
+        smr_radius=c.smr_radius,
+    )
     empty = artifact.read_table(results / "world.outliers.parquet")
     assert list(empty.columns) == list(robust.OUTLIER_COLUMNS) and empty.empty
     record = artifact.read_provenance(results / "world.outliers.parquet")
@@ -439,6 +445,7 @@ def test_stages_write_the_outlier_tables(fixture_copy: Path, tmp_path: Path) -> 
         links,
         axes_dir / "m2.parquet",
         axes_dir / "m2.residuals.parquet",
+        axes_dir / "m2.outliers.parquet",
         key="links/m2",
         nests=c.config["nests"],
         nominal=fixture_copy / "nominal.yaml",

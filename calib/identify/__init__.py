@@ -15,16 +15,12 @@ import pandas as pd
 
 from calib.campaign import key_folder, key_joint, key_mechanism
 from calib.campaign.layout import GUIDE_KEY, NESTS_KEY
-from calib.error_maps import ErrorMaps
 from calib.identify.axes import AxisError, SessionAxes, link_axes, sweep_axes
-from calib.identify.carriage_map import GuideRows
 from calib.identify.circle_fits import FitLimits
-from calib.identify.direct_inputs import direct_inputs
 from calib.identify.endeffector import EndEffectorFit, identify_end_effector
-from calib.identify.error_maps import MapFit, with_joint_maps
-from calib.identify.joints import MAX_CHI2, JointError, JointPoints, check_nests_shot, joint_points
+from calib.identify.error_maps import MapFit
+from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
 from calib.identify.parameters import (
-    WHY_NO_TOOL,
     assembly,
     calibrated_model,
     joint_offsets,
@@ -32,9 +28,10 @@ from calib.identify.parameters import (
     parameter_table,
     world_parameters,
 )
-from calib.identify.plausibility import Bounds, PlausibilityError, check_guide_travel, check_parameters
+from calib.identify.plausibility import Bounds, PlausibilityError, check_guide_travel
 from calib.identify.stations import Station, StationError, register_session, registered
-from calib.identify.tool_shots import EndEffectorError, tool_shots
+from calib.identify.steps import GROUPS, endeffector_step, joints_step, model_step, world_step
+from calib.identify.tool_shots import EndEffectorError
 from calib.identify.world import WorldFrame, identify_world
 from calib.identify.world_shots import WorldError, world_shots
 from calib.model import Model
@@ -143,40 +140,41 @@ def identify(
     joint maps, the carriage's map in the refinement) and carry them in the calibrated model.
     Its default is the workflow's (config.schema.yaml's ``error_maps``).
     """
-    if "world/guide" in sessions:
-        check_guide_travel(sessions["world/guide"], str(config.get("units", {}).get("length", "mm")))
+    if GUIDE_KEY in sessions:
+        check_guide_travel(sessions[GUIDE_KEY], str(config.get("units", {}).get("length", "mm")))
     sessions, stations = register(sessions, config)
-    world = identify_world(world_shots(sessions, config["targets"]), smr_radius, stations)
-    check_parameters(world_parameters(world, nominal), nominal, bounds)
+    world = world_step(sessions, config["targets"], smr_radius, stations, nominal, bounds)
     axes = {
         k: session_axes(df, k, config["nests"], nominal, limits)
         for k, df in sessions.items()
         if key_folder(k) in ("joints", "links")
     }
-    map_fits: list[MapFit] = []
-    if use_maps:
-        nominal, map_fits = with_joint_maps(nominal, sessions, {k: a.estimates for k, a in axes.items()})
-    joints, tables = {}, [world_parameters(world, nominal)]
+    joints, groups = {}, []
     for mech in sorted(config["nests"]):
-        ests = [e for k, a in axes.items() if key_mechanism(k) == mech for e in a.estimates]
-        check_nests_shot(ests, config["nests"][mech], mech)
-        jp = joint_points(world, ests, nominal, mech, max_chi2, stations)
-        joints[mech] = jp
-        tables += [joint_offsets(jp, nominal), assembly(jp, nominal), link_lengths(jp, nominal)]
+        mine = [a for k, a in axes.items() if key_mechanism(k) == mech]
+        joints[mech] = joints_step(world, mine, nominal, mech, max_chi2, stations, config["nests"][mech])
+        groups += [group(joints[mech], nominal) for group in GROUPS.values()]
     tool = {k: df for k, df in sessions.items() if key_folder(k) == "tool"}
-    fit, refined = None, None
+    ee = None
+    map_fits: tuple[MapFit, ...] = ()
     if tool:
-        shots = tool_shots(tool, str(config["targets"]["tool"]), nominal.home["q1"])
-        fit = identify_end_effector(
-            direct_inputs(world, joints, nominal, {k: stations[k] for k in tool}),
-            shots,
-            refine,
-            GuideRows.from_session(world, sessions[GUIDE_KEY], world.outliers) if use_maps else None,
+        sweeps = {k: df for k, df in sessions.items() if key_joint(k) is not None} if use_maps else None
+        ee = endeffector_step(
+            world,
+            joints,
+            nominal,
+            tool,
+            str(config["targets"]["tool"]),
+            stations,
+            sweeps=sweeps,
+            sweep_estimates={k: a.estimates for k, a in axes.items()},
+            guide=sessions[GUIDE_KEY],
+            world_outliers=world.outliers,
+            refine=refine,
         )
-        refined = fit.parameter_rows(nominal)
-    table = parameter_table(nominal, tables, {} if fit else WHY_NO_TOOL, refined)
-    check_parameters(table, nominal, bounds)
-    # the maps are the end-effector stage's: a campaign without tool sessions has none, as in
-    # the workflow
-    calibrated = calibrated_model(nominal, table).with_maps(fit.maps if fit is not None else ErrorMaps())
-    return Identification(world, axes, joints, table, calibrated, fit, stations, tuple(map_fits))
+        map_fits = ee.joint_fits
+    fit = ee.fit if ee is not None else None
+    refined = ee.fit.parameter_rows(ee.nominal) if ee is not None else None
+    # the maps are the end-effector stage's: without tool sessions the model keeps the nominal's
+    table, calibrated = model_step(world, nominal, groups, refined, fit.maps if fit else None, bounds)
+    return Identification(world, axes, joints, table, calibrated, fit, stations, map_fits)

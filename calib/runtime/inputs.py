@@ -171,11 +171,11 @@ def parameter_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
     """World frame, groups 2–4 of every mechanism and, with tool sessions, groups 5–6 and the
     error maps."""
     tables = [stage_path(c, stage, m) for m in info.mechanisms for stage in ("offsets", "assembly", "lengths")]
-    maps = []
+    refined, maps = [], []
     if info.tool_keys:
-        tables.append(endeffector_paths(c)["parameters"])
+        refined.append(endeffector_paths(c)["parameters"])
         maps.append(endeffector_paths(c)["maps"])
-    return {"world": world_path(c), "parameters": tables, "maps": maps, "nominal": info.model}
+    return {"world": world_path(c), "parameters": tables, "refined": refined, "maps": maps, "nominal": info.model}
 
 
 def iso_inputs(c: str, info: CampaignInfo, model: str) -> dict[str, Any]:

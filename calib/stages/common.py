@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterable
-from pathlib import Path
 
 import pandas as pd
 
@@ -13,12 +12,6 @@ from calib import artifact
 
 PathLike = str | os.PathLike[str]
 log = logging.getLogger("calib.stages")
-
-
-def _outliers_path(out: PathLike) -> Path:
-    """``results/<c>/world.parquet`` -> ``results/<c>/world.outliers.parquet`` (likewise axes)."""
-    out = Path(out)
-    return out.with_name(f"{out.name.removesuffix('.parquet')}.outliers.parquet")
 
 
 def _read_keyed(paths: Iterable[PathLike]) -> dict[str, pd.DataFrame]:

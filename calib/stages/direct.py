@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +11,6 @@ from calib.runtime.stage_log import stage
 from calib.stages.common import (
     PathLike,
     _load_model,
-    _outliers_path,
     _read_joints,
     _read_keyed,
     _read_stations,
@@ -111,10 +110,10 @@ def ingest(
 def world(
     sessions: Sequence[PathLike],
     out: PathLike,
+    out_outliers: PathLike,
     *,
     targets: Mapping[str, Any],
     smr_radius: float,
-    out_outliers: PathLike | None = None,
     nominal: PathLike | None = None,
     plausible: Mapping[str, float] | None = None,
     stations: Sequence[PathLike] = (),
@@ -125,20 +124,17 @@ def world(
     (``calib.identify.plausibility``): a world frame that cannot be this robot's (the order of
     targets.world, a mirrored frame, the units) stops here, before anything is built on it.
 
-    Also writes the shots the world's fits left out (``world.outliers.parquet`` beside ``out``
-    unless ``out_outliers`` says where; empty, with its columns, when there are none); each is
-    logged as a warning by ``calib.identify.world``.
+    Also writes the shots the world's fits left out (``out_outliers``; empty, with its columns,
+    when there are none); each is logged as a warning by ``calib.identify.world``.
     """
-    from calib.identify import identify_world, world_shots
+    from calib.identify.plausibility import Bounds
+    from calib.identify.steps import world_step
 
     tables = _read_keyed(sessions)
-    frame = identify_world(world_shots(tables, targets), float(smr_radius), _read_stations(stations))
-    if nominal is not None:
-        from calib.identify import world_parameters
-        from calib.identify.plausibility import Bounds, check_parameters
-
-        nominal_model = _load_model(nominal)
-        check_parameters(world_parameters(frame, nominal_model), nominal_model, Bounds.from_config(plausible))
+    nominal_model = _load_model(nominal) if nominal is not None else None
+    frame = world_step(
+        tables, targets, float(smr_radius), _read_stations(stations), nominal_model, Bounds.from_config(plausible)
+    )
     table = frame.to_table()
     for name, value in frame.params.items():
         log.info("%s = %.6g", name, value)
@@ -147,7 +143,6 @@ def world(
     log.info("world: %d shot(s) left out as outliers", len(outliers))
     inputs = [*sessions, *stations, *([nominal] if nominal is not None else [])]
     written = artifact.write_table(table, out, kind="world", stage="world", inputs=inputs, params=params)
-    out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
     artifact.write_table(outliers, out_outliers, kind="outliers", stage="world", inputs=inputs, params=params)
     return Path(written), Path(out_outliers)
 
@@ -157,19 +152,18 @@ def axes(
     session: PathLike,
     out: PathLike,
     out_residuals: PathLike,
+    out_outliers: PathLike,
     *,
     key: str,
     nests: Mapping[str, Mapping[str, list[str]]],
     nominal: PathLike,
     min_arc_deg: float,
     max_fit_rms: float,
-    out_outliers: PathLike | None = None,
 ) -> tuple[Path, Path, Path]:
     """Circle fits of one ``joints/…`` or ``links/…`` session (one row per nest estimate).
 
-    Also writes the shots the fits left out (``<key>.outliers.parquet`` beside ``out`` unless
-    ``out_outliers`` says where; empty, with its columns, when there are none); each is logged
-    as a warning by ``calib.identify.axes``.
+    Also writes the shots the fits left out (``out_outliers``; empty, with its columns, when
+    there are none); each is logged as a warning by ``calib.identify.axes``.
     """
     from calib.identify import FitLimits, session_axes
 
@@ -193,7 +187,6 @@ def axes(
     artifact.write_table(residuals, out_residuals, kind="axes_residuals", stage="axes", inputs=inputs, params=params)
     outliers = result.outliers.reset_index(drop=True)
     log.info("%s: %d shot(s) left out as outliers", key, len(outliers))
-    out_outliers = _outliers_path(out) if out_outliers is None else out_outliers
     artifact.write_table(outliers, out_outliers, kind="outliers", stage="axes", inputs=inputs, params=params)
     return Path(out), Path(out_residuals), Path(out_outliers)
 
@@ -217,8 +210,8 @@ def joints(
     ``stations`` are the sessions' registrations (``ingest/<key>.station.parquet``), whose
     uncertainty is carried into the points'.
     """
-    from calib.identify import SessionAxes, joint_points
-    from calib.identify.joints import check_nests_shot
+    from calib.identify import SessionAxes
+    from calib.identify.steps import joints_step
 
     if len(axes) != len(residuals):
         raise ValueError(f"joints {mechanism}: {len(axes)} axes tables but {len(residuals)} residual tables")
@@ -229,13 +222,10 @@ def joints(
                 artifact.read_table(table_path, "axes"), artifact.read_table(res_path, "axes_residuals")
             )
         )
-    sessions.sort(key=lambda s: s.session)  # the order calib.identify.identify uses
-    estimates = [e for s in sessions for e in s.estimates]
-    if nests is not None:  # the mechanism's nests as campaign.yaml lists them
-        check_nests_shot(estimates, nests, mechanism)
-    jp = joint_points(
-        _read_world(world), estimates, _load_model(nominal), mechanism, float(max_chi2), _read_stations(stations)
+    jp = joints_step(
+        _read_world(world), sessions, _load_model(nominal), mechanism, float(max_chi2), _read_stations(stations), nests
     )
+    sessions.sort(key=lambda s: s.session)  # as joints_step took them
     table, est = jp.to_table(), jp.estimates.reset_index(drop=True)
     for name, value, std in zip(table["quantity"], table["value"], table["std"]):
         log.info("%s %s = %.4f ± %.4f mm", mechanism, name, value, std)
@@ -246,11 +236,11 @@ def joints(
     return Path(out), Path(out_estimates)
 
 
-def _group(
-    stage: str, function: Callable, joints_table: PathLike, estimates: PathLike, out: PathLike, nominal: PathLike
-) -> Path:
+def _group(stage: str, joints_table: PathLike, estimates: PathLike, out: PathLike, nominal: PathLike) -> Path:
+    from calib.identify.steps import GROUPS
+
     jp = _read_joints(joints_table, estimates)
-    table = function(jp, _load_model(nominal)).reset_index(drop=True)
+    table = GROUPS[stage](jp, _load_model(nominal)).reset_index(drop=True)
     for r in table.itertuples(index=False):
         log.info("%s = %.6g ± %.2g %s (nominal %.6g)", r.parameter, r.identified, r.std, r.unit, r.nominal)
     return artifact.write_table(
@@ -266,25 +256,19 @@ def _group(
 @stage("offsets")
 def offsets(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 2: joint offsets of the mechanism's proximal joints."""
-    from calib.identify import joint_offsets
-
-    return _group("offsets", joint_offsets, joints, estimates, out, nominal)
+    return _group("offsets", joints, estimates, out, nominal)
 
 
 @stage("assembly")
 def assembly(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 3: y_Oi, z_Oi, θ_i."""
-    from calib.identify import assembly as assembly_group
-
-    return _group("assembly", assembly_group, joints, estimates, out, nominal)
+    return _group("assembly", joints, estimates, out, nominal)
 
 
 @stage("lengths")
 def lengths(joints: PathLike, estimates: PathLike, out: PathLike, *, nominal: PathLike) -> Path:
     """Group 4: link lengths l_i0 … l_i4."""
-    from calib.identify import link_lengths
-
-    return _group("lengths", link_lengths, joints, estimates, out, nominal)
+    return _group("lengths", joints, estimates, out, nominal)
 
 
 @stage("quality")

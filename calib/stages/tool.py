@@ -47,35 +47,35 @@ def endeffector(
     import pandas as pd
 
     from calib.identify.axes import SessionAxes
-    from calib.identify.carriage_map import GuideRows
-    from calib.identify.direct_inputs import direct_inputs
-    from calib.identify.endeffector import FREE, identify_end_effector
-    from calib.identify.error_maps import MapFit, maps_table, with_joint_maps
-    from calib.identify.tool_shots import tool_shots
+    from calib.identify.endeffector import FREE
+    from calib.identify.error_maps import maps_table
+    from calib.identify.steps import endeffector_step
 
-    nominal_model = _load_model(nominal)
     world_frame = _read_world(world)
-    guide_rows: GuideRows | None = None
-    joint_fits: list[MapFit] = []
+    sweep_tables, estimates_by_session = None, None
+    guide_table, outlier_table = None, None
     if maps:
         circles = [SessionAxes.from_tables(artifact.read_table(p, "axes"), pd.DataFrame()) for p in axes]
-        nominal_model, joint_fits = with_joint_maps(
-            nominal_model, _read_keyed(sweeps), {a.session: a.estimates for a in circles}
-        )
+        sweep_tables, estimates_by_session = _read_keyed(sweeps), {a.session: a.estimates for a in circles}
         if guide is not None and world_outliers is not None:
-            guide_table = artifact.read_table(guide)
-            guide_rows = GuideRows.from_session(
-                world_frame, guide_table, artifact.read_table(world_outliers, "outliers")
-            )
+            guide_table, outlier_table = artifact.read_table(guide), artifact.read_table(world_outliers, "outliers")
     jps = {}
     for table_path, est_path in zip(joints, estimates):
         jp = _read_joints(table_path, est_path)
         jps[jp.mechanism] = jp
-    tables = _read_keyed(sessions)
-    shots = tool_shots(tables, tool_target, nominal_model.home["q1"])
-    fit = identify_end_effector(
-        direct_inputs(world_frame, jps, nominal_model, _read_stations(stations)), shots, guide=guide_rows
+    step = endeffector_step(
+        world_frame,
+        jps,
+        _load_model(nominal),
+        _read_keyed(sessions),
+        tool_target,
+        _read_stations(stations),
+        sweeps=sweep_tables,
+        sweep_estimates=estimates_by_session,
+        guide=guide_table,
+        world_outliers=outlier_table,
     )
+    fit, nominal_model, joint_fits = step.fit, step.nominal, list(step.joint_fits)
     params_table = fit.parameter_rows(nominal_model)
     outliers = fit.residuals[fit.residuals["outlier"]]
     for r in outliers.itertuples(index=False):
@@ -133,34 +133,33 @@ def model(
     *,
     nominal: PathLike,
     plausible: Mapping[str, float] | None = None,
+    refined: Sequence[PathLike] = (),
     maps: Sequence[PathLike] = (),
 ) -> tuple[Path, Path]:
     """The parameter table (every parameter, docs/CAMPAIGN.md) and the calibrated model file.
 
-    ``parameters`` are the group 2–4 tables and, when the campaign has tool sessions, the
-    end-effector stage's parameter table; without it groups 5 and 6 stay nominal. ``maps``:
-    the end-effector stage's error maps (at most one table), carried into the model file.
+    ``parameters`` are the group 2–4 tables; ``refined``, when the campaign has tool sessions,
+    the end-effector stage's parameter table (at most one; without it groups 5 and 6 stay
+    nominal); ``maps``: the end-effector stage's error maps (at most one table), carried into
+    the model file.
     """
-    from calib.identify import calibrated_model, parameter_table, world_parameters
     from calib.identify.error_maps import maps_from_table
-    from calib.identify.parameters import WHY_NO_TOOL
-    from calib.identify.plausibility import Bounds, check_parameters
+    from calib.identify.plausibility import Bounds
+    from calib.identify.steps import model_step
     from calib.model import dump_model
 
-    nominal_model = _load_model(nominal)
-    tables = [world_parameters(_read_world(world), nominal_model)]
-    direct = [p for p in parameters if Path(p).parent.name != "endeffector"]
-    tables += [artifact.read_table(p, "parameters") for p in direct]
-    refined = [
-        artifact.read_table(p, "endeffector_parameters") for p in parameters if Path(p).parent.name == "endeffector"
-    ]
-    table = parameter_table(nominal_model, tables, {} if refined else WHY_NO_TOOL, refined[0] if refined else None)
+    fitted = [artifact.read_table(p, "endeffector_parameters") for p in refined]
+    found = [maps_from_table(artifact.read_table(p, "endeffector_maps")) for p in maps]
     # nothing is written for a model that cannot be this robot's
-    check_parameters(table, nominal_model, Bounds.from_config(plausible))
-    calibrated = calibrated_model(nominal_model, table)
-    for path in maps:
-        calibrated = calibrated.with_maps(maps_from_table(artifact.read_table(path, "endeffector_maps")))
-    inputs = [world, *parameters, *maps, nominal]
+    table, calibrated = model_step(
+        _read_world(world),
+        _load_model(nominal),
+        [artifact.read_table(p, "parameters") for p in parameters],
+        fitted[0] if fitted else None,
+        found[-1] if found else None,
+        Bounds.from_config(plausible),
+    )
+    inputs = [world, *parameters, *refined, *maps, nominal]
     record = artifact.provenance(stage="model", inputs=inputs, params={}, units={})
     header = "\n".join(
         [

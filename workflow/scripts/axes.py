@@ -6,6 +6,7 @@ stages.axes(
     snakemake.input.session,
     snakemake.output.table,
     snakemake.output.residuals,
+    snakemake.output.outliers,
     key=snakemake.wildcards.key,
     nests=snakemake.params.nests,
     nominal=snakemake.input.nominal,

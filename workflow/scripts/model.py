@@ -8,6 +8,7 @@ stages.model(
     snakemake.output.model,
     snakemake.output.parameters,
     nominal=snakemake.input.nominal,
+    refined=list(snakemake.input.refined),
     maps=list(snakemake.input.maps),
     plausible=snakemake.params.plausible,
     log=snakemake.log[0],

@@ -5,9 +5,9 @@ from calib import stages
 stages.world(
     list(snakemake.input.sessions),
     snakemake.output.table,
+    snakemake.output.outliers,
     targets=snakemake.params.targets,
     smr_radius=snakemake.params.smr_radius,
-    out_outliers=snakemake.output.outliers,
     nominal=snakemake.input.nominal,
     plausible=snakemake.params.plausible,
     stations=list(snakemake.input.stations),
