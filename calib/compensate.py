@@ -17,15 +17,19 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from calib.campaign.units import UM_PER_MM
-from calib.files import file_sha256, write_text
+from calib.files import write_text
 from calib.kinematics import UnreachableError, inverse
 from calib.limits import COVERAGE
 from calib.messages import quote
+
+if TYPE_CHECKING:
+    from calib.store.calibration import Calibration
 
 __all__ = ["PROGRAM_COLUMNS", "CompensateError", "Program", "compensate", "read_targets", "write_program"]
 
@@ -37,10 +41,6 @@ PROGRAM_COLUMNS = ("pose", "cmd_x", "cmd_y", "cmd_z", "q1", "q2", "q3", "q4", "q
 #: decimals written: the controller's (joints), 0.1 µm (positions and U)
 JOINT_DECIMALS = 6
 LENGTH_DECIMALS = 4
-#: the files of a calibrated campaign's results folder that a program needs
-MODEL = Path("model") / "calibrated.yaml"
-BUDGET = Path("uncertainty") / "budget.parquet"
-PARAMETERS = Path("endeffector") / "parameters.parquet"
 
 
 class CompensateError(ValueError):
@@ -149,43 +149,19 @@ def _unreachable(model, targets: Targets, gamma: np.ndarray, exc: UnreachableErr
     return CompensateError(str(exc))
 
 
-def compensate(results: str | Path, targets: Targets) -> Program:
-    """The program of ``targets`` for the robot calibrated in ``results`` (a ``results/<campaign>`` folder).
+def compensate(calibration: Calibration, targets: Targets) -> Program:
+    """The program of ``targets`` for the calibrated robot (:func:`calib.store.calibration.read_calibration`
+    reads it from a ``results/<campaign>`` folder).
 
     Raises
     ------
     CompensateError
-        A results folder without a calibrated model or without an uncertainty budget (no
-        tool session: groups 5 and 6 nominal), or a target the robot cannot reach.
+        A target the robot cannot reach.
     """
-    from calib import artifact
-    from calib.identify.tool_names import COV_NAMES
     from calib.iso.program import target_program
-    from calib.model import ModelError, load_model
-    from calib.uncertainty import Budget, parameter_covariance, position_uncertainty
+    from calib.uncertainty import position_uncertainty
 
-    results = Path(results)
-    for rel, why in (
-        (MODEL, "the calibrated model: run the calibration workflow on the campaign first"),
-        (
-            BUDGET,
-            "the uncertainty budget: the campaign needs a tool/ session (without one the tool, the carriage "
-            "and the backlash stay nominal and no U can be stated)",
-        ),
-        (PARAMETERS, "the end-effector fit's parameters: the campaign needs a tool/ session"),
-    ):
-        if not (results / rel).is_file():
-            raise CompensateError(f"{results}: no {rel.as_posix()} ({why})")
-    try:
-        model = load_model(results / MODEL)
-        names, cov = parameter_covariance(
-            artifact.read_table(results / PARAMETERS, "endeffector_parameters"), COV_NAMES
-        )
-        table = artifact.read_table(results / BUDGET, "budget")
-    except (ModelError, ValueError) as exc:
-        raise CompensateError(f"{results}: {exc}") from None
-    budget = Budget.from_table(table, names, cov)
-    rows = table.set_index("term")
+    model, rows = calibration.model, calibration.budget_table.set_index("term")
     default_gamma = float(rows.loc["gamma", "value"]) if "gamma" in rows.index else 180.0
     gamma = np.where(np.isfinite(targets.gamma), targets.gamma, default_gamma)
     labels = [f"{targets.name} line {line} (pose {pose})" for line, pose in zip(targets.line, targets.pose)]
@@ -193,14 +169,10 @@ def compensate(results: str | Path, targets: Targets) -> Program:
         made = target_program(model, targets.p_W, gamma, labels, float(model.home["q1"]), targets.pose)
     except UnreachableError as exc:
         raise _unreachable(model, targets, gamma, exc) from None
-    U, extrapolated = position_uncertainty(budget, model, made.q_ik, targets.p_W, made.s)
+    U, extrapolated = position_uncertainty(calibration.budget, model, made.q_ik, targets.p_W, made.s)
     out = made.table.copy()
     out["U"] = U
-    sources = {
-        "model": f"{(results / MODEL).as_posix()} sha256 {file_sha256(results / MODEL)}",
-        "budget": f"{(results / BUDGET).as_posix()} sha256 {file_sha256(results / BUDGET)}",
-    }
-    return Program(out[list(PROGRAM_COLUMNS)], np.asarray(extrapolated), sources)
+    return Program(out[list(PROGRAM_COLUMNS)], np.asarray(extrapolated), dict(calibration.sources))
 
 
 def _format(value: float, decimals: int) -> str:

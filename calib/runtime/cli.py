@@ -247,10 +247,11 @@ def cmd_compensate(args: argparse.Namespace) -> int:
     import datetime as dt
 
     from calib.compensate import CompensateError, compensate, read_targets, summary, write_program
+    from calib.store.calibration import read_calibration
 
     try:
         targets = read_targets(args.targets)
-        program = compensate(args.results, targets)
+        program = compensate(read_calibration(args.results), targets)
         created = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
         write_program(program, args.output, Path(args.targets).name, created)
     except CompensateError as exc:
