@@ -29,9 +29,18 @@ from calib.limits import COVERAGE
 from calib.messages import quote
 
 if TYPE_CHECKING:
-    from calib.store.calibration import Calibration
+    from calib.model import Model
+    from calib.uncertainty import Budget
 
-__all__ = ["PROGRAM_COLUMNS", "CompensateError", "Program", "compensate", "read_targets", "write_program"]
+__all__ = [
+    "PROGRAM_COLUMNS",
+    "Calibration",
+    "CompensateError",
+    "Program",
+    "compensate",
+    "read_targets",
+    "write_program",
+]
 
 #: the columns of TARGETS.csv: required, then optional
 TARGET_COLUMNS = ("pose", "x", "y", "z")
@@ -41,6 +50,19 @@ PROGRAM_COLUMNS = ("pose", "cmd_x", "cmd_y", "cmd_z", "q1", "q2", "q3", "q4", "q
 #: decimals written: the controller's (joints), 0.1 µm (positions and U)
 JOINT_DECIMALS = 6
 LENGTH_DECIMALS = 4
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What a program of the calibrated robot needs: the calibrated model, its uncertainty budget
+    (with the parameters' covariance) and its table, and where the model and the budget come from
+    (``path sha256 …``, for the program's comment lines). :func:`calib.store.calibration.read_calibration`
+    reads one from a results folder."""
+
+    model: Model
+    budget: Budget
+    budget_table: pd.DataFrame
+    sources: dict[str, str]
 
 
 class CompensateError(ValueError):

@@ -1,5 +1,6 @@
 """Every artifact kind, declared: its columns, types, units and path patterns (:func:`declare`,
-read once by :func:`calib.schemas.kinds`).
+read once by :func:`calib.schemas.kinds`). The patterns are the results store's paths
+(:mod:`calib.store.paths`), not a second copy of the layout.
 
 The vocabularies the declarations use (the world vector, the joint points, the end-effector
 parameters, the outlier columns, the ISO metrics) are owned by the modules that compute them,
@@ -12,6 +13,28 @@ from collections.abc import Mapping, Sequence
 
 import pyarrow as pa
 
+from calib.store.paths import (
+    axes_outliers_path,
+    axes_path,
+    below_campaign,
+    endeffector_paths,
+    estimates_path,
+    fit_quality_path,
+    ingest_path,
+    iso_directions_path,
+    iso_path,
+    iso_shots_path,
+    joints_path,
+    model_paths,
+    residuals_path,
+    stage_path,
+    station_path,
+    uncertainty_paths,
+    validation_path,
+    verdict_path,
+    world_outliers_path,
+    world_path,
+)
 from calib.table_schema import (
     BOOL,
     FLOAT,
@@ -29,6 +52,14 @@ from calib.table_schema import (
 )
 
 __all__ = ["declare"]
+
+#: any campaign: the path patterns are the results store's paths (calib.store.paths) below
+#: ``results/<c>/``, with ``*`` for what varies
+C = "*"
+
+
+def _at(path: str) -> str:
+    return below_campaign(path)
 
 
 # --------------------------------------------------------------------------------------
@@ -72,21 +103,21 @@ def declare() -> list[Kind]:
             "session",
             1,
             pa.schema(_session_fields(COLUMNS, UNITS)),
-            ("ingest/*/*.parquet",),
+            (_at(ingest_path(C, "*/*")),),
             "one session's shots, validated, in mm and deg, registered to the tracker frame of world/nests",
         ),
         Kind(
             "iso_session",
             1,
             pa.schema(_session_fields(ISO_COLUMNS, UNITS)),
-            ("ingest/iso/*/*.parquet",),
+            (_at(ingest_path(C, "iso/*/*")),),
             "one ISO session's shots, with the commanded point of each pose",
         ),
         Kind(
             "validate_session",
             1,
             pa.schema(_session_fields(VALIDATE_COLUMNS, UNITS)),
-            ("ingest/validate/*.parquet",),
+            (_at(ingest_path(C, "validate/*")),),
             "one hold-out validation session's shots, with the commanded point of each pose",
         ),
         Kind(
@@ -114,7 +145,7 @@ def declare() -> list[Kind]:
                     ),
                 ]
             ),
-            ("ingest/*/*.station.parquet", "ingest/iso/*/*.station.parquet"),
+            (_at(station_path(C, "*/*")), _at(station_path(C, "iso/*/*"))),
             "how one session's tracker frame relates to that of world/nests",
         ),
         Kind(
@@ -135,14 +166,14 @@ def declare() -> list[Kind]:
                     ),
                 ]
             ),
-            ("world.parquet",),
+            (_at(world_path(C)),),
             "group 1: the world vector with its covariance, T_W_L (16 rows, row-major) and the fits' figures",
         ),
         Kind(
             "outliers",
             2,
             pa.schema([field(c, outlier_types.get(c, TEXT), OUTLIER_UNITS[c]) for c in OUTLIER_COLUMNS]),
-            ("world.outliers.parquet", "axes/*/*.outliers.parquet"),
+            (_at(world_outliers_path(C)), _at(axes_outliers_path(C, "*/*"))),
             "the shots a stage's robust fits left out",
         ),
         Kind(
@@ -173,7 +204,7 @@ def declare() -> list[Kind]:
                     ),
                 ]
             ),
-            ("axes/*/*.parquet",),
+            (_at(axes_path(C, "*/*")),),
             "circle fits of one sweep or link session, one row per nest estimate",
         ),
         Kind(
@@ -187,7 +218,7 @@ def declare() -> list[Kind]:
                     field("axial", FLOAT, "mm"),
                 ]
             ),
-            ("axes/*/*.residuals.parquet",),
+            (_at(residuals_path(C, "*/*")),),
             "the residuals of the shots each circle was fitted to",
         ),
         Kind(
@@ -202,7 +233,7 @@ def declare() -> list[Kind]:
                     list_field("dworld", len(VECTOR), per_world, f"∂value/∂(world vector: {', '.join(VECTOR)})"),
                 ]
             ),
-            ("joints/*.parquet",),
+            (_at(joints_path(C, "*")),),
             "joint points A…E of one mechanism at home, (y, z) per row",
         ),
         Kind(
@@ -219,7 +250,7 @@ def declare() -> list[Kind]:
                     field("n_points", INT),
                 ]
             ),
-            ("joints/*.estimates.parquet",),
+            (_at(estimates_path(C, "*")),),
             "one row per nest estimate of a joint point",
         ),
         Kind(
@@ -238,14 +269,17 @@ def declare() -> list[Kind]:
                     field("notes", TEXT, layout="one note per line"),
                 ]
             ),
-            ("fit_quality.parquet",),
+            (_at(fit_quality_path(C)),),
             "every circle fit judged over the campaign: its weight and χ² in its joint point, its warnings and notes",
         ),
         Kind(
             "parameters",
             1,
             pa.schema(_parameter_fields()),
-            ("offsets/*.parquet", "assembly/*.parquet", "lengths/*.parquet", "model/parameters.parquet"),
+            (
+                *(_at(stage_path(C, g, "*")) for g in ("offsets", "assembly", "lengths")),
+                _at(model_paths(C)["parameters"]),
+            ),
             "identified parameters (groups 2, 3, 4 of one mechanism, or every parameter)",
         ),
         Kind(
@@ -265,7 +299,7 @@ def declare() -> list[Kind]:
                     ),
                 ]
             ),
-            ("endeffector/parameters.parquet",),
+            (_at(endeffector_paths(C)["parameters"]),),
             "the parameters the end-effector fit decides (groups 5, 6; 1–4 when refined)",
         ),
         Kind(
@@ -284,7 +318,7 @@ def declare() -> list[Kind]:
                     field("outlier", BOOL),
                 ]
             ),
-            ("endeffector/residuals.parquet",),
+            (_at(endeffector_paths(C)["residuals"]),),
             "per tool shot in the world frame: measured, predicted, residual",
         ),
         Kind(
@@ -300,7 +334,7 @@ def declare() -> list[Kind]:
                     field("condition", FLOAT),
                 ]
             ),
-            ("endeffector/identifiability.parquet",),
+            (_at(endeffector_paths(C)["identifiability"]),),
             "one row per singular direction of the column-scaled Jacobian",
         ),
         Kind(
@@ -309,7 +343,7 @@ def declare() -> list[Kind]:
             pa.schema(
                 [field("combination", TEXT), row_unit_field(), field("value", FLOAT, ROW), field("std", FLOAT, ROW)]
             ),
-            ("endeffector/combinations.parquet",),
+            (_at(endeffector_paths(C)["combinations"]),),
             "the combinations of groups 5 and 6 the tool shots observe",
         ),
         Kind(
@@ -324,7 +358,7 @@ def declare() -> list[Kind]:
                     field("order", INT),
                 ]
             ),
-            ("endeffector/maps.parquet",),
+            (_at(endeffector_paths(C)["maps"]),),
             "the error maps outside the 37 parameters: each coefficient with its standard uncertainty",
         ),
         Kind(
@@ -338,7 +372,7 @@ def declare() -> list[Kind]:
                     *(field(c, FLOAT, "mm") for c in UNCERTAINTY_COLUMNS),
                 ]
             ),
-            ("iso/*.parquet",),
+            (_at(iso_path(C, "*")),),
             "ISO 9283 metrics per point of one model's ISO sessions, with their expanded uncertainty (k = 2)",
         ),
         Kind(
@@ -353,14 +387,14 @@ def declare() -> list[Kind]:
                     field("approach", TEXT),
                 ]
             ),
-            ("iso/*.shots.parquet",),
+            (_at(iso_shots_path(C, "*")),),
             "one model's ISO shots in Φ_W, each pose with the point it was approached from",
         ),
         Kind(
             "iso_directions",
             1,
             pa.schema([*text_fields("model", "point"), field("directions", INT), field("vAP", FLOAT, "mm")]),
-            ("iso/*.directions.parquet",),
+            (_at(iso_directions_path(C, "*")),),
             "per point of one model's ISO run: its approach directions and vAP (ISO 9283)",
         ),
         Kind(
@@ -375,7 +409,7 @@ def declare() -> list[Kind]:
                     field("source", TEXT),
                 ]
             ),
-            ("uncertainty/budget.parquet",),
+            (_at(uncertainty_paths(C)["budget"]),),
             "the uncertainty budget of a calibrated position: each term, its covariance and where it comes from",
         ),
         Kind(
@@ -389,7 +423,7 @@ def declare() -> list[Kind]:
                     *(field(f"U_{t}", FLOAT, "mm") for t in MAP_TERMS),
                 ]
             ),
-            ("uncertainty/map.parquet",),
+            (_at(uncertainty_paths(C)["map"]),),
             "U (95 %) of the SMR over a grid of the ISO box and of twice its size, with each term's own",
         ),
         Kind(
@@ -402,7 +436,7 @@ def declare() -> list[Kind]:
                     *text_fields("state", "point", "rule", "reason"),
                 ]
             ),
-            ("verdict.parquet",),
+            (_at(verdict_path(C)),),
             "the verdict on the after-calibration ISO figures: each metric against its limit, the rule, the state",
         ),
         Kind(
@@ -418,7 +452,7 @@ def declare() -> list[Kind]:
                     *(field(c, BOOL) for c in ("within", "extrapolated", "current")),
                 ]
             ),
-            ("validation.parquet",),
+            (_at(validation_path(C)),),
             "the hold-out validation: per pose of the validate/ sessions, the measured error against the predicted U",
         ),
     ]

@@ -48,7 +48,7 @@ from typing import Any
 import pandas as pd
 
 from calib import artifact, files, schemas
-from calib.campaign import key_folder, key_iso_model, load_config, load_nominal, session_order
+from calib.campaign import key_iso_model, load_config, load_nominal, session_order
 from calib.identify.axes import SessionAxes
 from calib.identify.fit_quality import from_table
 from calib.identify.joints import JointPoints
@@ -132,40 +132,23 @@ def _paths(inputs: Mapping[str, Sequence[Path]], kind: str) -> list[Path]:
     return [Path(p) for p in inputs.get(kind, ()) or ()]
 
 
-def _key_below(path: Path, folder: str, suffix: str = ".parquet") -> str | None:
-    """The path below the last ``folder`` component, without ``suffix`` (None if absent)."""
-    parts = path.parts
-    if folder not in parts[:-1]:
-        return None
-    i = len(parts) - 1 - parts[::-1].index(folder, 1)
-    rel = "/".join(parts[i + 1 :])
-    return rel.removesuffix(suffix)
-
-
-def _companion(path: Path, tag: str, candidates: Sequence[Path]) -> Path | None:
-    """``x.parquet`` -> ``x.<tag>.parquet``, preferring one listed in ``candidates``."""
-    name = path.name[: -len(".parquet")] if path.name.endswith(".parquet") else path.stem
-    want = path.with_name(f"{name}.{tag}.parquet")
-    for c in candidates:
-        if c == want or (c.name == want.name and c.resolve() == want.resolve()):
-            return c
-    return want if want.is_file() else None
-
-
-def _with_companions(
-    inputs: Mapping[str, Sequence[Path]], kind: str, tag: str, schema: tuple[str, str]
-) -> list[tuple[Path, pd.DataFrame, pd.DataFrame]]:
-    """``(path, table, companion)`` for every ``kind`` artifact and its ``x.<tag>.parquet``;
-    ``schema`` names the two artifact kinds (a missing companion is an empty table of its kind)."""
-    companions = _paths(inputs, tag)
-    out = []
+def _by_column(inputs: Mapping[str, Sequence[Path]], kind: str, schema: str, column: str) -> dict[str, pd.DataFrame]:
+    """Every ``kind`` table by the value of its ``column`` (its session or mechanism: the tables
+    say what they are of, so the report needs no knowledge of the results layout)."""
+    out = {}
     for p in _paths(inputs, kind):
-        if p.name.endswith(f".{tag}.parquet"):
-            continue
-        c = _companion(p, tag, companions)
-        companion = artifact.read_table(c, schema[1]) if c is not None else _empty(schema[1])
-        out.append((p, artifact.read_table(p, schema[0]), companion))
+        table = artifact.read_table(p, schema)
+        if len(table):
+            out[str(table[column].iloc[0])] = table
     return out
+
+
+def _kind_of(path: Path) -> str:
+    """The artifact kind of ``path``, by the results store's layout (:func:`calib.schemas.kind_for_path`)."""
+    kind = schemas.kind_for_path(path)
+    if kind is None:
+        raise ValueError(f"{path}: not an artifact of the results layout")
+    return kind.name
 
 
 def _empty(kind: str) -> pd.DataFrame:
@@ -182,29 +165,24 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
     res = CampaignResults(root, config, str(config["name"]))
 
     for p in _paths(inputs, "ingest"):
-        folder = key_folder(_key_below(p, "ingest") or "")
-        df = artifact.read_table(p, {"iso": "iso_session", "validate": "validate_session"}.get(folder, "session"))
-        key = _key_below(p, "ingest")
-        if key is None:
-            key = str(df["session"].iloc[0]) if "session" in df.columns and len(df) else p.stem
-        res.sessions[key] = df
+        df = artifact.read_table(p)  # a session, ISO session or validation session table, by its provenance
+        res.sessions[str(df["session"].iloc[0]) if "session" in df.columns and len(df) else p.stem] = df
     res.sessions = dict(sorted(res.sessions.items(), key=lambda kv: session_order(kv[0])))
 
     world = _paths(inputs, "world")
     if world:
         res.world = WorldFrame.from_table(artifact.read_table(world[0], "world"))
 
-    for p, table, resid in _with_companions(inputs, "axes", "residuals", ("axes", "axes_residuals")):
-        key = _key_below(p, "axes")
-        if key is None or "/" not in key:
-            key = str(table["session"].iloc[0]) if len(table) else p.stem
-        res.axes[key] = SessionAxes.from_tables(table, resid)
+    residuals = _by_column(inputs, "residuals", "axes_residuals", "session")
+    for key, table in _by_column(inputs, "axes", "axes", "session").items():
+        res.axes[key] = SessionAxes.from_tables(table, residuals.get(key, _empty("axes_residuals")))
         res.axes_tables[key] = table
     res.axes = dict(sorted(res.axes.items(), key=lambda kv: session_order(kv[0])))
     res.axes_tables = {k: res.axes_tables[k] for k in res.axes}
 
-    for _, table, est in _with_companions(inputs, "joints", "estimates", ("joints", "joint_estimates")):
-        jp = JointPoints.from_tables(table, est)
+    estimates = _by_column(inputs, "estimates", "joint_estimates", "mechanism")
+    for mechanism, table in _by_column(inputs, "joints", "joints", "mechanism").items():
+        jp = JointPoints.from_tables(table, estimates.get(mechanism, _empty("joint_estimates")))
         res.joints[jp.mechanism] = jp
     res.joints = dict(sorted(res.joints.items()))
 
@@ -233,8 +211,8 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         res.calibrated = load_model(model_files[0])
 
     for p in _paths(inputs, "endeffector"):
-        name = p.name.removesuffix(".parquet")
-        res.endeffector[name] = artifact.read_table(p, f"endeffector_{name}")
+        kind = _kind_of(p)
+        res.endeffector[kind.removeprefix("endeffector_")] = artifact.read_table(p, kind)
 
     for p in _paths(inputs, "stations"):
         station = Station.from_table(artifact.read_table(p, "station"))
@@ -245,10 +223,11 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         res.outliers = pd.concat(tables, ignore_index=True)
 
     for p in _paths(inputs, "uncertainty"):
-        if p.name == "budget.parquet":
-            res.budget = artifact.read_table(p, "budget")
-        elif p.name == "map.parquet":
-            res.uncertainty_map = artifact.read_table(p, "uncertainty_map")
+        kind = _kind_of(p)
+        if kind == "budget":
+            res.budget = artifact.read_table(p, kind)
+        elif kind == "uncertainty_map":
+            res.uncertainty_map = artifact.read_table(p, kind)
     checks = _paths(inputs, "validation")
     if checks:
         res.validation = artifact.read_table(checks[0], "validation")

@@ -32,6 +32,7 @@ from calib.iso.acceptance import METRICS, PENDING, Verdict, acceptance_limits, w
 from calib.report import atomic_output
 from calib.report import figures as F
 from calib.report.formatting import figure, fmt, fmt_std, render
+from calib.store.paths import INDEX
 
 __all__ = [
     "CampaignFiles",
@@ -327,7 +328,7 @@ def write_history(
     records = [campaign_record(f) for f in files]
     limits = acceptance_limits(files[-1].acceptance if files else None)
     html, drift, acc = render_history(
-        serial, records, limits, index_href=os.path.relpath("reports/index.html", Path(html_path).parent)
+        serial, records, limits, index_href=os.path.relpath(INDEX, Path(html_path).parent)
     )
     inputs = [p for f in files for p in (f.parameters, *f.iso.values(), *f.sessions) if Path(p).is_file()]
     record = dict(params or {}) | {"serial": serial, "threshold": H.THRESHOLD}

@@ -25,6 +25,7 @@ from snakemake.exceptions import WorkflowError
 from calib.campaign import CONFIG_FILE, CampaignError, SessionRef, discover_sessions, load_config, load_nominal
 from calib.files import atomic_path
 from calib.messages import clean, quote
+from calib.store.paths import LOGS, REPORTS, RESULTS
 from calib.workflow_files import campaign_key, record_campaign, recorded_campaign
 
 __all__ = [
@@ -331,13 +332,13 @@ class Discovery:
         (calib.workflow_files.campaign_key: relative to the project when inside it, so that a project
         copied whole keeps it; not on a dry run, which writes nothing). README, "When something goes
         wrong"."""
-        results, folder = Path("results", info.name), campaign_key(info.folder)
+        results, folder = Path(RESULTS, info.name), campaign_key(info.folder)
         recorded = recorded_campaign(results)
         # (a record relative to the project resolves against the working directory, as when written)
         if recorded is not None and Path(recorded).resolve() != Path(folder).resolve():
             if self.config["replace_results"] != info.name:
                 raise identity_error(info.name, recorded, info.folder)
-            old = [Path(top, info.name) for top in ("results", "reports", "logs") if Path(top, info.name).exists()]
+            old = [Path(top, info.name) for top in (RESULTS, REPORTS, LOGS) if Path(top, info.name).exists()]
             shown = ", ".join(f"{p.as_posix()}/" for p in old)
             if self.dry_run:
                 print(

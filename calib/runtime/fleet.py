@@ -12,7 +12,7 @@ from snakemake.exceptions import WorkflowError
 from calib.messages import clean, quote
 from calib.runtime.campaigns import CampaignInfo
 from calib.runtime.inputs import plain_files
-from calib.store.paths import INDEX, RESERVED_NAMES, serial_slug
+from calib.store.paths import INDEX, RESERVED_NAMES, RESULTS, serial_slug
 from calib.workflow_files import CAMPAIGN_RECORD, recorded_campaign
 
 __all__ = ["find_robots", "fleet_templates", "other_campaigns"]
@@ -54,7 +54,7 @@ def other_campaigns(
     its robot's history and the index whole (docs/FLEET.md). Their files are sources here (the
     wildcard c allows only this run's campaigns): nothing of theirs is re-made."""
     others = {}
-    for record in sorted(Path("results").glob(f"*/{CAMPAIGN_RECORD}")):
+    for record in sorted(Path(RESULTS).glob(f"*/{CAMPAIGN_RECORD}")):
         name = record.parent.name
         folder = recorded_campaign(record.parent)
         if name in processed or name in RESERVED_NAMES or folder is None or not Path(folder).is_dir():

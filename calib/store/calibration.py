@@ -7,18 +7,14 @@ and why it is missing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
-import pandas as pd
-
-from calib.compensate import CompensateError
+from calib.compensate import Calibration, CompensateError
 from calib.files import file_sha256
-from calib.model import Model
 from calib.store.paths import below_campaign, endeffector_paths, model_paths, uncertainty_paths
 from calib.uncertainty import Budget
 
-__all__ = ["Calibration", "read_calibration"]
+__all__ = ["read_calibration"]
 
 #: the files a program needs, relative to results/<c>/, and why each can be missing
 _NEEDED = (
@@ -41,19 +37,8 @@ _NEEDED = (
 )
 
 
-@dataclass(frozen=True)
-class Calibration:
-    """The calibrated model, its uncertainty budget (with the parameters' covariance) and its
-    table, and where the model and the budget were read from (``path sha256 …``)."""
-
-    model: Model
-    budget: Budget
-    budget_table: pd.DataFrame
-    sources: dict[str, str]
-
-
 def read_calibration(results: str | Path) -> Calibration:
-    """The calibration in ``results`` (a ``results/<campaign>`` folder).
+    """The calibration in ``results`` (a ``results/<campaign>`` folder), as a program needs it.
 
     Raises
     ------

@@ -21,6 +21,8 @@ __all__ = [
     "CAMPAIGN_RECORD",
     "ENDEFFECTOR_KINDS",
     "INDEX",
+    "INDEX_LOG",
+    "LOGS",
     "MAX_SLUG",
     "REPORTS",
     "REPORT_KEYS",
@@ -41,6 +43,7 @@ __all__ = [
     "iso_path",
     "iso_shots_path",
     "joints_path",
+    "log_path",
     "model_paths",
     "program_path",
     "report_paths",
@@ -88,8 +91,9 @@ def serial_slug(serial: str) -> str:
     return f"{safe}-{digest}"
 
 
-#: the fleet's index of every campaign and robot
+#: the fleet's index of every campaign and robot, and its job's log
 INDEX = "reports/index.html"
+INDEX_LOG = "logs/index.log"
 #: campaign names that would share a path with the fleet's outputs
 RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
 #: the end-effector stage's tables (results/<c>/endeffector/<kind>.parquet)
@@ -118,7 +122,17 @@ REPORT_KEYS = (
 
 
 #: the project's folders of results and of reports (every path below starts with one)
-RESULTS, REPORTS = "results", "reports"
+RESULTS, REPORTS, LOGS = "results", "reports", "logs"
+
+
+def log_path(c: str, stage: str, part: str | None = None) -> str:
+    """A job's log: ``logs/<c>/<stage>.log``, or ``logs/<c>/<stage>/<part>.log`` for a stage of
+    many jobs per campaign (a session, a mechanism, a model).
+
+    >>> log_path("{c}", "joints", "{m}"), log_path("{c}", "model")
+    ('logs/{c}/joints/{m}.log', 'logs/{c}/model.log')
+    """
+    return f"{LOGS}/{c}/{stage}.log" if part is None else f"{LOGS}/{c}/{stage}/{part}.log"
 
 
 def below_campaign(path: str) -> str:

@@ -18,6 +18,6 @@ rule assembly:
     params:
         **ASSEMBLY_SETTINGS.params,
     log:
-        "logs/{c}/assembly/{m}.log",
+        log_path("{c}", "assembly", "{m}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

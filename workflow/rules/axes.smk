@@ -26,6 +26,6 @@ rule axes:
         key=AXES_KEY,
     priority: CRITICAL_PATH - 1
     log:
-        "logs/{c}/axes/{key}.log",
+        log_path("{c}", "axes", "{key}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

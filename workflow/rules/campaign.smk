@@ -30,6 +30,6 @@ rule campaign_run:
     params:
         **CAMPAIGN_RUN_SETTINGS.params,
     log:
-        "logs/{c}/campaign.log",
+        log_path("{c}", "campaign"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -41,10 +41,11 @@ from calib.runtime.runner import run_script, use_processes
 from calib.runtime.settings import Settings
 from calib.runtime.shutdown import quick_exit
 from calib.store.paths import (  # the results layout: every artifact's path
-    INDEX, REPORT_KEYS, axes_outliers_path, axes_path, campaign_record, endeffector_paths,
-    estimates_path, fit_quality_path, history_paths, ingest_path, iso_directions_path, iso_path, iso_shots_path,
-    joints_path, model_paths, program_path, report_paths, residuals_path, stage_path, station_path,
-    uncertainty_paths, validation_path, verdict_path, world_outliers_path, world_path,
+    INDEX, INDEX_LOG, REPORT_KEYS, axes_outliers_path, axes_path, campaign_record,
+    endeffector_paths, estimates_path, fit_quality_path, history_paths, ingest_path,
+    iso_directions_path, iso_path, iso_shots_path, joints_path, log_path, model_paths,
+    program_path, report_paths, residuals_path, stage_path, station_path, uncertainty_paths,
+    validation_path, verdict_path, world_outliers_path, world_path,
 )
 
 

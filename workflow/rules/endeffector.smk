@@ -21,6 +21,6 @@ rule endeffector:
         **ENDEFFECTOR_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
-        "logs/{c}/endeffector.log",
+        log_path("{c}", "endeffector"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

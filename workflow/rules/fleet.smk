@@ -35,7 +35,7 @@ rule history:
     params:
         **HISTORY_SETTINGS.params,
     log:
-        "logs/robots/{serial}.log",
+        log_path("robots", "{serial}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
@@ -58,6 +58,6 @@ rule index:
     params:
         **INDEX_SETTINGS.params,
     log:
-        "logs/index.log",
+        INDEX_LOG,
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -20,6 +20,6 @@ rule ingest:
         **INGEST_SETTINGS.params,
     priority: ingest_priority
     log:
-        "logs/{c}/ingest/{key}.log",
+        log_path("{c}", "ingest", "{key}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

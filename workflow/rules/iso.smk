@@ -22,7 +22,7 @@ rule iso:
     params:
         **ISO_SETTINGS.params,
     log:
-        "logs/{c}/iso/{model}.log",
+        log_path("{c}", "iso", "{model}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
@@ -46,6 +46,6 @@ rule verdict:
     params:
         **VERDICT_SETTINGS.params,
     log:
-        "logs/{c}/verdict.log",
+        log_path("{c}", "verdict"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -20,6 +20,6 @@ rule joints:
         **JOINTS_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
-        "logs/{c}/joints/{m}.log",
+        log_path("{c}", "joints", "{m}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

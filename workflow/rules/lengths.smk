@@ -18,6 +18,6 @@ rule lengths:
     params:
         **LENGTHS_SETTINGS.params,
     log:
-        "logs/{c}/lengths/{m}.log",
+        log_path("{c}", "lengths", "{m}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -19,7 +19,7 @@ rule model:
         **MODEL_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
-        "logs/{c}/model.log",
+        log_path("{c}", "model"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
@@ -40,6 +40,6 @@ rule iso_program:
     params:
         **ISO_PROGRAM_SETTINGS.params,
     log:
-        "logs/{c}/iso_program.log",
+        log_path("{c}", "iso_program"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -18,6 +18,6 @@ rule offsets:
     params:
         **OFFSETS_SETTINGS.params,
     log:
-        "logs/{c}/offsets/{m}.log",
+        log_path("{c}", "offsets", "{m}"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -17,6 +17,6 @@ rule quality:
     params:
         **QUALITY_SETTINGS.params,
     log:
-        "logs/{c}/quality.log",
+        log_path("{c}", "quality"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -25,7 +25,7 @@ rule report:
         **REPORT_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
-        "logs/{c}/report.log",
+        log_path("{c}", "report"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
@@ -46,6 +46,6 @@ rule rerun:
     params:
         **RERUN_SETTINGS.params,
     log:
-        "logs/{c}/rerun.log",
+        log_path("{c}", "rerun"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

@@ -21,7 +21,7 @@ rule uncertainty:
     params:
         **UNCERTAINTY_SETTINGS.params,
     log:
-        "logs/{c}/uncertainty.log",
+        log_path("{c}", "uncertainty"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
 
@@ -43,6 +43,6 @@ rule validation:
     params:
         **VALIDATION_SETTINGS.params,
     log:
-        "logs/{c}/validation.log",
+        log_path("{c}", "validation"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)

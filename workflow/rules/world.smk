@@ -24,6 +24,6 @@ rule world:
         **WORLD_SETTINGS.params,
     priority: CRITICAL_PATH
     log:
-        "logs/{c}/world.log",
+        log_path("{c}", "world"),
     run:
         run_script(stage_script(rule), input, output, params, wildcards, log)
