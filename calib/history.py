@@ -55,7 +55,6 @@ import numpy as np
 import pandas as pd
 
 from calib.iso.acceptance import FAIL, INCONCLUSIVE, METRICS, PASS, PENDING
-from calib.store.paths import serial_slug
 
 __all__ = [
     "BAND_K",
@@ -73,7 +72,6 @@ __all__ = [
     "first_shot",
     "order",
     "recalibration",
-    "serial_slug",
     "series",
 ]
 

@@ -1,7 +1,7 @@
 """results/<name>/ belongs to one campaign folder: another folder with the same name stops the run.
 
 The first run of a campaign records its folder in results/<name>/campaign_folder.txt
-(calib.workflow_files.CAMPAIGN_RECORD). A run of another folder with the same ``name:`` (or of the
+(calib.store.paths.CAMPAIGN_RECORD). A run of another folder with the same ``name:`` (or of the
 same folder after a move) stops before any job, naming both folders and the ways out; with
 ``--config replace_results=<name>`` it removes the old results, reports and logs instead and
 makes them again. Each run here makes one ingest job at most (seconds), never the whole campaign.
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from calib.workflow_files import CAMPAIGN_RECORD, recorded_campaign
+from calib.store.records import CAMPAIGN_RECORD, recorded_campaign
 from tests.support.paths import FIXTURE
 from tests.support.workflow import CAMPAIGN, NAME, clone, make_project, ok, output_of, planned, snakemake
 

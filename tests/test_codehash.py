@@ -191,8 +191,10 @@ def test_every_rule_has_a_script_and_its_own_version():
         ("calib/report/recording.py", {"rerun"}),
         ("calib/iso/program.py", {"iso_program", "validation"}),
         ("calib/identify/identifiability.py", {"endeffector"}),
-        # the history and index pages are written by calib.report.history, not by a stage function
-        ("calib/stages/__init__.py", set(RULES) - {"campaign_run", "history", "index"}),
+        # the history and index pages are written by calib.report.history, not by a stage function;
+        # the report and the recording by the report's own stages
+        ("calib/stages/__init__.py", set(RULES) - {"campaign_run", "history", "index", "report", "rerun"}),
+        ("calib/report/stages.py", {"report", "rerun"}),
         ("calib/runtime/stage_log.py", set(RULES) - {"campaign_run"}),  # a campaign's job runs its stages' own run
         ("calib/runtime/campaign_jobs.py", {"campaign_run"}),
     ],

@@ -26,7 +26,7 @@ from calib.campaign import CONFIG_FILE, CampaignError, SessionRef, discover_sess
 from calib.files import atomic_path
 from calib.messages import clean, quote
 from calib.store.paths import LOGS, REPORTS, RESULTS
-from calib.workflow_files import campaign_key, record_campaign, recorded_campaign
+from calib.store.records import campaign_key, record_campaign, recorded_campaign
 
 __all__ = [
     "CAMPAIGN_CACHE",
@@ -329,7 +329,7 @@ class Discovery:
         """Stop before any job if results/<name>/ was made from another campaign folder (or from this
         one at another path), unless self.config["replace_results"] names it: then remove the old results,
         reports and logs of that name. Record the folder in results/<name>/ the first time
-        (calib.workflow_files.campaign_key: relative to the project when inside it, so that a project
+        (calib.store.records.campaign_key: relative to the project when inside it, so that a project
         copied whole keeps it; not on a dry run, which writes nothing). README, "When something goes
         wrong"."""
         results, folder = Path(RESULTS, info.name), campaign_key(info.folder)

@@ -13,7 +13,7 @@ from calib.messages import clean, quote
 from calib.runtime.campaigns import CampaignInfo
 from calib.runtime.inputs import plain_files
 from calib.store.paths import INDEX, RESERVED_NAMES, RESULTS, serial_slug
-from calib.workflow_files import CAMPAIGN_RECORD, recorded_campaign
+from calib.store.records import CAMPAIGN_RECORD, recorded_campaign
 
 __all__ = ["find_robots", "fleet_templates", "other_campaigns"]
 

@@ -19,8 +19,7 @@ from pathlib import Path
 
 from calib import artifact
 from calib.runtime.campaign_jobs import RECORD as RUN_RECORD
-from calib.store.paths import REPORTS, RESULTS, below_campaign, model_paths, program_path
-from calib.workflow_files import CAMPAIGN_RECORD
+from calib.store.paths import CAMPAIGN_RECORD, REPORTS, RESULTS, below_campaign, model_paths, program_path
 
 #: outputs without provenance of their own -> the artifact (relative to results/<c>/) they follow
 _FOLLOWERS = {

@@ -25,19 +25,19 @@ stage               writes                                                      
 :func:`model`       ``results/<c>/model/{calibrated.yaml,parameters.parquet}``  world + groups 2–6
 :func:`iso_program` ``results/<c>/model/iso_program_calibrated.csv``            calibrated.yaml
 :func:`iso`         ``results/<c>/iso/<model>{,.shots,.directions}.parquet``     world + iso/<model>/*
-:func:`report`      ``reports/<c>/report.html``                                 everything
-:func:`recording`   ``reports/<c>/campaign.rrd``                                everything
 :func:`uncertainty` ``results/<c>/uncertainty/{budget,map}.parquet``            model + end effector + sweeps + ISO
 :func:`verdict`     ``results/<c>/verdict.parquet``                             iso/calibrated + its program
 :func:`validation`  ``results/<c>/validation.parquet``                          validate/* + model + budget
 ==================  ==========================================================  =========================
+
+The report and the recording (``reports/<c>/report.html``, ``campaign.rrd``) are views: their
+stages are :mod:`calib.report.stages`.
 """
 
 from calib.stages.direct import assembly, axes, ingest, joints, lengths, offsets, quality, world
 from calib.stages.iso import iso, verdict
 from calib.stages.tool import endeffector, iso_program, model
 from calib.stages.uncertainty import uncertainty, validation
-from calib.stages.views import recording, report
 
 __all__ = [
     "assembly",
@@ -51,8 +51,6 @@ __all__ = [
     "model",
     "offsets",
     "quality",
-    "recording",
-    "report",
     "uncertainty",
     "validation",
     "verdict",

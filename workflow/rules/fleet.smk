@@ -6,7 +6,7 @@
 #   results/fleet/<serial>.accuracy.parquet  its ISO figures and verdict per campaign
 #   reports/index.html                       every campaign and every robot
 #
-# <serial> is calib.history.serial_slug(robot_serial): the serial itself when it is a safe
+# <serial> is calib.store.paths.serial_slug(robot_serial): the serial itself when it is a safe
 # file name, else a sanitised form with a hash. The robot tables are flat files of
 # results/fleet/, not a folder per robot, so that no serial (one named "iso", "joints" …)
 # can give a path that matches a campaign artifact's pattern (calib.schemas); and not of

@@ -1,6 +1,6 @@
 """Stage report: reports/<c>/report.html."""
 
-from calib import stages
+from calib.report import stages
 
 stages.report(
     snakemake.output[0],

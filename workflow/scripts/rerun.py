@@ -1,6 +1,6 @@
 """Stage rerun: the Rerun recording reports/<c>/campaign.rrd."""
 
-from calib import stages
+from calib.report import stages
 
 stages.recording(
     snakemake.output[0],

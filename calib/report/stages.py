@@ -1,4 +1,6 @@
-"""The report and the recording: views of the artifacts."""
+"""The report's and the recording's stages: views of the artifacts, run by the workflow like every
+other stage (:func:`calib.runtime.stage_log.stage`), kept here so that nothing below the report
+imports it."""
 
 from __future__ import annotations
 
@@ -7,9 +9,7 @@ from pathlib import Path
 
 from calib import artifact
 from calib.runtime.stage_log import stage
-from calib.stages.common import (
-    PathLike,
-)
+from calib.stages.common import PathLike
 
 
 def _inputs(inputs: Mapping[str, Iterable[PathLike]]) -> dict[str, list[Path]]:
