@@ -42,12 +42,13 @@ RULE_WORDS = {
 
 
 def campaign_verdict(res: CampaignResults) -> tuple[Verdict, dict[str, float]]:
-    """The verdict on the after-calibration ISO run (the verdict stage's when given) and its limits."""
+    """The verdict stage's verdict on the after-calibration ISO run, and its limits. Without the
+    verdict stage's table the report states none (PENDING): it never judges the figures itself."""
     acceptance = res.config.get("acceptance")
     limits = acceptance_limits(acceptance)
     if res.verdict is not None:
         return res.verdict, limits
-    return verdict(res.iso.get("calibrated"), limits, acceptance_rule(acceptance)), limits
+    return verdict(None, limits, acceptance_rule(acceptance)), limits
 
 
 def decision_rule(config: Mapping[str, Any], applied: str | None = None) -> dict[str, Any]:
