@@ -1,4 +1,4 @@
-"""Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>.parquet, .shots.parquet, .directions.parquet."""
+"""Stage iso: ISO 9283 metrics of one model folder -> results/<c>/iso/<model>{,.shots,.directions}.parquet."""
 
 from calib import stages
 
