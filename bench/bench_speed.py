@@ -131,10 +131,10 @@ def main(argv: list[str] | None = None) -> int:
 
     points = nest_points(args.points, rng)
     circle_repeats = 10 * args.repeats
-    t_fit = timed(lambda: fit_circle(points), circle_repeats)
+    t_fit = timed(lambda: fit_circle(points, min_arc_deg=20.0), circle_repeats)
     candidate = load_candidate(args.circle_candidate) if args.circle_candidate else None
     if candidate is not None:
-        geometry_diff, cov_diff = circle_difference(candidate(points), fit_circle(points))
+        geometry_diff, cov_diff = circle_difference(candidate(points), fit_circle(points, min_arc_deg=20.0))
         t_candidate = timed(lambda: candidate(points), circle_repeats)
 
     clock_name = "CPU time" if args.clock == "cpu" else "wall clock"

@@ -1,20 +1,34 @@
-"""The project's stated limits and defaults that are not a campaign's or a fit's own settings.
+"""The project's stated limits and defaults: the one place to look for them.
 
-One owner for each: the coverage of a stated uncertainty, the tracker's default maximum
-permissible error, the outlier rule's false-alarm rate. A module that needs one imports it
-from here (the workflow's fit limits and ``plausible:`` bounds have theirs in
-workflow/schemas/config.schema.yaml, read by :mod:`calib.settings`).
+Owned here: the coverage of a stated uncertainty (:data:`K`, :data:`COVERAGE`), the tracker's
+default maximum permissible error, and campaign.yaml's acceptance defaults (:data:`DEFAULT_LIMITS`,
+:data:`DEFAULT_RULE`). The workflow's settings (the fit limits ``min_arc_deg``, ``max_fit_rms``,
+``max_chi2``, the ``plausible:`` bounds, ``error_maps``) have their defaults in
+workflow/schemas/config.schema.yaml, which the Snakefile validates config.yaml against; they are
+read from it once (:mod:`calib.settings`) and named here as :data:`SETTINGS`. A module that needs
+one imports it from here or from :mod:`calib.settings`, never writes the number again.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
+from calib.settings import DEFAULTS
+
 #: the coverage factor of an expanded uncertainty of one number (U = k·u, about 95 %)
 K = 2.0
 #: the coverage probability of every stated U: of one number (k = 2 for a normal distribution)
 #: and of a position (the radius of the ball that holds the true position with this probability)
 COVERAGE = 0.95
+#: campaign.yaml's acceptance limits (mm) where it gives none, for a medical robot whose
+#: repeatability is about 0.01 mm: the largest pose accuracy error (APA), relative pose accuracy
+#: error (RPA) and repeatability (RP) over P1 … P9, each 0.05 mm (five times that repeatability,
+#: well under a surgical tolerance)
+DEFAULT_LIMITS: Mapping[str, float] = {"max_APA": 0.05, "max_RPA": 0.05, "max_RP": 0.05}
+#: the decision rule (ILAC-G8) where ``acceptance.rule`` gives none
+DEFAULT_RULE = "guarded"
+#: the workflow settings' defaults (the settings schema's, calib.settings)
+SETTINGS = DEFAULTS
 #: the tracker's maximum permissible error of a point when campaign.yaml's ``tracker.mpe`` gives
 #: none: ±(a + b·d), d the distance from the tracker, k = 2; a typical laser tracker's data sheet
 #: (e.g. ±(15 µm + 6 µm/m)); the report says when this default was used

@@ -17,6 +17,7 @@ DEFAULTS : WorkflowDefaults
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -43,12 +44,15 @@ class WorkflowDefaults:
         Largest chi-square (2 dof) of one joint-point estimate against the combined point.
     error_maps : bool
         Whether the error maps outside the 37 parameters are identified and used.
+    plausible : Mapping[str, float]
+        How far an identified value may be from nominal, per ``<group>_<unit>`` (mm, deg).
     """
 
     min_arc_deg: float
     max_fit_rms: float
     max_chi2: float
     error_maps: bool
+    plausible: Mapping[str, float]
 
 
 def read_defaults(path: Path) -> WorkflowDefaults:
@@ -66,6 +70,9 @@ def read_defaults(path: Path) -> WorkflowDefaults:
     values: dict[str, Any] = {}
     for f in fields(WorkflowDefaults):
         name = f.name
+        if name == "plausible":
+            values[name] = _bounds(path, properties.get(name))
+            continue
         default = properties.get(name, {}).get("default") if isinstance(properties.get(name), dict) else None
         if f.type == "bool":
             if not isinstance(default, bool):
@@ -76,6 +83,20 @@ def read_defaults(path: Path) -> WorkflowDefaults:
             raise ValueError(f"{path}: properties.{name} needs a numeric default:, got {default!r}")
         values[name] = float(default)
     return WorkflowDefaults(**values)
+
+
+def _bounds(path: Path, spec: Any) -> dict[str, float]:
+    """``plausible``'s bound per key: each property's numeric ``default:``."""
+    keys = spec.get("properties", {}) if isinstance(spec, dict) else {}
+    out = {}
+    for key, prop in keys.items():
+        default = prop.get("default") if isinstance(prop, dict) else None
+        if isinstance(default, bool) or not isinstance(default, (int, float)):
+            raise ValueError(f"{path}: properties.plausible.properties.{key} needs a numeric default:, got {default!r}")
+        out[str(key)] = float(default)
+    if not out:
+        raise ValueError(f"{path}: properties.plausible gives no bounds")
+    return out
 
 
 DEFAULTS = read_defaults(CONFIG_SCHEMA_PATH)

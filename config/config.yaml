@@ -38,8 +38,8 @@ replace_results: ""
 # error_maps: false
 
 # How far an identified parameter may be from the nominal model before the run stops as
-# implausible, per group and unit (defaults: world 100 mm / 10 deg, joint offsets 5 deg,
-# assembly 20 mm / 5 deg, link lengths 10 mm, tool 10 mm / 5 deg, backlash 1 mm), e.g.
+# implausible, per group and unit (each key's default is in workflow/schemas/config.schema.yaml,
+# `plausible`), e.g.
 #   plausible: {lengths_mm: 20.0}
 plausible: {}
 

@@ -50,7 +50,7 @@ def test_null_space_reference(seed, n, radius, arc_deg, sigma, far):
         offset=offset,
         start_deg=rng.uniform(0, 360),
     )
-    assert_matches(fit_circle(ref.points), ref)
+    assert_matches(fit_circle(ref.points, min_arc_deg=20.0), ref)
 
 
 @settings(max_examples=30, deadline=None)
@@ -71,7 +71,7 @@ def test_null_space_reference_any_pose(seed, radius, arc_deg, n):
         offset=offset,
         start_deg=rng.uniform(0, 360),
     )
-    assert_matches(fit_circle(ref.points), ref)
+    assert_matches(fit_circle(ref.points, min_arc_deg=20.0), ref)
 
 
 def test_three_points_are_exact_with_undetermined_covariance():
@@ -79,7 +79,7 @@ def test_three_points_are_exact_with_undetermined_covariance():
     ref = circle_reference(
         rng, n=3, radius=70.0, arc_deg=120.0, sigma=0.0, rotation=random_rotation(rng), offset=(FAR, -FAR, 100.0)
     )
-    fit = fit_circle(ref.points)
+    fit = fit_circle(ref.points, min_arc_deg=20.0)
     assert_matches(fit, ref)
     assert np.isnan(fit.cov).all()
 
@@ -89,7 +89,7 @@ def test_normal_follows_traced_direction():
     ref = circle_reference(
         rng, n=15, radius=90.0, arc_deg=100.0, sigma=0.05, rotation=random_rotation(rng), offset=(FAR, 0, 0)
     )
-    fwd, back = fit_circle(ref.points), fit_circle(ref.points[::-1])
+    fwd, back = fit_circle(ref.points, min_arc_deg=20.0), fit_circle(ref.points[::-1], min_arc_deg=20.0)
     assert angle_between(fwd.normal, ref.normal) < ANGLE_TOL
     assert angle_between(back.normal, -ref.normal) < ANGLE_TOL
     np.testing.assert_allclose(back.centre, fwd.centre, atol=POS_TOL)
@@ -104,7 +104,7 @@ def test_covariance_layout():
     ref = circle_reference(
         rng, n=30, radius=100.0, arc_deg=90.0, sigma=0.05, rotation=random_rotation(rng), offset=(FAR, FAR, 0)
     )
-    fit = fit_circle(ref.points)
+    fit = fit_circle(ref.points, min_arc_deg=20.0)
     assert fit.cov.shape == (7, 7)
     np.testing.assert_allclose(fit.cov, fit.cov.T, rtol=1e-12, atol=0)
     normal_block = fit.cov[3:6, 3:6]
@@ -124,7 +124,7 @@ def test_arc_span(n, arc_deg, expected):
         rng, n=n, radius=100.0, arc_deg=arc_deg, sigma=0.0, start_deg=170.0
     )  # crosses ±180°, where atan2 wraps
     perm = rng.permutation(n)
-    fit = fit_circle(ref.points[perm])  # span does not depend on the order
+    fit = fit_circle(ref.points[perm], min_arc_deg=20.0)  # span does not depend on the order
     assert fit.arc_deg == pytest.approx(expected, abs=1e-6)
 
 
@@ -136,7 +136,8 @@ def test_min_arc_is_configurable():
 
 
 def test_result_is_frozen():
-    fit = fit_circle(circle_reference(np.random.default_rng(16), n=10, radius=50.0, arc_deg=90.0).points)
+    ref = circle_reference(np.random.default_rng(16), n=10, radius=50.0, arc_deg=90.0)
+    fit = fit_circle(ref.points, min_arc_deg=20.0)
     with pytest.raises(AttributeError):
         fit.radius = 1.0
     with pytest.raises(ValueError):

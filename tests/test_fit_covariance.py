@@ -42,7 +42,7 @@ def test_circle(arc_deg):
     tangent = np.column_stack([e1, e2])
     samples, covs = [], []
     for _ in range(N_RUNS):
-        fit = fit_circle(noisy(rng, exact))
+        fit = fit_circle(noisy(rng, exact), min_arc_deg=20.0)
         # (centre, radius, normal in the true tangent plane)
         samples.append(np.r_[fit.centre, fit.radius, tangent.T @ fit.normal])
         m = np.zeros((6, 7))

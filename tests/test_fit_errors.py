@@ -6,6 +6,12 @@ import pytest
 from calib.fit import FitError, fit_circle, fit_line, fit_plane, fit_rigid, frame_from_points
 from tests.support.reference_fits import circle_reference
 
+
+def circle(points):
+    """fit_circle with the workflow's default arc limit."""
+    return fit_circle(points, min_arc_deg=20.0)
+
+
 RNG = np.random.default_rng(0)
 GOOD = RNG.uniform(-100, 100, (6, 3)) + 5000
 LINE = np.outer(np.arange(6.0), [1.0, 2.0, 3.0]) + 5000
@@ -22,19 +28,19 @@ ARC_10 = circle_reference(
 @pytest.mark.parametrize(
     "fit, args, match",
     [
-        (fit_circle, (GOOD[:2],), r"need at least 3 points for a circle, got 2"),
-        (fit_circle, (np.empty((0, 3)),), r"need at least 3 points for a circle, got 0"),
-        (fit_circle, (NAN,), r"points must be finite; NaN or inf in rows \[2\]"),
-        (fit_circle, (INF,), r"points must be finite; NaN or inf in rows \[4\]"),
-        (fit_circle, (SAME,), r"all 5 points coincide"),
-        (fit_circle, (LINE,), r"collinear; a circle needs at least 3 non-collinear points"),
-        (fit_circle, (np.vstack([GOOD[:2], GOOD[:1]]),), r"collinear"),  # 2 distinct points
-        (fit_circle, (ARC_10,), r"arc of 10\.0° .*shorter than min_arc_deg = 20\.0°"),
+        (circle, (GOOD[:2],), r"need at least 3 points for a circle, got 2"),
+        (circle, (np.empty((0, 3)),), r"need at least 3 points for a circle, got 0"),
+        (circle, (NAN,), r"points must be finite; NaN or inf in rows \[2\]"),
+        (circle, (INF,), r"points must be finite; NaN or inf in rows \[4\]"),
+        (circle, (SAME,), r"all 5 points coincide"),
+        (circle, (LINE,), r"collinear; a circle needs at least 3 non-collinear points"),
+        (circle, (np.vstack([GOOD[:2], GOOD[:1]]),), r"collinear"),  # 2 distinct points
+        (circle, (ARC_10,), r"arc of 10\.0° .*shorter than min_arc_deg = 20\.0°"),
         (lambda p: fit_circle(p, min_arc_deg=12.5), (ARC_10,), r"min_arc_deg = 12\.5°"),
         (lambda p: fit_circle(p, min_arc_deg=-1), (GOOD,), r"min_arc_deg must be in \[0, 360\)"),
-        (fit_circle, (GOOD[:, :2],), r"points must have shape \(n, 3\), got \(6, 2\)"),
-        (fit_circle, (GOOD[0],), r"points must have shape \(n, 3\), got \(3,\)"),
-        (fit_circle, ([["a", "b", "c"]] * 3,), r"points must be a numeric \(n, 3\) array"),
+        (circle, (GOOD[:, :2],), r"points must have shape \(n, 3\), got \(6, 2\)"),
+        (circle, (GOOD[0],), r"points must have shape \(n, 3\), got \(3,\)"),
+        (circle, ([["a", "b", "c"]] * 3,), r"points must be a numeric \(n, 3\) array"),
         (fit_plane, (GOOD[:2],), r"need at least 3 points for a plane, got 2"),
         (fit_plane, (NAN,), r"finite"),
         (fit_plane, (SAME,), r"coincide"),

@@ -375,7 +375,7 @@ def _cost(centred, centre, normal, radius) -> float:
     return float(radial @ radial + z @ z)
 
 
-def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
+def fit_circle(points, min_arc_deg: float) -> CircleFit:
     """Fit a circle in 3D, minimising the orthogonal distances of the points to it.
 
     Algebraic start (plane by SVD, then Taubin's circle in that plane), then
@@ -392,7 +392,9 @@ def fit_circle(points, min_arc_deg: float = 20.0) -> CircleFit:
         the sign of the normal).
     min_arc_deg : float
         Smallest acceptable angular span of the points about the fitted centre,
-        degrees. Below ~20° the centre and radius are barely determined.
+        degrees (0: any). Below ~20° the centre and radius are barely determined; the
+        workflow's limit is its ``min_arc_deg`` setting (calib.settings), judged with the
+        fit's other gates (calib.identify.circle_fits), so it gives 0 here.
 
     Returns
     -------

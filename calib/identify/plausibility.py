@@ -17,20 +17,11 @@ import pandas as pd
 from calib.campaign import pose_rows
 from calib.model import Model
 from calib.params import BY_NAME
+from calib.settings import DEFAULTS
 
-#: how far an identified value may be from nominal, per group and unit (mm, deg); the
-#: workflow's config `plausible:` overrides them
-DEFAULT_BOUNDS: dict[str, float] = {
-    "world_mm": 100.0,
-    "world_deg": 10.0,  # where the robot stands against the world nests
-    "offsets_deg": 5.0,
-    "assembly_mm": 20.0,
-    "assembly_deg": 5.0,
-    "lengths_mm": 10.0,
-    "tool_mm": 10.0,
-    "tool_deg": 5.0,
-    "backlash_mm": 1.0,
-}
+#: how far an identified value may be from nominal, per group and unit (mm, deg): the settings
+#: schema's defaults of ``plausible:`` (calib.settings), which the workflow's config overrides
+DEFAULT_BOUNDS: dict[str, float] = dict(DEFAULTS.plausible)
 _GROUP_KEY = {1: "world", 2: "offsets", 3: "assembly", 4: "lengths", 5: "tool", 6: "backlash"}
 #: the guide's tracker travel over its q1 travel must be 1 within this
 GUIDE_RATIO_TOLERANCE = 0.02

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from calib.limits import DEFAULT_LIMITS, DEFAULT_RULE
+
 __all__ = [
     "DEFAULT_LIMITS",
     "DEFAULT_RULE",
@@ -45,13 +47,8 @@ __all__ = [
 
 #: the metrics judged, in the order the report shows them, and their campaign.yaml keys
 METRICS = ("APA", "RPA", "RP")
-#: default limits (mm), for a medical robot whose repeatability is about 0.01 mm: the largest
-#: pose accuracy error (APA), relative pose accuracy error (RPA) and repeatability (RP) over
-#: P1 … P9, each 0.05 mm (five times that repeatability, well under a surgical tolerance)
-DEFAULT_LIMITS: dict[str, float] = {"max_APA": 0.05, "max_RPA": 0.05, "max_RP": 0.05}
-#: the decision rules (ILAC-G8) and the default
+#: the decision rules (ILAC-G8); the default rule and limits are calib.limits'
 RULES = ("guarded", "simple")
-DEFAULT_RULE = "guarded"
 #: the verdict's states
 PASS, FAIL, INCONCLUSIVE, PENDING = "PASS", "FAIL", "INCONCLUSIVE", "PENDING"
 #: commanded joints of a run and of the program further apart than this are another program

@@ -67,17 +67,17 @@ properties:
     description: >
       How far (mm, deg) an identified parameter may be from the nominal model before the run
       stops as implausible (a wrong targets.world order, a mirrored frame, wrong units). Keys
-      <group>_<unit>; any left out keep their default (calib.identify.plausibility).
+      <group>_<unit>; any left out keep the default: given here, the one place it is written.
     type: object
     additionalProperties: false
     properties:
-      world_mm: {type: number, exclusiveMinimum: 0}
-      world_deg: {type: number, exclusiveMinimum: 0}
-      offsets_deg: {type: number, exclusiveMinimum: 0}
-      assembly_mm: {type: number, exclusiveMinimum: 0}
-      assembly_deg: {type: number, exclusiveMinimum: 0}
-      lengths_mm: {type: number, exclusiveMinimum: 0}
-      tool_mm: {type: number, exclusiveMinimum: 0}
-      tool_deg: {type: number, exclusiveMinimum: 0}
-      backlash_mm: {type: number, exclusiveMinimum: 0}
+      world_mm: {type: number, exclusiveMinimum: 0, default: 100.0}
+      world_deg: {type: number, exclusiveMinimum: 0, default: 10.0}
+      offsets_deg: {type: number, exclusiveMinimum: 0, default: 5.0}
+      assembly_mm: {type: number, exclusiveMinimum: 0, default: 20.0}
+      assembly_deg: {type: number, exclusiveMinimum: 0, default: 5.0}
+      lengths_mm: {type: number, exclusiveMinimum: 0, default: 10.0}
+      tool_mm: {type: number, exclusiveMinimum: 0, default: 10.0}
+      tool_deg: {type: number, exclusiveMinimum: 0, default: 5.0}
+      backlash_mm: {type: number, exclusiveMinimum: 0, default: 1.0}
     default: {}
