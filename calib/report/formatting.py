@@ -123,7 +123,7 @@ def figure(fig: go.Figure, div_id: str) -> Markup:
 def warm_up() -> None:
     """Compile every template and have plotly import what a figure needs (it imports each
     figure class, property validator and its template on first use: ~0.3 s of the first
-    report). Called by the stage processes' fork server (``calib/runtime/preload.py``), so that every
+    report). Called by the stage processes' fork server (``calib/report/preload.py``), so that every
     report job starts with them loaded."""
     from plotly.subplots import make_subplots
 

@@ -59,6 +59,7 @@ PRELOAD = (
     "scipy.spatial.transform",
     "threadpoolctl",
     "calib.runtime.preload",
+    "calib.report.preload",
 )
 #: the multiprocessing context jobs run in (:func:`use_processes`); None: in the calling thread
 _PROCESSES: Any = None
