@@ -17,10 +17,9 @@ import pandas as pd
 import pytest
 
 from calib.iso.program import target_program
-from calib.kinematics import UnreachableError, inverse
 from calib.simulate.robot import true_smr_positions
 from calib.uncertainty import position_uncertainty
-from tests.support.campaigns import Simulated, budget_of, scenario_of, simulated_seeds
+from tests.support.campaigns import Simulated, budget_of, random_targets, scenario_of, simulated_seeds
 from tests.support.paths import SEEDS
 
 #: targets per campaign, spread uniformly over twice the ISO box (the acceptance check's)
@@ -39,29 +38,11 @@ MIN_CAMPAIGN_COVERAGE = 0.5
 OUTSIDE_SEEDS = tuple(range(201, 206))
 
 
-def random_targets(sim: Simulated, seed: int, n: int = TARGETS) -> np.ndarray:
-    """``(n, 3)`` targets (mm, Φ_W) uniform over ``BOX_SCALE`` × the ISO box that the calibrated
-    model reaches at the campaign's wrist roll, drawn from the seed's own stream."""
-    iso = sim.campaign.config["iso"]
-    centre, half = np.array(iso["centre"], float), np.array(iso["half_size"], float)
-    gamma = float(iso.get("gamma", 180.0))
-    rng = np.random.default_rng([seed, 9283])
-    kept: list[np.ndarray] = []
-    while len(kept) < n:
-        p = centre + rng.uniform(-1.0, 1.0, 3) * half * BOX_SCALE
-        try:
-            inverse(sim.ident.calibrated, p, gamma)
-        except UnreachableError:
-            continue
-        kept.append(p)
-    return np.array(kept)
-
-
 def errors_and_u(sim: Simulated, level: str, seed: int) -> pd.DataFrame:
     """Per target: the true SMR's distance from it when the program runs (mm), U (mm) and
     whether the target is outside the measured volume."""
     model = sim.ident.calibrated
-    p_W = random_targets(sim, seed)
+    p_W = random_targets(sim, seed, TARGETS, BOX_SCALE)
     gamma = np.full(len(p_W), float(sim.campaign.config["iso"].get("gamma", 180.0)))
     labels = [f"target {k + 1}" for k in range(len(p_W))]
     made = target_program(model, p_W, gamma, labels, float(model.home["q1"]), np.arange(1, len(p_W) + 1))

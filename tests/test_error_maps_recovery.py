@@ -18,8 +18,7 @@ from calib.iso.program import target_program
 from calib.model import Model
 from calib.simulate.nonideal import cyclic_error
 from calib.simulate.robot import true_smr_positions
-from tests.support.campaigns import Simulated, scenario_of, simulated_seed
-from tests.test_coverage import random_targets
+from tests.support.campaigns import Simulated, random_targets, scenario_of, simulated_seed
 
 pytestmark = pytest.mark.slow
 

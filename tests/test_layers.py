@@ -74,3 +74,22 @@ def test_an_import_inside_a_function_counts(tmp_path: Path) -> None:
     path.write_text("def f():\n    from calib.report.html import write_report\n    import calib.runtime.cli\n")
     assert imported(path) == [(2, "calib.report.html"), (3, "calib.runtime.cli")]
     assert [layer(name) for _, name in imported(path)] == [7, 6]
+
+
+def test_no_test_imports_another_test_file() -> None:
+    # what two test files share lives in tests/support
+    tests = sorted((ROOT / "tests").glob("test_*.py"))
+    found = [
+        f"{t.name} line {line}" for t in tests for line, name in _test_imports(t) if name.startswith("tests.test_")
+    ]
+    assert found == []
+
+
+def _test_imports(path: Path) -> list[tuple[int, str]]:
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            out.append((node.lineno, node.module))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+    return out

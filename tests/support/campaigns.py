@@ -16,6 +16,7 @@ import pandas as pd
 from calib.campaign import Campaign, read_campaign
 from calib.identify import Identification, identify
 from calib.identify.tool_names import COMBINATIONS
+from calib.kinematics import UnreachableError, inverse
 from calib.model import Model, load_model
 from calib.simulate import make_scenario, random_truth, simulate_campaign
 from calib.simulate.nonideal import outside_for_level
@@ -164,3 +165,21 @@ def budget_of(sim: Simulated, scale: float = 3e-6):
     names, cov = fit.estimated
     budget, noise, _ = estimate_budget(names, cov, sweeps, runs, fit.residuals, dof, ident.world.T_W_L, trackers, scale)
     return budget, noise
+
+
+def random_targets(sim: Simulated, seed: int, n: int = 300, box_scale: float = 2.0) -> np.ndarray:
+    """``(n, 3)`` targets (mm, Φ_W) uniform over ``box_scale`` × the ISO box that the calibrated
+    model reaches at the campaign's wrist roll, drawn from the seed's own stream."""
+    iso = sim.campaign.config["iso"]
+    centre, half = np.array(iso["centre"], float), np.array(iso["half_size"], float)
+    gamma = float(iso.get("gamma", 180.0))
+    rng = np.random.default_rng([seed, 9283])
+    kept: list[np.ndarray] = []
+    while len(kept) < n:
+        p = centre + rng.uniform(-1.0, 1.0, 3) * half * box_scale
+        try:
+            inverse(sim.ident.calibrated, p, gamma)
+        except UnreachableError:
+            continue
+        kept.append(p)
+    return np.array(kept)
