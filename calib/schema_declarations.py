@@ -362,6 +362,21 @@ def declare() -> list[Kind]:
             "the error maps outside the 37 parameters: each coefficient with its standard uncertainty",
         ),
         Kind(
+            "endeffector_lack_of_fit",
+            1,
+            pa.schema(
+                [
+                    *text_fields("map", "row"),
+                    field("x", FLOAT, "[x_unit]"),
+                    *(field(c, FLOAT, ROW) for c in ("value", "residual", "U")),
+                    row_unit_field(),
+                    field("x_unit", TEXT, layout="names the unit of x on its row"),
+                ]
+            ),
+            (_at(endeffector_paths(C)["lack_of_fit"]),),
+            "what the error maps explain and leave: each map's data before and after it, the map with its band (k = 2)",
+        ),
+        Kind(
             "iso",
             2,
             pa.schema(

@@ -29,6 +29,7 @@ from calib.identify.axes import SessionAxes
 from calib.identify.error_maps import maps_table
 from calib.identify.fit_quality import fit_quality, to_table
 from calib.identify.joints import JointPoints
+from calib.identify.lack_of_fit import lack_of_fit, tool_rows
 from calib.identify.parameters import COLUMNS as PARAMETER_COLUMNS
 from calib.identify.stations import Station
 from calib.identify.tool_names import COV_NAMES
@@ -245,6 +246,9 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
         ),
         "fit_quality": to_table(
             fit_quality({k: a.to_table() for k, a in ident.axes.items()}, [j.estimates for j in ident.joints.values()])
+        ),
+        "endeffector_lack_of_fit": lack_of_fit(
+            fit.maps, fit.map_cov, ident.maps, dict(c.nominal.home), tool_rows(fit.residuals, fit.map_shift)
         ),
         "iso": assess(ident.world, iso, "nominal"),
         "iso_shots": iso_shots(ident.world, iso),

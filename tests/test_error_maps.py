@@ -7,13 +7,15 @@ inverse kinematics hold to rounding on random robots (seeded).
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from calib.error_maps import ErrorMaps, GuideMap, JointMap, carriage_shift, joint_errors
-from calib.identify.error_maps import maps_from_table, maps_table
+from calib.identify.error_maps import MapFit, maps_from_table, maps_table
+from calib.identify.lack_of_fit import GRID, joint_rows, tool_rows
 from calib.kinematics import forward, inverse, smr_positions, to_world
 from calib.model import Model, ModelError, dump_model, load_model
 from tests.support.paths import NOMINAL_PATH
@@ -147,3 +149,38 @@ def test_each_carriage_series_takes_its_own_sigmas() -> None:
     assert table.loc[("carriage z", "P1"), "std"] == pytest.approx(0.003)
     assert table.loc[("carriage x", "P2"), "order"] == 2
     assert table.loc[("carriage z", "P1"), "order"] == 1
+
+
+def test_a_joint_map_s_lack_of_fit_by_hand() -> None:
+    # a once-per-turn error of 2 mdeg (sin), its data exactly on it plus a 0.5 mdeg wobble
+    q = np.linspace(-30.0, 90.0, 25)
+    wobble = 0.0005 * np.cos(np.radians(7 * q))
+    deviation = 0.002 * np.sin(np.radians(q)) + wobble
+    cov = np.diag([1e-8, 4e-8])  # σ 0.1 and 0.2 mdeg
+    fit = MapFit("q3", 1, ("sin1", "cos1"), (0.002, 0.0), (1e-4, 2e-4), 0.0015, 0.0004, 25, "deg",
+                 q, deviation, wobble, cov)  # fmt: skip
+    rows = joint_rows(fit, home=30.0)
+    data, curve, summary = (rows[rows["row"] == k] for k in ("data", "map", "summary"))
+    at_home = 0.002 * np.sin(np.radians(30.0))
+    np.testing.assert_allclose(data["value"], deviation - at_home, atol=1e-15)
+    np.testing.assert_allclose(data["residual"], wobble, atol=1e-15)
+    # the curve, zero at home; its U (k = 2) from the sin and cos terms' variances
+    g = curve["x"].to_numpy()
+    np.testing.assert_allclose(curve["value"], 0.002 * (np.sin(np.radians(g)) - np.sin(np.radians(30.0))), atol=1e-15)
+    ds, dc = np.sin(np.radians(g)) - np.sin(np.radians(30.0)), np.cos(np.radians(g)) - np.cos(np.radians(30.0))
+    np.testing.assert_allclose(curve["U"], 2.0 * np.sqrt(1e-8 * ds**2 + 4e-8 * dc**2), rtol=1e-12)
+    assert (g.min(), g.max(), len(g)) == (-30.0, 90.0, GRID)
+    assert summary["value"].iloc[0] == pytest.approx(np.sqrt(np.mean(deviation**2)))
+    assert summary["residual"].iloc[0] == pytest.approx(np.sqrt(np.mean(wobble**2)))
+
+
+def test_the_tool_rows_put_the_maps_shift_back() -> None:
+    residuals = pd.DataFrame({"q1": [10.0, 20.0, 30.0], "rx": [0.001, 0.0, -0.001], "ry": 0.0, "rz": 0.0,
+                              "outlier": [False, True, False]})  # fmt: skip
+    shift = np.array([[0.010, 0.0, 0.0], [9.0, 9.0, 9.0], [0.020, 0.0, 0.001]])
+    rows = tool_rows(residuals, shift).set_index(["map", "row"])
+    x = rows.loc[("tool x", "data")]
+    assert list(x["x"]) == [10.0, 30.0]  # the outlier is not in the fit
+    np.testing.assert_allclose(x["value"], [0.011, 0.019])
+    np.testing.assert_allclose(x["residual"], [0.001, -0.001])
+    assert rows.loc[("tool z", "summary"), "value"] == pytest.approx(np.sqrt(0.5e-6))

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from calib.error_maps import ErrorMaps
 from calib.fit.robust import MAX_OUTLIER_SHARE, MIN_SCALE, OUTLIER_CHI2
 from calib.identify.carriage_map import GuideRows
 from calib.identify.direct_inputs import DirectInputs, predict_0
@@ -176,6 +177,8 @@ def identify_end_effector(
         solution = solve(inliers, x)
     residuals = _residual_table(solution.model, inputs.measured_0(shots, solution.u), shots, gamma, bad, scale)
     rms = float(np.sqrt(np.mean(residuals.loc[~residuals["outlier"], "r"] ** 2)))
+    bare = solution.model.with_maps(ErrorMaps())
+    map_shift = to_world(solution.model, predict_0(solution.model, shots)) - to_world(bare, predict_0(bare, shots))
     values = {n: solution.model[n] for n in PARAMS}
     return EndEffectorFit(
         values,
@@ -195,6 +198,7 @@ def identify_end_effector(
         inputs.direct_std(),
         solution.model.maps,
         solution.map_cov,
+        map_shift,
     )
 
 

@@ -45,6 +45,7 @@ class EndEffectorFit:
     direct, direct_std : groups 1–4 as the direct method gave them.
     maps : the error maps of the fitted model (the sweeps' joint maps, and the carriage's map
         when it was fitted); map_cov : the carriage map coefficients' covariance (x, y, z; P1 … Pd).
+    map_shift : (n, 3) how far the maps move each shot's predicted SMR (mm, Φ_W; rows as ``residuals``).
     """
 
     values: Mapping[str, float]
@@ -64,6 +65,7 @@ class EndEffectorFit:
     direct_std: Mapping[str, float]
     maps: ErrorMaps = dataclasses.field(default_factory=ErrorMaps)
     map_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    map_shift: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def std(self) -> dict[str, float]:

@@ -17,7 +17,7 @@ model (docs/METHOD.md, "Error maps").
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -61,6 +61,13 @@ class MapFit:
     rms_with: float
     n: int
     unit: str
+    #: the data, one per pose: the commanded angle (deg), the angle's deviation from the commanded
+    #: travel with the fit's constant taken out (deg), and what the map leaves of it (deg)
+    q: Array = field(default_factory=lambda: np.zeros(0), compare=False)
+    deviation: Array = field(default_factory=lambda: np.zeros(0), compare=False)
+    residual: Array = field(default_factory=lambda: np.zeros(0), compare=False)
+    #: the coefficients' covariance (deg², in the order of ``terms``)
+    cov: Array = field(default_factory=lambda: np.zeros((0, 0)), compare=False)
 
 
 def _bic(rss: float, m: int, k: int) -> float:
@@ -183,6 +190,8 @@ def joint_map(
     std = np.sqrt(np.diag(C_coef))
     terms = tuple(f"{f}{h}" for h in range(1, H + 1) for f in ("sin", "cos"))
     rms_with = float(np.sqrt(rss / n)) if H else float(np.sqrt(np.sum((r - r.mean()) ** 2) / n))
+    offset = float(x[0]) if H else float(r.mean())
+    after = r - A @ x if H else r - offset
     fit = MapFit(
         joint,
         H,
@@ -193,6 +202,10 @@ def joint_map(
         rms_with,
         n,
         "deg",
+        q_all,
+        r - offset,
+        after,
+        C_coef,
     )
     span = (float(q_all.min()), float(q_all.max()))
     return JointMap(float(home), tuple(map(float, coef[0::2])), tuple(map(float, coef[1::2])), span), fit

@@ -112,6 +112,7 @@ def endeffector(
         ("identifiability", fit.identifiability_table()),
         ("combinations", fit.combinations()),
         ("maps", maps_table(fit.maps, fit.map_cov, joint_fits)),
+        ("lack_of_fit", step.lack_of_fit),
     ):
         written[name] = artifact.write_table(
             table.reset_index(drop=True),

@@ -97,7 +97,7 @@ INDEX_LOG = "logs/index.log"
 #: campaign names that would share a path with the fleet's outputs
 RESERVED_NAMES = ("fleet", "robots", "index.html", "index.log")
 #: the end-effector stage's tables (results/<c>/endeffector/<kind>.parquet)
-ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations", "maps")
+ENDEFFECTOR_KINDS = ("parameters", "residuals", "identifiability", "combinations", "maps", "lack_of_fit")
 #: the kinds of input the report and the recording read (calib.report's ``inputs``)
 REPORT_KEYS = (
     "ingest",

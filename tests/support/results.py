@@ -15,6 +15,7 @@ import yaml
 
 from calib.campaign import iso_settings
 from calib.identify.fit_quality import fit_quality, to_table
+from calib.identify.lack_of_fit import lack_of_fit, tool_rows
 from calib.iso.acceptance import acceptance_limits, acceptance_rule, verdict
 from calib.iso.assess import assess
 from calib.iso.shots import directions, iso_shots
@@ -66,12 +67,18 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
     for key, axes in ident.axes.items():
         put(axes.outliers.reset_index(drop=True), f"axes/{key}.outliers.parquet", "outliers")
     fit = ident.end_effector
-    if fit is not None:  # the end-effector stage's four tables, as calib.stages.endeffector writes them
+    if fit is not None:  # the end-effector stage's tables, as calib.stages.endeffector writes them
         for kind, table in (
             ("parameters", fit.parameter_rows(c.nominal)),
             ("residuals", fit.residuals),
             ("identifiability", fit.identifiability_table()),
             ("combinations", fit.combinations()),
+            (
+                "lack_of_fit",
+                lack_of_fit(
+                    fit.maps, fit.map_cov, ident.maps, dict(c.nominal.home), tool_rows(fit.residuals, fit.map_shift)
+                ),
+            ),
         ):
             put(table.reset_index(drop=True), f"endeffector/{kind}.parquet", "endeffector")
         budget, noise = budget_of(sim)  # the uncertainty stage's two tables

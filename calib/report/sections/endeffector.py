@@ -16,6 +16,7 @@ from calib.identify.error_maps import CARRIAGE_MAPS
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import DECIMALS, figure, finite, fmt, fmt_g, fmt_std, render
+from calib.report.sections.lack_of_fit import lack_of_fit_data
 
 
 def has_endeffector_section(res: CampaignResults) -> bool:
@@ -192,6 +193,7 @@ def endeffector_data(res: CampaignResults) -> dict[str, Any] | None:
         "residuals": residuals,
         "outlier_chi2": f"{OUTLIER_CHI2:.1f}",
         "maps": None if maps is None or maps.empty else map_rows(maps),
+        "lack": lack_of_fit_data(ee.get("lack_of_fit")),
     }
 
 

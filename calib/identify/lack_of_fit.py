@@ -1,0 +1,153 @@
+"""What the error maps explain and what they leave (the report's "Lack of fit").
+
+For each map, the data it was fitted to and what remains after it, and the map itself with its
+band:
+
+- a joint's map: per pose of its sweep, the angle's deviation from the commanded travel (the
+  fit's constant taken out, relative to home as the map is), and what the map leaves;
+- the carriage's map: each translation along the guide;
+- the tool shots, against q1: each residual component of the end-effector fit, and the same
+  with the maps' shift of the SMR put back (what the fitted model would leave without the maps).
+
+One table (:data:`COLUMNS`), rows by ``row``: ``data`` (one per pose or shot: ``value`` before
+the map, ``residual`` after), ``map`` (the map on a grid over what it was identified on, ``U``
+its expanded uncertainty, k = 2), ``summary`` (one per map: the RMS before, ``value``, and
+after, ``residual``).
+
+Examples
+--------
+>>> import numpy as np
+>>> from calib.identify.error_maps import MapFit
+>>> fit = MapFit("q2", 0, (), (), (), 0.001, 0.001, 3, "deg", np.array([0.0, 10.0, 20.0]),
+...              np.array([0.001, -0.001, 0.0]), np.array([0.001, -0.001, 0.0]), np.zeros((0, 0)))
+>>> rows = joint_rows(fit, home=0.0)
+>>> sorted(set(rows["row"])), float(rows.loc[rows["row"] == "map", "value"].abs().max())
+(['data', 'map', 'summary'], 0.0)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from calib.error_maps import ErrorMaps
+from calib.identify.carriage_map import FITTED, basis
+from calib.identify.error_maps import CARRIAGE_MAPS, MapFit
+from calib.limits import K
+
+__all__ = ["COLUMNS", "GRID", "carriage_rows", "joint_rows", "lack_of_fit", "tool_rows"]
+
+Array = NDArray[np.float64]
+
+#: the table's columns: the map (``q2`` …, ``carriage x`` …, ``tool x`` …), the row's kind, its
+#: abscissa (the commanded angle, deg, or q1, mm) and the values in ``unit``
+COLUMNS = ("map", "row", "x", "value", "residual", "U", "unit", "x_unit")
+#: points of a map's curve
+GRID = 61
+
+
+def _rms(v: Array) -> float:
+    return float(np.sqrt(np.mean(np.square(v)))) if len(v) else float("nan")
+
+
+def _harmonics(q_deg: Array, H: int) -> Array:
+    a = np.radians(np.asarray(q_deg, dtype=float))[:, None] * np.arange(1, H + 1)
+    return np.stack([np.sin(a), np.cos(a)], axis=-1).reshape(len(a), 2 * H)
+
+
+def _frame(rows: list[tuple]) -> pd.DataFrame:
+    df = pd.DataFrame(rows, columns=list(COLUMNS))
+    return df.astype({c: float for c in ("x", "value", "residual", "U")})
+
+
+def joint_rows(fit: MapFit, home: float) -> pd.DataFrame:
+    """One joint map's rows (module docstring); ``home``: the joint's angle at home (deg)."""
+    H, coef = fit.order, np.asarray(fit.value, dtype=float)
+    at_home = (_harmonics(np.array([home]), H) @ coef)[0] if H else 0.0
+    rows = [
+        (fit.map, "data", float(q), float(d - at_home), float(r), np.nan, fit.unit, "deg")
+        for q, d, r in zip(fit.q, fit.deviation, fit.residual, strict=True)
+    ]
+    if len(fit.q):
+        grid = np.linspace(float(np.min(fit.q)), float(np.max(fit.q)), GRID)
+        B = _harmonics(grid, H) - _harmonics(np.array([home]), H) if H else np.zeros((GRID, 0))
+        value = B @ coef if H else np.zeros(GRID)
+        U = K * np.sqrt(np.einsum("ij,jk,ik->i", B, fit.cov, B)) if H else np.zeros(GRID)
+        rows += [
+            (fit.map, "map", float(g), float(v), np.nan, float(u), fit.unit, "deg") for g, v, u in zip(grid, value, U)
+        ]
+    rows.append(
+        (
+            fit.map,
+            "summary",
+            np.nan,
+            _rms(np.asarray(fit.deviation)),
+            _rms(np.asarray(fit.residual)),
+            np.nan,
+            fit.unit,
+            "",
+        )
+    )
+    return _frame(rows)
+
+
+def carriage_rows(maps: ErrorMaps, cov: Array) -> pd.DataFrame:
+    """The carriage's fitted translations on a grid over the travel they were identified on, each
+    with its band (``cov``: their coefficients' covariance, series by series)."""
+    g, rows, first = maps.guide, [], 0
+    grid = np.linspace(g.centre - g.half, g.centre + g.half, GRID)
+    for i in FITTED:
+        c = np.asarray(g.series[i][1:], dtype=float)
+        if not len(c):
+            continue
+        B = basis((g.centre, g.half), g.home, grid, len(c))
+        block = cov[first : first + len(c), first : first + len(c)] if cov.size else np.zeros((len(c), len(c)))
+        U = K * np.sqrt(np.einsum("ij,jk,ik->i", B, block, B))
+        rows += [
+            (CARRIAGE_MAPS[i], "map", float(q), float(v), np.nan, float(u), "mm", "mm")
+            for q, v, u in zip(grid, B @ c, U)
+        ]
+        first += len(c)
+    return _frame(rows)
+
+
+def tool_rows(residuals: pd.DataFrame, shift_W: Array) -> pd.DataFrame:
+    """The tool shots' residuals against q1 (the inliers of the end-effector fit): each component
+    after the maps (``residual``) and with the maps' shift of the SMR put back (``value``).
+
+    ``residuals``: the fit's (``rx, ry, rz``, ``q1``, ``outlier``); ``shift_W : (n, 3)`` what the
+    maps move each shot's predicted SMR by (mm, Φ_W).
+    """
+    keep = ~residuals["outlier"].to_numpy(dtype=bool)
+    q1 = residuals["q1"].to_numpy(dtype=float)[keep]
+    after = residuals[["rx", "ry", "rz"]].to_numpy(dtype=float)[keep]
+    before = after + np.asarray(shift_W, dtype=float)[keep]
+    rows = []
+    for a, axis in enumerate("xyz"):
+        name = f"tool {axis}"
+        rows += [
+            (name, "data", float(q), float(b), float(r), np.nan, "mm", "mm")
+            for q, b, r in zip(q1, before[:, a], after[:, a])
+        ]
+        rows.append((name, "summary", np.nan, _rms(before[:, a]), _rms(after[:, a]), np.nan, "mm", ""))
+    return _frame(rows)
+
+
+def lack_of_fit(
+    maps: ErrorMaps,
+    map_cov: Array,
+    joint_fits: Sequence[MapFit],
+    home: dict[str, float],
+    tool: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """Every map's rows (module docstring): the joints' (``home``: each joint's angle at home), the
+    carriage's, and the tool shots' (``tool``: :func:`tool_rows`, None without)."""
+    parts = [joint_rows(f, home[f.map]) for f in joint_fits]
+    parts.append(carriage_rows(maps, map_cov))
+    if tool is not None:
+        parts.append(tool)
+    parts = [p for p in parts if len(p)]
+    return pd.concat(parts, ignore_index=True) if parts else _frame([])
