@@ -24,8 +24,10 @@ import calib
 from calib import artifact
 from calib.campaign import UNITS
 from calib.identify import WorldFrame
-from calib.iso.assess import assess
+from calib.iso.assess import assess, iso_shots_world
+from calib.iso.metrics import vap_p1
 from calib.iso.program import iso_program
+from calib.iso.shots import iso_shots
 from calib.model import load_model
 from tests.support import fixture_numbers
 from tests.support.paths import FIXTURE
@@ -142,7 +144,8 @@ def test_stage_artifacts_match_direct_identification(base):
 
 def test_iso_tables_match_direct_assessment(base):
     campaign, ident = identify_copy(base)
-    assert sorted(p.name for p in (results(base) / "iso").iterdir()) == ["nominal.parquet"]
+    names = sorted(p.name for p in (results(base) / "iso").iterdir())
+    assert names == ["nominal.directions.parquet", "nominal.parquet", "nominal.shots.parquet"]
     table = artifact.read_table(results(base) / "iso" / "nominal.parquet")
     sessions = {k: df for k, df in campaign.sessions.items() if k.startswith("iso/nominal/")}
     direct = assess(ident.world, sessions, "nominal")
@@ -170,6 +173,12 @@ def test_iso_tables_match_direct_assessment(base):
     assert (table["model"] == "nominal").all()
     pd.testing.assert_frame_equal(table, direct.reset_index(drop=True), check_dtype=False, rtol=1e-12)
     assert np.isnan(table.loc[0, "RPA"]) and table["RPA"].iloc[1:].notna().all()
+    # beside the metrics, what the report and the recording draw: the shots in Φ_W and vAP per point
+    shots = artifact.read_table(results(base) / "iso" / "nominal.shots.parquet")
+    pd.testing.assert_frame_equal(shots, iso_shots(ident.world, sessions), check_dtype=False, rtol=1e-12)
+    by_point = artifact.read_table(results(base) / "iso" / "nominal.directions.parquet").set_index("point")
+    assert by_point.loc["P1", "vAP"] == pytest.approx(vap_p1(iso_shots_world(ident.world, sessions)), abs=1e-12)
+    assert by_point.loc["P1", "directions"] >= 2
 
 
 def test_every_artifact_reads_back_with_its_provenance(base):
@@ -177,9 +186,10 @@ def test_every_artifact_reads_back_with_its_provenance(base):
     from calib.identify.tool_names import COV_NAMES
 
     files = sorted(results(base).rglob("*.parquet"))
-    # ingest (+station; validate/v01 included), world (+outliers), axes (+res, +outliers), joints (+est), groups,
-    # end-effector, params, iso, the uncertainty budget (+map), the verdict, the hold-out validation
-    assert len(files) == 26 + 2 + 18 + 4 + 6 + 5 + 1 + 1 + 2 + 1 + 1
+    # ingest (+station; validate/v01 included), world (+outliers), axes (+res, +outliers), joints (+est), the fit
+    # quality, groups, end-effector, params, iso (+shots, +directions), the uncertainty budget (+map), the verdict,
+    # the hold-out validation
+    assert len(files) == 26 + 2 + 18 + 4 + 1 + 6 + 6 + 1 + 3 + 2 + 1 + 1
     for path in files:
         via_pandas = pd.read_parquet(path)
         via_arrow = pq.read_table(path)
@@ -531,7 +541,7 @@ def test_every_campaign_under_raw_is_processed(work):
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: fixture", "name: other"))
     jobs = planned(snakemake(work, "-n", campaign=False))
     campaigns = Counter(dict(wc).get("c") for rule, wc in jobs.elements())
-    assert campaigns == Counter({"other": 37, None: 2})  # every stage of the new campaign, the index, `all`
+    assert campaigns == Counter({"other": 38, None: 2})  # every stage of the new campaign, the index, `all`
     assert planned(snakemake(work, "-n")) == Counter()  # the one-folder form still sees only the fixture
 
     (other / "campaign.yaml").write_text((other / "campaign.yaml").read_text().replace("name: other", "name: fixture"))
