@@ -184,3 +184,25 @@ def test_the_tool_rows_put_the_maps_shift_back() -> None:
     np.testing.assert_allclose(x["value"], [0.011, 0.019])
     np.testing.assert_allclose(x["residual"], [0.001, -0.001])
     assert rows.loc[("tool z", "summary"), "value"] == pytest.approx(np.sqrt(0.5e-6))
+
+
+def test_the_best_37_carry_what_the_maps_correct(nominal: Model) -> None:
+    from calib.campaign import iso_settings, load_config
+    from calib.identify.geometric import best_geometric
+    from calib.params import BY_NAME
+    from tests.support.paths import FIXTURE
+
+    iso = iso_settings(load_config(FIXTURE))
+    # a 30 µm bow of the guide across y and a 3 mdeg once-per-turn error of q3
+    maps = ErrorMaps(
+        GuideMap(0.0, 150.0, 0.0, y=(0.0, 0.0, 0.03)), {"q3": JointMap(nominal.home["q3"], (0.003,), (0.0,))}
+    )
+    mapped = nominal.with_maps(maps)
+    table = pd.DataFrame({"parameter": list(BY_NAME), "std": 0.01})
+    best, stats = best_geometric(mapped, table, iso)
+    assert best.maps.empty and stats["poses"] == 375
+    # dropping the maps leaves tens of µm; the refitted 37 carry most of it
+    assert 0.010 < stats["rms_dropped"] and stats["rms_best"] < 0.6 * stats["rms_dropped"]
+    assert best["b_q1"] == mapped["b_q1"]  # a static target's position does not see the backlash
+    # a model without maps is its own best 37
+    assert best_geometric(nominal, table, iso)[0] is nominal

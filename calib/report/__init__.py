@@ -23,6 +23,7 @@ parameters ``[results/<c>/model/parameters.parquet]``
 iso        ``results/<c>/iso/<model>.parquet``
 iso_shots  ``results/<c>/iso/<model>.shots.parquet``: the ISO shots in Φ_W, with their approach
 iso_directions ``results/<c>/iso/<model>.directions.parquet``: vAP per point
+geometric  ``[results/<c>/model/calibrated_37.yaml]``: the best 37 for a controller without maps
 model      ``results/<c>/model/calibrated.yaml`` and ``iso_program_calibrated.csv``: the YAML is
            the calibrated model; every file's SHA-256 is on the certificate
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
@@ -81,6 +82,7 @@ class CampaignResults:
     calibrated : the calibrated model, or None.
     model_files : the files of the calibrated model as given (``inputs["model"]``: the model's
         YAML and the controller's ISO program), for their checksums on the certificate.
+    geometric_files : the best 37 parameters for a controller without error maps (``inputs["geometric"]``).
     endeffector : kind (``parameters``, ``residuals``, ``identifiability``, ``combinations``) ->
         the end-effector stage's table; empty for a campaign without tool/ sessions.
     stations : session key -> its tracker station (``ingest/<key>.station.parquet``).
@@ -106,6 +108,7 @@ class CampaignResults:
     iso_directions: dict[str, pd.DataFrame] = field(default_factory=dict)
     calibrated: Model | None = None
     model_files: list[Path] = field(default_factory=list)
+    geometric_files: list[Path] = field(default_factory=list)
     endeffector: dict[str, pd.DataFrame] = field(default_factory=dict)
     stations: dict[str, Station] = field(default_factory=dict)
     outliers: pd.DataFrame | None = None
@@ -206,6 +209,7 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
 
     # the workflow lists the calibrated ISO program beside the model file: the model is the YAML
     res.model_files = _paths(inputs, "model")
+    res.geometric_files = _paths(inputs, "geometric")
     model_files = [p for p in res.model_files if p.suffix.lower() in (".yaml", ".yml")]
     if model_files:
         res.calibrated = load_model(model_files[0])

@@ -243,6 +243,7 @@ def report_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "iso_shots": [iso_shots_path(c, model) for model in info.iso_models],
         "iso_directions": [iso_directions_path(c, model) for model in info.iso_models],
         "model": model,
+        "geometric": [model_paths(c)["geometric"]],
         "endeffector": list(endeffector_paths(c).values()) if info.tool_keys else [],
         "uncertainty": list(uncertainty_paths(c).values()) if info.tool_keys else [],
         "verdict": [verdict_path(c)],

@@ -25,6 +25,7 @@ from calib.store.paths import CAMPAIGN_RECORD, REPORTS, RESULTS, below_campaign,
 _FOLLOWERS = {
     below_campaign(model_paths("c")["model"]): below_campaign(model_paths("c")["parameters"]),
     below_campaign(program_path("c")): below_campaign(model_paths("c")["parameters"]),
+    below_campaign(model_paths("c")["geometric"]): below_campaign(model_paths("c")["parameters"]),
 }
 
 

@@ -131,11 +131,13 @@ def model(
     parameters: Sequence[PathLike],
     out_model: PathLike,
     out_parameters: PathLike,
+    out_geometric: PathLike | None = None,
     *,
     nominal: PathLike,
     plausible: Mapping[str, float] | None = None,
     refined: Sequence[PathLike] = (),
     maps: Sequence[PathLike] = (),
+    iso: Mapping[str, Any] | None = None,
 ) -> tuple[Path, Path]:
     """The parameter table (every parameter, docs/CAMPAIGN.md) and the calibrated model file.
 
@@ -143,6 +145,10 @@ def model(
     the end-effector stage's parameter table (at most one; without it groups 5 and 6 stay
     nominal); ``maps``: the end-effector stage's error maps (at most one table), carried into
     the model file.
+
+    ``out_geometric``: the best 37 parameters for a controller that takes no error maps
+    (:mod:`calib.identify.geometric`), refitted over twice the ISO box (``iso``: campaign.yaml's
+    ``iso:`` in mm); without maps, or without an ``iso:`` block, the calibrated 37 as they are.
     """
     from calib.identify.error_maps import maps_from_table
     from calib.identify.plausibility import Bounds
@@ -171,10 +177,45 @@ def model(
         ]
     )
     artifact.write_text(dump_model(calibrated, header), out_model)
+    if out_geometric is not None:
+        _write_geometric(calibrated, table, iso, record, out_geometric)
     identified = table[table["std"].notna()]
     log.info("%d of %d parameters identified", len(identified), len(table))
     artifact.write_table(table, out_parameters, kind="parameters", stage="model", inputs=inputs, params={})
     return Path(out_model), Path(out_parameters)
+
+
+def _write_geometric(
+    calibrated: Any, table: Any, iso: Mapping[str, Any] | None, record: Mapping[str, Any], out: PathLike
+) -> None:
+    from calib.campaign.units import UM_PER_MM
+    from calib.error_maps import ErrorMaps
+    from calib.identify.geometric import BOX_SCALE, best_geometric
+    from calib.model import dump_model
+
+    if iso is None:
+        best, why = calibrated.with_maps(ErrorMaps()), "the campaign has no iso: block: the calibrated 37 as they are"
+    else:
+        best, stats = best_geometric(calibrated, table, iso)
+        best = best.with_maps(ErrorMaps())
+        why = (
+            "the calibrated model has no error maps: the same 37 parameters"
+            if stats["poses"] == 0
+            else f"refitted to the calibrated model with its error maps over {BOX_SCALE:g}× the ISO box "
+            f"({stats['poses']} poses): RMS {UM_PER_MM * stats['rms_dropped']:.1f} µm with the maps dropped, "
+            f"{UM_PER_MM * stats['rms_best']:.1f} µm refitted"
+        )
+    log.info("best 37 parameters without the maps: %s", why)
+    header = "\n".join(
+        [
+            "The best 37 parameters for a controller that takes no error maps (stage model;",
+            "docs/MODEL.md, 8.7): " + why + ".",
+            f"code version: {record['code_version']}, created {record['created']}",
+            "from:",
+            *(f"  {name}  sha256 {digest}" for name, digest in record["inputs"].items()),
+        ]
+    )
+    artifact.write_text(dump_model(best, header), out)
 
 
 @stage("iso_program")

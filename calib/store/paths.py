@@ -112,6 +112,7 @@ REPORT_KEYS = (
     "iso_shots",
     "iso_directions",
     "model",
+    "geometric",
     "endeffector",
     "uncertainty",
     "verdict",
@@ -213,7 +214,13 @@ def endeffector_paths(c: str) -> dict[str, str]:
 
 
 def model_paths(c: str) -> dict[str, str]:
-    return {"model": f"results/{c}/model/calibrated.yaml", "parameters": f"results/{c}/model/parameters.parquet"}
+    """The model stage's: the calibrated model, its parameter table, and the best 37 parameters
+    for a controller without error maps (calib.identify.geometric)."""
+    return {
+        "model": f"results/{c}/model/calibrated.yaml",
+        "parameters": f"results/{c}/model/parameters.parquet",
+        "geometric": f"results/{c}/model/calibrated_37.yaml",
+    }
 
 
 def program_path(c: str) -> str:

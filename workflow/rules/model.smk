@@ -1,11 +1,13 @@
 # Model update: the parameter table (every parameter) and the calibrated model, after the
-# plausibility check; then the ISO validation program the robot runs with the calibrated model.
+# plausibility check, and the best 37 parameters for a controller without error maps; then
+# the ISO validation program the robot runs with the calibrated model.
 
 
 MODEL_SETTINGS = Settings(
     "model",
     code=stage_code("model"),
     plausible=config["plausible"],
+    iso=lambda w: calib_iso_settings(campaign(w).config),
 )
 
 

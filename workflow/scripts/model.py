@@ -1,4 +1,4 @@
-"""Stage model: results/<c>/model/calibrated.yaml and parameters.parquet."""
+"""Stage model: results/<c>/model/calibrated.yaml, parameters.parquet, calibrated_37.yaml."""
 
 from calib import stages
 
@@ -7,9 +7,11 @@ stages.model(
     list(snakemake.input.parameters),
     snakemake.output.model,
     snakemake.output.parameters,
+    snakemake.output.geometric,
     nominal=snakemake.input.nominal,
     refined=list(snakemake.input.refined),
     maps=list(snakemake.input.maps),
     plausible=snakemake.params.plausible,
+    iso=snakemake.params.iso,
     log=snakemake.log[0],
 )

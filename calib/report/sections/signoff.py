@@ -35,6 +35,8 @@ MODEL_FILE_ROLES = {
     ".yml": "the calibrated kinematic model",
     ".csv": "the ISO 9283 validation program (backlash-compensated)",
 }
+#: what the best-37 model file is (calib.identify.geometric)
+GEOMETRIC_ROLE = "the best 37 parameters for a controller that takes no error maps"
 #: the flags, one sentence each (the summary's warnings list them)
 NO_SERIAL = "no robot_serial in campaign.yaml: the certificate does not identify the robot it is for"
 NO_TRACKER_CERTIFICATE = "no tracker calibration certificate number (tracker.certificate in campaign.yaml)"
@@ -111,16 +113,18 @@ def signoff_warnings(res: CampaignResults) -> list[str]:
     return [text for flagged, text in found if flagged] + ([late] if late else [])
 
 
-def controller_files(paths: list[Path]) -> list[dict[str, str]]:
+def controller_files(paths: list[Path], geometric: list[Path] | None = None) -> list[dict[str, str]]:
     """The calibrated model's files as the report was given them: path (as the workflow names
-    it), what it is, SHA-256 of its bytes."""
+    it), what it is, SHA-256 of its bytes; then the best-37 model file(s) ``geometric``."""
+    roles = [(p, MODEL_FILE_ROLES.get(p.suffix.lower(), "a file of the calibrated model")) for p in paths]
+    roles += [(p, GEOMETRIC_ROLE) for p in geometric or ()]
     return [
         {
             "path": artifact.input_name(p),
-            "role": MODEL_FILE_ROLES.get(p.suffix.lower(), "a file of the calibrated model"),
+            "role": role,
             "sha256": artifact.file_sha256(p) if p.is_file() else "— (missing)",
         }
-        for p in paths
+        for p, role in roles
     ]
 
 
@@ -135,7 +139,7 @@ def signoff_data(res: CampaignResults) -> dict[str, Any]:
         "rule": decision_rule(cfg, v.rule),
         "status": v.status,
         "conformity": conformity_statement(robot_name(cfg), v, limits),
-        "files": controller_files(res.model_files),
+        "files": controller_files(res.model_files, res.geometric_files),
         "program_expected": bool(cfg.get("iso")),
         "signers": [(label, who.get(key)) for key, label in SIGNERS],
         "warnings": signoff_warnings(res),
