@@ -76,6 +76,7 @@ def test_failed_rerun_removes_what_the_change_made_stale(finished: Path, tmp_pat
         f"results/{NAME}/joints/m2.parquet",
         f"results/{NAME}/lengths/m2.parquet",
         f"results/{NAME}/model/calibrated.yaml",
+        f"results/{NAME}/model/calibrated_37.yaml",
         f"results/{NAME}/model/parameters.parquet",
         f"results/{NAME}/model/iso_program_calibrated.csv",
         f"results/{NAME}/endeffector/parameters.parquet",

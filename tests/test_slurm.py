@@ -46,7 +46,7 @@ CAN_RUN = os.geteuid() == 0 or shutil.which("slurmctld", path=SBIN) is not None
 SLURM_ARGS = ("--workflow-profile", "profiles/slurm", "--slurm-keep-successful-logs")
 #: byte for byte (the Parquet artifacts carry their creation time: compared as tables), the
 #: model after its provenance header (creation time, inputs' checksums)
-TEXT_ARTIFACTS = ("model/calibrated.yaml", "model/iso_program_calibrated.csv")
+TEXT_ARTIFACTS = ("model/calibrated.yaml", "model/calibrated_37.yaml", "model/iso_program_calibrated.csv")
 #: what the SLURM run re-makes: the world frame (so that everything that depends on it follows:
 #: the joints, groups 2–4 of both mechanisms, the end effector, the model, the programs, the
 #: ISO assessment, the report, the recording and the index), one sweep's ingest (its circle
@@ -175,14 +175,17 @@ def test_model_and_iso_program_are_byte_identical(runs, name):
 
 def _as_seen(project: Path) -> str:
     """The project's report without its issue time, and with the SHA-256 of the model file it
-    lists (whose header records when it was written) named instead of given."""
+    lists (whose headers record when they were written) named instead of given."""
     report = (project / "reports" / "fixture" / "report.html").read_text(encoding="utf-8")
     # the time is written as text, and in the print style sheet with - and : escaped (\2d, \3a)
     dash, colon = r"(?:-|\\2d ?)", r"(?::|\\3a ?)"
     when = rf"\d{{4}}{dash}\d{{2}}{dash}\d{{2}} \d{{2}}{colon}\d{{2}} UTC"
-    digest = hashlib.sha256((results(project) / "model" / "calibrated.yaml").read_bytes()).hexdigest()
-    assert digest in report  # the "load these files" block names the file the run made
-    return re.sub(when, "<time>", report).replace(digest, "<sha256 of calibrated.yaml>")
+    report = re.sub(when, "<time>", report)
+    for name in ("calibrated.yaml", "calibrated_37.yaml"):
+        digest = hashlib.sha256((results(project) / "model" / name).read_bytes()).hexdigest()
+        assert digest in report  # the "load these files" block names the file the run made
+        report = report.replace(digest, f"<sha256 of {name}>")
+    return report
 
 
 def test_the_report_is_the_local_runs_but_for_its_time_and_model_header(runs):
