@@ -76,8 +76,8 @@ def test_one_self_contained_file_that_loads_nothing(report):
     # plotly.js inlined exactly once; one drawing script per figure; no MathJax
     assert text.count("* plotly.js v") == 1
     # the circle-fit residuals (small multiples), the tool fit's residuals, the ISO points, 2 P1 plots, the box
-    assert text.count("Plotly.newPlot(") == 8
-    assert text.count('"showSendToCloud": false') == 8  # no "Share chart" upload button
+    assert text.count("Plotly.newPlot(") == 7
+    assert text.count('"showSendToCloud": false') == 7  # no "Share chart" upload button
     assert not re.search(r"<script\b[^>]*\bsrc\s*=", text, flags=re.IGNORECASE)
     assert not re.search(r"<link\b", text, flags=re.IGNORECASE)
     outside = _without_scripts(text)
@@ -379,7 +379,6 @@ def test_figures_are_embedded(report, results):
         "fig-p1-1",
         "fig-iso-box",
         "fig-residuals",
-        "fig-lack-of-fit",
         "fig-ee-residuals",
         "fig-uncertainty",
     ]
@@ -431,7 +430,7 @@ def test_campaign_names_are_escaped(tmp_path, fixture_result):
     table = re.search(r'<table class="facts">.*?</table>', text, flags=re.DOTALL).group(0)
     facts = {cells[0]: cells[1] for cells in map(_cells, re.findall(r"<tr>.*?</tr>", table, flags=re.DOTALL))}
     assert unescape(facts["Laser tracker"]) == 'FARO "&" <b> ION'  # a tag left raw would be stripped here
-    assert text.count("<script") == text.count("</script>") == 3 + 8
+    assert text.count("<script") == text.count("</script>") == 3 + 7
 
 
 def test_session_keys_are_escaped(tmp_path, fixture_result, results):
@@ -457,7 +456,7 @@ def test_session_keys_are_escaped(tmp_path, fixture_result, results):
     text = out.read_text(encoding="utf-8")
     assert "<script>alert(3)" not in text and "alert(3)</script>" not in text
     # plotly.js, its config, the print handler, the figures
-    assert text.count("<script") == text.count("</script>") == 3 + 8
+    assert text.count("<script") == text.count("</script>") == 3 + 7
     sessions = {unescape(c[0]) for c in map(_cells, _rows(text, "session-row"))}
     assert set(renamed.values()) <= sessions
     summary = unescape(re.sub(r"<[^>]+>", "", re.search(r'<p class="summary ee-summary">(.*?)</p>', text).group(1)))
@@ -482,8 +481,8 @@ def test_partial_inputs(tmp_path, fixture_result):
     vap = vap_p1(iso_shots_world(fixture_result.ident.world, sessions))
     assert f"vAP at P1 {vap:.3f} mm (no calibrated" in text
     assert "No circle fits" in text and len(_rows(text, "param-row")) == 37
-    # the tool fit's residuals and lack of fit, ISO points, one P1 plot, the box, the uncertainty map
-    assert text.count("Plotly.newPlot(") == 6
+    # the tool fit's residuals, ISO points, one P1 plot, the box, the uncertainty map
+    assert text.count("Plotly.newPlot(") == 5
     summary = _summary(text)
     verdict = re.search(r'<p class="verdict verdict-pending">(.*?)</p>', summary, flags=re.DOTALL).group(1)
     assert _plain(verdict) == "PENDING no after-calibration ISO 9283 run (iso/calibrated/) has been measured"

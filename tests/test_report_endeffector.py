@@ -270,3 +270,27 @@ def test_no_tool_session_groups_5_and_6_stay_nominal(no_tool):
     summary = _text(re.search(r'<p class="summary iso-summary">(.*?)</p>', page, flags=re.DOTALL).group(1))
     assert "no backlash compensation: the calibrated model's b_q1 is 0" in summary
     assert page.count("Plotly.newPlot(") == 5
+
+
+def test_the_lack_of_fit_is_drawn_where_a_map_was_identified() -> None:
+    from calib.identify.lack_of_fit import COLUMNS
+    from calib.report.sections.lack_of_fit import lack_of_fit_data
+
+    rows = [
+        ("q3", "data", 10.0, 0.0030, 0.0001, float("nan"), "deg", "deg"),
+        ("q3", "map", 10.0, 0.0029, float("nan"), 0.0004, "deg", "deg"),
+        ("q3", "summary", float("nan"), 0.0025, 0.0003, float("nan"), "deg", ""),
+        ("tool y", "data", 100.0, 0.012, 0.004, float("nan"), "mm", "mm"),
+        ("tool y", "summary", float("nan"), 0.012, 0.004, float("nan"), "mm", ""),
+    ]
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
+    shown = lack_of_fit_data(table)
+    assert shown["lines"] == [
+        "q3's transmission error RMS 2.5 → 0.3 mdeg",
+        "tool SMR residual along y_W RMS 12.0 → 4.0 µm",
+    ]
+    assert shown["mapped"] and 'id="fig-lack-of-fit"' in str(shown["figure"])
+    # without a map (the curves all zero) before and after are the same: no figure
+    flat = table.assign(value=table["value"].where(table["row"] != "map", 0.0))
+    assert lack_of_fit_data(flat)["figure"] is None and not lack_of_fit_data(flat)["mapped"]
+    assert lack_of_fit_data(None) is None

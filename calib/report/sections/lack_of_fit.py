@@ -17,6 +17,10 @@ from calib.report.formatting import figure, fmt
 
 #: how each unit of the table is shown
 SHOWN = {"deg": (MDEG_PER_DEG, "mdeg"), "mm": (UM_PER_MM, "µm")}
+#: each map's colour: the palette's, but its grey (the data before the maps are grey)
+COLOURS = tuple(c for c in PALETTE if c != "#7f7f7f")
+#: the figure's panels per row
+COLUMNS = 2
 #: what each map's abscissa is
 ABSCISSA = {"deg": "commanded angle (deg)", "mm": "q1 (mm)"}
 
@@ -26,7 +30,7 @@ def _title(name: str) -> str:
         return f"tool SMR residual along {name[-1]}_W"
     if name.startswith("carriage "):
         return f"carriage shift along {name[-1]}₀"
-    return f"{name}: transmission error"
+    return f"{name}'s transmission error"
 
 
 def summary_lines(table: pd.DataFrame) -> list[str]:
@@ -34,7 +38,7 @@ def summary_lines(table: pd.DataFrame) -> list[str]:
     lines = []
     for r in table[table["row"] == "summary"].itertuples(index=False):
         scale, unit = SHOWN[str(r.unit)]
-        lines.append(f"{_title(str(r.map))}: RMS {fmt(scale * r.value, 1)} → {fmt(scale * r.residual, 1)} {unit}")
+        lines.append(f"{_title(str(r.map))} RMS {fmt(scale * r.value, 1)} → {fmt(scale * r.residual, 1)} {unit}")
     return lines
 
 
@@ -44,11 +48,15 @@ def lack_of_fit_figure(table: pd.DataFrame) -> go.Figure | None:
     if not names:
         return None
     titles = [_title(n) for n in names]
-    fig = make_subplots(rows=len(names), cols=1, vertical_spacing=0.25 / len(names), subplot_titles=titles)
+    n_rows = (len(names) + COLUMNS - 1) // COLUMNS
+    fig = make_subplots(
+        rows=n_rows, cols=COLUMNS, vertical_spacing=0.45 / n_rows, horizontal_spacing=0.1, subplot_titles=titles
+    )
     for k, name in enumerate(names, start=1):
+        at = {"row": (k - 1) // COLUMNS + 1, "col": (k - 1) % COLUMNS + 1}
         rows = table[table["map"] == name]
         scale, shown = SHOWN[str(rows["unit"].iloc[0])]
-        colour = PALETTE[(k - 1) % len(PALETTE)]
+        colour = COLOURS[(k - 1) % len(COLOURS)]
         data, curve = rows[rows["row"] == "data"], rows[rows["row"] == "map"]
         traces = []
         if len(curve):
@@ -67,16 +75,23 @@ def lack_of_fit_figure(table: pd.DataFrame) -> go.Figure | None:
                 traces.append(go.Scatter(x=data["x"], y=scale * data[column], name=label, **points))
         for trace in traces:
             trace.showlegend = k == 1
-            fig.add_trace(trace, row=k, col=1)
+            fig.add_trace(trace, **at)
         x_unit = str((data if len(data) else curve)["x_unit"].iloc[0])
-        fig.update_xaxes(title_text=ABSCISSA.get(x_unit, x_unit), row=k, col=1)
-        fig.update_yaxes(title_text=shown, row=k, col=1)
-    return layout(fig, "Lack of fit: each map's data before and after it, the map and its band", 260 * len(names) + 80)
+        fig.update_xaxes(title_text=ABSCISSA.get(x_unit, x_unit), **at)
+        fig.update_yaxes(title_text=shown, **at)
+    return layout(fig, "Lack of fit: each map's data before and after it, the map and its band", 230 * n_rows + 90)
 
 
 def lack_of_fit_data(table: pd.DataFrame | None) -> dict[str, Any] | None:
-    """What the template shows: the lines and the figure; None without the table."""
+    """What the template shows: the lines, and the figure where a map was identified (without one,
+    before and after are the same, and the tool's residuals are plotted above); None without the
+    table."""
     if table is None or table.empty:
         return None
-    fig = lack_of_fit_figure(table)
-    return {"lines": summary_lines(table), "figure": figure(fig, "fig-lack-of-fit") if fig is not None else None}
+    curves = table.loc[table["row"] == "map", "value"].to_numpy(dtype=float)
+    fig = lack_of_fit_figure(table) if bool((curves != 0).any()) else None
+    return {
+        "lines": summary_lines(table),
+        "figure": figure(fig, "fig-lack-of-fit") if fig is not None else None,
+        "mapped": fig is not None,
+    }
