@@ -147,7 +147,7 @@ def model(
     the model file.
 
     ``out_geometric``: the best 37 parameters for a controller that takes no error maps
-    (:mod:`calib.identify.geometric`), refitted over twice the ISO box (``iso``: campaign.yaml's
+    (:mod:`calib.identify.geometric`), refitted over the ISO box (``iso``: campaign.yaml's
     ``iso:`` in mm); without maps, or without an ``iso:`` block, the calibrated 37 as they are.
     """
     from calib.identify.error_maps import maps_from_table
