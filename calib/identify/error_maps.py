@@ -82,8 +82,13 @@ def _lsq(A: Array, b: Array) -> tuple[Array, Array, float]:
     return np.asarray(x, dtype=np.float64), np.asarray(np.linalg.pinv(A.T @ A), dtype=np.float64), float(np.sum(r**2))
 
 
-def _harmonics(q_deg: Array, H: int) -> Array:
-    """``(n, 2H)``: sin(h q), cos(h q) for h = 1 … H, interleaved."""
+def harmonics(q_deg: Array, H: int) -> Array:
+    """``(n, 2H)``: sin(h q), cos(h q) for h = 1 … H, interleaved (the columns of a joint map's
+    coefficients, in the order of :attr:`MapFit.terms`).
+
+    >>> harmonics(np.array([90.0]), 1).round(12).tolist()
+    [[1.0, 0.0]]
+    """
     a = np.radians(q_deg)[:, None] * np.arange(1, H + 1)
     return np.stack([np.sin(a), np.cos(a)], axis=-1).reshape(len(q_deg), 2 * H)
 
@@ -161,7 +166,7 @@ def joint_map(
     G = np.nan_to_num(G[seen])
     q_all = q_pose[seen]
     n = len(r)
-    design = lambda H: np.column_stack([np.ones(n), _harmonics(q_all, H)])  # noqa: E731
+    design = lambda H: np.column_stack([np.ones(n), harmonics(q_all, H)])  # noqa: E731
     best: tuple[float, int] = (np.inf, 0)
     for H in range(0, MAX_HARMONIC + 1):
         if n < SHOTS_PER_TERM * (1 + 2 * H):

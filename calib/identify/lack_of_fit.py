@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from calib.error_maps import ErrorMaps
 from calib.identify.carriage_map import FITTED, basis
-from calib.identify.error_maps import CARRIAGE_MAPS, MapFit
+from calib.identify.error_maps import CARRIAGE_MAPS, MapFit, harmonics
 from calib.limits import K
 
 __all__ = ["COLUMNS", "GRID", "carriage_rows", "joint_rows", "lack_of_fit", "tool_rows"]
@@ -53,11 +53,6 @@ def _rms(v: Array) -> float:
     return float(np.sqrt(np.mean(np.square(v)))) if len(v) else float("nan")
 
 
-def _harmonics(q_deg: Array, H: int) -> Array:
-    a = np.radians(np.asarray(q_deg, dtype=float))[:, None] * np.arange(1, H + 1)
-    return np.stack([np.sin(a), np.cos(a)], axis=-1).reshape(len(a), 2 * H)
-
-
 def _frame(rows: list[tuple]) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=list(COLUMNS))
     return df.astype({c: float for c in ("x", "value", "residual", "U")})
@@ -66,14 +61,14 @@ def _frame(rows: list[tuple]) -> pd.DataFrame:
 def joint_rows(fit: MapFit, home: float) -> pd.DataFrame:
     """One joint map's rows (module docstring); ``home``: the joint's angle at home (deg)."""
     H, coef = fit.order, np.asarray(fit.value, dtype=float)
-    at_home = (_harmonics(np.array([home]), H) @ coef)[0] if H else 0.0
+    at_home = (harmonics(np.array([home]), H) @ coef)[0] if H else 0.0
     rows = [
         (fit.map, "data", float(q), float(d - at_home), float(r), np.nan, fit.unit, "deg")
         for q, d, r in zip(fit.q, fit.deviation, fit.residual, strict=True)
     ]
     if len(fit.q):
         grid = np.linspace(float(np.min(fit.q)), float(np.max(fit.q)), GRID)
-        B = _harmonics(grid, H) - _harmonics(np.array([home]), H) if H else np.zeros((GRID, 0))
+        B = harmonics(grid, H) - harmonics(np.array([home]), H) if H else np.zeros((GRID, 0))
         value = B @ coef if H else np.zeros(GRID)
         U = K * np.sqrt(np.einsum("ij,jk,ik->i", B, fit.cov, B)) if H else np.zeros(GRID)
         rows += [
