@@ -89,3 +89,34 @@ def test_the_maps_bring_the_error_at_the_targets_down(level: str, campaigns_dir)
     summary = f"{level}: p95 with the maps {um(with_maps)} µm, without {um(without)} µm"
     print(summary)
     assert np.mean(with_maps) <= 0.8 * np.mean(without), summary
+
+
+def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaigns_dir) -> None:
+    """A doubled robot (its guide bowed, its joints' transmission errors) through the workflow:
+    the maps are identified and used, their lack of fit says what they took, and the best 37 are
+    refitted for a controller without maps."""
+    import yaml
+
+    from calib import artifact
+    from tests.support.workflow import make_project, ok, snakemake
+
+    sim = simulated_seed(302, campaigns_dir, "double")
+    project = make_project(tmp_path / "project", campaign=False)
+    ok(snakemake(project, "all_results", campaign=sim.campaign.root))
+    results = project / "results" / sim.campaign.config["name"]
+    maps = artifact.read_table(results / "endeffector" / "maps.parquet")
+    ordered = maps.groupby("map")["order"].first()
+    assert (ordered.loc[["q2", "q3", "q4", "q5"]] > 0).all() and ordered.loc["carriage"] > 0
+    model = yaml.safe_load((results / "model" / "calibrated.yaml").read_text())
+    assert model["error_maps"]["version"] == 1 and set(model["error_maps"]["joints"]) == {"q2", "q3", "q4", "q5"}
+    # the same maps as the in-memory identification
+    assert sim.ident.calibrated.maps.joints.keys() == {"q2", "q3", "q4", "q5"}
+    lack = artifact.read_table(results / "endeffector" / "lack_of_fit.parquet")
+    summary = lack[lack["row"] == "summary"].set_index("map")
+    # q3's 13 mdeg RMS error comes down to its sweep's noise; the tool residuals along y_W, 33 µm
+    # without the carriage's bow, to under 10 µm
+    assert summary.loc["q3", "value"] > 0.010 and summary.loc["q3", "residual"] < 0.0015
+    assert summary.loc["tool y", "value"] > 0.025 and summary.loc["tool y", "residual"] < 0.010
+    geometric = (results / "model" / "calibrated_37.yaml").read_text()
+    assert "refitted to the calibrated model with its error maps over 1× the ISO box (375 poses)" in geometric
+    assert "error_maps" not in yaml.safe_load(geometric)
