@@ -27,7 +27,7 @@ geometric  ``[results/<c>/model/calibrated_37.yaml]``: the best 37 for a control
 model      ``results/<c>/model/calibrated.yaml`` and ``iso_program_calibrated.csv``: the YAML is
            the calibrated model; every file's SHA-256 is on the certificate
 endeffector ``results/<c>/endeffector/<kind>.parquet``: parameters, residuals, identifiability,
-           combinations (campaigns with tool/ sessions only)
+           combinations, maps, lack_of_fit (campaigns with tool/ sessions only)
 uncertainty ``results/<c>/uncertainty/budget.parquet`` and ``map.parquet`` (with tool/ sessions)
 verdict    ``[results/<c>/verdict.parquet]``: the verdict, its rule and the U it used
 validation ``[results/<c>/validation.parquet]`` (campaigns with validate/ sessions)
