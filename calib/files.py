@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import re
 import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -72,6 +73,29 @@ def atomic_path(path: StrPath, suffix: str | None = None) -> Iterator[Path]:
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+#: the temporary files of :func:`atomic_path`: ``.<stem>.tmp<pid>-<8 hex digits><suffix>``
+TEMPORARY = re.compile(r"^\..+\.tmp(?P<pid>\d+)-[0-9a-f]{8}(\.[^.]+)?$")
+
+
+def leftover(path: StrPath) -> bool:
+    """Whether ``path`` is a temporary file of :func:`atomic_path` whose writer is gone (killed
+    before its rename: ``kill -9``, a lost node): never current, safe to remove.
+
+    >>> leftover("results/c/.world.tmp999999999-0a1b2c3d.parquet"), leftover("results/c/world.parquet")
+    (True, False)
+    """
+    match = TEMPORARY.match(Path(path).name)
+    if match is None:
+        return False
+    try:
+        os.kill(int(match["pid"]), 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError):
+        return False
+    return False
 
 
 def atomic_write(path: StrPath, write: Callable[[Path], Any]) -> Path:

@@ -395,7 +395,7 @@ def declare() -> list[Kind]:
             1,
             pa.schema(
                 [
-                    field("session", TEXT),
+                    *text_fields("model", "session"),
                     *(field(c, INT) for c in ("pose", "line", "cycle")),
                     field("point", TEXT),
                     *(field(c, FLOAT, "mm") for c in ("cmd_x", "cmd_y", "cmd_z", "x", "y", "z")),

@@ -7,4 +7,6 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
 "$VENV_PY" -m snakemake --unlock "$@" >/dev/null
+# what the killed run left: half-written temporary files, outputs of changed data
+"$VENV_PY" -m calib.runtime.stale
 exec "$VENV_PY" -m snakemake --cores all "$@"

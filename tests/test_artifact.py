@@ -251,8 +251,8 @@ def fixture_tables(fixture_result) -> dict[str, pd.DataFrame]:
             fit.maps, fit.map_cov, ident.maps, dict(c.nominal.home), tool_rows(fit.residuals, fit.map_shift)
         ),
         "iso": assess(ident.world, iso, "nominal"),
-        "iso_shots": iso_shots(ident.world, iso),
-        "iso_directions": directions(iso_shots(ident.world, iso), "nominal"),
+        "iso_shots": iso_shots(ident.world, iso, "nominal"),
+        "iso_directions": directions(iso_shots(ident.world, iso, "nominal"), "nominal"),
         "budget": budget.to_table({"unmodelled": "test"}, [("sigma_r", "mm", noise.sigma_r, "test")]),
         "uncertainty_map": uncertainty_map(ident.calibrated, budget, iso_settings(c.config), counts=(3, 2, 2)),
         "verdict": verdict(assess(ident.world, calibrated, "calibrated")).to_table(),

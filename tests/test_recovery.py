@@ -22,6 +22,7 @@ from tests.support.workflow import (
     NAME,
     TIMEOUT,
     clone,
+    environment,
     finished_fixture,
     make_project,
     output_of,
@@ -149,3 +150,25 @@ def test_kill_9_is_recovered_by_the_recover_script(finished: Path, tmp_path: Pat
     ).read_text()
     assert (project / "reports" / NAME / "report.html").exists()
     assert stale_outputs(project) == []
+
+
+def test_a_write_cut_short_leaves_nothing_that_looks_current(finished: Path, tmp_path: Path) -> None:
+    """A kill -9 during an atomic write leaves its hidden temporary file: stale, whatever its
+    kind, and it does not make the current report stale; a live writer's is left alone."""
+    project = clone(finished, tmp_path / "cut")
+    dead = 999_999_999  # no such process
+    planted = [
+        results(project) / f".world.tmp{dead}-0a1b2c3d.parquet",
+        results(project) / "model" / f".calibrated.tmp{dead}-0a1b2c3d.yaml",
+        project / "reports" / NAME / f".report.tmp{dead}-0a1b2c3d.html",
+    ]
+    live = results(project) / f".verdict.tmp{os.getpid()}-0a1b2c3d.parquet"
+    for p in [*planted, live]:
+        p.write_bytes(b"half written")
+    assert sorted(stale_outputs(project)) == sorted(planted)
+    done = subprocess.run(
+        [sys.executable, "-m", "calib.runtime.stale"], cwd=project, capture_output=True, text=True, env=environment()
+    )
+    assert done.returncode == 0 and "removed 3 output(s)" in done.stdout
+    assert not any(p.exists() for p in planted) and live.exists()
+    assert (project / "reports" / NAME / "report.html").exists()

@@ -175,7 +175,7 @@ def test_iso_tables_match_direct_assessment(base):
     assert np.isnan(table.loc[0, "RPA"]) and table["RPA"].iloc[1:].notna().all()
     # beside the metrics, what the report and the recording draw: the shots in Φ_W and vAP per point
     shots = artifact.read_table(results(base) / "iso" / "nominal.shots.parquet")
-    pd.testing.assert_frame_equal(shots, iso_shots(ident.world, sessions), check_dtype=False, rtol=1e-12)
+    pd.testing.assert_frame_equal(shots, iso_shots(ident.world, sessions, "nominal"), check_dtype=False, rtol=1e-12)
     by_point = artifact.read_table(results(base) / "iso" / "nominal.directions.parquet").set_index("point")
     assert by_point.loc["P1", "vAP"] == pytest.approx(vap_p1(iso_shots_world(ident.world, sessions)), abs=1e-12)
     assert by_point.loc["P1", "directions"] >= 2

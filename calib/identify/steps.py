@@ -5,15 +5,15 @@ what it returns; the in-memory run (:func:`calib.identify.identify`) calls the s
 workflow's order. What a stage checks, sorts or carries (a plausibility check, the sessions'
 order, the error maps) is written here once, so the two cannot drift apart.
 
-=====================  ======================================  ==========================
-step                   the workflow's stage                    returns
-=====================  ======================================  ==========================
-:func:`world_step`     ``world``                               :class:`WorldFrame`
-:func:`joints_step`    ``joints`` (one mechanism)              :class:`JointPoints`
-:data:`GROUPS`         ``offsets``, ``assembly``, ``lengths``  a parameter table
-:func:`endeffector_step` ``endeffector``                       :class:`EndEffectorStep`
-:func:`model_step`     ``model``                               the table and the model
-=====================  ======================================  ==========================
+========================  ======================================  ==========================
+step                      the workflow's stage                    returns
+========================  ======================================  ==========================
+:func:`world_step`        ``world``                               :class:`WorldFrame`
+:func:`joints_step`       ``joints`` (one mechanism)              :class:`JointPoints`
+:data:`GROUPS`            ``offsets``, ``assembly``, ``lengths``  a parameter table
+:func:`endeffector_step`  ``endeffector``                         :class:`EndEffectorStep`
+:func:`model_step`        ``model``                               the table and the model
+========================  ======================================  ==========================
 
 (The circle fits of one session are :func:`calib.identify.session_axes`, the ``axes`` stage's.)
 """

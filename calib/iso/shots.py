@@ -29,20 +29,23 @@ from calib.iso.metrics import POINTS, XYZ, approach_labels, cluster_spread
 
 __all__ = ["DIRECTION_COLUMNS", "SHOT_COLUMNS", "approach_labels", "directions", "iso_shots"]
 
-#: the ``iso/<model>.shots.parquet`` columns: one row per pose, Φ_W, mm; ``approach`` is the
-#: point of the session's previous pose (empty for its first)
-SHOT_COLUMNS = ("session", "pose", "line", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", "x", "y", "z", "approach")
+#: the ``iso/<model>.shots.parquet`` columns: one row per pose, Φ_W, mm; ``model`` the ISO model
+#: folder, ``approach`` the point of the session's previous pose (empty for its first)
+SHOT_COLUMNS = (
+    "model", "session", "pose", "line", "cycle", "point", "cmd_x", "cmd_y", "cmd_z", "x", "y", "z", "approach",
+)  # fmt: skip
 #: the ``iso/<model>.directions.parquet`` columns: per point, how many approach directions its
 #: shots have and vAP (mm: the largest distance between two directions' barycentres; 0 with one
 #: direction, NaN without a shot that has a predecessor)
 DIRECTION_COLUMNS = ("model", "point", "directions", "vAP")
 
 
-def iso_shots(world: WorldFrame, sessions: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+def iso_shots(world: WorldFrame, sessions: Mapping[str, pd.DataFrame], model: str) -> pd.DataFrame:
     """The pose rows of one model's ISO sessions in Φ_W, by session then pose, each with the
     point it was approached from (:data:`SHOT_COLUMNS`)."""
     labelled = approach_labels(iso_shots_world(world, sessions))
     labelled["approach"] = labelled["approach"].fillna("").astype(str)
+    labelled.insert(0, "model", str(model))
     return labelled[list(SHOT_COLUMNS)].reset_index(drop=True)
 
 

@@ -201,11 +201,8 @@ def load_results(campaign_dir: Path, inputs: Mapping[str, Sequence[Path]]) -> Ca
         df = artifact.read_table(p, "iso")
         model = str(df["model"].iloc[0]) if "model" in df.columns and len(df) else p.stem
         res.iso[model] = df
-    for p in _paths(inputs, "iso_directions"):
-        df = artifact.read_table(p, "iso_directions")
-        res.iso_directions[str(df["model"].iloc[0]) if len(df) else p.name.removesuffix(".directions.parquet")] = df
-    for p in _paths(inputs, "iso_shots"):
-        res.iso_shots[p.name.removesuffix(".shots.parquet")] = artifact.read_table(p, "iso_shots")
+    res.iso_directions = _by_column(inputs, "iso_directions", "iso_directions", "model")
+    res.iso_shots = _by_column(inputs, "iso_shots", "iso_shots", "model")
 
     # the workflow lists the calibrated ISO program beside the model file: the model is the YAML
     res.model_files = _paths(inputs, "model")

@@ -2,7 +2,9 @@
 
 Every Parquet artifact records the SHA-256 of the files it was made from. An artifact is
 stale when one of those files has changed, is gone, or is itself stale; the model file, the
-ISO program, the report and the recording are stale with the artifacts they come from.
+ISO program, the report and the recording are stale with the artifacts they come from. A
+temporary file whose writer was killed before its rename (:func:`calib.files.leftover`) is
+never current.
 When a run fails half-way, snakemake leaves the outputs it did not get to as they were:
 next to changed inputs they would look current. :func:`remove_stale` takes them away, so that
 what is left is either current or absent. The workflow calls it when a run fails (and when a
@@ -18,6 +20,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from calib import artifact
+from calib.files import TEMPORARY, leftover
 from calib.runtime.campaign_jobs import RECORD as RUN_RECORD
 from calib.store.paths import CAMPAIGN_RECORD, REPORTS, RESULTS, below_campaign, model_paths, program_path
 
@@ -55,9 +58,11 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
     project = Path(project)
     _digest.cache_clear()
     if campaigns is None:
-        artifacts = sorted((project / RESULTS).rglob("*.parquet"))
+        found = (project / RESULTS).rglob("*.parquet")
     else:
-        artifacts = sorted(p for name in campaigns for p in (project / RESULTS / name).rglob("*.parquet"))
+        found = (p for name in campaigns for p in (project / RESULTS / name).rglob("*.parquet"))
+    # a temporary file is a write in progress, or (its writer gone) a leftover: below
+    artifacts = sorted(p for p in found if not TEMPORARY.match(p.name))
     records = {p: _record(p) for p in artifacts}
     stale: set[Path] = {p for p, r in records.items() if r is None}
     stale_resolved = {p.resolve() for p in stale}
@@ -77,17 +82,23 @@ def stale_outputs(project: Path | str = ".", campaigns: Iterable[str] | None = N
     out = set(stale)
     folders = (project / RESULTS).glob("*") if campaigns is None else (project / RESULTS / n for n in campaigns)
     for campaign in sorted(p for p in folders if p.is_dir()):
+        # a write cut short (kill -9) leaves its hidden temporary file: never current
+        reports = project / REPORTS / campaign.name
+        out.update(p for top in (campaign, reports) if top.is_dir() for p in top.rglob(".*") if leftover(p))
         for follower, leader in _FOLLOWERS.items():
             f, lead = campaign / follower, campaign / leader
             if f.exists() and (not lead.exists() or lead in stale or f.stat().st_mtime < lead.stat().st_mtime - 1):
                 out.add(f)
-        reports = project / REPORTS / campaign.name
         if reports.is_dir():
             # (the record of the campaign folder is written once, not made from data)
             # (nor is the record of a campaign's job, written after its report: calib.runtime.campaign_jobs)
-            made = [p for p in campaign.rglob("*") if p.is_file() and p.name not in (CAMPAIGN_RECORD, RUN_RECORD)]
+            made = [
+                p
+                for p in campaign.rglob("*")
+                if p.is_file() and p.name not in (CAMPAIGN_RECORD, RUN_RECORD) and not TEMPORARY.match(p.name)
+            ]
             bad = any(p in out for p in made) or not made
-            for report in (p for p in reports.iterdir() if p.is_file()):
+            for report in (p for p in reports.iterdir() if p.is_file() and not TEMPORARY.match(p.name)):
                 if bad or any(p.stat().st_mtime > report.stat().st_mtime + 1 for p in made):
                     out.add(report)
     return sorted(out)

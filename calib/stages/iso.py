@@ -45,7 +45,7 @@ def iso(
     registrations = _read_stations(stations)
     frame = _read_world(world)
     table = assess(frame, tables, model, registrations, (a, b)).reset_index(drop=True)
-    shots = iso_shots(frame, tables)
+    shots = iso_shots(frame, tables, model)
     by_point = directions(shots, model)
     log.info("%s: %s", model, ", ".join(f"{k} {v:.4f} mm" for k, v in summary(table).items()))
     log.info("%s: vAP at P1 %.4f mm", model, float(by_point["vAP"].iloc[0]))

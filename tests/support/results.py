@@ -97,7 +97,7 @@ def write_results(sim, root: Path, models=("nominal", "calibrated"), rename_nest
         sessions = {k: v for k, v in c.sessions.items() if k.startswith(f"iso/{model}/")}
         tables[model] = assess(ident.world, sessions, model)
         put(tables[model], f"iso/{model}.parquet", "iso")
-        shots = iso_shots(ident.world, sessions)  # as the ISO stage writes them beside the metrics
+        shots = iso_shots(ident.world, sessions, model)  # as the ISO stage writes them beside the metrics
         put(shots, f"iso/{model}.shots.parquet", "iso_shots")
         put(directions(shots, model), f"iso/{model}.directions.parquet", "iso_directions")
     acceptance = c.config.get("acceptance")
