@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from calib import artifact
-from calib.compensate import PROGRAM_COLUMNS, CompensateError, read_targets
 from calib.identify.tool_names import COV_NAMES
+from calib.iso.compensate import PROGRAM_COLUMNS, CompensateError, read_targets
 from calib.kinematics import smr_positions
 from calib.model import load_model
 from calib.simulate import make_scenario

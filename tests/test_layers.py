@@ -17,7 +17,7 @@ LAYERS = (
     ("calib.fit",),
     ("calib.model", "calib.error_maps", "calib.kinematics", "calib.backlash", "calib.settings", "calib.limits"),
     ("calib.campaign", "calib.conditions"),
-    ("calib.identify", "calib.iso", "calib.uncertainty", "calib.compensate", "calib.history"),
+    ("calib.identify", "calib.iso", "calib.uncertainty", "calib.history"),
     ("calib.store", "calib.artifact", "calib.schemas", "calib.schema_declarations", "calib.simulate"),
     ("calib.stages", "calib.runtime"),
     ("calib.report",),

@@ -36,7 +36,7 @@ VALIDATION_COLUMNS = (
     "error", "U", "U_check", "within", "extrapolated", "current",
 )  # fmt: skip
 #: logged joints further than this from the current program's (mm, deg): another program. A
-#: program's targets are written to 0.1 µm (calib.compensate), which moves the joints the current
+#: program's targets are written to 0.1 µm (calib.iso.compensate), which moves the joints the current
 #: model gives them by up to ~5e-5; another model's program differs by far more (µm to mm)
 PROGRAM_TOLERANCE = 2e-4
 

@@ -246,7 +246,7 @@ def cmd_provenance(args: argparse.Namespace) -> int:
 def cmd_compensate(args: argparse.Namespace) -> int:
     import datetime as dt
 
-    from calib.compensate import CompensateError, compensate, read_targets, summary, write_program
+    from calib.iso.compensate import CompensateError, compensate, read_targets, summary, write_program
     from calib.store.calibration import read_calibration
 
     try:

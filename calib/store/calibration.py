@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path, PurePosixPath
 
-from calib.compensate import Calibration, CompensateError
 from calib.files import file_sha256
+from calib.iso.compensate import Calibration, CompensateError
 from calib.store.paths import below_campaign, endeffector_paths, model_paths, uncertainty_paths
 from calib.uncertainty import Budget
 
