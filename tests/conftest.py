@@ -45,14 +45,13 @@ LONGEST_FIRST = (
     "test_endeffector.py",  # ~210: makes most of the 20 simulated campaigns (shared)
     "test_workflow.py",  # ~180
     "test_fleet.py",  # ~160
-    "test_error_maps_recovery.py",  # ~140: robots outside the model, one through the workflow
-    "test_coverage.py",  # ~100: the campaigns with errors outside the model
     "test_history.py",  # ~95
     "test_corpus.py",  # ~80: 15 bad campaigns through snakemake, the other 43 by the check
     "test_campaign_identity.py",  # ~70
     "test_report_certificate.py",  # ~65: the PDF in Chromium
     "test_recovery.py",  # ~60
     "test_cli.py",  # ~50
+    "test_coverage.py",  # ~50: the campaigns with errors outside the model
     "test_stations.py",  # ~45
     "test_browser_check.py",  # ~45
     "test_identify.py",  # ~20
