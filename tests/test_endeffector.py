@@ -24,8 +24,9 @@ from calib.identify.tool_names import CONVENTION, FREE
 from calib.iso.assess import assess, summary
 from calib.iso.program import iso_program
 from calib.model import JOINTS
+from calib.plan.programs import tool_program
 from calib.simulate import make_scenario, simulate_program
-from calib.simulate.sessions import START, tool_program
+from calib.simulate.sessions import START
 from calib.simulate.writer import write_session
 from tests.support.campaigns import Simulated, old_format_seed, simulated_seed, simulated_seeds
 from tests.support.paths import SEEDS

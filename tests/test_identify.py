@@ -106,8 +106,9 @@ def test_lengths_are_between_axes_not_circle_centres(fixture_result: Simulated) 
 @pytest.mark.slow
 def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
     """A second link session and a second q4 sweep add estimates; the points get no worse."""
+    from calib.plan.programs import link_program, sweep_program
     from calib.simulate import make_scenario
-    from calib.simulate.sessions import START, _nest_session, link_program, sweep_nests, sweep_program
+    from calib.simulate.sessions import START, _nest_session, sweep_nests
 
     truth = fixture_result.truth
     scenario = make_scenario(truth, 2026)

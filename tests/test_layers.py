@@ -17,8 +17,9 @@ LAYERS = (
     ("calib.fit",),
     ("calib.model", "calib.error_maps", "calib.kinematics", "calib.backlash", "calib.settings", "calib.limits"),
     ("calib.campaign", "calib.conditions"),
-    ("calib.identify", "calib.iso", "calib.uncertainty", "calib.history"),
-    ("calib.store", "calib.artifact", "calib.schemas", "calib.schema_declarations", "calib.simulate"),
+    ("calib.identify", "calib.iso", "calib.uncertainty", "calib.history", "calib.plan"),
+    ("calib.store", "calib.artifact", "calib.schemas", "calib.schema_declarations", "calib.simulate",
+     "calib.plan.predict", "calib.plan.make", "calib.plan.sheets"),
     ("calib.stages", "calib.runtime"),
     ("calib.report",),
 )  # fmt: skip

@@ -13,12 +13,13 @@ import pytest
 from calib.iso.program import iso_program
 from calib.kinematics import forward
 from calib.model import load_model
+from calib.plan.programs import link_program, sweep_program
 from calib.simulate import make_scenario, noise_free, random_truth, simulate_campaign
 from calib.simulate.__main__ import FIXTURE_SEED
 from calib.simulate.__main__ import main as simulate_main
 from calib.simulate.robot import execute
 from calib.simulate.scenario import TrackerNoise
-from calib.simulate.sessions import SessionData, link_program, shoot, sweep_program
+from calib.simulate.sessions import SessionData, shoot
 from calib.simulate.writer import format_table, write_campaign
 from tests.support.paths import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 

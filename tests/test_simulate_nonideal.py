@@ -21,6 +21,7 @@ from calib.backlash import with_backlash
 from calib.iso.program import iso_program
 from calib.kinematics import angle_of, base_joints, forward, to_base, to_world
 from calib.model import Model, load_model
+from calib.plan.programs import five_bar_margin_ok
 from calib.rotations import apply, invert
 from calib.simulate import (
     OutsideModel,
@@ -46,7 +47,7 @@ from calib.simulate.nonideal import (
     to_dict,
 )
 from calib.simulate.robot import execute, nest_position
-from calib.simulate.sessions import SessionData, five_bar_margin_ok
+from calib.simulate.sessions import SessionData
 from calib.simulate.writer import format_table
 
 SEED = 11

@@ -19,18 +19,12 @@ from calib.iso.program import iso_program
 from calib.kinematics import forward, to_world
 from calib.model import Model
 from calib.params import names_in_group
+from calib.plan.programs import REFERENCE_REPEATS, TOOL_HALF_BOX, five_bar_margin_ok, tool_program
 from calib.rotations import apply
 from calib.simulate import make_scenario, noise_free, random_truth, simulate_campaign, simulate_program
 from calib.simulate.__main__ import fixture_truth
 from calib.simulate.robot import execute
-from calib.simulate.sessions import (
-    REFERENCE_REPEATS,
-    TOOL_HALF_BOX,
-    five_bar_margin_ok,
-    program_q1_start,
-    simulate_tool_session,
-    tool_program,
-)
+from calib.simulate.sessions import program_q1_start, simulate_tool_session
 from calib.simulate.writer import format_table, write_campaign
 from tests.support.paths import NOMINAL_PATH
 

@@ -88,15 +88,19 @@ class DirectInputs:
         model = self.model()
         return {n: model[n] for n in DIRECT_NAMES}
 
-    def direct_std(self) -> dict[str, float]:
-        """Their standard uncertainties, from the joint covariance of ``u``."""
+    def direct_cov(self) -> Array:
+        """``(26, 26)`` their joint covariance over :data:`DIRECT_NAMES`, from that of ``u``."""
 
         def values(b: Sequence[Array]) -> Array:
             model = self.model(b[0])
             return np.array([model[n] for n in DIRECT_NAMES])
 
         G = jacobian(values, [self.u], 0, 1e-6)
-        return dict(zip(DIRECT_NAMES, np.sqrt(np.diag(G @ self.cov @ G.T))))
+        return np.asarray(G @ self.cov @ G.T, dtype=np.float64)
+
+    def direct_std(self) -> dict[str, float]:
+        """Their standard uncertainties, from the joint covariance of ``u``."""
+        return dict(zip(DIRECT_NAMES, np.sqrt(np.diag(self.direct_cov()))))
 
 
 def direct_inputs(

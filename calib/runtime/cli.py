@@ -264,6 +264,53 @@ def cmd_compensate(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------
+# plan
+# --------------------------------------------------------------------------------------
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from calib.campaign import CampaignError
+    from calib.model import ModelError
+    from calib.plan.make import PlanError, augment_plan, make_plan
+    from calib.plan.sheets import PLAN_FILE, SHEET_FILE, write_augment, write_plan
+
+    campaign, out = Path(args.campaign).resolve(), Path(args.output).resolve()
+    if out == campaign or campaign in out.parents:
+        print(f"{PROG} plan: -o {clean(str(args.output))}: inside the campaign folder, which is never written to",
+              file=sys.stderr)  # fmt: skip
+        return 1
+    try:
+        if args.augment:
+            augment = augment_plan(Path(args.campaign), poses=args.poses or 10, seed=args.seed)
+            write_augment(augment, out)
+            print(f"{augment.key}  {len(augment.program)} extra tool poses: worst U of the parameters over the ISO box "
+                  f"{augment.u_before:.4f} -> {augment.u_after:.4f} mm")  # fmt: skip
+        else:
+            plan = make_plan(
+                Path(args.campaign),
+                poses=args.poses or 80,
+                target_u=args.target_u,
+                seed=args.seed,
+                world_shots=args.world_shots,
+            )
+            record = write_plan(plan, out)
+            box = plan.prediction.u_map[plan.prediction.u_map["region"] == "ISO box"]
+            for key, table in plan.programs.items():
+                print(f"{key:<16} {len(table):>4} poses")
+            print(f"{record['total_shots']} shots, about {record['duration_hours']:.1f} h of shooting")
+            print(f"predicted U over the ISO box: up to {box['U'].max():.4f} mm (95 %)")
+            for note in plan.notes:
+                print(f"note: {note}")
+            if plan.advice is not None:
+                print(f"advice: {plan.advice[0]} shots of each world nest: U up to {plan.advice[1]:.4f} mm")
+    except (CampaignError, ModelError, PlanError) as exc:
+        print(f"{PROG} plan: {clean(str(exc))}", file=sys.stderr)
+        return 1
+    print(f"plan       {clean(str(out / SHEET_FILE), newlines=False)} (and {PLAN_FILE})")
+    return 0
+
+
+# --------------------------------------------------------------------------------------
 # the command line
 # --------------------------------------------------------------------------------------
 
@@ -331,6 +378,30 @@ def build_parser() -> argparse.ArgumentParser:
     comp.add_argument("targets", metavar="TARGETS.csv", help="the targets")
     comp.add_argument("-o", "--output", required=True, metavar="PROGRAM.csv", help="the program to write")
 
+    plan = sub.add_parser(
+        "plan",
+        help="every session's program for a campaign not yet measured, and what it will achieve",
+        description="From CAMPAIGN (a folder with campaign.yaml and its nominal model) write PLAN/<session key>"
+        ".program.csv for every robot session of the reference design, PLAN/README.md (the sheet to measure by: "
+        "what to shoot at each pose, the reference shots, the duration) and PLAN/plan.json (the predicted σ of every "
+        "parameter and the predicted U over the ISO box). The tool poses are chosen for their information. With "
+        "--augment, CAMPAIGN is a measured campaign and PLAN gets the extra tool poses (tool/ee<k>) that most reduce "
+        "its worst predicted U. Exit status 0: written, 1: a problem.",
+    )
+    plan.add_argument("campaign", metavar="CAMPAIGN", help="the campaign folder")
+    plan.add_argument("-o", "--output", required=True, metavar="PLAN", help="the folder to write the plan to")
+    plan.add_argument("--poses", type=int, metavar="N", help="tool poses (default 80; with --augment, 10 extra)")
+    plan.add_argument(
+        "--target-u", type=float, metavar="MM", help="the fewest tool poses whose predicted worst U over the ISO "
+        "box is at most MM (instead of --poses)",
+    )  # fmt: skip
+    plan.add_argument(
+        "--world-shots", type=int, default=5, metavar="N", help="shots of each world nest in world/nests (default 5, "
+        "the reference design's; more define the world frame better, which is most of U)",
+    )  # fmt: skip
+    plan.add_argument("--augment", action="store_true", help="extra tool poses for a measured campaign")
+    plan.add_argument("--seed", type=int, default=0, help="seed of the candidates and the prediction (default 0)")
+
     prov = sub.add_parser(
         "provenance",
         help="print the provenance record of an artifact",
@@ -360,6 +431,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_provenance(args)
     if args.command == "compensate":
         return cmd_compensate(args)
+    if args.command == "plan":
+        return cmd_plan(args)
     raise AssertionError(args.command)  # pragma: no cover (argparse allows no other)
 
 

@@ -11,13 +11,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from calib.backlash import with_backlash
 from calib.kinematics import Kinematics, forward, perp, to_world
+from calib.plan.programs import LOG_DECIMALS  # the controller executes what it logs
 from calib.simulate.nonideal import carriage_transform, carried_kinematics, carry, reached_joints
 from calib.simulate.scenario import NestSpec, Scenario
 
 Array = NDArray[np.float64]
 
-#: decimals of the controller log; the controller executes what it logs
-LOG_DECIMALS = 6
 #: link -> (proximal joint point, distal joint point) in FK point names, i = mechanism digit
 LINK_ENDS = {"1": ("A", "B"), "2": ("B", "E"), "3": ("C", "D"), "4": ("D", "E")}
 

@@ -5,35 +5,36 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pandas as pd
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from calib.iso.program import START_POINT, iso_program, iso_start_q1, target_program
-from calib.kinematics import PROXIMAL, UnreachableError, forward, inverse, to_world
+from calib.kinematics import PROXIMAL, UnreachableError, inverse, to_world
 from calib.model import JOINTS, Model
+from calib.plan.programs import (
+    LOG_DECIMALS,
+    ORIGIN_SHOTS,
+    REFERENCE_REPEATS,
+    SHOT_SECONDS,
+    TOOL_POSES,
+    WORLD_NEST_SHOTS,
+    guide_program,
+    link_program,
+    sweep_program,
+    tool_program,
+)
+from calib.plan.programs import sweep_nests as nests_of_sweep
 from calib.rotations import apply
-from calib.simulate.robot import LOG_DECIMALS, execute
+from calib.simulate.robot import execute
 from calib.simulate.scenario import Scenario
 
 Array = NDArray[np.float64]
 START = datetime(2026, 11, 2, 8, 0, 0)
-#: seconds between two tracker shots
-SHOT_SECONDS = 4
 #: sessions without reference shots: world/nests shoots the world nests themselves
 NO_REFERENCE = ("world/nests",)
-#: shots of each world nest at the start and again at the end of a session
-REFERENCE_REPEATS = 2
-
-#: end-effector session of the reference design: poses, half box around the ISO centre
-#: (mm, Φ_W), wrist roll range (deg), proximal joint wiggle (deg), five-bar margin
-TOOL_POSES = 80
-TOOL_HALF_BOX = (220.0, 90.0, 70.0)
-TOOL_GAMMA = (140.0, 220.0)
-TOOL_WIGGLE = 3.0
-ASSEMBLY_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -145,45 +146,6 @@ def _static(
     return SessionData(key, _tracker_table(scenario, key, pose, target, p_W, scenario.rng(key), start), None)
 
 
-def guide_program(home: Array, n: int = 25, span: float = 300.0) -> Array:
-    """q1 stepping one way over ±span, every other joint at home: (n, 6)."""
-    q = np.tile(home, (n, 1))
-    q[:, 0] = home[0] + np.linspace(-span, span, n)
-    return q
-
-
-def sweep_program(model: Model, mech: str, joint: str, step: float = 2.0, span: float = 130.0) -> Array:
-    """One proximal joint from home in ``step`` over ``span`` (deg), the others at home.
-
-    The direction is the one that keeps the mechanism assemblable and above the plate.
-    """
-    home = np.array(model.home_vector())
-    col = int(joint[1:]) - 1
-    if col not in PROXIMAL[mech]:
-        raise ValueError(f"{joint} is not a proximal joint of {mech}")
-    offsets = np.arange(0.0, span + 1e-9, step)
-    for sign in (1.0, -1.0):
-        q = np.tile(home, (len(offsets), 1))
-        q[:, col] += sign * offsets
-        try:
-            kin = forward(model, q)
-        except UnreachableError:
-            continue
-        if min(p[:, 2].min() for name, p in kin.points.items() if name.endswith(mech[1])) > 0.0:
-            return q
-    raise ValueError(f"no sweep direction of {joint} keeps {mech} assemblable")
-
-
-def link_program(home: Array, mech: str, n: int = 50, amplitude: float = 55.0) -> Array:
-    """Home, then ``n`` poses with q_a and q_c moving mostly in opposite directions."""
-    ja, jc = PROXIMAL[mech]
-    t = 2 * np.pi * np.arange(n) / n
-    q = np.tile(home, (n + 1, 1))
-    q[1:, ja] += amplitude * np.sin(t + 0.3)
-    q[1:, jc] -= amplitude * np.sin(t + 0.3 + 0.6 * np.sin(2 * t))
-    return q
-
-
 def _home_q1(scenario: Scenario) -> float:
     """Where every session but an ISO path starts from: q1 of the model's ``home:``."""
     return float(scenario.truth.home["q1"])
@@ -201,94 +163,20 @@ def _nest_session(scenario: Scenario, key: str, q: Array, nest_names: list[str],
 
 
 def sweep_nests(scenario: Scenario, mech: str, joint: str) -> list[str]:
-    """Nests shot in a sweep: the driven proximal link's and those of the distal link on the unmoving one."""
-    links = scenario.layout[mech]
-    i = mech[1]
-    driven_a = int(joint[1:]) - 1 == PROXIMAL[mech][0]
-    shot = (f"L{i}1", f"L{i}4") if driven_a else (f"L{i}3", f"L{i}2")
-    return [n for link in shot for n in links[link]]
+    """Nests shot in a sweep (:func:`calib.plan.programs.sweep_nests`) of the scenario's layout."""
+    return nests_of_sweep(scenario.layout[mech], mech, joint)
 
 
-def five_bar_margin_ok(model: Model, q: ArrayLike, margin: float = ASSEMBLY_MARGIN) -> NDArray[np.bool_]:
-    """Per pose of ``q : (n, 6)``: forward kinematics succeeds with room to spare.
-
-    Each five-bar's |B_i − D_i| must stay ``margin`` × (l_i2 + l_i4) inside
-    [|l_i2 − l_i4|, l_i2 + l_i4] (5 % of the fully stretched length by default), and F2 ahead
-    of F1 (:func:`calib.kinematics.forward`).
-    """
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    ok = np.ones(len(q), dtype=bool)
-    for k in range(len(q)):
-        try:
-            kin = forward(model, q[k])
-        except UnreachableError:
-            ok[k] = False
-            continue
-        for i in ("1", "2"):
-            l2, l4 = model[f"l_{i}2"], model[f"l_{i}4"]
-            room = margin * (l2 + l4)
-            bd = float(np.linalg.norm(kin.points[f"B{i}"][0] - kin.points[f"D{i}"][0]))
-            if not abs(l2 - l4) + room <= bd <= l2 + l4 - room:
-                ok[k] = False
-    return ok
-
-
-class ToolPoses(NamedTuple):
-    """Commanded poses of an end-effector session, in visiting order.
-
-    ``q : (n, 6)`` the controller log; ``gamma : (n,)`` wrist roll (deg) and ``target_W : (n, 3)``
-    SMR target (mm, Φ_W) given to the inverse kinematics before q2 … q5 were moved.
-    """
-
-    q: Array
-    gamma: Array
-    target_W: Array
-
-
-def tool_program(
-    truth: Model,
-    nominal: Model,
-    centre_W: ArrayLike,
-    rng: np.random.Generator,
-    n: int = TOOL_POSES,
-    half_box: tuple[float, float, float] = TOOL_HALF_BOX,
-    gamma: tuple[float, float] = TOOL_GAMMA,
-    wiggle: float = TOOL_WIGGLE,
-    max_tries: int = 100,
-) -> ToolPoses:
-    """Commanded poses of an end-effector session (:class:`ToolPoses`).
-
-    Each pose: an SMR target uniform in ``centre_W ± half_box`` (Φ_W) and a roll γ uniform in
-    ``gamma``, through the controller's (``nominal``) inverse kinematics; then q2 … q5 each
-    moved by up to ± ``wiggle`` deg so that the wrist's α, β ≠ 0. Poses the inverse kinematics
-    cannot reach, or without :func:`five_bar_margin_ok` on both ``truth`` and ``nominal``, are
-    drawn again. Draws are independent, so their order is a random visiting order: q1 is
-    approached from both sides.
-    """
-    centre = np.asarray(centre_W, dtype=float)
-    box = np.asarray(half_box, dtype=float)
-    qs: list[Array] = []
-    gs: list[float] = []
-    ts: list[Array] = []
-    for _ in range(max_tries * n):
-        if len(qs) == n:
-            break
-        target = centre + rng.uniform(-1.0, 1.0, 3) * box
-        g = float(rng.uniform(*gamma))
-        dq = rng.uniform(-wiggle, wiggle, 4)
-        try:
-            q = inverse(nominal, target, g)[0]
-        except UnreachableError:
-            continue
-        q[1:5] += dq
-        q = np.round(q, LOG_DECIMALS)
-        if five_bar_margin_ok(truth, q)[0] and five_bar_margin_ok(nominal, q)[0]:
-            qs.append(q)
-            gs.append(g)
-            ts.append(target)
-    if len(qs) < n:
-        raise ValueError(f"only {len(qs)} of {n} tool poses assemblable after {max_tries * n} draws")
-    return ToolPoses(np.stack(qs), np.array(gs), np.stack(ts))
+__all__ = [
+    "START",
+    "SessionData",
+    "shoot",
+    "simulate_campaign",
+    "simulate_program",
+    "simulate_tool_session",
+    "sweep_nests",
+    "validation_program",
+]
 
 
 def simulate_tool_session(
@@ -367,13 +255,27 @@ def validation_program(
 
 
 def simulate_campaign(
-    scenario: Scenario, nominal: Model, iso_sessions: int = 1, tool_sessions: int = 1
+    scenario: Scenario,
+    nominal: Model,
+    iso_sessions: int = 1,
+    tool_sessions: int = 1,
+    programs: Mapping[str, pd.DataFrame] | None = None,
+    world_shots: int = WORLD_NEST_SHOTS,
 ) -> list[SessionData]:
     """Every session of the reference design, with the tool and ISO poses commanded by ``nominal``.
 
     ``tool_sessions`` end-effector sessions ``tool/ee1`` … (0: an old-format campaign without
     ``tool/``) come after the link sessions, before ``iso_sessions`` ISO runs.
+
+    ``programs``: session key -> the controller program to run instead of the simulator's own
+    (``pose, q1 … q6``; an ISO one also ``cycle, point, cmd_*``), as ``medrue plan`` writes them;
+    ``world_shots``: shots of each world nest in world/nests.
     """
+    given = dict(programs or {})
+
+    def joints(key: str, own: Array) -> Array:
+        return given[key][list(JOINTS)].to_numpy(dtype=float) if key in given else own
+
     truth = scenario.truth
     home = np.array(truth.home_vector())
     k = len(scenario.plate_spots)
@@ -385,7 +287,7 @@ def simulate_campaign(
             "world/nests",
             world,
             np.stack([scenario.world_nests[n] for n in world]),
-            5,
+            world_shots,
             next(starts),
             in_world=True,
         ),
@@ -403,12 +305,12 @@ def simulate_campaign(
             "world/origin",
             [str(scenario.targets["origin"])],
             scenario.origin_smr[None],
-            5,
+            ORIGIN_SHOTS,
             next(starts),
             in_world=False,
         ),
     ]
-    q = guide_program(home)
+    q = joints("world/guide", guide_program(home))
     rng = scenario.rng("world/guide")
     run = execute(scenario, q, rng, _home_q1(scenario))
     # the SMR rides on the carriage: straightness, rotations and scale move it too
@@ -430,16 +332,24 @@ def simulate_campaign(
                 _nest_session(
                     scenario,
                     f"joints/{mech}_{joint}",
-                    sweep_program(truth, mech, joint),
+                    joints(f"joints/{mech}_{joint}", sweep_program(truth, mech, joint)),
                     sweep_nests(scenario, mech, joint),
                     next(starts),
                 )
             )
         names = [n for link in scenario.layout[mech].values() for n in link]
-        sessions.append(_nest_session(scenario, f"links/{mech}", link_program(home, mech), names, next(starts)))
+        link_q = joints(f"links/{mech}", link_program(home, mech))
+        sessions.append(_nest_session(scenario, f"links/{mech}", link_q, names, next(starts)))
     for t in range(tool_sessions):
-        sessions.append(simulate_tool_session(scenario, nominal, f"tool/ee{t + 1}", next(starts)))
-    program = iso_program(nominal, dict(scenario.iso))
+        key = f"tool/ee{t + 1}"
+        if key in given:
+            sessions.append(simulate_program(scenario, given[key], key, next(starts)))
+        else:
+            sessions.append(simulate_tool_session(scenario, nominal, key, next(starts)))
+    own_iso = given.get("iso/nominal/s01")
+    if own_iso is None and iso_sessions:
+        own_iso = iso_program(nominal, dict(scenario.iso))
     for s in range(iso_sessions):
-        sessions.append(simulate_program(scenario, program, f"iso/nominal/s{s + 1:02d}", next(starts)))
+        key = f"iso/nominal/s{s + 1:02d}"
+        sessions.append(simulate_program(scenario, given.get(key, own_iso), key, next(starts)))
     return sessions

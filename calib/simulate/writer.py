@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from calib.simulate.robot import LOG_DECIMALS
+from calib.plan.programs import LOG_DECIMALS
 from calib.simulate.scenario import Scenario
 from calib.simulate.sessions import SessionData
 

@@ -143,28 +143,9 @@ def budget_of(sim: Simulated, scale: float = 3e-6):
     """The uncertainty budget of a campaign identified in memory, as the workflow's
     ``uncertainty`` stage makes it from the artifacts (calib.uncertainty.estimate): ``(Budget,
     SightNoise)``. ``scale``: the tracker's length-proportional u (mm per mm; the default MPE's)."""
-    from calib.campaign import pose_rows
-    from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
+    from calib.plan.predict import campaign_budget
 
-    ident, sessions = sim.ident, sim.campaign.sessions
-    trackers = {k: tracker_position(st.T_L0_Ls) for k, st in ident.stations.items()}
-    sweeps = [
-        Sweep(pose_rows(sessions[k]), a.to_table(), a.residuals, trackers.get(k, np.zeros(3)))
-        for k, a in ident.axes.items()
-        if k.startswith("joints/")
-    ]
-    runs = [
-        IsoRun(pose_rows(df), trackers.get(k, np.zeros(3)))
-        for k, df in sessions.items()
-        if k.startswith("iso/nominal/")
-    ]
-    fit = ident.end_effector
-    assert fit is not None, "a campaign without tool sessions has no budget"
-    kept = fit.residuals[~fit.residuals["outlier"]]
-    dof = float(np.sum(kept[["rx", "ry", "rz"]].to_numpy() ** 2) / fit.sigma**2)
-    names, cov = fit.estimated
-    budget, noise, _ = estimate_budget(names, cov, sweeps, runs, fit.residuals, dof, ident.world.T_W_L, trackers, scale)
-    return budget, noise
+    return campaign_budget(sim.ident, sim.campaign.sessions, scale, with_noise=True)
 
 
 def random_targets(sim: Simulated, seed: int, n: int = 300, box_scale: float = 2.0) -> np.ndarray:
