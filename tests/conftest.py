@@ -46,6 +46,7 @@ LONGEST_FIRST = (
     "test_workflow.py",  # ~180
     "test_fleet.py",  # ~160
     "test_history.py",  # ~95
+    "test_plan_prediction.py",  # ~75: a plan measured on 8 robots
     "test_corpus.py",  # ~80: 15 bad campaigns through snakemake, the other 43 by the check
     "test_campaign_identity.py",  # ~70
     "test_report_certificate.py",  # ~65: the PDF in Chromium
@@ -54,6 +55,7 @@ LONGEST_FIRST = (
     "test_coverage.py",  # ~50: the campaigns with errors outside the model
     "test_stations.py",  # ~45
     "test_browser_check.py",  # ~45
+    "test_plan.py",  # ~25
     "test_identify.py",  # ~20
 )
 

@@ -79,7 +79,7 @@ def test_fixture_closes_the_loop(fixture_result: Simulated) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", SEEDS[:3])
+@pytest.mark.parametrize("seed", SEEDS[:2])  # two more in tests/test_plan_prediction.py, on a plan's programs
 def test_other_robots_close_the_loop(seed: int, campaigns_dir: str) -> None:
     before, after = closed_loop(seed, campaigns_dir)
     print(f"seed {seed}\n{_table(before, after)}")

@@ -22,7 +22,7 @@ from calib.plan.design import (
     prior_information,
     select_poses,
 )
-from calib.plan.make import PROGRAM_ORDER, make_plan, session_programs
+from calib.plan.make import PROGRAM_ORDER, session_programs
 from calib.plan.programs import (
     ToolPoses,
     above_plate,
@@ -36,7 +36,7 @@ from calib.runtime.cli import main
 from calib.uncertainty.propagation import smr_jacobian
 from tests.support.campaigns import Simulated
 from tests.support.paths import FIXTURE, NOMINAL_PATH
-from tests.support.plans import ISO_BOXES, NOMINAL_VARIANTS, nominal_variant, plan_folder
+from tests.support.plans import ISO_BOXES, NOMINAL_VARIANTS, nominal_variant, plan_folder, spec_plan
 
 #: a prior as the direct sessions give it: 5 µm and 2 mdeg on groups 1–4
 PRIOR = np.diag(
@@ -133,12 +133,10 @@ def test_prior_information_by_hand() -> None:
 
 
 @pytest.fixture(scope="module")
-def written_plan(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("plan")
-    folder = plan_folder(root / "campaign")
-    out = root / "plan"
-    write_plan(make_plan(folder, poses=40), out)
-    return folder, out
+def written_plan(shared_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    out = tmp_path_factory.mktemp("plan") / "plan"
+    write_plan(spec_plan(shared_dir), out)
+    return shared_dir / "plan-spec-campaign", out
 
 
 def test_the_plan_folder_is_the_contract(written_plan: tuple[Path, Path]) -> None:
@@ -148,7 +146,7 @@ def test_the_plan_folder_is_the_contract(written_plan: tuple[Path, Path]) -> Non
         expected = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z"] if key.startswith("iso/") else ["pose"]
         assert list(table.columns) == [*expected, *JOINTS], key
         assert (table["pose"] == np.arange(1, len(table) + 1)).all()
-    assert len(pd.read_csv(out / "tool/ee1.program.csv")) == 40
+    assert len(pd.read_csv(out / "tool/ee1.program.csv")) == 80
     record = json.loads((out / "plan.json").read_text())
     std = {n: v["std"] for n, v in record["parameters"].items()}
     # every parameter the campaign identifies, none of the four the tool SMR cannot see

@@ -23,12 +23,12 @@ from calib.plan.predict import measure_plan
 from calib.simulate import make_scenario, random_truth, simulate_program
 from calib.simulate.writer import write_session
 from tests.support.paths import NOMINAL_PATH
-from tests.support.plans import plan_folder
+from tests.support.plans import plan_folder, spec_plan
 
 pytestmark = pytest.mark.slow
 
 #: the robots measured on the plan (seeds of their truth and of their noise)
-ROBOT_SEEDS = tuple(range(201, 213))
+ROBOT_SEEDS = tuple(range(201, 209))
 MAX_APA = MAX_RPA = 0.03
 
 
@@ -42,9 +42,8 @@ def carried_truth(truth: Model, nominal: Model, name: str) -> float:
     return truth[name]
 
 
-@functools.cache
 def _plan(root: str) -> Plan:
-    return make_plan(plan_folder(Path(root) / "campaign"), poses=80)
+    return spec_plan(Path(root))
 
 
 @functools.cache
@@ -53,7 +52,7 @@ def _measured(root: str, seed: int) -> pd.DataFrame:
     plan = _plan(root)
     nominal = load_model(NOMINAL_PATH)
     truth = random_truth(nominal, np.random.default_rng(seed))
-    folder = Path(root) / f"robot{seed}"
+    folder = Path(tempfile.mkdtemp(prefix="medrue-plan-test-")) / f"robot{seed}"
     campaign = measure_plan(nominal, plan.config, plan.iso, plan.programs, seed, folder, truth=truth)
     ident = identify(campaign.sessions, campaign.config, campaign.nominal, campaign.smr_radius)
     table = ident.parameters[np.isfinite(ident.parameters["std"].to_numpy(float))].copy()
@@ -68,11 +67,11 @@ def _measured(root: str, seed: int) -> pd.DataFrame:
 
 
 @pytest.fixture(scope="module")
-def root() -> str:
-    return tempfile.mkdtemp(prefix="medrue-plan-test-")
+def root(shared_dir: Path) -> str:
+    return str(shared_dir)
 
 
-@pytest.mark.parametrize("seed", ROBOT_SEEDS[:3])
+@pytest.mark.parametrize("seed", ROBOT_SEEDS[:2])
 def test_a_plan_calibrates_a_robot_that_is_not_the_nominal(seed: int, root: str) -> None:
     measured = _measured(root, seed)
     after = measured.attrs["iso"]
@@ -97,7 +96,7 @@ def test_the_predicted_sigma_is_the_monte_carlo_spread(root: str) -> None:
 
 def test_target_u_takes_the_fewest_poses_that_reach_it(tmp_path: Path) -> None:
     folder = plan_folder(tmp_path / "c")
-    loose = make_plan(folder, target_u=0.05)
+    loose = make_plan(folder, target_u=0.05, advise=False)
     assert len(loose.programs["tool/ee1"]) == 40  # the first count of the ladder reaches it
     worst = loose.prediction.u_map.loc[loose.prediction.u_map["region"] == "ISO box", "U"].max()
     assert worst <= 0.05

@@ -185,10 +185,12 @@ def make_plan(
     target_u: float | None = None,
     seed: int = 0,
     world_shots: int = WORLD_NEST_SHOTS,
+    advise: bool = True,
 ) -> Plan:
     """Plan the campaign of ``folder`` (module docstring); ``target_u`` (mm): the fewest poses of
     :data:`POSE_LADDER` whose predicted worst U over the ISO box is at most that; ``world_shots``:
-    shots of each world nest in world/nests."""
+    shots of each world nest in world/nests; ``advise``: also predict with :data:`ADVICE_SHOTS`
+    of them (:attr:`Plan.advice`)."""
     if world_shots < 1:
         raise PlanError(f"--world-shots {world_shots}: each world nest needs at least one shot")
     if target_u is None and poses < MIN_POSES:
@@ -227,7 +229,7 @@ def make_plan(
     selected_u = float(predicted_u(nominal, design.cov, iso).max())
     ordered = {k: programs[k] for k in PROGRAM_ORDER if k in programs}
     advice = None
-    if world_shots < ADVICE_SHOTS:
+    if advise and world_shots < ADVICE_SHOTS:
         more = predict(nominal, config, iso, programs, seed, stations=1, world_shots=ADVICE_SHOTS)
         advice = (ADVICE_SHOTS, _worst(more))
     return Plan(

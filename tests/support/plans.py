@@ -7,10 +7,12 @@ from pathlib import Path
 from typing import Any
 
 from calib.model import Model, load_model, save_model
+from calib.plan.make import Plan, make_plan
 from calib.simulate import make_scenario
 from calib.simulate.scenario import DEFAULT_ISO
 from calib.simulate.writer import campaign_yaml
 from tests.support.paths import NOMINAL_PATH
+from tests.support.shared import value_once
 
 #: nominal-model variants a plan must work for: name -> changes to the spec's nominal (mm, deg)
 NOMINAL_VARIANTS: dict[str, dict[str, float]] = {
@@ -40,3 +42,9 @@ def plan_folder(folder: Path, nominal: Model | None = None, iso: Mapping[str, An
     (folder / "campaign.yaml").write_text(campaign_yaml(scenario, folder.name))
     save_model(model, folder / "nominal.yaml")
     return folder
+
+
+def spec_plan(root: Path) -> Plan:
+    """The plan (80 tool poses, the advice) of a campaign of the spec's nominal model and ISO box,
+    made once per session below ``root`` (a session's shared folder) and shared by the workers."""
+    return value_once(root, "plan-spec", lambda: make_plan(plan_folder(root / "plan-spec-campaign"), poses=80))
