@@ -46,7 +46,7 @@ LONGEST_FIRST = (
     "test_workflow.py",  # ~180
     "test_fleet.py",  # ~160
     "test_history.py",  # ~95
-    "test_plan_prediction.py",  # ~75: a plan measured on 8 robots
+    "test_plan_prediction.py",  # ~90: a plan measured on 6 robots
     "test_corpus.py",  # ~80: 15 bad campaigns through snakemake, the other 43 by the check
     "test_campaign_identity.py",  # ~70
     "test_report_certificate.py",  # ~65: the PDF in Chromium

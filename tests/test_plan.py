@@ -22,7 +22,7 @@ from calib.plan.design import (
     prior_information,
     select_poses,
 )
-from calib.plan.make import PROGRAM_ORDER, session_programs
+from calib.plan.make import PROGRAM_ORDER, make_plan, session_programs
 from calib.plan.programs import (
     ToolPoses,
     above_plate,
@@ -36,7 +36,7 @@ from calib.runtime.cli import main
 from calib.uncertainty.propagation import smr_jacobian
 from tests.support.campaigns import Simulated
 from tests.support.paths import FIXTURE, NOMINAL_PATH
-from tests.support.plans import ISO_BOXES, NOMINAL_VARIANTS, nominal_variant, plan_folder, spec_plan
+from tests.support.plans import ISO_BOXES, NOMINAL_VARIANTS, nominal_variant, plan_folder
 
 #: a prior as the direct sessions give it: 5 µm and 2 mdeg on groups 1–4
 PRIOR = np.diag(
@@ -133,10 +133,13 @@ def test_prior_information_by_hand() -> None:
 
 
 @pytest.fixture(scope="module")
-def written_plan(shared_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    out = tmp_path_factory.mktemp("plan") / "plan"
-    write_plan(spec_plan(shared_dir), out)
-    return shared_dir / "plan-spec-campaign", out
+def written_plan(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A plan of 40 tool poses predicted from one tracker station (the slow tier checks the
+    prediction itself, tests/test_plan_prediction.py), written."""
+    root = tmp_path_factory.mktemp("plan")
+    folder = plan_folder(root / "campaign")
+    write_plan(make_plan(folder, poses=40, stations=1), root / "plan")
+    return folder, root / "plan"
 
 
 def test_the_plan_folder_is_the_contract(written_plan: tuple[Path, Path]) -> None:
@@ -146,7 +149,7 @@ def test_the_plan_folder_is_the_contract(written_plan: tuple[Path, Path]) -> Non
         expected = ["pose", "cycle", "point", "cmd_x", "cmd_y", "cmd_z"] if key.startswith("iso/") else ["pose"]
         assert list(table.columns) == [*expected, *JOINTS], key
         assert (table["pose"] == np.arange(1, len(table) + 1)).all()
-    assert len(pd.read_csv(out / "tool/ee1.program.csv")) == 80
+    assert len(pd.read_csv(out / "tool/ee1.program.csv")) == 40
     record = json.loads((out / "plan.json").read_text())
     std = {n: v["std"] for n, v in record["parameters"].items()}
     # every parameter the campaign identifies, none of the four the tool SMR cannot see
@@ -228,3 +231,28 @@ def test_too_few_poses_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture
     folder = plan_folder(tmp_path / "c")
     assert main(["plan", str(folder), "-o", str(tmp_path / "plan"), "--poses", "8"]) == 1
     assert capsys.readouterr().err == "medrue plan: --poses 8: the end-effector fit needs at least 12 tool poses\n"
+
+
+def test_a_campaign_in_metres_gets_the_same_programs_in_mm(tmp_path: Path) -> None:
+    nominal = load_model(NOMINAL_PATH)
+    mm = plan_folder(tmp_path / "mm")
+    metres = plan_folder(tmp_path / "m")
+    text = (metres / "campaign.yaml").read_text()
+    iso = ISO_BOXES["spec"]
+    text = text.replace("units: {length: mm, angle: deg}", "units: {length: m, angle: deg}")
+    text = text.replace("smr_diameter: 38.1", "smr_diameter: 0.0381")
+    for key in ("centre", "half_size"):
+        written = "[" + ", ".join(str(v) for v in iso[key]) + "]"
+        text = text.replace(f"{key}: {written}", f"{key}: [" + ", ".join(f"{v / 1000:.6f}" for v in iso[key]) + "]")
+    (metres / "campaign.yaml").write_text(text)
+    robots = perturbed_robots(nominal, 4)
+    programs = {}
+    for folder in (mm, metres):
+        config = load_config(folder)
+        iso_mm = iso_settings(config)
+        assert iso_mm is not None
+        programs[folder.name] = session_programs(nominal, config, iso_mm, robots)[0]
+    for key, table in programs["mm"].items():
+        pd.testing.assert_frame_equal(programs["m"][key], table, check_exact=False, atol=1e-9)
+    # P2 … P9 lie 0.8 of the way to the box's corners (ISO 9283): 15 + 0.8 × 150 mm
+    assert programs["m"]["iso/nominal/s01"]["cmd_x"].max() == pytest.approx(135.0)

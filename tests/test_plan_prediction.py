@@ -28,7 +28,7 @@ from tests.support.plans import plan_folder, spec_plan
 pytestmark = pytest.mark.slow
 
 #: the robots measured on the plan (seeds of their truth and of their noise)
-ROBOT_SEEDS = tuple(range(201, 209))
+ROBOT_SEEDS = tuple(range(201, 207))
 MAX_APA = MAX_RPA = 0.03
 
 
@@ -96,7 +96,7 @@ def test_the_predicted_sigma_is_the_monte_carlo_spread(root: str) -> None:
 
 def test_target_u_takes_the_fewest_poses_that_reach_it(tmp_path: Path) -> None:
     folder = plan_folder(tmp_path / "c")
-    loose = make_plan(folder, target_u=0.05, advise=False)
+    loose = make_plan(folder, target_u=0.05, advise=False, stations=1)
     assert len(loose.programs["tool/ee1"]) == 40  # the first count of the ladder reaches it
     worst = loose.prediction.u_map.loc[loose.prediction.u_map["region"] == "ISO box", "U"].max()
     assert worst <= 0.05

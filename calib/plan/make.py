@@ -38,7 +38,7 @@ from calib.plan.design import (
     prior_information,
     select_poses,
 )
-from calib.plan.predict import Prediction, direct_prior, plan_noise, predict
+from calib.plan.predict import STATIONS, Prediction, direct_prior, plan_noise, predict
 from calib.plan.programs import (
     LOG_DECIMALS,
     WORLD_NEST_SHOTS,
@@ -186,11 +186,13 @@ def make_plan(
     seed: int = 0,
     world_shots: int = WORLD_NEST_SHOTS,
     advise: bool = True,
+    stations: int = STATIONS,
 ) -> Plan:
     """Plan the campaign of ``folder`` (module docstring); ``target_u`` (mm): the fewest poses of
     :data:`POSE_LADDER` whose predicted worst U over the ISO box is at most that; ``world_shots``:
     shots of each world nest in world/nests; ``advise``: also predict with :data:`ADVICE_SHOTS`
-    of them (:attr:`Plan.advice`)."""
+    of them (:attr:`Plan.advice`); ``stations``: tracker stations the prediction averages over
+    (:data:`calib.plan.predict.STATIONS`)."""
     if world_shots < 1:
         raise PlanError(f"--world-shots {world_shots}: each world nest needs at least one shot")
     if target_u is None and poses < MIN_POSES:
@@ -217,10 +219,10 @@ def make_plan(
         n = poses
         design = select_poses(nominal, candidates, n, prior, A, sigma, q1_home)
         programs["tool/ee1"] = tool_table(design.poses)
-        prediction = predict(nominal, config, iso, programs, seed, world_shots=world_shots)
+        prediction = predict(nominal, config, iso, programs, seed, stations, world_shots)
     else:
         n, design, prediction = _fewest_poses(
-            nominal, config, iso, programs, candidates, prior, A, sigma, target_u, seed, world_shots
+            nominal, config, iso, programs, candidates, prior, A, sigma, target_u, seed, world_shots, stations
         )
     # the candidates are drawn independently: the last n, in their order, are a random design
     random_u = float(
@@ -230,7 +232,7 @@ def make_plan(
     ordered = {k: programs[k] for k in PROGRAM_ORDER if k in programs}
     advice = None
     if advise and world_shots < ADVICE_SHOTS:
-        more = predict(nominal, config, iso, programs, seed, stations=1, world_shots=ADVICE_SHOTS)
+        more = predict(nominal, config, iso, programs, seed, stations, ADVICE_SHOTS)
         advice = (ADVICE_SHOTS, _worst(more))
     return Plan(
         str(config["name"]), config, iso, ordered, design, prediction, notes, selected_u, random_u, world_shots, advice
@@ -253,6 +255,7 @@ def _fewest_poses(
     target_u: float,
     seed: int,
     world_shots: int,
+    stations: int,
 ) -> tuple[int, Design, Prediction]:
     """The first of :data:`POSE_LADDER` whose predicted worst U over the ISO box is ≤ ``target_u``.
 
@@ -268,9 +271,11 @@ def _fewest_poses(
         if linear > target_u:
             continue
         programs["tool/ee1"] = tool_table(design.poses)
-        if _worst(predict(nominal, config, iso, programs, seed, stations=1, world_shots=world_shots)) > target_u:
+        prediction = predict(nominal, config, iso, programs, seed, 1, world_shots)
+        if _worst(prediction) > target_u:
             continue
-        prediction = predict(nominal, config, iso, programs, seed, world_shots=world_shots)
+        if stations > 1:
+            prediction = predict(nominal, config, iso, programs, seed, stations, world_shots)
         best = min(best, _worst(prediction))
         if _worst(prediction) <= target_u:
             return n, design, prediction

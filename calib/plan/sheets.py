@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from calib.artifact import code_version
-from calib.campaign import key_folder, key_mechanism
+from calib.campaign import key_folder, key_joint, key_mechanism
 from calib.files import write_text
+from calib.limits import COVERAGE
 from calib.plan.design import DESIGN_NAMES
 from calib.plan.make import Augment, Plan
 from calib.plan.programs import ORIGIN_SHOTS, REFERENCE_REPEATS, SHOT_SECONDS, sweep_nests
@@ -41,8 +42,9 @@ def session_shots(key: str, config: Mapping[str, Any]) -> list[str]:
     if key == "world/guide":
         return [str(targets["base"])]
     if folder == "joints" and mech is not None:
-        joint = key.rsplit("_", 1)[1]
-        return sweep_nests(nests[mech], mech, joint)
+        joint = key_joint(key)
+        if joint is not None:
+            return sweep_nests(nests[mech], mech, joint)
     if folder == "links" and mech is not None:
         return [str(n) for link in nests[mech].values() for n in link]
     return [str(targets["tool"])]
@@ -65,7 +67,7 @@ def _sessions(plan: Plan) -> list[dict[str, Any]]:
         rows.append(
             {
                 "session": key,
-                "program": f"{key}.program.csv",
+                "program": program_path(Path(), key).as_posix(),
                 "poses": len(table),
                 "shoot": shoot,
                 "shots": len(table) * len(shoot),
@@ -94,7 +96,7 @@ def plan_record(plan: Plan, sessions: Sequence[Mapping[str, Any]]) -> dict[str, 
             for r in p.itertuples(index=False)
         },
         "predicted_u": {
-            "coverage": 0.95,
+            "coverage": COVERAGE,
             "regions": regions,
             "map": [
                 {"region": str(r.region), "x": r.x, "y": r.y, "z": r.z, "U": r.U}
@@ -171,7 +173,7 @@ def plan_sheet(plan: Plan, sessions: Sequence[Mapping[str, Any]], record: Mappin
         lines += [
             f"**Advice**: the world frame, which the world nests' shots define, is most of U. With {shots} shots of "
             f"each world nest instead of {plan.world_shots} ({minutes:.0f} minutes more), U over the ISO box is "
-            f"predicted to be up to {_um(u)} (one tracker station; `medrue plan --world-shots {shots}`).",
+            f"predicted to be up to {_um(u)} (`medrue plan --world-shots {shots}`).",
             "",
         ]
     regions = record["predicted_u"]["regions"]
@@ -223,7 +225,7 @@ def write_augment(augment: Augment, out: Path) -> list[Path]:
         "code_version": code_version(),
         "augment": {
             "session": augment.key,
-            "program": f"{augment.key}.program.csv",
+            "program": program_path(Path(), augment.key).as_posix(),
             "poses": n,
             "measured_tool_poses": augment.measured,
             "U_max_parameters_before": augment.u_before,
