@@ -45,6 +45,7 @@ def plan_folder(folder: Path, nominal: Model | None = None, iso: Mapping[str, An
 
 
 def spec_plan(root: Path) -> Plan:
-    """The plan (80 tool poses, the advice) of a campaign of the spec's nominal model and ISO box,
+    """The plan (80 tool poses, no advice) of a campaign of the spec's nominal model and ISO box,
     made once per session below ``root`` (a session's shared folder) and shared by the workers."""
-    return value_once(root, "plan-spec", lambda: make_plan(plan_folder(root / "plan-spec-campaign"), poses=80))
+    folder = root / "plan-spec-campaign"
+    return value_once(root, "plan-spec", lambda: make_plan(plan_folder(folder), poses=80, advise=False))
