@@ -144,9 +144,7 @@ def tool_table(poses: ToolPoses) -> pd.DataFrame:
 
 def shot_sigma(mpe: Mapping[str, float] | None, distance: float = TRACKER_DISTANCE) -> float:
     """σ of one coordinate of a tool shot at ``distance`` mm (the prediction's tracker noise)."""
-    nz = plan_noise(mpe)
-    s_r, s_t = nz.range_a + nz.range_b * distance, nz.trans_a + nz.trans_b * distance
-    return float(np.sqrt((s_r**2 + 2.0 * s_t**2) / 3.0))
+    return float(plan_noise(mpe).at(distance)[2])
 
 
 @dataclass(frozen=True)

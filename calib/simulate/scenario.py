@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from calib.model import Model
 from calib.params import PARAMETERS
@@ -49,6 +49,17 @@ class TrackerNoise:
     range_b: float = 0.2e-6
     trans_a: float = 0.005
     trans_b: float = 1.25e-6
+
+    def at(self, d: ArrayLike) -> tuple[Array, Array, Array]:
+        """``(σ_range, σ_transverse, σ per coordinate)`` at distances ``d`` (mm) from the tracker.
+
+        >>> [round(float(v), 5) for v in TrackerNoise().at(1000.0)]
+        [0.0042, 0.00625, 0.00565]
+        """
+        d = np.asarray(d, dtype=float)
+        s_r = self.range_a + self.range_b * d
+        s_t = self.trans_a + self.trans_b * d
+        return s_r, s_t, np.sqrt((s_r**2 + 2 * s_t**2) / 3.0)
 
 
 @dataclass(frozen=True)

@@ -65,12 +65,9 @@ def shoot(scenario: Scenario, p_W: Array, rng: np.random.Generator, T_L_W: Array
     az = np.cross([0.0, 0.0, 1.0], r)
     az /= np.linalg.norm(az, axis=1, keepdims=True)
     el = np.cross(r, az)
-    nz = scenario.noise
-    s_r = nz.range_a + nz.range_b * d
-    s_t = nz.trans_a + nz.trans_b * d
+    s_r, s_t, sigma = scenario.noise.at(d)
     e = rng.standard_normal((len(d), 3))
     noisy = p_L + (s_r * e[:, 0])[:, None] * r + (s_t * e[:, 1])[:, None] * az + (s_t * e[:, 2])[:, None] * el
-    sigma = np.sqrt((s_r**2 + 2 * s_t**2) / 3.0)
     return noisy, sigma
 
 
