@@ -11,7 +11,17 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import optimize
 
-__all__ = ["JAC_STEP", "POLISH_STEPS", "POLISH_TOL", "PRIOR_STEP", "central_jacobian", "fit_polished", "polish"]
+__all__ = [
+    "GN_STEPS",
+    "JAC_STEP",
+    "POLISH_STEPS",
+    "POLISH_TOL",
+    "PRIOR_STEP",
+    "central_jacobian",
+    "fit_gauss_newton",
+    "fit_polished",
+    "polish",
+]
 
 Array = NDArray[np.float64]
 
@@ -29,6 +39,10 @@ PRIOR_STEP = 1e-2
 #: rounding floor)
 POLISH_STEPS = 8
 POLISH_TOL = 1e-10
+#: Gauss–Newton from a start: at most this many steps before the trust region takes over
+GN_STEPS = 12
+#: a step this short (mm, deg, prior σ units) that raises the cost is the residuals' rounding
+FLOOR_STEP = 1e-7
 
 
 def fit_polished(r, x0: Array, loss: str, f_scale: float, steps: Array | float = JAC_STEP) -> Array:
@@ -60,6 +74,38 @@ def polish(r, x: Array, steps: Array | float = JAC_STEP) -> Array:
             break
         last = size
     return x
+
+
+def fit_gauss_newton(r, x0: Array, steps: Array | float = JAC_STEP) -> tuple[Array, Array]:
+    """``x : (n,)`` minimising ``|r|²`` from a start near the minimum, and ``∂r/∂x : (m, n)`` there.
+
+    Gauss–Newton steps with a central-difference Jacobian, as :func:`polish`, from ``x0``: on a
+    problem this close to linear they reach the minimum itself in three to five Jacobians,
+    where the trust region with its forward differences takes about fifteen before its
+    tolerances stop it, and :func:`polish` three more. A step that does not lower the cost
+    hands the fit to :func:`fit_polished` from the last point (a start too far for plain
+    steps). The Jacobian returned is the last one computed: at ``x`` itself, or at a point
+    less than :data:`POLISH_TOL` from it.
+    """
+    x = np.asarray(x0, dtype=float)
+    res = r(x)
+    last = np.inf
+    for _ in range(GN_STEPS):
+        J = central_jacobian(r, x, steps)
+        step = np.linalg.lstsq(J, -res, rcond=None)[0]
+        size = float(np.max(np.abs(step)))
+        if size < FLOOR_STEP and size >= 0.5 * last:  # no longer shrinking: the rounding floor
+            return x, J
+        res_new = r(x + step)
+        if res_new @ res_new > res @ res * (1.0 + 1e-9) + 1e-300:
+            if size < FLOOR_STEP:  # a rounding-sized step: x is the minimum
+                return x, J
+            break  # the cost went up: too far from the minimum for plain steps
+        x, res, last = x + step, res_new, size
+        if size < POLISH_TOL:
+            return x, J
+    x = fit_polished(r, x, "linear", 1.0, steps)
+    return x, central_jacobian(r, x, steps)
 
 
 def central_jacobian(r, x: Array, steps: Array | float = JAC_STEP) -> Array:

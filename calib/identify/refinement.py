@@ -15,7 +15,7 @@ from calib.backlash import backlash_lag
 from calib.fit.robust import MIN_SCALE
 from calib.identify.carriage_map import SERIES, GuideRows, basis, carriage_maps, prior_scale, span_of
 from calib.identify.direct_inputs import DirectInputs, predict_0
-from calib.identify.lsq import JAC_STEP, PRIOR_STEP, central_jacobian, fit_polished
+from calib.identify.lsq import JAC_STEP, PRIOR_STEP, central_jacobian, fit_gauss_newton
 from calib.identify.propagate import jacobian
 from calib.identify.tool_names import DIRECT_NAMES, FREE, PARAMS
 from calib.identify.tool_shots import ToolShots
@@ -152,9 +152,15 @@ def refine(
     n_tool = len(r_held)
     sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(n_tool - f, 1))))
     sigma_g = np.full(3, sigma)
+    n_guide = len(guide_residuals(z))
+
+    def row_weights(s: float, s_g: Array) -> Array:
+        """The whitening of :func:`whitened`'s rows: 1/σ of the shots, 1 of the priors."""
+        return np.concatenate([np.full(n_tool, 1.0 / s), np.tile(1.0 / s_g, n_guide), np.ones(k + n_map)])
+
     for _ in range(2):
-        z = fit_polished(lambda zz, s=sigma, sg=sigma_g: whitened(zz, s, sg), z, "linear", 1.0, steps)
-        J = central_jacobian(lambda zz, s=sigma, sg=sigma_g: whitened(zz, s, sg), z, steps)
+        weights = row_weights(sigma, sigma_g)
+        z, J = fit_gauss_newton(lambda zz, s=sigma, sg=sigma_g: whitened(zz, s, sg), z, steps)
         cov_z = np.linalg.inv(J.T @ J)
         hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
         r_tool = tool_residuals(z)
@@ -163,7 +169,8 @@ def refine(
             r_g = guide_residuals(z)
             dof = max(len(r_g) - (degree + 1), 1)
             sigma_g = np.maximum(MIN_SCALE, np.sqrt(np.sum(r_g**2, axis=0) / dof))
-    J = central_jacobian(lambda zz: whitened(zz, sigma, sigma_g), z, steps)
+    # the same rows weighted by the last σ: only the shots' rows change scale
+    J = J * (row_weights(sigma, sigma_g) / weights)[:, None]
     cov_z = np.linalg.inv(J.T @ J)
     u, model = unpack(z)
     cov_x = np.asarray(cov_z[k : k + f, k : k + f], dtype=np.float64)
