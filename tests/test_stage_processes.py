@@ -72,6 +72,20 @@ def test_a_job_runs_in_another_process_with_the_job_as_its_snakemake_object(proc
     assert rest == ["a.parquet n.yaml {'k': [1, 2]} fixture job.log [1]"]
 
 
+def test_a_stage_process_holds_none_of_the_runs_pipes(processes: None, tmp_path: Path) -> None:
+    # the fork server and its children have /dev/null for stdin, stdout and stderr: a server
+    # still importing when a run ends must not keep a caller reading the run's output waiting
+    out = tmp_path / "fds.txt"
+    script = _script(
+        tmp_path,
+        "import os\nfrom pathlib import Path\n"
+        "Path(snakemake.output[0]).write_text(' '.join(os.readlink(f'/proc/self/fd/{fd}') for fd in (0, 1, 2)))\n",
+    )
+    run_script(script, _named({}), Namedlist([str(out)]))
+    assert out.read_text() == " ".join([os.devnull] * 3)
+    assert os.readlink("/proc/self/fd/1") != os.devnull  # and this process's own are back
+
+
 def test_a_stage_failure_in_a_process_is_a_stage_error_with_its_message(processes: None, tmp_path: Path) -> None:
     log = tmp_path / "demo.log"
     script = _script(

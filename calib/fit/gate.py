@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
-from scipy.stats import f as fisher
+
+from calib.fit.quantiles import chi2_ppf, f_ppf
 
 __all__ = [
     "ANISOTROPY",
@@ -95,9 +95,7 @@ def judge(
     if dof < 1 or (noise_dof is not None and noise_dof < 1):
         raise ValueError(f"a fit is judged with at least 1 degree of freedom, got {dof} (noise: {noise_dof})")
     s2 = float(residual_ss) / dof
-    quantile = (
-        chi2.ppf(1.0 - GATE_ALPHA, dof) / dof if noise_dof is None else fisher.ppf(1.0 - GATE_ALPHA, dof, noise_dof)
-    )
+    quantile = chi2_ppf(1.0 - GATE_ALPHA, dof) / dof if noise_dof is None else f_ppf(1.0 - GATE_ALPHA, dof, noise_dof)
     limit = float(noise_var) * float(quantile) + allowance**2
     noise = float(np.sqrt(noise_var))
     rms = float(np.sqrt(s2))

@@ -38,6 +38,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from calib.fit.quantiles import chi2_isf, chi2_sf
+
 __all__ = [
     "CHI2_QUANTILES",
     "LMEDS_SUBSETS",
@@ -75,7 +77,7 @@ CAMPAIGN_SHOTS = 5000
 #: rate that gives FAMILY_ALPHA over CAMPAIGN_SHOTS shots (Šidák), 2.0e-6
 OUTLIER_P = 1.0 - (1.0 - FAMILY_ALPHA) ** (1.0 / CAMPAIGN_SHOTS)
 #: χ² quantiles at OUTLIER_P, ``scipy.stats.chi2.isf(OUTLIER_P, dof)`` for 1 … 3 dof (written
-#: out: importing scipy.stats costs a quarter second; a test checks them)
+#: out, as the threshold has always been; a test checks them)
 CHI2_QUANTILES: Mapping[int, float] = {1: 22.585398, 2: 26.234687, 3: 29.223299}
 #: a 3-dof residual (a shot's full 3D residual) is an outlier when |r|² / σ² exceeds this
 OUTLIER_CHI2 = CHI2_QUANTILES[3]
@@ -108,9 +110,7 @@ def chi2_threshold(dof: int) -> float:
     """The χ² quantile at :data:`OUTLIER_P` for ``dof`` degrees of freedom."""
     if dof in CHI2_QUANTILES:
         return CHI2_QUANTILES[dof]
-    from scipy import stats
-
-    return float(stats.chi2.isf(OUTLIER_P, dof))
+    return float(chi2_isf(OUTLIER_P, dof))
 
 
 def _chi2_median(dof: int) -> float:
@@ -174,9 +174,7 @@ class Rejection:
     def judged(self, i: int) -> dict[str, float]:
         """How far off item ``i`` is: ``sigmas`` (its residual in units of its fit's noise, √χ²)
         and ``p``, the chance of a residual at least that large for a clean shot (per shot)."""
-        from scipy import stats
-
-        return {"sigmas": float(np.sqrt(self.d2[i])), "p": float(stats.chi2.sf(self.d2[i], self.dof))}
+        return {"sigmas": float(np.sqrt(self.d2[i])), "p": float(chi2_sf(self.d2[i], self.dof))}
 
     @property
     def sigma(self) -> float:

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 from calib.campaign import key_joint, key_mechanism, pose_rows
 from calib.error_maps import CARRIAGE_TERMS, MAP_JOINTS, ErrorMaps, GuideMap, JointMap
+from calib.fit.quantiles import chi2_ppf
 from calib.identify.axes import AxisEstimate
 from calib.identify.topology import DRIVEN, joint_role
 from calib.model import Model
@@ -190,7 +190,7 @@ def joint_map(
         BG = B @ (W[:, [k]] * G[:, k, :])
         cov = cov + BG @ C @ BG.T
     coef, C_coef = x[1:], cov[1:, 1:]
-    if H and float(coef @ np.linalg.solve(C_coef, coef)) < chi2.ppf(1 - MAP_ALPHA, 2 * H):
+    if H and float(coef @ np.linalg.solve(C_coef, coef)) < chi2_ppf(1 - MAP_ALPHA, 2 * H):
         H, coef, C_coef = 0, coef[:0], C_coef[:0, :0]
     std = np.sqrt(np.diag(C_coef))
     terms = tuple(f"{f}{h}" for h in range(1, H + 1) for f in ("sin", "cos"))

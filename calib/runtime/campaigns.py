@@ -248,15 +248,19 @@ class Discovery:
     """One parse's discovery: the workflow's ``config``, whether this is a dry run (which
     writes nothing), the stat keys of the code (:func:`code_key`), and what it found out:
     ``trees`` (abspath of a campaign folder -> the digest of the stat of every file below it)
-    and ``records`` (results folders to record their campaign folder in, when the first job
+    ``records`` (results folders to record their campaign folder in, when the first job
     starts: :meth:`record`, so that a run that stops before any job, at the parse or the DAG,
-    leaves no ``results/<name>/`` behind)."""
+    leaves no ``results/<name>/`` behind), and ``changed``: whether a folder was loaded
+    afresh, not from the cache (a run likely to have work)."""
 
     config: Any
     dry_run: bool
     code: Any
     trees: dict = field(default_factory=dict)
     records: list = field(default_factory=list)
+    #: whether a folder was loaded afresh: it, its nominal model or the code changed since the
+    #: last parse here (a run likely to have work)
+    changed: bool = False
 
     def load_cached(self, folder):
         """:func:`load_campaign`, from the cache when nothing it depends on changed (module
@@ -275,6 +279,7 @@ class Discovery:
                 return _from_record(record)
         except (OSError, ValueError, KeyError, TypeError):
             pass  # no cache, or one of another layout: load afresh
+        self.changed = True
         info = load_campaign(folder)
         record = _cache_record(info, tree, self.code)
         text = json.dumps(record, ensure_ascii=False)

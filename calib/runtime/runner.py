@@ -10,12 +10,13 @@ has the stages' imports loaded, each on its own core.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import runpy
 import threading
 import traceback
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -73,8 +74,9 @@ def use_processes(enabled: bool = True) -> None:
     process started once that imports :data:`PRELOAD`; each job is then a fork of it, which
     starts in milliseconds with pandas, pyarrow, scipy and calib loaded and runs on its own
     core. The server starts now, so that its imports (~1.5 s, on the other core) overlap with
-    what the caller does next (Snakemake building its DAG); until they are done, jobs run in
-    threads. A run that ends sooner stops it at its exit. With one BLAS thread per job, as in
+    what the caller does next (Snakemake building its DAG); until they are done, a job waits
+    for them (:data:`SERVER_WAIT`; in a thread after that, or if they failed). A run that ends
+    sooner stops it at its exit. With one BLAS thread per job, as in
     a thread.
     """
     global _PROCESSES
@@ -103,16 +105,37 @@ def _start_server() -> None:
     saved = {k: os.environ.get(k) for k in _BLAS_VARIABLES}
     os.environ.update(dict.fromkeys(_BLAS_VARIABLES, "1"))
     try:
-        forkserver.ensure_running()
+        with _quiet_stdio():
+            forkserver.ensure_running()
     finally:
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-    # until its imports are done, jobs run in threads (the first process started waits for
-    # them: a no-op one, in the background)
+    # a job waits for its imports (SERVER_WAIT); a no-op's in the background
     threading.Thread(target=_wait_until_ready, args=(context,), daemon=True, name="stage processes").start()
+
+
+@contextlib.contextmanager
+def _quiet_stdio() -> Iterator[None]:
+    """Standard input, output and error on /dev/null for what is started inside.
+
+    The fork server inherits them: on the run's own pipes it would hold them open until its
+    imports are done (~1.5 s), and a caller reading them (``medrue run``, a test, the benchmark)
+    would wait that long after a run that ended sooner. A stage process writes nothing there:
+    its log is its file, its failure comes back through its pipe."""
+    devnull = os.open(os.devnull, os.O_RDWR)
+    saved = [os.dup(fd) for fd in (0, 1, 2)]
+    try:
+        for fd in (0, 1, 2):
+            os.dup2(devnull, fd)
+        yield
+    finally:
+        for fd, copy in zip((0, 1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
+        os.close(devnull)
 
 
 def _main_path() -> str | None:
@@ -142,14 +165,24 @@ def _ready() -> None:
 
 def _wait_until_ready(context: Any) -> None:
     # daemonic: a run that ends before the server's imports do (a no-op) does not wait for them
-    process = context.Process(target=_ready, name="stage processes ready", daemon=True)
-    process.start()
-    process.join()
-    _READY.set()
+    try:
+        process = context.Process(target=_ready, name="stage processes ready", daemon=True)
+        process.start()
+        process.join()
+        if process.exitcode == 0:
+            _READY.set()
+    finally:
+        _SETTLED.set()
 
 
 #: set once the fork server can fork a stage process at once
 _READY = threading.Event()
+#: set once the server is ready or has failed to be (its imports raised: jobs run in threads)
+_SETTLED = threading.Event()
+#: how long a job waits for the fork server's imports (s) before it runs in a thread: they take
+#: ~1.5 s from the Snakefile's parse, where a thread would import the same in Snakemake's
+#: process, on the same two cores, and start no sooner
+SERVER_WAIT = 20.0
 
 
 _BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -293,7 +326,7 @@ def run_script(
         When the stage stopped on a problem with its input (its ``SystemExit`` with a
         message); other exceptions propagate, with their traceback.
     """
-    if _PROCESSES is not None and _READY.is_set():
+    if _PROCESSES is not None and _SETTLED.wait(SERVER_WAIT) and _READY.is_set():
         return _run_in_process(script, _job(*(_plain(v) for v in (input, output, params, wildcards, log))))
     _import_stage_modules()
     _one_blas_thread()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from calib.fit.quantiles import chi2_ppf
 from calib.limits import COVERAGE
 
 __all__ = ["coverage_radius", "expanded"]
@@ -29,8 +30,6 @@ Array = NDArray[np.float64]
 
 def coverage_radius(C: ArrayLike, p: float = COVERAGE) -> Array:
     """``U : (n,)``, the radius holding a 3D error ~ N(0, C) with probability ``p``, for ``C : (n, 3, 3)``."""
-    from scipy import stats
-
     lam = np.clip(np.linalg.eigvalsh(np.asarray(C, dtype=float)), 0.0, None)
     a = lam.sum(axis=-1)
     b = (lam**2).sum(axis=-1)
@@ -38,7 +37,7 @@ def coverage_radius(C: ArrayLike, p: float = COVERAGE) -> Array:
     ok = a > 0
     c = b[ok] / a[ok]
     nu = a[ok] ** 2 / b[ok]
-    out[ok] = np.sqrt(c * stats.chi2.ppf(p, nu))
+    out[ok] = np.sqrt(c * chi2_ppf(p, nu))
     return out
 
 

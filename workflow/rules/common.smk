@@ -291,9 +291,8 @@ def start_stage_processes():
         use_processes()
 
 
-# A first run starts the server now, so that its imports overlap the reading of the rules and the
-# DAG; a re-run when its first job starts (onstart), so that a no-op starts none: a server still
-# importing would hold the run's output pipes open ~2 s after it ends (a caller that reads them,
-# as `medrue run` and the benchmark do, waits for that).
-if STAGE_PROCESSES and not all(Path(model_paths(c)["parameters"]).exists() for c in CAMPAIGNS):
+# A run likely to have work (a first run, a campaign folder or the code changed) starts the server
+# now, so that its imports overlap the parse and the DAG; a re-run when its first job starts
+# (onstart), so that a no-op does not share its cores with the server's imports
+if STAGE_PROCESSES and (DISCOVERY.changed or not all(Path(model_paths(c)["parameters"]).exists() for c in CAMPAIGNS)):
     use_processes()
