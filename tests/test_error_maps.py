@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from calib.error_maps import ErrorMaps, GuideMap, JointMap, carriage_shift, joint_errors
 from calib.identify.error_maps import MapFit, maps_from_table, maps_table
-from calib.identify.lack_of_fit import GRID, joint_rows, tool_rows
+from calib.identify.lack_of_fit import GRID, guide_lack_rows, joint_rows, tool_rows
 from calib.kinematics import forward, inverse, smr_positions, to_world
 from calib.model import Model, ModelError, dump_model, load_model
 from tests.support.paths import NOMINAL_PATH
@@ -184,6 +184,20 @@ def test_the_tool_rows_put_the_maps_shift_back() -> None:
     np.testing.assert_allclose(x["value"], [0.011, 0.019])
     np.testing.assert_allclose(x["residual"], [0.001, -0.001])
     assert rows.loc[("tool z", "summary"), "value"] == pytest.approx(np.sqrt(0.5e-6))
+
+
+def test_the_guide_rows_are_the_guide_smr_without_and_with_the_carriage_map() -> None:
+    q1 = np.array([-100.0, 0.0, 100.0])
+    bare = np.array([[0.001, 0.010, -0.002], [0.0, -0.020, 0.0], [-0.001, 0.010, 0.002]])
+    mapped = np.array([[0.001, 0.001, -0.002], [0.0, -0.002, 0.0], [-0.001, 0.001, 0.002]])
+    rows = guide_lack_rows(np.column_stack([q1, bare, mapped])).set_index(["map", "row"])
+    y = rows.loc[("guide y", "data")]
+    assert list(y["x"]) == [-100.0, 0.0, 100.0] and set(y["unit"]) == {"mm"} and set(y["x_unit"]) == {"mm"}
+    np.testing.assert_array_equal(y["value"], [0.010, -0.020, 0.010])
+    np.testing.assert_array_equal(y["residual"], [0.001, -0.002, 0.001])
+    assert rows.loc[("guide y", "summary"), "value"] == pytest.approx(np.sqrt(0.0006 / 3))
+    assert rows.loc[("guide y", "summary"), "residual"] == pytest.approx(np.sqrt(0.000006 / 3))
+    assert guide_lack_rows(np.zeros((0, 7))).empty  # no guide session: no rows
 
 
 def test_the_best_37_carry_what_the_maps_correct(nominal: Model) -> None:

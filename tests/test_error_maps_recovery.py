@@ -56,6 +56,10 @@ def test_a_robot_that_is_its_model_gets_no_map(seed: int, campaigns_dir) -> None
     sim = simulated_seed(seed, campaigns_dir)
     assert sim.ident.calibrated.maps.empty, sim.ident.calibrated.maps
     assert all(f.order == 0 for f in sim.ident.maps)
+    # the guide's lack of fit: without a carriage map, its rows before and after are the same
+    guide = sim.ident.end_effector.guide
+    assert guide.shape == (25, 7)
+    np.testing.assert_array_equal(guide[:, 1:4], guide[:, 4:7])
 
 
 @pytest.mark.parametrize("seed", OUTSIDE_SEEDS)
@@ -117,6 +121,11 @@ def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaig
     # without the carriage's bow, to under 10 µm
     assert summary.loc["q3", "value"] > 0.010 and summary.loc["q3", "residual"] < 0.0015
     assert summary.loc["tool y", "value"] > 0.025 and summary.loc["tool y", "residual"] < 0.010
+    # the guide SMR about the carriage's path: the bow (y₀ 18 µm, z₀ 27 µm RMS) taken out to
+    # about twice the straight guide's scatter (6 and 8 µm on an exact robot)
+    assert summary.loc["guide y", "value"] > 0.015 and summary.loc["guide y", "residual"] < 0.012
+    assert summary.loc["guide z", "value"] > 0.022 and summary.loc["guide z", "residual"] < 0.015
+    assert (lack.loc[lack["row"] == "data", "map"] == "guide x").sum() == 25
     geometric = (results / "model" / "calibrated_37.yaml").read_text()
     assert "refitted to the calibrated model with its error maps over 1× the ISO box (375 poses)" in geometric
     assert "error_maps" not in yaml.safe_load(geometric)

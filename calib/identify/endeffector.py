@@ -180,6 +180,11 @@ def identify_end_effector(
     bare = solution.model.with_maps(ErrorMaps())
     map_shift = to_world(solution.model, predict_0(solution.model, shots)) - to_world(bare, predict_0(bare, shots))
     values = {n: solution.model[n] for n in PARAMS}
+    guide_rows = (
+        np.column_stack([guide.q1, solution.r_guide_bare, solution.r_guide])
+        if guide is not None and len(solution.r_guide)
+        else np.zeros((0, 7))
+    )
     return EndEffectorFit(
         values,
         solution.cov,
@@ -199,6 +204,7 @@ def identify_end_effector(
         solution.model.maps,
         solution.map_cov,
         map_shift,
+        guide_rows,
     )
 
 

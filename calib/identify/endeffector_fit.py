@@ -46,6 +46,8 @@ class EndEffectorFit:
     maps : the error maps of the fitted model (the sweeps' joint maps, and the carriage's map
         when it was fitted); map_cov : the carriage map coefficients' covariance (x, y, z; P1 … Pd).
     map_shift : (n, 3) how far the maps move each shot's predicted SMR (mm, Φ_W; rows as ``residuals``).
+    guide : (m, 7) the guide SMR's rows of the refinement (with the guide session's shots): q1
+        (mm), then the residual without the carriage's map and with it (x, y, z each, mm, Φ_0).
     """
 
     values: Mapping[str, float]
@@ -66,6 +68,7 @@ class EndEffectorFit:
     maps: ErrorMaps = dataclasses.field(default_factory=ErrorMaps)
     map_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     map_shift: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+    guide: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 7)))
 
     @property
     def std(self) -> dict[str, float]:

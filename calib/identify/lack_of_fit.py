@@ -7,7 +7,9 @@ band:
   fit's constant taken out, relative to home as the map is), and what the map leaves;
 - the carriage's map: each translation along the guide;
 - the tool shots, against q1: each residual component of the end-effector fit, and the same
-  with the maps' shift of the SMR put back (what the fitted model would leave without the maps).
+  with the maps' shift of the SMR put back (what the fitted model would leave without the maps);
+- the guide session's shots, against q1: the guide SMR's residual about the carriage's fitted
+  path, without the carriage's map (a straight guide) and with it.
 
 One table (:data:`COLUMNS`), rows by ``row``: ``data`` (one per pose or shot: ``value`` before
 the map, ``residual`` after), ``map`` (the map on a grid over what it was identified on, ``U``
@@ -38,11 +40,11 @@ from calib.identify.carriage_map import FITTED, basis
 from calib.identify.error_maps import CARRIAGE_MAPS, MapFit, harmonics
 from calib.limits import K
 
-__all__ = ["COLUMNS", "GRID", "carriage_rows", "joint_rows", "lack_of_fit", "tool_rows"]
+__all__ = ["COLUMNS", "GRID", "carriage_rows", "guide_lack_rows", "joint_rows", "lack_of_fit", "tool_rows"]
 
 Array = NDArray[np.float64]
 
-#: the table's columns: the map (``q2`` …, ``carriage x`` …, ``tool x`` …), the row's kind, its
+#: the table's columns: the map (``q2`` …, ``carriage x`` …, ``tool x`` …, ``guide x`` …), the row's kind, its
 #: abscissa (the commanded angle, deg, or q1, mm) and the values in ``unit``
 COLUMNS = ("map", "row", "x", "value", "residual", "U", "unit", "x_unit")
 #: points of a map's curve
@@ -131,18 +133,37 @@ def tool_rows(residuals: pd.DataFrame, shift_W: Array) -> pd.DataFrame:
     return _frame(rows)
 
 
+def guide_lack_rows(guide: Array) -> pd.DataFrame:
+    """The guide SMR's residuals against q1 (``guide : (m, 7)``, as
+    :attr:`calib.identify.endeffector_fit.EndEffectorFit.guide`): each component without the
+    carriage's map (``value``) and with it (``residual``); no rows without guide rows."""
+    g = np.asarray(guide, dtype=float).reshape(-1, 7)
+    rows: list[tuple] = []
+    if not len(g):
+        return _frame(rows)
+    for a, axis in enumerate("xyz"):
+        name = f"guide {axis}"
+        rows += [
+            (name, "data", float(q), float(b), float(r), np.nan, "mm", "mm")
+            for q, b, r in zip(g[:, 0], g[:, 1 + a], g[:, 4 + a])
+        ]
+        rows.append((name, "summary", np.nan, _rms(g[:, 1 + a]), _rms(g[:, 4 + a]), np.nan, "mm", ""))
+    return _frame(rows)
+
+
 def lack_of_fit(
     maps: ErrorMaps,
     map_cov: Array,
     joint_fits: Sequence[MapFit],
     home: dict[str, float],
     tool: pd.DataFrame | None = None,
+    guide: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Every map's rows (module docstring): the joints' (``home``: each joint's angle at home), the
-    carriage's, and the tool shots' (``tool``: :func:`tool_rows`, None without)."""
+    carriage's, the tool shots' (``tool``: :func:`tool_rows`) and the guide's (``guide``:
+    :func:`guide_lack_rows`; each None without)."""
     parts = [joint_rows(f, home[f.map]) for f in joint_fits]
     parts.append(carriage_rows(maps, map_cov))
-    if tool is not None:
-        parts.append(tool)
+    parts += [p for p in (tool, guide) if p is not None]
     parts = [p for p in parts if len(p)]
     return pd.concat(parts, ignore_index=True) if parts else _frame([])

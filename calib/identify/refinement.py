@@ -57,6 +57,8 @@ class Solution:
     #: the raw residuals: the tool rows (3 n,) and the guide rows (m, 3)
     r_tool: Array = dataclasses.field(default_factory=lambda: np.zeros(0))
     r_guide: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+    #: the guide rows' residuals at the solution with the carriage's map taken out (m, 3)
+    r_guide_bare: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
     #: the a-posteriori σ of a tool coordinate, then of the guide rows' x, y, z (mm)
     noise: tuple[float, ...] = ()
     #: the whitened residuals and their Jacobian at the solution (tool, guide, prior rows)
@@ -189,6 +191,11 @@ def refine(
     map_cov = np.asarray(cov_z[k + f : k + f + n_map, k + f : k + f + n_map], dtype=np.float64)
     noise = (sigma, *map(float, sigma_g))
     r_t, r_g = tool_residuals(z), guide_residuals(z)
+    if guide is not None:
+        bare = carriage_maps(inputs.nominal.maps, span, home_q1, np.zeros((SERIES, degree)))
+        r_bare = guide.residuals(bare, z[k + f + n_map :])
+    else:
+        r_bare = np.zeros((0, 3))
     return Solution(
         model,
         u,
@@ -200,6 +207,7 @@ def refine(
         map_cov,
         r_t,
         r_g,
+        r_bare,
         noise,
         whitened(z, sigma, sigma_g),
         J,

@@ -28,6 +28,8 @@ ABSCISSA = {"deg": "commanded angle (deg)", "mm": "q1 (mm)"}
 def _title(name: str) -> str:
     if name.startswith("tool "):
         return f"tool SMR residual along {name[-1]}_W"
+    if name.startswith("guide "):
+        return f"guide SMR residual along {name[-1]}₀"
     if name.startswith("carriage "):
         return f"carriage shift along {name[-1]}₀"
     return f"{name}'s transmission error"
