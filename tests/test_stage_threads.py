@@ -6,7 +6,9 @@ clean failure becomes a StageError with its message and no traceback; a bug prop
 
 from __future__ import annotations
 
+import itertools
 import logging
+import os
 import threading
 import warnings
 from pathlib import Path
@@ -124,3 +126,44 @@ def test_jobs_run_with_one_blas_thread(tmp_path: Path) -> None:
     assert len(blas) >= 2, blas  # numpy's and scipy's own OpenBLAS
     assert {lib["num_threads"] for lib in blas} == {1}
     assert stages._one_blas_thread.cache_info().currsize == 1
+
+
+def test_while_the_fork_server_imports_one_job_at_a_time_runs_here(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the server is starting (processes chosen, neither ready nor failed): each job runs in this
+    # process, the next one only when the one before is done, and nothing of PRELOAD is imported
+    monkeypatch.setattr(stages, "_PROCESSES", object())
+    monkeypatch.setattr(stages, "_SETTLED", threading.Event())
+    monkeypatch.setattr(stages, "_READY", threading.Event())
+    imported = []
+    monkeypatch.setattr(stages, "_import_stage_modules", lambda: imported.append(1))
+    script = tmp_path / "job.py"
+    script.write_text(
+        "import os, time\nfrom pathlib import Path\nstart = time.monotonic()\ntime.sleep(0.2)\n"
+        "Path(snakemake.output[0]).write_text(f'{os.getpid()} {start} {time.monotonic()}')\n",
+        encoding="utf-8",
+    )
+    outs = [tmp_path / f"out{k}.txt" for k in range(3)]
+    threads = [threading.Thread(target=run_script, args=(script, [], [str(o)])) for o in outs]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=30)
+    runs = sorted(tuple(map(float, o.read_text().split())) for o in outs)
+    assert {int(pid) for pid, _, _ in runs} == {os.getpid()}
+    assert all(later[1] >= earlier[2] for earlier, later in itertools.pairwise(runs))  # one at a time
+    assert imported == []
+
+
+def test_a_server_that_failed_leaves_the_jobs_to_threads(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    settled = threading.Event()
+    settled.set()  # settled, and not ready: its imports raised
+    monkeypatch.setattr(stages, "_PROCESSES", object())
+    monkeypatch.setattr(stages, "_SETTLED", settled)
+    monkeypatch.setattr(stages, "_READY", threading.Event())
+    out = tmp_path / "out.txt"
+    script = tmp_path / "job.py"
+    script.write_text("import os\nfrom pathlib import Path\nPath(snakemake.output[0]).write_text(str(os.getpid()))\n")
+    run_script(script, [], [str(out)])
+    assert out.read_text() == str(os.getpid())

@@ -15,6 +15,7 @@ import functools
 import os
 import runpy
 import threading
+import time
 import traceback
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
@@ -74,9 +75,9 @@ def use_processes(enabled: bool = True) -> None:
     process started once that imports :data:`PRELOAD`; each job is then a fork of it, which
     starts in milliseconds with pandas, pyarrow, scipy and calib loaded and runs on its own
     core. The server starts now, so that its imports (~1.5 s, on the other core) overlap with
-    what the caller does next (Snakemake building its DAG); until they are done, a job waits
-    for them (:data:`SERVER_WAIT`; in a thread after that, or if they failed). A run that ends
-    sooner stops it at its exit. With one BLAS thread per job, as in
+    what the caller does next (Snakemake building its DAG); until they are done, one job at a
+    time runs in a thread (:func:`_while_the_server_starts`), and the others wait for it or the
+    server. A run that ends sooner stops it at its exit. With one BLAS thread per job, as in
     a thread.
     """
     global _PROCESSES
@@ -179,9 +180,8 @@ def _wait_until_ready(context: Any) -> None:
 _READY = threading.Event()
 #: set once the server is ready or has failed to be (its imports raised: jobs run in threads)
 _SETTLED = threading.Event()
-#: how long a job waits for the fork server's imports (s) before it runs in a thread: they take
-#: ~1.5 s from the Snakefile's parse, where a thread would import the same in Snakemake's
-#: process, on the same two cores, and start no sooner
+#: how long a job waits for the fork server's imports or the thread slot (s) before it runs in a
+#: thread of its own: the imports take ~1.5 s from the Snakefile's parse
 SERVER_WAIT = 20.0
 
 
@@ -278,6 +278,8 @@ def _run_in_process(script: PathLike, job: SimpleNamespace) -> None:
 
 _IMPORTING = threading.Lock()
 _IMPORTED = threading.Event()
+#: the one job that runs in a thread of this process while the fork server imports
+_THREAD_SLOT = threading.Lock()
 
 
 def _import_stage_modules() -> None:
@@ -291,7 +293,8 @@ def _import_stage_modules() -> None:
         return
     import importlib
 
-    with _IMPORTING:
+    # and not while a job runs in the thread slot (:func:`_while_the_server_starts`), importing its own
+    with _THREAD_SLOT, _IMPORTING:
         if not _IMPORTED.is_set():
             for name in PRELOAD:
                 importlib.import_module(name)
@@ -326,14 +329,43 @@ def run_script(
         When the stage stopped on a problem with its input (its ``SystemExit`` with a
         message); other exceptions propagate, with their traceback.
     """
-    if _PROCESSES is not None and _SETTLED.wait(SERVER_WAIT) and _READY.is_set():
+    if _PROCESSES is not None and _while_the_server_starts(script, input, output, params, wildcards, log):
+        return None
+    if _PROCESSES is not None and _READY.is_set():
         return _run_in_process(script, _job(*(_plain(v) for v in (input, output, params, wildcards, log))))
     _import_stage_modules()
+    _run_here(script, _job(input, output, params, wildcards, log))
+    return None
+
+
+def _run_here(script: PathLike, job: SimpleNamespace) -> None:
+    """The job's script in this thread: a stage's clean failure as a :class:`StageError`."""
     _one_blas_thread()
-    job = _job(input, output, params, wildcards, log)
     try:
         runpy.run_path(os.fspath(script), init_globals={"snakemake": job})
     except SystemExit as exc:
         if exc.code in (None, 0):
             return
         raise StageError(str(exc.code)) from None
+
+
+def _while_the_server_starts(script: PathLike, *job: Any) -> bool:
+    """Run the job here if the fork server is still importing and no other job is (True), or
+    wait until it can fork the job (False; also when the server failed: then in threads).
+
+    While the server imports :data:`PRELOAD` on one core, one job at a time runs in this
+    process on the other, importing only what its stage needs: the first jobs (the ingests)
+    need a fraction of it, and one at a time no two threads import the same module at once
+    (:func:`_import_stage_modules`). A job finding the slot taken waits for the slot or the server,
+    whichever comes first."""
+    deadline = time.monotonic() + SERVER_WAIT
+    while not _SETTLED.is_set() and time.monotonic() < deadline:
+        if _THREAD_SLOT.acquire(timeout=0.02):
+            try:
+                if _SETTLED.is_set():
+                    return False
+                _run_here(script, _job(*job))
+                return True
+            finally:
+                _THREAD_SLOT.release()
+    return False
