@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from calib.error_maps import ErrorMaps, GuideMap, JointMap, carriage_shift, joint_errors
+from calib.identify.carriage_map import GuideRows
 from calib.identify.error_maps import MapFit, maps_from_table, maps_table
 from calib.identify.lack_of_fit import GRID, guide_lack_rows, joint_rows, tool_rows
 from calib.kinematics import forward, inverse, smr_positions, to_world
@@ -198,6 +199,32 @@ def test_the_guide_rows_are_the_guide_smr_without_and_with_the_carriage_map() ->
     assert rows.loc[("guide y", "summary"), "value"] == pytest.approx(np.sqrt(0.0006 / 3))
     assert rows.loc[("guide y", "summary"), "residual"] == pytest.approx(np.sqrt(0.000006 / 3))
     assert guide_lack_rows(np.zeros((0, 7))).empty  # no guide session: no rows
+
+
+class _IdentityWorld:
+    """A world frame whose Φ_0 is the tracker's frame (all GuideRows.from_session asks of one)."""
+
+    def T_0_L(self) -> np.ndarray:
+        return np.eye(4)
+
+
+def test_the_guide_rows_carry_the_backlash_of_each_poses_last_move() -> None:
+    # the reference guide session: from home (q1 = 0) down to −300, then up in steps of 150;
+    # the carriage lags by b/2 against each last move, so the first pose sits b from the rest
+    b, c_g = 0.12, np.array([5.0, -40.0, 80.0])
+    q1 = np.array([-300.0, -150.0, 0.0, 150.0, 300.0])
+    s = np.array([-1.0, 1.0, 1.0, 1.0, 1.0])
+    carriage = q1 - s * b / 2
+    p = c_g + np.column_stack([carriage, np.zeros(5), np.zeros(5)])
+    session = pd.DataFrame({"session": "world/guide", "pose": np.arange(1, 6), "q1": q1, "x": p[:, 0],
+                            "y": p[:, 1], "z": p[:, 2], "reference": False})  # fmt: skip
+    outliers = pd.DataFrame({"session": ["world/guide"], "pose": [4]})
+    rows = GuideRows.from_session(_IdentityWorld(), session, outliers, home_q1=0.0)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(rows.q1, [-300.0, -150.0, 0.0, 300.0])  # pose 4 left out
+    np.testing.assert_array_equal(rows.s, [-1.0, 1.0, 1.0, 1.0])  # its direction from the whole order
+    np.testing.assert_allclose(rows.residuals(ErrorMaps(), c_g, b), 0.0, atol=1e-12)
+    # without the backlash the first pose is b off along the guide, the others b/2 the other way
+    np.testing.assert_allclose(rows.residuals(ErrorMaps(), c_g, 0.0)[:, 0], [0.06, -0.06, -0.06, -0.06], atol=1e-12)
 
 
 def test_the_best_37_carry_what_the_maps_correct(nominal: Model) -> None:

@@ -10,7 +10,10 @@ with a Gaussian prior per coefficient (:data:`PRIOR`); d is chosen by the Bayesi
 criterion (:func:`calib.identify.endeffector.identify_end_effector`).
 
 The guide rows are taken at the direct world frame: the world frame was fitted to these same
-shots, and letting them move it again would count them twice.
+shots, and letting them move it again would count them twice. The carriage lags its command by
+half the guide's lost motion in the direction of the last move (:mod:`calib.backlash`), in the
+guide session as in the tool sessions: the session's first pose, reached from home the other
+way, sits b_q1 from where the others would put it.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import pandas as pd
 from numpy.polynomial import legendre
 from numpy.typing import NDArray
 
+from calib.backlash import backlash_direction, backlash_lag
 from calib.campaign import pose_rows
 from calib.campaign.layout import GUIDE_KEY
 from calib.error_maps import CARRIAGE_TERMS, ErrorMaps, GuideMap, carriage_shift
@@ -47,20 +51,29 @@ assert all(i < 3 for i in FITTED), "the carriage map's fitted series must be tra
 @dataclass(frozen=True)
 class GuideRows:
     """The guide SMR's shots as rows of the refinement: ``p_0 (n, 3)`` in Φ_0 at the direct
-    world frame, at commanded ``q1 (n,)``."""
+    world frame, at commanded ``q1 (n,)``, reached by a last move of direction ``s (n,)``
+    (:func:`calib.backlash.backlash_direction`, from home in the session's visiting order)."""
 
     p_0: Array
     q1: Array
+    s: Array
 
     @classmethod
-    def from_session(cls, world: WorldFrame, guide: pd.DataFrame, outliers: pd.DataFrame) -> GuideRows:
+    def from_session(cls, world: WorldFrame, guide: pd.DataFrame, outliers: pd.DataFrame, home_q1: float) -> GuideRows:
         """The registered world/guide session's shots that the world stage kept (its
-        ``outliers``, the ``world.outliers`` table, left out)."""
+        ``outliers``, the ``world.outliers`` table, left out); ``home_q1``: where the session
+        starts (the directions are those of every pose, the left-out ones included)."""
         df = pose_rows(guide).sort_values("pose", kind="stable")
+        s = backlash_direction(df["q1"].to_numpy(dtype=float), home_q1)
         session = str(df["session"].iloc[0]) if "session" in df.columns else GUIDE_KEY
         gone = outliers.loc[outliers["session"] == session, "pose"].to_numpy() if len(outliers) else []
-        df = df[~df["pose"].isin(gone)]
-        return cls(apply(world.T_0_L(), df[["x", "y", "z"]].to_numpy(dtype=float)), df["q1"].to_numpy(dtype=float))
+        keep = ~df["pose"].isin(gone).to_numpy()
+        p_0 = apply(world.T_0_L(), df[["x", "y", "z"]].to_numpy(dtype=float)[keep])
+        return cls(p_0, df["q1"].to_numpy(dtype=float)[keep], np.asarray(s, dtype=float)[keep])
+
+    def carriage(self, b_q1: float) -> Array:
+        """``(n,)`` where the carriage is: the commanded q1 and the backlash lag (mm)."""
+        return np.asarray(self.q1 + backlash_lag(b_q1, self.s), dtype=np.float64)
 
     def start(self) -> Array:
         """``(3,)`` the SMR's place on the carriage at q1 = 0 (the geometric model's Φ_0), the mean."""
@@ -68,11 +81,13 @@ class GuideRows:
         lever[:, 0] -= self.q1
         return np.asarray(lever.mean(axis=0), dtype=np.float64)
 
-    def residuals(self, maps: ErrorMaps, c_g: Array) -> Array:
-        """``(n, 3)``: measured less predicted, the SMR at ``c_g + [q1, 0, 0]`` moved by ``maps``."""
-        p = np.repeat(c_g[None, :], len(self.q1), axis=0)
-        p[:, 0] += self.q1
-        return np.asarray(self.p_0 - (p + carriage_shift(maps, self.q1, p)), dtype=np.float64)
+    def residuals(self, maps: ErrorMaps, c_g: Array, b_q1: float) -> Array:
+        """``(n, 3)``: measured less predicted, the SMR at ``c_g + [q1', 0, 0]`` moved by
+        ``maps``, q1' the carriage's place with the backlash ``b_q1`` (:meth:`carriage`)."""
+        q1 = self.carriage(b_q1)
+        p = np.repeat(c_g[None, :], len(q1), axis=0)
+        p[:, 0] += q1
+        return np.asarray(self.p_0 - (p + carriage_shift(maps, q1, p)), dtype=np.float64)
 
 
 def span_of(q1: Array) -> tuple[float, float]:

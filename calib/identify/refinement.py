@@ -38,6 +38,8 @@ Array = NDArray[np.float64]
 #: P1 … Pd per axis: none, or a bow, an S and a wave of about one period over the travel; a
 #: bow alone, d = 2, fitted a wave's middle and did worse than either)
 CARRIAGE_DEGREES = (0, 4)
+#: where b_q1 is among the free parameters (the guide rows' backlash)
+B_Q1 = FREE.index("b_q1")
 #: the information criterion's cost of one map coefficient (Akaike's: 2; Bayes's ln m kept
 #: the map off on robots whose guide bends by 20 µm, and lost them 5–15 µm at the tool)
 PENALTY = 2.0
@@ -140,7 +142,7 @@ def refine(
     def guide_residuals(z: Array) -> Array:
         if guide is None or not rows:
             return np.zeros((0, 3))
-        return guide.residuals(maps_of(z), z[k + f + n_map :])
+        return guide.residuals(maps_of(z), z[k + f + n_map :], float(z[k + B_Q1]))
 
     scale_map = prior_scale(degree) if n_map else np.zeros(0)
 
@@ -193,7 +195,7 @@ def refine(
     r_t, r_g = tool_residuals(z), guide_residuals(z)
     if guide is not None:
         bare = carriage_maps(inputs.nominal.maps, span, home_q1, np.zeros((SERIES, degree)))
-        r_bare = guide.residuals(bare, z[k + f + n_map :])
+        r_bare = guide.residuals(bare, z[k + f + n_map :], float(z[k + B_Q1]))
     else:
         r_bare = np.zeros((0, 3))
     return Solution(
@@ -229,7 +231,8 @@ def map_score(inputs: DirectInputs, inliers: ToolShots, guide: GuideRows, sol: S
 
     lag_q1 = inliers.q[:, 0] + backlash_lag(sol.model["b_q1"], inliers.s)
     n_map = SERIES * degree
-    blocks = [-by_shot(lag_q1) / sigma, -by_shot(guide.q1) / np.tile(sigma_g, len(guide.q1))[:, None]]
+    guide_q1 = guide.carriage(sol.model["b_q1"])
+    blocks = [-by_shot(lag_q1) / sigma, -by_shot(guide_q1) / np.tile(sigma_g, len(guide_q1))[:, None]]
     M = np.vstack([*blocks, np.zeros((len(sol.whitened) - sum(len(b) for b in blocks), n_map))])
     J = np.block([[sol.jac, M], [np.zeros((n_map, sol.jac.shape[1])), np.diag(1.0 / prior_scale(degree))]])
     r = np.concatenate([sol.whitened, np.zeros(n_map)])

@@ -129,7 +129,7 @@ def endeffector_step(
     if sweeps is not None:
         nominal, joint_fits = with_joint_maps(nominal, sweeps, sweep_estimates or {})
         if guide is not None and world_outliers is not None:
-            guide_rows = GuideRows.from_session(world, guide, world_outliers)
+            guide_rows = GuideRows.from_session(world, guide, world_outliers, nominal.home["q1"])
     keyed = {k: st for k, st in (stations or {}).items() if k in tool}
     shots = tool_shots(tool, tool_target, nominal.home["q1"])
     fit = identify_end_effector(direct_inputs(world, joints, nominal, keyed), shots, refine, guide_rows)
