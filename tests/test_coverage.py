@@ -7,7 +7,8 @@ budget), the program runs on the true robot (its joints' jitter included), and t
 error is compared with U. Over the campaigns, 90–99 % of the errors must lie within U, and U
 must not be inflated: its median at most twice the errors' 95th percentile. Both for robots
 that are exactly the geometric model and for robots with errors outside it (MODEL.md: a guide
-that is not straight, transmission errors of the joints), each at its own seeds.
+that is not straight, transmission errors of the joints), at their realistic sizes and at twice
+them, each at its own seeds.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ def errors_and_u(sim: Simulated, level: str, seed: int) -> pd.DataFrame:
 KINDS = {
     "exactly the geometric model": ("none", SEEDS),
     "errors outside the model": ("realistic", OUTSIDE_SEEDS),
+    # issue 18: twice the realistic sizes (a 48 µm bow of the guide), the same robots' shapes
+    "twice the errors outside the model": ("double", OUTSIDE_SEEDS),
 }
 
 
