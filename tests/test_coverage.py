@@ -34,6 +34,8 @@ MAX_U_OVER_P95 = 2.0
 #: few, whose parameters came out 1.5–2 σ off, cover 60–85 % of them (20 exact campaigns:
 #: 0.63 the lowest). U promises 95 % over campaigns; half is the floor of a sane one.
 MIN_CAMPAIGN_COVERAGE = 0.5
+#: the share of campaigns whose targets with the larger half of U have the larger errors
+MIN_TRACKING = 0.8
 #: the robots with errors outside the model: seeds of their own (the exact robots are SEEDS);
 #: with the 20 exact ones, 25 campaigns in all (issue 15: at least 20, both kinds)
 OUTSIDE_SEEDS = tuple(range(201, 206))
@@ -84,9 +86,14 @@ def test_u_covers_the_true_errors(level: str, seeds: tuple[int, ...], campaigns_
     assert ratio <= MAX_U_OVER_P95, summary
     assert per_campaign.min() >= MIN_CAMPAIGN_COVERAGE, summary
     # U is no blanket: where it is larger (outside the measured volume, far from the tool
-    # poses), the errors are larger too
-    big = table["U"] > table["U"].median()
-    assert table.loc[big, "error"].median() > table.loc[~big, "error"].median(), summary
+    # poses), the errors are larger too. Within each campaign: pooled, a campaign whose U is
+    # large and errors small (a well-measured robot stated cautiously) would hide the shape
+    tracks = {
+        seed: bool(rows.loc[big, "error"].median() > rows.loc[~big, "error"].median())
+        for seed, rows in table.groupby("seed")
+        for big in [rows["U"] > rows["U"].median()]
+    }
+    assert sum(tracks.values()) >= MIN_TRACKING * len(tracks), f"{summary}; U tracks the errors: {tracks}"
 
 
 def rejected_shots(sim: Simulated) -> int:

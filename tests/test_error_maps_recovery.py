@@ -26,8 +26,8 @@ pytestmark = pytest.mark.slow
 EXACT_SEEDS = (301, 302, 305)
 OUTSIDE_SEEDS = (302, 303)
 #: the gain at the targets, measured on 10 robots (docs/METHOD.md, "Error maps"): mean p95
-#: 21.6 → 16.4 µm (realistic), 43.0 → 27.0 µm (doubled). These two robots' p95 (realistic:
-#: 28.5 → 18.9 and 34.7 → 19.8 µm) are among the larger errors of the ten, where a map has
+#: 21.6 → 16.4 µm (realistic), 43.0 → 25.4 µm (doubled). These two robots' p95 (realistic:
+#: 28.5 → 18.8 and 34.7 → 16.8 µm) are among the larger errors of the ten, where a map has
 #: the most to correct; on the ones with the smallest the maps change little either way
 GAIN_SEEDS = (302, 305)
 

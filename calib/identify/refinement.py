@@ -34,10 +34,14 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: the degrees of the carriage's map along the guide the criterion chooses from (Legendre
-#: P1 … Pd per axis: none, or a bow, an S and a wave of about one period over the travel; a
-#: bow alone, d = 2, fitted a wave's middle and did worse than either)
-CARRIAGE_DEGREES = (0, 4)
+#: the degrees of the carriage's map along the guide the criterion chooses from, each step up
+#: only if it gains its coefficients' worth (Legendre P1 … Pd per axis: none; a bow, an S and
+#: one wave; waves down to about a quarter of the travel). Measured at 300 targets over twice
+#: the ISO box of 10 robots of each kind (docs/METHOD.md): against (0, 4), the p95's mean
+#: 16.8 -> 16.4 µm (realistic), 27.7 -> 25.4 µm (doubled); (0, 8) alone 16.5 and 25.4, where it
+#: took robots whose guide d = 4 described well too far; a bow alone, d = 2, fitted a wave's
+#: middle and did worse than either
+CARRIAGE_DEGREES = (0, 4, 8)
 #: where b_q1 is among the free parameters (the guide rows' backlash)
 B_Q1 = FREE.index("b_q1")
 #: the information criterion's cost of one map coefficient (Akaike's: 2; Bayes's ln m kept
@@ -244,15 +248,16 @@ def refine_chosen(
     inputs: DirectInputs, inliers: ToolShots, x_held: Array, degrees: Sequence[int], guide: GuideRows | None
 ) -> Solution:
     """:func:`_refine` with the carriage map the shots support, by the Akaike information
-    criterion: of degree d only where the map's score statistic at the fit without it
-    (:func:`map_score`, its first-order χ² gain) exceeds ``2 · 3d`` (:data:`PENALTY`). A robot
-    whose guide is straight is fitted once, as without maps."""
+    criterion: of degree d only where the map's score statistic at the fit so far (without a
+    map, or with one of a lower degree c: :func:`map_score`, its first-order χ² gain) exceeds
+    ``2 · 3 (d − c)`` (:data:`PENALTY`, per coefficient added). A robot whose guide is straight
+    is fitted once, as without maps."""
     if guide is None:
         return refine(inputs, inliers, x_held)
-    best = refine(inputs, inliers, x_held, 0, guide)
-    for d in sorted(x for x in degrees if x > 0):
-        if map_score(inputs, inliers, guide, best, d) > PENALTY * SERIES * d:
-            best = refine(inputs, inliers, x_held, d, guide)
+    best, current = refine(inputs, inliers, x_held, 0, guide), 0
+    for d in sorted(x for x in degrees if x > current):
+        if map_score(inputs, inliers, guide, best, d) > PENALTY * SERIES * (d - current):
+            best, current = refine(inputs, inliers, x_held, d, guide), d
     return best
 
 
