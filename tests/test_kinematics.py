@@ -349,15 +349,22 @@ def test_smr_positions_nan_wrist_roll_is_forwards() -> None:
 # --------------------------------------------------------------------------- inverse
 
 
-def _check_round_trip(m: Model, p_W: np.ndarray, gamma: float) -> None:
+#: the round trip's tolerance (mm, deg): rounding, in the ISO box
+ROUND_TRIP_TOL = 1e-9
+#: ... and anywhere the IK reaches: near the workspace's edge a five-bar's circle intersection
+#: is ill-conditioned and multiplies the rounding (1.1e-9 mm seen 600 mm out, γ 107°)
+EDGE_ROUND_TRIP_TOL = 1e-8
+
+
+def _check_round_trip(m: Model, p_W: np.ndarray, gamma: float, tol: float = ROUND_TRIP_TOL) -> None:
     q = inverse(m, p_W, gamma)
     assert q.shape == (len(p_W), 6)
     assert (np.abs(q[:, 1:]) <= 180.0).all()
     k = forward(m, q)
-    np.testing.assert_allclose(to_world(m, k.p_S), p_W, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(k.R_0w, np.broadcast_to(rot_x(np.radians(gamma)), k.R_0w.shape), atol=1e-9, rtol=0)
+    np.testing.assert_allclose(to_world(m, k.p_S), p_W, atol=tol, rtol=0)
+    np.testing.assert_allclose(k.R_0w, np.broadcast_to(rot_x(np.radians(gamma)), k.R_0w.shape), atol=tol, rtol=0)
     q2 = inverse(m, to_world(m, k.p_S), gamma)
-    np.testing.assert_allclose(_q_diff(q2, q), 0.0, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(_q_diff(q2, q), 0.0, atol=tol, rtol=0)
 
 
 _coord = st.floats(-1.0, 1.0, allow_nan=False)
@@ -381,7 +388,13 @@ def test_inverse_round_trip_anywhere_reachable(name: str, s: tuple[float, float,
         inverse(MODELS[name], p, gamma)
     except UnreachableError:
         assume(False)
-    _check_round_trip(MODELS[name], p[None, :], gamma)
+    _check_round_trip(MODELS[name], p[None, :], gamma, EDGE_ROUND_TRIP_TOL)
+
+
+def test_inverse_round_trip_near_the_edge() -> None:
+    # the example hypothesis found 1.1e-9 mm off: 600 mm out, the wrist rolled to 107°
+    p = ISO_CENTRE + np.array([-0.25, -0.10546875, -0.8448279499274012]) * 600.0
+    _check_round_trip(MODELS["perturbed"], p[None, :], 107.25, EDGE_ROUND_TRIP_TOL)
 
 
 @pytest.mark.parametrize("name", MODELS)

@@ -114,7 +114,7 @@ def _start_server() -> None:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-    # a job waits for its imports (SERVER_WAIT); a no-op's in the background
+    # _READY says when its imports are done; a no-op ends without waiting for them
     threading.Thread(target=_wait_until_ready, args=(context,), daemon=True, name="stage processes").start()
 
 
@@ -126,6 +126,11 @@ def _quiet_stdio() -> Iterator[None]:
     imports are done (~1.5 s), and a caller reading them (``medrue run``, a test, the benchmark)
     would wait that long after a run that ended sooner. A stage process writes nothing there:
     its log is its file, its failure comes back through its pipe."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):  # what is buffered still goes where it was meant to
+        if stream is not None:
+            stream.flush()
     devnull = os.open(os.devnull, os.O_RDWR)
     saved = [os.dup(fd) for fd in (0, 1, 2)]
     try:
