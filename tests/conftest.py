@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from calib.model import Model, load_model
 from tests.support.campaigns import Simulated, identify_folder
 from tests.support.paths import FIXTURE, FIXTURE_TRUTH, NOMINAL_PATH
 from tests.support.shared import shared_root, value_once
+
+# The property tests draw the same examples in every run (derived from each test): a fresh
+# clone's run is then the run that was checked here, and a failure is repeatable. To explore
+# new examples: HYPOTHESIS_PROFILE=explore (docs/WORKING.md).
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 @pytest.fixture(scope="session")
