@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from scipy import optimize
 
 __all__ = [
+    "FLOOR_STEP",
     "GN_STEPS",
     "JAC_STEP",
     "POLISH_STEPS",
@@ -82,10 +83,10 @@ def fit_gauss_newton(r, x0: Array, steps: Array | float = JAC_STEP) -> tuple[Arr
     Gauss–Newton steps with a central-difference Jacobian, as :func:`polish`, from ``x0``: on a
     problem this close to linear they reach the minimum itself in three to five Jacobians,
     where the trust region with its forward differences takes about fifteen before its
-    tolerances stop it, and :func:`polish` three more. A step that does not lower the cost
-    hands the fit to :func:`fit_polished` from the last point (a start too far for plain
-    steps). The Jacobian returned is the last one computed: at ``x`` itself, or at a point
-    less than :data:`POLISH_TOL` from it.
+    tolerances stop it, and :func:`polish` three more. A step longer than :data:`FLOOR_STEP`
+    that does not lower the cost (a start too far for plain steps), or :data:`GN_STEPS` steps
+    that have not converged, hand the fit to :func:`fit_polished` from the last point. The
+    Jacobian returned is at ``x`` itself, or at a point less than :data:`POLISH_TOL` from it.
     """
     x = np.asarray(x0, dtype=float)
     res = r(x)
