@@ -205,6 +205,7 @@ def identify_end_effector(
         solution.map_cov,
         map_shift,
         guide_rows,
+        solution.joint_cov,
     )
 
 

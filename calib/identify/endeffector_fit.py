@@ -48,6 +48,9 @@ class EndEffectorFit:
     map_shift : (n, 3) how far the maps move each shot's predicted SMR (mm, Φ_W; rows as ``residuals``).
     guide : (m, 7) the guide SMR's rows of the refinement (with the guide session's shots): q1
         (mm), then the residual without the carriage's map and with it (x, y, z each, mm, Φ_0).
+    joint_cov : the refined joint maps' coefficients' covariance (deg², the swept joints in the
+        order of ``maps.joints``, TERMS each: :mod:`calib.identify.joint_refit`); empty when the
+        sweeps' maps were kept.
     """
 
     values: Mapping[str, float]
@@ -69,6 +72,7 @@ class EndEffectorFit:
     map_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     map_shift: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
     guide: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 7)))
+    joint_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def std(self) -> dict[str, float]:

@@ -11,7 +11,8 @@ made one angle per pose (each nest's constant taken out, weighted by r²: the an
 0 … :data:`MAX_HARMONIC` by the Bayesian information criterion (n poses, k = 1 + 2H).
 
 A map that the criterion rejects is zero, so a robot that is exactly its model keeps its
-model (docs/METHOD.md, "Error maps").
+model (docs/METHOD.md, "Error maps"). The end-effector fit may refine these maps with the tool
+shots (:mod:`calib.identify.joint_refit`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """The end-effector fit's solutions: groups 5 and 6 with groups 1–4 held, or groups 1–6
 refined together with groups 1–4's direct estimate as a prior, and with the carriage's map
-(:mod:`calib.identify.carriage_map`) where the shots support it."""
+(:mod:`calib.identify.carriage_map`) and the joints' maps refined
+(:mod:`calib.identify.joint_refit`) where the shots support them."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from calib.backlash import backlash_lag
 from calib.fit.robust import MIN_SCALE
 from calib.identify.carriage_map import SERIES, GuideRows, basis, carriage_maps, prior_scale, span_of
 from calib.identify.direct_inputs import DirectInputs, predict_0
+from calib.identify.joint_refit import HARMONIC_PRIOR, TERMS, start, with_coefficients
 from calib.identify.lsq import JAC_STEP, PRIOR_STEP, central_jacobian, fit_gauss_newton
 from calib.identify.propagate import jacobian
 from calib.identify.tool_names import DIRECT_NAMES, FREE, PARAMS
@@ -27,9 +29,11 @@ __all__ = [
     "Solution",
     "held_solution",
     "input_jacobian",
+    "joint_score",
     "map_score",
     "refine",
     "refine_chosen",
+    "score",
 ]
 
 Array = NDArray[np.float64]
@@ -70,6 +74,9 @@ class Solution:
     #: the whitened residuals and their Jacobian at the solution (tool, guide, prior rows)
     whitened: Array = dataclasses.field(default_factory=lambda: np.zeros(0))
     jac: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    #: the refined joint maps' coefficients' covariance (j TERMS, j TERMS) in the order of
+    #: :func:`calib.identify.joint_refit.start`; empty when the sweeps' maps were kept
+    joint_cov: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     def chi2_at(self, noise: Sequence[float]) -> float:
         """The residuals' sum of squares whitened by ``noise`` (as :attr:`noise`)."""
@@ -91,7 +98,12 @@ def held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> S
 
 
 def refine(
-    inputs: DirectInputs, inliers: ToolShots, x_held: Array, degree: int = 0, guide: GuideRows | None = None
+    inputs: DirectInputs,
+    inliers: ToolShots,
+    x_held: Array,
+    degree: int = 0,
+    guide: GuideRows | None = None,
+    joints: bool = False,
 ) -> Solution:
     """Groups 1–6 together: the tool shots, and groups 1–4's direct estimate as a prior.
 
@@ -102,7 +114,9 @@ def refine(
 
     With ``guide`` the carriage's map of ``degree`` d is fitted too
     (:mod:`calib.identify.carriage_map`: 6 d coefficients with their priors, the guide SMR's
-    rows with its place on the carriage and a σ per axis of their own).
+    rows with its place on the carriage and a σ per axis of their own). With ``joints`` the
+    swept joints' maps are refined too (:mod:`calib.identify.joint_refit`: TERMS coefficients
+    each, the sweep's map the prior's centre).
     """
     lam, V = np.linalg.eigh(inputs.cov)
     keep = lam > 1e-12 * lam.max()
@@ -113,6 +127,8 @@ def refine(
     n_map = SERIES * degree if guide is not None else 0
     rows = guide is not None
     n_g = 3 if rows else 0
+    joint_names, coef0 = start(inputs.nominal.maps)
+    n_j = TERMS * len(joint_names) if joints else 0
     home_q1 = inputs.nominal.home["q1"]
     span = span_of(inliers.q[:, 0])
 
@@ -130,12 +146,15 @@ def refine(
 
     def maps_of(z: Array):
         coef = z[k + f : k + f + n_map].reshape(SERIES, degree)
-        return carriage_maps(inputs.nominal.maps, span, home_q1, coef)
+        maps = carriage_maps(inputs.nominal.maps, span, home_q1, coef)
+        if not n_j:
+            return maps
+        return with_coefficients(maps, joint_names, coef0 + z[k + f + n_map + n_g :].reshape(-1, TERMS))
 
     def unpack(z: Array) -> tuple[Array, Model]:
         u, base, _ = held(z[:k])
         model = base.replace(**dict(zip(FREE, map(float, z[k : k + f]))))
-        if guide is not None:
+        if guide is not None or n_j:
             model = model.with_maps(maps_of(z))
         return u, model
 
@@ -146,16 +165,17 @@ def refine(
     def guide_residuals(z: Array) -> Array:
         if guide is None or not rows:
             return np.zeros((0, 3))
-        return guide.residuals(maps_of(z), z[k + f + n_map :], float(z[k + B_Q1]))
+        return guide.residuals(maps_of(z), z[k + f + n_map : k + f + n_map + n_g], float(z[k + B_Q1]))
 
     scale_map = prior_scale(degree) if n_map else np.zeros(0)
 
     def whitened(zz: Array, s: float, s_g: Array) -> Array:
-        priors = [zz[:k], zz[k + f : k + f + n_map] / scale_map]
+        priors = [zz[:k], zz[k + f : k + f + n_map] / scale_map, zz[k + f + n_map + n_g :] / HARMONIC_PRIOR]
         return np.concatenate([tool_residuals(zz) / s, (guide_residuals(zz) / s_g).ravel(), *priors])
 
-    z = np.concatenate([np.zeros(k), x_held, np.zeros(n_map), guide.start() if guide is not None and rows else []])
-    steps = np.concatenate([np.full(k, PRIOR_STEP), np.full(f + n_map + n_g, JAC_STEP)])
+    c_g = guide.start() if guide is not None else np.zeros(0)
+    z = np.concatenate([np.zeros(k), x_held, np.zeros(n_map), c_g, np.zeros(n_j)])
+    steps = np.concatenate([np.full(k, PRIOR_STEP), np.full(f + n_map + n_g + n_j, JAC_STEP)])
     r_held = tool_residuals(z)
     n_tool = len(r_held)
     sigma = max(MIN_SCALE, float(np.sqrt(r_held @ r_held / max(n_tool - f, 1))))
@@ -164,7 +184,7 @@ def refine(
 
     def row_weights(s: float, s_g: Array) -> Array:
         """The whitening of :func:`whitened`'s rows: 1/σ of the shots, 1 of the priors."""
-        return np.concatenate([np.full(n_tool, 1.0 / s), np.tile(1.0 / s_g, n_guide), np.ones(k + n_map)])
+        return np.concatenate([np.full(n_tool, 1.0 / s), np.tile(1.0 / s_g, n_guide), np.ones(k + n_map + n_j)])
 
     for _ in range(2):
         weights = row_weights(sigma, sigma_g)
@@ -195,11 +215,12 @@ def refine(
     refined_cov = np.asarray(G @ cov_z @ G.T, dtype=np.float64)
     refined = {n: model[n] for n in DIRECT_NAMES}
     map_cov = np.asarray(cov_z[k + f : k + f + n_map, k + f : k + f + n_map], dtype=np.float64)
+    joint_cov = np.asarray(cov_z[k + f + n_map + n_g :, k + f + n_map + n_g :], dtype=np.float64)
     noise = (sigma, *map(float, sigma_g))
     r_t, r_g = tool_residuals(z), guide_residuals(z)
     if guide is not None:
         bare = carriage_maps(inputs.nominal.maps, span, home_q1, np.zeros((SERIES, degree)))
-        r_bare = guide.residuals(bare, z[k + f + n_map :], float(z[k + B_Q1]))
+        r_bare = guide.residuals(bare, z[k + f + n_map : k + f + n_map + n_g], float(z[k + B_Q1]))
     else:
         r_bare = np.zeros((0, 3))
     return Solution(
@@ -217,6 +238,7 @@ def refine(
         noise,
         whitened(z, sigma, sigma_g),
         J,
+        joint_cov,
     )
 
 
@@ -234,30 +256,62 @@ def map_score(inputs: DirectInputs, inliers: ToolShots, guide: GuideRows, sol: S
         return np.asarray(B.reshape(SERIES, len(q1), -1).transpose(1, 0, 2).reshape(3 * len(q1), -1), dtype=np.float64)
 
     lag_q1 = inliers.q[:, 0] + backlash_lag(sol.model["b_q1"], inliers.s)
-    n_map = SERIES * degree
     guide_q1 = guide.carriage(sol.model["b_q1"])
     blocks = [-by_shot(lag_q1) / sigma, -by_shot(guide_q1) / np.tile(sigma_g, len(guide_q1))[:, None]]
-    M = np.vstack([*blocks, np.zeros((len(sol.whitened) - sum(len(b) for b in blocks), n_map))])
-    J = np.block([[sol.jac, M], [np.zeros((n_map, sol.jac.shape[1])), np.diag(1.0 / prior_scale(degree))]])
-    r = np.concatenate([sol.whitened, np.zeros(n_map)])
-    g = J.T @ r
+    return score(sol, np.vstack(blocks), prior_scale(degree))
+
+
+def joint_score(inliers: ToolShots, sol: Solution) -> float:
+    """The score statistic of refining the swept joints' maps (:mod:`calib.identify.joint_refit`)
+    at ``sol``, a fit that keeps the sweeps' maps. The joints enter the tool rows through the
+    kinematics, so their columns are central differences; to first order in the coefficients'
+    few mdeg they are linear."""
+    joints, coef0 = start(sol.model.maps)
+    n = TERMS * len(joints)
+
+    def predicted(delta: Array) -> Array:
+        maps = with_coefficients(sol.model.maps, joints, coef0 + delta.reshape(-1, TERMS))
+        return predict_0(sol.model.with_maps(maps), inliers).ravel()
+
+    M = -central_jacobian(predicted, np.zeros(n), JAC_STEP) / sol.noise[0]
+    return score(sol, M, np.full(n, HARMONIC_PRIOR))
+
+
+def score(sol: Solution, M: Array, scale: Array) -> float:
+    """The score (Lagrange multiplier) statistic of adding columns ``M : (m, c)`` (the whitened
+    rows' derivatives, the first m rows of ``sol.whitened``; none on the rest) with priors of
+    ``scale : (c,)`` to the fit ``sol``: the χ² one Gauss–Newton step would gain."""
+    n = M.shape[1]
+    M = np.vstack([M, np.zeros((len(sol.whitened) - len(M), n))])
+    J = np.block([[sol.jac, M], [np.zeros((n, sol.jac.shape[1])), np.diag(1.0 / scale)]])
+    g = J.T @ np.concatenate([sol.whitened, np.zeros(n)])
     return float(g @ np.linalg.lstsq(J.T @ J, g, rcond=None)[0])
 
 
 def refine_chosen(
     inputs: DirectInputs, inliers: ToolShots, x_held: Array, degrees: Sequence[int], guide: GuideRows | None
 ) -> Solution:
-    """:func:`_refine` with the carriage map the shots support, by the Akaike information
-    criterion: of degree d only where the map's score statistic at the fit so far (without a
-    map, or with one of a lower degree c: :func:`map_score`, its first-order χ² gain) exceeds
-    ``2 · 3 (d − c)`` (:data:`PENALTY`, per coefficient added). A robot whose guide is straight
-    is fitted once, as without maps."""
-    if guide is None:
-        return refine(inputs, inliers, x_held)
+    """:func:`refine` with the maps the shots support, by the Akaike information criterion
+    (:data:`PENALTY` per coefficient added), each from its score statistic at the fit so far
+    (its first-order χ² gain):
+
+    1. the swept joints' maps refined (:func:`joint_score` above ``2 · TERMS`` per joint),
+       decided first, without a carriage map: a joint's error and the carriage's path both
+       bend the tool's path, and the carriage's criterion should see what the joints leave;
+    2. the carriage map of degree d (with ``guide`` only) where :func:`map_score` at the fit
+       with one of a lower degree c (none: c = 0) exceeds ``2 · 3 (d − c)``.
+
+    A robot that is exactly its model is fitted once, as without maps."""
+    n_joints = len(inputs.nominal.maps.joints)
     best, current = refine(inputs, inliers, x_held, 0, guide), 0
+    joints = n_joints > 0 and joint_score(inliers, best) > PENALTY * TERMS * n_joints
+    if joints:
+        best = refine(inputs, inliers, x_held, 0, guide, joints)
+    if guide is None:
+        return best
     for d in sorted(x for x in degrees if x > current):
         if map_score(inputs, inliers, guide, best, d) > PENALTY * SERIES * (d - current):
-            best, current = refine(inputs, inliers, x_held, d, guide), d
+            best, current = refine(inputs, inliers, x_held, d, guide, joints), d
     return best
 
 

@@ -31,6 +31,7 @@ from calib.identify.carriage_map import GuideRows
 from calib.identify.direct_inputs import direct_inputs
 from calib.identify.endeffector import EndEffectorFit, identify_end_effector
 from calib.identify.error_maps import MapFit, with_joint_maps
+from calib.identify.joint_refit import refitted_fits
 from calib.identify.joints import MAX_CHI2, JointPoints, check_nests_shot, joint_points
 from calib.identify.lack_of_fit import guide_lack_rows, lack_of_fit, tool_rows
 from calib.identify.parameters import (
@@ -133,6 +134,8 @@ def endeffector_step(
     keyed = {k: st for k, st in (stations or {}).items() if k in tool}
     shots = tool_shots(tool, tool_target, nominal.home["q1"])
     fit = identify_end_effector(direct_inputs(world, joints, nominal, keyed), shots, refine, guide_rows)
+    if fit.joint_cov.size:
+        joint_fits = refitted_fits(joint_fits, fit.maps, fit.joint_cov)
     tool, guide_lack = tool_rows(fit.residuals, fit.map_shift), guide_lack_rows(fit.guide)
     lack = lack_of_fit(fit.maps, fit.map_cov, joint_fits, dict(nominal.home), tool, guide_lack)
     return EndEffectorStep(fit, tuple(joint_fits), nominal, lack)
