@@ -6,6 +6,8 @@ inverse kinematics hold to rounding on random robots (seeded).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -139,6 +141,20 @@ def test_the_maps_table_round_trips(nominal: Model) -> None:
     assert list(table.columns) == ["map", "term", "value", "std", "unit", "order"]
     assert maps_from_table(table) == maps
     assert maps_from_table(maps_table(ErrorMaps())).empty
+
+
+def test_a_refined_joint_map_says_how_much_the_data_determine_and_still_round_trips() -> None:
+    maps = ErrorMaps(joints={"q3": JointMap(5.0, (0.002, 0.001), (0.0, -0.001), (-60.0, 70.0))})
+    terms = ("sin1", "cos1", "sin2", "cos2")
+    refined = MapFit("q3", 2, terms, (0.002, 0.0, 0.001, -0.001), (0.004, 0.004, 0.002, 0.002), 0.003, 0.001,
+                     25, "deg", determined=2)  # fmt: skip
+    table = maps_table(maps, joint_fits=[refined]).set_index(["map", "term"])
+    assert table.loc[("q3", "determined"), ["value", "unit", "order"]].tolist() == [2.0, "", 2]
+    assert table.loc[("q3", "cos2"), "std"] == pytest.approx(0.002)
+    assert maps_from_table(table.reset_index()) == maps
+    # a sweep's own map has no such row
+    sweep = dataclasses.replace(refined, determined=None)
+    assert "determined" not in set(maps_table(maps, joint_fits=[sweep])["term"])
 
 
 def test_each_carriage_series_takes_its_own_sigmas() -> None:

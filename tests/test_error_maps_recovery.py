@@ -114,6 +114,9 @@ def test_the_tool_shots_refine_the_joints_maps(campaigns_dir, monkeypatch) -> No
             std = np.sqrt(np.diag(fit.joint_cov)[4 * i : 4 * i + 4])
             np.testing.assert_allclose(by_joint[joint].std, std)
             assert (std < 0.005).all()  # the data narrowed the prior of 5 mdeg
+            # over the sweeps' 130° and the tool poses, two of the four directions are the data's
+            # (the second harmonic's σ about 2.4 mdeg), the first harmonic mostly its prior's (4.5–4.8)
+            assert by_joint[joint].determined == 2
         refined.append(systematic_p95(sim, sim.ident.calibrated, "realistic", seed))
     monkeypatch.setattr(refinement, "joint_score", lambda *a: 0.0)
     for seed in JOINT_SEEDS:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from calib.error_maps import ErrorMaps, GuideMap, JointMap, joint_errors
 from calib.identify.error_maps import MapFit, harmonics
-from calib.identify.joint_refit import TERMS, refitted, refitted_fits, start, with_coefficients
+from calib.identify.joint_refit import TERMS, determined, refitted, refitted_fits, start, with_coefficients
 
 MAPS = ErrorMaps(
     GuideMap(0.0, 200.0, 0.0, (0.0, 0.001)),
@@ -80,3 +80,24 @@ def test_refitted_fits_take_each_joints_block_of_the_covariance() -> None:
     q5 = refitted_fits([dataclasses.replace(fit, map="q5")], MAPS, cov)[0]
     assert q5.std == pytest.approx(tuple(np.sqrt(np.arange(9.0, 13.0) * 1e-8)))
     assert q5.value == pytest.approx(tuple(coef[2]))
+
+
+@pytest.mark.parametrize(
+    ("variances", "expected"),
+    [
+        ([1e-6, 2e-6, 20e-6, 24e-6], 2),  # under and over half the prior's 25e-6 deg²
+        ([12.4e-6, 12.6e-6, 0.0, 30e-6], 2),  # at the threshold 12.5e-6
+        ([25e-6] * 4, 0),  # the prior alone
+    ],
+)
+def test_determined_counts_the_directions_the_data_narrowed(variances: list[float], expected: int) -> None:
+    # rotated, so that the count is over directions, not over coefficients
+    Q = np.linalg.qr(np.random.default_rng(7).normal(size=(4, 4)))[0]
+    assert determined(Q @ np.diag(variances) @ Q.T) == expected
+
+
+def test_a_refitted_map_says_how_much_of_it_the_data_determine() -> None:
+    fit = _sweep(np.zeros(TERMS))
+    assert fit.determined is None
+    new = refitted(fit, JointMap(0.0, (0.0, 0.0), (0.0, 0.0)), np.diag([20e-6, 22e-6, 5e-6, 6e-6]))
+    assert new.determined == 2

@@ -294,3 +294,32 @@ def test_the_lack_of_fit_is_drawn_where_a_map_was_identified() -> None:
     flat = table.assign(value=table["value"].where(table["row"] != "map", 0.0))
     assert lack_of_fit_data(flat)["figure"] is None and not lack_of_fit_data(flat)["mapped"]
     assert lack_of_fit_data(None) is None
+
+
+def test_a_refined_joint_map_is_named_with_what_the_data_determine() -> None:
+    from calib.error_maps import ErrorMaps, JointMap
+    from calib.identify.error_maps import MapFit, maps_table
+    from calib.report.sections.endeffector import map_rows
+
+    maps = ErrorMaps(
+        joints={
+            "q2": JointMap(0.0, (0.0021,), (-0.0005,), (-60.0, 70.0)),
+            "q3": JointMap(0.0, (0.002, 0.001), (0.0, -0.001), (-60.0, 70.0)),
+            "q4": JointMap(0.0, (), (), (-60.0, 70.0)),
+        }
+    )
+    sweep = MapFit("q2", 1, ("sin1", "cos1"), (0.0021, -0.0005), (0.0003, 0.0004), 0.003, 0.001, 25, "deg")
+    terms = ("sin1", "cos1", "sin2", "cos2")
+    refined = MapFit("q3", 2, terms, (0.002, 0.0, 0.001, -0.001), (0.0047, 0.0046, 0.0024, 0.0023), 0.003,
+                     0.001, 25, "deg", determined=2)  # fmt: skip
+    shown = map_rows(maps_table(maps, joint_fits=[sweep, refined]))
+    by_map = {r["map"]: r for r in shown["rows"]}
+    assert set(by_map) == {
+        "transmission error of q2",
+        "transmission error of q3 (refined with the tool shots: the data determine 2 of its 4 coefficients' "
+        "directions, the rest is their prior of ±5 mdeg)",
+    }
+    refined_row = by_map[next(k for k in by_map if "q3" in k)]
+    assert refined_row["order"] == "2"
+    assert refined_row["terms"] == "sin1 2.00 ± 4.70, cos1 0.00 ± 4.60, sin2 1.00 ± 2.40, cos2 -1.00 ± 2.30"
+    assert shown["zero"] == ["transmission error of q4", "the carriage's path"]

@@ -69,6 +69,9 @@ class MapFit:
     residual: Array = field(default_factory=lambda: np.zeros(0), compare=False)
     #: the coefficients' covariance (deg², in the order of ``terms``)
     cov: Array = field(default_factory=lambda: np.zeros((0, 0)), compare=False)
+    #: of a map the tool shots refined (:mod:`calib.identify.joint_refit`): how many directions
+    #: of its coefficients the data determine rather than the prior; None for a sweep's own map
+    determined: int | None = None
 
 
 def _bic(rss: float, m: int, k: int) -> float:
@@ -251,7 +254,9 @@ def maps_table(maps: ErrorMaps, carriage_cov: Array | None = None, joint_fits: S
     """The ``endeffector/maps`` artifact: one row per coefficient (``P1`` … of a carriage series,
     ``sin1``, ``cos1`` … of a joint), with its standard uncertainty, and the rows that place
     each map (``centre``, ``half``, ``home`` of the carriage; ``home``, ``span_low``,
-    ``span_high`` of a joint). ``order``: the degree or the harmonics the criterion chose.
+    ``span_high`` of a joint, and ``determined`` of a joint map the tool shots refined: how many
+    directions of its coefficients the data determine, :attr:`MapFit.determined`). ``order``:
+    the degree or the harmonics the criterion chose.
 
     ``carriage_cov``: the fitted series' coefficients' covariance, series by series
     (:func:`calib.identify.carriage_map.carriage_maps` order); ``joint_fits``: the joints' fits.
@@ -278,6 +283,9 @@ def maps_table(maps: ErrorMaps, carriage_cov: Array | None = None, joint_fits: S
         H = len(m.sin)
         for name, value in (("home", m.home), ("span_low", m.span[0]), ("span_high", m.span[1])):
             rows.append({"map": joint, "term": name, "value": value, "std": np.nan, "unit": "deg", "order": H})
+        if fit is not None and fit.determined is not None:
+            row = {"map": joint, "term": "determined", "value": fit.determined, "std": np.nan, "unit": "", "order": H}
+            rows.append(row)
         for h in range(H):
             for kind, value in (("sin", m.sin[h]), ("cos", m.cos[h])):
                 s = np.nan if fit is None else fit.std[fit.terms.index(f"{kind}{h + 1}")]

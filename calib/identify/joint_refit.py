@@ -34,12 +34,24 @@ from numpy.typing import NDArray
 from calib.error_maps import ErrorMaps, JointMap
 from calib.identify.error_maps import HARMONIC_PRIOR, MAX_HARMONIC, MapFit, harmonics
 
-__all__ = ["HARMONIC_PRIOR", "TERMS", "refitted", "refitted_fits", "start", "with_coefficients"]
+__all__ = [
+    "DETERMINED",
+    "HARMONIC_PRIOR",
+    "TERMS",
+    "determined",
+    "refitted",
+    "refitted_fits",
+    "start",
+    "with_coefficients",
+]
 
 Array = NDArray[np.float64]
 
 #: coefficients per joint: sin and cos of every harmonic up to the sweeps' highest
 TERMS = 2 * MAX_HARMONIC
+#: a direction of a joint's coefficients is determined by the data where its variance after the
+#: fit is under this share of the prior's: the shots then weigh more in it than the prior does
+DETERMINED = 0.5
 
 
 def start(maps: ErrorMaps) -> tuple[tuple[str, ...], Array]:
@@ -81,7 +93,18 @@ def refitted(fit: MapFit, m: JointMap, cov: Array) -> MapFit:
         rms_with=float(np.sqrt(np.mean(left**2))) if len(left) else float("nan"),
         residual=left,
         cov=np.asarray(cov, dtype=np.float64),
+        determined=determined(cov),
     )
+
+
+def determined(cov: Array, prior: float = HARMONIC_PRIOR) -> int:
+    """How many directions of a joint's coefficients (their covariance ``cov : (c, c)``, deg²)
+    the data determine: the eigenvalues of ``cov`` under :data:`DETERMINED` · ``prior``².
+
+    >>> determined(np.diag([1e-6, 2e-6, 20e-6, 24e-6]))
+    2
+    """
+    return int(np.sum(np.linalg.eigvalsh(np.asarray(cov, dtype=float)) < DETERMINED * prior**2))
 
 
 def refitted_fits(fits: Sequence[MapFit], maps: ErrorMaps, cov: Array) -> list[MapFit]:

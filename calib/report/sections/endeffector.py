@@ -12,7 +12,7 @@ from markupsafe import Markup
 from calib.campaign import key_folder
 from calib.campaign.units import MDEG_PER_DEG, UM_PER_MM
 from calib.identify.endeffector import MAX_CONDITION, OUTLIER_CHI2
-from calib.identify.error_maps import CARRIAGE_MAPS
+from calib.identify.error_maps import CARRIAGE_MAPS, HARMONIC_PRIOR
 from calib.report import CampaignResults
 from calib.report import figures as F
 from calib.report.formatting import DECIMALS, figure, finite, fmt, fmt_g, fmt_std, render
@@ -134,6 +134,13 @@ def map_rows(maps: pd.DataFrame) -> dict[str, Any]:
             continue
         unit = str(kept["unit"].iloc[0])
         scale, shown = (UM_PER_MM, "µm") if unit == "mm" else (MDEG_PER_DEG, "mdeg")
+        determined = g.loc[g["term"] == "determined", "value"]
+        if len(determined):
+            title += (
+                f" (refined with the tool shots: the data determine {int(determined.iloc[0])} of its"
+                f" {len(kept)} coefficients' directions, the rest is their prior of"
+                f" ±{fmt(MDEG_PER_DEG * HARMONIC_PRIOR, 0)} mdeg)"
+            )
         rows.append(
             {
                 "map": title,
