@@ -304,7 +304,7 @@ def declare() -> list[Kind]:
         ),
         Kind(
             "endeffector_residuals",
-            2,
+            3,
             pa.schema(
                 [
                     field("session", TEXT),
@@ -314,6 +314,7 @@ def declare() -> list[Kind]:
                     field("s", FLOAT),
                     field("gamma", FLOAT, "deg"),
                     field("q1", FLOAT, "mm"),
+                    *(field(f"q{j}", FLOAT, "deg") for j in range(2, 7)),
                     field("sigmas", FLOAT),
                     field("outlier", BOOL),
                 ]

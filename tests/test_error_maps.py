@@ -201,6 +201,22 @@ def test_the_tool_rows_put_the_maps_shift_back() -> None:
     np.testing.assert_allclose(x["value"], [0.011, 0.019])
     np.testing.assert_allclose(x["residual"], [0.001, -0.001])
     assert rows.loc[("tool z", "summary"), "value"] == pytest.approx(np.sqrt(0.5e-6))
+    assert not any(m.startswith("tool vs") for m in rows.index.get_level_values("map"))  # no joint columns
+
+
+def test_the_tool_rows_against_each_joint_are_the_residuals_length() -> None:
+    residuals = pd.DataFrame({"q1": [10.0, 20.0, 30.0], "q3": [-40.0, 5.0, 60.0], "q6": [180.0, 190.0, 200.0],
+                              "rx": [0.003, 0.0, 0.0], "ry": [0.004, 0.0, 0.0], "rz": [0.0, 0.0, 0.002],
+                              "outlier": [False, True, False]})  # fmt: skip
+    shift = np.array([[0.0, 0.0, 0.012], [9.0, 9.0, 9.0], [0.0, 0.0, 0.0]])
+    rows = tool_rows(residuals, shift)
+    # q3 is mapped, q6 is not, q2 has no column
+    assert sorted(m for m in set(rows["map"]) if m.startswith("tool vs")) == ["tool vs q3"]
+    q3 = rows[rows["map"] == "tool vs q3"]
+    assert list(q3["row"]) == ["data", "data"] and list(q3["x"]) == [-40.0, 60.0]
+    assert set(q3["unit"]) == {"mm"} and set(q3["x_unit"]) == {"deg"}
+    np.testing.assert_allclose(q3["residual"], [0.005, 0.002])  # |(3, 4, 0)| µm·1e-3, |(0, 0, 2)|
+    np.testing.assert_allclose(q3["value"], [0.013, 0.002])  # |(3, 4, 12)|
 
 
 def test_the_guide_rows_are_the_guide_smr_without_and_with_the_carriage_map() -> None:

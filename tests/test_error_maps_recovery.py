@@ -163,6 +163,14 @@ def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaig
     assert summary.loc["guide y", "value"] > 0.015 and summary.loc["guide y", "residual"] < 0.012
     assert summary.loc["guide z", "value"] > 0.022 and summary.loc["guide z", "residual"] < 0.015
     assert (lack.loc[lack["row"] == "data", "map"] == "guide x").sum() == 25
+    # the tool residuals' length against each mapped joint's angle: one point per shot in the fit
+    residuals = artifact.read_table(results / "endeffector" / "residuals.parquet")
+    inliers = int((~residuals["outlier"].astype(bool)).sum())
+    for joint in ("q2", "q3", "q4", "q5"):
+        rows = lack[lack["map"] == f"tool vs {joint}"]
+        assert len(rows) == inliers and set(rows["row"]) == {"data"}
+        kept = residuals[~residuals["outlier"].astype(bool)]
+        np.testing.assert_allclose(sorted(rows["x"]), sorted(kept[joint]))
     geometric = (results / "model" / "calibrated_37.yaml").read_text()
     assert "refitted to the calibrated model with its error maps over 1× the ISO box (375 poses)" in geometric
     assert "error_maps" not in yaml.safe_load(geometric)

@@ -258,6 +258,7 @@ def _residual_table(
             "s": shots.s,
             "gamma": gamma,
             "q1": shots.q[:, 0],
+            **{f"q{j}": shots.q[:, j - 1] for j in range(2, 7)},
             "sigmas": np.linalg.norm(d, axis=1) / scale,
             "outlier": outlier,
         }

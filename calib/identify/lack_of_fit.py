@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from calib.error_maps import ErrorMaps
+from calib.error_maps import MAP_JOINTS, ErrorMaps
 from calib.identify.carriage_map import FITTED, basis
 from calib.identify.error_maps import CARRIAGE_MAPS, MapFit, harmonics
 from calib.limits import K
@@ -113,10 +113,12 @@ def carriage_rows(maps: ErrorMaps, cov: Array) -> pd.DataFrame:
 
 def tool_rows(residuals: pd.DataFrame, shift_W: Array) -> pd.DataFrame:
     """The tool shots' residuals against q1 (the inliers of the end-effector fit): each component
-    after the maps (``residual``) and with the maps' shift of the SMR put back (``value``).
+    after the maps (``residual``) and with the maps' shift of the SMR put back (``value``); and
+    their length against each mapped joint's commanded angle (``tool vs q2`` …, where
+    ``residuals`` has the joint's column), with no summary of its own (it is the components').
 
-    ``residuals``: the fit's (``rx, ry, rz``, ``q1``, ``outlier``); ``shift_W : (n, 3)`` what the
-    maps move each shot's predicted SMR by (mm, Φ_W).
+    ``residuals``: the fit's (``rx, ry, rz``, ``q1``, ``q2`` …, ``outlier``); ``shift_W : (n, 3)``
+    what the maps move each shot's predicted SMR by (mm, Φ_W).
     """
     keep = ~residuals["outlier"].to_numpy(dtype=bool)
     q1 = residuals["q1"].to_numpy(dtype=float)[keep]
@@ -130,6 +132,13 @@ def tool_rows(residuals: pd.DataFrame, shift_W: Array) -> pd.DataFrame:
             for q, b, r in zip(q1, before[:, a], after[:, a])
         ]
         rows.append((name, "summary", np.nan, _rms(before[:, a]), _rms(after[:, a]), np.nan, "mm", ""))
+    length_before, length_after = np.linalg.norm(before, axis=1), np.linalg.norm(after, axis=1)
+    for joint in (j for j in MAP_JOINTS if j in residuals.columns):
+        q = residuals[joint].to_numpy(dtype=float)[keep]
+        rows += [
+            (f"tool vs {joint}", "data", float(x), float(b), float(r), np.nan, "mm", "deg")
+            for x, b, r in zip(q, length_before, length_after)
+        ]
     return _frame(rows)
 
 

@@ -26,6 +26,8 @@ ABSCISSA = {"deg": "commanded angle (deg)", "mm": "q1 (mm)"}
 
 
 def _title(name: str) -> str:
+    if name.startswith("tool vs "):
+        return f"tool SMR |residual| against {name.removeprefix('tool vs ')}"
     if name.startswith("tool "):
         return f"tool SMR residual along {name[-1]}_W"
     if name.startswith("guide "):
