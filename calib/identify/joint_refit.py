@@ -110,7 +110,7 @@ def determined(cov: Array, prior: float = HARMONIC_PRIOR) -> int:
 def refitted_fits(fits: Sequence[MapFit], maps: ErrorMaps, cov: Array) -> list[MapFit]:
     """Every sweep's fit against the refined maps (:func:`refitted`); ``cov``: the refined
     coefficients' covariance over the swept joints of ``maps`` (:func:`start`'s order)."""
-    joints = tuple(maps.joints)
+    joints = start(maps)[0]
     out = []
     for fit in fits:
         i = joints.index(fit.map)

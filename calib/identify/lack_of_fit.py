@@ -114,8 +114,9 @@ def carriage_rows(maps: ErrorMaps, cov: Array) -> pd.DataFrame:
 def tool_rows(residuals: pd.DataFrame, shift_W: Array) -> pd.DataFrame:
     """The tool shots' residuals against q1 (the inliers of the end-effector fit): each component
     after the maps (``residual``) and with the maps' shift of the SMR put back (``value``); and
-    their length against each mapped joint's commanded angle (``tool vs q2`` …, where
-    ``residuals`` has the joint's column), with no summary of its own (it is the components').
+    their length against the commanded angle of each joint that can carry a map (``tool vs q2``
+    … ``tool vs q5``, where ``residuals`` has the joint's column), with no summary of its own
+    (it is the components').
 
     ``residuals``: the fit's (``rx, ry, rz``, ``q1``, ``q2`` …, ``outlier``); ``shift_W : (n, 3)``
     what the maps move each shot's predicted SMR by (mm, Φ_W).
