@@ -14,11 +14,14 @@ if [ ! -x "$CHROMIUM" ]; then
     echo "installing Debian's chromium (apt-get install chromium) ..." >&2
     start=$SECONDS
     log="$(mktemp)"
-    install() { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium >>"$log" 2>&1; }
+    # one apt-get at a time: CI's SLURM test installs slurm-wlm meanwhile (scripts/slurm_cluster.sh
+    # takes the same lock), and a second apt-get fails at once on dpkg's lock
+    apt_get() { flock -w 900 /var/lock/medrue-apt-get.lock apt-get -o DPkg::Lock::Timeout=600 "$@"; }
+    install() { DEBIAN_FRONTEND=noninteractive apt_get install -y -q --no-install-recommends chromium >>"$log" 2>&1; }
     # The package lists may be missing or stale on a new machine: update them only when needed.
     if ! install; then
         echo "  apt-get install failed; running apt-get update and trying again" >&2
-        if ! { DEBIAN_FRONTEND=noninteractive apt-get update -q >>"$log" 2>&1 && install; }; then
+        if ! { DEBIAN_FRONTEND=noninteractive apt_get update -q >>"$log" 2>&1 && install; }; then
             cat "$log" >&2
             echo "error: could not install chromium with apt-get (output above)" >&2
             exit 1

@@ -63,14 +63,21 @@ missing_commands() {
 	done
 }
 
+# apt-get, one at a time: CI installs Chromium beside the tests (scripts/browser_check.sh) while this
+# installs SLURM, and a second apt-get fails at once on dpkg's lock. Both take the same lock file
+# first, and wait for dpkg's lock besides (another apt-get, unattended upgrades).
+apt_get() {
+	flock -w 900 /var/lock/medrue-apt-get.lock apt-get -o DPkg::Lock::Timeout=600 "$@"
+}
+
 install_packages() {
 	[[ -z $(missing_commands) ]] && return 0
 	[[ $(id -u) -eq 0 ]] || fail "SLURM is not installed (missing: $(missing_commands | xargs)) and installing ${PACKAGES[*]} needs root"
-	local start=$SECONDS log=$STATE/log/apt-get.log install=(apt-get install -y --no-install-recommends "${PACKAGES[@]}")
+	local start=$SECONDS log=$STATE/log/apt-get.log install=(apt_get install -y --no-install-recommends "${PACKAGES[@]}")
 	# an install that fails for an old package list succeeds after an update
 	if DEBIAN_FRONTEND=noninteractive "${install[@]}" >"$log" 2>&1; then
 		say "installed ${PACKAGES[*]} with apt-get in $((SECONDS - start)) s"
-	elif DEBIAN_FRONTEND=noninteractive apt-get update >>"$log" 2>&1 &&
+	elif DEBIAN_FRONTEND=noninteractive apt_get update >>"$log" 2>&1 &&
 		DEBIAN_FRONTEND=noninteractive "${install[@]}" >>"$log" 2>&1; then
 		say "installed ${PACKAGES[*]} with apt-get (after apt-get update) in $((SECONDS - start)) s"
 	else
