@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from calib.error_maps import joint_errors
-from calib.identify import identify, refinement
+from calib.identify import error_maps, identify, refinement
 from calib.iso.program import target_program
 from calib.model import Model
 from calib.simulate.nonideal import cyclic_error
@@ -31,9 +31,9 @@ OUTSIDE_SEEDS = (302, 303)
 #: 28.5 → 11.0 and 34.7 → 16.8 µm) are among the larger errors of the ten, where a map has
 #: the most to correct; on the ones with the smallest the maps change little either way
 GAIN_SEEDS = (302, 305)
-#: realistic robots whose joints' maps the tool shots refine: p95 18.8 → 11.0 and 20.3 → 13.3 µm
-#: against the sweeps' maps alone (the largest gains of the ten; the mean 16.4 → 14.3 µm)
-JOINT_SEEDS = (302, 308)
+#: a realistic robot whose joints' maps, from its sweeps alone, the tool shots refine: p95 18.8 →
+#: 11.0 µm (the largest gain of the ten)
+JOINT_SEED = 302
 
 
 def systematic_p95(sim: Simulated, model: Model, level: str, seed: int) -> float:
@@ -100,36 +100,36 @@ def test_the_maps_bring_the_error_at_the_targets_down(level: str, campaigns_dir)
     assert np.mean(with_maps) <= 0.8 * np.mean(without), summary
 
 
-def test_the_tool_shots_refine_the_joints_maps(campaigns_dir, monkeypatch) -> None:
-    refined, sweeps_only = [], []
-    for seed in JOINT_SEEDS:
-        sim = simulated_seed(seed, campaigns_dir, "realistic")
-        fit = sim.ident.end_effector
-        joints = sorted(fit.maps.joints)
-        assert joints == ["q2", "q3", "q4", "q5"] and fit.joint_cov.shape == (16, 16)
-        # every refined map has both harmonics, with the refinement's uncertainties
-        by_joint = {f.map: f for f in sim.ident.maps}
-        for i, joint in enumerate(joints):
-            assert len(fit.maps.joints[joint].sin) == 2 and by_joint[joint].order == 2
-            std = np.sqrt(np.diag(fit.joint_cov)[4 * i : 4 * i + 4])
-            np.testing.assert_allclose(by_joint[joint].std, std)
-            assert (std < 0.005).all()  # the data narrowed the prior of 5 mdeg
-            # over the sweeps' 130° and the tool poses, two of the four directions are the data's
-            # (the second harmonic's σ about 2.4 mdeg), the first harmonic mostly its prior's (4.5–4.8)
-            assert by_joint[joint].determined == 2
-        refined.append(systematic_p95(sim, sim.ident.calibrated, "realistic", seed))
+def test_the_tool_shots_refine_the_joints_maps_where_the_sweeps_leave_them_mixed(campaigns_dir, monkeypatch) -> None:
+    """Over a sweep's 130° alone the harmonics mix; the tool shots then refine them. With the link
+    sessions joined (the default) the maps see about 185° and the criterion refines none of the
+    ten realistic robots; without them, seed 302 is refined as before."""
+    c = simulated_seed(JOINT_SEED, campaigns_dir, "realistic").campaign
+    sim = simulated_seed(JOINT_SEED, campaigns_dir, "realistic")
+    assert sim.ident.end_effector.joint_cov.size == 0  # the link sessions joined: nothing to refine
+    monkeypatch.setattr(error_maps, "same_base", lambda *a: False)  # the sweeps alone
+    ident = identify(c.sessions, c.config, c.nominal, c.smr_radius)
+    fit = ident.end_effector
+    joints = sorted(fit.maps.joints)
+    assert joints == ["q2", "q3", "q4", "q5"] and fit.joint_cov.shape == (16, 16)
+    # every refined map has both harmonics, with the refinement's uncertainties
+    by_joint = {f.map: f for f in ident.maps}
+    for i, joint in enumerate(joints):
+        assert len(fit.maps.joints[joint].sin) == 2 and by_joint[joint].order == 2
+        std = np.sqrt(np.diag(fit.joint_cov)[4 * i : 4 * i + 4])
+        np.testing.assert_allclose(by_joint[joint].std, std)
+        assert (std < 0.005).all()  # the data narrowed the prior of 5 mdeg
+        # over the sweeps' 130° and the tool poses, two of the four directions are the data's
+        # (the second harmonic's σ about 2.4 mdeg), the first harmonic mostly its prior's (4.5–4.8)
+        assert by_joint[joint].determined == 2
+    refined = systematic_p95(sim, ident.calibrated, "realistic", JOINT_SEED)
     monkeypatch.setattr(refinement, "joint_score", lambda *a: 0.0)
-    for seed in JOINT_SEEDS:
-        c = simulated_seed(seed, campaigns_dir, "realistic").campaign
-        ident = identify(c.sessions, c.config, c.nominal, c.smr_radius)
-        assert ident.end_effector.joint_cov.size == 0
-        sweeps_only.append(
-            systematic_p95(simulated_seed(seed, campaigns_dir, "realistic"), ident.calibrated, "realistic", seed)
-        )
-    um = lambda v: np.round(1e3 * np.array(v), 1)  # noqa: E731
-    summary = f"p95 with the joints' maps refined {um(refined)} µm, with the sweeps' maps {um(sweeps_only)} µm"
+    sweeps_only = identify(c.sessions, c.config, c.nominal, c.smr_radius)
+    assert sweeps_only.end_effector.joint_cov.size == 0
+    unrefined = systematic_p95(sim, sweeps_only.calibrated, "realistic", JOINT_SEED)
+    summary = f"p95 with the joints' maps refined {1e3 * refined:.1f} µm, sweeps' maps {1e3 * unrefined:.1f} µm"
     print(summary)
-    assert np.mean(refined) <= 0.8 * np.mean(sweeps_only), summary
+    assert refined <= 0.8 * unrefined, summary
 
 
 def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaigns_dir) -> None:
@@ -154,9 +154,9 @@ def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaig
     assert sim.ident.calibrated.maps.joints.keys() == {"q2", "q3", "q4", "q5"}
     lack = artifact.read_table(results / "endeffector" / "lack_of_fit.parquet")
     summary = lack[lack["row"] == "summary"].set_index("map")
-    # q3's 13 mdeg RMS error comes down to its sweep's noise; the tool residuals along y_W, 33 µm
-    # without the carriage's bow, to under 10 µm
-    assert summary.loc["q3", "value"] > 0.010 and summary.loc["q3", "residual"] < 0.0015
+    # q3's 6 mdeg RMS error over its sweep and link session comes down to their noise; the tool
+    # residuals along y_W, 33 µm without the carriage's bow, to under 10 µm
+    assert summary.loc["q3", "value"] > 0.005 and summary.loc["q3", "residual"] < 0.0015
     assert summary.loc["tool y", "value"] > 0.025 and summary.loc["tool y", "residual"] < 0.010
     # the guide SMR about the carriage's path: the bow (y₀ 18 µm, z₀ 27 µm RMS) taken out to
     # about twice the straight guide's scatter (6 and 8 µm on an exact robot)
@@ -171,6 +171,14 @@ def test_the_workflow_calibrates_a_robot_that_is_not_its_model(tmp_path, campaig
         assert len(rows) == inliers and set(rows["row"]) == {"data"}
         kept = residuals[~residuals["outlier"].astype(bool)]
         np.testing.assert_allclose(sorted(rows["x"]), sorted(kept[joint]))
+    # the link sessions against the fitted model: 19 and 11 µm RMS per component without the maps,
+    # about the tracker's σ (7–8 µm) with them; one point per nest shot against each proximal joint
+    for session, joints in (("links/m1", ("q2", "q3")), ("links/m2", ("q4", "q5"))):
+        before, after = summary.loc[session, ["value", "residual"]]
+        assert after < 0.010 and after < 0.8 * before, (session, before, after)
+        for joint in joints:
+            rows = lack[lack["map"] == f"{session} vs {joint}"]
+            assert len(rows) == 51 * 10 and set(rows["row"]) == {"data"}, session
     geometric = (results / "model" / "calibrated_37.yaml").read_text()
     assert "refitted to the calibrated model with its error maps over 1× the ISO box (375 poses)" in geometric
     assert "error_maps" not in yaml.safe_load(geometric)

@@ -119,6 +119,19 @@ def register(
     return {k: registered(df, stations[k]) if k in stations else df for k, df in sessions.items()}, stations
 
 
+def link_sessions(sessions: Mapping[str, pd.DataFrame], axes: Mapping[str, SessionAxes]) -> dict[str, pd.DataFrame]:
+    """The link sessions by key, without the shots their circle fits left out (as the workflow's
+    end-effector stage reads them)."""
+    out = {}
+    for key, df in sessions.items():
+        if key_folder(key) != "links":
+            continue
+        left_out = axes[key].outliers if key in axes else None
+        lines = set() if left_out is None or left_out.empty else set(left_out["line"].astype(int))
+        out[key] = df[~df["line"].isin(lines)]
+    return out
+
+
 def identify(
     sessions: Mapping[str, pd.DataFrame],
     config: Mapping[str, Any],
@@ -171,6 +184,8 @@ def identify(
             guide=sessions[GUIDE_KEY],
             world_outliers=world.outliers,
             refine=refine,
+            links=link_sessions(sessions, axes),
+            nests=config["nests"],
         )
         map_fits = ee.joint_fits
     fit = ee.fit if ee is not None else None

@@ -10,6 +10,10 @@ made one angle per pose (each nest's constant taken out, weighted by r²: the an
 σ / r); the harmonics 1 … H of the commanded angle are fitted to those, and H is picked over
 0 … :data:`MAX_HARMONIC` by the Bayesian information criterion (n poses, k = 1 + 2H).
 
+**The link sessions join them**: the driven link's nests turn about the same joint in its
+mechanism's link session, over another range of the joint (±55° about home), and their angles
+on the sweep's circles are more poses of the same map (:func:`joint_map`'s ``links``).
+
 A map that the criterion rejects is zero, so a robot that is exactly its model keeps its
 model (docs/METHOD.md, "Error maps"). The end-effector fit may refine these maps with the tool
 shots (:mod:`calib.identify.joint_refit`).
@@ -97,20 +101,23 @@ def harmonics(q_deg: Array, H: int) -> Array:
     return np.stack([np.sin(a), np.cos(a)], axis=-1).reshape(len(q_deg), 2 * H)
 
 
-def nest_angles(pts: Array, estimate: AxisEstimate) -> tuple[Array, Array, Array]:
+def nest_angles(pts: Array, estimate: AxisEstimate, reference: Array | None = None) -> tuple[Array, Array, Array]:
     """Each point's angle on the estimate's circle and how the circle's centre error moves it.
+
+    ``reference`` : (3,) the point the angles are measured from (default: the first point).
 
     Returns
     -------
-    phi : (n,) the angle (deg) from the first point, in the sense of the circle's normal.
-    d_centre : (n, 2) ∂phi/∂(centre along e1, e2) (deg/mm), e1 towards the first point and
+    phi : (n,) the angle (deg) from the reference, in the sense of the circle's normal.
+    d_centre : (n, 2) ∂phi/∂(centre along e1, e2) (deg/mm), e1 towards the reference and
         e2 = normal × e1: a centre off by δ turns the angle by ``d_centre @ δ``.
     C_centre : (2, 2) the centre's covariance in (e1, e2) (mm²), from the circle fit.
     """
-    d = pts - estimate.centre
     n = estimate.normal / np.linalg.norm(estimate.normal)
-    d = d - np.outer(d @ n, n)
-    e1 = d[0] / np.linalg.norm(d[0])
+    flat = lambda p: p - np.outer(p @ n, n)  # noqa: E731
+    d = flat(pts - estimate.centre)
+    ref = d[0] if reference is None else flat(np.atleast_2d(np.asarray(reference) - estimate.centre))[0]
+    e1 = ref / np.linalg.norm(ref)
     e2 = np.cross(n, e1)
     a = np.arctan2(d @ e2, d @ e1)
     r = np.linalg.norm(d, axis=1)
@@ -121,30 +128,71 @@ def nest_angles(pts: Array, estimate: AxisEstimate) -> tuple[Array, Array, Array
     return np.degrees(np.unwrap(a)), d_centre, C
 
 
+def same_base(sweep: pd.DataFrame, link: pd.DataFrame) -> bool:
+    """Whether a link session's poses hold q1 where the sweep's do (then the driven link's nests
+    turn on the sweep's circles)."""
+    q1 = sweep["q1"].to_numpy(dtype=float)
+    return bool(len(q1)) and bool(np.allclose(link["q1"].to_numpy(dtype=float), q1[0], rtol=0.0, atol=1e-9))
+
+
 def joint_map(
-    session: pd.DataFrame, key: str, estimates: Sequence[AxisEstimate], mech: str, home: float
+    session: pd.DataFrame,
+    key: str,
+    estimates: Sequence[AxisEstimate],
+    mech: str,
+    home: float,
+    links: Sequence[pd.DataFrame] = (),
 ) -> tuple[JointMap, MapFit] | None:
     """The swept joint's transmission error from its sweep (module docstring); None when no
-    nest of the driven link was fitted. ``key``: the session (``joints/m1_q2``)."""
+    nest of the driven link was fitted. ``key``: the session (``joints/m1_q2``).
+
+    ``links``: the mechanism's link sessions (registered). The driven link's nests turn there
+    too, about the same axis, over the link session's range of the joint: their angles on the
+    sweep's circles join the sweep's, pose by pose, where q1 is the sweep's.
+    """
     joint = str(key_joint(key))
     axis = f"{DRIVEN[joint_role(mech, joint)]}{mech[1]}"
-    df = pose_rows(session)
-    poses = np.sort(df["pose"].unique())
-    q_pose = df.groupby("pose")[joint].first().reindex(poses).to_numpy(dtype=float)
+    sweep = pose_rows(session)
+    # every pose of the sweep and of the link sessions, numbered one after the other (a slot)
+    parts = [sweep.assign(slot=sweep["pose"].astype(np.int64))]
+    for link in links:
+        rows = pose_rows(link)
+        if len(rows) and joint in rows and same_base(sweep, rows):
+            start = int(max(p["slot"].max() for p in parts)) + 1
+            parts.append(rows.assign(slot=start + pd.factorize(rows["pose"], sort=True)[0]))
+    df = pd.concat(parts, ignore_index=True)
+    poses = np.sort(df["slot"].unique())
+    q_pose = df.groupby("slot")[joint].first().reindex(poses).to_numpy(dtype=float)
     columns, gains, centres, noise = [], [], [], []
     for e in estimates:
         if e.joint != axis or e.frame != "L":
             continue
-        rows = df[df["target"] == e.nest].sort_values("pose", kind="stable")
-        if len(rows) < 2 * SHOTS_PER_TERM:
+        own = sweep[sweep["target"] == e.nest].sort_values("pose", kind="stable")
+        if len(own) < 2 * SHOTS_PER_TERM:
             continue
-        q = rows[joint].to_numpy(dtype=float)
-        phi, d_centre, C = nest_angles(rows[["x", "y", "z"]].to_numpy(dtype=float), e)
-        travel = q - q[0]
-        sign = 1.0 if float(np.dot(phi, travel)) >= 0 else -1.0
-        at = pd.Index(rows["pose"].to_numpy())
-        columns.append(pd.Series(sign * phi - travel, index=at).reindex(poses).to_numpy())
-        gains.append(pd.DataFrame(sign * d_centre, index=at).reindex(poses).to_numpy())
+        first = own[["x", "y", "z"]].to_numpy(dtype=float)[0]
+        q0 = float(own[joint].iloc[0])
+        devs: list[Array] = []
+        grads: list[Array] = []
+        slots: list[NDArray[np.int64]] = []
+        sign = 0.0
+        for part in parts:
+            rows = part[part["target"] == e.nest].sort_values("slot", kind="stable")
+            if not len(rows):
+                continue
+            phi, d_centre, C = nest_angles(rows[["x", "y", "z"]].to_numpy(dtype=float), e, first)
+            travel = rows[joint].to_numpy(dtype=float) - q0
+            if not sign:  # the sweep's (it comes first): the sense of the circle's normal
+                sign = 1.0 if float(np.dot(phi, travel)) >= 0 else -1.0
+            dev = sign * phi - travel
+            if devs:  # a whole turn apart is the same angle: nearest the sweep's
+                dev = dev - 360.0 * np.round((np.median(dev) - np.median(devs[0])) / 360.0)
+            devs.append(dev)
+            grads.append(sign * d_centre)
+            slots.append(rows["slot"].to_numpy())
+        at = pd.Index(np.concatenate(slots))
+        columns.append(pd.Series(np.concatenate(devs), index=at).reindex(poses).to_numpy())
+        gains.append(pd.DataFrame(np.concatenate(grads), index=at).reindex(poses).to_numpy())
         centres.append(C)
         noise.append(np.degrees(e.rms / e.radius) ** 2)
     if not columns:
@@ -221,13 +269,18 @@ def joint_map(
 
 
 def joint_maps(
-    sessions: Mapping[str, pd.DataFrame], axes: Mapping[str, Sequence[AxisEstimate]], home: Mapping[str, float]
+    sessions: Mapping[str, pd.DataFrame],
+    axes: Mapping[str, Sequence[AxisEstimate]],
+    home: Mapping[str, float],
+    links: Mapping[str, pd.DataFrame] | None = None,
 ) -> tuple[dict[str, JointMap], list[MapFit]]:
-    """Every swept joint's map: ``sessions`` and ``axes`` by sweep session key (``joints/…``)."""
+    """Every swept joint's map: ``sessions`` and ``axes`` by sweep session key (``joints/…``);
+    ``links``: the link sessions by key, each joining its mechanism's sweeps (:func:`joint_map`)."""
     maps, fits = {}, []
     for key in sorted(axes):
-        joint = str(key_joint(key))
-        made = joint_map(sessions[key], key, axes[key], str(key_mechanism(key)), home[joint])
+        joint, mech = str(key_joint(key)), str(key_mechanism(key))
+        own = [df for k, df in sorted((links or {}).items()) if key_mechanism(k) == mech]
+        made = joint_map(sessions[key], key, axes[key], mech, home[joint], own)
         if made is not None:
             maps[joint], fit = made
             fits.append(fit)
@@ -235,12 +288,16 @@ def joint_maps(
 
 
 def with_joint_maps(
-    nominal: Model, sessions: Mapping[str, pd.DataFrame], axes: Mapping[str, Sequence[AxisEstimate]]
+    nominal: Model,
+    sessions: Mapping[str, pd.DataFrame],
+    axes: Mapping[str, Sequence[AxisEstimate]],
+    links: Mapping[str, pd.DataFrame] | None = None,
 ) -> tuple[Model, list[MapFit]]:
     """``nominal`` carrying the joint maps of the sweeps among ``sessions`` (registered session
-    tables by key; ``axes``: each session's circle fits), and their fits."""
+    tables by key; ``axes``: each session's circle fits; ``links``: the link sessions, by key),
+    and their fits."""
     sweeps = {k: a for k, a in axes.items() if key_joint(k) is not None}
-    joints, fits = joint_maps(sessions, sweeps, nominal.home)
+    joints, fits = joint_maps(sessions, sweeps, nominal.home, links)
     return nominal.with_maps(ErrorMaps(nominal.maps.guide, joints)), fits
 
 

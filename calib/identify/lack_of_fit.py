@@ -3,13 +3,16 @@
 For each map, the data it was fitted to and what remains after it, and the map itself with its
 band:
 
-- a joint's map: per pose of its sweep, the angle's deviation from the commanded travel (the
+- a joint's map: per pose of its sweep and its link sessions, the angle's deviation from the commanded travel (the
   fit's constant taken out, relative to home as the map is), and what the map leaves;
 - the carriage's map: each translation along the guide;
 - the tool shots, against q1: each residual component of the end-effector fit, and the same
   with the maps' shift of the SMR put back (what the fitted model would leave without the maps);
 - the guide session's shots, against q1: the guide SMR's residual about the carriage's fitted
-  path, without the carriage's map (a straight guide) and with it.
+  path, without the carriage's map (a straight guide) and with it;
+- each link session's shots, against each of its mechanism's proximal joints (q1 stays at home
+  in a link session): what the fitted model leaves at the nests, without the maps and with them
+  (:mod:`calib.identify.link_lack`).
 
 One table (:data:`COLUMNS`), rows by ``row``: ``data`` (one per pose or shot: ``value`` before
 the map, ``residual`` after), ``map`` (the map on a grid over what it was identified on, ``U``
@@ -38,9 +41,11 @@ from numpy.typing import NDArray
 from calib.error_maps import MAP_JOINTS, ErrorMaps
 from calib.identify.carriage_map import FITTED, basis
 from calib.identify.error_maps import CARRIAGE_MAPS, MapFit, harmonics
+from calib.identify.link_lack import link_lack_rows
 from calib.limits import K
+from calib.model import Model
 
-__all__ = ["COLUMNS", "GRID", "carriage_rows", "guide_lack_rows", "joint_rows", "lack_of_fit", "tool_rows"]
+__all__ = ["COLUMNS", "GRID", "carriage_rows", "guide_lack_rows", "joint_rows", "lack_of_fit", "link_rows", "tool_rows"]
 
 Array = NDArray[np.float64]
 
@@ -161,6 +166,13 @@ def guide_lack_rows(guide: Array) -> pd.DataFrame:
     return _frame(rows)
 
 
+def link_rows(
+    model: Model, session: str, mech: str, p_0: Array, q: Array, nests: Sequence[str], layout: dict[str, str]
+) -> pd.DataFrame:
+    """One link session's rows: :func:`calib.identify.link_lack.link_lack_rows` as a table."""
+    return _frame(link_lack_rows(model, session, mech, p_0, q, nests, layout))
+
+
 def lack_of_fit(
     maps: ErrorMaps,
     map_cov: Array,
@@ -168,12 +180,14 @@ def lack_of_fit(
     home: dict[str, float],
     tool: pd.DataFrame | None = None,
     guide: pd.DataFrame | None = None,
+    links: Sequence[pd.DataFrame] = (),
 ) -> pd.DataFrame:
     """Every map's rows (module docstring): the joints' (``home``: each joint's angle at home), the
-    carriage's, the tool shots' (``tool``: :func:`tool_rows`) and the guide's (``guide``:
-    :func:`guide_lack_rows`; each None without)."""
+    carriage's, the tool shots' (``tool``: :func:`tool_rows`), the guide's (``guide``:
+    :func:`guide_lack_rows`; each None without) and the link sessions' (``links``: :func:`link_rows`)."""
     parts = [joint_rows(f, home[f.map]) for f in joint_fits]
     parts.append(carriage_rows(maps, map_cov))
     parts += [p for p in (tool, guide) if p is not None]
+    parts += list(links)
     parts = [p for p in parts if len(p)]
     return pd.concat(parts, ignore_index=True) if parts else _frame([])

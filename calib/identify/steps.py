@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from calib.campaign.discovery import key_mechanism
 from calib.error_maps import ErrorMaps
 from calib.identify.axes import AxisEstimate, SessionAxes
 from calib.identify.carriage_map import GuideRows
@@ -33,7 +34,7 @@ from calib.identify.endeffector import EndEffectorFit, identify_end_effector
 from calib.identify.error_maps import MapFit, with_joint_maps
 from calib.identify.joint_refit import refitted_fits
 from calib.identify.joints import MAX_CHI2, JointPoints, check_nests_shot, joint_points
-from calib.identify.lack_of_fit import guide_lack_rows, lack_of_fit, tool_rows
+from calib.identify.lack_of_fit import guide_lack_rows, lack_of_fit, link_rows, tool_rows
 from calib.identify.parameters import (
     WHY_NO_TOOL,
     assembly,
@@ -48,7 +49,9 @@ from calib.identify.stations import Station
 from calib.identify.tool_shots import tool_shots
 from calib.identify.world import WorldFrame, identify_world
 from calib.identify.world_shots import world_shots
-from calib.model import Model
+from calib.kinematics import to_base
+from calib.model import JOINTS, Model
+from calib.rotations import apply
 
 __all__ = ["GROUPS", "EndEffectorStep", "endeffector_step", "joints_step", "model_step", "world_step"]
 
@@ -118,6 +121,8 @@ def endeffector_step(
     guide: pd.DataFrame | None = None,
     world_outliers: pd.DataFrame | None = None,
     refine: bool = True,
+    links: Mapping[str, pd.DataFrame] | None = None,
+    nests: Mapping[str, Mapping[str, Sequence[str]]] | None = None,
 ) -> EndEffectorStep:
     """Groups 5 and 6 from the ``tool`` sessions (registered), groups 1–4 refined with them.
 
@@ -128,7 +133,7 @@ def endeffector_step(
     joint_fits: list[MapFit] = []
     guide_rows: GuideRows | None = None
     if sweeps is not None:
-        nominal, joint_fits = with_joint_maps(nominal, sweeps, sweep_estimates or {})
+        nominal, joint_fits = with_joint_maps(nominal, sweeps, sweep_estimates or {}, links)
         if guide is not None and world_outliers is not None:
             guide_rows = GuideRows.from_session(world, guide, world_outliers, nominal.home["q1"])
     keyed = {k: st for k, st in (stations or {}).items() if k in tool}
@@ -137,8 +142,31 @@ def endeffector_step(
     if fit.joint_cov.size:
         joint_fits = refitted_fits(joint_fits, fit.maps, fit.joint_cov)
     tool, guide_lack = tool_rows(fit.residuals, fit.map_shift), guide_lack_rows(fit.guide)
-    lack = lack_of_fit(fit.maps, fit.map_cov, joint_fits, dict(nominal.home), tool, guide_lack)
+    fitted = nominal.replace(**{**fit.direct, **fit.refined, **fit.values}).with_maps(fit.maps)
+    link_lack = link_session_rows(fitted, world, links or {}, nests or {})
+    lack = lack_of_fit(fit.maps, fit.map_cov, joint_fits, dict(nominal.home), tool, guide_lack, link_lack)
     return EndEffectorStep(fit, tuple(joint_fits), nominal, lack)
+
+
+def link_session_rows(
+    fitted: Model,
+    world: WorldFrame,
+    links: Mapping[str, pd.DataFrame],
+    nests: Mapping[str, Mapping[str, Sequence[str]]],
+) -> list[pd.DataFrame]:
+    """The lack-of-fit rows of each link session (:func:`calib.identify.lack_of_fit.link_rows`):
+    its nests' shots (registered, Φ_L) carried to Φ_0 by the world frame and ``fitted``."""
+    out = []
+    for key, table in sorted(links.items()):
+        mech = key_mechanism(key)
+        if mech is None or mech not in nests:
+            continue
+        layout = {n: link for link, names in nests[mech].items() for n in names}
+        shots = table[table["target"].isin(list(layout))]
+        p_0 = to_base(fitted, apply(world.T_W_L, shots[["x", "y", "z"]].to_numpy(dtype=float)))
+        q = shots[list(JOINTS)].to_numpy(dtype=float)
+        out.append(link_rows(fitted, key, mech, p_0, q, list(shots["target"].astype(str)), layout))
+    return out
 
 
 def model_step(

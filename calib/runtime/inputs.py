@@ -130,9 +130,11 @@ def _require_tool(info: CampaignInfo) -> None:
 
 def endeffector_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
     """The world frame, every mechanism's joint points and the tool sessions; for the error
-    maps, the sweeps with their circle fits and the guide session."""
+    maps, the sweeps with their circle fits and the guide session; for the lack of fit, the link
+    sessions with the shots their circle fits left out."""
     _require_tool(info)
     sweeps = [k for k, ref in info.sessions.items() if ref.kind == "sweep"]
+    links = [k for k, ref in info.sessions.items() if ref.kind == "link"]
     return {
         "world": world_path(c),
         "joints": [joints_path(c, m) for m in info.mechanisms],
@@ -144,6 +146,8 @@ def endeffector_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "axes": [axes_path(c, k) for k in sweeps],
         "guide": ingest_path(c, GUIDE_KEY),
         "world_outliers": world_outliers_path(c),
+        "links": [ingest_path(c, k) for k in links],
+        "link_outliers": [axes_outliers_path(c, k) for k in links],
     }
 
 

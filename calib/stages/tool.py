@@ -35,6 +35,9 @@ def endeffector(
     guide: PathLike | None = None,
     world_outliers: PathLike | None = None,
     maps: bool = False,
+    links: Sequence[PathLike] = (),
+    link_outliers: Sequence[PathLike] = (),
+    nests: Mapping[str, Mapping[str, Sequence[str]]] | None = None,
 ) -> dict[str, Path]:
     """Groups 5 and 6 from the ``tool/`` sessions, groups 1–4 refined with them.
 
@@ -43,6 +46,8 @@ def endeffector(
     (:mod:`calib.identify.error_maps`): the joints' from the ``sweeps`` (ingested) and their
     circle fits (``axes``), the carriage's in the refinement with the ``guide`` session's shots
     (ingested; less the world stage's ``world_outliers``); else ``maps`` is an empty table.
+    The ``links`` sessions (ingested; less the shots their circle fits left out, ``link_outliers``)
+    and campaign.yaml's ``nests`` add what the fitted model leaves at the nests to the lack of fit.
     """
     import pandas as pd
 
@@ -59,6 +64,7 @@ def endeffector(
         sweep_tables, estimates_by_session = _read_keyed(sweeps), {a.session: a.estimates for a in circles}
         if guide is not None and world_outliers is not None:
             guide_table, outlier_table = artifact.read_table(guide), artifact.read_table(world_outliers, "outliers")
+    link_tables = _without_outliers(_read_keyed(links), link_outliers)
     jps = {}
     for table_path, est_path in zip(joints, estimates):
         jp = _read_joints(table_path, est_path)
@@ -74,6 +80,8 @@ def endeffector(
         sweep_estimates=estimates_by_session,
         guide=guide_table,
         world_outliers=outlier_table,
+        links=link_tables,
+        nests=nests,
     )
     fit, nominal_model, joint_fits = step.fit, step.nominal, list(step.joint_fits)
     params_table = fit.parameter_rows(nominal_model)
@@ -91,12 +99,13 @@ def endeffector(
         len(outliers),
         fit.reduced.condition,
     )
-    inputs = [world, *joints, *estimates, *sessions, *stations, nominal]
+    inputs = [world, *joints, *estimates, *sessions, *stations, nominal, *links, *link_outliers]
     if maps:
         inputs += [*sweeps, *axes, *(p for p in (guide, world_outliers) if p is not None)]
     params = {
         "maps": maps,
         "sessions": list(fit.sessions),
+        "nests": {m: {k: list(v) for k, v in links.items()} for m, links in (nests or {}).items()},
         "tool_target": tool_target,
         "free": list(FREE),
         "refined": sorted(fit.refined),
@@ -123,6 +132,16 @@ def endeffector(
             params=params,
         )
     return written
+
+
+def _without_outliers(tables: dict[str, Any], outliers: Sequence[PathLike]) -> dict[str, Any]:
+    """Each session's table without the shots (by line) its circle fits left out."""
+    left_out: dict[str, set[int]] = {}
+    for path in outliers:
+        table = artifact.read_table(path, "outliers")
+        for key, lines in table.groupby("session")["line"]:
+            left_out.setdefault(str(key), set()).update(int(x) for x in lines)
+    return {k: df[~df["line"].isin(left_out.get(k, set()))] for k, df in tables.items()}
 
 
 @stage("model")

@@ -8,6 +8,7 @@ ENDEFFECTOR_SETTINGS = Settings(
     code=stage_code("endeffector"),
     tool_target=lambda w: campaign(w).config["targets"]["tool"],
     maps=config["error_maps"],
+    nests=lambda w: campaign(w).config["nests"],
 )
 
 

@@ -17,5 +17,8 @@ stages.endeffector(
     guide=snakemake.input.guide,
     world_outliers=snakemake.input.world_outliers,
     maps=snakemake.params.maps,
+    links=list(snakemake.input.links),
+    link_outliers=list(snakemake.input.link_outliers),
+    nests=snakemake.params.nests,
     log=snakemake.log[0],
 )

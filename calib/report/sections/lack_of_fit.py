@@ -26,7 +26,9 @@ ABSCISSA = {"deg": "commanded angle (deg)", "mm": "q1 (mm)"}
 
 
 def _title(name: str) -> str:
-    if name.startswith("tool vs "):
+    session, _, joint = name.partition(" vs ")
+    if session.startswith("links/"):
+        return f"{session}: nests' |residual| against {joint}" if joint else f"{session}: nests' residual"
         return f"tool SMR |residual| against {name.removeprefix('tool vs ')}"
     if name.startswith("tool "):
         return f"tool SMR residual along {name[-1]}_W"
