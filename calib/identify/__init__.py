@@ -128,7 +128,7 @@ def link_sessions(sessions: Mapping[str, pd.DataFrame], axes: Mapping[str, Sessi
             continue
         left_out = axes[key].outliers if key in axes else None
         lines = set() if left_out is None or left_out.empty else set(left_out["line"].astype(int))
-        out[key] = df[~df["line"].isin(lines)]
+        out[key] = df[~df["line"].isin(lines)] if lines and "line" in df else df
     return out
 
 
