@@ -17,7 +17,7 @@ from calib.error_maps import ErrorMaps, JointMap
 from calib.identify.axes import AxisEstimate
 from calib.identify.error_maps import harmonics, joint_map, nest_angles
 from calib.identify.lack_of_fit import link_rows
-from calib.identify.link_lack import LINK_JOINTS, link_frames, link_residuals
+from calib.identify.link_lack import LINK_JOINTS, link_frames, link_residuals, without_left_out
 from calib.kinematics import forward
 from calib.model import Model, load_model
 from tests.support.paths import NOMINAL_PATH
@@ -53,6 +53,15 @@ def shots(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str
         qs.append(q)
         names += [nest] * len(q)
     return np.concatenate(p), np.concatenate(qs), names
+
+
+def test_the_shots_the_circle_fits_left_out_are_left_out() -> None:
+    table = pd.DataFrame({"line": [11, 12, 13, 14, 15], "x": [1.0, 2.0, 3.0, 4.0, 5.0]})
+    left_out = pd.DataFrame({"session": ["links/m1"] * 2, "line": [12, 14]})
+    assert without_left_out(table, left_out)["x"].tolist() == [1.0, 3.0, 5.0]
+    assert without_left_out(table, left_out.iloc[:0]) is table
+    assert without_left_out(table, None) is table
+    assert without_left_out(table.drop(columns="line"), left_out)["x"].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
 
 
 def test_the_link_joints_are_the_five_bar_s() -> None:

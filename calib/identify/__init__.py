@@ -20,6 +20,7 @@ from calib.identify.circle_fits import FitLimits
 from calib.identify.endeffector import EndEffectorFit, identify_end_effector
 from calib.identify.error_maps import MapFit
 from calib.identify.joints import MAX_CHI2, JointError, JointPoints, joint_points
+from calib.identify.link_lack import without_left_out
 from calib.identify.parameters import (
     assembly,
     calibrated_model,
@@ -122,14 +123,11 @@ def register(
 def link_sessions(sessions: Mapping[str, pd.DataFrame], axes: Mapping[str, SessionAxes]) -> dict[str, pd.DataFrame]:
     """The link sessions by key, without the shots their circle fits left out (as the workflow's
     end-effector stage reads them)."""
-    out = {}
-    for key, df in sessions.items():
-        if key_folder(key) != "links":
-            continue
-        left_out = axes[key].outliers if key in axes else None
-        lines = set() if left_out is None or left_out.empty else set(left_out["line"].astype(int))
-        out[key] = df[~df["line"].isin(lines)] if lines and "line" in df else df
-    return out
+    return {
+        key: without_left_out(df, axes[key].outliers if key in axes else None)
+        for key, df in sessions.items()
+        if key_folder(key) == "links"
+    }
 
 
 def identify(

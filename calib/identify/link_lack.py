@@ -33,6 +33,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from calib.error_maps import ErrorMaps
@@ -40,7 +41,7 @@ from calib.identify.topology import BASE, JOINT_LINKS
 from calib.kinematics import PROXIMAL, forward
 from calib.model import Model
 
-__all__ = ["LINK_JOINTS", "link_frames", "link_lack_rows", "link_residuals", "nest_residuals"]
+__all__ = ["LINK_JOINTS", "link_frames", "link_lack_rows", "link_residuals", "nest_residuals", "without_left_out"]
 
 Array = NDArray[np.float64]
 
@@ -51,6 +52,15 @@ LINK_JOINTS: dict[str, tuple[str, str]] = {
 }
 #: the five-bar's plane normal in Φ_0 (kinematics: the links move in the y_0 z_0 plane)
 NORMAL_0 = np.array([1.0, 0.0, 0.0])
+
+
+def without_left_out(table: pd.DataFrame, left_out: pd.DataFrame | None) -> pd.DataFrame:
+    """A session's ``table`` without the shots its circle fits left out (``left_out``: the
+    :data:`calib.fit.robust.OUTLIER_COLUMNS` table of its axes stage, matched by file line);
+    whole when there are none, or when it has no line numbers (a table made by hand)."""
+    if left_out is None or left_out.empty or "line" not in table:
+        return table
+    return table[~table["line"].isin(set(left_out["line"].astype(int)))]
 
 
 def link_frames(model: Model, q: Array, mech: str) -> dict[str, tuple[Array, Array]]:

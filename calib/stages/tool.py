@@ -135,13 +135,16 @@ def endeffector(
 
 
 def _without_outliers(tables: dict[str, Any], outliers: Sequence[PathLike]) -> dict[str, Any]:
-    """Each session's table without the shots (by line) its circle fits left out."""
-    left_out: dict[str, set[int]] = {}
+    """Each session's table without the shots its circle fits left out (``outliers``: the axes
+    stage's tables, each of one session)."""
+    from calib.identify.link_lack import without_left_out
+
+    left_out = {}
     for path in outliers:
         table = artifact.read_table(path, "outliers")
-        for key, lines in table.groupby("session")["line"]:
-            left_out.setdefault(str(key), set()).update(int(x) for x in lines)
-    return {k: df[~df["line"].isin(left_out.get(k, set()))] for k, df in tables.items()}
+        for key, rows in table.groupby("session"):
+            left_out[str(key)] = rows
+    return {k: without_left_out(df, left_out.get(k)) for k, df in tables.items()}
 
 
 @stage("model")
