@@ -47,7 +47,8 @@ def endeffector(
     circle fits (``axes``), the carriage's in the refinement with the ``guide`` session's shots
     (ingested; less the world stage's ``world_outliers``); else ``maps`` is an empty table.
     The ``links`` sessions (ingested; less the shots their circle fits left out, ``link_outliers``)
-    and campaign.yaml's ``nests`` add what the fitted model leaves at the nests to the lack of fit.
+    join the sweeps' joint maps (with ``maps``), and with campaign.yaml's ``nests`` add what the
+    fitted model leaves at the nests to the lack of fit.
     """
     import pandas as pd
 
