@@ -129,6 +129,10 @@ def endeffector_step(
     With ``sweeps`` (the registered sweep sessions) and ``sweep_estimates`` (their circle fits by
     session), the error maps too (:mod:`calib.identify.error_maps`): the joints' from the sweeps,
     the carriage's in the refinement with the ``guide`` session's shots less ``world_outliers``.
+    ``links`` (the registered link sessions by key, the outliers of their circle fits left out)
+    join the sweeps' joint maps (:func:`calib.identify.error_maps.joint_map`); with ``nests``
+    (campaign.yaml's), what the fitted model leaves at their nests joins the lack of fit
+    (:func:`link_session_rows`).
     """
     joint_fits: list[MapFit] = []
     guide_rows: GuideRows | None = None
