@@ -106,7 +106,8 @@ def dense_plate(folder: Path, spots: int, seed: int = 6000) -> None:
 
 
 def timed_run(project: Path, cores: str, extra: list[str]) -> float:
-    cmd = [sys.executable, "-m", "snakemake", "--cores", cores, "--quiet", *extra, "all"]
+    # the target first: Snakemake 9's --quiet takes values, and "all" (print nothing) is one of them
+    cmd = [sys.executable, "-m", "snakemake", "all", "--cores", cores, "--quiet", "all", *extra]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     start = time.perf_counter()
     done = subprocess.run(cmd, cwd=project, capture_output=True, text=True, env=env)
