@@ -94,7 +94,15 @@ def held_solution(inputs: DirectInputs, inliers: ToolShots, x: Array, r_in) -> S
     J_u = input_jacobian(inputs, inliers, model)
     cov_noise = np.asarray(sigma2 * N_inv, dtype=np.float64)
     cov = np.asarray(cov_noise + A @ J_u @ inputs.cov @ J_u.T @ A.T, dtype=np.float64)
-    return Solution(model, inputs.u, cov, cov_noise, float(np.sqrt(sigma2)), {}, np.zeros((0, 0)))
+    return Solution(
+        model=model,
+        u=inputs.u,
+        cov=cov,
+        cov_noise=cov_noise,
+        sigma=float(np.sqrt(sigma2)),
+        refined={},
+        refined_cov=np.zeros((0, 0)),
+    )
 
 
 def refine(
@@ -224,21 +232,21 @@ def refine(
     else:
         r_bare = np.zeros((0, 3))
     return Solution(
-        model,
-        u,
-        cov_x,
-        cov_noise,
-        sigma,
-        refined,
-        refined_cov,
-        map_cov,
-        r_t,
-        r_g,
-        r_bare,
-        noise,
-        whitened(z, sigma, sigma_g),
-        J,
-        joint_cov,
+        model=model,
+        u=u,
+        cov=cov_x,
+        cov_noise=cov_noise,
+        sigma=sigma,
+        refined=refined,
+        refined_cov=refined_cov,
+        map_cov=map_cov,
+        r_tool=r_t,
+        r_guide=r_g,
+        r_guide_bare=r_bare,
+        noise=noise,
+        whitened=whitened(z, sigma, sigma_g),
+        jac=J,
+        joint_cov=joint_cov,
     )
 
 
