@@ -192,3 +192,24 @@ def test_a_link_session_at_another_q1_is_left_out() -> None:
     link = circle_table(HOME + np.linspace(-55.0, 55.0, 51), rng, "links/m1").assign(q1=100.0)
     made = joint_map(sweep, "joints/m1_q2", [estimate(n) for n in RADII], "m1", HOME, [link])
     assert made is not None and made[1].n == 66 and made[0].span == pytest.approx((HOME, HOME + 130.0))
+
+
+def test_a_sweep_s_left_out_shot_does_not_bend_the_map() -> None:
+    """The end-effector stage gives the map its sweep less what the circle fits left out: one shot
+    0.3 mm off would otherwise take the whole map away (its scatter hides the harmonics)."""
+    rng = np.random.default_rng(6)
+    q = HOME + np.arange(0.0, 131.0, 2.0)
+    sweep = circle_table(q, rng, "joints/m1_q2").assign(line=lambda d: np.arange(len(d)) + 10)
+    estimates = [estimate(n) for n in RADII]
+    clean = joint_map(sweep, "joints/m1_q2", estimates, "m1", HOME)
+    hit = sweep.index[(sweep["target"] == "N2") & (sweep["pose"] == 30)]
+    bad = sweep.copy()
+    bad.loc[hit, "z"] += 0.3
+    left_out = pd.DataFrame({"session": ["joints/m1_q2"], "line": bad.loc[hit, "line"].to_numpy()})
+    kept = joint_map(without_left_out(bad, left_out), "joints/m1_q2", estimates, "m1", HOME)
+    raw = joint_map(bad, "joints/m1_q2", estimates, "m1", HOME)
+    assert clean is not None and kept is not None and raw is not None
+    coef = lambda made: np.array([*made[0].sin, *made[0].cos])  # noqa: E731
+    assert clean[1].order == kept[1].order == 2
+    assert np.abs(coef(kept) - coef(clean)).max() < 0.0002
+    assert raw[1].order == 0 and raw[0].sin == ()

@@ -169,7 +169,11 @@ def identify(
     ee = None
     map_fits: tuple[MapFit, ...] = ()
     if tool:
-        sweeps = {k: df for k, df in sessions.items() if key_joint(k) is not None} if use_maps else None
+        sweeps = (
+            {k: without_left_out(df, axes[k].outliers) for k, df in sessions.items() if key_joint(k) is not None}
+            if use_maps
+            else None
+        )
         ee = endeffector_step(
             world,
             joints,

@@ -32,6 +32,7 @@ def endeffector(
     stations: Sequence[PathLike] = (),
     sweeps: Sequence[PathLike] = (),
     axes: Sequence[PathLike] = (),
+    sweep_outliers: Sequence[PathLike] = (),
     guide: PathLike | None = None,
     world_outliers: PathLike | None = None,
     maps: bool = False,
@@ -43,9 +44,10 @@ def endeffector(
 
     ``out`` maps :data:`calib.store.paths.ENDEFFECTOR_KINDS` to their paths
     (``results/<c>/endeffector/<kind>.parquet``). With ``maps``, the error maps too
-    (:mod:`calib.identify.error_maps`): the joints' from the ``sweeps`` (ingested) and their
-    circle fits (``axes``), the carriage's in the refinement with the ``guide`` session's shots
-    (ingested; less the world stage's ``world_outliers``); else ``maps`` is an empty table.
+    (:mod:`calib.identify.error_maps`): the joints' from the ``sweeps`` (ingested; less the shots
+    their circle fits left out, ``sweep_outliers``) and their circle fits (``axes``), the
+    carriage's in the refinement with the ``guide`` session's shots (ingested; less the world
+    stage's ``world_outliers``); else ``maps`` is an empty table.
     The ``links`` sessions (ingested; less the shots their circle fits left out, ``link_outliers``)
     join the sweeps' joint maps (with ``maps``), and with campaign.yaml's ``nests`` add what the
     fitted model leaves at the nests to the lack of fit.
@@ -62,7 +64,8 @@ def endeffector(
     guide_table, outlier_table = None, None
     if maps:
         circles = [SessionAxes.from_tables(artifact.read_table(p, "axes"), pd.DataFrame()) for p in axes]
-        sweep_tables, estimates_by_session = _read_keyed(sweeps), {a.session: a.estimates for a in circles}
+        sweep_tables = _without_outliers(_read_keyed(sweeps), sweep_outliers)
+        estimates_by_session = {a.session: a.estimates for a in circles}
         if guide is not None and world_outliers is not None:
             guide_table, outlier_table = artifact.read_table(guide), artifact.read_table(world_outliers, "outliers")
     link_tables = _without_outliers(_read_keyed(links), link_outliers)
@@ -102,7 +105,7 @@ def endeffector(
     )
     inputs = [world, *joints, *estimates, *sessions, *stations, nominal, *links, *link_outliers]
     if maps:
-        inputs += [*sweeps, *axes, *(p for p in (guide, world_outliers) if p is not None)]
+        inputs += [*sweeps, *axes, *sweep_outliers, *(p for p in (guide, world_outliers) if p is not None)]
     params = {
         "maps": maps,
         "sessions": list(fit.sessions),

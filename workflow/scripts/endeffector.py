@@ -14,6 +14,7 @@ stages.endeffector(
     stations=list(snakemake.input.stations),
     sweeps=list(snakemake.input.sweeps),
     axes=list(snakemake.input.axes),
+    sweep_outliers=list(snakemake.input.sweep_outliers),
     guide=snakemake.input.guide,
     world_outliers=snakemake.input.world_outliers,
     maps=snakemake.params.maps,
