@@ -296,6 +296,31 @@ def test_the_lack_of_fit_is_drawn_where_a_map_was_identified() -> None:
     assert lack_of_fit_data(None) is None
 
 
+def test_every_panel_of_the_lack_of_fit_is_titled_by_what_it_shows() -> None:
+    from calib.identify.lack_of_fit import COLUMNS
+    from calib.report.sections.lack_of_fit import lack_of_fit_figure, summary_lines
+
+    nan = float("nan")
+    rows = [
+        (name, "data", 10.0, 0.01, 0.005, nan, "mm", x_unit)
+        for name, x_unit in (("tool x", "mm"), ("tool vs q2", "deg"), ("guide z", "mm"), ("links/m1 vs q3", "deg"))
+    ]
+    rows += [
+        ("q4", "map", 10.0, 0.001, nan, 0.0004, "deg", "deg"),
+        ("links/m1", "summary", nan, 0.012, 0.008, nan, "mm", ""),
+    ]
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
+    titles = [a.text for a in lack_of_fit_figure(table).layout.annotations]
+    assert titles == [
+        "tool SMR residual along x_W",
+        "tool SMR |residual| against q2",
+        "guide SMR residual along z₀",
+        "links/m1: nests' |residual| against q3",
+        "q4's transmission error",
+    ]
+    assert summary_lines(table) == ["links/m1: nests' residual RMS 12.0 → 8.0 µm"]
+
+
 def test_a_refined_joint_map_is_named_with_what_the_data_determine() -> None:
     from calib.error_maps import ErrorMaps, JointMap
     from calib.identify.error_maps import MapFit, maps_table

@@ -29,7 +29,8 @@ def _title(name: str) -> str:
     session, _, joint = name.partition(" vs ")
     if session.startswith("links/"):
         return f"{session}: nests' |residual| against {joint}" if joint else f"{session}: nests' residual"
-        return f"tool SMR |residual| against {name.removeprefix('tool vs ')}"
+    if session == "tool" and joint:
+        return f"tool SMR |residual| against {joint}"
     if name.startswith("tool "):
         return f"tool SMR residual along {name[-1]}_W"
     if name.startswith("guide "):
