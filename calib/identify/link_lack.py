@@ -17,8 +17,8 @@ Examples
 --------
 >>> import numpy as np
 >>> from calib.model import load_model
->>> from calib.settings import NOMINAL_MODEL
->>> model = load_model(NOMINAL_MODEL)
+>>> from calib.workflow_files import nominal_model
+>>> model = load_model(nominal_model())
 >>> q = np.array([[0.0, -20.0, -45.0, -20.0, -45.0, 0.0], [0.0, 10.0, -60.0, -20.0, -45.0, 0.0]])
 >>> o, R = link_frames(model, q, "m1")["L11"]
 >>> o.shape, R.shape, bool(np.allclose(R[:, :, 2], [1.0, 0.0, 0.0]))
@@ -96,9 +96,11 @@ def link_residuals(
     """``(n, 3)`` mm: what ``model`` leaves at each shot ``p_0 : (n, 3)`` (Φ_0) of a link session of
     ``mech``: shot k is of nest ``nests[k]``, on link ``layout[nests[k]]``, at the commanded ``q[k]``."""
     frames = link_frames(model, np.asarray(q, dtype=float), mech)
-    k = np.arange(len(nests))
-    o = np.stack([frames[layout[n]][0][j] for j, n in zip(k, nests)]) if len(k) else np.zeros((0, 3))
-    R = np.stack([frames[layout[n]][1][j] for j, n in zip(k, nests)]) if len(k) else np.zeros((0, 3, 3))
+    links = np.array([layout[n] for n in nests], dtype=object)
+    o, R = np.zeros((len(links), 3)), np.zeros((len(links), 3, 3))
+    for link in dict.fromkeys(links.tolist()):
+        rows = links == link
+        o[rows], R[rows] = frames[link][0][rows], frames[link][1][rows]
     return nest_residuals(p_0, o, R, nests)
 
 

@@ -133,8 +133,7 @@ def refine(
     own = {n: inputs.nominal[n] for n in PARAMS}
     f = len(FREE)
     n_map = SERIES * degree if guide is not None else 0
-    rows = guide is not None
-    n_g = 3 if rows else 0
+    n_g = 3 if guide is not None else 0
     joint_names, coef0 = start(inputs.nominal.maps)
     n_j = TERMS * len(joint_names) if joints else 0
     home_q1 = inputs.nominal.home["q1"]
@@ -171,7 +170,7 @@ def refine(
         return (measured - predict_0(unpack(z)[1], inliers)).ravel()
 
     def guide_residuals(z: Array) -> Array:
-        if guide is None or not rows:
+        if guide is None:
             return np.zeros((0, 3))
         return guide.residuals(maps_of(z), z[k + f + n_map : k + f + n_map + n_g], float(z[k + B_Q1]))
 
@@ -201,7 +200,7 @@ def refine(
         hat = float(np.einsum("ij,jk,ik->", J[:n_tool], cov_z, J[:n_tool]))
         r_tool = tool_residuals(z)
         sigma = max(MIN_SCALE, float(np.sqrt(r_tool @ r_tool / max(n_tool - hat, 1.0))))
-        if guide is not None and rows:
+        if guide is not None:
             r_g = guide_residuals(z)
             dof = max(len(r_g) - (degree + 1), 1)
             sigma_g = np.maximum(MIN_SCALE, np.sqrt(np.sum(r_g**2, axis=0) / dof))

@@ -166,7 +166,6 @@ def uncertainty_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "world": world_path(c),
         "sweeps": [ingest_path(c, k) for k in sweeps],
         "axes": [axes_path(c, k) for k in sweeps],
-        "sweep_outliers": [axes_outliers_path(c, k) for k in sweeps],
         "axes_residuals": [residuals_path(c, k) for k in sweeps],
         "iso_sessions": [ingest_path(c, k) for k in iso],
         "stations": [station_path(c, k) for k in (*sweeps, *iso, *info.tool_keys)],

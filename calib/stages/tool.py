@@ -109,7 +109,7 @@ def endeffector(
     params = {
         "maps": maps,
         "sessions": list(fit.sessions),
-        "nests": {m: {k: list(v) for k, v in links.items()} for m, links in (nests or {}).items()},
+        "nests": {m: {link: list(names) for link, names in layout.items()} for m, layout in (nests or {}).items()},
         "tool_target": tool_target,
         "free": list(FREE),
         "refined": sorted(fit.refined),
