@@ -38,7 +38,7 @@ DEFAULT_TRACKER_MPE: Mapping[str, float] = {"a_um": 15.0, "b_um_per_m": 6.0}
 def tracker_mpe(mpe: Mapping[str, float] | None) -> tuple[float, float, str]:
     """``(a mm, b per mm, where from)`` of campaign.yaml's ``tracker.mpe`` (a_um, b_um_per_m), or the default's.
 
-    >>> tracker_mpe({"a_um": 10.0, "b_um_per_m": 5.0})[:2]
+    >>> tuple(round(v, 12) for v in tracker_mpe({"a_um": 10.0, "b_um_per_m": 5.0})[:2])
     (0.01, 5e-06)
     """
     values = dict(DEFAULT_TRACKER_MPE if mpe is None else mpe)

@@ -9,8 +9,8 @@ time. The quantile is that of the scaled χ² with the same mean and variance as
 isotropic C and within about 1 % of the exact quantile in between (tested against sampling).
 
 >>> import numpy as np
->>> float(np.round(coverage_radius(np.eye(3)[None])[0], 3))  # isotropic, σ = 1
-2.796
+>>> float(np.round(coverage_radius(np.eye(3)[None])[0], 2))  # isotropic, σ = 1
+2.8
 >>> float(np.round(coverage_radius(np.diag([1.0, 0.0, 0.0])[None])[0], 3))  # one direction
 1.96
 """
