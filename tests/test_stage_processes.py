@@ -119,3 +119,27 @@ def test_a_process_that_dies_is_named_with_its_exit_code(processes: None, tmp_pa
 @pytest.mark.parametrize("code", ["raise SystemExit(0)", "pass"])
 def test_a_clean_exit_in_a_process_is_success(processes: None, tmp_path: Path, code: str) -> None:
     assert run_script(_script(tmp_path, code + "\n")) is None
+
+
+@pytest.mark.parametrize(("thread_slot", "here"), [(True, True), (False, False)])
+def test_while_the_server_imports_only_a_job_that_may_take_the_thread_slot_runs_here(
+    processes: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, thread_slot: bool, here: bool
+) -> None:
+    # the server as a run finds it at its first jobs: started, its imports not done for 0.5 s
+    import threading
+    import time
+
+    ready, settled = threading.Event(), threading.Event()
+    monkeypatch.setattr(stages, "_READY", ready)
+    monkeypatch.setattr(stages, "_SETTLED", settled)
+    timer = threading.Timer(0.5, lambda: (ready.set(), settled.set()))
+    timer.start()
+    out = tmp_path / "pid.txt"
+    script = _script(tmp_path, "import os\nfrom pathlib import Path\nPath(snakemake.output[0]).write_text(str(os.getpid()))\n")
+    start = time.monotonic()
+    run_script(script, output=[str(out)], thread_slot=thread_slot)
+    waited = time.monotonic() - start
+    timer.join()
+    assert (int(out.read_text()) == os.getpid()) is here
+    # the recording's kind waits for the server; a job of the critical path does not
+    assert (waited >= 0.5) is (not here)

@@ -6,14 +6,23 @@ raises `FitError` on degenerate input. See docs/ARCHITECTURE.md, "Fits".
 
 `calib.fit.robust` holds the outlier rule every fit of tracker shots shares (its thresholds,
 the residual scale, the iterative rejection and the rejected-shots table).
+
+The names below are imported from their modules when first used (:pep:`562`): the circle fit's
+LAPACK (scipy.linalg) only by what fits circles.
 """
 
-from .circle import CircleFit, fit_circle
-from .errors import FitError
-from .frames import frame_from_points
-from .line import LineFit, fit_line
-from .plane import PlaneFit, fit_plane
-from .rigid import RigidFit, fit_rigid
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from calib.fit.circle import CircleFit, fit_circle
+    from calib.fit.errors import FitError
+    from calib.fit.frames import frame_from_points
+    from calib.fit.line import LineFit, fit_line
+    from calib.fit.plane import PlaneFit, fit_plane
+    from calib.fit.rigid import RigidFit, fit_rigid
 
 __all__ = [
     "CircleFit",
@@ -27,3 +36,27 @@ __all__ = [
     "fit_rigid",
     "frame_from_points",
 ]
+
+#: each name's module
+_WHERE = {
+    "CircleFit": "calib.fit.circle",
+    "fit_circle": "calib.fit.circle",
+    "FitError": "calib.fit.errors",
+    "frame_from_points": "calib.fit.frames",
+    "LineFit": "calib.fit.line",
+    "fit_line": "calib.fit.line",
+    "PlaneFit": "calib.fit.plane",
+    "fit_plane": "calib.fit.plane",
+    "RigidFit": "calib.fit.rigid",
+    "fit_rigid": "calib.fit.rigid",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name]), name)
+    raise AttributeError(f"module 'calib.fit' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

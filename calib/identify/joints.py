@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from calib.identify.axes import AxisEstimate
 from calib.identify.propagate import jacobian, propagate
 from calib.identify.stations import Station, perturb
 from calib.identify.world import VECTOR, WorldFrame
@@ -17,6 +17,9 @@ from calib.list_columns import array_to_list, list_to_array
 from calib.model import Model
 from calib.rotations import apply
 from calib.settings import DEFAULTS
+
+if TYPE_CHECKING:  # the sweeps' estimates; not imported at run time: the circle fits need scipy.optimize
+    from calib.identify.axes import AxisEstimate
 
 Array = NDArray[np.float64]
 POINTS = ("A", "B", "C", "D", "E")

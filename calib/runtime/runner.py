@@ -313,6 +313,8 @@ def run_script(
     params: Any = None,
     wildcards: Any = None,
     log: Any = (),
+    *,
+    thread_slot: bool = True,
 ) -> None:
     """Run a workflow script in this process, as one job of its rule.
 
@@ -327,6 +329,11 @@ def run_script(
         The script to run.
     input, output, params, wildcards, log
         The job's, as a ``run:`` block has them (Snakemake's named lists).
+    thread_slot : bool
+        Whether the job may run in a thread while the fork server imports
+        (:func:`_while_the_server_starts`). False for a job that nothing but the run's end
+        waits for and that would import much of its own there (the recording's rerun-sdk):
+        it waits for the server, and leaves the slot to the jobs of the critical path.
 
     Raises
     ------
@@ -334,7 +341,9 @@ def run_script(
         When the stage stopped on a problem with its input (its ``SystemExit`` with a
         message); other exceptions propagate, with their traceback.
     """
-    if _PROCESSES is not None and _while_the_server_starts(script, input, output, params, wildcards, log):
+    if _PROCESSES is not None and not thread_slot:
+        _SETTLED.wait(SERVER_WAIT)
+    elif _PROCESSES is not None and _while_the_server_starts(script, input, output, params, wildcards, log):
         return None
     if _PROCESSES is not None and _READY.is_set():
         return _run_in_process(script, _job(*(_plain(v) for v in (input, output, params, wildcards, log))))

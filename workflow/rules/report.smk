@@ -48,4 +48,4 @@ rule rerun:
     log:
         log_path("{c}", "rerun"),
     run:
-        run_script(stage_script(rule), input, output, params, wildcards, log)
+        run_script(stage_script(rule), input, output, params, wildcards, log, thread_slot=False)
