@@ -78,7 +78,7 @@ Modules
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from calib.campaign.config import (
     Acceptance,
@@ -116,6 +116,7 @@ from calib.campaign.schema import MAX_CONFIG_BYTES, SCHEMA_PATH
 from calib.campaign.tables import MAX_DATA_BYTES, MAX_LINE_CHARS, MAX_LINES
 from calib.campaign.tables import _parse_float as _parse_float  # (tested on its own)
 from calib.campaign.units import ANGLE_TO_DEG, LENGTH_TO_MM, UNITS, smr_radius_mm
+from calib.lazy import lazy_names
 from calib.model import JOINTS, MAX_MODEL_BYTES, MAX_YAML_DEPTH
 
 __all__ = [
@@ -173,9 +174,4 @@ if TYPE_CHECKING:
     from calib.campaign.sessions import Campaign, check_campaign, pose_rows, read_campaign, read_session, reference_rows
 
 
-def __getattr__(name: str) -> Any:
-    if name in _SESSIONS:
-        from calib.campaign import sessions
-
-        return getattr(sessions, name)
-    raise AttributeError(f"module 'calib.campaign' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_names(__name__, dict.fromkeys(_SESSIONS, "calib.campaign.sessions"))
