@@ -415,13 +415,20 @@ def declare() -> list[Kind]:
         ),
         Kind(
             "budget",
-            1,
+            2,
             pa.schema(
                 [
                     field("term", TEXT),
                     row_unit_field(),
                     field("value", FLOAT, ROW),
                     list_field("cov", 9, "mm2", "(3, 3) row-major in Φ_W; null on the rows of one number"),
+                    list_field(
+                        "path",
+                        3,
+                        "mm",
+                        "the guide SMR's smooth path (x, y, z in Φ_0) about the straight guide at q1 = value, "
+                        "on the 'guide path' rows; null on the others",
+                    ),
                     field("source", TEXT),
                 ]
             ),
@@ -430,7 +437,7 @@ def declare() -> list[Kind]:
         ),
         Kind(
             "uncertainty_map",
-            1,
+            2,
             pa.schema(
                 [
                     field("region", TEXT),

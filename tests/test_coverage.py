@@ -36,9 +36,10 @@ MAX_U_OVER_P95 = 2.0
 MIN_CAMPAIGN_COVERAGE = 0.5
 #: the share of campaigns whose targets with the larger half of U have the larger errors
 MIN_TRACKING = 0.8
-#: the robots with errors outside the model: seeds of their own (the exact robots are SEEDS);
-#: with the 20 exact ones, 25 campaigns in all (issue 15: at least 20, both kinds)
-OUTSIDE_SEEDS = tuple(range(201, 206))
+#: the robots with errors outside the model: seeds of their own (the exact robots are SEEDS), 10
+#: of each size: a campaign's targets share one realisation of its errors, so 5 campaigns gave
+#: 94–99.4 % as the seeds fell (issue 15: at least 20 campaigns, both kinds; 40 in all here)
+OUTSIDE_SEEDS = tuple(range(201, 211))
 
 
 def errors_and_u(sim: Simulated, level: str, seed: int) -> pd.DataFrame:

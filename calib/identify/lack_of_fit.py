@@ -45,7 +45,17 @@ from calib.identify.link_lack import link_lack_rows
 from calib.limits import K
 from calib.model import Model
 
-__all__ = ["COLUMNS", "GRID", "carriage_rows", "guide_lack_rows", "joint_rows", "lack_of_fit", "link_rows", "tool_rows"]
+__all__ = [
+    "COLUMNS",
+    "GRID",
+    "carriage_rows",
+    "guide_lack_rows",
+    "guide_rows_of",
+    "joint_rows",
+    "lack_of_fit",
+    "link_rows",
+    "tool_rows",
+]
 
 Array = NDArray[np.float64]
 
@@ -164,6 +174,18 @@ def guide_lack_rows(guide: Array) -> pd.DataFrame:
         ]
         rows.append((name, "summary", np.nan, _rms(g[:, 1 + a]), _rms(g[:, 4 + a]), np.nan, "mm", ""))
     return _frame(rows)
+
+
+def guide_rows_of(table: pd.DataFrame) -> Array:
+    """``(m, 4)``: q1 and the guide rows' residual without the carriage's map (x, y, z, mm, Φ_0),
+    back from a ``lack_of_fit`` table's guide rows (:func:`guide_lack_rows`); (0, 4) without them."""
+    parts = []
+    for axis in "xyz":
+        rows = table[(table["map"] == f"guide {axis}") & (table["row"] == "data")]
+        parts.append(rows[["x", "value"]].to_numpy(dtype=float))
+    if not all(len(p) for p in parts) or len({len(p) for p in parts}) != 1:
+        return np.zeros((0, 4))
+    return np.column_stack([parts[0][:, 0], *(p[:, 1] for p in parts)])
 
 
 def link_rows(

@@ -127,7 +127,10 @@ def campaign_budget(
     kept = fit.residuals[~fit.residuals["outlier"]]
     dof = float(np.sum(kept[["rx", "ry", "rz"]].to_numpy() ** 2) / fit.sigma**2)
     names, cov = fit.estimated
-    budget, noise, _ = estimate_budget(names, cov, sweeps, runs, fit.residuals, dof, ident.world.T_W_L, trackers, scale)
+    guide = fit.guide[:, :4] if len(fit.guide) else None
+    budget, noise, _ = estimate_budget(
+        names, cov, sweeps, runs, fit.residuals, dof, ident.world.T_W_L, trackers, scale, guide=guide
+    )
     return (budget, noise) if with_noise else budget
 
 

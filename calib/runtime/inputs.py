@@ -153,8 +153,9 @@ def endeffector_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
 
 
 def uncertainty_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
-    """The calibrated model, the end-effector fit, the sweeps' circle fits (the tracker's
-    noise), the ISO runs of the nominal program (the robot's repeatability), their stations."""
+    """The calibrated model, the end-effector fit (with its lack of fit: the guide rows), the
+    sweeps' circle fits (the tracker's noise), the ISO runs of the nominal program (the robot's
+    repeatability), their stations."""
     _require_tool(info)
     sweeps = [k for k, ref in info.sessions.items() if ref.kind == "sweep"]
     iso = info.kind_keys("iso", "nominal")
@@ -163,6 +164,7 @@ def uncertainty_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
         "model": model_paths(c)["model"],
         "parameters": ee["parameters"],
         "residuals": ee["residuals"],
+        "lack_of_fit": ee["lack_of_fit"],
         "world": world_path(c),
         "sweeps": [ingest_path(c, k) for k in sweeps],
         "axes": [axes_path(c, k) for k in sweeps],

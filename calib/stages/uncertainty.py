@@ -29,13 +29,17 @@ def uncertainty(
     *,
     iso: Mapping[str, Any] | None,
     mpe: Mapping[str, float] | None,
+    lack_of_fit: PathLike | None = None,
 ) -> tuple[Path, Path]:
     """``uncertainty/budget.parquet`` and ``uncertainty/map.parquet`` (calib.uncertainty.budget).
 
     ``sweeps``, ``axes``, ``axes_residuals``: the sweep sessions' ingested shots and circle fits,
     in the same order; ``iso_sessions``: the ISO runs of the nominal program (the robot's
-    repeatability); ``stations``: the registrations of all of them and of the tool sessions.
+    repeatability); ``stations``: the registrations of all of them and of the tool sessions;
+    ``lack_of_fit``: the end-effector stage's, whose guide rows give the term of the carriage
+    beyond the tool poses' travel (:mod:`calib.uncertainty.beyond`; none without).
     """
+    from calib.identify.lack_of_fit import guide_rows_of
     from calib.identify.tool_names import COV_NAMES
     from calib.limits import tracker_mpe
     from calib.uncertainty import parameter_covariance
@@ -67,8 +71,11 @@ def uncertainty(
     ]
     runs = [IsoRun(pose_rows(df), trackers.get(key, np.zeros(3))) for key, df in _read_keyed(iso_sessions).items()]
     a_mm, b_per_mm, mpe_source = tracker_mpe(mpe)
+    guide = (
+        guide_rows_of(artifact.read_table(lack_of_fit, "endeffector_lack_of_fit")) if lack_of_fit is not None else None
+    )
     budget, noise, rep_dof = estimate_budget(
-        names, cov, sweep_list, runs, resid, dof, frame.T_W_L, trackers, scale=b_per_mm / 2.0
+        names, cov, sweep_list, runs, resid, dof, frame.T_W_L, trackers, scale=b_per_mm / 2.0, guide=guide
     )
     n_tool = len(kept)
     sources = {
@@ -81,6 +88,9 @@ def uncertainty(
         "tool shot noise": "the tracker's noise at the tool shots (σ_r, σ_t below)",
         "tracker scale": f"half the b of the tracker's MPE, per mm of distance from the measured volume ({mpe_source})",
         "volume": "the box the end-effector fit's shots span (Φ_W)",
+        "span": "the q1 range of the end-effector fit's shots, where the carriage's map ends",
+        "carriage beyond": "how far the guide session's path moves on beyond the tool poses' q1 range (the largest, "
+        "per coordinate, over the guide's travel), where the carriage's map is held: its standard uncertainty there",
     }
     extra = [
         ("sigma_r", "mm", noise.sigma_r, f"the sweeps' circle residuals ({noise.dof:.0f} degrees of freedom)"),
@@ -93,8 +103,9 @@ def uncertainty(
         extra.append(("gamma", "deg", float(iso.get("gamma", 180.0)), "campaign.yaml iso.gamma"))
     table = budget.to_table(sources, extra)
     inputs = [model, parameters, residuals, world, *sweeps, *axes, *axes_residuals, *iso_sessions, *stations]
+    inputs += [lack_of_fit] if lack_of_fit is not None else []
     params = {"iso": dict(iso) if iso is not None else None, "mpe": dict(mpe) if mpe is not None else None}
-    for row in table.itertuples(index=False):
+    for row in table[table["term"] != "guide path"].itertuples(index=False):
         log.info("%s: %.6g %s (%s)", row.term, row.value, row.unit, row.source)
     written = artifact.write_table(table, out_budget, kind="budget", stage="uncertainty", inputs=inputs, params=params)
     grid = uncertainty_map(calibrated, budget, iso) if iso is not None else None

@@ -14,6 +14,9 @@ kinematics, backlash compensated), the physical SMR centre misses the target by
   own variation). The tool shots see it: their residuals' covariance, less what the tracker's
   noise and the robot's repeatability put into them, is its covariance ``C_u`` over the volume
   the tool shots span. Outside that volume it is extrapolated (:func:`extrapolation_factor`);
+- beyond the tool poses' travel, the carriage's map is held at its ends: how far the guide
+  session saw the carriage's path move on there is the held map's standard uncertainty
+  (:mod:`calib.uncertainty.beyond`), zero within that travel;
 - ``w``: the robot's repeatability ``C_w``: the scatter of the ISO runs' shots at each point
   (30 cycles), less the tracker's noise;
 - the tracker's own systematic error that the calibration inherits: the length-proportional
@@ -21,7 +24,7 @@ kinematics, backlash compensated), the physical SMR centre misses the target by
   measured volume's centre. (Its constant part is random from shot to shot, station to station
   and pose to pose: it is in the shots' noise, and through it in the other terms.)
 
-They are independent, so ``C = J C_θ Jᵀ + f² C_u + C_w + u_s² I``, and ``U`` is the radius
+They are independent, so ``C = J C_θ Jᵀ + f² C_u + C_b(q1) + C_w + u_s² I``, and ``U`` is the radius
 that holds the position with 95 % probability (:func:`calib.uncertainty.coverage_radius`).
 docs/METHOD.md, "The uncertainty budget", says how each was chosen and how the whole was
 checked.
@@ -30,14 +33,16 @@ checked.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from calib.kinematics import world_transform
 from calib.model import Model
+from calib.uncertainty.beyond import beyond_covariance, beyond_shift
 from calib.uncertainty.propagation import position_covariance, smr_jacobian
 from calib.uncertainty.radius import coverage_radius
 
@@ -56,9 +61,9 @@ __all__ = [
 Array = NDArray[np.float64]
 
 #: the budget's terms at a position, in the order the report lists them
-TERMS = ("parameters", "unmodelled", "repeatability", "tracker scale")
+TERMS = ("parameters", "unmodelled", "carriage beyond", "repeatability", "tracker scale")
 #: their column names in the uncertainty map (``U_<term>``)
-MAP_TERMS = ("parameters", "unmodelled", "repeatability", "scale")
+MAP_TERMS = ("parameters", "unmodelled", "beyond", "repeatability", "scale")
 
 
 def _psd(C: ArrayLike) -> Array:
@@ -155,6 +160,9 @@ class Budget:
         measured when the robot runs it), in that of what the tracker measures.
     scale : the tracker's length-proportional standard uncertainty (mm per mm).
     low, high : (3,) the measured volume: the box the tool shots span (Φ_W, mm).
+    span : the tool poses' q1 range (mm), where the carriage's map ends (NaN: no term beyond).
+    path : (m, 4) ``q1, g_x, g_y, g_z``: the guide SMR's smooth path about the straight guide
+        (Φ_0, mm; :func:`calib.uncertainty.beyond.guide_path`); (0, 4) without guide rows.
     """
 
     names: tuple[str, ...]
@@ -165,6 +173,8 @@ class Budget:
     scale: float
     low: Array
     high: Array
+    span: tuple[float, float] = (float("nan"), float("nan"))
+    path: Array = field(default_factory=lambda: np.zeros((0, 4)))
 
     def to_table(self, sources: Mapping[str, str], extra: Sequence[tuple[str, str, float, str]] = ()) -> pd.DataFrame:
         """The ``budget`` artifact: one row per term (with its covariance) and per number.
@@ -207,9 +217,28 @@ class Budget:
                         "source": sources.get("volume", ""),
                     }
                 )
+        if len(self.path) and all(np.isfinite(self.span)):
+            for name, v in zip(("carriage span low", "carriage span high"), self.span):
+                source = sources.get("span", "")
+                rows.append({"term": name, "unit": "mm", "value": float(v), "cov": None, "source": source})
+            d = np.sqrt(np.mean(beyond_shift(self.path, self.span, self.path[:, 0]) ** 2, axis=1))
+            rows.append(
+                {
+                    "term": "carriage beyond",
+                    "unit": "mm",
+                    "value": float(d.max()),
+                    "cov": None,
+                    "source": sources.get("carriage beyond", ""),
+                }
+            )
+            for q1, *g in self.path:
+                rows.append({"term": "guide path", "unit": "mm", "value": float(q1), "cov": None, "path": g})
         for term, unit, value, source in extra:
             rows.append({"term": term, "unit": unit, "value": float(value), "cov": None, "source": source})
-        return pd.DataFrame(rows, columns=["term", "unit", "value", "cov", "source"])
+        table = pd.DataFrame(rows, columns=["term", "unit", "value", "cov", "path", "source"])
+        table["path"] = [list(map(float, p)) if isinstance(p, list) else None for p in table["path"]]
+        table["source"] = table["source"].fillna("")
+        return table
 
     @classmethod
     def from_table(cls, table: pd.DataFrame, names: Sequence[str], cov: ArrayLike) -> Budget:
@@ -222,6 +251,10 @@ class Budget:
         def vector(name: str) -> Array:
             return np.array([float(rows.loc[f"{name} {a}", "value"]) for a in "xyz"])
 
+        path = table[table["term"] == "guide path"]
+        span = (float("nan"), float("nan"))
+        if len(path) and "carriage span low" in rows.index:
+            span = (float(rows.loc["carriage span low", "value"]), float(rows.loc["carriage span high", "value"]))
         return cls(
             tuple(names),
             np.asarray(cov, dtype=float),
@@ -231,6 +264,8 @@ class Budget:
             float(rows.loc["tracker scale", "value"]),
             vector("volume low"),
             vector("volume high"),
+            span,
+            _path_rows(path),
         )
 
     @property
@@ -241,6 +276,14 @@ class Budget:
         """``(n,)``: the positions outside the measured volume."""
         p = np.atleast_2d(np.asarray(p_W, dtype=float))
         return np.asarray(((p < self.low) | (p > self.high)).any(axis=1))
+
+
+def _path_rows(rows: pd.DataFrame) -> Array:
+    """``(m, 4)`` :attr:`Budget.path` from a budget table's ``guide path`` rows."""
+    if not len(rows):
+        return np.zeros((0, 4))
+    g = np.array([list(p) for p in rows["path"]], dtype=float).reshape(-1, 3)
+    return np.column_stack([rows["value"].to_numpy(dtype=float), g])
 
 
 def position_covariance_parts(
@@ -263,6 +306,7 @@ def position_covariance_parts(
     return {
         "parameters": parameters,
         "unmodelled": (f**2)[:, None, None] * budget.unmodelled,
+        "carriage beyond": beyond_covariance(budget.path, budget.span, world_transform(model)[0], q[:, 0]),
         "repeatability": np.broadcast_to(budget.repeatability, (n, 3, 3)).copy(),
         "tracker scale": ((budget.scale * distance) ** 2)[:, None, None] * np.eye(3),
     }

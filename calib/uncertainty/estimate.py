@@ -11,6 +11,8 @@ same numbers the same way:
 - :func:`unmodelled`: what the model does not capture, from the end-effector fit's residuals,
   less the tracker's noise and the robot's repeatability there; and the volume the tool shots
   span;
+- :func:`carriage_beyond`: the tool poses' q1 range and the guide session's smooth path, for
+  the term of the carriage beyond that range (:mod:`calib.uncertainty.beyond`);
 - :func:`estimate_budget`: all of them, and the tracker's scale term, as one :class:`Budget`.
 """
 
@@ -24,6 +26,7 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from calib.rotations import apply, invert
+from calib.uncertainty.beyond import guide_path
 from calib.uncertainty.budget import Budget, _psd
 from calib.uncertainty.noise import (
     SightNoise,
@@ -36,6 +39,7 @@ from calib.uncertainty.noise import (
 __all__ = [
     "IsoRun",
     "Sweep",
+    "carriage_beyond",
     "estimate_budget",
     "repeatability",
     "sweep_noise",
@@ -47,6 +51,8 @@ Array = NDArray[np.float64]
 
 #: parameters of one circle fit (centre 3, normal 2, radius 1): its residuals' degrees of freedom
 CIRCLE_PARAMETERS = 6
+#: the fewest guide shots whose path the term of the carriage beyond the tool poses is taken from
+MIN_GUIDE_SHOTS = 5
 
 
 def tracker_position(T_L0_Ls: ArrayLike | None) -> Array:
@@ -164,6 +170,22 @@ def unmodelled(
     return C_u, np.asarray(noise_cov, dtype=np.float64), p_W.min(axis=0), p_W.max(axis=0)
 
 
+def carriage_beyond(residuals: pd.DataFrame, guide: ArrayLike | None) -> tuple[tuple[float, float], Array]:
+    """``(span, path)`` of :class:`Budget`: the q1 range of the end-effector fit's kept shots
+    (``residuals``, with a ``q1`` column) and the guide SMR's smooth path over the guide's
+    travel, from ``guide : (m, 4)``: q1 and the guide rows' residual about the straight guide
+    (x, y, z in Φ_0, mm; the refinement's rows, the carriage's map left out). No term (NaN,
+    (0, 4)) without guide rows or fewer than :data:`MIN_GUIDE_SHOTS`."""
+    none = ((float("nan"), float("nan")), np.zeros((0, 4)))
+    g = np.asarray(guide if guide is not None else np.zeros((0, 4)), dtype=float).reshape(-1, 4)
+    kept = residuals[~residuals["outlier"].astype(bool)]
+    if len(g) < MIN_GUIDE_SHOTS or "q1" not in kept.columns or kept.empty:
+        return none
+    q1 = kept["q1"].to_numpy(dtype=float)
+    path = np.column_stack([g[:, 0], guide_path(g[:, 0], g[:, 1:])])
+    return (float(q1.min()), float(q1.max())), np.asarray(path, dtype=np.float64)
+
+
 def estimate_budget(
     names: Sequence[str],
     cov: ArrayLike,
@@ -174,15 +196,20 @@ def estimate_budget(
     T_W_L: ArrayLike,
     trackers: Mapping[str, ArrayLike],
     scale: float,
+    guide: ArrayLike | None = None,
 ) -> tuple[Budget, SightNoise, int]:
     """Every term of the budget (:class:`Budget`), with the noise model and the repeatability's degrees of freedom.
 
     ``names, cov``: the parameters' joint covariance (the end-effector fit's); ``scale``: the
-    tracker's length-proportional standard uncertainty (mm per mm, half the ``b`` of its MPE).
+    tracker's length-proportional standard uncertainty (mm per mm, half the ``b`` of its MPE);
+    ``guide``: the guide rows of the refinement (:func:`carriage_beyond`), None without.
     """
     noise = sweep_noise(sweeps)
     R_W_L = np.asarray(T_W_L, dtype=float)[:3, :3]
     C_w, rep_dof = repeatability(iso_runs, noise, R_W_L)
     C_u, noise_cov, low, high = unmodelled(residuals, dof, noise, T_W_L, trackers, C_w)
-    budget = Budget(tuple(names), np.asarray(cov, dtype=float), C_u, C_w, noise_cov, float(scale), low, high)
+    span, path = carriage_beyond(residuals, guide)
+    budget = Budget(
+        tuple(names), np.asarray(cov, dtype=float), C_u, C_w, noise_cov, float(scale), low, high, span, path
+    )
     return budget, noise, rep_dof

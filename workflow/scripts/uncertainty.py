@@ -16,5 +16,6 @@ stages.uncertainty(
     snakemake.output.map,
     iso=snakemake.params.iso,
     mpe=snakemake.params.mpe,
+    lack_of_fit=snakemake.input.lack_of_fit,
     log=snakemake.log[0],
 )
