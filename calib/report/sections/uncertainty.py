@@ -18,6 +18,7 @@ from calib.uncertainty.map import GRID, REGIONS
 #: the rows of the budget shown, their labels
 BUDGET_ROWS = {
     "unmodelled": "what the model does not capture (errors outside the 37 parameters, the backlash's own variation)",
+    "carriage beyond": "the carriage beyond the tool poses' q1 range, where its map is held (the largest)",
     "repeatability": "the robot's repeatability",
     "tool shot noise": "the tracker's noise at the tool shots (removed from the two above; not in a program's U)",
 }
@@ -25,6 +26,13 @@ BUDGET_ROWS = {
 
 def _um(value: float) -> str:
     return f"{UM_PER_MM * float(value):.1f}"
+
+
+def _beyond_max(rows: Any) -> str | None:
+    """The largest U of the carriage beyond the tool poses' travel (µm), None where it is zero
+    (within that travel) or not in the map."""
+    beyond = rows.get("U_beyond")
+    return _um(beyond.max()) if beyond is not None and beyond.max() > 0 else None
 
 
 def uncertainty_data(res: CampaignResults) -> dict[str, Any] | None:
@@ -46,6 +54,7 @@ def uncertainty_data(res: CampaignResults) -> dict[str, Any] | None:
                 "points": (len(rows), int(np.prod(GRID))),
                 "extrapolated": int(rows["extrapolated"].sum()),
                 "terms": {c.removeprefix("U_"): _um(rows[c].median()) for c in grid.columns if c.startswith("U_")},
+                "beyond_max": _beyond_max(rows),
             }
         )
     b = budget.set_index("term")
