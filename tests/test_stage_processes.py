@@ -135,7 +135,8 @@ def test_while_the_server_imports_only_a_job_that_may_take_the_thread_slot_runs_
     timer = threading.Timer(0.5, lambda: (ready.set(), settled.set()))
     timer.start()
     out = tmp_path / "pid.txt"
-    script = _script(tmp_path, "import os\nfrom pathlib import Path\nPath(snakemake.output[0]).write_text(str(os.getpid()))\n")
+    body = "import os\nfrom pathlib import Path\nPath(snakemake.output[0]).write_text(str(os.getpid()))\n"
+    script = _script(tmp_path, body)
     start = time.monotonic()
     run_script(script, output=[str(out)], thread_slot=thread_slot)
     waited = time.monotonic() - start
