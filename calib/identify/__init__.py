@@ -7,7 +7,8 @@ Stages: :func:`identify_world` (group 1), :func:`session_axes` per sweep or link
 The names below are imported from their modules when first used (:pep:`562`): importing one
 module of the package (the ingest's ``calib.identify.stations``) does not import the rest
 (the end-effector fit, scipy's optimisers), ~0.5 s of a job that runs before the stage
-processes are ready.
+processes are ready. A name that is also one of the package's modules (``world_shots``) is not
+among them: importing the module would bind its name on the package over the function.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
     from calib.identify.stations import Station, StationError
     from calib.identify.tool_shots import EndEffectorError
     from calib.identify.world import WorldFrame, identify_world
-    from calib.identify.world_shots import WorldError, world_shots
+    from calib.identify.world_shots import WorldError
 
 __all__ = [
     "AxisError",
@@ -63,7 +64,6 @@ __all__ = [
     "register",
     "session_axes",
     "world_parameters",
-    "world_shots",
 ]
 
 #: each name's module
@@ -94,7 +94,6 @@ _WHERE = {
     "WorldFrame": "calib.identify.world",
     "identify_world": "calib.identify.world",
     "WorldError": "calib.identify.world_shots",
-    "world_shots": "calib.identify.world_shots",
 }
 
 
