@@ -273,3 +273,15 @@ def test_a_run_with_nothing_to_do_repeats_the_verdict(shared_dir, tmp_path):
     verdict = [x for x in lines if x.startswith("fixture: ")]
     assert len(verdict) == 1 and verdict[0].startswith("fixture: PENDING  max APA ")  # (no iso/calibrated), lines
     assert "  report     reports/fixture/report.html" in lines, lines
+
+
+@pytest.mark.parametrize("command", [[], ["run"], ["check"], ["compensate"], ["plan"], ["provenance"]])
+def test_every_command_s_help_reads_as_written(command: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    # argparse %-formats an argument's help, not a description: a '%%' there is printed as is
+    from calib.runtime.cli import build_parser
+
+    with pytest.raises(SystemExit) as done:
+        build_parser().parse_args([*command, "--help"])
+    text = capsys.readouterr().out
+    assert done.value.code == 0 and "usage: medrue" in text
+    assert "%%" not in text, text

@@ -371,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
         "frame, mm, in the order the robot visits them from home) into PROGRAM.csv (pose, cmd_x, cmd_y, cmd_z, "
         "q1 … q6, U): the commands of the calibrated robot of RESULTS (a results/<campaign> folder), the "
         "guide's backlash compensated for this order, and U (mm), the radius holding the physical SMR centre "
-        "with 95 %% probability. A target the robot cannot reach stops it, naming its line and pose, and "
+        "with 95 % probability. A target the robot cannot reach stops it, naming its line and pose, and "
         "nothing is written. Exit status 0: written, 1: a problem.",
     )
     comp.add_argument("results", metavar="RESULTS", help="a calibrated campaign's results folder, e.g. results/fixture")
