@@ -44,11 +44,11 @@ Array = NDArray[np.float64]
 #: the ISO box of 10 robots of each kind (docs/METHOD.md): against (0, 4), the p95's mean
 #: 16.8 -> 16.4 µm (realistic), 27.7 -> 25.4 µm (doubled); (0, 8) alone 16.5 and 25.4, where it
 #: took robots whose guide d = 4 described well too far; a bow alone, d = 2, fitted a wave's
-#: middle and did worse than either. 12 (waves down to ~70 mm over the tool poses' travel) is
-#: chosen on none of those 20 robots, whose p95 stay as they were, and takes guides with shorter
-#: waves than the simulator draws further (seed 331: waves of 100 and 80 mm, p95 48.7 -> 45.0 µm;
-#: a 120 mm wave on a 60 µm bow, 47.4 -> 41.5 µm)
-CARRIAGE_DEGREES = (0, 4, 8, 12)
+#: middle and did worse than either. A step to 12 (waves down to ~70 mm) was chosen on none of
+#: those 20 robots but on 3 of the 10 doubled robots of seeds 201–210, where it cost as much as it
+#: gained (p95 33.8 -> 39.4, 36.5 -> 33.5, 16.8 -> 17.2 µm), and on guides with shorter waves than
+#: the simulator draws it gained 3.7 and 5.9 µm: not taken
+CARRIAGE_DEGREES = (0, 4, 8)
 #: where b_q1 is among the free parameters (the guide rows' backlash)
 B_Q1 = FREE.index("b_q1")
 #: the information criterion's cost of one map coefficient (Akaike's: 2; Bayes's ln m kept
