@@ -5,7 +5,6 @@ round trip, and the term in a position's covariance."""
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from calib.rotations import euler_xyz_to_matrix
@@ -129,6 +128,9 @@ def test_the_stage_reads_the_guide_rows_back_from_the_lack_of_fit_table() -> Non
 
     rng = np.random.default_rng(7)
     rows = np.column_stack([Q1, rng.normal(0, NOISE, (len(Q1), 6))])
-    table = pd.concat([guide_lack_rows(rows)], ignore_index=True)
+    table = guide_lack_rows(rows)
     np.testing.assert_allclose(guide_rows_of(table), rows[:, :4])
     assert guide_rows_of(table.iloc[0:0]).shape == (0, 4)
+    torn = table.drop(index=table.index[(table["map"] == "guide y") & (table["row"] == "data")][:3])
+    with pytest.raises(ValueError, match=r"the guide rows' axes are not at the same q1 \(guide x: 25, guide y: 22"):
+        guide_rows_of(torn)

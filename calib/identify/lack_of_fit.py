@@ -178,13 +178,18 @@ def guide_lack_rows(guide: Array) -> pd.DataFrame:
 
 def guide_rows_of(table: pd.DataFrame) -> Array:
     """``(m, 4)``: q1 and the guide rows' residual without the carriage's map (x, y, z, mm, Φ_0),
-    back from a ``lack_of_fit`` table's guide rows (:func:`guide_lack_rows`); (0, 4) without them."""
+    back from a ``lack_of_fit`` table's guide rows (:func:`guide_lack_rows`); (0, 4) without them.
+    Raises ValueError for guide rows whose axes are not shot at the same q1 (a table this module
+    did not write): the uncertainty budget would otherwise lose its term without a word."""
     parts = []
     for axis in "xyz":
         rows = table[(table["map"] == f"guide {axis}") & (table["row"] == "data")]
         parts.append(rows[["x", "value"]].to_numpy(dtype=float))
-    if not all(len(p) for p in parts) or len({len(p) for p in parts}) != 1:
+    if not any(len(p) for p in parts):
         return np.zeros((0, 4))
+    if len({len(p) for p in parts}) != 1 or not all(np.array_equal(p[:, 0], parts[0][:, 0]) for p in parts):
+        counts = ", ".join(f"guide {a}: {len(p)}" for a, p in zip("xyz", parts, strict=True))
+        raise ValueError(f"lack of fit: the guide rows' axes are not at the same q1 ({counts} rows)")
     return np.column_stack([parts[0][:, 0], *(p[:, 1] for p in parts)])
 
 
