@@ -22,12 +22,12 @@ def _sessions(truth, nominal, **overrides) -> dict[str, pd.DataFrame]:
     sc = make_scenario(truth, 11, reference_shots=False, **overrides)
     out = {}
     for s in simulate_campaign(sc, nominal, iso_sessions=0):
-        df = (
-            s.tracker.merge(s.robot, on="pose")
-            if s.robot is not None
-            else s.tracker.assign(**{f"q{k}": np.nan for k in range(1, 7)})
-        )
-        out[s.key] = df.assign(line=np.arange(len(df)) + 2)
+        if s.robot is not None:  # each pose's line in its log: after the header, in the log's order
+            log = s.robot.assign(log_line=np.arange(len(s.robot)) + 2)
+            df = s.tracker.merge(log, on="pose")
+        else:
+            df = s.tracker.assign(log_line=0, **{f"q{k}": np.nan for k in range(1, 7)})
+        out[s.key] = df.assign(session=s.key, line=np.arange(len(df)) + 2)
     return out
 
 
@@ -103,11 +103,28 @@ def test_link_session_without_home_pose(quiet, nominal) -> None:
         link_axes(df[df["pose"] != 1], "links/m1", "m1", DEFAULT_NESTS["m1"], nominal.home_vector())
 
 
+def test_a_link_log_with_two_columns_swapped_says_so(quiet, nominal) -> None:
+    _, sessions = quiet
+    df = sessions["links/m2"].rename(columns={"q4": "q5", "q5": "q4"})
+    with pytest.raises(AxisError) as caught:
+        link_axes(df, "links/m2", "m2", DEFAULT_NESTS["m2"], nominal.home_vector())
+    assert str(caught.value) == (
+        "links/m2.robot.csv: no home pose (a pose with joints equal to the model's home {'q1': 0.0, 'q2': -20.0, "
+        "'q3': -45.0, 'q4': -20.0, 'q5': -45.0, 'q6': 0.0}); pose 1 is the home with q4 and q5 exchanged: are "
+        "the log's columns q4 and q5 swapped?"
+    )
+
+
 def test_missing_nests_are_named(quiet) -> None:
     _, sessions = quiet
     df = sessions["joints/m2_q5"]
-    with pytest.raises(AxisError, match=r"joints/m2_q5: no nest traces \['B2'\]"):
+    with pytest.raises(AxisError) as caught:
         sweep_axes(df[df["target"] != "N4"], "joints/m2_q5", "m2", "q5", DEFAULT_NESTS["m2"], HOME)
+    assert str(caught.value) == (
+        "joints/m2_q5: no nest traces B2: none of its nests (N4) is in joints/m2_q5.tracker.csv, which has "
+        "N5, N6, N7. Is the file this session's export (not another session's), and are the nests listed "
+        "under the right links in campaign.yaml?"
+    )
 
 
 def test_mechanism_without_link_session(quiet, nominal) -> None:

@@ -18,6 +18,7 @@ from calib.identify.axes import AxisEstimate
 from calib.identify.error_maps import harmonics, joint_map, nest_angles
 from calib.identify.lack_of_fit import link_rows
 from calib.identify.link_lack import LINK_JOINTS, link_frames, link_residuals, without_left_out
+from calib.identify.sweep_angles import SweepLogError
 from calib.kinematics import forward
 from calib.model import Model, load_model
 from tests.support.paths import NOMINAL_PATH
@@ -140,8 +141,9 @@ def circle_table(q: np.ndarray, rng: np.random.Generator, session: str, sigma: f
         p = CENTRE + r * np.column_stack([np.zeros_like(a), np.cos(a), np.sin(a)])
         p = p + rng.normal(0, sigma, p.shape)
         for k, (x, y, z) in enumerate(p):
-            rows.append((session, k + 1, nest, x, y, z, False, 0.0, q[k]))
-    return pd.DataFrame(rows, columns=["session", "pose", "target", "x", "y", "z", "reference", "q1", "q2"])
+            rows.append((session, k + 1, nest, x, y, z, False, k + 2, 0.0, q[k]))  # log_line: after a header
+    columns = ["session", "pose", "target", "x", "y", "z", "reference", "log_line", "q1", "q2"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def estimate(nest: str) -> AxisEstimate:
@@ -196,7 +198,8 @@ def test_a_link_session_at_another_q1_is_left_out() -> None:
 
 def test_a_sweep_s_left_out_shot_does_not_bend_the_map() -> None:
     """The end-effector stage gives the map its sweep less what the circle fits left out: one shot
-    0.3 mm off would otherwise take the whole map away (its scatter hides the harmonics)."""
+    0.3 mm off, kept, would stop the run at its pose (calib.identify.sweep_angles: before that
+    check, it took the whole map away, its scatter hiding the harmonics)."""
     rng = np.random.default_rng(6)
     q = HOME + np.arange(0.0, 131.0, 2.0)
     sweep = circle_table(q, rng, "joints/m1_q2").assign(line=lambda d: np.arange(len(d)) + 10)
@@ -207,9 +210,9 @@ def test_a_sweep_s_left_out_shot_does_not_bend_the_map() -> None:
     bad.loc[hit, "z"] += 0.3
     left_out = pd.DataFrame({"session": ["joints/m1_q2"], "line": bad.loc[hit, "line"].to_numpy()})
     kept = joint_map(without_left_out(bad, left_out), "joints/m1_q2", estimates, "m1", HOME)
-    raw = joint_map(bad, "joints/m1_q2", estimates, "m1", HOME)
-    assert clean is not None and kept is not None and raw is not None
+    assert clean is not None and kept is not None
     coef = lambda made: np.array([*made[0].sin, *made[0].cos])  # noqa: E731
     assert clean[1].order == kept[1].order == 2
     assert np.abs(coef(kept) - coef(clean)).max() < 0.0002
-    assert raw[1].order == 0 and raw[0].sin == ()
+    with pytest.raises(SweepLogError, match=r"joints/m1_q2\.robot\.csv line 31 \(pose 30\): \+0\.059°"):
+        joint_map(bad, "joints/m1_q2", estimates, "m1", HOME)

@@ -46,6 +46,18 @@ def _tracker_in_metres(folder: Path) -> None:
         path.write_text("\n".join(out) + "\n")
 
 
+def _q1_negated(folder: Path) -> None:
+    """The guide's controller log with q1 of the other sign (a controller whose q1 counts the other way)."""
+    path = folder / "world" / "guide.robot.csv"
+    lines = path.read_text().splitlines()
+    k = lines[0].split(",").index("q1")
+    for i, line in enumerate(lines[1:], start=1):
+        fields = line.split(",")
+        fields[k] = f"{-float(fields[k]):.6f}"
+        lines[i] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+
+
 CASES = {
     "two world nests swapped": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW2, PW1, PW3]"),
@@ -58,6 +70,12 @@ CASES = {
     "world nests rotated": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW3, PW1, PW2]"),
         r"Likely cause: the world frame is turned by \d+° against the nominal one",
+    ),
+    "q1 of the other sign": (
+        _q1_negated,
+        r"alpha_W = -?179\.\d+ deg, nominal 0\.0000(.|\n)*Two swapped nests also mirror the frame; or is q1 logged "
+        r"with the opposite sign \(x_0 is the direction in which the carriage moves as q1 grows, "
+        r"world/guide\.robot\.csv\)\?",
     ),
     "tracker in metres": (
         _tracker_in_metres,

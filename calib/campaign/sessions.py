@@ -92,6 +92,7 @@ def _read_tracker(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
     )
     problems.raise_if_any()
     _check_range(ref.tracker_name, shots, settings, problems)
+    _check_sigma(ref.tracker_name, shots, settings, problems)
     problems.raise_if_any()
     return shots
 
@@ -117,6 +118,28 @@ def _check_range(name: str, shots: pd.DataFrame, settings: CampaignConfig, probl
             f"{'xyz'[j]} = {xyz[k, j]:.6g} mm is further from the tracker than any laser tracker measures "
             f"({TRACKER_RANGE / 1000:g} m; {int(far.any(axis=1).sum())} of {len(xyz)} shots): an offset added to "
             f"the coordinates, or units.length ({settings.units.length!r} in campaign.yaml) not the export's?",
+        )
+
+
+#: a shot's stated σ beyond this (mm) is no laser tracker's: at 80 m, the longest reach, an AT960's
+#: MPE is 0.5 mm, σ a half of that. The outlier rule and the noise gates take the stated σ as
+#: the noise's floor, so a σ in µm read as mm (6.5 mm) would let every beam break through
+SIGMA_LIMIT = 1.0
+
+
+def _check_sigma(name: str, shots: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
+    """A stated σ larger than any laser tracker's: the ``sigma`` column in another unit than
+    ``units.length``; named at its first line."""
+    sigma = shots["sigma"].to_numpy(dtype=float)
+    big = np.flatnonzero(sigma > SIGMA_LIMIT)
+    if len(big):
+        k = int(big[0])
+        problems.add(
+            name,
+            int(shots["line"].iloc[k]),
+            f"sigma = {sigma[k]:.6g} mm is more than any laser tracker states for a shot ({SIGMA_LIMIT:g} mm; "
+            f"{len(big)} of {len(sigma)} shots, median {np.nanmedian(sigma):.4g} mm): is the sigma column in "
+            f"µm, or in another unit than units.length ({settings.units.length!r} in campaign.yaml)?",
         )
 
 

@@ -14,7 +14,8 @@ frame would be wrong, and with it every point seen in it). The shots left out ar
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -180,13 +181,32 @@ def _poses(df: pd.DataFrame) -> pd.DataFrame:
 def home_pose(df: pd.DataFrame, home: Sequence[float], session: str) -> int:
     """The pose whose joints equal the model's home (docs/CAMPAIGN.md), within :data:`HOME_TOLERANCE`."""
     poses = _poses(df)
-    match = np.all(np.abs(poses.to_numpy(dtype=float) - np.asarray(home)) <= HOME_TOLERANCE, axis=1)
+    q = poses.to_numpy(dtype=float)
+    match = np.all(np.abs(q - np.asarray(home)) <= HOME_TOLERANCE, axis=1)
     if not match.any():
         raise AxisError(
             f"{session}.robot.csv: no home pose (a pose with joints equal to the model's home "
-            f"{dict(zip(JOINTS, home))})"
+            f"{dict(zip(JOINTS, home))}){_swapped_home(q, home, poses.index.to_numpy())}"
         )
     return int(poses.index[np.flatnonzero(match)[0]])
+
+
+def _swapped_home(q: NDArray[np.float64], home: Sequence[float], poses: NDArray[np.int64]) -> str:
+    """A hint when a pose is the home with two joints exchanged: two columns of the log swapped."""
+    h = np.asarray(home, dtype=float)
+    for i in range(len(JOINTS)):
+        for j in range(i + 1, len(JOINTS)):
+            if abs(h[i] - h[j]) <= HOME_TOLERANCE:
+                continue  # exchanging equal values changes nothing
+            swapped = h.copy()
+            swapped[[i, j]] = h[[j, i]]
+            match = np.flatnonzero(np.all(np.abs(q - swapped) <= HOME_TOLERANCE, axis=1))
+            if len(match):
+                return (
+                    f"; pose {int(poses[match[0]])} is the home with {JOINTS[i]} and {JOINTS[j]} exchanged: "
+                    f"are the log's columns {JOINTS[i]} and {JOINTS[j]} swapped?"
+                )
+    return ""
 
 
 def check_sweep_log(df: pd.DataFrame, session: str, joint: str, home: Sequence[float], min_arc_deg: float) -> None:
@@ -271,7 +291,7 @@ def sweep_axes(
             )
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
-    _require(estimates, session, [v.joint for v in sweep_views(mech, joint)])
+    _require(estimates, session, sweep_views(mech, joint), layout, df["target"].unique())
     judge_noise(session, fits, stated_variance(df), causes)
     table = outlier_table(outliers)
     log_outliers(table, log)
@@ -290,10 +310,36 @@ def _frame_name(link: str, layout: Mapping[str, Sequence[str]]) -> str:
     return f"rigid shape of {link}'s nests ({', '.join(list(layout[link])[:3])})"
 
 
-def _require(estimates: Sequence[AxisEstimate], session: str, joints: Sequence[str]) -> None:
-    missing = sorted(set(joints) - {e.joint for e in estimates})
-    if missing:
-        raise AxisError(f"{session}: no nest traces {missing}; check the nests listed in campaign.yaml")
+def _require(
+    estimates: Sequence[AxisEstimate],
+    session: str,
+    views: Sequence[View],
+    layout: Mapping[str, Sequence[str]],
+    shot: Iterable[str],
+) -> None:
+    """Stop when a joint the session should show has no estimate: none of its traced link's
+    nests was shot (the file of another session, or nests listed under the wrong link)."""
+    missing = sorted({v.joint for v in views} - {e.joint for e in estimates})
+    if not missing:
+        return
+    expected = _names({n for v in views if v.joint in missing for n in layout.get(v.traced, [])})
+    raise AxisError(
+        f"{session}: no nest traces {', '.join(missing)}: none of its nests ({expected or 'none listed'}) "
+        f"is in {session}.tracker.csv, which has {_names(set(shot)) or 'no nest'}. Is the file this "
+        "session's export (not another session's), and are the nests listed under the right links in "
+        "campaign.yaml?"
+    )
+
+
+#: names listed in a message at most
+LISTED = 12
+
+
+def _names(names: Iterable[str]) -> str:
+    """Names in their numbers' order (M1N2 before M1N10), at most :data:`LISTED` of them."""
+    ordered = sorted(names, key=lambda n: [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", n)])
+    more = f" … ({len(ordered)} in all)" if len(ordered) > LISTED else ""
+    return ", ".join(ordered[:LISTED]) + more
 
 
 def link_axes(
@@ -374,7 +420,7 @@ def link_axes(
             )
             residuals.append(_residual_rows(session, view, nest, sh.poses[keep], c.residuals))
             outliers += rows
-    _require(estimates, session, [v.joint for v in views])
+    _require(estimates, session, views, layout, df["target"].unique())
     judge_noise(session, fits, stated, causes)
     table = outlier_table(outliers)
     log_outliers(table, log)

@@ -32,6 +32,7 @@ from calib.campaign import key_joint, key_mechanism, pose_rows
 from calib.error_maps import CARRIAGE_TERMS, MAP_JOINTS, ErrorMaps, GuideMap, JointMap
 from calib.fit.quantiles import chi2_ppf
 from calib.identify.axes import AxisEstimate
+from calib.identify.sweep_angles import check_pose_angles
 from calib.identify.topology import DRIVEN, joint_role
 from calib.model import Model
 
@@ -163,7 +164,7 @@ def joint_map(
     df = pd.concat(parts, ignore_index=True)
     poses = np.sort(df["slot"].unique())
     q_pose = df.groupby("slot")[joint].first().reindex(poses).to_numpy(dtype=float)
-    columns, gains, centres, noise = [], [], [], []
+    columns, gains, centres, noise, radii = [], [], [], [], []
     for e in estimates:
         if e.joint != axis or e.frame != "L":
             continue
@@ -195,6 +196,7 @@ def joint_map(
         gains.append(pd.DataFrame(np.concatenate(grads), index=at).reindex(poses).to_numpy())
         centres.append(C)
         noise.append(np.degrees(e.rms / e.radius) ** 2)
+        radii.append(e.radius)
     if not columns:
         return None
     # one angle per pose (its nests share the joint's jitter): the nests' mean, each nest's
@@ -209,6 +211,7 @@ def joint_map(
     near = v <= NOISIER * v.min()
     R, G, v = R[:, near], G[:, near], v[near]
     centres = [c for c, k in zip(centres, near, strict=True) if k]
+    radius = float(np.max(np.asarray(radii)[near]))
     ref = int(np.argmin(v))
     R = R - np.nanmean(R - R[:, [ref]], axis=0)
     W = np.where(np.isnan(R), 0.0, 1.0 / v)
@@ -249,6 +252,10 @@ def joint_map(
     rms_with = float(np.sqrt(rss / n)) if H else float(np.sqrt(np.sum((r - r.mean()) ** 2) / n))
     offset = float(x[0]) if H else float(r.mean())
     after = r - A @ x if H else r - offset
+    where = df.groupby("slot")[["session", "pose", "log_line"]].first().reindex(poses)[seen]
+    check_pose_angles(
+        after, where["session"].tolist(), where["pose"].to_numpy(), where["log_line"].to_numpy(), radius, key
+    )
     fit = MapFit(
         joint,
         H,

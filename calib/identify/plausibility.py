@@ -102,11 +102,18 @@ def _world_cause(table: pd.DataFrame, nominal: Model) -> str:
     v = table.set_index("parameter")["identified"]
     angles = [abs(((float(v[n]) + 180.0) % 360.0) - 180.0) for n in ("gamma_W", "beta_W", "alpha_W")]
     if max(angles) > 45.0:
+        # x_0 is the guide's direction of increasing q1: a q1 of the other sign turns it about z_0
+        q1_sign = (
+            "; or is q1 logged with the opposite sign (x_0 is the direction in which the carriage moves as q1 "
+            "grows, world/guide.robot.csv)?"
+            if angles[2] > 135.0 and max(angles[:2]) < 45.0
+            else ""
+        )
         return (
             f"the world frame is turned by {max(angles):.0f}° against the nominal one: are the world nests listed "
             "in targets.world of campaign.yaml in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the "
             "+y_W side)? "
-            "Two swapped nests also mirror the frame"
+            f"Two swapped nests also mirror the frame{q1_sign}"
         )
     o = np.array([float(v[n]) for n in ("x_W", "y_W", "z_W")])
     o_nom = np.array([nominal[n] for n in ("x_W", "y_W", "z_W")])

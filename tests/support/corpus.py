@@ -209,6 +209,28 @@ def _bumped(first: int) -> Callable[[int, list[str], list[str]], list[str]]:
     return edit
 
 
+def _poses_exchanged(a: int, b: int) -> Callable[[int, list[str], list[str]], list[str]]:
+    """Poses ``a`` and ``b`` numbered the other way round (a tracker export's rows mixed up)."""
+
+    def edit(line: int, header: list[str], fields: list[str]) -> list[str]:
+        k = header.index("pose")
+        fields[k] = {str(a): str(b), str(b): str(a)}.get(fields[k], fields[k])
+        return fields
+
+    return edit
+
+
+def _times(column: str, factor: float) -> Callable[[int, list[str], list[str]], list[str]]:
+    """Every value of ``column`` multiplied by ``factor`` (written as the export writes numbers)."""
+
+    def edit(line: int, header: list[str], fields: list[str]) -> list[str]:
+        k = header.index(column)
+        fields[k] = f"{float(fields[k]) * factor:.4f}"
+        return fields
+
+    return edit
+
+
 def _garbage(path: Path) -> None:
     path.write_bytes(random.Random(1).randbytes(4096))
 
@@ -501,6 +523,17 @@ CASES: list[Case] = [
         session="joints/m2_q4",
     ),
     _case(
+        "csv-sigma-in-microns",
+        "the sigma column in µm while units.length is mm (the outlier rule's floor would be 7 mm)",
+        lambda f, o: map_rows(f / SWEEP, _times("sigma", 1000.0)),
+        f"{C}/{SWEEP} line 6: sigma = 7.6 mm is more than any laser tracker states for a shot (1 mm; 408 of "
+        "408 shots, median 7 mm): is the sigma column in µm, or in another unit than units.length ('mm' in "
+        "campaign.yaml)?",
+        stage="ingest",
+        where="line",
+        session="joints/m2_q4",
+    ),
+    _case(
         "csv-empty-cell",
         "an empty coordinate",
         lambda f, o: set_field(f / SWEEP, 17, "y", ""),
@@ -745,6 +778,27 @@ CASES: list[Case] = [
         "world/plate: the 12 spots lie ",
         stage="late",
         where="key",
+    ),
+    _case(
+        "late-poses-exchanged",
+        "poses 10 and 11 of joints/m2_q4.tracker.csv numbered the other way round",
+        lambda f, o: map_rows(f / SWEEP, _poses_exchanged(10, 11)),
+        "joints/m2_q4: at 2 of the 117 poses of joints/m2_q4, links/m2 the nests are not where the controller "
+        "log puts them on their circles",
+        f"{SWEEP_LOG} line 11 (pose 10): +2.000°, 12.61 mm along the circle",
+        f"{SWEEP_LOG} line 12 (pose 11): -2.000°, 12.62 mm along the circle",
+        stage="late",
+        where="line",
+    ),
+    _case(
+        "late-export-of-another-sweep",
+        "joints/m1_q3.tracker.csv is a copy of joints/m1_q2.tracker.csv (the export of the other joint's sweep)",
+        lambda f, o: shutil.copyfile(f / "joints/m1_q2.tracker.csv", f / "joints/m1_q3.tracker.csv"),
+        "joints/m1_q3: no nest traces B1, C1: none of its nests (M1N4, M1N5, M1N6, M1N7) is in "
+        "joints/m1_q3.tracker.csv, which has M1N1, M1N2, M1N3, M1N8, M1N9, M1N10. Is the file this session's "
+        "export (not another session's)",
+        stage="late",
+        where="entry",
     ),
     _case(
         "late-tracker-bumped",
