@@ -143,7 +143,13 @@ def identify_end_effector(
         x_robust = fit_polished(r_free, x_start, "soft_l1", 3 * MIN_SCALE)
         res = r_free(x_robust).reshape(-1, 3)
     except UnreachableError as exc:
-        raise EndEffectorError(f"end-effector fit: {exc}") from None
+        # the logged poses were reachable (gamma above): the fit of groups 5 and 6 ran off to
+        # values that break the model, which shots of this robot's kinematics never ask for
+        raise EndEffectorError(
+            f"end-effector fit: no tool and carriage fit the tool shots: fitting them, the model broke at {exc}. "
+            "Do the tool sessions' logs describe their shots (the joint columns, their signs, units.angle), "
+            "and is targets.tool the SMR on the tool?"
+        ) from None
     scale = max(MIN_SCALE, 1.4826 * float(np.median(np.abs(res))))
     d2 = np.sum(res**2, axis=1)
     bad = d2 / scale**2 > OUTLIER_CHI2

@@ -801,6 +801,16 @@ CASES: list[Case] = [
         where="entry",
     ),
     _case(
+        "late-tool-q6-sign",
+        "tool/ee1.robot.csv logs q6 with the opposite sign",
+        lambda f, o: map_rows(f / "tool/ee1.robot.csv", _times("q6", -1.0)),
+        "end-effector fit: no tool and carriage fit the tool shots: fitting them, the model broke at pose "
+        "tool/ee1.tracker.csv line 12 (pose 1): F2 is not ahead of F1 along x_0. Do the tool sessions' logs "
+        "describe their shots (the joint columns, their signs, units.angle), and is targets.tool the SMR on the tool?",
+        stage="late",
+        where="entry",
+    ),
+    _case(
         "late-tracker-bumped",
         "the tracker was knocked in the middle of links/m1 (0.9 mm)",
         lambda f, o: map_rows(f / LINK, _bumped(270)),
