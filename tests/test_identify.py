@@ -126,8 +126,9 @@ def test_repeat_sessions_are_combined(fixture_result: Simulated) -> None:
         ),
     }
     sessions = dict(c.sessions)
-    for key, s in extra.items():
-        sessions[key] = s.tracker.merge(s.robot, on="pose")
+    for key, s in extra.items():  # as the reader gives them: each pose's log line, the session's key
+        log = s.robot.assign(log_line=np.arange(len(s.robot)) + 2)
+        sessions[key] = s.tracker.merge(log, on="pose").assign(session=key)
     more = identify(sessions, c.config, c.nominal, c.smr_radius, refine=False)
     est = more.joints["m1"].estimates
     assert set(est[est["joint"] == "E1"]["session"]) == {"links/m1", "links/m1_b"}

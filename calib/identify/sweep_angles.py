@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from calib.fit.robust import GROSS_ERROR, MAD_TO_SIGMA, chi2_threshold
@@ -73,12 +74,12 @@ def off_poses(residual: Array, sessions: Sequence[str], radius: float) -> tuple[
     [5, 9]
     """
     r = np.asarray(residual, dtype=float)
-    names = np.asarray(sessions, dtype=object)
+    codes = pd.factorize(pd.Series(list(sessions), dtype=object))[0]
     floor = _scale(r)
     deviation = np.zeros_like(r)
     z = np.zeros_like(r)
-    for name in dict.fromkeys(names.tolist()):
-        own = names == name
+    for code in np.unique(codes):
+        own = codes == code
         deviation[own] = r[own] - np.median(r[own])
         z[own] = np.abs(deviation[own]) / max(_scale(r[own]), floor, 1e-12)
     gross = np.radians(np.abs(deviation)) * radius >= GROSS_ERROR
