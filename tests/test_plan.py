@@ -22,7 +22,7 @@ from calib.plan.design import (
     prior_information,
     select_poses,
 )
-from calib.plan.make import PROGRAM_ORDER, make_plan, session_programs
+from calib.plan.make import PROGRAM_ORDER, make_plan, session_programs, tool_box
 from calib.plan.programs import (
     ToolPoses,
     above_plate,
@@ -158,6 +158,7 @@ def test_the_plan_folder_is_the_contract(written_plan: tuple[Path, Path]) -> Non
     assert {n for n, v in std.items() if v > 0.05} <= {"dq6", "smr_y"}
     linear = record["design"]["linear_U_max_parameters"]
     assert linear["selected"] < linear["random"]
+    assert record["design"]["tool_half_box_mm"] == [220.5, 90.0, 70.0]  # the reference design's box
     sessions = {s["session"]: s for s in record["sessions"]}
     assert sessions["world/guide"]["shots"] == 25 and sessions["world/guide"]["reference_shots"] == 12
     assert sessions["links/m2"]["shots"] == 51 * 10  # every nest of m2 at every pose
@@ -256,3 +257,20 @@ def test_a_campaign_in_metres_gets_the_same_programs_in_mm(tmp_path: Path) -> No
         pd.testing.assert_frame_equal(programs["m"][key], table, check_exact=False, atol=1e-9)
     # P2 … P9 lie 0.8 of the way to the box's corners (ISO 9283): 15 + 0.8 × 150 mm
     assert programs["m"]["iso/nominal/s01"]["cmd_x"].max() == pytest.approx(135.0)
+
+
+def test_the_tool_box_is_the_reference_designs_unless_given() -> None:
+    iso = {"centre": [15.0, -3.7, 106.6], "half_size": [150.0, 60.0, 40.0]}
+    np.testing.assert_allclose(tool_box(iso), [220.5, 90.0, 70.0])  # ±220 × ±90 × ±70 mm
+    np.testing.assert_allclose(tool_box(iso, (290.0, 90.0, 70.0)), [290.0, 90.0, 70.0])
+
+
+@pytest.mark.parametrize("value", ["290,90", "290,x,70", "290,-90,70", "290,nan,70"])
+def test_a_bad_tool_box_is_refused_by_the_command_line(value: str, tmp_path: Path, capsys) -> None:
+    with pytest.raises(SystemExit) as caught:
+        main(["plan", str(tmp_path), "-o", str(tmp_path / "plan"), "--tool-half-box", value])
+    assert caught.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        "medrue plan: error: argument --tool-half-box: expected three positive half-sizes in mm as X,Y,Z "
+        f"(like 290,90,70), got {value!r}"
+    )

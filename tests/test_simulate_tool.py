@@ -233,3 +233,16 @@ def test_campaign_written_twice_is_byte_identical(tmp_path: Path, truth: Model, 
     assert text.count("\n,PW") == 12 and "<NA>" not in text and "nan" not in text
     first = datetime.fromisoformat(text.splitlines()[5].split(",")[5])
     assert first.minute == 0 and first.second == 0
+
+
+@pytest.mark.parametrize("half_x", [220.0, 290.0])
+def test_the_tool_session_fills_the_box_it_is_given(truth: Model, nominal: Model, half_x: float) -> None:
+    # the reference design's ±220 mm, and one over the guide's travel (the carriage's map then
+    # reaches the targets beyond the ISO box, docs/METHOD.md "Beyond the tool poses' travel")
+    box = (half_x, 90.0, 70.0)
+    sc = noise_free(truth, SEED, tool_half_box=None if half_x == TOOL_HALF_BOX[0] else box)
+    session = simulate_tool_session(sc, nominal, "tool/ee1")
+    q1 = session.robot["q1"].to_numpy()
+    expected = tool_program(truth, nominal, sc.iso["centre"], sc.rng("tool/ee1"), half_box=box).q[:, 0]
+    np.testing.assert_array_equal(q1, expected)
+    assert half_x - 15.0 < max(-q1.min(), q1.max()) <= half_x + 15.0

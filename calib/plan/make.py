@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from calib.campaign import key_folder, pose_rows, read_campaign
 from calib.campaign.config import iso_settings, load_config, load_nominal
@@ -166,6 +167,8 @@ class Plan:
     #: (shots of each world nest, the worst U over the ISO box predicted with them): what more
     #: shots of the world nests, which define the world frame, would give
     advice: tuple[int, float] | None = None
+    #: the half-sizes (mm, Φ_W) of the box about the ISO centre the tool poses were drawn from
+    tool_half_box: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def _read(folder: Path) -> tuple[dict[str, Any], Model, dict[str, Any]]:
@@ -185,12 +188,14 @@ def make_plan(
     world_shots: int = WORLD_NEST_SHOTS,
     advise: bool = True,
     stations: int = STATIONS,
+    tool_half_box: tuple[float, float, float] | None = None,
 ) -> Plan:
     """Plan the campaign of ``folder`` (module docstring); ``target_u`` (mm): the fewest poses of
     :data:`POSE_LADDER` whose predicted worst U over the ISO box is at most that; ``world_shots``:
     shots of each world nest in world/nests; ``advise``: also predict with :data:`ADVICE_SHOTS`
     of them (:attr:`Plan.advice`); ``stations``: tracker stations the prediction averages over
-    (:data:`calib.plan.predict.STATIONS`)."""
+    (:data:`calib.plan.predict.STATIONS`); ``tool_half_box`` (mm): the box the tool poses are
+    drawn from about the ISO centre (None: :func:`tool_box`)."""
     if world_shots < 1:
         raise PlanError(f"--world-shots {world_shots}: each world nest needs at least one shot")
     if target_u is None and poses < MIN_POSES:
@@ -204,7 +209,7 @@ def make_plan(
             "few degrees of freedom"
         )
     prior = prior_information(direct_prior(nominal, config, iso, programs, seed, world_shots))
-    box = np.array(iso["half_size"]) * np.array(TOOL_BOX_SCALE)
+    box = tool_box(iso, tool_half_box)
     rng = np.random.default_rng([seed, 1902])
     try:
         candidates = tool_candidates(robots, nominal, iso["centre"], rng, CANDIDATES, half_box=tuple(box))
@@ -233,8 +238,27 @@ def make_plan(
         more = predict(nominal, config, iso, programs, seed, stations, ADVICE_SHOTS)
         advice = (ADVICE_SHOTS, _worst(more))
     return Plan(
-        str(config["name"]), config, iso, ordered, design, prediction, notes, selected_u, random_u, world_shots, advice
+        str(config["name"]),
+        config,
+        iso,
+        ordered,
+        design,
+        prediction,
+        notes,
+        selected_u,
+        random_u,
+        world_shots,
+        advice,
+        (float(box[0]), float(box[1]), float(box[2])),
     )
+
+
+def tool_box(iso: Mapping[str, Any], half_box: tuple[float, float, float] | None = None) -> NDArray[np.float64]:
+    """The half-sizes (mm, Φ_W) of the box the tool poses are drawn from about the ISO centre:
+    ``half_box``, or :data:`TOOL_BOX_SCALE` times the ISO box's (the reference design's)."""
+    if half_box is not None:
+        return np.asarray(half_box, dtype=np.float64)
+    return np.asarray(np.array(iso["half_size"], dtype=float) * np.array(TOOL_BOX_SCALE), dtype=np.float64)
 
 
 def _worst(prediction: Prediction) -> float:
@@ -317,7 +341,9 @@ class Augment:
     measured: int  # tool poses already measured
 
 
-def augment_plan(folder: Path, poses: int = 10, seed: int = 0) -> Augment:
+def augment_plan(
+    folder: Path, poses: int = 10, seed: int = 0, tool_half_box: tuple[float, float, float] | None = None
+) -> Augment:
     """The ``poses`` tool poses that most reduce the worst predicted U of a measured campaign.
 
     The campaign is identified in memory as the workflow does; its tool poses and groups 1–4's
@@ -345,7 +371,7 @@ def augment_plan(folder: Path, poses: int = 10, seed: int = 0) -> Augment:
     q_done = np.concatenate(done)
     fixed = ToolPoses(q_done, np.full(len(q_done), np.nan), np.full((len(q_done), 3), np.nan))
     robots = perturbed_robots(model, ROBOTS, seed)
-    box = np.array(iso["half_size"]) * np.array(TOOL_BOX_SCALE)
+    box = tool_box(iso, tool_half_box)
     rng = np.random.default_rng([seed, 1903])
     candidates = tool_candidates(robots, model, iso["centre"], rng, CANDIDATES, half_box=tuple(box))
     prior = prior_information(direct_inputs(ident.world, ident.joints, campaign.nominal).direct_cov())

@@ -34,6 +34,7 @@ from calib.limits import DEFAULT_TRACKER_MPE, tracker_mpe
 from calib.model import Model, save_model
 from calib.plan.programs import WORLD_NEST_SHOTS
 from calib.simulate import TrackerNoise, make_scenario, simulate_campaign
+from calib.simulate.nonideal import OutsideModel
 from calib.simulate.writer import write_campaign
 from calib.uncertainty.estimate import IsoRun, Sweep, estimate_budget, tracker_position
 from calib.uncertainty.map import uncertainty_map
@@ -75,9 +76,11 @@ def measure_plan(
     truth: Model | None = None,
     tool: bool = True,
     world_shots: int = WORLD_NEST_SHOTS,
+    outside: OutsideModel | None = None,
 ) -> Campaign:
     """The plan measured on a simulated ``truth`` (default: ``nominal``), written as a campaign
-    folder in ``folder`` and read back.
+    folder in ``folder`` and read back; ``outside``: the true robot's errors outside its
+    geometric model (:mod:`calib.simulate.nonideal`), or none.
 
     ``config``: campaign.yaml as :func:`calib.campaign.config.load_config` reads it; ``iso``
     its box in mm (:func:`calib.campaign.config.iso_settings`). ``tool``: with the tool and ISO
@@ -92,6 +95,7 @@ def measure_plan(
         iso=dict(iso),
         smr_diameter=2.0 * CampaignConfig.from_mapping(config).smr_radius_mm,
         noise=plan_noise(mpe),
+        outside=outside,
     )
     sessions = simulate_campaign(
         scenario, nominal, iso_sessions=int(tool), tool_sessions=int(tool), programs=programs, world_shots=world_shots

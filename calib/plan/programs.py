@@ -25,11 +25,13 @@ __all__ = [
     "PLAN_SPREAD",
     "REFERENCE_REPEATS",
     "SHOT_SECONDS",
+    "TOOL_HALF_BOX",
     "WORLD_NEST_SHOTS",
     "ToolPoses",
     "above_plate",
     "five_bar_margin_ok",
     "guide_program",
+    "half_box_arg",
     "link_program",
     "perturbed_robots",
     "sweep_nests",
@@ -286,3 +288,23 @@ def tool_candidates(
         ts.append(target[ok])
         found += int(ok.sum())
     return ToolPoses(np.concatenate(qs)[:n], np.concatenate(gs)[:n], np.concatenate(ts)[:n])
+
+
+def half_box_arg(text: str) -> tuple[float, float, float]:
+    """A command line's ``X,Y,Z`` half-sizes of a box (mm), each positive: an argparse ``type``.
+
+    >>> half_box_arg("290,90,70")
+    (290.0, 90.0, 70.0)
+    """
+    import argparse
+
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(np.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected three positive half-sizes in mm as X,Y,Z (like 290,90,70), got {text!r}"
+        )
+    return (values[0], values[1], values[2])

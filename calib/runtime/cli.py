@@ -268,6 +268,12 @@ def cmd_compensate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------------------
 
 
+def _half_box(text: str) -> tuple[float, float, float]:
+    from calib.plan.programs import half_box_arg  # numpy: only for the command that takes it
+
+    return half_box_arg(text)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     from calib.campaign import CampaignError
     from calib.model import ModelError
@@ -281,7 +287,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return 1
     try:
         if args.augment:
-            augment = augment_plan(Path(args.campaign), poses=args.poses or 10, seed=args.seed)
+            augment = augment_plan(
+                Path(args.campaign), poses=args.poses or 10, seed=args.seed, tool_half_box=args.tool_half_box
+            )
             write_augment(augment, out)
             print(f"{augment.key}  {len(augment.program)} extra tool poses: worst U of the parameters over the ISO box "
                   f"{augment.u_before:.4f} -> {augment.u_after:.4f} mm")  # fmt: skip
@@ -292,6 +300,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 target_u=args.target_u,
                 seed=args.seed,
                 world_shots=args.world_shots,
+                tool_half_box=args.tool_half_box,
             )
             record = write_plan(plan, out)
             box = plan.prediction.u_map[plan.prediction.u_map["region"] == "ISO box"]
@@ -398,6 +407,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--world-shots", type=int, default=5, metavar="N", help="shots of each world nest in world/nests (default 5, "
         "the reference design's; more define the world frame better, which is most of U)",
+    )  # fmt: skip
+    plan.add_argument(
+        "--tool-half-box", type=_half_box, metavar="X,Y,Z", help="half-sizes (mm, Φ_W) of the box about the ISO "
+        "centre the tool poses are drawn from (default: 1.47, 1.5, 1.75 times the ISO box's, the reference design's "
+        "±220 × ±90 × ±70 mm). The carriage's map is known only over the tool poses' q1: to use the robot beyond the "
+        "ISO box, cover that volume, up to the guide's travel",
     )  # fmt: skip
     plan.add_argument("--augment", action="store_true", help="extra tool poses for a measured campaign")
     plan.add_argument("--seed", type=int, default=0, help="seed of the candidates and the prediction (default 0)")

@@ -21,6 +21,7 @@ import pandas as pd
 
 from calib.iso.program import iso_program
 from calib.model import Model, load_model, save_model
+from calib.plan.programs import half_box_arg
 from calib.simulate.history import DRIFT_MODES, INTERVAL_DAYS, parse_drift, write_history
 from calib.simulate.nonideal import LEVELS, load_outside_model, outside_for_level, save_outside_model
 from calib.simulate.scenario import PAPER_IDENTIFIED, make_scenario, random_truth
@@ -113,6 +114,13 @@ def main(argv: list[str] | None = None) -> int:
         "q1 scale, cyclic joint errors): none (default), realistic, or double",
     )
     c.add_argument(
+        "--tool-half-box",
+        type=half_box_arg,
+        metavar="X,Y,Z",
+        help="half-sizes (mm, Φ_W) of the box the tool sessions' SMR targets fill about the ISO centre "
+        "(default: the reference design's 220,90,70)",
+    )
+    c.add_argument(
         "--outside-out",
         type=Path,
         help="where to write their coefficients (default: <truth stem>.outside.yaml beside --truth)",
@@ -177,7 +185,13 @@ def main(argv: list[str] | None = None) -> int:
                 header=f"Errors outside the geometric model of the true robot {args.truth} ({args.outside}, "
                 f"seed {args.seed}).\nWritten by: python -m calib.simulate campaign",
             )
-        scenario = make_scenario(truth, args.seed, reference_shots=not args.no_reference_shots, outside=outside)
+        scenario = make_scenario(
+            truth,
+            args.seed,
+            reference_shots=not args.no_reference_shots,
+            outside=outside,
+            tool_half_box=args.tool_half_box,
+        )
         sessions = simulate_campaign(scenario, nominal, args.iso_sessions, args.tool_sessions)
         write_campaign(args.out, scenario, sessions, args.nominal)
     elif args.command == "run":

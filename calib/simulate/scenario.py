@@ -121,6 +121,9 @@ class Scenario:
     iso: Mapping[str, object] = field(default_factory=lambda: DEFAULT_ISO)
     #: None: the true robot is its geometric model (and the output is what it was before)
     outside: OutsideModel | None = None
+    #: the half-sizes (mm, Φ_W) of the box the tool sessions' SMR targets fill about the ISO
+    #: centre; None: the reference design's (calib.plan.programs.TOOL_HALF_BOX)
+    tool_half_box: tuple[float, float, float] | None = None
 
     def rng(self, key: str) -> np.random.Generator:
         """An independent stream per session key, so adding a session changes no other."""

@@ -181,7 +181,8 @@ def simulate_tool_session(
 ) -> SessionData:
     """An end-effector session (``tool/ee<k>``): ``n`` poses from home, one shot of the tool SMR each."""
     rng = scenario.rng(key)
-    q = tool_program(scenario.truth, nominal, scenario.iso["centre"], rng, n).q  # type: ignore[arg-type]
+    box = {} if scenario.tool_half_box is None else {"half_box": tuple(map(float, scenario.tool_half_box))}
+    q = tool_program(scenario.truth, nominal, scenario.iso["centre"], rng, n, **box).q  # type: ignore[arg-type]
     run = execute(scenario, q, rng, _home_q1(scenario))
     p_W = to_world(scenario.truth, run.p_S)
     tool = str(scenario.targets["tool"])
