@@ -373,6 +373,12 @@ BAD_INPUTS = {
         lambda f: _set_field(f / SWEEP, 17, "time", "yesterday"),
         r"joints/m2_q4\.tracker\.csv line 17: column 'time': not an ISO 8601 time: 'yesterday'",
     ),
+    "every time in another format": (  # the tracker software's locale: one problem, not one a line
+        lambda f: _rewrite_columns(f / SWEEP, drop=("time",), add={"time": "03.11.2026 08:00:00"}),
+        r"^joints/m2_q4\.tracker\.csv line 4: column 'time': none of its 15 values is an ISO 8601 time "
+        r"\(this line's: '03\.11\.2026 08:00:00'\); export them as ISO 8601 \(2026-11-03T08:00:00\), or leave "
+        r"the optional column out$",
+    ),
     "negative sigma": (
         lambda f: _set_field(f / SWEEP, 17, "sigma", "-0.01"),
         r"joints/m2_q4\.tracker\.csv line 17: column 'sigma': must be ≥ 0, got '-0\.01'",

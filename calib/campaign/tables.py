@@ -358,12 +358,25 @@ class _Columns:
 
     def times(self, column: str) -> list[str]:
         out = self.strings(column)
-        for k, text in enumerate(out):
-            if text and self.good[k]:
-                try:
-                    dt.datetime.fromisoformat(text)
-                except ValueError:
-                    self._bad(k, f"column {_q(column)}: not an ISO 8601 time: {_q(text)}")
+        given = [k for k, text in enumerate(out) if text and self.good[k]]
+        bad = []
+        for k in given:
+            try:
+                dt.datetime.fromisoformat(out[k])
+            except ValueError:
+                bad.append(k)
+        if len(bad) > 1 and len(bad) == len(given):
+            # a whole column in another format (the tracker software's locale): one problem, not one a line
+            self._bad(
+                bad[0],
+                f"column {_q(column)}: none of its {len(bad)} values is an ISO 8601 time (this line's: "
+                f"{_q(out[bad[0]])}); export them as ISO 8601 (2026-11-03T08:00:00), or leave the optional column out",
+            )
+            for k in bad[1:]:
+                self.good[k] = False
+            return out
+        for k in bad:
+            self._bad(k, f"column {_q(column)}: not an ISO 8601 time: {_q(out[k])}")
         return out
 
     def keep(self) -> np.ndarray:
