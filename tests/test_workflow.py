@@ -522,6 +522,21 @@ def test_typo_in_campaign_yaml_names_key_and_file(base, tmp_path):
     assert f"{folder.as_posix()}/campaign.yaml: missing key 'smr_diameter' at top level" in out
 
 
+def test_a_folder_name_that_cannot_name_the_results_says_what_to_write(base, tmp_path):
+    # without name: in campaign.yaml the folder's name is the campaign's; a lab's often is not one
+    folder = tmp_path / "Kalibrierung Müller 2026"
+    shutil.copytree(FIXTURE, folder)
+    lines = (folder / "campaign.yaml").read_text().splitlines(keepends=True)
+    (folder / "campaign.yaml").write_text("".join(line for line in lines if not line.startswith("name:")))
+    done = snakemake(base, "-n", campaign=folder, cores=1)
+    assert done.returncode != 0
+    assert (
+        f"{folder.as_posix()}/campaign.yaml: its folder's name 'Kalibrierung Müller 2026' (campaign.yaml has no "
+        "name:) must be a single folder name (ASCII letters, digits, '.', '_', '-'); it names results/<name>/ and "
+        "reports/<name>/. Write name: Kalibrierung-Muller-2026 in campaign.yaml, for instance"
+    ) in output_of(done)
+
+
 def test_typo_in_workflow_config_is_an_error(work):
     done = snakemake(work, "-n", "--config", "min_arc=10", campaign=False)
     assert done.returncode != 0

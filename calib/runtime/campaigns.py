@@ -16,6 +16,7 @@ import os
 import re
 import shutil
 import sys
+import unicodedata
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,12 +133,30 @@ def load_campaign(folder):
         raise campaign_error(folder, exc) from None
     name = settings["name"]
     if not NAME.fullmatch(name):
+        # without a name: in campaign.yaml the folder's name is the campaign's, and a lab's folder
+        # names ("Kalibrierung Müller 2026") often are not one: say so, and what to write
+        ascii_name = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode()
+        suggested = re.sub(r"[^A-Za-z0-9._-]+", "-", ascii_name).strip("-._") or "campaign"
+        given = "name" in (_raw_keys(folder) or {})
+        what = f"name {quote(name)}" if given else f"its folder's name {quote(name)} (campaign.yaml has no name:)"
         raise WorkflowError(
-            f"{clean(folder, newlines=False)}/{CONFIG_FILE}: name {quote(name)} must be a single "
-            "folder name (letters, digits, '.', '_', '-'); it names results/<name>/ and reports/<name>/"
+            f"{clean(folder, newlines=False)}/{CONFIG_FILE}: {what} must be a single folder name (ASCII letters, "
+            f"digits, '.', '_', '-'); it names results/<name>/ and reports/<name>/. Write name: {suggested} in "
+            f"{CONFIG_FILE}, for instance"
         )
     model = short(Path(folder) / settings["model"])
     return CampaignInfo(name, folder, settings, model, sessions)
+
+
+def _raw_keys(folder: str) -> dict | None:
+    """campaign.yaml's own top-level mapping, before defaults (None if it is not one)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(folder, CONFIG_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError):
+        return None
+    return data if isinstance(data, dict) else None
 
 
 # A campaign folder's validation and session discovery (load_campaign: YAML, two schema
