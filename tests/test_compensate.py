@@ -43,6 +43,11 @@ from tests.support.workflow import NAME, finished_fixture
         ("pose,x,y,z\n1,2,3\n", "t.csv line 2: 3 fields, the header has 4"),
         ("pose,x,y,z\n", "t.csv: no target (a header row and no data)"),
         ("# only a comment\n", "t.csv: no header row (expected pose, x, y, z)"),
+        (
+            "pose;x;y;z\n1;2,5;3;4\n",
+            "t.csv line 1: missing column(s) pose, x, y, z; unknown column(s) 'pose;x;y;z' (expected pose, x, y, z "
+            "and optionally gamma; the fields are separated by ',' (and '.' is the decimal mark))",
+        ),
     ],
 )
 def test_a_bad_targets_file_names_the_line(tmp_path: Path, text: str, message: str) -> None:
@@ -50,6 +55,13 @@ def test_a_bad_targets_file_names_the_line(tmp_path: Path, text: str, message: s
     with pytest.raises(CompensateError) as info:
         read_targets(tmp_path / "t.csv")
     assert str(info.value) == message
+
+
+def test_a_spreadsheet_s_utf8_targets_with_a_byte_order_mark_and_crlf_are_read(tmp_path: Path) -> None:
+    (tmp_path / "t.csv").write_bytes(b"\xef\xbb\xbfpose,x,y,z\r\n1,15,-3.7,106.6\r\n2,100,20,120\r\n")
+    t = read_targets(tmp_path / "t.csv")
+    assert t.pose.tolist() == [1, 2]
+    np.testing.assert_array_equal(t.p_W, [[15.0, -3.7, 106.6], [100.0, 20.0, 120.0]])
 
 
 def test_targets_keep_their_order_lines_and_gamma(tmp_path: Path) -> None:

@@ -103,7 +103,8 @@ def read_targets(path: str | Path) -> Targets:
     path = Path(path)
     name = path.name
     try:
-        text = path.read_text(encoding="utf-8")
+        # utf-8-sig: a spreadsheet's "CSV UTF-8" starts with a byte-order mark, which is no column name
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise CompensateError(f"{name}: cannot be read ({exc})") from None
     rows = [
@@ -121,8 +122,12 @@ def read_targets(path: str | Path) -> Targets:
             what.append(f"missing column(s) {', '.join(missing)}")
         if unknown:
             what.append(f"unknown column(s) {', '.join(quote(u) for u in unknown)}")
+        hint = ""
+        if len(header) == 1 and any(d in header[0] for d in ";\t"):  # another delimiter: one column
+            hint = "; the fields are separated by ',' (and '.' is the decimal mark)"
         raise CompensateError(
-            f"{name} line {header_line}: {'; '.join(what)} (expected {', '.join(TARGET_COLUMNS)} and optionally gamma)"
+            f"{name} line {header_line}: {'; '.join(what)} (expected {', '.join(TARGET_COLUMNS)} and optionally "
+            f"gamma{hint})"
         )
     index = {c: header.index(c) for c in header}
     pose, p, gamma, lines = [], [], [], []
