@@ -84,7 +84,17 @@ def test_check_not_a_campaign(tmp_path, monkeypatch, capsys):
     assert cli.main(["check", "empty"]) == 1
     assert capsys.readouterr().out.startswith("empty: not a campaign folder")
     assert cli.main(["check", "missing"]) == 1
-    assert capsys.readouterr().out.strip() == "missing: not a folder"
+    assert capsys.readouterr().out.strip() == "missing: no such folder"
+    # the likely mistakes: campaign.yaml given for its folder, a folder of campaigns given for one
+    shutil.copytree(FIXTURE, tmp_path / "raw" / "a")
+    assert cli.main(["check", "raw/a/campaign.yaml"]) == 1
+    assert capsys.readouterr().out.strip() == (
+        "raw/a/campaign.yaml: the campaign's campaign.yaml, not its folder: give the folder, 'raw/a'"
+    )
+    assert cli.main(["check", "raw"]) == 1
+    assert capsys.readouterr().out.strip() == (
+        "raw: not a campaign folder (no campaign.yaml), but it holds campaign folders: 'a'; give those (say raw/a)"
+    )
 
 
 def test_provenance_of_an_artifact(tmp_path, capsys):

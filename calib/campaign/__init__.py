@@ -100,6 +100,7 @@ from calib.campaign.discovery import (
     key_iso_model,
     key_joint,
     key_mechanism,
+    not_a_campaign,
     session_order,
 )
 from calib.campaign.errors import CampaignError
@@ -157,6 +158,7 @@ __all__ = [
     "load_campaign_config",
     "load_config",
     "load_nominal",
+    "not_a_campaign",
     "pose_rows",
     "read_campaign",
     "read_session",

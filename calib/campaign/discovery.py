@@ -329,6 +329,39 @@ def _configured_model(root: Path) -> str | None:
     return model if isinstance(model, str) else None
 
 
+#: campaign folders a message names at most
+_LISTED = 5
+
+
+def not_a_campaign(folder: str | Path, shown: str) -> str | None:
+    """Why ``folder`` is not a campaign folder, worded for the user (``shown``: the folder as the
+    message names it), or None when it has a campaign.yaml.
+
+    The likely mistakes get their own words: a folder that does not exist, campaign.yaml itself
+    given instead of its folder, and a folder of campaign folders (``raw/``).
+    """
+    path = Path(folder)
+    if os.path.lexists(path / CONFIG_FILE):
+        return None
+    if not os.path.lexists(path):
+        return f"{shown}: no such folder"
+    if not path.is_dir():
+        if path.name == CONFIG_FILE:
+            return f"{shown}: the campaign's {CONFIG_FILE}, not its folder: give the folder, {_q(str(path.parent))}"
+        return f"{shown}: not a folder"
+    try:
+        inner = sorted(p.name for p in path.iterdir() if p.is_dir() and (p / CONFIG_FILE).is_file())
+    except OSError:
+        inner = []
+    if inner:
+        more = f" … ({len(inner)} in all)" if len(inner) > _LISTED else ""
+        return (
+            f"{shown}: not a campaign folder (no {CONFIG_FILE}), but it holds campaign folders: "
+            f"{', '.join(_q(n) for n in inner[:_LISTED])}{more}; give those (say {shown}/{inner[0]})"
+        )
+    return f"{shown}: not a campaign folder (no {CONFIG_FILE}; see docs/CAMPAIGN.md)"
+
+
 def discover_sessions(folder: str | Path, model: str | None = None) -> list[SessionRef]:
     """Find the sessions of a campaign folder from its file names (docs/CAMPAIGN.md).
 

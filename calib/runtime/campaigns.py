@@ -23,7 +23,15 @@ from typing import Any
 
 from snakemake.exceptions import WorkflowError
 
-from calib.campaign import CONFIG_FILE, CampaignError, SessionRef, discover_sessions, load_config, load_nominal
+from calib.campaign import (
+    CONFIG_FILE,
+    CampaignError,
+    SessionRef,
+    discover_sessions,
+    load_config,
+    load_nominal,
+    not_a_campaign,
+)
 from calib.files import atomic_path
 from calib.messages import clean, quote
 from calib.store.paths import LOGS, REPORTS, RESULTS
@@ -118,10 +126,9 @@ def load_campaign(folder):
     """Validate one campaign folder and discover its sessions (raises naming file and key)."""
     folder = short(folder)
     # (a campaign.yaml that is a symbolic link or a folder is there: load_config says what is wrong)
-    if not os.path.lexists(Path(folder, CONFIG_FILE)):
-        raise WorkflowError(
-            f"{clean(folder, newlines=False)}: not a campaign folder (no {CONFIG_FILE}; see docs/CAMPAIGN.md)"
-        )
+    problem = not_a_campaign(folder, clean(folder, newlines=False))
+    if problem is not None:
+        raise WorkflowError(problem)
     try:
         # load_config validates against workflow/schemas/campaign.schema.yaml and words every
         # problem as "campaign.yaml: unknown key 'nams' at top level (did you mean 'name'?)".

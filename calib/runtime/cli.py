@@ -160,13 +160,12 @@ def _shown_folder(folder: str) -> str:
 def campaign_problems(folder: str | Path) -> list[str]:
     """Every problem of the campaign folder ``folder``, each ``<folder>/<file>[ line <n>]: <what>``
     (as the workflow words them), or ``[]``. Only reads the folder."""
-    from calib.campaign import CONFIG_FILE, CampaignError, check_campaign
+    from calib.campaign import CampaignError, check_campaign, not_a_campaign
 
     shown = clean(_shown_folder(str(folder)), newlines=False)
-    if not Path(folder).is_dir():
-        return [f"{shown}: not a folder"]
-    if not os.path.lexists(Path(folder, CONFIG_FILE)):
-        return [f"{shown}: not a campaign folder (no {CONFIG_FILE}; see docs/CAMPAIGN.md)"]
+    problem = not_a_campaign(folder, shown)
+    if problem is not None:
+        return [problem]
     try:
         check_campaign(folder)
     except CampaignError as exc:
