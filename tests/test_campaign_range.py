@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from calib.campaign import CampaignError, read_campaign
-from calib.campaign.sessions import JOINT_RANGE, TRACKER_RANGE
+from calib.campaign.ranges import JOINT_RANGE, TRACKER_RANGE
 from tests.support.paths import FIXTURE
 
 

@@ -29,6 +29,7 @@ from calib.campaign.config import (
 from calib.campaign.discovery import SessionRef, discover_sessions
 from calib.campaign.errors import CampaignError, _a, _Problems
 from calib.campaign.layout import _ISO_LOG_COLUMNS, _VALIDATE_LOG_COLUMNS, _VALIDATE_LOG_OPTIONAL, session_columns
+from calib.campaign.ranges import check_joints, check_range, check_sigma
 from calib.campaign.tables import _check_header, _Columns, _read_rows
 from calib.messages import quote as _q
 from calib.model import JOINTS, Model
@@ -91,72 +92,10 @@ def _read_tracker(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
         }
     )
     problems.raise_if_any()
-    _check_range(ref.tracker_name, shots, settings, problems)
-    _check_sigma(ref.tracker_name, shots, settings, problems)
+    check_range(ref.tracker_name, shots, settings, problems)
+    check_sigma(ref.tracker_name, shots, settings, problems)
     problems.raise_if_any()
     return shots
-
-
-#: a coordinate beyond this (mm) is no tracker's measurement: twice the longest reach (Leica's
-#: AT960 and FARO's Vantage measure out to 80 m). Nearer, the layout's checks judge the units
-#: (calib.identify.plausibility: a length unit declared wrongly scales the nests' spacing).
-TRACKER_RANGE = 200_000.0
-#: no joint of the MedRUE turns further than this from its zero (deg)
-JOINT_RANGE = 360.0
-
-
-def _check_range(name: str, shots: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
-    """A coordinate further from the tracker than any tracker measures: an offset added to every
-    coordinate, or the wrong ``units.length``; named at its first line."""
-    xyz = shots[["x", "y", "z"]].to_numpy(dtype=float)
-    far = np.abs(xyz) > TRACKER_RANGE
-    if far.any():
-        k, j = (int(a[0]) for a in np.nonzero(far))
-        problems.add(
-            name,
-            int(shots["line"].iloc[k]),
-            f"{'xyz'[j]} = {xyz[k, j]:.6g} mm is further from the tracker than any laser tracker measures "
-            f"({TRACKER_RANGE / 1000:g} m; {int(far.any(axis=1).sum())} of {len(xyz)} shots): an offset added to "
-            f"the coordinates, or units.length ({settings.units.length!r} in campaign.yaml) not the export's?",
-        )
-
-
-#: a shot's stated σ beyond this (mm) is no laser tracker's: at 80 m, the longest reach, an AT960's
-#: MPE is 0.5 mm, σ a half of that. The outlier rule and the noise gates take the stated σ as
-#: the noise's floor, so a σ in µm read as mm (6.5 mm) would let every beam break through
-SIGMA_LIMIT = 1.0
-
-
-def _check_sigma(name: str, shots: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
-    """A stated σ larger than any laser tracker's: the ``sigma`` column in another unit than
-    ``units.length``; named at its first line."""
-    sigma = shots["sigma"].to_numpy(dtype=float)
-    big = np.flatnonzero(sigma > SIGMA_LIMIT)
-    if len(big):
-        k = int(big[0])
-        problems.add(
-            name,
-            int(shots["line"].iloc[k]),
-            f"sigma = {sigma[k]:.6g} mm is more than any laser tracker states for a shot ({SIGMA_LIMIT:g} mm; "
-            f"{len(big)} of {len(sigma)} shots, median {np.nanmedian(sigma):.4g} mm): is the sigma column in "
-            f"µm, or in another unit than units.length ({settings.units.length!r} in campaign.yaml)?",
-        )
-
-
-def _check_joints(name: str, log: pd.DataFrame, settings: CampaignConfig, problems: _Problems) -> None:
-    """A revolute joint beyond a turn after the unit conversion: ``units.angle`` is not the log's."""
-    q = log[list(JOINTS[1:])].to_numpy(dtype=float)
-    far = np.abs(q) > JOINT_RANGE
-    if far.any():
-        k, j = (int(a[0]) for a in np.nonzero(far))
-        unit = settings.units.angle
-        problems.add(
-            name,
-            int(log["log_line"].iloc[k]),
-            f"{JOINTS[1 + j]} = {q[k, j]:.6g}° after converting from {unit} (units.angle: {unit} in campaign.yaml) "
-            f"is beyond a turn ({int(far.any(axis=1).sum())} of {len(q)} poses): is the log written in "
-            f"{'degrees' if unit == 'rad' else 'other units'}? Set units.angle to the log's unit",
-        )
 
 
 def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
@@ -185,7 +124,7 @@ def _read_robot(ref: SessionRef, settings: CampaignConfig) -> pd.DataFrame:
     log["log_line"] = np.asarray(cols.lines, dtype=np.int64)
     problems.raise_if_any()
     table = pd.DataFrame(log)
-    _check_joints(ref.robot_name, table, settings, problems)
+    check_joints(ref.robot_name, table, settings, problems)
     problems.raise_if_any()
     return table
 
