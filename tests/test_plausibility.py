@@ -58,6 +58,24 @@ def _q1_negated(folder: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+def _y_negated(folder: Path) -> None:
+    """Every tracker export with y negated: a tracker software writing a left-handed frame."""
+    for path in folder.rglob("*.tracker.csv"):
+        out, header = [], None
+        for line in path.read_text().splitlines():
+            if line.startswith("#") or not line.strip():
+                out.append(line)
+            elif header is None:
+                header = line.split(",")
+                out.append(line)
+            else:
+                fields = line.split(",")
+                k = header.index("y")
+                fields[k] = f"{-float(fields[k]):.4f}"
+                out.append(",".join(fields))
+        path.write_text("\n".join(out) + "\n")
+
+
 CASES = {
     "two world nests swapped": (
         _yaml("world: [PW1, PW2, PW3]", "world: [PW2, PW1, PW3]"),
@@ -76,6 +94,11 @@ CASES = {
         r"alpha_W = -?179\.\d+ deg, nominal 0\.0000(.|\n)*Two swapped nests also mirror the frame; or is q1 logged "
         r"with the opposite sign \(x_0 is the direction in which the carriage moves as q1 grows, "
         r"world/guide\.robot\.csv\)\?",
+    ),
+    "a mirrored tracker frame": (
+        _y_negated,
+        r"Two swapped nests also mirror the frame; or is the tracker's export mirrored \(one of x, y, z negated, a "
+        r"left-handed frame\)\?",
     ),
     "tracker in metres": (
         _tracker_in_metres,

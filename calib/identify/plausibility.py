@@ -109,11 +109,18 @@ def _world_cause(table: pd.DataFrame, nominal: Model) -> str:
             if angles[2] > 135.0 and max(angles[:2]) < 45.0
             else ""
         )
+        # z_W is x_W × y_W of the nests, z_0 the plate's normal towards the robot: a tracker
+        # export with one axis negated (a left-handed frame) turns them apart by 180° about x or y
+        mirrored = (
+            "; or is the tracker's export mirrored (one of x, y, z negated, a left-handed frame)?"
+            if max(angles[:2]) > 135.0
+            else ""
+        )
         return (
             f"the world frame is turned by {max(angles):.0f}° against the nominal one: are the world nests listed "
             "in targets.world of campaign.yaml in the order PW1, PW2, PW3 (PW3 the origin, PW1 on +x_W, PW2 on the "
             "+y_W side)? "
-            f"Two swapped nests also mirror the frame{q1_sign}"
+            f"Two swapped nests also mirror the frame{q1_sign}{mirrored}"
         )
     o = np.array([float(v[n]) for n in ("x_W", "y_W", "z_W")])
     o_nom = np.array([nominal[n] for n in ("x_W", "y_W", "z_W")])
