@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -20,6 +21,7 @@ from calib.iso.acceptance import (
     Verdict,
     acceptance_limits,
     acceptance_rule,
+    copied_runs,
     stale_runs,
     verdict,
     worst,
@@ -182,6 +184,28 @@ def test_stale_runs_compare_the_commanded_joints() -> None:
     within = run.assign(q3=run["q3"] + 1e-6)  # the controller's rounding
     assert stale_runs(program, {"a": run, "b": moved, "c": within, "d": run[run["pose"] == 1]}) == ["b"]
     assert stale_runs(program, {"e": run.assign(pose=[1, 3])}) == ["e"]  # a pose the program has not
+
+
+def test_a_copy_of_the_before_calibration_run_is_pending_naming_both() -> None:
+    v = verdict(with_u(iso_table(*THREE), *U_THREE), {}, "guarded", copied={"iso/calibrated/s01": "iso/nominal/s01"})
+    assert v.status == "PENDING" and v.reason == (
+        "iso/calibrated/s01 holds the shots of iso/nominal/s01, shot for shot: no tracker measures a run twice "
+        "alike, so the before-calibration run's export was copied in place of the after-calibration one's: measure "
+        "the current program's run"
+    )
+
+
+def test_copied_runs_are_those_equal_shot_for_shot() -> None:
+    rng = np.random.default_rng(5)
+    xyz = rng.normal(0.0, 100.0, (12, 3))
+    run = pd.DataFrame({"pose": np.arange(1, 13), "reference": False, "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
+    remeasured = run.assign(x=run["x"] + rng.normal(0.0, 0.005, 12))  # the same poses measured again
+    reference = pd.concat([run, run.iloc[:2].assign(pose=-1, reference=True, x=0.0)])  # its reference shots aside
+    before = {"iso/nominal/s01": reference}
+    assert copied_runs({"iso/calibrated/s01": run, "iso/calibrated/s02": remeasured}, before) == {
+        "iso/calibrated/s01": "iso/nominal/s01"
+    }
+    assert copied_runs({"iso/calibrated/s01": run.iloc[:6]}, before) == {}  # part of it: another run
 
 
 @pytest.mark.parametrize("iso_after", [None, iso_table([], [], [])], ids=["no run", "empty table"])

@@ -582,3 +582,13 @@ def test_a_verdict_stands_only_on_a_run_of_the_current_program(work):
     assert f"{NAME}: PENDING" in text and "iso/calibrated/s01: measured with another program" in text
     report = (work / "reports" / NAME / "report.html").read_text(encoding="utf-8")
     assert 'class="verdict verdict-pending"' in report and "measured with another program" in report
+    # the before-calibration run's export copied in place of the after-calibration one's: no
+    # measurement of the calibrated robot, whatever program its log names
+    shutil.copytree(FIXTURE / "tool", work / CAMPAIGN / "tool")
+    iso = work / CAMPAIGN / "iso"
+    shutil.copyfile(iso / "nominal" / "s01.tracker.csv", iso / "calibrated" / "s01.tracker.csv")
+    text = ok(snakemake(work))
+    v = artifact.read_table(results(work) / "verdict.parquet", "verdict").set_index("metric")
+    assert v.loc["verdict", "state"] == "PENDING"
+    assert v.loc["verdict", "reason"].startswith("iso/calibrated/s01 holds the shots of iso/nominal/s01, shot for shot")
+    assert f"{NAME}: PENDING" in text

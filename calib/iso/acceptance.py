@@ -207,6 +207,7 @@ def verdict(
     limits: Mapping[str, float] | None = None,
     rule: str = DEFAULT_RULE,
     stale: Sequence[str] = (),
+    copied: Mapping[str, str] | None = None,
 ) -> Verdict:
     """The verdict on an after-calibration ISO table (``iso/calibrated.parquet``).
 
@@ -219,6 +220,8 @@ def verdict(
     rule : ``guarded`` or ``simple`` (module docstring).
     stale : the after-calibration runs that were not measured with the current program
         (:func:`stale_runs`): the verdict is then PENDING, whatever the figures.
+    copied : after-calibration run -> the before-calibration run whose shots it holds, shot for
+        shot (:func:`copied_runs`): not a measurement of the calibrated robot; PENDING too.
 
     Returns
     -------
@@ -230,6 +233,15 @@ def verdict(
     if iso_after is None or iso_after.empty:
         return Verdict(PENDING, (), rule, "no after-calibration ISO 9283 run (iso/calibrated/) has been measured")
     checks = tuple(_check(metric, iso_after, lim[f"max_{metric}"], rule) for metric in METRICS)
+    if copied:
+        pairs = ", ".join(f"{after} holds the shots of {before}" for after, before in sorted(copied.items()))
+        return Verdict(
+            PENDING,
+            checks,
+            rule,
+            f"{pairs}, shot for shot: no tracker measures a run twice alike, so the before-calibration run's "
+            "export was copied in place of the after-calibration one's: measure the current program's run",
+        )
     if stale:
         return Verdict(
             PENDING,
@@ -245,6 +257,25 @@ def verdict(
         missing = ", ".join(c.metric for c in checks if c.state is None)
         return Verdict(PENDING, checks, rule, f"{missing} not measured")
     return Verdict(INCONCLUSIVE if INCONCLUSIVE in states else PASS, checks, rule)
+
+
+def copied_runs(after: Mapping[str, pd.DataFrame], before: Mapping[str, pd.DataFrame]) -> dict[str, str]:
+    """The after-calibration runs (session key -> its ingested table) whose shots are a
+    before-calibration run's, shot for shot (the same coordinates, in the same order): the
+    run it is a copy of, by key."""
+    from calib.campaign import pose_rows
+
+    def shots(run: pd.DataFrame) -> np.ndarray:
+        return pose_rows(run)[["x", "y", "z"]].to_numpy(dtype=float)
+
+    theirs = {key: shots(run) for key, run in before.items()}
+    copied = {}
+    for key, run in after.items():
+        mine = shots(run)
+        same = [k for k, xyz in theirs.items() if len(mine) and xyz.shape == mine.shape and np.array_equal(xyz, mine)]
+        if same:
+            copied[key] = same[0]
+    return copied
 
 
 def stale_runs(

@@ -220,11 +220,13 @@ def validation_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
 
 
 def verdict_inputs(c: str, info: CampaignInfo) -> dict[str, Any]:
-    """The after-calibration ISO table, the current ISO program and the runs it must match."""
+    """The after-calibration ISO table, the current ISO program and the runs it must match, and the
+    before-calibration runs none of them may be a copy of."""
     runs = info.kind_keys("iso", "calibrated")
     inputs: dict[str, Any] = {"campaign": info.campaign_yaml}
     if runs:
         inputs |= {"iso": iso_path(c, "calibrated"), "runs": [ingest_path(c, k) for k in runs]}
+        inputs["before"] = [ingest_path(c, k) for k in info.kind_keys("iso", "nominal")]
         if "iso" in info.config:
             inputs["program"] = program_path(c)
     return inputs

@@ -67,32 +67,35 @@ def verdict(
     program: PathLike | None,
     runs: Sequence[PathLike],
     acceptance: Mapping[str, Any] | None,
+    before: Sequence[PathLike] = (),
 ) -> Path:
     """``verdict.parquet``: the after-calibration ISO figures against campaign.yaml's acceptance.
 
     ``campaign``: campaign.yaml (its ``acceptance``); ``iso``: ``iso/calibrated.parquet`` (None
     without an after-calibration run); ``program``:
     the current ``iso_program_calibrated.csv`` and ``runs`` the ingested after-calibration runs,
-    whose commanded joints must be the program's (else the verdict is PENDING).
+    whose commanded joints must be the program's (else the verdict is PENDING); ``before``: the
+    ingested before-calibration runs, none of which an after-calibration run may be a copy of.
     """
     import pandas as pd
 
-    from calib.iso.acceptance import acceptance_limits, acceptance_rule, stale_runs, verdict
+    from calib.iso.acceptance import acceptance_limits, acceptance_rule, copied_runs, stale_runs, verdict
 
     table = artifact.read_table(iso, "iso") if iso is not None else None
+    copied = copied_runs(_read_keyed(runs), _read_keyed(before)) if table is not None else {}
     stale: list[str] = []
     if table is not None and program is not None:
         stale = stale_runs(pd.read_csv(program, comment="#"), _read_keyed(runs))
     elif table is not None:
         stale = list(_read_keyed(runs))  # no current program (no iso: block): nothing to validate
-    v = verdict(table, acceptance_limits(acceptance), acceptance_rule(acceptance), stale)
+    v = verdict(table, acceptance_limits(acceptance), acceptance_rule(acceptance), stale, copied)
     log.info("verdict %s (%s rule)%s", v.status, v.rule, f": {v.reason}" if v.reason else "")
     for c in v.checks:
         log.info(
             "  max %s %.4f mm (U %.4f mm at %s) against %.4f mm: %s", c.metric, c.value, c.U, c.point, c.limit, c.state
         )
-    inputs = [p for p in (campaign, iso, program, *runs) if p is not None]
+    inputs = [p for p in (campaign, iso, program, *runs, *before) if p is not None]
     return artifact.write_table(
         v.to_table(), out, kind="verdict", stage="verdict", inputs=inputs,
-        params={"acceptance": dict(acceptance or {}), "stale": stale},
+        params={"acceptance": dict(acceptance or {}), "stale": stale, "copied": copied},
     )  # fmt: skip

@@ -8,6 +8,7 @@ stages.verdict(
     iso=snakemake.input.get("iso"),
     program=snakemake.input.get("program"),
     runs=list(snakemake.input.get("runs", [])),
+    before=list(snakemake.input.get("before", [])),
     acceptance=snakemake.params.acceptance,
     log=snakemake.log[0],
 )
