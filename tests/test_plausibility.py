@@ -14,6 +14,7 @@ from calib.campaign import read_campaign
 from calib.identify import PlausibilityError, identify
 from calib.identify.plausibility import DEFAULT_BOUNDS, Bounds, check_guide_travel, check_parameters
 from tests.support.campaigns import simulated_seed
+from tests.support.corpus import map_rows, scaled
 from tests.support.paths import SEEDS
 
 
@@ -30,50 +31,18 @@ def _yaml(old: str, new: str) -> Callable[[Path], None]:
 def _tracker_in_metres(folder: Path) -> None:
     """Every tracker export written in metres while campaign.yaml still says mm."""
     for path in folder.rglob("*.tracker.csv"):
-        out, header = [], None
-        for line in path.read_text().splitlines():
-            if line.startswith("#") or not line.strip():
-                out.append(line)
-            elif header is None:
-                header = line.split(",")
-                out.append(line)
-            else:
-                fields = line.split(",")
-                for axis in ("x", "y", "z", "sigma"):
-                    k = header.index(axis)
-                    fields[k] = f"{float(fields[k]) / 1000:.8f}"
-                out.append(",".join(fields))
-        path.write_text("\n".join(out) + "\n")
+        map_rows(path, scaled(("x", "y", "z", "sigma"), 1e-3, decimals=8))
 
 
 def _q1_negated(folder: Path) -> None:
     """The guide's controller log with q1 of the other sign (a controller whose q1 counts the other way)."""
-    path = folder / "world" / "guide.robot.csv"
-    lines = path.read_text().splitlines()
-    k = lines[0].split(",").index("q1")
-    for i, line in enumerate(lines[1:], start=1):
-        fields = line.split(",")
-        fields[k] = f"{-float(fields[k]):.6f}"
-        lines[i] = ",".join(fields)
-    path.write_text("\n".join(lines) + "\n")
+    map_rows(folder / "world" / "guide.robot.csv", scaled("q1", -1.0, decimals=6))
 
 
 def _y_negated(folder: Path) -> None:
     """Every tracker export with y negated: a tracker software writing a left-handed frame."""
     for path in folder.rglob("*.tracker.csv"):
-        out, header = [], None
-        for line in path.read_text().splitlines():
-            if line.startswith("#") or not line.strip():
-                out.append(line)
-            elif header is None:
-                header = line.split(",")
-                out.append(line)
-            else:
-                fields = line.split(",")
-                k = header.index("y")
-                fields[k] = f"{-float(fields[k]):.4f}"
-                out.append(",".join(fields))
-        path.write_text("\n".join(out) + "\n")
+        map_rows(path, scaled("y", -1.0))
 
 
 CASES = {

@@ -168,7 +168,8 @@ class Plan:
     #: shots of the world nests, which define the world frame, would give
     advice: tuple[int, float] | None = None
     #: the half-sizes (mm, Φ_W) of the box about the ISO centre the tool poses were drawn from
-    tool_half_box: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: (:func:`tool_box`; make_plan always sets it)
+    tool_half_box: tuple[float, float, float] | None = None
 
 
 def _read(folder: Path) -> tuple[dict[str, Any], Model, dict[str, Any]]:

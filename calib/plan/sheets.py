@@ -105,7 +105,7 @@ def plan_record(plan: Plan, sessions: Sequence[Mapping[str, Any]]) -> dict[str, 
         },
         "design": {
             "tool_poses": len(plan.design.poses.q),
-            "tool_half_box_mm": [round(v, 3) for v in plan.tool_half_box],
+            "tool_half_box_mm": None if plan.tool_half_box is None else [round(v, 3) for v in plan.tool_half_box],
             "criterion": "I-optimal: the mean variance of the SMR over the ISO box, greedy from "
             "assemblable candidates (docs/PLANNING.md)",
             "parameters": list(DESIGN_NAMES),

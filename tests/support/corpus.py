@@ -220,12 +220,17 @@ def _poses_exchanged(a: int, b: int) -> Callable[[int, list[str], list[str]], li
     return edit
 
 
-def _times(column: str, factor: float) -> Callable[[int, list[str], list[str]], list[str]]:
-    """Every value of ``column`` multiplied by ``factor`` (written as the export writes numbers)."""
+def scaled(
+    columns: str | tuple[str, ...], factor: float, decimals: int = 4
+) -> Callable[[int, list[str], list[str]], list[str]]:
+    """A :func:`map_rows` edit: every value of ``columns`` multiplied by ``factor``, written with
+    ``decimals`` decimals (as an export writes numbers)."""
+    names = (columns,) if isinstance(columns, str) else columns
 
     def edit(line: int, header: list[str], fields: list[str]) -> list[str]:
-        k = header.index(column)
-        fields[k] = f"{float(fields[k]) * factor:.4f}"
+        for column in names:
+            k = header.index(column)
+            fields[k] = f"{float(fields[k]) * factor:.{decimals}f}"
         return fields
 
     return edit
@@ -525,7 +530,7 @@ CASES: list[Case] = [
     _case(
         "csv-sigma-in-microns",
         "the sigma column in µm while units.length is mm (the outlier rule's floor would be 7 mm)",
-        lambda f, o: map_rows(f / SWEEP, _times("sigma", 1000.0)),
+        lambda f, o: map_rows(f / SWEEP, scaled("sigma", 1000.0)),
         f"{C}/{SWEEP} line 6: sigma = 7.6 mm is more than any laser tracker states for a shot (1 mm; 408 of "
         "408 shots, median 7 mm): is the sigma column in µm, or in another unit than units.length ('mm' in "
         "campaign.yaml)?",
@@ -803,7 +808,7 @@ CASES: list[Case] = [
     _case(
         "late-tool-q6-sign",
         "tool/ee1.robot.csv logs q6 with the opposite sign",
-        lambda f, o: map_rows(f / "tool/ee1.robot.csv", _times("q6", -1.0)),
+        lambda f, o: map_rows(f / "tool/ee1.robot.csv", scaled("q6", -1.0)),
         "end-effector fit: no tool and carriage fit the tool shots: fitting them, the model broke at pose "
         "tool/ee1.tracker.csv line 12 (pose 1): F2 is not ahead of F1 along x_0. Do the tool sessions' logs "
         "describe their shots (the joint columns, their signs, units.angle), and is targets.tool the SMR on the tool?",
