@@ -66,11 +66,24 @@ def _design_checks(shots: ToolShots, gamma: Array) -> list[str]:
     up, down = int((shots.s > 0).sum()), int((shots.s < 0).sum())
     if min(up, down) < MIN_PER_SIDE:
         side = "+x (increasing q1)" if down < up else "−x (decreasing q1)"
+        # a log whose rows run in order of q1 was most likely sorted after the run, which loses the
+        # visiting order the backlash is told from (docs/CAMPAIGN.md: the rows' order is the run's)
+        in_order = [
+            k
+            for k in dict.fromkeys(shots.session)
+            if len(q1 := shots.q[shots.session == k, 0]) > 2 and (np.all(np.diff(q1) >= 0) or np.all(np.diff(q1) <= 0))
+        ]
+        sorted_hint = (
+            f". The rows of {', '.join(f'{k}.robot.csv' for k in in_order)} run in order of q1: was the log sorted "
+            "after the run? Its rows must stay in the order the robot visited the poses"
+            if in_order
+            else ""
+        )
         problems.append(
             f"{sessions}: q1 is approached from one side only ({up} pose(s) after a move in +x, "
             f"{down} after a move in −x): the guide's backlash b_q1 cannot be told from d_f1; "
             f"visit the poses in an order that also reaches at least {MIN_PER_SIDE} of them by a move "
-            f"opposite to {side}"
+            f"opposite to {side}{sorted_hint}"
         )
     span = float(np.ptp(gamma)) if len(gamma) else 0.0
     if span < MIN_GAMMA_SPAN:

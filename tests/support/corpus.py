@@ -236,6 +236,15 @@ def scaled(
     return edit
 
 
+def _sorted_by(path: Path, column: str) -> None:
+    """A log's rows sorted by ``column`` (a spreadsheet's sort after the run), its header first."""
+    header, *rows = lines_of(path)
+    rows = [r for r in rows if r]
+    k = header.split(",").index(column)
+    rows.sort(key=lambda r: float(r.split(",")[k]))
+    _write(path, "\n".join([header, *rows]) + "\n")
+
+
 def _garbage(path: Path) -> None:
     path.write_bytes(random.Random(1).randbytes(4096))
 
@@ -812,6 +821,16 @@ CASES: list[Case] = [
         "end-effector fit: no tool and carriage fit the tool shots: fitting them, the model broke at pose "
         "tool/ee1.tracker.csv line 12 (pose 1): F2 is not ahead of F1 along x_0. Do the tool sessions' logs "
         "describe their shots (the joint columns, their signs, units.angle), and is targets.tool the SMR on the tool?",
+        stage="late",
+        where="entry",
+    ),
+    _case(
+        "late-tool-log-sorted",
+        "tool/ee1.robot.csv sorted by q1 after the run (the visiting order lost)",
+        lambda f, o: _sorted_by(f / "tool/ee1.robot.csv", "q1"),
+        "tool/ee1: q1 is approached from one side only (79 pose(s) after a move in +x, 1 after a move in −x)",
+        "The rows of tool/ee1.robot.csv run in order of q1: was the log sorted after the run? Its rows must stay in "
+        "the order the robot visited the poses",
         stage="late",
         where="entry",
     ),
