@@ -116,7 +116,8 @@ def _outlier_message(shots: ToolShots, d2: Array, scale: float, bad: NDArray[np.
     return (
         f"{int(bad.sum())} of {len(shots)} tool shots are far off the fit (robust σ {scale:.4f} mm per "
         f"coordinate; more than {MAX_OUTLIER_SHARE:.0%} is not the odd beam break): a wrong target, "
-        "a tracker moved, or a log that does not match the shots? Worst:\n" + "\n".join(lines)
+        "a tracker moved, or a log that does not match the shots (its poses, or its rows not in the order the "
+        "robot visited them: the backlash goes by that order)? Worst:\n" + "\n".join(lines)
     )
 
 

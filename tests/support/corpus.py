@@ -245,6 +245,14 @@ def _sorted_by(path: Path, column: str) -> None:
     _write(path, "\n".join([header, *rows]) + "\n")
 
 
+def _shuffled(path: Path, seed: int) -> None:
+    """A log's rows in another order than the run's (merged or re-sorted by hand), its header first."""
+    header, *rows = lines_of(path)
+    rows = [r for r in rows if r]
+    order = np.random.default_rng(seed).permutation(len(rows))
+    _write(path, "\n".join([header, *(rows[k] for k in order)]) + "\n")
+
+
 def _garbage(path: Path) -> None:
     path.write_bytes(random.Random(1).randbytes(4096))
 
@@ -831,6 +839,16 @@ CASES: list[Case] = [
         "tool/ee1: q1 is approached from one side only (79 pose(s) after a move in +x, 1 after a move in −x)",
         "The rows of tool/ee1.robot.csv run in order of q1: was the log sorted after the run? Its rows must stay in "
         "the order the robot visited the poses",
+        stage="late",
+        where="entry",
+    ),
+    _case(
+        "late-tool-log-shuffled",
+        "tool/ee1.robot.csv's rows in another order than the robot visited the poses",
+        lambda f, o: _shuffled(f / "tool/ee1.robot.csv", 3),
+        "29 of 80 tool shots are far off the fit",
+        "a log that does not match the shots (its poses, or its rows not in the order the robot visited them: the "
+        "backlash goes by that order)? Worst:",
         stage="late",
         where="entry",
     ),
