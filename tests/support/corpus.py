@@ -556,6 +556,17 @@ CASES: list[Case] = [
         session="joints/m2_q4",
     ),
     _case(
+        "csv-log-sorted-after-the-run",
+        "tool/ee1.robot.csv sorted by q1 after the run: the tracker's times say the order was another",
+        lambda f, o: _sorted_by(f / "tool/ee1.robot.csv", "q1"),
+        f"{C}/tool/ee1.robot.csv line 2: the rows are not in the order the poses were shot: by the tracker's times "
+        "(tool/ee1.tracker.csv), 67 of 80 poses are out of it, the first here (pose 48). Was the log sorted or "
+        "merged after the run? Its rows must stay in the order the robot visited the poses",
+        stage="ingest",
+        where="line",
+        session="tool/ee1",
+    ),
+    _case(
         "csv-empty-cell",
         "an empty coordinate",
         lambda f, o: set_field(f / SWEEP, 17, "y", ""),
@@ -834,8 +845,8 @@ CASES: list[Case] = [
     ),
     _case(
         "late-tool-log-sorted",
-        "tool/ee1.robot.csv sorted by q1 after the run (the visiting order lost)",
-        lambda f, o: _sorted_by(f / "tool/ee1.robot.csv", "q1"),
+        "tool/ee1.robot.csv sorted by q1 after the run, and no time column in the tracker export to tell",
+        lambda f, o: (_sorted_by(f / "tool/ee1.robot.csv", "q1"), drop_column(f / "tool/ee1.tracker.csv", "time")),
         "tool/ee1: q1 is approached from one side only (79 pose(s) after a move in +x, 1 after a move in −x)",
         "The rows of tool/ee1.robot.csv run in order of q1: was the log sorted after the run? Its rows must stay in "
         "the order the robot visited the poses",
@@ -844,8 +855,8 @@ CASES: list[Case] = [
     ),
     _case(
         "late-tool-log-shuffled",
-        "tool/ee1.robot.csv's rows in another order than the robot visited the poses",
-        lambda f, o: _shuffled(f / "tool/ee1.robot.csv", 3),
+        "tool/ee1.robot.csv's rows in another order than the robot visited the poses, and no time column",
+        lambda f, o: (_shuffled(f / "tool/ee1.robot.csv", 3), drop_column(f / "tool/ee1.tracker.csv", "time")),
         "29 of 80 tool shots are far off the fit",
         "a log that does not match the shots (its poses, or its rows not in the order the robot visited them: the "
         "backlash goes by that order)? Worst:",
