@@ -4,14 +4,18 @@ pose re-shot at the end is not."""
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pandas as pd
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from calib.campaign import CampaignError, read_campaign
 from calib.campaign.errors import _Problems
 from calib.campaign.order import check_visiting_order, in_order
+from tests.support.paths import FIXTURE
 
 START = pd.Timestamp("2026-11-02T12:00:00")
 
@@ -91,3 +95,22 @@ def test_without_every_time_or_with_few_poses_nothing_is_judged() -> None:
     assert problems_of(table.assign(time=table["time"].where(table.index != 3, ""))) == []
     assert problems_of(shots(list(range(1, 10)), list(range(9, 0, -1)))) == []  # 9 poses
     assert problems_of(table) != []
+
+
+def test_only_the_sessions_whose_order_is_read_are_judged(tmp_path) -> None:
+    # a sweep's log reversed and the ISO run's sorted by point lose nothing (the ISO pairs go by
+    # pose number): read as they are; the tool session's reversed is refused
+    folder = tmp_path / "c"
+    shutil.copytree(FIXTURE, folder)
+
+    def reorder(key: str, order) -> None:
+        path = folder / f"{key}.robot.csv"
+        table = pd.read_csv(path, dtype=str)
+        path.write_text(order(table).to_csv(index=False))
+
+    reorder("joints/m1_q2", lambda t: t.iloc[::-1])
+    reorder("iso/nominal/s01", lambda t: t.sort_values("point", kind="stable"))
+    read_campaign(folder)
+    reorder("tool/ee1", lambda t: t.iloc[::-1])
+    with pytest.raises(CampaignError, match=r"^tool/ee1\.robot\.csv line 2: the rows are not in the order the poses"):
+        read_campaign(folder)

@@ -1,7 +1,8 @@
 """A controller log's rows in the order the robot visited the poses, judged by the tracker's times.
 
 The order of a log's rows is the order the robot ran the poses (docs/CAMPAIGN.md): the guide's
-backlash is identified from it, and the ISO assessment pairs each point with the pose before it.
+and the tool sessions' backlash is identified from it, and a hold-out run's program is made again
+in it (:data:`ORDERED_KINDS`).
 A log sorted or merged after the run keeps every pose and loses that order, silently. When the
 tracker export has a time for every shot at a robot pose, each pose's first shot tells when it
 was visited. The poses that keep their place are the longest run of log rows whose times go
@@ -22,7 +23,13 @@ import pandas as pd
 
 from calib.campaign.errors import _Problems
 
-__all__ = ["MAX_OUT_OF_ORDER", "MIN_POSES", "check_visiting_order", "in_order"]
+__all__ = ["MAX_OUT_OF_ORDER", "MIN_POSES", "ORDERED_KINDS", "check_visiting_order", "in_order"]
+
+#: the session kinds whose rows' order is read: the guide's and the tool sessions' backlash goes by
+#: each pose's last move, and a hold-out run's program is made again in its order to tell whether
+#: it is the current model's. (The ISO assessment pairs points by pose number, and a sweep or a link
+#: session does not depend on the order at all: a log of theirs sorted after the run loses nothing.)
+ORDERED_KINDS = ("guide", "tool", "validate")
 
 #: the share of a log's poses that may be out of the order their shots were taken in
 MAX_OUT_OF_ORDER = 0.1

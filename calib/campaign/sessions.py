@@ -29,7 +29,7 @@ from calib.campaign.config import (
 from calib.campaign.discovery import SessionRef, discover_sessions
 from calib.campaign.errors import CampaignError, _a, _Problems
 from calib.campaign.layout import _ISO_LOG_COLUMNS, _VALIDATE_LOG_COLUMNS, _VALIDATE_LOG_OPTIONAL, session_columns
-from calib.campaign.order import check_visiting_order
+from calib.campaign.order import ORDERED_KINDS, check_visiting_order
 from calib.campaign.ranges import check_joints, check_range, check_sigma
 from calib.campaign.tables import _check_header, _Columns, _read_rows
 from calib.messages import quote as _q
@@ -279,9 +279,10 @@ def read_session(ref: SessionRef, config: Mapping[str, Any] | CampaignConfig) ->
     else:
         log = _read_robot(ref, settings)
         table = _join(ref, shots[~shots["reference"]], log)
-        problems = _Problems()
-        check_visiting_order(ref.robot_name, ref.tracker_name, table, problems)
-        problems.raise_if_any()
+        if ref.kind in ORDERED_KINDS:
+            problems = _Problems()
+            check_visiting_order(ref.robot_name, ref.tracker_name, table, problems)
+            problems.raise_if_any()
         references = shots[shots["reference"]]
         if not references.empty:  # (concatenating an empty frame would upset the dtypes)
             table = pd.concat([table, references.assign(**_reference_log_values(ref.kind))], ignore_index=True)
